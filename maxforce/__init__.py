@@ -1,0 +1,21 @@
+"""maxforce: maximum-entropy statistics of contact forces in frictional granular media.
+
+The public names only; each lives in a module named for what it holds.
+"""
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .errors import MaxforceError, NoMaxentSolution, FitError
+from .marginal import maxent_marginal
+from .fitting import fit_marginal, MarginalFit
+
+__all__ = [
+    "__version__",
+    "MaxforceError",
+    "NoMaxentSolution",
+    "FitError",
+    "maxent_marginal",
+    "fit_marginal",
+    "MarginalFit",
+]
