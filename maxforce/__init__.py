@@ -9,6 +9,9 @@ __version__ = "0.1.0"
 from .errors import MaxforceError, NoMaxentSolution, FitError
 from .marginal import maxent_marginal
 from .fitting import fit_marginal, MarginalFit
+from .contacts import Contacts
+from .registry import load, iter_load
+from . import registry as sources  # maxforce.sources.available()
 
 __all__ = [
     "__version__",
@@ -18,4 +21,8 @@ __all__ = [
     "maxent_marginal",
     "fit_marginal",
     "MarginalFit",
+    "Contacts",
+    "load",
+    "iter_load",
+    "sources",
 ]

@@ -1,7 +1,7 @@
 """Exceptions of maxforce: each says what was wrong with which input, and carries the numbers."""
 from __future__ import annotations
 
-__all__ = ["MaxforceError", "NoMaxentSolution", "FitError"]
+__all__ = ["MaxforceError", "NoMaxentSolution", "FitError", "SourceError", "UnknownSourceError", "SourceWarning"]
 
 
 class MaxforceError(ValueError):
@@ -38,3 +38,54 @@ class FitError(MaxforceError):
         super().__init__(message)
         self.reason = reason
         self.values = values
+
+
+class SourceError(MaxforceError):
+    """A force source could not read its input: names the file, the line and the problem.
+
+    Attributes
+    ----------
+    file : str or None
+        The file being read.
+    line : int or None
+        1-based line number of the offending line (``None`` when not tied to one line).
+    reason : str
+        A short machine-readable tag (``"truncated"``, ``"count_mismatch"``, ``"non_numeric"``,
+        ``"columns"``, ``"unknown_column"``, ``"duplicate_frame"``, ``"empty"``, ``"format"``, ...).
+    values : dict
+        The numbers involved (expected and found counts, the frame, ...).
+    """
+
+    def __init__(self, message: str, *, file=None, line=None, reason: str = "format", **values):
+        where = ""
+        if file is not None:
+            where = f"{file}"
+            if line is not None:
+                where += f", line {line}"
+            where += ": "
+        super().__init__(where + message)
+        self.file = None if file is None else str(file)
+        self.line = line
+        self.reason = reason
+        self.values = values
+
+
+class UnknownSourceError(MaxforceError, LookupError):
+    """No force source is registered under the requested name.
+
+    Attributes
+    ----------
+    name : str
+        The name asked for.
+    available : tuple of str
+        The names that are registered.
+    """
+
+    def __init__(self, message: str, *, name: str, available=()):
+        super().__init__(message)
+        self.name = name
+        self.available = tuple(available)
+
+
+class SourceWarning(UserWarning):
+    """A lenient source skipped or flagged rows; the message says how many, where and why."""

@@ -1,0 +1,224 @@
+"""Pluggable force sources: the protocol, entry-point discovery, ``load`` and ``iter_load``.
+
+A *source* is any object (a module, a class instance, ...) with
+
+* ``description`` - a one-line ``str`` shown by ``maxforce sources``, and
+* ``iter_load(spec, **options)`` - a generator of :class:`~maxforce.contacts.Contacts`,
+  one per snapshot, in file order, reading lazily (a snapshot is parsed when asked for).
+
+Sources are registered under the entry-point group ``maxforce.sources``. A package adds
+one by declaring, in its ``pyproject.toml``::
+
+    [project.entry-points."maxforce.sources"]
+    mysource = "mypackage.mymodule"          # a module with description + iter_load
+    other = "mypackage.mymodule:OtherSource"  # or a class (instantiated without arguments)
+
+The core never imports a source by name: it finds them all here. ``register`` adds one at
+run time (in-process, e.g. in a notebook) without packaging.
+
+The helpers ``expand_spec`` and ``open_binary`` are for source authors: they turn the
+``spec`` a user passes (a path, a glob pattern, a directory, or a list of those) into
+naturally sorted paths, and open plain or ``.gz`` files.
+"""
+from __future__ import annotations
+
+import glob
+import gzip
+import importlib.metadata as _md
+import re
+from pathlib import Path
+from typing import Any, Iterator, Protocol, runtime_checkable
+
+from .contacts import Contacts
+from .errors import MaxforceError, SourceError, UnknownSourceError
+
+__all__ = [
+    "GROUP",
+    "Source",
+    "available",
+    "get",
+    "register",
+    "load",
+    "iter_load",
+    "format_available",
+    "expand_spec",
+    "open_binary",
+]
+
+GROUP = "maxforce.sources"
+
+_runtime: dict[str, Any] = {}
+_cache: dict[str, Any] = {}
+
+
+@runtime_checkable
+class Source(Protocol):
+    """What a force source provides (see the module docstring)."""
+
+    description: str
+
+    def iter_load(self, spec, **options) -> Iterator[Contacts]:  # pragma: no cover - protocol
+        ...
+
+
+def _entry_points() -> dict[str, _md.EntryPoint]:
+    eps = {}
+    for ep in _md.entry_points(group=GROUP):
+        eps.setdefault(ep.name, ep)  # first distribution on sys.path wins, like importlib
+    return eps
+
+
+def _names() -> list[str]:
+    return sorted(set(_entry_points()) | set(_runtime))
+
+
+def _resolve(obj, name: str):
+    if isinstance(obj, type):
+        obj = obj()
+    if not callable(getattr(obj, "iter_load", None)):
+        raise MaxforceError(f"source {name!r} ({obj!r}) has no iter_load(spec, **options); "
+                            "a source needs description and iter_load")
+    return obj
+
+
+def register(name: str, source, *, replace: bool = False) -> None:
+    """Register ``source`` (an object with ``description`` and ``iter_load``) under ``name`` for this process.
+
+    Raises ``MaxforceError`` if ``name`` is taken (entry point or earlier ``register``)
+    unless ``replace=True``.
+    """
+    if not replace and name in _names():
+        raise MaxforceError(f"a source named {name!r} is already registered; pass replace=True to override it")
+    _runtime[name] = _resolve(source, name)
+    _cache.pop(name, None)
+
+
+def get(name: str):
+    """The source registered as ``name`` (importing its module on first use)."""
+    if name in _runtime:
+        return _runtime[name]
+    if name in _cache:
+        return _cache[name]
+    eps = _entry_points()
+    if name not in eps:
+        names = _names()
+        close = [n for n in names if n.lower() == str(name).lower()]
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise UnknownSourceError(
+            f"no force source named {name!r}; available: {', '.join(names) or '(none)'}.{hint} "
+            f"A package adds one with an entry point in the {GROUP!r} group.",
+            name=name, available=names)
+    try:
+        obj = _resolve(eps[name].load(), name)
+    except MaxforceError:
+        raise
+    except Exception as e:
+        raise MaxforceError(f"force source {name!r} ({eps[name].value}) failed to import: "
+                            f"{type(e).__name__}: {e}") from e
+    _cache[name] = obj
+    return obj
+
+
+def available() -> dict[str, str]:
+    """``name -> one-line description`` of every registered source (sorted by name).
+
+    A source whose module fails to import is listed with the error instead of hiding it.
+    """
+    out = {}
+    for name in _names():
+        try:
+            src = get(name)
+            desc = str(getattr(src, "description", "")).strip().splitlines()
+            out[name] = desc[0] if desc else "(no description)"
+        except MaxforceError as e:
+            out[name] = f"(unavailable: {e})"
+    return out
+
+
+def format_available() -> str:
+    """The text ``maxforce sources`` prints: one source per line, name and description."""
+    av = available()
+    if not av:
+        return f"no force sources registered (entry-point group {GROUP!r})\n"
+    w = max(len(n) for n in av)
+    return "".join(f"{n:<{w}}  {d}\n" for n, d in av.items())
+
+
+def iter_load(source, spec, **options) -> Iterator[Contacts]:
+    """Stream the snapshots of ``spec`` through ``source``, one ``Contacts`` at a time.
+
+    Parameters
+    ----------
+    source : str or Source
+        A registered name (see ``available()``) or a source object.
+    spec :
+        What to read; for file sources a path, a glob pattern, a directory or a list of them.
+    **options :
+        Passed to the source (see each source's documentation, ``docs/sources.md``).
+
+    Yields
+    ------
+    Contacts
+        In file order; only one snapshot need be in memory at a time.
+    """
+    src = get(source) if isinstance(source, str) else _resolve(source, repr(source))
+    name = source if isinstance(source, str) else type(source).__name__
+    for snap in src.iter_load(spec, **options):
+        if not isinstance(snap, Contacts):
+            raise MaxforceError(f"source {name!r} yielded {type(snap).__name__}, not Contacts")
+        yield snap
+
+
+def load(source, spec, **options) -> list[Contacts]:
+    """All snapshots of ``spec`` read through ``source``, as a list (see ``iter_load``)."""
+    return list(iter_load(source, spec, **options))
+
+
+# ---------------------------------------------------------------------- helpers for sources
+_num = re.compile(r"(\d+)")
+
+
+def _natural_key(p: Path):
+    return [int(t) if t.isdigit() else t for t in _num.split(str(p))]
+
+
+def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
+    """Paths named by ``spec``: a path, a glob pattern, a directory (its files matching
+    ``pattern``) or a list/tuple of those. Globs and directories are sorted naturally
+    (``pair500`` before ``pair1000``); explicit lists keep their order.
+
+    Raises ``SourceError`` (reason ``"not_found"``) when something names no file.
+    """
+    items = list(spec) if isinstance(spec, (list, tuple)) else [spec]
+    out: list[Path] = []
+    for it in items:
+        if not isinstance(it, (str, Path)):
+            raise MaxforceError(f"a file spec must be a path, a glob pattern or a list of them; got {type(it).__name__}")
+        p = Path(it)
+        if p.is_dir():
+            found = sorted((q for q in p.glob(pattern) if q.is_file()), key=_natural_key)
+        elif p.exists():
+            found = [p]
+        elif glob.has_magic(str(it)):
+            found = sorted((Path(q) for q in glob.glob(str(it)) if Path(q).is_file()), key=_natural_key)
+        else:
+            found = []
+        if not found:
+            raise SourceError("no such file (or the pattern/directory matches no file)", file=str(it), reason="not_found")
+        out.extend(found)
+    return out
+
+
+def open_binary(path):
+    """Open ``path`` for binary reading; ``.gz`` files (by name or magic bytes) are decompressed on the fly."""
+    path = Path(path)
+    try:
+        f = open(path, "rb")
+    except OSError as e:
+        raise SourceError(f"cannot open: {e.strerror or e}", file=str(path), reason="not_found") from e
+    magic = f.read(2)
+    f.seek(0)
+    if magic == b"\x1f\x8b":
+        f.close()
+        return gzip.open(path, "rb")
+    return f
