@@ -536,3 +536,20 @@ def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts]) -> Contacts:
 
 
 Contacts.concatenate = staticmethod(concatenate)  # type: ignore[attr-defined]
+
+
+class NpzSource:
+    """The registry source ``"npz"``: snapshots saved with ``Contacts.save`` (one per file).
+
+    ``maxforce.load("npz", "run/*.npz")`` reads them back in natural file order.
+    """
+
+    description = "maxforce's own .npz snapshots (written by Contacts.save)"
+
+    def iter_load(self, spec, **options):
+        if options:
+            raise MaxforceError(f"the npz source takes no options; got {sorted(options)}")
+        from .registry import expand_spec
+
+        for p in expand_spec(spec, pattern="*.npz"):
+            yield Contacts.read(p)
