@@ -1,0 +1,619 @@
+"""Experiment tables: generic CSV/TSV/whitespace tables (``table``) and PeGS output (``pegs``).
+
+``table``
+    Any delimited text table with a column mapping: ``fn=`` and ``ft=``, or a force
+    magnitude and angle (``force=``, ``angle=``; ``fn = |F| cos a``, ``ft = |F sin a|``, as
+    PeGS defines its ``alpha``), optional ids, wall marker, friction, per-frame splitting,
+    comment lines, header detection and units.
+
+``pegs``
+    PeGS2 ``Adjacency_list.txt`` / ``*_Adjacency.txt`` (``frame, id1, id2, f_tangential,
+    f_normal``; ``id2 = -1`` is a wall) and PeGS1-style post-processed outputs: the dense
+    ``*_NormWeightedAdjacencyMatrix.dlm`` + ``*_TanWeightedAdjacencyMatrix.dlm`` pair and the
+    sparse ``*_bonds.txt`` (``i, j, 0, f_tangential, f_normal``). PeGS fits each particle's
+    image on its own, so a contact has two independent estimates, one per side.
+    ``symmetrize="average"`` (default) gives one row per contact with ``fn`` the mean of the
+    sides and ``ft`` the mean of their magnitudes (the per-side values are kept in
+    ``extra["fn_sides"]`` / ``extra["ft_sides"]``, NaN where a side is missing);
+    ``symmetrize="both"`` keeps every row. The provenance says which was done and how many
+    contacts had one or two sides.
+
+Signed tangential values are kept in ``extra["ft_signed"]`` (``ft`` itself is the magnitude).
+Negative normal forces (bad photoelastic fits) are kept and flagged (``Contacts.negative``).
+"""
+from __future__ import annotations
+
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from maxforce.contacts import Contacts, Provenance
+from maxforce.errors import MaxforceError, SourceError, SourceWarning
+from maxforce.registry import expand_spec, open_binary
+
+__all__ = ["table", "pegs", "TableSource", "PegsSource", "read_table", "symmetrize_sides"]
+
+CHUNK_LINES = 65536
+
+
+# ---------------------------------------------------------------------- low-level table reading
+class _Lines:
+    """Decoded, numbered, non-comment, non-blank lines of a file, in chunks."""
+
+    def __init__(self, path, comment):
+        self.path = Path(path)
+        self.name = str(path)
+        self.comment = comment
+        self.f = open_binary(self.path)
+        self.lineno = 0
+
+    def chunks(self, n=CHUNK_LINES):
+        f = self.f
+        while True:
+            lines, nums = [], []
+            for _ in range(n):
+                raw = f.readline()
+                if not raw:
+                    break
+                self.lineno += 1
+                try:
+                    s = raw.decode("utf-8")
+                except UnicodeDecodeError as e:
+                    raise SourceError(f"not UTF-8 text ({e.reason} at byte {e.start})", file=self.name,
+                                      line=self.lineno, reason="format") from e
+                st = s.strip()
+                if not st or (self.comment and st.startswith(self.comment)):
+                    continue
+                if self.comment and self.comment in st:
+                    st = st.split(self.comment, 1)[0].strip()
+                    if not st:
+                        continue
+                lines.append(st)
+                nums.append(self.lineno)
+            if not lines:
+                if not raw:
+                    return
+                continue
+            yield lines, np.asarray(nums, dtype=np.int64)
+            if not raw:
+                return
+
+    def close(self):
+        self.f.close()
+
+
+def _split(line, sep):
+    return line.split() if sep is None else [t.strip() for t in line.split(sep)]
+
+
+def _guess_sep(line):
+    if "," in line:
+        return ","
+    if "\t" in line:
+        return "\t"
+    if ";" in line:
+        return ";"
+    return None
+
+
+def _isnum(t):
+    try:
+        float(t)
+        return True
+    except ValueError:
+        return False
+
+
+def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
+    """Float array (m, len(usecols)) of the chunk, plus kept line numbers and #bad rows."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = np.loadtxt(lines, dtype=np.float64, delimiter=sep, comments=None, usecols=usecols, ndmin=2)
+        if a.shape[0] == len(lines):
+            # loadtxt ignores surplus columns outside usecols; check the field count per line cheaply
+            if ncols_file is None or _fields_ok(lines, sep, ncols_file):
+                return a, nums, 0
+    except ValueError:
+        pass
+    rows, keep, bad = [], [], 0
+    for ln, no in zip(lines, nums):
+        toks = _split(ln, sep)
+        if ncols_file is not None and len(toks) != ncols_file:
+            problem, reason = f"{len(toks)} fields where {ncols_file} were expected", "columns"
+        elif max(usecols) >= len(toks):
+            problem, reason = f"{len(toks)} fields; column {max(usecols)} (0-based) is needed", "columns"
+        else:
+            try:
+                rows.append([float(toks[c]) for c in usecols])
+                keep.append(no)
+                continue
+            except ValueError:
+                badtok = next(toks[c] for c in usecols if not _isnum(toks[c]))
+                problem, reason = f"non-numeric field {badtok[:30]!r}", "non_numeric"
+        if errors == "raise":
+            raise SourceError(problem, file=name, line=int(no), reason=reason)
+        bad += 1
+    return np.array(rows, dtype=np.float64).reshape(-1, len(usecols)), np.asarray(keep, dtype=np.int64), bad
+
+
+def _fields_ok(lines, sep, n):
+    if sep is None:
+        return all(len(ln.split()) == n for ln in lines)
+    cnt = n - 1
+    return all(ln.count(sep) == cnt for ln in lines)
+
+
+def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, names=None, errors="raise",
+               chunk_lines=CHUNK_LINES):
+    """Stream ``(data, line_numbers)`` chunks of the mapped columns of a delimited text table.
+
+    ``columns`` maps our names to a column name (header or ``names``) or a 0-based index.
+    ``data`` is a dict of float arrays by our names. Yields ``("meta", info)`` first, where
+    ``info`` has the resolved column indices and dropped-row counts are in ``info["bad"]``.
+    """
+    L = _Lines(path, comment)
+    info = {"bad": 0, "header_line": None, "sep": None, "columns": None}
+    try:
+        it = L.chunks(chunk_lines)
+        first = next(it, None)
+        if first is None:
+            yield "meta", info
+            return
+        lines, nums = first
+        if sep == "auto":
+            sep = _guess_sep(lines[0])
+        info["sep"] = sep
+        toks = _split(lines[0], sep)
+        is_header = header if header is not None else not all(_isnum(t) for t in toks)
+        colnames = None
+        if is_header:
+            colnames = toks
+            info["header_line"] = int(nums[0])
+            lines, nums = lines[1:], nums[1:]
+        if names is not None:
+            if colnames is not None and len(names) != len(colnames):
+                raise SourceError(f"names= gives {len(names)} columns but the header has {len(colnames)}",
+                                  file=L.name, line=info["header_line"], reason="columns")
+            colnames = list(names)
+        ncols_file = len(colnames) if colnames is not None else (len(toks) if not is_header else None)
+        idx = {}
+        for ours, theirs in columns.items():
+            if theirs is None:
+                continue
+            if isinstance(theirs, (int, np.integer)) and not isinstance(theirs, bool):
+                k = int(theirs)
+                if ncols_file is not None and not -ncols_file <= k < ncols_file:
+                    raise SourceError(f"column index {k} for {ours}= is out of range: the table has {ncols_file} columns",
+                                      file=L.name, reason="unknown_column", column=k)
+                idx[ours] = k % ncols_file if ncols_file else k
+            else:
+                if colnames is None:
+                    raise SourceError(f"{ours}={theirs!r} names a column but the table has no header; "
+                                      "use a 0-based index or pass names=", file=L.name, reason="unknown_column")
+                if theirs not in colnames:
+                    raise SourceError(f"no column {theirs!r} (for {ours}=); the columns are {colnames}",
+                                      file=L.name, line=info["header_line"], reason="unknown_column", column=theirs)
+                idx[ours] = colnames.index(theirs)
+        info["columns"] = idx
+        yield "meta", info
+        order = list(idx)
+        usecols = [idx[k] for k in order]
+        chunk = (lines, nums)
+        while chunk is not None:
+            lines, nums = chunk
+            if lines:
+                a, kept, bad = _parse_chunk(lines, nums, sep, usecols, ncols_file, L.name, errors)
+                info["bad"] += bad
+                yield {k: a[:, c] for c, k in enumerate(order)}, kept
+            chunk = next(it, None)
+    finally:
+        L.close()
+
+
+# ---------------------------------------------------------------------- frames and snapshots
+def _frames(stream, has_frame, name, duplicates):
+    """Group streamed chunks into frames (contiguous runs of equal frame value)."""
+    buf: list = []
+    cur = None
+    seen = set()
+    skip = False
+
+    def flush():
+        if not buf:
+            return None
+        data = {k: np.concatenate([b[0][k] for b in buf]) for k in buf[0][0]}
+        lines = np.concatenate([b[1] for b in buf])
+        return cur, data, lines
+
+    for data, lines in stream:
+        if not has_frame:
+            buf.append((data, lines))
+            continue
+        fr = data["frame"]
+        if fr.size == 0:
+            continue
+        cuts = np.flatnonzero(np.diff(fr) != 0) + 1
+        starts = np.r_[0, cuts]
+        ends = np.r_[cuts, fr.size]
+        for s, e in zip(starts, ends):
+            v = fr[s]
+            if cur is not None and v != cur:
+                out = flush()
+                buf = []
+                if out is not None:
+                    yield out
+            if v != cur:
+                skip = False
+                if v in seen:
+                    if duplicates == "raise":
+                        raise SourceError(f"frame {v:g} appears again (its rows are not contiguous, or the file holds it twice); "
+                                          "pass duplicates='keep' or 'first'", file=name, line=int(lines[s]),
+                                          reason="duplicate_frame", frame=float(v))
+                    skip = duplicates == "first"
+                seen.add(v)
+                cur = v
+            if not skip:
+                buf.append(({k: d[s:e] for k, d in data.items()}, lines[s:e]))
+    out = flush()
+    if out is not None:
+        yield out
+
+
+def _ids(x, name, what, lines):
+    if x is None:
+        return None
+    if x.size and (not np.all(np.isfinite(x)) or np.any(x != np.rint(x))):
+        k = int(np.flatnonzero(~np.isfinite(x) | (x != np.rint(x)))[0])
+        raise SourceError(f"{what} must be integers; found {x[k]!r}", file=name, line=int(lines[k]), reason="non_numeric")
+    return x.astype(np.int64)
+
+
+class TableSource:
+    """The ``table`` source (see the module docstring and ``docs/sources.md``)."""
+
+    description = "CSV/TSV/whitespace tables with a column mapping (fn/ft or |F| + angle), per-frame splitting"
+    name = "table"
+
+    def iter_load(self, spec, *, fn=None, ft=None, force=None, angle=None, angle_unit="rad", frame=None,
+                  i=None, j=None, wall_id=None, mu=None, mu_contact=None, sliding=None, extra=(),
+                  sep="auto", comment="#", header=None, names=None, units=None, scale=1.0,
+                  errors="raise", duplicates="raise", empty="keep", chunk_lines=CHUNK_LINES, _symmetrize=None,
+                  _source="table", _fixed_options=None):
+        """Stream the snapshots (one per frame value, or one per file) of delimited table(s).
+
+        Parameters
+        ----------
+        fn, ft : str or int
+            Columns of the normal and tangential forces (header name or 0-based index).
+            ``ft`` may be signed; ``ft`` becomes its magnitude, the sign is kept in
+            ``extra["ft_signed"]``.
+        force, angle : str or int
+            Alternatively a force magnitude and its angle to the normal (``angle_unit``
+            ``"rad"`` or ``"deg"``): ``fn = |F| cos(angle)``, ``ft = |F sin(angle)|``.
+        frame : str or int, optional
+            Column whose value changes from one snapshot to the next (rows of a frame must be
+            contiguous); the frame value becomes ``step`` when it is an integer.
+        i, j : str or int, optional
+            Particle id columns. ``wall_id``: the ``j`` value marking a wall contact (PeGS: -1).
+        mu : float, optional
+            The friction coefficient. ``mu_contact``/``sliding``: optional per-contact columns.
+        extra : sequence of str or int
+            Further numeric columns to carry along in ``Contacts.extra``.
+        sep : "auto", None or str
+            Field separator (``None`` = whitespace; ``"auto"`` guesses from the first data line).
+        comment : str or None
+            Comment marker (whole lines and trailing comments).
+        header : bool, optional
+            Whether the first line is a header (default: guessed: any non-numeric field).
+        names : sequence of str, optional
+            Column names for a headerless table.
+        units : dict, optional
+            e.g. ``{"force": "N"}``.
+        scale : float
+            Multiply the forces by this (e.g. a calibration).
+        errors : {"raise", "warn"}
+            ``"warn"`` skips malformed rows with one counted ``SourceWarning`` per file.
+        duplicates : {"raise", "keep", "first"}
+            A frame value that reappears after other frames.
+        empty : {"keep", "skip", "raise"}
+            A file with no data rows.
+        """
+        if (fn is None) == (force is None):
+            raise MaxforceError("give either fn= and ft= columns, or force= and angle= columns")
+        if fn is not None and ft is None:
+            raise MaxforceError("fn= needs ft= too (pass a column of zeros if the table has none)")
+        if force is not None and angle is None:
+            raise MaxforceError("force= needs angle= (the angle between the force and the contact normal)")
+        if angle_unit not in ("rad", "deg"):
+            raise MaxforceError(f"angle_unit must be 'rad' or 'deg'; got {angle_unit!r}")
+        for opt, val, allowed in (("errors", errors, ("raise", "warn")), ("duplicates", duplicates, ("raise", "keep", "first")),
+                                  ("empty", empty, ("keep", "skip", "raise"))):
+            if val not in allowed:
+                raise MaxforceError(f"{opt} must be one of {allowed}; got {val!r}")
+        extra = [extra] if isinstance(extra, (str, int)) else list(extra)
+        cols = {"fn": fn, "ft": ft, "force": force, "angle": angle, "frame": frame, "i": i, "j": j,
+                "mu_contact": mu_contact, "sliding": sliding}
+        for e in extra:
+            cols[f"extra:{e}"] = e
+        options = _fixed_options or {k: v for k, v in dict(fn=fn, ft=ft, force=force, angle=angle, frame=frame, i=i, j=j,
+                                                             wall_id=wall_id, scale=scale).items() if v is not None}
+        for path in expand_spec(spec):
+            yield from self._read_file(path, cols, frame is not None, dict(
+                angle_unit=angle_unit, wall_id=wall_id, mu=mu, sep=sep, comment=comment, header=header,
+                names=names, units=units or {}, scale=float(scale), errors=errors, duplicates=duplicates,
+                empty=empty, chunk_lines=chunk_lines, symmetrize=_symmetrize, source=_source, options=options))
+
+    def _read_file(self, path, cols, has_frame, o):
+        name = str(path)
+        stream = read_table(path, cols, sep=o["sep"], comment=o["comment"], header=o["header"], names=o["names"],
+                            errors=o["errors"], chunk_lines=o["chunk_lines"])
+        _, info = next(stream)
+        produced = 0
+        for fr, data, lines in _frames(stream, has_frame, name, o["duplicates"]):
+            snap = self._snapshot(fr, data, lines, name, info, o)
+            if snap is None:
+                continue
+            produced += 1
+            yield snap
+        if info["bad"]:
+            warnings.warn(f"{name}: skipped {info['bad']} malformed row(s) (errors='warn')", SourceWarning, stacklevel=4)
+        if produced == 0:
+            if o["empty"] == "raise":
+                raise SourceError("no data rows", file=name, reason="empty")
+            if o["empty"] == "keep":
+                yield Contacts(fn=np.empty(0), ft=np.empty(0), mu=o["mu"], units=o["units"],
+                               provenance=Provenance(o["source"], file=name, rows_in=0, options=o["options"],
+                                                     notes=("no data rows",)))
+
+    def _snapshot(self, fr, data, lines, name, info, o):
+        notes = []
+        sc = o["scale"]
+        if "fn" in data:
+            fnv = data["fn"] * sc
+            fts = data["ft"] * sc
+        else:
+            F = data["force"] * sc
+            a = data["angle"] if o["angle_unit"] == "rad" else np.deg2rad(data["angle"])
+            fnv = F * np.cos(a)
+            fts = F * np.sin(a)
+            notes.append("fn = |F| cos(angle), ft = |F sin(angle)|")
+        bad_nf = ~np.isfinite(fnv) | ~np.isfinite(fts)
+        if bad_nf.any():
+            k = int(np.flatnonzero(bad_nf)[0])
+            if o["errors"] == "raise":
+                raise SourceError(f"non-finite force {fnv[k]!r}/{fts[k]!r}", file=name, line=int(lines[k]), reason="non_finite")
+            keep = ~bad_nf
+            data = {k2: v[keep] for k2, v in data.items()}
+            lines, fnv, fts = lines[keep], fnv[keep], fts[keep]
+            info["bad"] += int(bad_nf.sum())
+        ii = _ids(data.get("i"), name, "i ids", lines)
+        jj = _ids(data.get("j"), name, "j ids", lines)
+        wall = None
+        if jj is not None and o["wall_id"] is not None:
+            wall = jj == int(o["wall_id"])
+        elif ii is not None and jj is not None:
+            wall = np.zeros(ii.size, bool)
+        extra = {"ft_signed": fts} if np.any(fts < 0) else {}
+        for k, v in data.items():
+            if k.startswith("extra:"):
+                extra[k[6:]] = v
+        kw = dict(fn=fnv, ft=np.abs(fts), i=ii, j=jj, wall=wall,
+                  mu_contact=data.get("mu_contact"),
+                  sliding=None if data.get("sliding") is None else data["sliding"] != 0, extra=extra)
+        rows_in = int(fnv.size)
+        sym = o["symmetrize"]
+        if sym is not None and ii is not None and jj is not None:
+            kw, snotes = symmetrize_sides(kw, mode=sym, name=name, lines=lines, errors=o["errors"])
+            notes.extend(snotes)
+        nneg = int((kw["fn"] < 0).sum())
+        if nneg:
+            notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
+        if o["mu"] is not None:
+            mu = o["mu"] if kw.get("mu_contact") is None else kw["mu_contact"]
+            nover = int((kw["ft"] > mu * kw["fn"] * (1 + 1e-9)).sum())
+            if nover:
+                notes.append(f"{nover} contact(s) with ft > mu fn kept (Contacts.over_coulomb())")
+        step = None
+        if fr is not None and np.isfinite(fr) and fr == int(fr):
+            step = int(fr)
+        dropped = {}
+        prov = Provenance(o["source"], file=name, lines=(int(lines[0]), int(lines[-1])) if lines.size else None,
+                          rows_in=rows_in, dropped=dropped, notes=tuple(notes),
+                          options={**o["options"], **({"frame_value": float(fr)} if fr is not None else {})})
+        return Contacts(**kw, step=step, mu=o["mu"], units=o["units"], provenance=prov)
+
+
+def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="raise"):
+    """Combine the two independent per-side estimates of each particle-particle contact.
+
+    ``mode="average"``: one row per unordered pair ``{i, j}`` (``i < j``): ``fn`` = mean of
+    the sides, ``ft`` = mean of the magnitudes; ``extra["fn_sides"]``/``["ft_sides"]`` hold
+    both (NaN for a missing side) and ``extra["sides"]`` the count. ``mode="both"``: rows kept.
+    Wall rows pass through unchanged. Returns the new column dict and provenance notes.
+    """
+    if mode not in ("average", "both"):
+        raise MaxforceError(f"symmetrize must be 'average' or 'both'; got {mode!r}")
+    i, j = kw["i"], kw["j"]
+    wall = kw["wall"] if kw.get("wall") is not None else np.zeros(i.size, bool)
+    pp = ~wall
+    a = np.minimum(i, j)
+    b = np.maximum(i, j)
+    key_order = np.lexsort((b[pp], a[pp]))
+    idx = np.flatnonzero(pp)[key_order]
+    if idx.size:
+        newgrp = np.r_[True, (a[idx][1:] != a[idx][:-1]) | (b[idx][1:] != b[idx][:-1])]
+    else:
+        newgrp = np.zeros(0, bool)
+    gid = np.cumsum(newgrp) - 1
+    ngroups = int(gid[-1] + 1) if idx.size else 0
+    counts = np.bincount(gid, minlength=ngroups) if ngroups else np.zeros(0, np.int64)
+    if np.any(counts > 2):
+        g = int(np.flatnonzero(counts > 2)[0])
+        rows = idx[gid == g]
+        msg = (f"contact {a[rows[0]]}-{b[rows[0]]} appears {counts[g]} times in one frame "
+               f"(at most one row per side expected)")
+        if errors == "raise":
+            raise SourceError(msg, file=name, line=None if lines is None else int(lines[rows[-1]]), reason="duplicate_row")
+    n2 = int((counts == 2).sum())
+    n1 = int((counts == 1).sum())
+    nw = int(wall.sum())
+    if mode == "both":
+        return kw, [f"symmetrize='both': every row kept ({n2} contacts seen from both sides appear twice, "
+                    f"{n1} from one side, {nw} wall rows)"]
+    fn, ft = kw["fn"], kw["ft"]
+    first = np.flatnonzero(newgrp)
+    fn_sides = np.full((ngroups, 2), np.nan)
+    ft_sides = np.full((ngroups, 2), np.nan)
+    pos_in_group = np.arange(idx.size) - first[gid] if idx.size else np.zeros(0, np.int64)
+    sel = pos_in_group < 2
+    fn_sides[gid[sel], pos_in_group[sel]] = fn[idx[sel]]
+    ft_sides[gid[sel], pos_in_group[sel]] = ft[idx[sel]]
+    lead = idx[first]
+    out = {}
+    out["fn"] = np.r_[np.nanmean(fn_sides, axis=1) if ngroups else np.empty(0), fn[wall]]
+    out["ft"] = np.r_[np.nanmean(ft_sides, axis=1) if ngroups else np.empty(0), ft[wall]]
+    out["i"] = np.r_[a[lead], i[wall]]
+    out["j"] = np.r_[b[lead], j[wall]]
+    out["wall"] = np.r_[np.zeros(ngroups, bool), np.ones(nw, bool)]
+    for k in ("mu_contact", "sliding"):
+        v = kw.get(k)
+        out[k] = None if v is None else np.r_[v[lead], v[wall]]
+    wfn = np.full((nw, 2), np.nan)
+    wft = np.full((nw, 2), np.nan)
+    wfn[:, 0] = fn[wall]
+    wft[:, 0] = ft[wall]
+    extra = {"fn_sides": np.r_[fn_sides, wfn], "ft_sides": np.r_[ft_sides, wft],
+             "sides": np.r_[np.minimum(counts, 2), np.ones(nw, np.int64)].astype(np.int64)}
+    if "ft_signed" in kw.get("extra", {}):
+        pass  # per-side signs are not comparable between the two fits; magnitudes are in ft_sides
+    out["extra"] = extra
+    return out, [f"symmetrize='average': {n2} contacts averaged over their two sides (fn mean, |ft| mean), "
+                 f"{n1} seen from one side kept as is, {nw} wall rows; {i.size} rows -> {ngroups + nw} contacts"]
+
+
+class PegsSource:
+    """The ``pegs`` source (PeGS2 adjacency lists, PeGS1 matrices and bonds files)."""
+
+    description = "PeGS2 Adjacency_list.txt and PeGS1 contact matrices / bonds files (photoelastic experiments)"
+    name = "pegs"
+
+    def iter_load(self, spec, *, format="auto", symmetrize="average", mu=None, units=None, errors="raise",
+                  duplicates="raise", empty="keep", tangential=None):
+        """Stream PeGS snapshots.
+
+        Parameters
+        ----------
+        spec : path, glob, directory or list
+            ``Adjacency_list.txt`` / ``*_Adjacency.txt`` (frames inside), or
+            ``*_NormWeightedAdjacencyMatrix.dlm`` (its ``Tan`` partner is found by name, or give
+            ``tangential=``), or ``*_bonds.txt``; one snapshot per frame or per file.
+        format : {"auto", "adjacency", "matrix", "bonds"}
+            Auto-detected from the file name (``.dlm`` matrices, ``bonds``, else adjacency list).
+        symmetrize : {"average", "both"}
+            See the module docstring. Bonds files hold one side only (nothing to average).
+        mu : float, optional
+        units : dict, optional
+            Default ``{"force": "N"}`` (PeGS' nominal calibration).
+        errors, duplicates, empty :
+            As for ``table``.
+        """
+        if symmetrize not in ("average", "both"):
+            raise MaxforceError(f"symmetrize must be 'average' or 'both'; got {symmetrize!r}")
+        units = {"force": "N"} if units is None else units
+        for path in expand_spec(spec):
+            fmt = format if format != "auto" else _detect(path)
+            if fmt == "adjacency":
+                yield from table.iter_load(path, names=["frame", "id1", "id2", "f_tangential", "f_normal"], header=False,
+                                           sep=",", fn="f_normal", ft="f_tangential", i="id1", j="id2", frame="frame",
+                                           wall_id=-1, mu=mu, units=units, errors=errors, duplicates=duplicates,
+                                           empty=empty, _symmetrize=symmetrize, _source="pegs",
+                                           _fixed_options={"format": "adjacency", "symmetrize": symmetrize})
+            elif fmt == "bonds":
+                for snap in table.iter_load(path, names=["i", "j", "zero", "f_tangential", "f_normal"], header=False,
+                                            sep=None, fn="f_normal", ft="f_tangential", i="i", j="j", mu=mu,
+                                            units=units, errors=errors, empty=empty, _source="pegs",
+                                            _fixed_options={"format": "bonds", "symmetrize": "n/a (one side per contact)"}):
+                    yield _with_note(snap, "bonds file: one row per contact (lower-triangle entry, i > j), "
+                                           "from one side's fit only; nothing to symmetrize")
+            elif fmt == "matrix":
+                yield self._matrix(path, tangential, symmetrize, mu, units, errors)
+            else:
+                raise MaxforceError(f"format must be 'auto', 'adjacency', 'matrix' or 'bonds'; got {fmt!r}")
+
+    def _matrix(self, path, tangential, symmetrize, mu, units, errors):
+        path = Path(path)
+        if tangential is None:
+            if "Norm" not in path.name:
+                raise SourceError("cannot find the tangential matrix: the file name has no 'Norm' to replace "
+                                  "by 'Tan'; pass tangential=", file=str(path), reason="not_found")
+            tpath = path.with_name(path.name.replace("Norm", "Tan"))
+        else:
+            tpath = Path(tangential)
+        N = _dense(path, errors)
+        T = _dense(tpath, errors)
+        if N.shape != T.shape:
+            raise SourceError(f"normal matrix is {N.shape[0]}x{N.shape[1]} but tangential {tpath.name} is "
+                              f"{T.shape[0]}x{T.shape[1]}", file=str(path), reason="columns")
+        nz = (N != 0) | (T != 0)
+        r, c = np.nonzero(nz)
+        kw = dict(fn=N[r, c], ft=np.abs(T[r, c]), i=r.astype(np.int64), j=c.astype(np.int64),
+                  wall=np.zeros(r.size, bool), extra={"ft_signed": T[r, c]} if np.any(T[r, c] < 0) else {})
+        kw, notes = symmetrize_sides(kw, mode=symmetrize, name=str(path), errors=errors)
+        nneg = int((kw["fn"] < 0).sum())
+        if nneg:
+            notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
+        prov = Provenance("pegs", file=str(path), lines=(1, N.shape[0]), rows_in=int(r.size),
+                          notes=tuple(notes + [f"tangential matrix: {tpath}", "ids are 0-based matrix indices"]),
+                          options={"format": "matrix", "symmetrize": symmetrize})
+        return Contacts(**kw, mu=mu, units=units, provenance=prov)
+
+
+def _dense(path, errors):
+    first = None
+    rows = []
+    ncol = None
+    for data, lines in _dense_rows(path):
+        rows.append(data)
+    if not rows:
+        raise SourceError("empty matrix file", file=str(path), reason="empty")
+    M = np.concatenate(rows)
+    if M.shape[0] != M.shape[1]:
+        raise SourceError(f"contact matrix must be square; it is {M.shape[0]}x{M.shape[1]}", file=str(path),
+                          reason="columns", rows=M.shape[0], cols=M.shape[1])
+    return M
+
+
+def _dense_rows(path):
+    L = _Lines(path, None)
+    try:
+        ncols = None
+        for lines, nums in L.chunks(4096):
+            sep = _guess_sep(lines[0])
+            if ncols is None:
+                ncols = len(_split(lines[0], sep))
+            a, kept, bad = _parse_chunk(lines, nums, sep, list(range(ncols)), ncols, L.name, "raise")
+            yield a, kept
+    finally:
+        L.close()
+
+
+def _with_note(snap, note):
+    from dataclasses import replace
+
+    return replace(snap, provenance=snap.provenance.with_note(note))
+
+
+def _detect(path: Path) -> str:
+    n = path.name.lower()
+    if n.endswith(".dlm") and "adjacencymatrix" in n:
+        return "matrix"
+    if "bonds" in n:
+        return "bonds"
+    return "adjacency"
+
+
+table = TableSource()
+pegs = PegsSource()
