@@ -473,9 +473,9 @@ class Contacts:
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
+    # copy whatever the caller could still write to, then freeze it
     if a.flags.writeable:
-        if a.base is not None or not a.flags.owndata:
-            a = a.copy()
+        a = a.copy()
         a.flags.writeable = False
     return a
 
