@@ -89,3 +89,57 @@ class UnknownSourceError(MaxforceError, LookupError):
 
 class SourceWarning(UserWarning):
     """A lenient source skipped or flagged rows; the message says how many, where and why."""
+
+
+class SceneError(MaxforceError):
+    """A scene field has an invalid value, or the scene asks for what its physics cannot give.
+
+    Attributes
+    ----------
+    field : str
+        The dotted name of the offending field (``"physics.mu"``, ``"measure"``, ...).
+    value : object
+        The value given.
+    reason : str
+        Why it was rejected (also in the message).
+    """
+
+    def __init__(self, field: str, value, reason: str):
+        super().__init__(f"scene field {field!r} = {value!r}: {reason}")
+        self.field = field
+        self.value = value
+        self.reason = reason
+
+
+class NotStaticWarning(UserWarning):
+    """A simulated stage hit its step budget before meeting the static criterion.
+
+    Raise ``accuracy.max_steps`` or loosen the tolerances; the snapshot is kept and
+    flagged ``static=False`` in its provenance.
+    """
+
+__all__ += ["SceneError", "NotStaticWarning"]
+
+
+class NotNormalizable(MaxforceError):
+    """Joint multipliers whose density has infinite mass on the Coulomb wedge.
+
+    Attributes
+    ----------
+    params : dict
+        The multipliers and slope given.
+    u : float or None
+        The failing direction ``xt/xn`` inside the wedge.
+    B, A : float or None
+        The quadratic and linear parts of the exponent along that direction.
+    """
+
+    def __init__(self, message: str, *, params=None, u=None, B=None, A=None):
+        super().__init__(message)
+        self.params = params
+        self.u = u
+        self.B = B
+        self.A = A
+
+
+__all__ += ["NotNormalizable"]

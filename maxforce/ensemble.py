@@ -1,0 +1,220 @@
+"""Running a scene: the ``Run`` result (stages, snapshots, slips ``n(P)`` and ``N_s(P)``) and
+``simulate_ensemble`` over any ``concurrent.futures.Executor`` (local processes, dask).
+
+The core never imports a driver: ``simulate`` and ``simulate_ensemble`` reach the engine
+through the source registry (``maxforce.registry.get(source)``, by default the
+``pymunk`` source's entry point), which must provide ``simulate(scene, **options) -> Run``.
+"""
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from .contacts import Contacts
+from .errors import MaxforceError
+from .scene import Scene
+
+__all__ = ["Run", "Ensemble", "simulate", "simulate_ensemble", "ensemble_seeds"]
+
+
+@dataclass(frozen=True, eq=False)
+class Run:
+    """One simulated packing through a scene's protocol.
+
+    Attributes
+    ----------
+    scene : Scene
+        The scene, with the seed this run used.
+    stages : dict of ndarray
+        One entry per stage, in protocol order: ``phase`` ("compress"/"decompress"),
+        ``target`` (pressure), ``pressure_walls``, ``pressure_stress`` (NaN when ``stress``
+        is not measured), ``phi`` (packing fraction), ``slips`` and ``wall_slips`` (cap
+        events during the stage; -1 when ``slips`` is not measured), ``steps``,
+        ``static``, ``residual`` (RMS net force / <Fn>), ``ke`` (kinetic energy per disk
+        / (<Fn> d)).
+    snapshots : list of Contacts
+        The contacts read out at the stages the scene asked for (``Scene.snapshot_stage``);
+        ``snapshot_stage[k]`` is the stage index of ``snapshots[k]``.
+    events : ndarray, shape (m, 3) or None
+        Every particle-particle slip event as ``(step, i, j)`` (``slips`` measured only).
+    cost : dict
+        Work done per effect (steps, pair evaluations, slip checks, read-outs, ...).
+    """
+
+    scene: Scene
+    stages: dict
+    snapshots: list = field(default_factory=list)
+    snapshot_stage: tuple = ()
+    events: Any = None
+    cost: dict = field(default_factory=dict)
+
+    @property
+    def seed(self) -> int:
+        return self.scene.seed
+
+    def _need_slips(self):
+        if "slips" not in self.scene.measure:
+            raise MaxforceError("this run did not measure slips; add 'slips' to scene.measure")
+
+    def decompression(self) -> np.ndarray:
+        """Indices of the stages of the decompression leg, preceded by the last compression stage."""
+        ph = np.asarray(self.stages["phase"])
+        dec = np.flatnonzero(ph == "decompress")
+        if dec.size == 0:
+            raise MaxforceError("this scene has no decompression leg (protocol.decompress / decompress_steps)")
+        return np.concatenate(([dec[0] - 1], dec))
+
+    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(P, N_s)``: measured pressures of the decompression leg (from ``P_max`` down) and
+        the cumulative number of slips since ``P_max`` (source paper, Eq. defNs);
+        ``N_s(P_max) = 0``."""
+        self._need_slips()
+        k = self.decompression()
+        p = np.asarray(self.stages["pressure_walls"])[k]
+        s = np.asarray(self.stages["slips"])[k].astype(float)
+        s[0] = 0.0
+        return p, np.cumsum(s)
+
+    def slip_density(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(P, n)``: slips per unit pressure ``n = -dN_s/dP`` for each decompression step,
+        at the step's mid pressure (finite difference of ``cumulative_slips``)."""
+        p, ns = self.cumulative_slips()
+        return 0.5 * (p[1:] + p[:-1]), np.diff(ns) / -np.diff(p)
+
+    def snapshot(self, pressure: float) -> Contacts:
+        """The snapshot at the stage whose target pressure is ``pressure``
+        (the last such stage if the protocol visits it twice)."""
+        tg = np.asarray(self.stages["target"])
+        for snap, k in zip(reversed(self.snapshots), reversed(self.snapshot_stage)):
+            if math.isclose(tg[k], pressure, rel_tol=1e-9):
+                return snap
+        have = ", ".join(f"{tg[k]:g}" for k in self.snapshot_stage)
+        raise MaxforceError(f"no snapshot at pressure {pressure:g}; snapshots were taken at {have or '(none)'}")
+
+    def __repr__(self):
+        n = len(self.stages["target"])
+        return f"Run(seed={self.seed}, stages={n}, snapshots={len(self.snapshots)})"
+
+
+@dataclass(frozen=True, eq=False)
+class Ensemble:
+    """Independent runs of one scene (seeds from ``ensemble_seeds``)."""
+
+    runs: tuple
+
+    def __len__(self):
+        return len(self.runs)
+
+    def __iter__(self):
+        return iter(self.runs)
+
+    def __getitem__(self, k):
+        return self.runs[k]
+
+    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(P, mean N_s, standard error)`` over the runs, stage by stage (the paper's Fig.
+        "result" averages 10 legs); ``P`` is the mean measured pressure of each stage."""
+        ps, ns = zip(*(r.cumulative_slips() for r in self.runs))
+        ps, ns = np.array(ps), np.array(ns)
+        se = ns.std(axis=0, ddof=1) / math.sqrt(len(ns)) if len(ns) > 1 else np.full(ns.shape[1], np.nan)
+        return ps.mean(axis=0), ns.mean(axis=0), se
+
+    def snapshots(self, pressure: float) -> list[Contacts]:
+        """Every run's snapshot at ``pressure``."""
+        return [r.snapshot(pressure) for r in self.runs]
+
+
+def ensemble_seeds(scene: Scene, n: int) -> list[int]:
+    """``n`` independent seeds derived from ``scene.seed`` (``numpy.random.SeedSequence.spawn``);
+    the same scene always gives the same seeds, and run ``k`` of a larger ensemble is run
+    ``k`` of a smaller one."""
+    ss = np.random.SeedSequence(scene.seed)
+    return [int(c.generate_state(1, np.uint32)[0]) for c in ss.spawn(n)]
+
+
+def _driver(source: str):
+    from .registry import get
+    src = get(source)
+    if not callable(getattr(src, "simulate", None)):
+        raise MaxforceError(f"force source {source!r} cannot simulate a scene (it has no simulate(scene))")
+    return src
+
+
+def simulate(scene: Scene, *, source: str = "pymunk", **options) -> Run:
+    """Run ``scene`` once through the protocol with the driver registered as ``source``.
+
+    ``options`` go to the driver (``progress=True`` for a tqdm bar, ``checkpoint=path``
+    to write a checkpoint after each stage and resume from it after an interruption).
+    """
+    if not isinstance(scene, Scene):
+        raise MaxforceError(f"simulate needs a Scene; got {type(scene).__name__}")
+    return _driver(source).simulate(scene, **options)
+
+
+def _run_one(scene_dict: dict, source: str, options: dict) -> Run:
+    return simulate(Scene.from_dict(scene_dict), source=source, **options)
+
+
+def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, *,
+                      source: str = "pymunk", progress: bool = False,
+                      checkpoint_dir: str | os.PathLike | None = None) -> Ensemble:
+    """Run ``n`` independent packings of ``scene`` (seeds from ``ensemble_seeds``).
+
+    Parameters
+    ----------
+    scene : Scene
+    n : int
+        Number of runs.
+    executor : concurrent.futures.Executor or dask.distributed.Client, optional
+        Where to run them. ``None``: a local ``ProcessPoolExecutor`` (one worker per core,
+        at most ``n``), shut down afterwards. A dask ``Client`` is used through
+        ``client.get_executor()``; an executor you pass is left running.
+    source : str
+        The registered driver (``"pymunk"``).
+    progress : bool
+        A tqdm bar over finished runs.
+    checkpoint_dir : path, optional
+        Each run writes ``<dir>/run-<k>.ckpt`` after every stage and resumes from it, so
+        an interrupted ensemble picks up where it stopped.
+
+    Returns
+    -------
+    Ensemble
+        Runs in seed order, whatever order they finished in.
+    """
+    if not isinstance(scene, Scene):
+        raise MaxforceError(f"simulate_ensemble needs a Scene; got {type(scene).__name__}")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise MaxforceError(f"n must be a positive integer number of runs; got {n!r}")
+    _driver(source)  # fail early, in this process, if the driver is missing
+    seeds = ensemble_seeds(scene, n)
+    own = executor is None
+    if own:
+        executor = cf.ProcessPoolExecutor(max_workers=max(1, min(n, os.cpu_count() or 1)))
+    elif hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
+        executor = executor.get_executor()
+    try:
+        futs = {}
+        for k, sd in enumerate(seeds):
+            opts = {}
+            if checkpoint_dir is not None:
+                Path(checkpoint_dir).mkdir(parents=True, exist_ok=True)
+                opts["checkpoint"] = str(Path(checkpoint_dir) / f"run-{k}.ckpt")
+            futs[executor.submit(_run_one, scene.with_seed(sd).to_dict(), source, opts)] = k
+        runs: list = [None] * n
+        it = cf.as_completed(futs)
+        if progress:
+            from tqdm.auto import tqdm
+            it = tqdm(it, total=n, desc="ensemble", unit="run")
+        for f in it:
+            runs[futs[f]] = f.result()
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+    return Ensemble(tuple(runs))

@@ -1,0 +1,546 @@
+"""``Scene``: an engine-independent description of a frictional-compression experiment.
+
+A scene declares the packing, the box, the contact physics, the protocol (compress to
+pressures, then decompress), what to measure and how accurately, and a seed. It is
+immutable, validated field by field on construction (a :class:`~maxforce.errors.SceneError`
+names the field and the reason), reads and writes TOML, and derives the set of
+*effects* a simulation of it must compute (:attr:`Scene.effects`): a driver computes
+those and nothing else.
+
+The model is the one of the source paper's "Numerical Simulations" section: 2D
+bidisperse disks (diameters 1 and 1.4, unit mass), uniaxial compression between walls,
+Hertzian normal force and Mindlin tangential spring with history, each force with a
+viscoelastic damping term scaled by ``sqrt(delta R)``, a Coulomb cap ``Ft <= mu Fn``,
+and on a cap event the tangential spring reset so that ``Ft = 0.8 mu Fn``:
+
+    Fn = kn' sqrt(delta R) delta - (gamma_n'/2) sqrt(delta R) v_n
+    Ft = -kt' sqrt(delta R) t - (gamma_t'/2) sqrt(delta R) v_t
+
+with ``1/R = 1/R_i + 1/R_j`` (``R = R_i`` against a wall). Units: lengths in small
+diameters, masses in particle masses (``packing.density = None`` means unit mass each,
+as in the paper), so forces and pressures (force per length in 2D) are in the units
+those and ``kn'`` imply.
+
+TOML layout (every key optional; defaults are the fields' defaults)::
+
+    seed = 0
+    measure = ["forces", "stress", "walls", "slips"]
+    [packing]   # n, diameters, fractions, density
+    [box]       # aspect, phi0, moving
+    [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity
+    [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed
+    [accuracy]  # dt, dt_factor, iterations, ke_tol, force_tol, pressure_tol, check_every, max_steps, skin
+"""
+from __future__ import annotations
+
+import dataclasses
+import difflib
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+from .errors import SceneError
+
+__all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
+           "MEASUREMENTS", "CONTACT_MODELS", "EFFECTS"]
+
+#: What a scene can ask to measure.
+MEASUREMENTS = ("forces", "stress", "walls", "slips")
+#: The contact models.
+CONTACT_MODELS = ("hertz-mindlin", "rigid")
+#: Every effect a scene can call for (see ``Scene.effects``).
+EFFECTS = (
+    "translation",          # always: the disks move
+    "rotation",             # rotational degrees of freedom (only with friction)
+    "tangential_history",   # Mindlin spring per contact (hertz-mindlin with friction)
+    "coulomb_cap",          # the Coulomb cap and the slip rule (any friction)
+    "slip_accounting",      # counting and logging each cap event (``slips`` measured)
+    "contact_readout",      # reading out the contacts at measurement points
+    "stress_tensor",        # the Love-Weber stress tensor of the contacts
+    "wall_readout",         # wall forces and pressures stored on each snapshot
+    "servo:top",            # a force-controlled (servo) top wall
+    "servo:right",          # a force-controlled (servo) right wall
+    "decompression",        # the decompression leg
+    "gravity",              # a body force
+)
+
+
+def _err(fld, value, reason):
+    return SceneError(fld, value, reason)
+
+
+def _num(fld, v, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _err(fld, v, f"must be a {'whole ' if integer else ''}number")
+    if integer and int(v) != v:
+        raise _err(fld, v, "must be a whole number")
+    if not math.isfinite(v):
+        raise _err(fld, v, "must be finite")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise _err(fld, v, f"must be {'>' if lo_open else '>='} {lo}")
+    if hi is not None and (v >= hi if hi_open else v > hi):
+        raise _err(fld, v, f"must be {'<' if hi_open else '<='} {hi}")
+    return int(v) if integer else float(v)
+
+
+def _tuple(fld, v, *, item=float):
+    if isinstance(v, (str, bytes)) or not hasattr(v, "__iter__"):
+        raise _err(fld, v, "must be a list")
+    return tuple(v)
+
+
+@dataclass(frozen=True)
+class Packing:
+    """The grains: ``n`` disks with ``diameters`` drawn in number ``fractions``.
+
+    ``density`` is the areal mass density; ``None`` gives every disk unit mass (paper).
+    """
+
+    n: int = 300
+    diameters: tuple[float, ...] = (1.0, 1.4)
+    fractions: tuple[float, ...] = (0.5, 0.5)
+    density: float | None = None
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "n", _num("packing.n", self.n, lo=2, integer=True))
+        d = _tuple("packing.diameters", self.diameters)
+        d = tuple(_num("packing.diameters", x, lo=0, lo_open=True) for x in d)
+        if not d:
+            raise _err("packing.diameters", self.diameters, "needs at least one diameter")
+        f = tuple(_num("packing.fractions", x, lo=0) for x in _tuple("packing.fractions", self.fractions))
+        if len(f) != len(d):
+            raise _err("packing.fractions", self.fractions,
+                       f"needs one fraction per diameter ({len(d)} diameters, {len(f)} fractions)")
+        if abs(sum(f) - 1) > 1e-9:
+            raise _err("packing.fractions", self.fractions, f"must sum to 1 (they sum to {sum(f):g})")
+        s(self, "diameters", d)
+        s(self, "fractions", f)
+        if self.density is not None:
+            s(self, "density", _num("packing.density", self.density, lo=0, lo_open=True))
+
+
+@dataclass(frozen=True)
+class Box:
+    """The container: a rectangle of height/width ``aspect`` holding the loose packing at
+    packing fraction ``phi0``; walls in ``moving`` are servo-controlled to the target
+    pressure (``("top",)``: uniaxial, the transverse walls fixed)."""
+
+    aspect: float = 102 / 57
+    phi0: float = 0.45
+    moving: tuple[str, ...] = ("top",)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        s(self, "aspect", _num("box.aspect", self.aspect, lo=0, lo_open=True))
+        s(self, "phi0", _num("box.phi0", self.phi0, lo=0, lo_open=True, hi=0.6))
+        m = _tuple("box.moving", self.moving)
+        bad = [w for w in m if w not in ("top", "right")]
+        if bad or not m or len(set(m)) != len(m):
+            raise _err("box.moving", self.moving,
+                       "must list distinct walls among 'top' and 'right' (bottom and left stay fixed)")
+        s(self, "moving", tuple(w for w in ("top", "right") if w in m))
+
+
+@dataclass(frozen=True)
+class Physics:
+    """Contact model and constants (``kn, kt, gamma_n, gamma_t`` are the paper's primed
+    constants; ``kt=None`` means ``2/7 kn``, ``gamma_t=None`` means ``gamma_n/2``,
+    ``wall_mu=None`` means ``mu``). ``damping`` is the global viscous damping rate
+    (force ``-damping m v``, torque ``-damping I omega``)."""
+
+    contact: str = "hertz-mindlin"
+    mu: float = 0.1
+    wall_mu: float | None = None
+    kn: float = 2.0e5
+    kt: float | None = None
+    gamma_n: float = 200.0
+    gamma_t: float | None = None
+    slip_reset: float = 0.8
+    damping: float = 1.0
+    gravity: tuple[float, float] = (0.0, 0.0)
+
+    def __post_init__(self):
+        s = object.__setattr__
+        if self.contact not in CONTACT_MODELS:
+            close = difflib.get_close_matches(str(self.contact), CONTACT_MODELS, 1)
+            raise _err("physics.contact", self.contact,
+                       f"must be one of {CONTACT_MODELS}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        s(self, "mu", _num("physics.mu", self.mu, lo=0))
+        if self.wall_mu is not None:
+            s(self, "wall_mu", _num("physics.wall_mu", self.wall_mu, lo=0))
+        s(self, "kn", _num("physics.kn", self.kn, lo=0, lo_open=True))
+        if self.kt is not None:
+            s(self, "kt", _num("physics.kt", self.kt, lo=0, lo_open=True))
+        s(self, "gamma_n", _num("physics.gamma_n", self.gamma_n, lo=0))
+        if self.gamma_t is not None:
+            s(self, "gamma_t", _num("physics.gamma_t", self.gamma_t, lo=0))
+        s(self, "slip_reset", _num("physics.slip_reset", self.slip_reset, lo=0, hi=1))
+        s(self, "damping", _num("physics.damping", self.damping, lo=0))
+        g = _tuple("physics.gravity", self.gravity)
+        if len(g) != 2:
+            raise _err("physics.gravity", self.gravity, "must be a 2-vector [gx, gy]")
+        s(self, "gravity", tuple(_num("physics.gravity", x) for x in g))
+
+    @property
+    def kt_(self) -> float:
+        return self.kn * 2.0 / 7.0 if self.kt is None else self.kt
+
+    @property
+    def gamma_t_(self) -> float:
+        return self.gamma_n / 2.0 if self.gamma_t is None else self.gamma_t
+
+    @property
+    def wall_mu_(self) -> float:
+        return self.mu if self.wall_mu is None else self.wall_mu
+
+
+@dataclass(frozen=True)
+class Protocol:
+    """Compress through the ascending pressures ``compress``; then decompress through the
+    descending pressures ``decompress`` or, if that is empty, in ``decompress_steps``
+    geometric steps from the last compression pressure down to ``p_min``. Each stage is
+    relaxed to static. ``snapshot_at``: the target pressures whose contacts are read out
+    (``None``: every stage). ``wall_speed`` caps the servo walls' speed (lengths per time)."""
+
+    compress: tuple[float, ...] = (10.0,)
+    decompress: tuple[float, ...] = ()
+    decompress_steps: int = 0
+    p_min: float | None = None
+    snapshot_at: tuple[float, ...] | None = None
+    wall_speed: float = 2.0
+
+    def __post_init__(self):
+        s = object.__setattr__
+        c = tuple(_num("protocol.compress", p, lo=0, lo_open=True) for p in _tuple("protocol.compress", self.compress))
+        if not c:
+            raise _err("protocol.compress", self.compress, "needs at least one pressure")
+        if any(b <= a for a, b in zip(c, c[1:])):
+            raise _err("protocol.compress", self.compress, "pressures must increase")
+        d = tuple(_num("protocol.decompress", p, lo=0, lo_open=True) for p in _tuple("protocol.decompress", self.decompress))
+        if d and (d[0] >= c[-1] or any(b >= a for a, b in zip(d, d[1:]))):
+            raise _err("protocol.decompress", self.decompress,
+                       f"pressures must decrease, starting below the last compression pressure {c[-1]:g}")
+        s(self, "compress", c)
+        s(self, "decompress", d)
+        s(self, "decompress_steps", _num("protocol.decompress_steps", self.decompress_steps, lo=0, integer=True))
+        if d and self.decompress_steps:
+            raise _err("protocol.decompress_steps", self.decompress_steps,
+                       "give either the decompress pressures or decompress_steps with p_min, not both")
+        if self.decompress_steps:
+            if self.p_min is None:
+                raise _err("protocol.p_min", None, "decompress_steps needs p_min, the last pressure")
+            s(self, "p_min", _num("protocol.p_min", self.p_min, lo=0, lo_open=True, hi=c[-1], hi_open=True))
+        elif self.p_min is not None:
+            s(self, "p_min", _num("protocol.p_min", self.p_min, lo=0, lo_open=True))
+        if self.snapshot_at is not None:
+            sa = tuple(_num("protocol.snapshot_at", p, lo=0, lo_open=True)
+                       for p in _tuple("protocol.snapshot_at", self.snapshot_at))
+            s(self, "snapshot_at", sa)
+        s(self, "wall_speed", _num("protocol.wall_speed", self.wall_speed, lo=0, lo_open=True))
+
+    @property
+    def decompression_pressures(self) -> tuple[float, ...]:
+        if self.decompress:
+            return self.decompress
+        if not self.decompress_steps:
+            return ()
+        p0, p1, k = self.compress[-1], self.p_min, self.decompress_steps
+        return tuple(p0 * (p1 / p0) ** (i / k) for i in range(1, k + 1))
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """Accuracy knobs (each costs time: see ``docs/driver.md``).
+
+    ``dt``: time step (``None``: ``dt_factor`` times the Hertz contact period of the
+    stiffest expected contact). ``iterations``: impulse-solver iterations (``rigid``).
+    A stage is static when, checked every ``check_every`` steps, the kinetic energy per
+    disk is below ``ke_tol * <Fn> d``, the RMS net force on the disks below
+    ``force_tol * <Fn>``, and the wall pressure within ``pressure_tol`` of its target;
+    a stage that is not static after ``max_steps`` is kept and flagged (with a
+    ``NotStaticWarning``). ``skin``: neighbour-list skin (lengths).
+    """
+
+    dt: float | None = None
+    dt_factor: float = 0.03
+    iterations: int = 30
+    ke_tol: float = 1e-8
+    force_tol: float = 1e-3
+    pressure_tol: float = 1e-3
+    check_every: int = 100
+    max_steps: int = 400_000
+    skin: float = 0.3
+
+    def __post_init__(self):
+        s = object.__setattr__
+        if self.dt is not None:
+            s(self, "dt", _num("accuracy.dt", self.dt, lo=0, lo_open=True))
+        s(self, "dt_factor", _num("accuracy.dt_factor", self.dt_factor, lo=0, lo_open=True, hi=0.2))
+        s(self, "iterations", _num("accuracy.iterations", self.iterations, lo=1, integer=True))
+        for k in ("ke_tol", "force_tol", "pressure_tol"):
+            s(self, k, _num(f"accuracy.{k}", getattr(self, k), lo=0, lo_open=True))
+        s(self, "check_every", _num("accuracy.check_every", self.check_every, lo=1, integer=True))
+        s(self, "max_steps", _num("accuracy.max_steps", self.max_steps, lo=1, integer=True))
+        s(self, "skin", _num("accuracy.skin", self.skin, lo=0, lo_open=True))
+
+
+_SECTIONS = {"packing": Packing, "box": Box, "physics": Physics, "protocol": Protocol, "accuracy": Accuracy}
+
+
+def _section(name, cls, value):
+    if isinstance(value, cls):
+        return value
+    if not isinstance(value, Mapping):
+        raise _err(name, value, f"must be a table of {cls.__name__} fields or a {cls.__name__}")
+    names = [f.name for f in dataclasses.fields(cls)]
+    for k in value:
+        if k not in names:
+            close = difflib.get_close_matches(str(k), names, 1)
+            raise _err(f"{name}.{k}", value[k], f"unknown field of [{name}]"
+                       + (f"; did you mean {close[0]!r}?" if close else f"; known: {', '.join(names)}"))
+    return cls(**value)
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A frictional-compression experiment, independent of the engine that runs it.
+
+    Parameters
+    ----------
+    packing, box, physics, protocol, accuracy : section objects or mappings
+        See :class:`Packing`, :class:`Box`, :class:`Physics`, :class:`Protocol`,
+        :class:`Accuracy`; a mapping is validated into the section.
+    measure : sequence of str
+        Any of ``"forces"`` (contact forces per snapshot), ``"stress"`` (stress tensor),
+        ``"walls"`` (wall forces and pressure), ``"slips"`` (count every Coulomb cap event).
+    seed : int
+        Seed of the initial configuration; ensembles derive theirs from it.
+
+    Raises
+    ------
+    SceneError
+        Naming the field and the reason, for a bad value or an impossible request
+        (``slips`` or a pressure dependence with ``rigid`` contacts, ``slips`` without
+        friction, ...).
+
+    Examples
+    --------
+    >>> import maxforce
+    >>> s = maxforce.Scene(packing={"n": 200}, protocol={"compress": [5.0]})
+    >>> "rotation" in s.effects
+    True
+    """
+
+    packing: Packing = field(default_factory=Packing)
+    box: Box = field(default_factory=Box)
+    physics: Physics = field(default_factory=Physics)
+    protocol: Protocol = field(default_factory=Protocol)
+    measure: tuple[str, ...] = ("forces", "stress", "walls")
+    accuracy: Accuracy = field(default_factory=Accuracy)
+    seed: int = 0
+
+    def __post_init__(self):
+        s = object.__setattr__
+        for name, cls in _SECTIONS.items():
+            s(self, name, _section(name, cls, getattr(self, name)))
+        m = _tuple("measure", self.measure)
+        bad = [x for x in m if x not in MEASUREMENTS]
+        if bad:
+            raise _err("measure", self.measure, f"unknown measurement {bad[0]!r}; choose from {MEASUREMENTS}")
+        s(self, "measure", tuple(x for x in MEASUREMENTS if x in m))
+        s(self, "seed", _num("seed", self.seed, lo=0, integer=True))
+        self._check_consistency()
+
+    # ---------------------------------------------------------------- consistency
+    def _check_consistency(self):
+        ph, pr = self.physics, self.protocol
+        if ph.contact == "rigid":
+            why = "rigid contacts are scale-free (pressure only sets the time scale); use hertz-mindlin"
+            if "slips" in self.measure:
+                raise _err("measure", self.measure,
+                           "slips with contact='rigid': rigid 'slips' on unloading are solver "
+                           "re-equilibration, not physics; " + why)
+            if len(pr.compress) > 1:
+                raise _err("protocol.compress", pr.compress, "a pressure dependence with contact='rigid': " + why)
+            if pr.decompression_pressures:
+                raise _err("protocol.decompress", pr.decompress or pr.decompress_steps,
+                           "decompression with contact='rigid': " + why)
+            if ph.gravity != (0.0, 0.0):
+                raise _err("physics.gravity", ph.gravity, "gravity with contact='rigid' is not supported; use hertz-mindlin")
+            if len(self.box.moving) > 1:
+                raise _err("box.moving", self.box.moving, "contact='rigid' supports a servo top wall only")
+        if "slips" in self.measure:
+            if ph.mu == 0:
+                raise _err("measure", self.measure, "slips with physics.mu = 0: frictionless contacts cannot slip")
+            if not pr.decompression_pressures and len(pr.compress) < 2:
+                pass  # slips during compression are still counted
+        if pr.snapshot_at is not None:
+            stages = set(self.stage_pressures())
+            for p in pr.snapshot_at:
+                if not any(math.isclose(p, q, rel_tol=1e-9) for q in stages):
+                    raise _err("protocol.snapshot_at", pr.snapshot_at,
+                               f"{p:g} is not a stage pressure of the protocol ({', '.join(f'{q:g}' for q in sorted(stages))})")
+
+    # ---------------------------------------------------------------- derived
+    def stage_pressures(self) -> list[float]:
+        """Target pressures of the stages, in protocol order (compression, then decompression)."""
+        return list(self.protocol.compress) + list(self.protocol.decompression_pressures)
+
+    def stages(self) -> list[tuple[str, float]]:
+        """``(phase, target pressure)`` per stage, ``phase`` in ``{"compress", "decompress"}``."""
+        return ([("compress", p) for p in self.protocol.compress]
+                + [("decompress", p) for p in self.protocol.decompression_pressures])
+
+    def snapshot_stage(self, pressure: float) -> bool:
+        """Whether the contacts are read out at the stage of target ``pressure``."""
+        if not ({"forces", "stress"} & set(self.measure)):
+            return False
+        sa = self.protocol.snapshot_at
+        return sa is None or any(math.isclose(pressure, p, rel_tol=1e-9) for p in sa)
+
+    @property
+    def effects(self) -> frozenset[str]:
+        """What a simulation of this scene must compute, and nothing else (a pure function of the scene).
+
+        ``rotation`` only with friction (disk or wall); ``tangential_history`` only for
+        ``hertz-mindlin`` with friction; ``slip_accounting`` only when ``slips`` is
+        measured; ``contact_readout`` only when ``forces`` or ``stress`` is; ``servo:<wall>``
+        only for the walls that move; ``decompression`` only with a decompression leg.
+        """
+        ph = self.physics
+        friction = ph.mu > 0 or ph.wall_mu_ > 0
+        e = {"translation"}
+        if friction:
+            e |= {"rotation", "coulomb_cap"}
+            if ph.contact == "hertz-mindlin":
+                e.add("tangential_history")
+        if "slips" in self.measure:
+            e.add("slip_accounting")
+        if {"forces", "stress"} & set(self.measure):
+            e.add("contact_readout")
+        if "stress" in self.measure:
+            e.add("stress_tensor")
+        if "walls" in self.measure:
+            e.add("wall_readout")
+        e |= {f"servo:{w}" for w in self.box.moving}
+        if self.protocol.decompression_pressures:
+            e.add("decompression")
+        if ph.gravity != (0.0, 0.0):
+            e.add("gravity")
+        return frozenset(e)
+
+    def time_step(self) -> float:
+        """The integration time step: ``accuracy.dt``, or ``dt_factor`` times the period of
+        the stiffest expected Hertz contact (two small disks carrying ``5 P_max d_max``)."""
+        if self.accuracy.dt is not None:
+            return self.accuracy.dt
+        pk, ph = self.packing, self.physics
+        dmin, dmax = min(pk.diameters), max(pk.diameters)
+        m = 1.0 if pk.density is None else pk.density * math.pi * dmin ** 2 / 4
+        pmax = max(self.stage_pressures())
+        if ph.contact == "rigid":
+            return 1.0 / 60.0 * dmin * math.sqrt(m / (pmax * dmax))  # rigid: a step per 1/60 of the crossing time
+        reff = dmin / 4
+        fmax = max(5 * pmax * dmax, 1e-12)
+        delta = (fmax / (ph.kn * math.sqrt(reff))) ** (2 / 3)
+        k = 1.5 * ph.kn * math.sqrt(reff * delta)
+        period = 2 * math.pi * math.sqrt((m / 2) / k)
+        return self.accuracy.dt_factor * period
+
+    # ---------------------------------------------------------------- construction
+    def replace(self, **changes) -> "Scene":
+        """A new scene with ``changes``: whole sections, or mappings merged into a section.
+
+        >>> s = Scene().replace(physics={"mu": 0.3}, seed=4)
+        """
+        d = self.to_dict()
+        for k, v in changes.items():
+            if k in _SECTIONS and isinstance(v, Mapping):
+                d[k] = {**d[k], **v}
+            elif k in _SECTIONS or k in ("measure", "seed"):
+                d[k] = _plain(v) if dataclasses.is_dataclass(v) else v
+            else:
+                raise _err(k, v, f"unknown scene field; known: {', '.join(list(_SECTIONS) + ['measure', 'seed'])}")
+        return Scene.from_dict(d)
+
+    def with_seed(self, seed: int) -> "Scene":
+        return self.replace(seed=seed)
+
+    @classmethod
+    def from_dict(cls, d: Mapping[str, Any]) -> "Scene":
+        """A scene from a mapping shaped like the TOML document."""
+        if not isinstance(d, Mapping):
+            raise _err("scene", d, "must be a mapping of sections")
+        known = list(_SECTIONS) + ["measure", "seed"]
+        for k in d:
+            if k not in known:
+                close = difflib.get_close_matches(str(k), known, 1)
+                raise _err(str(k), d[k], "unknown scene field" + (f"; did you mean {close[0]!r}?" if close
+                                                                 else f"; known: {', '.join(known)}"))
+        return cls(**dict(d))
+
+    @classmethod
+    def from_toml(cls, source: str | Path) -> "Scene":
+        """A scene from a TOML file path or a TOML document string."""
+        p = Path(source) if not (isinstance(source, str) and "\n" in source) else None
+        if p is not None and p.exists():
+            text = p.read_text()
+        elif isinstance(source, str) and (p is None or "=" in source or "[" in source):
+            text = source
+        else:
+            raise _err("scene", str(source), "no such TOML file")
+        try:
+            d = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise _err("scene", str(source)[:60], f"not valid TOML: {e}") from e
+        return cls.from_dict(d)
+
+    def to_dict(self) -> dict:
+        """The scene as plain data (lists, numbers, strings; ``None`` for unset optionals)."""
+        d = {k: _plain(getattr(self, k)) for k in _SECTIONS}
+        d["measure"] = list(self.measure)
+        d["seed"] = self.seed
+        return d
+
+    def to_toml(self) -> str:
+        """The scene as a TOML document (``Scene.from_toml`` reads it back to an equal scene)."""
+        d = self.to_dict()
+        out = [f"seed = {d['seed']}", f"measure = {_toml_value(d['measure'])}"]
+        for sec in _SECTIONS:
+            out.append(f"\n[{sec}]")
+            for k, v in d[sec].items():
+                if v is not None:
+                    out.append(f"{k} = {_toml_value(v)}")
+        return "\n".join(out) + "\n"
+
+    # ---------------------------------------------------------------- engines
+    def to_liggghts(self, directory, **options):
+        """Write an equivalent LIGGGHTS 3.8 input deck into ``directory`` (see ``docs/driver.md``).
+
+        The deck writer belongs to the ``pymunk`` force source (reached through the
+        registry, never imported by the core). Returns the path of the input script.
+        """
+        from .registry import get
+        return get("pymunk").write_liggghts(self, directory, **options)
+
+
+def _plain(sec) -> dict:
+    return {f.name: (list(v) if isinstance(v := getattr(sec, f.name), tuple) else v)
+            for f in dataclasses.fields(sec)}
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    raise TypeError(f"cannot write {v!r} to TOML")

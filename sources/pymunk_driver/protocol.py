@@ -1,0 +1,146 @@
+"""The compression / decompression protocol: stage by stage, relax to static, read out.
+
+Engine-agnostic: an engine has ``relax(target) -> record``, ``compute_forces(readout=True)
+-> table``, ``area()``, ``wall_pressure()``, ``state()``/``set_state()`` and ``cost``.
+Checkpoints (``checkpoint=path``) are written after every stage (atomically) and a run
+given an existing checkpoint resumes after its last completed stage.
+"""
+from __future__ import annotations
+
+import math
+import os
+import pickle
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from maxforce.contacts import Contacts, Provenance
+from maxforce.ensemble import Run
+from maxforce.errors import MaxforceError, NotStaticWarning
+
+__all__ = ["make_engine", "simulate", "iter_stages", "to_contacts"]
+
+
+def make_engine(scene, seed=None):
+    seed = scene.seed if seed is None else seed
+    if scene.physics.contact == "hertz-mindlin":
+        from .hertz import HertzEngine
+        return HertzEngine(scene, seed)
+    from .rigid import RigidEngine
+    return RigidEngine(scene, seed)
+
+
+def to_contacts(table: dict, engine, scene, stage: int, phase: str, target: float, record: dict) -> Contacts:
+    """The one place a driver snapshot becomes a ``maxforce.Contacts``."""
+    meas = set(scene.measure)
+    stress = "stress" in meas
+    opts = {
+        "stage": stage, "phase": phase, "target_pressure": target,
+        "static": bool(record["static"]), "residual": float(record["residual"]), "ke": float(record["ke"]),
+        "phi": float(record["phi"]), "contact": scene.physics.contact, "seed": scene.seed,
+    }
+    if "walls" in meas:
+        opts["pressure_walls"] = float(record["pressure_walls"])
+    if stress:
+        opts["pressure_stress"] = float(record["pressure_stress"])
+    keep_vectors = stress or "forces" in meas
+    return Contacts(
+        fn=table["fn"], ft=table["ft"], i=table["i"], j=table["j"], wall=table["wall"],
+        branch=table["branch"] if keep_vectors else None,
+        point=table["point"] if keep_vectors else None,
+        force=table["force"] if keep_vectors else None,
+        mu_contact=table["mu_contact"], sliding=table["sliding"],
+        extra={"delta": table["delta"]} if "delta" in table else {},
+        step=engine.step_count, time=engine.time,
+        pressure=None if stress else (float(record["pressure_walls"]) if "walls" in meas else None),
+        volume=engine.area() if stress else None,
+        mu=scene.physics.mu, units={},
+        provenance=Provenance("pymunk", options=opts,
+                              notes=(f"{scene.physics.contact} contacts; walls are j = 0 bottom, 1 top, 2 left, 3 right",)),
+    )
+
+
+def _stress_pressure(table, area):
+    if table["fn"].size == 0:
+        return 0.0
+    s = np.einsum("ca,cb->ab", table["branch"], table["force"]) / area
+    return float(np.trace(s) / 2)
+
+
+def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
+    """Yield ``(stage index, record, Contacts or None)`` as the protocol runs."""
+    engine = make_engine(scene) if engine is None else engine
+    stages = scene.stages()
+    done = 0
+    ck = Path(checkpoint) if checkpoint is not None else None
+    if ck is not None and ck.exists():
+        with open(ck, "rb") as f:
+            saved = pickle.load(f)
+        if saved["scene"] != scene.to_dict():
+            raise MaxforceError(f"checkpoint {ck} belongs to another scene; delete it or use another path")
+        engine.set_state(saved["engine"])
+        done = saved["done"]
+        for k, rec, snap in saved["out"]:
+            yield k, rec, snap
+    else:
+        saved = {"scene": scene.to_dict(), "out": [], "done": 0}
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+        bar = tqdm(total=len(stages), initial=done, desc=f"{scene.physics.contact} N={scene.packing.n}", unit="stage")
+    try:
+        for k in range(done, len(stages)):
+            phase, target = stages[k]
+            rec = engine.relax(target)
+            rec.update(phase=phase, target=target)
+            if not rec["static"]:
+                warnings.warn(NotStaticWarning(
+                    f"stage {k} ({phase} to P = {target:g}) not static after {rec['steps']} steps: "
+                    f"residual {rec['residual']:.3g} (tol {scene.accuracy.force_tol:g}), kinetic energy "
+                    f"{rec['ke']:.3g} (tol {scene.accuracy.ke_tol:g}); raise accuracy.max_steps"), stacklevel=3)
+            snap = None
+            table = None
+            if scene.snapshot_stage(target) or "stress" in scene.measure:
+                table = engine.compute_forces(readout=True)
+            rec["pressure_stress"] = _stress_pressure(table, engine.area()) if "stress" in scene.measure else math.nan
+            if scene.snapshot_stage(target):
+                snap = to_contacts(table, engine, scene, k, phase, target, rec)
+            if "slips" not in scene.measure:
+                rec["slips"] = rec["wall_slips"] = -1
+            if ck is not None:
+                saved["out"].append((k, rec, snap))
+                saved["done"] = k + 1
+                saved["engine"] = engine.state()
+                tmp = ck.with_suffix(ck.suffix + ".tmp")
+                with open(tmp, "wb") as f:
+                    pickle.dump(saved, f, protocol=pickle.HIGHEST_PROTOCOL)
+                os.replace(tmp, ck)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(P=f"{rec['pressure_walls']:.3g}", phi=f"{rec['phi']:.3f}")
+            yield k, rec, snap
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+_FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips", "wall_slips",
+           "steps", "static", "residual", "ke")
+
+
+def simulate(scene, *, progress=False, checkpoint=None) -> Run:
+    """Run ``scene`` through its protocol; see ``maxforce.simulate``."""
+    recs, snaps, where = [], [], []
+    engine = make_engine(scene)
+    for k, rec, snap in iter_stages(scene, engine=engine, progress=progress, checkpoint=checkpoint):
+        recs.append(rec)
+        if snap is not None:
+            snaps.append(snap)
+            where.append(k)
+    stages = {f: np.array([r[f] for r in recs]) for f in _FIELDS}
+    events = None
+    if "slips" in scene.measure and hasattr(engine, "events"):
+        events = np.concatenate(engine.events) if engine.events else np.zeros((0, 3), np.int64)
+    return Run(scene=scene, stages=stages, snapshots=snaps, snapshot_stage=tuple(where),
+               events=events, cost=dict(engine.cost))
