@@ -1,0 +1,179 @@
+"""The source registry: entry-point discovery, third-party sources, load/iter_load, helpers."""
+from __future__ import annotations
+
+import gzip
+import importlib
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import maxforce
+from maxforce import Contacts, MaxforceError
+from maxforce import registry
+from maxforce.errors import SourceError, UnknownSourceError
+
+BUILTIN = {"liggghts", "table", "pegs", "mercurydpm", "npz"}
+
+
+def test_builtin_sources_listed_with_descriptions():
+    av = maxforce.sources.available()
+    assert BUILTIN <= set(av)
+    for name in BUILTIN:
+        assert av[name] and not av[name].startswith("(unavailable"), (name, av[name])
+    text = registry.format_available()
+    lines = text.splitlines()
+    assert len(lines) == len(av)
+    for name, line in zip(sorted(av), lines):
+        assert line.split()[0] == name and av[name] in line
+
+
+def test_unknown_source_names_the_available_ones():
+    with pytest.raises(UnknownSourceError) as ei:
+        maxforce.load("LIGGGHTS", "x")
+    e = ei.value
+    assert e.name == "LIGGGHTS" and "liggghts" in e.available
+    assert "Did you mean 'liggghts'" in str(e)
+    assert isinstance(e, MaxforceError) and isinstance(e, LookupError)
+
+
+@pytest.fixture
+def thirdparty(tmp_path, monkeypatch):
+    """A throwaway distribution on sys.path declaring a maxforce.sources entry point.
+
+    importlib.metadata finds ``*.dist-info`` directories on sys.path exactly as it finds
+    pip-installed ones, so this is what ``pip install`` of a plugin package leaves behind,
+    without network or a build.
+    """
+    mod = tmp_path / "mf_thirdparty_src.py"
+    mod.write_text(textwrap.dedent('''
+        import numpy as np
+        from maxforce import Contacts
+        from maxforce.contacts import Provenance
+
+        class Counting:
+            description = "test source: n snapshots of k equal forces"
+            def iter_load(self, spec, *, k=3, scale=1.0):
+                for s in range(int(spec)):
+                    yield Contacts(fn=np.full(k, scale * (s + 1)), ft=np.zeros(k), step=s,
+                                   provenance=Provenance("counting", options={"k": k}))
+
+        class Broken:
+            description = "yields the wrong thing"
+            def iter_load(self, spec):
+                yield [1.0, 2.0]
+    '''))
+    di = tmp_path / "mf_thirdparty_src-0.1.dist-info"
+    di.mkdir()
+    (di / "METADATA").write_text("Metadata-Version: 2.1\nName: mf-thirdparty-src\nVersion: 0.1\n")
+    (di / "entry_points.txt").write_text(
+        "[maxforce.sources]\n"
+        "counting = mf_thirdparty_src:Counting\n"
+        "broken = mf_thirdparty_src:Broken\n"
+        "missing = mf_thirdparty_nonexistent_module\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.invalidate_caches()
+    registry._cache.clear()
+    yield
+    registry._cache.clear()
+    sys.modules.pop("mf_thirdparty_src", None)
+
+
+def test_thirdparty_source_via_entry_point(thirdparty):
+    av = maxforce.sources.available()
+    assert av["counting"] == "test source: n snapshots of k equal forces"
+    assert av["missing"].startswith("(unavailable") and "mf_thirdparty_nonexistent_module" in av["missing"]
+    assert BUILTIN <= set(av)
+    snaps = maxforce.load("counting", 4, k=5, scale=2.0)
+    assert [s.step for s in snaps] == [0, 1, 2, 3]
+    np.testing.assert_array_equal(snaps[2].fn, np.full(5, 6.0))
+    it = maxforce.iter_load("counting", 2)
+    assert next(it).step == 0  # lazy
+    with pytest.raises(MaxforceError, match="yielded list"):
+        maxforce.load("broken", None)
+    with pytest.raises(MaxforceError, match="failed to import"):
+        maxforce.load("missing", None)
+
+
+def test_register_at_runtime():
+    class Mine:
+        description = "in-process"
+
+        def iter_load(self, spec):
+            yield Contacts(fn=[float(spec)], ft=[0.0])
+
+    try:
+        registry.register("mine_rt", Mine)
+        assert maxforce.sources.available()["mine_rt"] == "in-process"
+        assert maxforce.load("mine_rt", 3)[0].fn[0] == 3.0
+        with pytest.raises(MaxforceError, match="already registered"):
+            registry.register("mine_rt", Mine())
+        with pytest.raises(MaxforceError, match="already registered"):
+            registry.register("liggghts", Mine())
+        with pytest.raises(MaxforceError, match="iter_load"):
+            registry.register("bad_rt", object())
+    finally:
+        registry._runtime.pop("mine_rt", None)
+    # a source object can be passed directly
+    assert maxforce.load(Mine(), 2)[0].fn[0] == 2.0
+
+
+def test_expand_spec_natural_order_and_errors(tmp_path):
+    for n in (1000, 500, 0, 4000, 1500):
+        (tmp_path / f"pair{n}.txt").write_text("")
+    (tmp_path / "other.dat").write_text("")
+    names = [p.name for p in registry.expand_spec(str(tmp_path / "pair*.txt"))]
+    assert names == ["pair0.txt", "pair500.txt", "pair1000.txt", "pair1500.txt", "pair4000.txt"]
+    assert [p.name for p in registry.expand_spec(tmp_path, pattern="*.dat")] == ["other.dat"]
+    lst = [tmp_path / "pair4000.txt", tmp_path / "pair0.txt"]
+    assert registry.expand_spec(lst) == lst  # explicit order kept
+    with pytest.raises(SourceError) as ei:
+        registry.expand_spec(str(tmp_path / "nothing*.txt"))
+    assert ei.value.reason == "not_found" and "nothing" in str(ei.value)
+    with pytest.raises(MaxforceError, match="path"):
+        registry.expand_spec(3.5)
+
+
+def test_open_binary_gz(tmp_path):
+    data = b"line 1\nline 2\n"
+    (tmp_path / "a.txt").write_bytes(data)
+    with gzip.open(tmp_path / "a.txt.gz", "wb") as f:
+        f.write(data)
+    (tmp_path / "hidden").write_bytes(gzip.compress(data))  # gzip by magic, not by name
+    for name in ("a.txt", "a.txt.gz", "hidden"):
+        with registry.open_binary(tmp_path / name) as f:
+            assert f.read() == data
+    with pytest.raises(SourceError, match="cannot open"):
+        registry.open_binary(tmp_path / "absent")
+
+
+def test_npz_source_roundtrip(tmp_path):
+    snaps = [Contacts(fn=np.arange(1.0, k + 2), ft=np.zeros(k + 1), step=k) for k in (10, 2, 1)]
+    for s in snaps:
+        s.save(tmp_path / f"snap{s.step}.npz")
+    back = maxforce.load("npz", tmp_path)
+    assert [s.step for s in back] == [1, 2, 10]
+    np.testing.assert_array_equal(back[2].fn, snaps[0].fn)
+    with pytest.raises(MaxforceError, match="no options"):
+        maxforce.load("npz", tmp_path, mu=1)
+
+
+def test_core_does_not_import_sources():
+    import pathlib
+    import re
+
+    core = pathlib.Path(maxforce.__file__).parent
+    for py in core.glob("*.py"):
+        text = py.read_text()
+        assert not re.search(r"^\s*(from|import)\s+sources\b", text, re.M), py.name
+
+
+def test_cli_lists_sources(capsys):
+    cli = pytest.importorskip("maxforce.cli")
+    if "sources" not in open(cli.__file__).read():
+        pytest.skip("the CLI has no 'sources' subcommand yet")
+    rc = cli.main(["sources"])
+    out = capsys.readouterr().out
+    assert rc in (0, None)
+    assert out == registry.format_available()
