@@ -1,0 +1,335 @@
+r"""Maximum-likelihood fits of the maxent marginal to raw force magnitudes.
+
+The marginal is an exponential family in the natural parameters
+``(A, B) = (la / s, lb / s**2)`` of force units, with sufficient statistics
+``(sum F, sum F**2)``. So
+
+* without a detection threshold the MLE is moment matching: one pass over the
+  data, then :meth:`maxent_marginal.from_moments`;
+* with a threshold ``t`` (photoelastic disks cannot resolve small forces) the
+  truncated likelihood on ``[t, inf)`` is the same family in ``G = F - t`` with
+  ``a' = A + 2 B t``: again moment matching, on the shifted data;
+* with an upper limit the likelihood on ``[t, upper)`` is solved by Newton's
+  method on the convex dual, ``log Z + A <F> + B <F^2>``, whose Hessian is the
+  covariance of the sufficient statistics.
+
+In every case the observed information equals ``n`` times that covariance
+(canonical parameters of an exponential family), which gives ``cov`` and
+``stderr`` by the delta method for ``(la, lb, scale)``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._special import log1mexp, radial_moment_ratios
+from .errors import FitError, NoMaxentSolution
+from .marginal import _cumulants, _logsf, maxent_marginal
+
+__all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
+
+
+@dataclass(frozen=True)
+class MarginalStats:
+    """Sufficient statistics of a (possibly windowed) sample, in units of ``unit``.
+
+    ``n`` points in ``[threshold, upper)``; ``m1``, ``m2`` the sample means of
+    ``G = (F - threshold) / unit`` and ``G**2``. A sampler evaluates the
+    likelihood from these alone (:func:`marginal_loglike`).
+    """
+
+    n: int
+    m1: float
+    m2: float
+    unit: float
+    threshold: float = 0.0
+    upper: float = math.inf
+
+
+def marginal_loglike(a, b, stats: MarginalStats):
+    """Log-likelihood of ``(a, b)`` — the natural parameters in units of ``G = (F-t)/unit`` —
+    from sufficient statistics only; broadcasts over arrays of ``a``, ``b``.
+
+    ``loglike = -n (a m1 + b m2 + log Z_window(a, b)) - n log(unit)`` (force density).
+    Invalid parameters (``b < 0``, or ``b == 0`` with ``a <= 0``) give ``-inf``.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    ok = (b > 0) | ((b == 0) & (a > 0))
+    aa = np.where(ok, a, 1.0)
+    bb = np.where(ok, b, 0.0)
+    log_z, _ = radial_moment_ratios(aa, bb, 0)
+    if math.isfinite(stats.upper):
+        L = (stats.upper - stats.threshold) / stats.unit
+        log_z = log_z + log1mexp(_logsf(L, aa, bb))
+    ll = -stats.n * (aa * stats.m1 + bb * stats.m2 + log_z + math.log(stats.unit))
+    return np.where(ok, ll, -np.inf)
+
+
+@dataclass
+class MarginalFit:
+    """The result of :func:`fit_marginal`.
+
+    Attributes
+    ----------
+    dist : frozen :data:`~maxforce.maxent_marginal`
+        The fitted model in force units (``scale = .scale``), on ``[0, inf)``.
+    la, lb : float
+        The normalized multipliers (Eq. Pnew): the model of ``x = F / scale``.
+    scale : float
+        The fitted model's mean force ``<F>`` (not the sample mean when a
+        threshold cuts the data).
+    cov, stderr : ndarray
+        Covariance (3x3) and standard errors of ``(la, lb, scale)`` from the
+        observed information.
+    loglike, aic, bic : float
+        Log-likelihood of the data used (a density in force units), and the
+        information criteria with 2 free parameters.
+    n : int
+        Points used; ``n_excluded`` were outside ``[threshold, upper)``.
+    converged : bool
+    message : str
+    self_consistency : dict
+        The paper's check: the multipliers recomputed through Eq. Eq1 from the
+        fitted model's own mean and variance (``la_eq1``, ``lb_eq1``) and their
+        largest relative difference from ``la``, ``lb`` (``max_rel_diff``).
+    stats : MarginalStats
+        The sufficient statistics, for :func:`marginal_loglike` (Bayesian layer).
+    natural : tuple
+        ``(a, b)`` in units of ``stats``: the parameters ``marginal_loglike`` takes.
+    """
+
+    dist: object
+    la: float
+    lb: float
+    scale: float
+    cov: np.ndarray
+    stderr: np.ndarray
+    loglike: float
+    aic: float
+    bic: float
+    n: int
+    n_excluded: int
+    threshold: float | None
+    upper: float | None
+    converged: bool
+    message: str
+    self_consistency: dict
+    stats: MarginalStats
+    natural: tuple = field(default=())
+
+    def __str__(self) -> str:
+        se = self.stderr
+        lines = [
+            f"maxent marginal fit, n = {self.n}"
+            + (f" ({self.n_excluded} outside the window)" if self.n_excluded else ""),
+            f"  la    = {self.la: .6g} +/- {se[0]:.2g}",
+            f"  lb    = {self.lb: .6g} +/- {se[1]:.2g}",
+            f"  <F>   = {self.scale: .6g} +/- {se[2]:.2g}",
+            f"  loglike = {self.loglike:.6g}, AIC = {self.aic:.6g}, BIC = {self.bic:.6g}",
+            f"  Eq1 self-consistency: max rel diff {self.self_consistency['max_rel_diff']:.1e}",
+            f"  {self.message}",
+        ]
+        return "\n".join(lines)
+
+
+def _validate(forces, threshold, upper):
+    x = np.asarray(forces, dtype=float).ravel()
+    bad = ~np.isfinite(x)
+    if bad.any():
+        idx = np.flatnonzero(bad)
+        raise FitError(
+            f"fit_marginal: {idx.size} force value(s) are NaN or infinite (first at index "
+            f"{idx[0]}); remove or repair them before fitting",
+            reason="nonfinite", indices=idx[:20], count=int(idx.size))
+    neg = x < 0
+    if neg.any():
+        idx = np.flatnonzero(neg)
+        raise FitError(
+            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest {x.min():g}, "
+            f"first at index {idx[0]}); magnitudes must be >= 0 — photoelastic solvers produce "
+            "some: drop them or set a threshold",
+            reason="negative", indices=idx[:20], count=int(idx.size), minimum=float(x.min()))
+    t = 0.0 if threshold is None else float(threshold)
+    u = math.inf if upper is None else float(upper)
+    if not (math.isfinite(t) and t >= 0):
+        raise FitError(f"fit_marginal: threshold must be finite and >= 0; got {threshold!r}",
+                       reason="bad_threshold", threshold=threshold)
+    if not (u > t):
+        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold ({t!r})",
+                       reason="bad_upper", upper=upper, threshold=t)
+    keep = (x >= t) & (x < u) if (t > 0 or math.isfinite(u)) else slice(None)
+    used = x[keep]
+    if used.size < 3:
+        raise FitError(
+            f"fit_marginal: {used.size} force(s) in the window [{t:g}, {u:g}); need at least 3",
+            reason="too_few", n=int(used.size))
+    return x, used, t, u
+
+
+def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100):
+    """Fit the maxent marginal (Eq. P) to raw force magnitudes by maximum likelihood.
+
+    Parameters
+    ----------
+    forces : array_like
+        Force magnitudes (normal or tangential), >= 0; zeros are allowed.
+    threshold : float, optional
+        Detection limit ``t``: only forces ``>= t`` are used, with the exact
+        truncated likelihood (the model is still the density on ``[0, inf)``).
+    upper : float, optional
+        Upper limit of the window (forces ``>= upper`` are excluded), with the
+        likelihood truncated there too.
+    rtol : float
+        Tolerance of the root solve / Newton iterations (the accuracy knob).
+    maxiter : int
+        Newton iterations allowed with ``upper`` set.
+
+    Returns
+    -------
+    MarginalFit
+
+    Raises
+    ------
+    FitError
+        NaN/inf, negative forces, fewer than 3 points in the window, all values
+        equal, or a spread no maxent marginal has: coefficient of variation
+        >= 1 (or, above a threshold ``t``, a variance at or beyond
+        ``(mean - t)**2``). Every member of the family is log-concave, so none is
+        more spread out than the exponential; such data need the exponential or a
+        heavier-tailed form.
+    """
+    x, used, t, u = _validate(forces, threshold, upper)
+    n = int(used.size)
+    g = used - t
+    gmean = float(g.mean())
+    if gmean <= 0 or float(np.ptp(g)) == 0.0:
+        raise FitError(
+            f"fit_marginal: all {n} forces in the window are equal ({used[0]:g}); a maxent "
+            "marginal needs a spread", reason="constant", value=float(used[0]), n=n)
+    unit = gmean
+    gs = g / unit
+    d = gs - 1.0
+    var_g = float(np.dot(d, d)) / n  # normalized variance of G (mean 1)
+    m2 = var_g + 1.0
+    stats = MarginalStats(n=n, m1=1.0, m2=m2, unit=unit, threshold=t, upper=u)
+    converged, message = True, "moment matching (exact MLE)"
+    if not math.isfinite(u):
+        if var_g >= 1.0:
+            where = "" if t == 0 else f" above the threshold {t:g}"
+            need = "variance < mean**2" if t == 0 else f"variance < (mean - {t:g})**2"
+            raise FitError(
+                f"fit_marginal: the data{where} have coefficient of variation "
+                f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2:.6g} vs "
+                f"{unit**2:.6g}); no maxent marginal has that spread: every member is "
+                f"log-concave and needs {need}. The exponential (lb = 0) is the widest "
+                "member; such data need a heavier-tailed form",
+                reason="cv_too_large", cv=math.sqrt(var_g), mean=unit + t, variance=var_g * unit**2,
+                threshold=t)
+        a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
+    else:
+        a, b, converged, message = _newton_window(stats, rtol, maxiter)
+    # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
+    A = a / unit - 2.0 * b * t / unit**2
+    B = b / unit**2
+    cum_mean, cum = _cumulants(A, B, 2)
+    scale = float(cum_mean)
+    la, lb = A * scale, B * scale * scale
+    dist = maxent_marginal(la, lb, scale=scale)
+    # observed information = n Cov(T) of the window model, T = (G, G^2) in G units
+    cov_t = _window_cov(a, b, stats)
+    cov_ab = np.linalg.inv(cov_t) / n
+    # delta method (a, b) -> (la, lb, scale) through (A, B)
+    J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
+    _, mraw = radial_moment_ratios(A, B, 3)
+    var_f = float(mraw[2] - mraw[1] ** 2)
+    cov_f_f2 = float(mraw[3] - mraw[1] * mraw[2])
+    ds = np.array([-var_f, -cov_f_f2])
+    J = np.array([
+        [scale + A * ds[0], A * ds[1]],
+        [2 * B * scale * ds[0], scale**2 + 2 * B * scale * ds[1]],
+        ds,
+    ]) @ J_AB
+    cov = J @ cov_ab @ J.T
+    stderr = np.sqrt(np.clip(np.diag(cov), 0, None))
+    ll = float(marginal_loglike(a, b, stats))
+    k = 2
+    try:
+        la1, lb1 = maxent_marginal.multipliers(float(dist.var()) / float(dist.mean()) ** 2)
+        diff = max(abs(la1 - la) / max(abs(la), 1e-300), abs(lb1 - lb) / max(abs(lb), 1e-300)
+                   if lb else abs(lb1))
+    except NoMaxentSolution:  # pragma: no cover - a fitted member always has sigma2 <= 1
+        la1 = lb1 = diff = math.nan
+    return MarginalFit(
+        dist=dist, la=float(la), lb=float(lb), scale=scale, cov=cov, stderr=stderr,
+        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
+        n_excluded=int(x.size - n), threshold=threshold, upper=upper, converged=converged,
+        message=message, self_consistency=dict(la_eq1=la1, lb_eq1=lb1, max_rel_diff=diff),
+        stats=stats, natural=(float(a), float(b)))
+
+
+def _window_moments(a, b, L, kmax=4):
+    """Raw moments <g^k>, k = 0..kmax, of exp(-a g - b g^2) on [0, L)."""
+    _, m = radial_moment_ratios(a, b, kmax)
+    if not math.isfinite(L):
+        return m
+    ls = float(_logsf(L, a, b))
+    sfL = math.exp(ls)
+    # the part beyond L is L + G' with G' ~ maxent(a + 2 b L, b)
+    _, mt = radial_moment_ratios(a + 2 * b * L, b, kmax)
+    tail = [sum(math.comb(k, j) * L ** (k - j) * mt[j] for j in range(k + 1)) for k in range(kmax + 1)]
+    denom = -math.expm1(ls)
+    return np.array([(m[k] - sfL * tail[k]) / denom for k in range(kmax + 1)])
+
+
+def _window_cov(a, b, stats):
+    L = (stats.upper - stats.threshold) / stats.unit
+    m = _window_moments(float(a), float(b), L, 4)
+    return np.array([[m[2] - m[1] ** 2, m[3] - m[1] * m[2]],
+                     [m[3] - m[1] * m[2], m[4] - m[2] ** 2]])
+
+
+def _newton_window(stats, rtol, maxiter):
+    """Newton on the convex dual log Z_L + a m1 + b m2 with b > 0 (window [0, L))."""
+    L = (stats.upper - stats.threshold) / stats.unit
+    target = np.array([stats.m1, stats.m2])
+    var = stats.m2 - stats.m1**2
+    if var < 1.0:
+        a, b = maxent_marginal.multipliers(var)
+    else:
+        a, b = 1.0, 0.05
+    b = max(b, 1e-6)
+
+    def dual(a_, b_):
+        return -float(marginal_loglike(a_, b_, stats)) / stats.n - math.log(stats.unit)
+
+    f = dual(a, b)
+    for it in range(1, maxiter + 1):
+        m = _window_moments(a, b, L, 4)
+        grad = target - m[1:3]
+        H = np.array([[m[2] - m[1] ** 2, m[3] - m[1] * m[2]],
+                      [m[3] - m[1] * m[2], m[4] - m[2] ** 2]])
+        step = np.linalg.solve(H, grad)
+        lam = 1.0
+        while True:
+            a_n, b_n = a - lam * step[0], b - lam * step[1]
+            if b_n > 0 or (b_n == 0 and a_n > 0):
+                f_n = dual(a_n, b_n)
+                if f_n <= f + 1e-15 * abs(f):
+                    break
+            lam /= 2.0
+            if lam < 1e-12:
+                if b < 1e-10:
+                    raise FitError(
+                        "fit_marginal: the data in the window are flatter than every maxent "
+                        "marginal (the likelihood maximum lies at lb < 0); widen the window or "
+                        "drop `upper`", reason="no_maxent_in_window", upper=stats.upper)
+                return a, b, False, f"line search stalled after {it} Newton steps"
+        a, b, f = a_n, b_n, f_n
+        if abs(lam * step[0]) <= rtol * max(abs(a), 1.0) and abs(lam * step[1]) <= rtol * max(b, 1e-300) + 1e-300:
+            return a, b, True, f"Newton on the windowed likelihood converged in {it} steps"
+        if np.max(np.abs(grad)) < 1e-15:
+            return a, b, True, f"Newton on the windowed likelihood converged in {it} steps"
+    return a, b, False, f"Newton did not converge in {maxiter} steps"

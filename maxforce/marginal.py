@@ -1,0 +1,576 @@
+r"""The maximum-entropy marginal of a mean-normalized contact force.
+
+Maximising the entropy on :math:`[0, \infty)` under the mean and the variance
+(paper, Eqs. P, Z) gives
+
+.. math::
+
+    p(x) = \frac{e^{-\lambda_a x - \lambda_b x^2}}{Z(\lambda_a, \lambda_b)},\qquad
+    Z = \sqrt{\frac{\pi}{4\lambda_b}}\; e^{y^2}\operatorname{erfc}(y)
+      = \sqrt{\frac{\pi}{4\lambda_b}}\,\operatorname{erfcx}(y),\quad
+    y = \frac{\lambda_a}{2\sqrt{\lambda_b}},
+
+a normal truncated at 0; ``lb = 0`` (with ``la > 0``) is the exponential.
+(The paper's Eq. ZZ prints :math:`\sqrt{\pi}/(4\lambda)` where Eq. Z, and the
+integral, have :math:`\sqrt{\pi/(4\lambda)}`.)
+
+Every method is computed in one of two stable representations (see
+:mod:`maxforce._special`): the standardised truncated normal with truncation
+point ``alpha = la / sqrt(2 lb) = sqrt(2) y`` below ``ALPHA_SWITCH``, and the
+perturbed exponential ``exp(-u - eps u^2)``, ``u = la x``, ``eps = lb/la^2``,
+above it, which is exact at ``lb = 0``.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special as sc
+from scipy import stats
+from scipy.optimize import elementwise as _ew
+from scipy.stats._distn_infrastructure import rv_continuous_frozen
+
+from ._special import ALPHA_SWITCH, _eps_ratios, log1mexp, log_mills, radial_moment_ratios
+from .errors import MaxforceError, NoMaxentSolution
+
+__all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen"]
+
+_HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
+_TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
+
+
+def _check_params(la, lb):
+    la = np.asarray(la, dtype=float)
+    lb = np.asarray(lb, dtype=float)
+    bad = ~(np.isfinite(la) & np.isfinite(lb))
+    if bad.any():
+        raise MaxforceError(
+            f"maxent_marginal: la and lb must be finite; got la={la[bad] if la.ndim else la}, "
+            f"lb={lb[bad] if lb.ndim else lb}"
+        )
+    if (lb < 0).any():
+        raise MaxforceError(
+            f"maxent_marginal: lb must be >= 0 (lb < 0 is not normalizable on [0, inf)); "
+            f"got lb={lb[lb < 0] if lb.ndim else lb}"
+        )
+    exp_bad = (lb == 0) & (la <= 0)
+    if exp_bad.any():
+        raise MaxforceError(
+            "maxent_marginal: with lb = 0 the density is the exponential exp(-la x), which "
+            f"needs la > 0; got la={la[exp_bad] if la.ndim else la}"
+        )
+
+
+class _Regimes:
+    """Per-parameter quantities shared by the methods (vectorized)."""
+
+    __slots__ = ("a", "b", "alpha", "eps_side", "log_z", "h0")
+
+    def __init__(self, a, b):
+        a = np.asarray(a, dtype=float)
+        b = np.asarray(b, dtype=float)
+        self.a, self.b = np.broadcast_arrays(a, b)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.alpha = np.where(self.b > 0, self.a / np.sqrt(2.0 * self.b), np.inf)
+        self.eps_side = self.alpha >= ALPHA_SWITCH
+        self.log_z, _ = radial_moment_ratios(self.a, self.b, 0)
+        self.log_z = np.asarray(self.log_z)
+        self.h0 = np.exp(-self.log_z)  # the density at 0 = hazard at 0
+
+
+def _log1p_2eps_rho1(eps):
+    """``log1p(2 eps rho_1(eps)) = -log(alpha R(alpha))`` with ``eps = 1/(2 alpha^2)``."""
+    eps = np.asarray(eps, dtype=float)
+    if eps.size == 0:
+        return eps.copy()
+    with np.errstate(divide="ignore"):
+        amin = float(np.sqrt(0.5 / max(float(eps.max()), 1e-300)))
+    rho1 = _eps_ratios(eps, 1, amin)[0]
+    return np.log1p(2.0 * eps * rho1)
+
+
+def _logsf(x, a, b):
+    """log P(X > x) for x >= 0, every regime (a, b broadcast with x)."""
+    x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
+    shape = x.shape
+    x, a, b = x.ravel(), a.ravel(), b.ravel()
+    reg = _Regimes(a, b)
+    out = np.empty_like(x)
+    quad = a * x + b * x * x
+    es = reg.eps_side
+    if es.any():
+        ae, be, xe = a[es], b[es], x[es]
+        eps0 = be / (ae * ae)
+        ap = ae + 2.0 * be * xe
+        eps1 = be / (ap * ap)
+        out[es] = (-quad[es] - np.log1p(2.0 * be * xe / ae)
+                   - _log1p_2eps_rho1(eps1) + _log1p_2eps_rho1(eps0))
+    gs = ~es
+    if gs.any():
+        al = reg.alpha[gs]
+        w = x[gs] * np.sqrt(2.0 * b[gs])
+        pos = al >= 0
+        res = np.empty_like(al)
+        res[pos] = -quad[gs][pos] + log_mills(al[pos] + w[pos]) - log_mills(al[pos])
+        neg = ~pos
+        res[neg] = sc.log_ndtr(-(al[neg] + w[neg])) - sc.log_ndtr(-al[neg])
+        out[gs] = res
+    small = _small_x(x, a, b)
+    if small.any():
+        out[small] = log1mexp(_logcdf_series(x[small], a[small], b[small], reg.log_z[small]))
+    out[x <= 0] = 0.0
+    return out.reshape(shape)
+
+
+def _small_x(x, a, b):
+    """Where x is so small against every scale that the series of the cdf is exact."""
+    return x * (np.abs(a) + np.sqrt(b)) < _TAYLOR
+
+
+def _logcdf_series(x, a, b, log_z):
+    """log cdf(x) = -log Z + log(integral_0^x exp(-a t - b t^2) dt), 4-term series in x."""
+    ser = x * (-a / 2.0 + x * ((a * a / 2.0 - b) / 3.0 + x * (a * b - a**3 / 6.0) / 4.0))
+    with np.errstate(divide="ignore"):
+        return -log_z + np.log(x) + np.log1p(ser)
+
+
+def _logcdf(x, a, b):
+    """log P(X <= x) for x >= 0, relative accuracy down to the smallest x."""
+    x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
+    shape = x.shape
+    x, a, b = x.ravel(), a.ravel(), b.ravel()
+    out = np.atleast_1d(log1mexp(_logsf(x, a, b)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+        w = x * np.sqrt(2.0 * b)
+    small = _small_x(x, a, b)
+    # deep in the lower tail of a Gaussian centred far inside (alpha << 0):
+    # Phi(alpha + w) - Phi(alpha) through Mills ratios, nothing underflows
+    low = (alpha + w < -5.0) & ~small
+    if low.any():
+        al, wl = alpha[low], w[low]
+        d = a[low] * x[low] + b[low] * x[low] ** 2 + log_mills(-al) - log_mills(-al - wl)
+        out[low] = sc.log_ndtr(al + wl) + log1mexp(np.minimum(d, 0.0)) - sc.log_ndtr(-al)
+    if small.any():
+        log_z, _ = radial_moment_ratios(a[small], b[small], 0)
+        out[small] = _logcdf_series(x[small], a[small], b[small], log_z)
+    out[x <= 0] = -np.inf
+    return out.reshape(shape)
+
+
+def _cumulants(a, b, kmax=4):
+    """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
+    a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
+    shape = a.shape
+    a, b = a.ravel(), b.ravel()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+    mean = np.empty_like(a)
+    mu = np.zeros((kmax + 1, a.size))
+    pos = alpha >= 0
+    if pos.any():
+        _, m = radial_moment_ratios(a[pos], b[pos], kmax)
+        m1 = m[1]
+        mean[pos] = m1
+        for k in range(2, kmax + 1):
+            mu[k, pos] = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
+        if kmax >= 4:
+            mu[4, pos] -= 3.0 * mu[2, pos] ** 2
+    neg = ~pos
+    if neg.any():
+        # cumulants of z > alpha: k1 = lam, k2 = 1 - lam', k3 = lam'', k4 = -lam'''
+        # (lam the inverse Mills ratio, r = lam - alpha): exact, and no cancellation
+        # for alpha < 0, where they are exponentially small beyond the variance
+        al = alpha[neg]
+        sig = 1.0 / np.sqrt(2.0 * b[neg])
+        lam = np.exp(-log_mills(al))
+        r = lam - al
+        mean[neg] = sig * r
+        k2 = 1.0 - lam * r
+        cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
+               -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
+        for k in range(2, kmax + 1):
+            mu[k, neg] = cum[k] * sig**k
+    return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
+
+
+class maxent_marginal_gen(stats.rv_continuous):
+    r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. P).
+
+    A :class:`scipy.stats.rv_continuous` family with shapes ``la`` (any real when
+    ``lb > 0``; ``> 0`` when ``lb == 0``) and ``lb >= 0``, and the usual ``scale``
+    (force units: ``F = scale * x``). Calling it freezes a distribution with every
+    scipy method (``pdf logpdf cdf logcdf sf logsf ppf isf rvs mean var std median
+    moment entropy stats interval support expect``). Invalid shapes raise
+    :class:`~maxforce.MaxforceError` (a ``ValueError``) instead of returning NaN.
+
+    Every method is accurate to about 1e-12 relative across the domain
+    (``lb -> 0``, ``y -> +inf``, ``y -> -inf``, tails to 1e-300), tested against
+    mpmath. ``ppf``/``isf`` refine a closed-form start by Newton steps on the
+    log-cdf (log-sf) to relative tolerance ``rtol`` (see :meth:`with_tolerance`).
+
+    Examples
+    --------
+    >>> import maxforce
+    >>> d = maxforce.maxent_marginal(-0.65, 0.58)    # paper, Fig. comexp1
+    >>> round(float(d.mean()), 6) != 1.0              # multipliers fitted, not normalized
+    True
+    >>> la, lb = maxforce.maxent_marginal.multipliers(0.5)
+    >>> float(maxforce.maxent_marginal(la, lb).mean())  # doctest: +ELLIPSIS
+    1.0...
+    """
+
+    rtol = 4e-16
+
+    def _shape_info(self):
+        return [stats._distn_infrastructure._ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
+                stats._distn_infrastructure._ShapeInfo("lb", False, (0, np.inf), (True, False))]
+
+    def _argcheck(self, la, lb):
+        _check_params(la, lb)
+        return np.ones(np.broadcast(la, lb).shape, dtype=bool)
+
+    # -- densities ---------------------------------------------------------
+    def _logpdf(self, x, la, lb):
+        log_z, _ = radial_moment_ratios(la, lb, 0)
+        return -la * x - lb * x * x - log_z
+
+    def _pdf(self, x, la, lb):
+        return np.exp(self._logpdf(x, la, lb))
+
+    def _logsf(self, x, la, lb):
+        return _logsf(x, la, lb)
+
+    def _sf(self, x, la, lb):
+        return np.exp(_logsf(x, la, lb))
+
+    def _logcdf(self, x, la, lb):
+        return _logcdf(x, la, lb)
+
+    def _cdf(self, x, la, lb):
+        return np.exp(_logcdf(x, la, lb))
+
+    # -- inversion -------------------------------------------------------------
+    def _invert(self, logq, la, lb, upper):
+        """x with log cdf(x) = logq (upper=False) or log sf(x) = logq (upper=True)."""
+        logq, a, b = np.broadcast_arrays(np.asarray(logq, float), np.asarray(la, float),
+                                         np.asarray(lb, float))
+        shape = logq.shape
+        logq, a, b = logq.ravel(), a.ravel(), b.ravel()
+        # target on the sf side: T = -log sf
+        t_sf = -logq if upper else -log1mexp(logq)
+        log_z = np.atleast_1d(radial_moment_ratios(a, b, 0)[0])
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+            alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+            # start: solve a x + b x^2 = T (exact for the exponential)
+            x = 2.0 * t_sf / (a + np.sqrt(a * a + 4.0 * b * t_sf))
+            gs = alpha < ALPHA_SWITCH
+            if gs.any():
+                al = alpha[gs]
+                if upper:
+                    z = -sc.ndtri_exp(sc.log_ndtr(-al) - t_sf[gs])
+                else:
+                    z = sc.ndtri_exp(np.logaddexp(sc.log_ndtr(al), logq[gs] + sc.log_ndtr(-al)))
+                x[gs] = (z - al) / np.sqrt(2.0 * b[gs])
+            # where the start failed: cdf(x) ~ x / Z for tiny x, else the mean scale
+            bad = (~np.isfinite(x)) | (x <= 0)
+            fallback = np.exp(logq + log_z) if not upper else 1.0 / (np.abs(a) + np.sqrt(b))
+            x = np.where(bad, fallback, x)
+        x = np.where(np.isfinite(x) & (x >= 0), x, 0.0)
+        done = np.zeros(x.shape, dtype=bool)
+        done |= ~np.isfinite(t_sf) | (t_sf <= 0)
+        for _ in range(60):
+            act = ~done
+            if not act.any():
+                break
+            xa, aa, ba = x[act], a[act], b[act]
+            log_z = radial_moment_ratios(aa, ba, 0)[0]
+            logp = -aa * xa - ba * xa * xa - log_z
+            if upper:
+                f = _logsf(xa, aa, ba)
+                step = (f - logq[act]) / np.exp(logp - f)   # f' = -pdf/sf
+            else:
+                f = _logcdf(xa, aa, ba)
+                step = -(f - logq[act]) / np.exp(logp - f)  # f' = pdf/cdf
+            with np.errstate(invalid="ignore"):
+                xn = xa + step
+                xn = np.where(xn > 0, xn, xa / 4.0)
+                conv = np.abs(xn - xa) <= self.rtol * np.abs(xn) + 1e-300
+            x[act] = xn
+            idx = np.flatnonzero(act)
+            done[idx[conv | ~np.isfinite(xn)]] = True
+        x = np.where(np.isposinf(t_sf), np.inf, x)
+        x = np.where(t_sf <= 0, 0.0, x)
+        return x.reshape(shape)
+
+    def _ppf(self, q, la, lb):
+        with np.errstate(divide="ignore"):
+            q = np.asarray(q, float)
+            lower = q <= 0.5
+            lo = self._invert(np.log(q), la, lb, upper=False)
+            hi = self._invert(np.log1p(-q), la, lb, upper=True)
+        return np.where(lower, lo, hi)
+
+    def _isf(self, q, la, lb):
+        with np.errstate(divide="ignore"):
+            q = np.asarray(q, float)
+            upper = q <= 0.5
+            hi = self._invert(np.log(q), la, lb, upper=True)
+            lo = self._invert(np.log1p(-q), la, lb, upper=False)
+        return np.where(upper, hi, lo)
+
+    # -- moments -----------------------------------------------------------
+    def _stats(self, la, lb, moments="mv"):
+        mean, mu = _cumulants(la, lb, 4)
+        var = mu[2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            skew = mu[3] / var**1.5 if "s" in moments else None
+            kurt = mu[4] / var**2 if "k" in moments else None
+        return mean, var, skew, kurt
+
+    def _munp(self, n, la, lb):
+        n = int(n)
+        _, m = radial_moment_ratios(la, lb, n)
+        return m[n]
+
+    def _entropy(self, la, lb):
+        a, b = np.broadcast_arrays(np.asarray(la, float), np.asarray(lb, float))
+        shape = a.shape
+        a, b = a.ravel(), b.ravel()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+        out = np.empty_like(a)
+        pos = alpha >= 0
+        if pos.any():
+            log_z, m = radial_moment_ratios(a[pos], b[pos], 2)
+            out[pos] = log_z + a[pos] * m[1] + b[pos] * m[2]
+        neg = ~pos
+        if neg.any():
+            al = alpha[neg]
+            lam = np.exp(-log_mills(al))
+            out[neg] = (-0.5 * np.log(2.0 * b[neg]) + _HALF_LOG_2PIE + sc.log_ndtr(-al)
+                        + 0.5 * al * lam)
+        out = out.reshape(shape)
+        return out[()] if out.ndim == 0 else out
+
+    # -- sampling ----------------------------------------------------------
+    def _rvs(self, la, lb, size=None, random_state=None):
+        rng = random_state
+        la = np.broadcast_to(np.asarray(la, float), size)
+        lb = np.broadcast_to(np.asarray(lb, float), size)
+        out = np.empty(size)
+        if la.ndim and (la.size == 0):
+            return out
+        flat_a, flat_b, flat = la.reshape(-1), lb.reshape(-1), out.reshape(-1)
+        # group by parameter value when scalar-like (the common case)
+        if flat_a.size and np.all(flat_a == flat_a[0]) and np.all(flat_b == flat_b[0]):
+            flat[:] = _sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
+        else:
+            for i in range(flat.size):
+                flat[i] = _sample(float(flat_a[i]), float(flat_b[i]), 1, rng)[0]
+        return out
+
+    # -- construction ------------------------------------------------------
+    def freeze(self, *args, **kwds):
+        return MaxentMarginalFrozen(self, *args, **kwds)
+
+    def __call__(self, *args, **kwds):
+        return self.freeze(*args, **kwds)
+
+    def with_tolerance(self, rtol):
+        """A copy of the family whose ``ppf``/``isf`` Newton refinement stops at ``rtol``.
+
+        The default (4e-16) is the last ulp; ``rtol = 1e-8`` halves the cost of
+        ``ppf`` (see docs/marginal.md for the measured error against time).
+        """
+        if not (0 < rtol < 1):
+            raise MaxforceError(f"with_tolerance: rtol must be in (0, 1); got {rtol!r}")
+        new = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
+        new.rtol = float(rtol)
+        return new
+
+    def multipliers(self, sigma2, *, rtol=1e-15):
+        r"""The multipliers ``(la, lb)`` of the unit-mean maxent marginal with variance ``sigma2``.
+
+        Solves the paper's Eq. M for ``y = la/(2 sqrt lb)`` and returns Eq. Eq1,
+        ``lb = [-y + exp(-y^2)/(sqrt(pi) erfc y)]^2``, ``la = 2 y sqrt(lb)``, in a
+        form that stays exact as ``sigma2 -> 1`` (``(1, 0)``, the exponential, at
+        ``sigma2 == 1``) and as ``sigma2 -> 0``.
+
+        Parameters
+        ----------
+        sigma2 : array_like
+            Normalized variance ``var / mean**2``, in ``(0, 1]``.
+        rtol : float
+            Relative tolerance of the root solve (the accuracy knob: see
+            docs/marginal.md for error against time).
+
+        Raises
+        ------
+        NoMaxentSolution
+            Where ``sigma2 > 1`` or ``sigma2 <= 0``: every member of the family is
+            log-concave, so its variance cannot exceed the square of its mean; no
+            maxent density on ``[0, inf)`` has those moments. ``.sigma2`` holds the
+            offending values.
+        """
+        s2 = np.asarray(sigma2, dtype=float)
+        bad = ~np.isfinite(s2) | (s2 <= 0) | (s2 > 1)
+        if bad.any():
+            vals = s2[bad] if s2.ndim else s2
+            raise NoMaxentSolution(
+                f"no maxent density on [0, inf) has unit mean and variance {vals}: the variance "
+                "must be in (0, 1] (sigma2 = 1 is the exponential; sigma2 > 1 would need a "
+                "density less concentrated than the exponential, which this family has not)",
+                sigma2=vals,
+            )
+        shape = s2.shape
+        s2 = s2.ravel()
+        la = np.ones_like(s2)
+        lb = np.zeros_like(s2)
+        # h(alpha) = var/mean^2 of the standardised truncated normal; the switch value:
+        mean_s, mu_s = _cumulants(ALPHA_SWITCH, 0.5, 2)
+        h_switch = float(mu_s[2] / mean_s**2)
+        gauss = s2 < h_switch
+        expo = (~gauss) & (s2 < 1)
+        if gauss.any():
+            t = np.log(s2[gauss])
+
+            def f(al):
+                m, mu = _cumulants(al, 0.5, 2)
+                return np.log(mu[2]) - 2.0 * np.log(m) - t
+
+            lo = np.minimum(-2.0 / np.sqrt(s2[gauss]) - 10.0, -10.0)
+            res = _ew.find_root(f, (lo, np.full_like(lo, ALPHA_SWITCH)),
+                                tolerances=dict(xrtol=rtol, xatol=1e-300, fatol=0.0, frtol=0.0))
+            al = res.x
+            m, _ = _cumulants(al, 0.5, 1)
+            la[gauss] = al * m
+            lb[gauss] = 0.5 * m * m
+        if expo.any():
+            t = np.log1p(-s2[expo])
+
+            def g(le):
+                eps = np.exp(le)
+                rho = _eps_ratios(eps, 3, float(np.sqrt(0.5 / eps.max())))
+                r3 = rho[2]
+                q = 1.0 + 2.0 * eps * r3
+                return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
+
+            eps_hi = 0.5 / ALPHA_SWITCH**2
+            lo = np.full_like(t, -700.0)
+            hi = np.full_like(t, math.log(eps_hi))
+            res = _ew.find_root(g, (lo, hi),
+                                tolerances=dict(xrtol=0.0, xatol=rtol, fatol=0.0, frtol=0.0))
+            eps = np.exp(res.x)
+            rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / eps.max())))[0]
+            la[expo] = rho1
+            lb[expo] = eps * rho1 * rho1
+        la, lb = la.reshape(shape), lb.reshape(shape)
+        if la.ndim == 0:
+            return float(la), float(lb)
+        return la, lb
+
+    def from_moments(self, mean, var, *, rtol=1e-15):
+        """The frozen maxent marginal with the given mean and variance (``scale = mean``).
+
+        Raises :class:`~maxforce.NoMaxentSolution` when ``var / mean**2`` is not in
+        ``(0, 1]`` and :class:`~maxforce.MaxforceError` when ``mean <= 0``.
+        """
+        mean = np.asarray(mean, dtype=float)
+        var = np.asarray(var, dtype=float)
+        if not np.all(np.isfinite(mean) & (mean > 0)):
+            raise MaxforceError(f"from_moments: mean must be finite and > 0; got {mean}")
+        la, lb = self.multipliers(var / mean**2, rtol=rtol)
+        return self(la, lb, scale=mean)
+
+
+class MaxentMarginalFrozen(rv_continuous_frozen):
+    """A frozen :data:`maxent_marginal`, with fast paths for scalar parameters.
+
+    Attributes ``la``, ``lb``, ``scale`` hold the parameters; ``log_z`` the log
+    partition function of the normalized variable.
+    """
+
+    def __init__(self, dist, *args, **kwds):
+        super().__init__(dist, *args, **kwds)
+        shapes, loc, scale = self.dist._parse_args(*self.args, **self.kwds)
+        self.la, self.lb = shapes
+        self.loc, self.scale = loc, scale
+        _check_params(self.la, self.lb)
+        self._scalar = np.ndim(self.la) == 0 and np.ndim(self.lb) == 0 and np.ndim(scale) == 0 \
+            and np.ndim(loc) == 0
+        if self._scalar:
+            self.log_z = float(radial_moment_ratios(self.la, self.lb, 0)[0])
+            s = float(scale)
+            self._A = float(self.la) / s
+            self._B = float(self.lb) / (s * s)
+            self._C = self.log_z + math.log(s)
+        else:
+            self.log_z = radial_moment_ratios(self.la, self.lb, 0)[0]
+
+    def logpdf(self, x):
+        if not self._scalar:
+            return super().logpdf(x)
+        x = np.asarray(x, dtype=float)
+        scalar = x.ndim == 0
+        x = np.atleast_1d(x - self.loc if self.loc else x)
+        out = x * self._B
+        out += self._A
+        out *= x
+        out += self._C
+        np.negative(out, out=out)
+        out[x < 0] = -np.inf
+        return out[0] if scalar else out
+
+    def pdf(self, x):
+        if not self._scalar:
+            return super().pdf(x)
+        return np.exp(self.logpdf(x))
+
+    def rvs(self, size=None, random_state=None):
+        if not self._scalar:
+            return super().rvs(size=size, random_state=random_state)
+        rng = self.dist._random_state if random_state is None else \
+            np.random.default_rng(random_state) if isinstance(random_state, (int, np.integer)) \
+            else random_state
+        n = 1 if size is None else int(np.prod(size))
+        x = _sample(float(self.la), float(self.lb), n, rng) * float(self.scale) + float(self.loc)
+        if size is None:
+            return float(x[0])
+        return x.reshape(size)
+
+
+def _sample(a, b, n, rng):
+    """n exact draws of the normalized variable (rejection; acceptance >= 0.5)."""
+    if hasattr(rng, "standard_exponential") and not hasattr(rng, "random"):
+        rng = np.random.default_rng(rng)
+    out = np.empty(n)
+    filled = 0
+    if b > 0 and a / math.sqrt(2.0 * b) < 0:
+        # normal proposal truncated at alpha < 0 (acceptance Q(alpha) >= 1/2)
+        alpha = a / math.sqrt(2.0 * b)
+        sig = 1.0 / math.sqrt(2.0 * b)
+        while filled < n:
+            k = int((n - filled) * 1.1 / max(sc.ndtr(-alpha), 0.5)) + 16
+            z = rng.standard_normal(k)
+            z = z[z >= alpha][: n - filled]
+            out[filled:filled + z.size] = (z - alpha) * sig
+            filled += z.size
+        return out
+    # exponential proposal (Robert 1995) in force units: x = c E, accept w.p. exp(-b c^2 (E-1)^2)
+    c = 2.0 / (a + math.sqrt(a * a + 8.0 * b))
+    if b == 0.0:
+        return rng.standard_exponential(n) * c
+    k2 = b * c * c
+    while filled < n:
+        k = int((n - filled) * 1.35) + 16
+        e = rng.standard_exponential(k)
+        u = rng.random(k)
+        d = e - 1.0
+        keep = e[np.log(u) <= -k2 * d * d][: n - filled]
+        out[filled:filled + keep.size] = keep * c
+        filled += keep.size
+    return out
+
+
+maxent_marginal = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
