@@ -7,8 +7,6 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .errors import MaxforceError, NoMaxentSolution, FitError
-from .marginal import maxent_marginal
-from .fitting import fit_marginal, MarginalFit, marginal_loglike
 from .contacts import Contacts
 from .registry import load, iter_load
 from . import registry as sources  # maxforce.sources.available()
@@ -21,10 +19,6 @@ __all__ = [
     "MaxforceError",
     "NoMaxentSolution",
     "FitError",
-    "maxent_marginal",
-    "fit_marginal",
-    "MarginalFit",
-    "marginal_loglike",
     "Contacts",
     "load",
     "iter_load",
