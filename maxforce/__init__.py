@@ -7,6 +7,8 @@ from __future__ import annotations
 __version__ = "0.1.0"
 
 from .errors import MaxforceError, NoMaxentSolution, FitError
+from .marginal import maxent_marginal
+from .fitting import fit_marginal, MarginalFit, marginal_loglike
 from .contacts import Contacts
 from .registry import load, iter_load
 from . import registry as sources  # maxforce.sources.available()
@@ -19,6 +21,10 @@ __all__ = [
     "MaxforceError",
     "NoMaxentSolution",
     "FitError",
+    "maxent_marginal",
+    "fit_marginal",
+    "MarginalFit",
+    "marginal_loglike",
     "Contacts",
     "load",
     "iter_load",
