@@ -612,6 +612,10 @@ class _Accumulator:
             self._col("point", 3)[lo:hi] = a[:, c["contactPoint"]]
         if "id" in c:
             ids = a[:, c["id"]]
+            badm = ~np.isfinite(ids) | (np.abs(ids) > 2.0**53)
+            if badm.any():
+                raise MaxforceError(f"particle ids must be finite integers; found {ids[badm][0]!r} "
+                                    f"in data row {self.n + int(np.flatnonzero(badm.any(axis=1))[0]) + 1} of the snapshot")
             if m:
                 mx = float(np.max(ids[:, :2] if not self.is_wall else ids[:, 2]))
                 self.id_max = mx if self.id_max is None else max(self.id_max, mx)

@@ -150,7 +150,7 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
             raise SourceError(f"row time {tcol[k]!r} differs from the header time {time!r}", file=name,
                               line=int(keep_lines[k]), reason="format")
         ij = a[:, 1:3]
-        nonint = ~np.isfinite(ij) | (ij != np.rint(ij))
+        nonint = ~np.isfinite(ij) | (ij != np.rint(ij)) | (np.abs(ij) > 2.0**53)
         if nonint.any():
             k = int(np.flatnonzero(nonint.any(axis=1))[0])
             raise SourceError(f"particle indices must be integers; found {ij[k].tolist()}", file=name,
@@ -164,11 +164,10 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
     if pairs == "once":
         pp = ~wall
         lo, hi = np.minimum(i, j), np.maximum(i, j)
-        key = lo * (int(max(hi.max(initial=0), 0)) + 1) + hi
-        keyp = key[pp]
-        order = np.argsort(keyp, kind="stable")
-        ks = keyp[order]
-        newg = np.r_[True, ks[1:] != ks[:-1]] if ks.size else np.zeros(0, bool)
+        order = np.lexsort((hi[pp], lo[pp]))
+        lo_s, hi_s = lo[pp][order], hi[pp][order]
+        ks = lo_s
+        newg = np.r_[True, (lo_s[1:] != lo_s[:-1]) | (hi_s[1:] != hi_s[:-1])] if ks.size else np.zeros(0, bool)
         gid = np.cumsum(newg) - 1
         counts = np.bincount(gid) if ks.size else np.zeros(0, np.int64)
         ppidx = np.flatnonzero(pp)[order]

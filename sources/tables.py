@@ -265,8 +265,9 @@ def _frames(stream, has_frame, name, duplicates):
 def _ids(x, name, what, lines):
     if x is None:
         return None
-    if x.size and (not np.all(np.isfinite(x)) or np.any(x != np.rint(x))):
-        k = int(np.flatnonzero(~np.isfinite(x) | (x != np.rint(x)))[0])
+    badm = ~np.isfinite(x) | (x != np.rint(x)) | (np.abs(x) > 2.0**53)
+    if x.size and badm.any():
+        k = int(np.flatnonzero(badm)[0])
         raise SourceError(f"{what} must be integers; found {x[k]!r}", file=name, line=int(lines[k]), reason="non_numeric")
     return x.astype(np.int64)
 
