@@ -290,12 +290,17 @@ class maxent_marginal_gen(stats.rv_continuous):
                 f = _logsf(xa, aa, ba)
                 step = (f - logq[act]) / np.exp(logp - f)   # f' = -pdf/sf
             else:
+                # Newton in log x: d log cdf / d log x = x pdf / cdf (-> 1 as x -> 0)
                 f = _logcdf(xa, aa, ba)
-                step = -(f - logq[act]) / np.exp(logp - f)  # f' = pdf/cdf
+                du = np.clip(-(f - logq[act]) / (xa * np.exp(logp - f)), -700.0, 5.0)
             with np.errstate(invalid="ignore"):
-                xn = xa + step
-                xn = np.where(xn > 0, xn, xa / 4.0)
-                conv = np.abs(xn - xa) <= self.rtol * np.abs(xn) + 1e-300
+                if upper:
+                    xn = xa + step
+                    xn = np.where(xn > 0, xn, xa / 4.0)
+                    conv = np.abs(xn - xa) <= self.rtol * np.abs(xn)
+                else:
+                    xn = xa * np.exp(du)
+                    conv = np.abs(du) <= self.rtol
             x[act] = xn
             idx = np.flatnonzero(act)
             done[idx[conv | ~np.isfinite(xn)]] = True
