@@ -165,7 +165,8 @@ class Physics:
     def __post_init__(self):
         s = object.__setattr__
         if self.contact not in CONTACT_MODELS:
-            close = difflib.get_close_matches(str(self.contact), CONTACT_MODELS, 1)
+            close = ([c for c in CONTACT_MODELS if str(self.contact) and c.startswith(str(self.contact).lower())]
+                     or difflib.get_close_matches(str(self.contact), CONTACT_MODELS, 1))
             raise _err("physics.contact", self.contact,
                        f"must be one of {CONTACT_MODELS}" + (f" (did you mean {close[0]!r}?)" if close else ""))
         s(self, "mu", _num("physics.mu", self.mu, lo=0))
@@ -452,14 +453,21 @@ class Scene:
 
     # ---------------------------------------------------------------- construction
     def replace(self, **changes) -> "Scene":
-        """A new scene with ``changes``: whole sections, or mappings merged into a section.
+        """A new scene with ``changes``: whole sections, or mappings merged into a section
+        (giving ``protocol.decompress`` clears ``decompress_steps``/``p_min``, and vice versa).
 
         >>> s = Scene().replace(physics={"mu": 0.3}, seed=4)
         """
         d = self.to_dict()
         for k, v in changes.items():
             if k in _SECTIONS and isinstance(v, Mapping):
-                d[k] = {**d[k], **v}
+                base = dict(d[k])
+                if k == "protocol":  # the two ways to give the decompression leg exclude each other
+                    if "decompress" in v and "decompress_steps" not in v:
+                        base.update(decompress_steps=0, p_min=None)
+                    if "decompress_steps" in v and "decompress" not in v:
+                        base.update(decompress=[])
+                d[k] = {**base, **v}
             elif k in _SECTIONS or k in ("measure", "seed"):
                 d[k] = _plain(v) if dataclasses.is_dataclass(v) else v
             else:

@@ -88,11 +88,12 @@ class HertzEngine:
 
     The engine computes only what ``scene.effects`` names: without friction it carries no
     angular velocities and no tangential history; it counts and logs slips only with
-    ``slip_accounting``; it moves only the servo walls. ``cost`` counts the work done per
+    ``slip_accounting``; it moves only the servo walls. ``initial = (x, radii, (W, H))``
+    replaces the random loose packing (tests, restarts). ``cost`` counts the work done per
     effect (contact evaluations), for the tests that show dropping a measurement is cheaper.
     """
 
-    def __init__(self, scene, seed: int):
+    def __init__(self, scene, seed: int, *, initial=None):
         self.scene = scene
         eff = scene.effects
         ph, acc = scene.physics, scene.accuracy
@@ -100,7 +101,8 @@ class HertzEngine:
         self.rotation = "rotation" in eff
         self.count_slips = "slip_accounting" in eff
         self.servo = [w for w in ("top", "right") if f"servo:{w}" in eff]
-        x, r, (w, h) = initial_packing(scene, seed)
+        x, r, (w, h) = initial_packing(scene, seed) if initial is None else initial
+        x, r = np.array(x, float), np.array(r, float)
         self.x, self.r = x, r
         self.n = n = r.size
         self.v = np.zeros((n, 2))
@@ -281,7 +283,7 @@ class HertzEngine:
             "j": np.concatenate((jp, wk[cw])),
             "wall": np.concatenate((np.zeros(ip.size, bool), np.ones(iw.size, bool))),
             "fn": np.concatenate((fn[c], fn_w[cw])),
-            "ft": np.abs(np.concatenate((ft[c], ft_w[cw]) if self.friction else np.zeros(ip.size + iw.size))),
+            "ft": np.abs(np.concatenate((ft[c], ft_w[cw]))),
             "branch": np.concatenate((-d[c], point_w - x[iw])),
             "point": np.concatenate((x[ip] - (r[ip] - 0.5 * overlap[c])[:, None] * nn, point_w)),
             # force exerted by i on j (or on the wall)

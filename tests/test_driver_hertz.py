@@ -1,0 +1,242 @@
+"""The hertz-mindlin driver: force law, physics checks, effects, protocol, checkpoints."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings, strategies as st
+from scipy.integrate import quad
+
+import maxforce
+from maxforce import Scene, scenes
+from sources.pymunk_driver.hertz import HertzEngine, hertz_mindlin_forces
+from sources.pymunk_driver.protocol import iter_stages
+
+# A small scene for the default suite: static in a couple of seconds.
+SMALL = scenes.default(packing={"n": 120}, protocol={"compress": [5.0], "decompress": [2.0, 0.8]})
+
+
+@pytest.fixture(scope="module")
+def small_run():
+    return maxforce.simulate(SMALL)
+
+
+def two_disks(v0, *, gamma_n=0.0, mu=0.0, kn=2e5, r=0.5):
+    sc = Scene(packing={"n": 2, "diameters": [2 * r], "fractions": [1.0]},
+               physics={"mu": mu, "wall_mu": 0.0, "kn": kn, "gamma_n": gamma_n, "damping": 0.0},
+               measure=["forces"], accuracy={"dt": 2e-5, "skin": 0.5})
+    x = np.array([[5.0, 5.0], [5.0 + 2 * r + 0.01, 5.0]])
+    e = HertzEngine(sc, 0, initial=(x, np.full(2, r), (10.0 + 2 * r, 10.0)))
+    e.v[:] = [[v0 / 2, 0.0], [-v0 / 2, 0.0]]
+    return e
+
+
+def collide(e):
+    """Step a head-on collision through; return (max overlap, contact duration, v_out/v_in)."""
+    v_in = e.v[0, 0] - e.v[1, 0]
+    dmax, t_on, t_off = 0.0, None, None
+    for _ in range(200000):
+        e.step()
+        delta = 2 * e.r[0] - (e.x[1, 0] - e.x[0, 0])
+        if delta > 0 and t_on is None:
+            t_on = e.time
+        if delta > 0:
+            dmax = max(dmax, delta)
+        if t_on is not None and delta <= 0:
+            t_off = e.time
+            break
+    return dmax, t_off - t_on, (e.v[1, 0] - e.v[0, 0]) / v_in
+
+
+@pytest.mark.parametrize("v0", [0.2, 2.0])
+def test_two_disk_head_on_collision_follows_hertz_law(v0):
+    kn, r = 2e5, 0.5
+    e = two_disks(v0, kn=kn, r=r)
+    dmax, tc, e_rest = collide(e)
+    reff, meff = r / 2, 0.5
+    k = kn * math.sqrt(reff)                            # F = k delta^(3/2)
+    dmax_th = (5 * meff * v0 ** 2 / (4 * k)) ** 0.4     # energy: m v^2/2 = (2/5) k delta^(5/2)
+    integral = quad(lambda u: 1 / math.sqrt(1 - u ** 2.5), 0, 1)[0]
+    tc_th = 2 * dmax_th / v0 * integral
+    assert dmax == pytest.approx(dmax_th, rel=2e-3)
+    assert tc == pytest.approx(tc_th, rel=5e-3)
+    assert e_rest == pytest.approx(1.0, abs=2e-3)        # no damping: elastic
+    # the read-out force is the Hertz law of the read-out overlap
+    e2 = two_disks(v0, kn=kn, r=r)
+    while 2 * r - (e2.x[1, 0] - e2.x[0, 0]) < 0.5 * dmax_th:
+        e2.step()
+    t = e2.compute_forces(readout=True)
+    pp = ~t["wall"]
+    assert t["fn"][pp] == pytest.approx(k * t["delta"][pp] ** 1.5 - 0.5 * 0 * 1, rel=1e-12)
+
+
+def test_restitution_follows_the_damping_scaling_law():
+    # m d'' = -k d^1.5 - c d^0.5 d': rescaling d ~ v^(4/5) leaves one number, c v^(1/5)/sqrt(m k),
+    # so e(v, c) = e(32 v, c/2); and damping makes e < 1, more of it makes e smaller
+    e1 = collide(two_disks(0.1, gamma_n=1500.0))[2]
+    e2 = collide(two_disks(3.2, gamma_n=750.0))[2]
+    e3 = collide(two_disks(0.1, gamma_n=3000.0))[2]
+    assert 0.2 < e3 < e1 < 0.95
+    assert e1 == pytest.approx(e2, abs=2e-3)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-0.02, 0.05), st.floats(0.1, 0.7), st.floats(-5, 5), st.floats(-5, 5),
+                       st.floats(-0.05, 0.05)), min_size=1, max_size=30),
+    st.floats(0.0, 1.0), st.floats(0.05, 1.0))
+def test_force_law_never_exceeds_coulomb(rows, mu, reset):
+    ov, reff, vn, vt, h = map(np.array, zip(*rows))
+    fn, ft, hnew, slipped = hertz_mindlin_forces(ov, reff, vn, vt, h, mu, kn=2e5, kt=5e4, gn=200, gt=100,
+                                                 dt=1e-3, slip_reset=reset)
+    assert np.all(fn >= 0)
+    assert np.all(np.abs(ft) <= mu * fn * (1 + 1e-12))
+    assert np.all(fn[ov <= 0] == 0) and np.all(hnew[ov <= 0] == 0)
+    # a cap event leaves exactly slip_reset * mu * Fn, with the spring holding it
+    if slipped.any():
+        assert np.allclose(np.abs(ft[slipped]), reset * mu * fn[slipped], rtol=1e-12)
+        s = np.sqrt(ov[slipped] * reff[slipped])
+        assert np.allclose(-5e4 * s * hnew[slipped], ft[slipped], rtol=1e-9, atol=1e-300)
+
+
+def test_static_state_force_balance_and_pressures(small_run):
+    run = small_run
+    sc = run.scene
+    assert run.stages["static"].all()
+    assert np.all(run.stages["residual"] < sc.accuracy.force_tol)
+    assert np.all(np.abs(run.stages["pressure_walls"] / run.stages["target"] - 1) < sc.accuracy.pressure_tol)
+    # contact stress tensor (walls included) and the wall forces agree at a static state
+    assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
+    for c in run.snapshots:
+        # independent force balance from the table: net force on each disk from its contacts
+        n = sc.packing.n
+        f_on = np.zeros((n, 2))
+        np.add.at(f_on, c.j[~c.wall], c.force[~c.wall])
+        np.add.at(f_on, c.i, -c.force)
+        fbar = c.fn[~c.wall].mean()
+        assert math.sqrt(np.mean(np.sum(f_on ** 2, axis=1))) / fbar < 1.5 * sc.accuracy.force_tol
+        assert c.pressure == pytest.approx(c.provenance.options["pressure_walls"], rel=1e-3)
+        assert not c.over_coulomb(1e-12).any()
+        assert c.wall.any() and set(np.unique(c.j[c.wall])) <= {0, 1, 2, 3}
+        # branch vectors of particle contacts have length ~ r_i + r_j - delta
+        pp = ~c.wall
+        assert np.all(np.linalg.norm(c.branch[pp], axis=1) <= 1.4 + 1e-9)
+
+
+def test_coulomb_never_exceeded_during_compression():
+    sc = SMALL.replace(protocol={"compress": [5.0], "decompress": []})
+    e = HertzEngine(sc, 1)
+    e.target, e._approach, e._decompressing = 5.0, True, False
+    e._gain = e._servo_gain(5.0)
+    worst = 0.0
+    for _ in range(60):
+        e.step(50)
+        t = e.compute_forces(readout=True)
+        if t["fn"].size:
+            worst = max(worst, float(np.max(t["ft"] - t["mu_contact"] * t["fn"])))
+    assert worst <= 1e-12 * 5.0
+
+
+def test_energy_decreases_under_damping():
+    # frictionless, walls fixed, viscous contacts + global damping: E = KE + Hertz energy never grows
+    sc = SMALL.replace(physics={"mu": 0.0, "wall_mu": 0.0, "damping": 0.5}, measure=["walls"])
+    e = HertzEngine(sc, 2)
+    e.relax(5.0, max_steps=4000)                  # a dense, loaded state
+    rng = np.random.default_rng(0)
+    e.v += rng.normal(0, 0.3, e.v.shape)
+    e.target = None
+
+    def energy():
+        pi, pj = e.pi, e.pj
+        d = np.linalg.norm(e.x[pi] - e.x[pj], axis=1)
+        ov = np.clip(e.rsum - d, 0, None)
+        u = 0.4 * e.kn * np.sqrt(e.reff) * ov ** 2.5
+        ow = np.clip(e.r[e.wi] - e.wsign * (e.x[e.wi, e.wax] - e.walls[e.wk]), 0, None)
+        uw = 0.4 * e.kn * np.sqrt(e.r[e.wi]) * ow ** 2.5
+        return e.kinetic_energy() + u.sum() + uw.sum()
+
+    es = [energy()]
+    for _ in range(40):
+        e.step(25)
+        es.append(energy())
+    es = np.array(es)
+    assert es[-1] < 0.5 * es[0]
+    assert np.all(np.diff(es) <= 1e-9 * es[0])
+
+
+def test_dropping_a_measurement_is_cheaper_and_leaves_the_rest_identical(small_run):
+    full = small_run
+    lean = maxforce.simulate(SMALL.replace(measure=["forces", "walls"]))
+    assert full.cost["slip_checks"] > 0 and lean.cost["slip_checks"] == 0
+    assert lean.cost["steps"] == full.cost["steps"]
+    for k in ("pressure_walls", "phi", "steps", "residual"):
+        assert np.array_equal(full.stages[k], lean.stages[k])
+    for a, b in zip(full.snapshots, lean.snapshots):
+        assert np.array_equal(a.fn, b.fn) and np.array_equal(a.ft, b.ft) and np.array_equal(a.i, b.i)
+    assert np.all(lean.stages["slips"] == -1) and lean.events is None
+    walls_only = maxforce.simulate(SMALL.replace(measure=["walls"]))
+    assert walls_only.cost["readouts"] == 0 and walls_only.snapshots == []
+    assert np.array_equal(walls_only.stages["pressure_walls"], full.stages["pressure_walls"])
+    # snapshots only where asked
+    one = maxforce.simulate(SMALL.replace(measure=["forces", "walls"], protocol={"snapshot_at": [0.8]}))
+    assert one.cost["readouts"] == 1 and len(one.snapshots) == 1
+    assert np.array_equal(one.snapshot(0.8).fn, full.snapshot(0.8).fn)
+
+
+def test_frictionless_scene_carries_no_rotation():
+    e = HertzEngine(SMALL.replace(physics={"mu": 0.0, "wall_mu": 0.0}, measure=["forces"]), 0)
+    assert not e.rotation and not hasattr(e, "w")
+    assert HertzEngine(SMALL, 0).rotation
+
+
+def test_decompression_slips(small_run):
+    run = small_run
+    p, ns = run.cumulative_slips()
+    assert ns[0] == 0 and np.all(np.diff(ns) >= 0) and np.all(np.diff(p) < 0)
+    pm, n = run.slip_density()
+    assert np.all(n >= 0) and np.all((pm < p[:-1]) & (pm > p[1:]))
+    # every counted slip is logged once, with its pair
+    assert run.events.shape[0] == int(run.stages["slips"].sum())
+    assert np.all(run.events[:, 1] < run.events[:, 2])
+    with pytest.raises(maxforce.MaxforceError, match="no snapshot at pressure"):
+        run.snapshot(3.0)
+
+
+def test_load_through_the_registry_streams_contacts():
+    sc = SMALL.replace(protocol={"compress": [5.0], "decompress": []})
+    snaps = maxforce.load("pymunk", sc)
+    assert len(snaps) == 1 and isinstance(snaps[0], maxforce.Contacts)
+    assert snaps[0].provenance.source == "pymunk" and snaps[0].mu == 0.1
+    with pytest.raises(maxforce.MaxforceError, match="unknown option"):
+        maxforce.load("pymunk", sc, mu=0.3)
+
+
+def test_same_seed_same_run_other_seed_other_packing():
+    sc = SMALL.replace(protocol={"compress": [5.0], "decompress": []}, measure=["walls"])
+    a, b = maxforce.simulate(sc), maxforce.simulate(sc)
+    assert np.array_equal(a.stages["pressure_walls"], b.stages["pressure_walls"])
+    c = maxforce.simulate(sc.with_seed(1))
+    assert not np.array_equal(a.stages["phi"], c.stages["phi"])
+
+
+def test_checkpoint_resume_gives_the_uninterrupted_run(tmp_path, small_run):
+    ck = tmp_path / "run.ckpt"
+    it = iter_stages(SMALL, checkpoint=ck)
+    next(it), next(it)           # two stages done, then "interrupted"
+    it.close()
+    resumed = maxforce.simulate(SMALL, checkpoint=ck)
+    for k in ("pressure_walls", "slips", "steps", "phi"):
+        assert np.array_equal(resumed.stages[k], small_run.stages[k])
+    assert np.array_equal(resumed.snapshots[-1].fn, small_run.snapshots[-1].fn)
+    with pytest.raises(maxforce.MaxforceError, match="another scene"):
+        maxforce.simulate(SMALL.with_seed(5), checkpoint=ck)
+
+
+@pytest.mark.slow
+def test_default_scene_runs_static_everywhere():
+    run = maxforce.simulate(scenes.default())
+    assert run.stages["static"].all()
+    assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
+    p, ns = run.cumulative_slips()
+    assert ns[-1] > 0
