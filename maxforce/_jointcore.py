@@ -1,0 +1,194 @@
+"""Shared pieces of the Coulomb-masked joint (private): the domain, the cached
+normalizer and moments, the closed-form 1D slices, and a safeguarded inverter.
+
+Parameters are always ``p = (ln, lnn, lt, ltt, lc, slope)``; the sufficient statistics
+are ``T = (xn, xn^2, xt, xt^2, xn xt)`` in the same order as the multipliers.
+"""
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+
+from ._special import log_radial
+from ._wedge import log_integrate, log_seg0, monomials, polar_moments
+from .errors import NotNormalizable
+
+__all__ = ["PARAM_NAMES", "check_domain", "in_domain", "log_z", "raw_moments", "suff_mean_cov",
+           "logpdf_n", "logpdf_t", "logpdf_gap", "invert"]
+
+PARAM_NAMES = ("ln", "lnn", "lt", "ltt", "lc", "slope")
+#: (i, j) exponents of xn^i xt^j for each sufficient statistic
+T_EXP = ((1, 0), (2, 0), (0, 1), (0, 2), (1, 1))
+
+
+# ------------------------------------------------------------------------------------------
+# Domain: B(u) = lnn + lc u + ltt u^2 > 0 on u = xt/xn in [0, slope], or B = 0 with
+# A(u) = ln + lt u > 0 there.
+# ------------------------------------------------------------------------------------------
+def _worst_direction(ln, lnn, lt, ltt, lc, s):
+    """(u, B(u), A(u)) at the direction where normalizability is weakest (vectorized)."""
+    ln, lnn, lt, ltt, lc, s = np.broadcast_arrays(*(np.asarray(v, dtype=float)
+                                                   for v in (ln, lnn, lt, ltt, lc, s)))
+    cand = [np.zeros_like(s), s]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        us = np.where(ltt > 0, -lc / (2.0 * ltt), np.nan)
+    us = np.where((us > 0) & (us < s), us, 0.0)
+    cand.append(us)
+    U = np.stack(cand)
+    Bv = lnn + lc * U + ltt * U * U
+    Av = ln + lt * U
+    # score: B < 0 is worst; B == 0 with A <= 0 is bad; order by B then A
+    bad = (Bv < 0) | ((Bv == 0) & ~(Av > 0))
+    key = np.where(bad, -1.0, 0.0) * 1e300 + Bv
+    k = np.argmin(key, axis=0)
+    take = lambda X: np.take_along_axis(X, k[None], 0)[0]
+    return take(U), take(Bv), take(Av), bad.any(axis=0)
+
+
+def in_domain(ln, lnn, lt, ltt, lc, s):
+    """Boolean mask: finite parameters, ``0 < slope < inf``, normalizable on the wedge."""
+    vals = [np.asarray(v, dtype=float) for v in (ln, lnn, lt, ltt, lc, s)]
+    fin = np.logical_and.reduce([np.isfinite(v) for v in vals])
+    sv = vals[5]
+    ok = fin & (sv > 0)
+    safe = [np.where(ok, v, 1.0) for v in vals]
+    _, _, _, bad = _worst_direction(*safe)
+    return ok & ~bad
+
+
+def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
+    """Raise :class:`NotNormalizable` (a ``ValueError``) naming the failing direction."""
+    vals = dict(zip(PARAM_NAMES, (float(v) for v in (ln, lnn, lt, ltt, lc, s))))
+    if not all(math.isfinite(v) for v in vals.values()):
+        raise NotNormalizable(f"{who}: all parameters must be finite; got {vals}", params=vals)
+    if not vals["slope"] > 0:
+        raise NotNormalizable(
+            f"{who}: slope = mu <Fn>/<Ft> must be > 0; got slope={vals['slope']!r}", params=vals)
+    u, B, A, bad = _worst_direction(ln, lnn, lt, ltt, lc, s)
+    if bool(bad):
+        u, B, A = float(u), float(B), float(A)
+        deg = math.degrees(math.atan(u))
+        what = (f"the quadratic form is negative there: B = lnn + lc*u + ltt*u**2 = {B:.6g} < 0"
+                if B < 0 else
+                f"the quadratic form vanishes there (B = 0) and the linear part "
+                f"A = ln + lt*u = {A:.6g} is not > 0")
+        raise NotNormalizable(
+            f"{who}: not normalizable along the direction xt/xn = u = {u:.6g} "
+            f"({deg:.4g} deg from the xn axis) inside the wedge 0 <= xt/xn <= {vals['slope']:.6g}: "
+            f"{what}. Increase lnn/ltt or lc (or ln/lt), or narrow the wedge.",
+            params=vals, u=u, B=B, A=A)
+
+
+# ------------------------------------------------------------------------------------------
+# Normalizer and moments (cached per parameter set)
+# ------------------------------------------------------------------------------------------
+@lru_cache(maxsize=4096)
+def _moments_cached(p, order, rtol, cut):
+    arrs = [np.array([v]) for v in p]
+    cutarg = None if cut is None else tuple(np.array([v]) for v in cut)
+    lj, _ = polar_moments(arrs, order, cut=cutarg, rtol=rtol)
+    return lj[:, 0].copy()
+
+
+def log_moments(p, order, rtol=1e-12, cut=None):
+    """``log J_ij`` (unnormalized) for i + j <= order, for one parameter tuple."""
+    p = tuple(float(v) for v in p)
+    cut = None if cut is None else tuple(float(v) for v in cut)
+    return _moments_cached(p, int(order), float(rtol), cut)
+
+
+def log_z(p, rtol=1e-12, cut=None):
+    return float(log_moments(p, 0, rtol, cut)[0])
+
+
+def log_z_many(P, rtol=1e-12, cut=None):
+    """Vectorized ``log Z`` over parameter rows ``P`` (shape (6, n)); cut arrays per row."""
+    P = [np.asarray(v, dtype=float).ravel() for v in P]
+    lj, _ = polar_moments(P, 0, cut=cut, rtol=rtol)
+    return lj[0]
+
+
+def raw_moments(p, order=2, rtol=1e-12, cut=None):
+    """``{(i, j): <xn^i xt^j>}`` for i + j <= order (normalized by Z)."""
+    lj = log_moments(p, order, rtol, cut)
+    return {m: math.exp(lj[k] - lj[0]) for k, m in enumerate(monomials(order))}
+
+
+def suff_mean_cov(p, rtol=1e-12, cut=None):
+    """Mean (5,) and covariance (5, 5) of ``T = (xn, xn^2, xt, xt^2, xn xt)``."""
+    mom = raw_moments(p, 4, rtol, cut)
+    mean = np.array([mom[e] for e in T_EXP])
+    cov = np.empty((5, 5))
+    for a, ea in enumerate(T_EXP):
+        for b, eb in enumerate(T_EXP):
+            cov[a, b] = mom[(ea[0] + eb[0], ea[1] + eb[1])] - mean[a] * mean[b]
+    return mean, cov
+
+
+# ------------------------------------------------------------------------------------------
+# Closed-form 1D slices (unnormalized logs; subtract log Z)
+# ------------------------------------------------------------------------------------------
+def logpdf_n(x, ln, lnn, lt, ltt, lc, s):
+    """``log int_0^{s x} exp(-q(x, t)) dt`` (Eq. P2,a integrated over xt)."""
+    with np.errstate(all="ignore"):
+        return -x * (ln + lnn * x) + log_seg0(lt + lc * x, ltt, s * x)
+
+
+def logpdf_t(t, ln, lnn, lt, ltt, lc, s):
+    """``log int_{t/s}^inf exp(-q(x, t)) dx`` (Eq. P2,a integrated over xn)."""
+    with np.errstate(all="ignore"):
+        a = ln + lc * t
+        c = t / s
+        return -t * (lt + ltt * t) - c * (a + lnn * c) + log_radial(0, a + 2.0 * lnn * c, lnn)
+
+
+def logpdf_gap(y, ln, lnn, lt, ltt, lc, s):
+    """``log int exp(-q(x, s x + y)) dx`` over x >= -y/s: the density of Eq. Py, y <= 0."""
+    with np.errstate(all="ignore"):
+        be = lnn + lc * s + ltt * s * s
+        ae = ln + lt * s + (2.0 * ltt * s + lc) * y
+        c = -y / s
+        return -y * (lt + ltt * y) - c * (ae + be * c) + log_radial(0, ae + 2.0 * be * c, be)
+
+
+def log_integrate_1d(logdens, lo, hi, params, rtol):
+    """``log int_lo^hi exp(logdens(x, *params))`` elementwise (params: 1d arrays per problem)."""
+    def f(x, pid):
+        return logdens(x, *(q[pid] for q in params))[None, :]
+    out, _ = log_integrate(f, lo, hi, rtol=rtol)
+    return out[0]
+
+
+# ------------------------------------------------------------------------------------------
+# Safeguarded Newton inversion of a monotone cdf
+# ------------------------------------------------------------------------------------------
+def invert(fun, lo, hi, x0=None, *, xtol=1e-15, maxiter=200):
+    """Solve ``r(x) = 0`` (``r`` increasing in x) on brackets ``[lo, hi]`` elementwise.
+
+    ``fun(x, idx) -> (r, dr/dx)`` for the elements ``idx``. Newton steps that leave the
+    current bracket become bisections, so the iteration always converges.
+    """
+    lo = np.array(lo, dtype=float)
+    hi = np.array(hi, dtype=float)
+    x = 0.5 * (lo + hi) if x0 is None else np.clip(np.array(x0, dtype=float), lo, hi)
+    active = np.arange(x.size)
+    for _ in range(maxiter):
+        if active.size == 0:
+            break
+        xa = x[active]
+        r, d = fun(xa, active)
+        neg = r < 0
+        lo[active] = np.where(neg, xa, lo[active])
+        hi[active] = np.where(neg, hi[active], xa)
+        with np.errstate(all="ignore"):
+            xn = xa - r / d
+        la, ha = lo[active], hi[active]
+        bis = ~((xn > la) & (xn < ha) & np.isfinite(xn))
+        xn = np.where(r == 0, xa, np.where(bis, 0.5 * (la + ha), xn))
+        x[active] = xn
+        done = (r == 0) | (np.abs(xn - xa) <= xtol * np.maximum(np.abs(xn), 1e-300)) \
+            | (ha - la <= xtol * np.maximum(np.abs(ha), 1e-300))
+        active = active[~done]
+    return x

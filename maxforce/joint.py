@@ -1,0 +1,392 @@
+r"""The Coulomb-masked joint maximum-entropy distribution of normal and tangential forces.
+
+Maximising the entropy under the means, the second moments and the correlation of the
+mean-normalized forces ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` on the Coulomb wedge gives the
+paper's Eq. (P2,a)
+
+.. math::
+
+    p_2(x_n, x_t) = \frac{e^{-\lambda_n x_n - \lambda_{nn} x_n^2 - \lambda_t x_t
+        - \lambda_{tt} x_t^2 - \lambda_c x_n x_t}}{Z_2},
+    \qquad 0 \le x_t \le s\,x_n,\quad s = \mu \langle F_n\rangle / \langle F_t\rangle,
+
+with ``Z_2`` of Eq. (Za). In polar coordinates ``xn = rho cos(theta)``, ``xt = rho sin(theta)``
+the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
+
+.. math::
+
+    Z_2 = \int_0^{\arctan s} d\theta \int_0^\infty \rho\, e^{-A\rho - B\rho^2} d\rho,
+
+a closed-form radial integral (:func:`maxforce._special.log_radial`) under a smooth
+angular one done by adaptive Gauss-Kronrod in log space (:mod:`maxforce._wedge`). The
+parameter domain is every normalizable set: ``B(theta) > 0`` on the wedge's closed range
+of directions, or ``B = 0`` with ``A > 0`` there; this is wider than positive-definite
+(``ltt < 0`` and indefinite forms are fine when the wedge excludes the bad directions).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import _joint1d
+from ._jointcore import (PARAM_NAMES, check_domain, in_domain, log_integrate_1d, log_moments,
+                         log_z_many, logpdf_n, raw_moments, suff_mean_cov)
+from ._wedge import log_seg0
+from .errors import NoMaxentSolution, NotNormalizable
+
+__all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
+
+_SHAPES = "ln, lnn, lt, ltt, lc, slope"
+
+
+def _gen(cls, rtol, **kw):
+    return cls(shapes=_SHAPES, rtol=rtol, **kw)
+
+
+class CoulombJoint:
+    """A frozen Coulomb-masked joint distribution (see :data:`coulomb_joint`).
+
+    Attributes
+    ----------
+    ln, lnn, lt, ltt, lc : float
+        The Lagrange multipliers of Eq. (P2,a).
+    slope : float
+        ``mu <Fn>/<Ft>``: the wedge is ``0 <= xt <= slope * xn``.
+    rtol : float
+        Tolerance of the angular and 1D quadratures (the accuracy knob; see docs/joint.md).
+    """
+
+    def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
+        check_domain(ln, lnn, lt, ltt, lc, slope)
+        self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = (
+            float(v) for v in (ln, lnn, lt, ltt, lc, slope))
+        self.rtol = float(rtol)
+        self._pinv = None
+
+    # -- basics ----------------------------------------------------------------------
+    @property
+    def params(self):
+        """``(ln, lnn, lt, ltt, lc, slope)``."""
+        return (self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope)
+
+    @property
+    def multipliers(self):
+        """The five multipliers as an array, in the order of :attr:`suffstat_names`."""
+        return np.array(self.params[:5])
+
+    suffstat_names = ("xn", "xn2", "xt", "xt2", "xnxt")
+
+    def __repr__(self):
+        args = ", ".join(f"{k}={v:.6g}" for k, v in zip(PARAM_NAMES, self.params))
+        return f"coulomb_joint({args})"
+
+    @property
+    def logZ(self):
+        """``log Z_2`` (Eq. Za)."""
+        return float(log_moments(self.params, 0, self.rtol)[0])
+
+    def logpdf(self, xn, xt):
+        """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""
+        xn = np.asarray(xn, dtype=float)
+        xt = np.asarray(xt, dtype=float)
+        q = xn * (self.ln + self.lnn * xn + self.lc * xt) + xt * (self.lt + self.ltt * xt)
+        out = np.where((xt >= 0) & (xt <= self.slope * xn), -q - self.logZ, -np.inf)
+        return out[()] if out.ndim == 0 else out
+
+    def pdf(self, xn, xt):
+        return np.exp(self.logpdf(xn, xt))
+
+    def cdf(self, xn, xt):
+        """``P(Xn <= xn, Xt <= xt)``: one closed-form slice under an adaptive 1D integral."""
+        a, b = np.broadcast_arrays(np.asarray(xn, dtype=float), np.asarray(xt, dtype=float))
+        shape = a.shape
+        a = np.clip(a.ravel(), 0.0, None)
+        b = np.clip(b.ravel(), 0.0, None)
+        out = np.zeros(a.shape)
+        ainf, binf = np.isinf(a), np.isinf(b)
+        both = ainf & binf
+        out[both] = 1.0
+        if (ainf & ~binf).any():
+            out[ainf & ~binf] = self.marginal("t").cdf(b[ainf & ~binf])
+        if (binf & ~ainf).any():
+            out[binf & ~ainf] = self.marginal("n").cdf(a[binf & ~ainf])
+        fin = ~ainf & ~binf & (a > 0) & (b > 0)
+        if fin.any():
+            af, bf = a[fin], b[fin]
+            m = np.minimum(af, bf / self.slope)
+            pr = [np.full(af.shape, v) for v in self.params]
+            p1 = log_integrate_1d(logpdf_n, np.zeros_like(m), m, pr, self.rtol)
+            ln, lnn, lt, ltt, lc, s = self.params
+
+            def capped(x, bb):
+                with np.errstate(all="ignore"):
+                    return -x * (ln + lnn * x) + log_seg0(lt + lc * x, ltt, bb)
+            p2 = log_integrate_1d(capped, m, af, [bf], self.rtol)
+            out[fin] = np.exp(np.logaddexp(p1, p2) - self.logZ)
+        out = np.minimum(out, 1.0).reshape(shape)
+        return out[()] if out.ndim == 0 else out
+
+    # -- moments -------------------------------------------------------------------------
+    def moments(self):
+        """``{"xn", "xt", "xn2", "xt2", "xnxt", "cov"}``: raw moments and the 2x2 covariance."""
+        m = raw_moments(self.params, 2, self.rtol)
+        cov = np.array([[m[(2, 0)] - m[(1, 0)] ** 2, m[(1, 1)] - m[(1, 0)] * m[(0, 1)]],
+                        [m[(1, 1)] - m[(1, 0)] * m[(0, 1)], m[(0, 2)] - m[(0, 1)] ** 2]])
+        return {"xn": m[(1, 0)], "xt": m[(0, 1)], "xn2": m[(2, 0)], "xt2": m[(0, 2)],
+                "xnxt": m[(1, 1)], "cov": cov}
+
+    def suffstats_mean_cov(self):
+        """Mean and covariance of ``T = (xn, xn^2, xt, xt^2, xn xt)``: the gradient and
+        Hessian of ``-log Z`` (the Fisher information per contact)."""
+        return suff_mean_cov(self.params, self.rtol)
+
+    def entropy(self):
+        """Differential entropy ``log Z + lambda . <T>`` (nats)."""
+        mean, _ = self.suffstats_mean_cov()
+        return self.logZ + float(self.multipliers @ mean)
+
+    # -- derived distributions -------------------------------------------------------
+    def marginal(self, which):
+        """The 1D marginal of ``"n"`` (normal) or ``"t"`` (tangential): a frozen scipy
+        distribution (pdf closed-form; cdf, sf, ppf, moments, rvs ...)."""
+        if which in ("n", "xn", "normal"):
+            return _gen(_joint1d.joint_marginal_n_gen, self.rtol, a=0.0,
+                        name="joint_marginal_n")(*self.params)
+        if which in ("t", "xt", "tangential"):
+            return _gen(_joint1d.joint_marginal_t_gen, self.rtol, a=0.0,
+                        name="joint_marginal_t")(*self.params)
+        raise ValueError(f"marginal(which): which must be 'n' or 't'; got {which!r}")
+
+    def coulomb_gap(self):
+        """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. Py, in units of
+        ``<Ft>``): its density at 0 measures the contacts piled up at the Coulomb limit."""
+        return _gen(_joint1d.coulomb_gap_gen, self.rtol, b=0.0, name="coulomb_gap")(*self.params)
+
+    def conditional_t(self, xn):
+        """The distribution of ``xt`` given ``xn`` (array-like ``xn > 0``): the density
+        ``exp(-(lt + lc xn) t - ltt t^2)`` on ``[0, slope xn]``, frozen, broadcasting in ``xn``."""
+        xn = np.asarray(xn, dtype=float)
+        if not np.all(xn > 0):
+            raise ValueError(f"conditional_t(xn): xn must be > 0 (the wedge has zero width at "
+                             f"xn = 0); got min(xn) = {xn.min()!r}")
+        return _joint1d.quadexp_segment(self.lt + self.lc * xn, self.ltt, self.slope * xn)
+
+    # -- sampling ----------------------------------------------------------------------
+    def _sampler(self):
+        if self._pinv is None:
+            from scipy.stats.sampling import NumericalInversePolynomial
+
+            p = self.params
+            lz = self.logZ
+
+            class _D:  # the normal marginal, for UNU.RAN's PINV
+                def logpdf(self, x):
+                    return float(logpdf_n(np.array([x]), *p)[0] - lz) if x > 0 else -np.inf
+
+                def pdf(self, x):
+                    return math.exp(self.logpdf(x))
+
+            mom = self.moments()
+            self._pinv = NumericalInversePolynomial(
+                _D(), center=mom["xn"], domain=(0.0, np.inf), u_resolution=1e-12)
+        return self._pinv
+
+    def rvs(self, size=1, random_state=None):
+        """Samples, shape ``(size, 2)`` (columns ``xn, xt``).
+
+        ``xn`` by numerical inversion of its marginal (UNU.RAN PINV, u-error <= 1e-12),
+        ``xt`` given ``xn`` by Newton inversion of the closed-form conditional cdf.
+        """
+        rng = np.random.default_rng(random_state)
+        size = int(size)
+        u = rng.random((size, 2))
+        xn = self._sampler().ppf(u[:, 0])
+        xn = np.maximum(xn, np.finfo(float).tiny)
+        xt = _joint1d.quadexp_segment.ppf(u[:, 1], self.lt + self.lc * xn, self.ltt,
+                                          self.slope * xn)
+        return np.column_stack([xn, xt])
+
+
+# ------------------------------------------------------------------------------------------
+# Multipliers from moments
+# ------------------------------------------------------------------------------------------
+def _check_attainable(m, s):
+    xn, xn2, xt, xt2, xnxt = m
+    vals = dict(xn=xn, xn2=xn2, xt=xt, xt2=xt2, xnxt=xnxt, slope=s)
+    problems = []
+    if not (xn > 0 and xt > 0):
+        problems.append("the means must be > 0")
+    if not xn2 > xn * xn:
+        problems.append(f"Var(xn) = {xn2 - xn * xn:.6g} must be > 0")
+    if not xt2 > xt * xt:
+        problems.append(f"Var(xt) = {xt2 - xt * xt:.6g} must be > 0")
+    if not xt < s * xn:
+        problems.append(f"<xt> = {xt:.6g} must be < slope*<xn> = {s * xn:.6g} "
+                        "(xt <= slope xn pointwise; equality only on the edge)")
+    if not xnxt > 0:
+        problems.append("<xn xt> must be > 0")
+    if not xt2 < s * xnxt:
+        problems.append(f"<xt^2> = {xt2:.6g} must be < slope*<xn xt> = {s * xnxt:.6g}")
+    if not xnxt < s * xn2:
+        problems.append(f"<xn xt> = {xnxt:.6g} must be < slope*<xn^2> = {s * xn2:.6g}")
+    if not xnxt * xnxt < xn2 * xt2:
+        problems.append("Cauchy-Schwarz <xn xt>^2 < <xn^2><xt^2> fails")
+    if problems:
+        err = NoMaxentSolution(
+            "coulomb_joint.from_moments: these moments are not attainable by any density on "
+            "the wedge 0 <= xt <= slope*xn: " + "; ".join(problems) + f" (given {vals})")
+        err.moments = vals
+        raise err
+
+
+def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, maxiter=200, gtol=1e-11):
+    """Multipliers ``(ln, lnn, lt, ltt, lc)`` whose wedge density has ``<T> = m``.
+
+    Minimises the convex dual ``log Z(lambda) + lambda . m`` by damped Newton with the
+    covariance of ``T`` as the Hessian (diagonally rescaled), staying in the normalizable
+    domain. ``cut = (c, 1, 0)`` restricts to ``xn >= c`` (a detection threshold).
+    Returns ``(lam, info)``; raises :class:`NoMaxentSolution` when it cannot be reached.
+    """
+    m = np.asarray(m, dtype=float)
+    s = float(slope)
+    lam = np.array([1.0, 0.25, 1.0, 0.25, 0.0]) if start is None else np.array(start, float)
+    if not in_domain(*lam, s):
+        lam = np.array([1.0, 0.25, 1.0, 0.25, 0.0])
+
+    def f_of(l):
+        return float(log_moments((*l, s), 0, rtol, cut)[0]) + float(l @ m)
+
+    f = f_of(lam)
+    hist = []
+    for it in range(maxiter):
+        mean, cov = suff_mean_cov((*lam, s), rtol, cut)
+        g = m - mean
+        rel = np.max(np.abs(g) / np.maximum(np.abs(m), 1e-300))
+        hist.append(rel)
+        if rel < gtol:
+            return lam, {"iterations": it, "gradient": rel, "converged": True}
+        d = np.sqrt(np.diag(cov))
+        Hs = cov / np.outer(d, d)
+        try:
+            step = -np.linalg.solve(Hs, g / d) / d
+        except np.linalg.LinAlgError:
+            step = -g / (d * d)
+        dec = -float(g @ step)
+        t = 1.0
+        for _ in range(80):
+            new = lam + t * step
+            if in_domain(*new, s):
+                fn = f_of(new)
+                if fn <= f - 1e-4 * t * dec or dec < 1e-20:
+                    break
+            t *= 0.5
+        else:
+            break
+        lam, f = new, fn
+    u = None
+    try:
+        check_domain(*lam, s)
+    except NotNormalizable as e:
+        u = e.u
+    err = NoMaxentSolution(
+        f"coulomb_joint.from_moments: no normalizable multipliers reach <T> = {m.tolist()} on "
+        f"the wedge with slope={s:.6g} (relative gradient still {hist[-1]:.3g} after "
+        f"{len(hist)} Newton steps; last multipliers {np.round(lam, 6).tolist()}). The moments "
+        "lie outside what this exponential family can attain (e.g. too broad for a "
+        "non-negative quadratic form along some wedge direction).")
+    err.moments = m
+    err.multipliers = lam
+    err.direction = u
+    raise err
+
+
+class coulomb_joint_gen:
+    r"""The Coulomb-masked joint family: ``coulomb_joint(ln, lnn, lt, ltt, lc, slope)``.
+
+    Calling it returns a frozen :class:`CoulombJoint`. Family-level methods:
+    :meth:`logZ` (vectorized over parameter sets), :meth:`loglike_suffstats` (for MCMC),
+    :meth:`from_moments` (exact multipliers) and :meth:`paper_lc` (Eqs. lcnew/lmcorr).
+    """
+
+    param_names = PARAM_NAMES
+
+    def __call__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
+        return CoulombJoint(ln, lnn, lt, ltt, lc, slope, rtol=rtol)
+
+    def logZ(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
+        """``log Z_2`` for broadcast parameter arrays; ``nan`` where not normalizable."""
+        P = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
+                                  (ln, lnn, lt, ltt, lc, slope)))
+        shape = P[0].shape
+        P = [v.ravel() for v in P]
+        ok = in_domain(*P)
+        out = np.full(P[0].shape, np.nan)
+        if ok.any():
+            out[ok] = log_z_many([v[ok] for v in P], rtol=rtol)
+        out = out.reshape(shape)
+        return out[()] if out.ndim == 0 else out
+
+    def loglike_suffstats(self, params, stats, *, rtol=1e-10):
+        r"""Log-likelihood ``-n log Z - lambda . S`` from sufficient statistics.
+
+        Parameters
+        ----------
+        params : array_like, shape (..., 6)
+            ``(ln, lnn, lt, ltt, lc, slope)`` rows (e.g. emcee walkers).
+        stats : dict or array_like
+            ``{"n": count, "sums": (sum xn, sum xn^2, sum xt, sum xt^2, sum xn xt)}`` or an
+            array ``(n, *sums)``.
+
+        Returns ``-inf`` where the parameters are not normalizable (a log-prior boundary).
+        """
+        if isinstance(stats, dict):
+            n, sums = float(stats["n"]), np.asarray(stats["sums"], dtype=float)
+        else:
+            st = np.asarray(stats, dtype=float)
+            n, sums = float(st[0]), st[1:6]
+        P = np.asarray(params, dtype=float)
+        lz = self.logZ(*np.moveaxis(P, -1, 0), rtol=rtol)
+        ll = -n * lz - P[..., :5] @ sums
+        return np.where(np.isnan(ll), -np.inf, ll)
+
+    def from_moments(self, xn2, xt2, xnxt, slope, *, xn=1.0, xt=1.0, rtol=1e-12):
+        """The joint with the given moments, solving all five multipliers exactly.
+
+        With mean-normalized forces ``<xn> = <xt> = 1`` (the defaults). Raises
+        :class:`~maxforce.errors.NoMaxentSolution` when the moments are not attainable.
+        """
+        m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
+        _check_attainable(m, float(slope))
+        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12))
+        return CoulombJoint(*lam, slope, rtol=rtol)
+
+    @staticmethod
+    def paper_lc(xn2, xt2, xnxt, *, form="solved"):
+        r"""The paper's second-order approximation of ``lc`` (Eqs. lcnew, lmcorr).
+
+        Eq. (lcnew), ``C = (1 - lc A)/(1 - lc + lc^2 A/2)`` with ``A = <xn^2><xt^2>``,
+        ``C = <xn xt>``, is the quadratic ``(CA/2) lc^2 + (A - C) lc + (C - 1) = 0``, whose root
+        that vanishes at ``C = 1`` is
+
+        ``lc = (1/A - 1/C) + sqrt(1/C^2 + 1/A^2 - 2/A)``     (``form="solved"``).
+
+        The paper prints ``sqrt(1/C^2 - 1/A^2)`` under the root (``form="printed"``), which
+        is not a root of Eq. (lcnew) and does not vanish at ``C = 1``. ``nan`` where the
+        root is imaginary. Both ignore the wedge and keep the uncorrelated marginal
+        multipliers; compare with :meth:`from_moments` (docs/joint.md).
+        """
+        A = np.asarray(xn2, dtype=float) * np.asarray(xt2, dtype=float)
+        C = np.asarray(xnxt, dtype=float)
+        if form == "solved":
+            disc = 1.0 / C**2 + 1.0 / A**2 - 2.0 / A
+        elif form == "printed":
+            disc = 1.0 / C**2 - 1.0 / A**2
+        else:
+            raise ValueError(f"paper_lc: form must be 'solved' or 'printed'; got {form!r}")
+        with np.errstate(invalid="ignore"):
+            out = (1.0 / A - 1.0 / C) + np.sqrt(disc)
+        return out[()] if np.ndim(out) == 0 else out
+
+
+coulomb_joint = coulomb_joint_gen()
