@@ -91,7 +91,7 @@ _muts = st.lists(st.tuples(st.sampled_from(["flip", "delete", "insert", "truncat
 def test_fuzz_fstat(fstat, tmp_path, muts, lenient):
     data = bytearray((fstat / "chute_periodic.fstat").read_bytes()[:6000])
     for kind, pos, blob in muts:
-        p = pos % len(data)
+        p = pos % max(len(data), 1)
         if kind == "flip":
             data[p:p + len(blob)] = blob
         elif kind == "delete":
