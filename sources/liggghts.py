@@ -413,10 +413,16 @@ def _read_snapshot(r: _Reader, opts, warned):
         warned["truncated"] += 1
     warned["rows"] += dropped_rows
     c = acc.contacts()
-    if c["fn"].size and not np.all(np.isfinite(c["fn"])) and opts["errors"] == "raise":
-        k = int(np.flatnonzero(~np.isfinite(c["fn"]))[0])
-        raise r.error(f"non-finite normal force in row {k + 1} of step {step}", "non_finite",
-                      line=header_line + 1 + k, step=step)
+    nonfinite = ~(np.isfinite(c["fn"]) & np.isfinite(c["ft"]))
+    n_nonfinite = int(nonfinite.sum())
+    if n_nonfinite:
+        k = int(np.flatnonzero(nonfinite)[0])
+        if opts["errors"] == "raise":
+            raise r.error(f"non-finite force in data row {k + 1} of step {step} (a value is inf/nan, "
+                          "or the contact's two centres coincide)", "non_finite", line=header_line + 1 + k, step=step)
+        keep = ~nonfinite
+        c = {k2: (v[keep] if k2 != "extra" else {e: x[keep] for e, x in v.items()}) for k2, v in c.items()}
+        warned["rows"] += n_nonfinite
 
     vol = opts["volume"]
     notes = []
@@ -438,6 +444,8 @@ def _read_snapshot(r: _Reader, opts, warned):
     dropped = {}
     if dropped_rows:
         dropped["malformed"] = dropped_rows
+    if n_nonfinite:
+        dropped["non_finite"] = n_nonfinite
     if truncated:
         dropped["truncated"] = nrows - acc.n - dropped_rows
         notes.append(f"truncated: {acc.n} of {nrows} rows")
@@ -584,6 +592,10 @@ class _Accumulator:
             self.notes.append(s)
 
     def add(self, a):
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            self._add(a)
+
+    def _add(self, a):
         m = a.shape[0]
         if m == 0 and self.out:
             return
