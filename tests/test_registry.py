@@ -176,4 +176,4 @@ def test_cli_lists_sources(capsys):
     rc = cli.main(["sources"])
     out = capsys.readouterr().out
     assert rc in (0, None)
-    assert out == registry.format_available()
+    assert out.rstrip("\n") == registry.format_available().rstrip("\n")
