@@ -61,6 +61,12 @@ def _check_params(la, lb):
         )
 
 
+def _check_root(res, what):
+    if not np.all(res.success):
+        raise MaxforceError(f"{what}: the root solve did not converge (status {res.status}); "
+                            "loosen rtol or report this as a bug")
+
+
 class _Regimes:
     """Per-parameter quantities shared by the methods (vectorized)."""
 
@@ -440,13 +446,14 @@ class maxent_marginal_gen(stats.rv_continuous):
         if gauss.any():
             t = np.log(s2[gauss])
 
-            def f(al):
+            def f(al, t):
                 m, mu = _cumulants(al, 0.5, 2)
                 return np.log(mu[2]) - 2.0 * np.log(m) - t
 
             lo = np.minimum(-2.0 / np.sqrt(s2[gauss]) - 10.0, -10.0)
-            res = _ew.find_root(f, (lo, np.full_like(lo, ALPHA_SWITCH)),
+            res = _ew.find_root(f, (lo, np.full_like(lo, ALPHA_SWITCH)), args=(t,),
                                 tolerances=dict(xrtol=rtol, xatol=1e-300, fatol=0.0, frtol=0.0))
+            _check_root(res, "multipliers (Gaussian side)")
             al = res.x
             m, _ = _cumulants(al, 0.5, 1)
             la[gauss] = al * m
@@ -454,7 +461,7 @@ class maxent_marginal_gen(stats.rv_continuous):
         if expo.any():
             t = np.log1p(-s2[expo])
 
-            def g(le):
+            def g(le, t):
                 eps = np.exp(le)
                 rho = _eps_ratios(eps, 3, float(np.sqrt(0.5 / eps.max())))
                 r3 = rho[2]
@@ -464,8 +471,9 @@ class maxent_marginal_gen(stats.rv_continuous):
             eps_hi = 0.5 / ALPHA_SWITCH**2
             lo = np.full_like(t, -700.0)
             hi = np.full_like(t, math.log(eps_hi))
-            res = _ew.find_root(g, (lo, hi),
+            res = _ew.find_root(g, (lo, hi), args=(t,),
                                 tolerances=dict(xrtol=0.0, xatol=rtol, fatol=0.0, frtol=0.0))
+            _check_root(res, "multipliers (near-exponential side)")
             eps = np.exp(res.x)
             rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / eps.max())))[0]
             la[expo] = rho1
