@@ -79,8 +79,9 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
             saved = pickle.load(f)
         if saved["scene"] != scene.to_dict():
             raise MaxforceError(f"checkpoint {ck} belongs to another scene; delete it or use another path")
-        engine.set_state(saved["engine"])
         done = saved["done"]
+        if done < len(stages):
+            engine.set_state(saved["engine"])
         for k, rec, snap in saved["out"]:
             yield k, rec, snap
     else:
