@@ -136,17 +136,19 @@ class MarginalFit:
 
 
 def _validate(forces, threshold, upper):
+    """Checks that cost two reductions over the data when nothing is wrong."""
     x = np.asarray(forces, dtype=float).ravel()
-    bad = ~np.isfinite(x)
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        raise FitError(
-            f"fit_marginal: {idx.size} force value(s) are NaN or infinite (first at index "
-            f"{idx[0]}); remove or repair them before fitting",
-            reason="nonfinite", indices=idx[:20], count=int(idx.size))
-    neg = x < 0
-    if neg.any():
-        idx = np.flatnonzero(neg)
+    total = float(np.add.reduce(x))
+    if not math.isfinite(total):
+        bad = ~np.isfinite(x)
+        if bad.any():
+            idx = np.flatnonzero(bad)
+            raise FitError(
+                f"fit_marginal: {idx.size} force value(s) are NaN or infinite (first at index "
+                f"{idx[0]}); remove or repair them before fitting",
+                reason="nonfinite", indices=idx[:20], count=int(idx.size))
+    if x.size and float(x.min()) < 0:
+        idx = np.flatnonzero(x < 0)
         raise FitError(
             f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest {x.min():g}, "
             f"first at index {idx[0]}); magnitudes must be >= 0 — photoelastic solvers produce "
@@ -160,13 +162,16 @@ def _validate(forces, threshold, upper):
     if not (u > t):
         raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold ({t!r})",
                        reason="bad_upper", upper=upper, threshold=t)
-    keep = (x >= t) & (x < u) if (t > 0 or math.isfinite(u)) else slice(None)
-    used = x[keep]
-    if used.size < 3:
+    if t > 0 or math.isfinite(u):
+        g = x[(x >= t) & (x < u)] - t
+        total = float(np.add.reduce(g))
+    else:
+        g = x
+    if g.size < 3:
         raise FitError(
-            f"fit_marginal: {used.size} force(s) in the window [{t:g}, {u:g}); need at least 3",
-            reason="too_few", n=int(used.size))
-    return x, used, t, u
+            f"fit_marginal: {g.size} force(s) in the window [{t:g}, {u:g}); need at least 3",
+            reason="too_few", n=int(g.size))
+    return x, g, t, u, total
 
 
 def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100):
@@ -201,18 +206,20 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
         more spread out than the exponential; such data need the exponential or a
         heavier-tailed form.
     """
-    x, used, t, u = _validate(forces, threshold, upper)
-    n = int(used.size)
-    g = used - t
-    gmean = float(g.mean())
-    if gmean <= 0 or float(np.ptp(g)) == 0.0:
+    x, g, t, u, total = _validate(forces, threshold, upper)
+    n = int(g.size)
+    # sufficient statistics: sum G and sum G^2 (two-pass only when the spread is tiny)
+    gmean = total / n
+    var = float(np.dot(g, g)) / n - gmean * gmean
+    if not var > 1e-6 * gmean * gmean:
+        d = g - gmean
+        var = float(np.dot(d, d)) / n
+    if gmean <= 0 or var <= 0:
         raise FitError(
-            f"fit_marginal: all {n} forces in the window are equal ({used[0]:g}); a maxent "
-            "marginal needs a spread", reason="constant", value=float(used[0]), n=n)
+            f"fit_marginal: all {n} forces in the window are equal ({g[0] + t:g}); a maxent "
+            "marginal needs a spread", reason="constant", value=float(g[0] + t), n=n)
     unit = gmean
-    gs = g / unit
-    d = gs - 1.0
-    var_g = float(np.dot(d, d)) / n  # normalized variance of G (mean 1)
+    var_g = var / (gmean * gmean)  # normalized variance of G (mean 1)
     m2 = var_g + 1.0
     stats = MarginalStats(n=n, m1=1.0, m2=m2, unit=unit, threshold=t, upper=u)
     converged, message = True, "moment matching (exact MLE)"

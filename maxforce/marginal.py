@@ -27,6 +27,7 @@ import math
 import numpy as np
 from scipy import special as sc
 from scipy import stats
+from scipy import optimize
 from scipy.optimize import elementwise as _ew
 from scipy.stats._distn_infrastructure import rv_continuous_frozen
 
@@ -198,6 +199,37 @@ def _cumulants(a, b, kmax=4):
         for k in range(2, kmax + 1):
             mu[k, neg] = cum[k] * sig**k
     return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
+
+
+# -- the root of Eq. M, in two stable variables -------------------------------
+def _h_gauss(al, t):
+    """log(var/mean^2) - t of the standardised truncated normal at truncation alpha."""
+    m, mu = _cumulants(al, 0.5, 2)
+    return np.log(mu[2]) - 2.0 * np.log(m) - t
+
+
+def _h_eps(le, t):
+    """log(1 - var/mean^2) - t of exp(-u - eps u^2), eps = exp(le), cancellation-free:
+    1 - sigma2 = 4 eps (rho3 (1 + 2 eps rho3) - 2) / (1 + 2 eps rho3)^2."""
+    eps = np.exp(le)
+    r3 = _eps_ratios(eps, 3, float(np.sqrt(0.5 / np.max(eps))))[2]
+    q = 1.0 + 2.0 * eps * r3
+    return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
+
+
+def _alpha_lo(s2):
+    return np.minimum(-2.0 / np.sqrt(s2) - 10.0, -10.0)
+
+
+def _gauss_multipliers(al):
+    """Eq. Eq1 at alpha = sqrt(2) y: la = alpha r, lb = r^2/2 with r = lambda(alpha) - alpha."""
+    m, _ = _cumulants(al, 0.5, 1)
+    return al * m, 0.5 * m * m
+
+
+def _eps_multipliers(eps):
+    rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / np.max(eps))))[0]
+    return rho1, eps * rho1 * rho1
 
 
 class maxent_marginal_gen(stats.rv_continuous):
@@ -438,46 +470,37 @@ class maxent_marginal_gen(stats.rv_continuous):
         s2 = s2.ravel()
         la = np.ones_like(s2)
         lb = np.zeros_like(s2)
-        # h(alpha) = var/mean^2 of the standardised truncated normal; the switch value:
-        mean_s, mu_s = _cumulants(ALPHA_SWITCH, 0.5, 2)
-        h_switch = float(mu_s[2] / mean_s**2)
-        gauss = s2 < h_switch
+        gauss = s2 < _H_SWITCH
         expo = (~gauss) & (s2 < 1)
-        if gauss.any():
-            t = np.log(s2[gauss])
-
-            def f(al, t):
-                m, mu = _cumulants(al, 0.5, 2)
-                return np.log(mu[2]) - 2.0 * np.log(m) - t
-
-            lo = np.minimum(-2.0 / np.sqrt(s2[gauss]) - 10.0, -10.0)
-            res = _ew.find_root(f, (lo, np.full_like(lo, ALPHA_SWITCH)), args=(t,),
-                                tolerances=dict(xrtol=rtol, xatol=1e-300, fatol=0.0, frtol=0.0))
-            _check_root(res, "multipliers (Gaussian side)")
-            al = res.x
-            m, _ = _cumulants(al, 0.5, 1)
-            la[gauss] = al * m
-            lb[gauss] = 0.5 * m * m
-        if expo.any():
-            t = np.log1p(-s2[expo])
-
-            def g(le, t):
-                eps = np.exp(le)
-                rho = _eps_ratios(eps, 3, float(np.sqrt(0.5 / eps.max())))
-                r3 = rho[2]
-                q = 1.0 + 2.0 * eps * r3
-                return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
-
-            eps_hi = 0.5 / ALPHA_SWITCH**2
-            lo = np.full_like(t, -700.0)
-            hi = np.full_like(t, math.log(eps_hi))
-            res = _ew.find_root(g, (lo, hi), args=(t,),
-                                tolerances=dict(xrtol=0.0, xatol=rtol, fatol=0.0, frtol=0.0))
-            _check_root(res, "multipliers (near-exponential side)")
-            eps = np.exp(res.x)
-            rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / eps.max())))[0]
-            la[expo] = rho1
-            lb[expo] = eps * rho1 * rho1
+        le_hi = math.log(0.5 / ALPHA_SWITCH**2)
+        if s2.size == 1:  # scalar: Brent's method, without the vectorized machinery
+            if gauss[0]:
+                t0 = math.log(s2[0])
+                al = optimize.brentq(lambda v: float(_h_gauss(v, t0)), float(_alpha_lo(s2[0])),
+                                     ALPHA_SWITCH, xtol=1e-300, rtol=max(rtol, 8.9e-16),
+                                     maxiter=500)
+                la[:], lb[:] = _gauss_multipliers(np.array([al]))
+            elif expo[0]:
+                t0 = math.log1p(-s2[0])
+                le = optimize.brentq(lambda v: float(_h_eps(np.array([v]), t0)[0]), -700.0,
+                                     le_hi, xtol=rtol, rtol=8.9e-16, maxiter=500)
+                la[:], lb[:] = _eps_multipliers(np.array([math.exp(le)]))
+        else:
+            if gauss.any():
+                t = np.log(s2[gauss])
+                lo = _alpha_lo(s2[gauss])
+                res = _ew.find_root(_h_gauss, (lo, np.full_like(lo, ALPHA_SWITCH)), args=(t,),
+                                    tolerances=dict(xrtol=rtol, xatol=1e-300, fatol=0.0,
+                                                    frtol=0.0))
+                _check_root(res, "multipliers (Gaussian side)")
+                la[gauss], lb[gauss] = _gauss_multipliers(res.x)
+            if expo.any():
+                t = np.log1p(-s2[expo])
+                res = _ew.find_root(_h_eps, (np.full_like(t, -700.0), np.full_like(t, le_hi)),
+                                    args=(t,),
+                                    tolerances=dict(xrtol=0.0, xatol=rtol, fatol=0.0, frtol=0.0))
+                _check_root(res, "multipliers (near-exponential side)")
+                la[expo], lb[expo] = _eps_multipliers(np.exp(res.x))
         la, lb = la.reshape(shape), lb.reshape(shape)
         if la.ndim == 0:
             return float(la), float(lb)
@@ -587,3 +610,8 @@ def _sample(a, b, n, rng):
 
 
 maxent_marginal = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
+
+# var/mean^2 at the representation switch: below it the root is sought in alpha
+_m, _mu = _cumulants(ALPHA_SWITCH, 0.5, 2)
+_H_SWITCH = float(_mu[2] / _m**2)
+del _m, _mu
