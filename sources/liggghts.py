@@ -605,21 +605,21 @@ class _Accumulator:
         F = a[:, c["force"]] if "force" in c else None
         branch = None
         if "pos" in c:
-            p = a[:, c["pos"]]
-            if self.is_wall:
-                point, xp = p[:, 0:3], p[:, 3:6]
-                branch = point - xp
-                self._col("point", 3)[lo:hi] = point
-            else:
-                branch = p[:, 3:6] - p[:, 0:3]
-            if self.box is not None and not self.box.triclinic and np.any(self.box.periodic):
-                L = np.where(self.box.periodic, self.box.length, np.inf)
-                with np.errstate(invalid="ignore"):
-                    shift = np.where(self.box.periodic, np.round(branch / np.where(self.box.periodic, L, 1.0)), 0.0)
-                branch = branch - shift * np.where(self.box.periodic, L, 0.0)
-            elif self.box is not None and self.box.triclinic and np.any(self.box.periodic):
-                self._note("triclinic box: branch vectors not minimum-imaged")
-            self._col("branch", 3)[lo:hi] = branch
+            p0 = c["pos"].start
+            branch = self._col("branch", 3)[lo:hi]
+            if self.is_wall:  # pos = contact point, particle centre
+                np.subtract(a[:, p0:p0 + 3], a[:, p0 + 3:p0 + 6], out=branch)
+                self._col("point", 3)[lo:hi] = a[:, p0:p0 + 3]
+            else:  # pos = x1, x2 (remapped into the box)
+                np.subtract(a[:, p0 + 3:p0 + 6], a[:, p0:p0 + 3], out=branch)
+            if self.box is not None and np.any(self.box.periodic):
+                if self.box.triclinic:
+                    self._note("triclinic box: branch vectors not minimum-imaged")
+                else:
+                    for d in np.flatnonzero(self.box.periodic):
+                        L = self.box.length[d]
+                        col = branch[:, d]
+                        col -= L * np.round(col / L)
         if "contactPoint" in c and not self.is_wall:
             self._col("point", 3)[lo:hi] = a[:, c["contactPoint"]]
         if "id" in c:
@@ -632,51 +632,51 @@ class _Accumulator:
                 mx = float(np.max(ids[:, :2] if not self.is_wall else ids[:, 2]))
                 self.id_max = mx if self.id_max is None else max(self.id_max, mx)
             if self.is_wall:
-                self._col("i", 0, np.int64)[lo:hi] = np.rint(ids[:, 2])
-                self._col("j", 0, np.int64)[lo:hi] = np.rint(ids[:, 0])
-                self._col("extra.triangle", 0, np.int64)[lo:hi] = np.rint(ids[:, 1])
+                self._col("i", 0, np.int64)[lo:hi] = ids[:, 2]
+                self._col("j", 0, np.int64)[lo:hi] = ids[:, 0]
+                self._col("extra.triangle", 0, np.int64)[lo:hi] = ids[:, 1]
             else:
-                self._col("i", 0, np.int64)[lo:hi] = np.rint(ids[:, 0])
-                self._col("j", 0, np.int64)[lo:hi] = np.rint(ids[:, 1])
+                self._col("i", 0, np.int64)[lo:hi] = ids[:, 0]
+                self._col("j", 0, np.int64)[lo:hi] = ids[:, 1]
                 self._col("extra.periodic", 0, np.bool_)[lo:hi] = ids[:, 2] != 0
-        # normal and tangential
-        nhat = None
-        if branch is not None:
-            norm = np.sqrt(np.einsum("ij,ij->i", branch, branch))
-            with np.errstate(invalid="ignore", divide="ignore"):
-                nhat = branch / norm[:, None]
+        # normal and tangential: fn = -(F . n), ft = |F x n|, n = branch/|branch|
+        norm = None if branch is None else np.sqrt(np.einsum("ij,ij->i", branch, branch))
         fnv = a[:, c["force_normal"]] if "force_normal" in c else None
         ftv = a[:, c["force_tangential"]] if "force_tangential" in c else None
+        fn = self._col("fn", 0)[lo:hi]
+        ft = self._col("ft", 0)[lo:hi]
         if fnv is not None:
-            if nhat is not None:
-                fn = -np.einsum("ij,ij->i", fnv, nhat)
+            if norm is not None:
+                np.divide(np.einsum("ij,ij->i", fnv, branch), norm, out=fn)
+                np.negative(fn, out=fn)
                 self._note("fn from force_normal (sign from the branch vector)")
             else:
-                fn = np.sqrt(np.einsum("ij,ij->i", fnv, fnv))
+                np.sqrt(np.einsum("ij,ij->i", fnv, fnv), out=fn)
                 self._note("fn = |force_normal| (no pos: sign unknown, attractive contacts read as positive)")
-        elif F is not None and nhat is not None:
-            fn = -np.einsum("ij,ij->i", F, nhat)
+        elif F is not None and norm is not None:
+            np.divide(np.einsum("ij,ij->i", F, branch), norm, out=fn)
+            np.negative(fn, out=fn)
             self._note("fn from the total force on the centre line")
         else:
             raise MaxforceError("cannot get normal forces: the dump needs force_normal, or force together with pos "
                                 "(add them to the compute pair/gran/local keywords)")
         if ftv is not None:
-            ft = np.sqrt(np.einsum("ij,ij->i", ftv, ftv))
+            np.sqrt(np.einsum("ij,ij->i", ftv, ftv), out=ft)
         elif F is not None and fnv is not None:
-            d = F - fnv
-            ft = np.sqrt(np.einsum("ij,ij->i", d, d))
-        elif F is not None and nhat is not None:
-            cr = np.cross(F, nhat)
-            ft = np.sqrt(np.einsum("ij,ij->i", cr, cr))
+            dv = F - fnv
+            np.sqrt(np.einsum("ij,ij->i", dv, dv), out=ft)
+        elif F is not None and norm is not None:
+            cr = np.cross(F, branch)
+            np.divide(np.sqrt(np.einsum("ij,ij->i", cr, cr)), norm, out=ft)
             self._note("ft = |F x n| from the total force (6-digit positions: Coulomb ratio good to ~1e-3)")
         else:
             raise MaxforceError("cannot get tangential forces: the dump needs force_tangential or force")
-        self._col("fn", 0)[lo:hi] = fn
-        self._col("ft", 0)[lo:hi] = ft
         if F is not None:
-            self._col("force", 3)[lo:hi] = -F
+            np.negative(F, out=self._col("force", 3)[lo:hi])
         elif fnv is not None and ftv is not None:
-            self._col("force", 3)[lo:hi] = -(fnv + ftv)
+            fo = self._col("force", 3)[lo:hi]
+            np.add(fnv, ftv, out=fo)
+            np.negative(fo, out=fo)
         for key, col in (("vel", "extra.vel"), ("torque", "extra.torque"), ("history", "extra.history"),
                          ("contactArea", "extra.contact_area"), ("delta", "extra.delta"), ("heatFlux", "extra.heat_flux")):
             if key in c:
@@ -690,6 +690,7 @@ class _Accumulator:
         kw = {"extra": {}}
         for k, v in self.out.items():
             v = v[:n]
+            v.flags.writeable = False  # hand over without a copy: nothing else holds the buffer
             if k.startswith("extra."):
                 kw["extra"][k[6:]] = v
             else:
