@@ -373,6 +373,9 @@ class Scene:
                 raise _err("physics.gravity", ph.gravity, "gravity with contact='rigid' is not supported; use hertz-mindlin")
             if len(self.box.moving) > 1:
                 raise _err("box.moving", self.box.moving, "contact='rigid' supports a servo top wall only")
+            if ph.mu == 0 and ph.wall_mu_ > 0:
+                raise _err("physics.wall_mu", ph.wall_mu, "contact='rigid' combines friction as a product "
+                           "(pymunk), so frictional walls need physics.mu > 0")
         if "slips" in self.measure:
             if ph.mu == 0:
                 raise _err("measure", self.measure, "slips with physics.mu = 0: frictionless contacts cannot slip")
