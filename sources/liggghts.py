@@ -41,7 +41,7 @@ from maxforce.contacts import Contacts, Provenance, concatenate
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary
 
-__all__ = ["description", "iter_load", "columns", "keywords_from_script", "BLOCKS", "DEFAULT_KEYWORDS"]
+__all__ = ["description", "iter_load", "iter_atoms", "columns", "keywords_from_script", "BLOCKS", "DEFAULT_KEYWORDS"]
 
 description = "LIGGGHTS/LAMMPS dump local of compute pair/gran/local or wall/gran/local (.gz ok, many steps per file)"
 
@@ -141,8 +141,8 @@ def _scan_script(path: Path, info: dict, depth: int):
 
 
 # ---------------------------------------------------------------------- reading
-def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, mu=None, volume=None,
-              units=None, timestep=None, history_size=3, errors="raise", duplicates="raise",
+def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, atoms=None, mu=None,
+              volume=None, units=None, timestep=None, history_size=3, errors="raise", duplicates="raise",
               empty="keep", chunk_rows=CHUNK_ROWS):
     """Stream the snapshots of LIGGGHTS ``dump local`` file(s).
 
@@ -161,6 +161,11 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     walls : path, glob or list, optional
         ``wall/gran/local`` dumps to merge into the pair snapshots, matched by time step
         (same ``keywords`` unless the script says otherwise). Wall rows are marked in ``wall``.
+    atoms : path, glob or list, optional
+        Per-atom ``dump custom`` files (columns ``id`` and ``x y z``, ``xu yu zu`` or
+        ``xs ys zs``; ``radius`` if present), matched by time step. They supply the branch
+        vectors when the local dump lacks ``pos`` (it then needs ``id``), and the radii
+        (``extra["radius_i"]``, ``extra["radius_j"]``).
     mu : float, optional
         Friction coefficient for the metadata.
     volume : float or "box", optional
@@ -198,7 +203,7 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
         units = UNIT_STYLES[units]
     opts = dict(keywords=keywords, script=script, wall=wall, mu=mu, volume=volume, units=units,
                 timestep=timestep, history_size=int(history_size), errors=errors, empty=empty,
-                chunk_rows=int(chunk_rows))
+                chunk_rows=int(chunk_rows), atoms=None if atoms is None else _AtomsIndex(iter_atoms(atoms)))
     seen: set[int] = set()
     wall_iter = None
     if walls is not None:
@@ -385,7 +390,12 @@ def _read_snapshot(r: _Reader, opts, warned):
                       "columns", expected=ncols, found=len(names))
 
     # rows, chunked: memory is O(chunk) beyond the output columns
-    acc = _Accumulator(nrows, cols, is_wall, box)
+    atoms = None
+    if opts.get("atoms") is not None:
+        if "id" not in cols:
+            raise r.error("atoms= needs the id keyword in the local dump to match contacts to atoms", "columns")
+        atoms = opts["atoms"].get(step, r)
+    acc = _Accumulator(nrows, cols, is_wall, box, atoms)
     acc.add(np.empty((0, ncols)))  # allocate the columns (and check the keywords suffice)
     got = 0
     dropped_rows = 0
@@ -454,6 +464,88 @@ def _read_snapshot(r: _Reader, opts, warned):
                       notes=tuple(notes),
                       options={"keywords": " ".join(cols), "wall": is_wall, "compute": cid})
     return Contacts(**c, step=step, time=t, volume=vol, mu=opts["mu"], units=opts["units"], provenance=prov)
+
+
+def iter_atoms(spec):
+    """Stream per-atom ``dump custom`` snapshots: yields ``(step, box, {column: array})``."""
+    for path in expand_spec(spec):
+        with open_binary(path) as f:
+            r = _Reader(f, str(path))
+            while True:
+                step = n = box = names = None
+                while True:
+                    ln = r.readline()
+                    if not ln:
+                        if step is None:
+                            break
+                        raise r.error("file ends inside a snapshot header", "truncated")
+                    st = ln.strip()
+                    if not st:
+                        continue
+                    if not st.startswith(_ITEM):
+                        raise r.error(f"expected an 'ITEM:' header line, found {st[:60]!r}", "format")
+                    item = st[5:].strip().upper()
+                    if item == b"TIMESTEP":
+                        step = _int_line(r, "time step")
+                    elif item == b"NUMBER OF ATOMS":
+                        n = _int_line(r, "number of atoms")
+                    elif item.startswith(b"BOX BOUNDS"):
+                        box = _box(r, st[5:].strip().split()[2:])
+                    elif item.startswith(b"ATOMS"):
+                        names = [t.decode("ascii", "replace") for t in st[5:].split()[1:]]
+                        break
+                    elif item in (b"TIME", b"UNITS"):
+                        r.readline()
+                    else:
+                        raise r.error(f"not a per-atom dump header item: {st[:60]!r}", "format")
+                if step is None:
+                    break
+                if n is None or names is None:
+                    raise r.error("per-atom snapshot lacks NUMBER OF ATOMS or ATOMS", "format")
+                start = r.lineno + 1
+                lines = r.rows(n)
+                if len(lines) < n:
+                    raise r.error(f"per-atom snapshot at step {step} is truncated: {len(lines)} of {n} rows",
+                                  "truncated", expected=n, found=len(lines))
+                a, _ = _parse(lines, len(names), r.name, start, "raise")
+                yield step, box, {nm: a[:, k] for k, nm in enumerate(names)}
+
+
+class _AtomsIndex:
+    """Per-atom positions and radii by id, for the local-dump step asked for (steps ascending)."""
+
+    def __init__(self, it):
+        self.it = _Lookahead(it)
+
+    def get(self, step, r):
+        x = self.it.peek()
+        while x is not None and x[0] < step:
+            self.it.pop()
+            x = self.it.peek()
+        if x is None or x[0] != step:
+            raise r.error(f"no per-atom snapshot for time step {step} in atoms=", "atoms_mismatch", step=step)
+        _, box, cols = x
+        if "id" not in cols:
+            raise r.error("the atoms= dump has no id column", "columns")
+        for trip in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
+            if all(t in cols for t in trip):
+                xyz = np.column_stack([cols[t] for t in trip])
+                if trip[0] == "xs":
+                    xyz = box.lo + xyz * box.length
+                break
+        else:
+            raise r.error("the atoms= dump has no x y z (or xu yu zu, xs ys zs) columns", "columns")
+        ids = cols["id"]
+        if ids.size and (ids.min() < 0 or ids.max() > 1e8 or np.any(ids != np.rint(ids))):
+            raise r.error("the atoms= dump's ids are not small non-negative integers", "format")
+        size = int(ids.max()) + 1 if ids.size else 0
+        pos = np.full((size, 3), np.nan)
+        pos[ids.astype(np.int64)] = xyz
+        rad = None
+        if "radius" in cols:
+            rad = np.full(size, np.nan)
+            rad[ids.astype(np.int64)] = cols["radius"]
+        return pos, rad
 
 
 def _int_line(r, what):
@@ -559,8 +651,9 @@ def _isfloat(t):
 class _Accumulator:
     """Turns chunks of raw rows into Contacts columns, preallocated to the declared row count."""
 
-    def __init__(self, nrows, cols, is_wall, box):
+    def __init__(self, nrows, cols, is_wall, box, atoms=None):
         self.cap, self.cols, self.is_wall, self.box = nrows, cols, is_wall, box
+        self.atoms = atoms
         self.n = 0
         self.size = 0
         self.out: dict[str, np.ndarray] = {}
@@ -620,6 +713,32 @@ class _Accumulator:
                         L = self.box.length[d]
                         col = branch[:, d]
                         col -= L * np.round(col / L)
+        if self.atoms is not None:
+            ids = a[:, c["id"]]
+            pos_by_id, rad_by_id = self.atoms
+            ia = ids[:, 2] if self.is_wall else ids[:, 0]
+            known = np.isfinite(ia) & (ia >= 0) & (ia < len(pos_by_id))
+            if not self.is_wall:
+                ja = ids[:, 1]
+                known &= np.isfinite(ja) & (ja >= 0) & (ja < len(pos_by_id))
+            iai = np.where(known, ia, 0).astype(np.int64)
+            jai = np.where(known, ids[:, 1], 0).astype(np.int64) if not self.is_wall else None
+            xi = np.where(known[:, None], pos_by_id[iai], np.nan)
+            if not np.all(np.isfinite(xi)) or (jai is not None and not np.all(np.isfinite(pos_by_id[jai][known]))):
+                raise MaxforceError("the atoms= dump lacks some particle ids of the local dump at this step")
+            if rad_by_id is not None:
+                self._col("extra.radius_i", 0)[lo:hi] = rad_by_id[iai]
+                if jai is not None:
+                    self._col("extra.radius_j", 0)[lo:hi] = rad_by_id[jai]
+            if branch is None and not self.is_wall:
+                branch = self._col("branch", 3)[lo:hi]
+                np.subtract(pos_by_id[jai], xi, out=branch)
+                if self.box is not None and np.any(self.box.periodic) and not self.box.triclinic:
+                    for d in np.flatnonzero(self.box.periodic):
+                        L = self.box.length[d]
+                        col = branch[:, d]
+                        col -= L * np.round(col / L)
+                self._note("branch vectors from the atoms= per-atom dump")
         if "contactPoint" in c and not self.is_wall:
             self._col("point", 3)[lo:hi] = a[:, c["contactPoint"]]
         if "id" in c:

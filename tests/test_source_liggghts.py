@@ -28,6 +28,7 @@ SETS = {
     "total": "id force pos",
     "default": None,
     "split": "force_tangential id force_normal pos delta contactPoint",
+    "idforce": "force id",
 }
 
 
@@ -63,10 +64,10 @@ def test_column_counts_and_header_facts(dumps):
 
 
 def test_same_run_three_keyword_sets_agree(dumps):
-    snaps = {k: _load(dumps, k) for k in SETS}
+    snaps = {k: _load(dumps, k) for k in ("total", "default", "split")}
     steps = [s.step for s in snaps["total"]]
     assert steps == [0, 4000, 8000, 12000]
-    for k in SETS:
+    for k in snaps:
         assert [s.step for s in snaps[k]] == steps
     nper = 0
     for a, b, c in zip(snaps["total"], snaps["default"], snaps["split"]):
@@ -131,6 +132,31 @@ def _read_atoms(path):
         out[step] = pos
         k += 9 + n
     return out
+
+
+def test_branch_vectors_from_atoms_dump_when_pos_is_absent(dumps):
+    with pytest.raises(MaxforceError, match="force together with pos"):
+        _load(dumps, "idforce")
+    a = _load(dumps, "idforce", atoms=dumps / "atoms_idforce.txt")
+    ref = _load(dumps, "total")
+    assert [s.step for s in a] == [s.step for s in ref]
+    for x, y in zip(a, ref):
+        np.testing.assert_array_equal(x.i, y.i)
+        # atoms are dumped with the same 6 digits as the local dump's positions
+        np.testing.assert_allclose(x.branch, y.branch, rtol=0, atol=POS_ERR)
+        np.testing.assert_allclose(x.fn, y.fn, rtol=0, atol=1e-12 + 2 * np.abs(y.force).max(initial=0) * 1e-4)
+        if len(x):
+            np.testing.assert_array_equal(x.extra["radius_i"], RADIUS)
+    with pytest.raises(SourceError, match="no per-atom snapshot for time step 4000"):
+        _load(dumps, "idforce", atoms=_first_step_only(dumps))
+
+
+def _first_step_only(d):
+    text = (d / "atoms_idforce.txt").read_text()
+    k = text.index("ITEM: TIMESTEP", 1)
+    p = d / "atoms_step0.txt"
+    p.write_text(text[:k])
+    return p
 
 
 def test_wall_dumps_and_merge(dumps):
