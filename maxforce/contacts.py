@@ -255,8 +255,8 @@ class Contacts:
             raise MaxforceError(f"volume must be positive; got {self.volume}")
         if self.mu is not None and not self.mu >= 0:
             raise MaxforceError(f"mu must be >= 0; got {self.mu}")
-        if self.ft is not None and n and np.nanmin(self.ft) < 0:
-            k = int(np.nanargmin(self.ft))
+        if n and np.any(self.ft < 0):
+            k = int(np.flatnonzero(self.ft < 0)[0])
             raise MaxforceError(f"ft is a magnitude and must be >= 0; ft[{k}] = {self.ft[k]!r}")
         set_(self, "units", dict(self.units))
         if self.pressure is None and self.branch is not None and self.volume is not None:
