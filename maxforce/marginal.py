@@ -258,7 +258,15 @@ class maxent_marginal_gen(stats.rv_continuous):
     1.0...
     """
 
-    rtol = 4e-16
+    def __init__(self, *args, rtol=4e-16, maxiter=50, **kwds):
+        super().__init__(*args, **kwds)
+        self.rtol = float(rtol)
+        self.maxiter = int(maxiter)
+
+    def _updated_ctor_param(self):
+        d = super()._updated_ctor_param()
+        d.update(rtol=self.rtol, maxiter=self.maxiter)
+        return d
 
     def _shape_info(self):
         return [stats._distn_infrastructure._ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
@@ -315,52 +323,54 @@ class maxent_marginal_gen(stats.rv_continuous):
             fallback = np.exp(logq + log_z) if not upper else 1.0 / (np.abs(a) + np.sqrt(b))
             x = np.where(bad, fallback, x)
         x = np.where(np.isfinite(x) & (x >= 0), x, 0.0)
-        done = np.zeros(x.shape, dtype=bool)
-        done |= ~np.isfinite(t_sf) | (t_sf <= 0)
-        for _ in range(60):
-            act = ~done
-            if not act.any():
+        done = ~np.isfinite(t_sf) | (t_sf <= 0)
+        prev = np.full(x.shape, np.inf)  # last relative step, to stop at the noise floor
+        act = np.flatnonzero(~done)
+        for it in range(self.maxiter):
+            if act.size == 0:
                 break
-            xa, aa, ba = x[act], a[act], b[act]
-            log_z = radial_moment_ratios(aa, ba, 0)[0]
-            logp = -aa * xa - ba * xa * xa - log_z
-            if upper:
-                f = _logsf(xa, aa, ba)
-                step = (f - logq[act]) / np.exp(logp - f)   # f' = -pdf/sf
-            else:
-                # Newton in log x: d log cdf / d log x = x pdf / cdf (-> 1 as x -> 0)
-                f = _logcdf(xa, aa, ba)
-                du = np.clip(-(f - logq[act]) / (xa * np.exp(logp - f)), -700.0, 5.0)
-            with np.errstate(invalid="ignore"):
+            xa, aa, ba, lz = x[act], a[act], b[act], log_z[act]
+            logp = -aa * xa - ba * xa * xa - lz
+            with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 if upper:
-                    xn = xa + step
+                    f = _logsf(xa, aa, ba)
+                    xn = xa + (f - logq[act]) / np.exp(logp - f)  # f' = -pdf/sf
                     xn = np.where(xn > 0, xn, xa / 4.0)
-                    conv = np.abs(xn - xa) <= self.rtol * np.abs(xn)
+                    rel = np.abs(xn - xa) / xn
                 else:
+                    # Newton in log x: d log cdf / d log x = x pdf / cdf (-> 1 as x -> 0)
+                    f = _logcdf(xa, aa, ba)
+                    du = np.clip(-(f - logq[act]) / (xa * np.exp(logp - f)), -700.0, 5.0)
                     xn = xa * np.exp(du)
-                    conv = np.abs(du) <= self.rtol
+                    rel = np.abs(du)
             x[act] = xn
-            idx = np.flatnonzero(act)
-            done[idx[conv | ~np.isfinite(xn)]] = True
+            stalled = (it >= 2) & (rel >= 0.5 * prev[act])
+            stop = (rel <= self.rtol) | stalled | ~np.isfinite(xn)
+            prev[act] = rel
+            act = act[~stop]
         x = np.where(np.isposinf(t_sf), np.inf, x)
         x = np.where(t_sf <= 0, 0.0, x)
         return x.reshape(shape)
 
-    def _ppf(self, q, la, lb):
+    def _quantile(self, q, la, lb, from_top):
+        q, a, b = np.broadcast_arrays(np.asarray(q, float), np.asarray(la, float),
+                                      np.asarray(lb, float))
+        out = np.empty(q.shape)
+        # invert the cdf below the median and the sf above it: both in log space
+        lower = (q <= 0.5) != from_top
         with np.errstate(divide="ignore"):
-            q = np.asarray(q, float)
-            lower = q <= 0.5
-            lo = self._invert(np.log(q), la, lb, upper=False)
-            hi = self._invert(np.log1p(-q), la, lb, upper=True)
-        return np.where(lower, lo, hi)
+            for side, upper in ((lower, False), (~lower, True)):
+                if side.any():
+                    qs = q[side]
+                    logq = np.log(qs) if (from_top == upper) else np.log1p(-qs)
+                    out[side] = self._invert(logq, a[side], b[side], upper=upper)
+        return out
+
+    def _ppf(self, q, la, lb):
+        return self._quantile(q, la, lb, from_top=False)
 
     def _isf(self, q, la, lb):
-        with np.errstate(divide="ignore"):
-            q = np.asarray(q, float)
-            upper = q <= 0.5
-            hi = self._invert(np.log(q), la, lb, upper=True)
-            lo = self._invert(np.log1p(-q), la, lb, upper=False)
-        return np.where(upper, hi, lo)
+        return self._quantile(q, la, lb, from_top=True)
 
     # -- moments -----------------------------------------------------------
     def _stats(self, la, lb, moments="mv"):
@@ -420,17 +430,18 @@ class maxent_marginal_gen(stats.rv_continuous):
     def __call__(self, *args, **kwds):
         return self.freeze(*args, **kwds)
 
-    def with_tolerance(self, rtol):
-        """A copy of the family whose ``ppf``/``isf`` Newton refinement stops at ``rtol``.
-
-        The default (4e-16) is the last ulp; ``rtol = 1e-8`` halves the cost of
-        ``ppf`` (see docs/marginal.md for the measured error against time).
+    def with_tolerance(self, rtol=4e-16, maxiter=50):
+        """A copy of the family whose ``ppf``/``isf`` Newton refinement stops at
+        relative step ``rtol`` or after ``maxiter`` steps (``maxiter=0``: the
+        closed-form start alone). Iterations also stop at the noise floor of the
+        log-cdf. See docs/marginal.md for the measured error against time.
         """
         if not (0 < rtol < 1):
             raise MaxforceError(f"with_tolerance: rtol must be in (0, 1); got {rtol!r}")
-        new = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
-        new.rtol = float(rtol)
-        return new
+        if int(maxiter) < 0:
+            raise MaxforceError(f"with_tolerance: maxiter must be >= 0; got {maxiter!r}")
+        return maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb",
+                                   rtol=rtol, maxiter=maxiter)
 
     def multipliers(self, sigma2, *, rtol=1e-15):
         r"""The multipliers ``(la, lb)`` of the unit-mean maxent marginal with variance ``sigma2``.
@@ -583,16 +594,18 @@ def _sample(a, b, n, rng):
     out = np.empty(n)
     filled = 0
     if b > 0 and a / math.sqrt(2.0 * b) < 0:
-        # normal proposal truncated at alpha < 0 (acceptance Q(alpha) >= 1/2)
+        # normal proposal truncated at alpha < 0 (acceptance Q(alpha) >= 1/2):
+        # redraw the rejected ones in place
         alpha = a / math.sqrt(2.0 * b)
-        sig = 1.0 / math.sqrt(2.0 * b)
-        while filled < n:
-            k = int((n - filled) * 1.1 / max(sc.ndtr(-alpha), 0.5)) + 16
-            z = rng.standard_normal(k)
-            z = z[z >= alpha][: n - filled]
-            out[filled:filled + z.size] = (z - alpha) * sig
-            filled += z.size
-        return out
+        z = rng.standard_normal(n)
+        idx = np.flatnonzero(z < alpha)
+        while idx.size:
+            r = rng.standard_normal(idx.size)
+            z[idx] = r
+            idx = idx[r < alpha]
+        z -= alpha
+        z *= 1.0 / math.sqrt(2.0 * b)
+        return z
     # exponential proposal (Robert 1995) in force units: x = c E, accept w.p. exp(-b c^2 (E-1)^2)
     c = 2.0 / (a + math.sqrt(a * a + 8.0 * b))
     if b == 0.0:

@@ -98,3 +98,17 @@ def test_exponential_limit_is_exact():
     # and lb -> 0 approaches it continuously
     for lb in (1e-6, 1e-9, 1e-12):
         assert float(maxent_marginal(2.0, lb).var()) == pytest.approx(0.25, rel=20 * lb)
+
+
+def test_accuracy_knob_survives_freezing_and_costs_accuracy():
+    import pickle
+
+    q = np.array([1e-9, 0.2, 0.7, 1 - 1e-9])
+    exact = maxent_marginal(0.97, 0.01).ppf(q)
+    rough = maxent_marginal.with_tolerance(maxiter=0)(0.97, 0.01)
+    assert rough.dist.maxiter == 0 and pickle.loads(pickle.dumps(rough)).dist.maxiter == 0
+    err0 = np.max(np.abs(rough.ppf(q) / exact - 1))
+    err2 = np.max(np.abs(maxent_marginal.with_tolerance(maxiter=2)(0.97, 0.01).ppf(q) / exact - 1))
+    assert err0 > 1e-4 and err2 < err0 * 1e-3
+    with pytest.raises(ValueError):
+        maxent_marginal.with_tolerance(rtol=0)
