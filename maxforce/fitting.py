@@ -19,13 +19,14 @@ In every case the observed information equals ``n`` times that covariance
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._special import log1mexp, radial_moment_ratios
-from .errors import FitError, NoMaxentSolution
+from .errors import FitError
 from .marginal import _cumulants, _logsf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
@@ -92,9 +93,10 @@ class MarginalFit:
     converged : bool
     message : str
     self_consistency : dict
-        The paper's check: the multipliers recomputed through Eq. Eq1 from the
-        fitted model's own mean and variance (``la_eq1``, ``lb_eq1``) and their
-        largest relative difference from ``la``, ``lb`` (``max_rel_diff``).
+        The paper's check (computed on first access): the multipliers recomputed
+        through Eq. Eq1 from the fitted model's own mean and variance
+        (``la_eq1``, ``lb_eq1``) and their largest relative difference from
+        ``la``, ``lb`` (``max_rel_diff``).
     stats : MarginalStats
         The sufficient statistics, for :func:`marginal_loglike` (Bayesian layer).
     natural : tuple
@@ -116,9 +118,16 @@ class MarginalFit:
     upper: float | None
     converged: bool
     message: str
-    self_consistency: dict
     stats: MarginalStats
     natural: tuple = field(default=())
+
+    @functools.cached_property
+    def self_consistency(self) -> dict:
+        mean, var = float(self.dist.mean()), float(self.dist.var())
+        la1, lb1 = maxent_marginal.multipliers(var / mean**2)
+        diff = max(abs(la1 - self.la) / max(abs(self.la), 1e-300),
+                   abs(lb1 - self.lb) / max(abs(self.lb), 1e-300) if self.lb else abs(lb1))
+        return dict(la_eq1=la1, lb_eq1=lb1, max_rel_diff=diff)
 
     def __str__(self) -> str:
         se = self.stderr
@@ -263,18 +272,11 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     stderr = np.sqrt(np.clip(np.diag(cov), 0, None))
     ll = float(marginal_loglike(a, b, stats))
     k = 2
-    try:
-        la1, lb1 = maxent_marginal.multipliers(float(dist.var()) / float(dist.mean()) ** 2)
-        diff = max(abs(la1 - la) / max(abs(la), 1e-300), abs(lb1 - lb) / max(abs(lb), 1e-300)
-                   if lb else abs(lb1))
-    except NoMaxentSolution:  # pragma: no cover - a fitted member always has sigma2 <= 1
-        la1 = lb1 = diff = math.nan
     return MarginalFit(
         dist=dist, la=float(la), lb=float(lb), scale=scale, cov=cov, stderr=stderr,
         loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
         n_excluded=int(x.size - n), threshold=threshold, upper=upper, converged=converged,
-        message=message, self_consistency=dict(la_eq1=la1, lb_eq1=lb1, max_rel_diff=diff),
-        stats=stats, natural=(float(a), float(b)))
+        message=message, stats=stats, natural=(float(a), float(b)))
 
 
 def _window_moments(a, b, L, kmax=4):

@@ -37,6 +37,9 @@ from .errors import MaxforceError, NoMaxentSolution
 __all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen"]
 
 _HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
+_LOG_SQRT_PI_2 = 0.5 * math.log(math.pi / 2.0)
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+_SQRT1_2 = math.sqrt(0.5)
 _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
 
 
@@ -215,6 +218,18 @@ def _h_eps(le, t):
     r3 = _eps_ratios(eps, 3, float(np.sqrt(0.5 / np.max(eps))))[2]
     q = 1.0 + 2.0 * eps * r3
     return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
+
+
+def _h_gauss_scalar(al, t):
+    """Scalar twin of :func:`_h_gauss` (the same formulas, without array overhead)."""
+    if al >= -1.0:
+        lm = _LOG_SQRT_PI_2 + math.log(sc.erfcx(al * _SQRT1_2))
+    else:
+        lm = float(sc.log_ndtr(-al)) + 0.5 * al * al + _LOG_SQRT_2PI
+    lam = math.exp(-lm)
+    r = lam - al
+    v = 1.0 - lam * r if al < 0 else (1.0 - al * r) - r * r
+    return math.log(v) - 2.0 * math.log(r) - t
 
 
 def _alpha_lo(s2):
@@ -487,8 +502,8 @@ class maxent_marginal_gen(stats.rv_continuous):
         if s2.size == 1:  # scalar: Brent's method, without the vectorized machinery
             if gauss[0]:
                 t0 = math.log(s2[0])
-                al = optimize.brentq(lambda v: float(_h_gauss(v, t0)), float(_alpha_lo(s2[0])),
-                                     ALPHA_SWITCH, xtol=1e-300, rtol=max(rtol, 8.9e-16),
+                al = optimize.brentq(_h_gauss_scalar, float(_alpha_lo(s2[0])), ALPHA_SWITCH,
+                                     args=(t0,), xtol=1e-300, rtol=max(rtol, 8.9e-16),
                                      maxiter=500)
                 la[:], lb[:] = _gauss_multipliers(np.array([al]))
             elif expo[0]:
