@@ -385,8 +385,13 @@ def _read_snapshot(r: _Reader, opts, warned):
     cols, ncols = columns(keywords, history_size=opts["history_size"])
     if len(names) != ncols:
         blocks = " ".join(f"{k}({c.stop - c.start})" for k, c in cols.items())
+        hint = ""
+        if "history" in cols and len(names) - ncols + opts["history_size"] > 0:
+            k = len(names) - ncols + opts["history_size"]
+            hint = (f" If the contact model keeps {k} history values (not {opts['history_size']}), "
+                    f"pass history_size={k}.")
         raise r.error(f"ENTRIES header has {len(names)} columns but the keywords give {ncols}: {blocks}. "
-                      "Pass keywords= exactly as in the compute command (or input_script=)",
+                      "Pass keywords= exactly as in the compute command (or input_script=)." + hint,
                       "columns", expected=ncols, found=len(names))
 
     # rows, chunked: memory is O(chunk) beyond the output columns

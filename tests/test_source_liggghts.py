@@ -187,6 +187,8 @@ def test_keywords_mismatch_is_a_clear_error(dumps):
     assert "pair_total.txt" in str(e) and "id(3) force(3)" in str(e)
     with pytest.raises(SourceError, match="12 columns but the keywords give 25"):
         maxforce.load("liggghts", dumps / "pair_total.txt")  # default set assumed
+    with pytest.raises(SourceError, match="keeps 3 history values .not 5., pass history_size=3"):
+        maxforce.load("liggghts", dumps / "pair_default.txt", history_size=5)
     with pytest.raises(MaxforceError, match="unknown pair/gran/local keyword"):
         maxforce.load("liggghts", dumps / "pair_total.txt", keywords="id forces pos")
     with pytest.raises(MaxforceError, match="force_normal, or force together with pos"):
