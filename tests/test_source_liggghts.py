@@ -173,7 +173,7 @@ def test_wall_dumps_and_merge(dumps):
     # weight balance: sum of wall normal forces ~ total weight (static pile at the end)
     m = 2500 * 4 / 3 * np.pi * RADIUS**3
     n_atoms = 200
-    assert last.fn.sum() == pytest.approx(n_atoms * m * 9.81, rel=0.05)
+    assert last.fn.sum() == pytest.approx(n_atoms * m * 9.81, rel=0.01)
     M = _load(dumps, "split", walls=dumps / "wall_split.txt")
     assert len(M[-1]) == len(_load(dumps, "split")[-1]) + len(last)
     assert M[-1].wall.sum() == len(last)
