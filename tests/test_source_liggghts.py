@@ -172,7 +172,8 @@ def test_wall_dumps_and_merge(dumps):
     np.testing.assert_allclose(Wt[-1].fn, last.fn, rtol=0, atol=3e-5 * np.abs(Wt[-1].force).max())
     # weight balance: sum of wall normal forces ~ total weight (static pile at the end)
     m = 2500 * 4 / 3 * np.pi * RADIUS**3
-    n_atoms = 200
+    n_atoms = int(np.isfinite(_read_atoms(dumps / "atoms_split.txt")[last.step][:, 0]).sum())
+    assert n_atoms == 200
     assert last.fn.sum() == pytest.approx(n_atoms * m * 9.81, rel=0.01)
     M = _load(dumps, "split", walls=dumps / "wall_split.txt")
     assert len(M[-1]) == len(_load(dumps, "split")[-1]) + len(last)
