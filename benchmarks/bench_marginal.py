@@ -176,7 +176,7 @@ def main(argv=None):
     print("\n### scipy.stats.truncnorm in the hard cases\n")
     print("| quantity | truncnorm | maxforce |\n|---|---|---|")
     for name, theirs, ours in truncnorm_errors():
-        print(f"| {name} | {theirs:.3g} | {ours:.3g} |")
+        print(f"| {name} | {theirs:.6g} | {ours:.6g} |")
     if args.check and not ok:
         return 1
     return 0
