@@ -527,16 +527,6 @@ class Scene:
                     out.append(f"{k} = {_toml_value(v)}")
         return "\n".join(out) + "\n"
 
-    # ---------------------------------------------------------------- engines
-    def to_liggghts(self, directory, **options):
-        """Write an equivalent LIGGGHTS 3.8 input deck into ``directory`` (see ``docs/driver.md``).
-
-        The deck writer belongs to the ``pymunk`` force source (reached through the
-        registry, never imported by the core). Returns the path of the input script.
-        """
-        from .registry import get
-        return get("pymunk").write_liggghts(self, directory, **options)
-
 
 def _plain(sec) -> dict:
     return {f.name: (list(v) if isinstance(v := getattr(sec, f.name), tuple) else v)

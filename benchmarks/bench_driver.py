@@ -1,0 +1,82 @@
+"""Driver speed and the price of accuracy (numbers quoted in docs/driver.md).
+
+    python benchmarks/bench_driver.py throughput [N]     # hertz-mindlin particle-steps/s in a dense packing
+    python benchmarks/bench_driver.py rigid [N]          # rigid time to static, with the accuracy reached
+    python benchmarks/bench_driver.py accuracy           # force_tol -> wall time, residual, stress/wall agreement
+
+Throughput is measured in the dense state (after compression), where each disk has ~4
+contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
+one process: ``throughput`` also times N=300 in the same run.
+"""
+from __future__ import annotations
+
+import sys
+import time
+
+import numpy as np
+
+import maxforce
+from maxforce import scenes
+from sources.pymunk_driver.hertz import HertzEngine
+
+
+def dense_engine(n, seed=0):
+    sc = scenes.paper(packing={"n": n}, box={"phi0": 0.55}, protocol={"compress": [20.0], "decompress": []},
+                      accuracy={"force_tol": 1e-2, "ke_tol": 1e-5, "pressure_tol": 1e-2})
+    e = HertzEngine(sc, seed)
+    e.relax(20.0, max_steps=200_000)
+    return e
+
+
+def throughput(n=4000, steps=2000):
+    out = {}
+    for nn in sorted({300, n}):
+        t0 = time.perf_counter()
+        e = dense_engine(nn)
+        t_prep = time.perf_counter() - t0
+        e.target = None
+        t0 = time.perf_counter()
+        e.step(steps)
+        dt = time.perf_counter() - t0
+        contacts = 2 * int(np.count_nonzero(e.rsum - np.linalg.norm(e.x[e.pi] - e.x[e.pj], axis=1) > 0))
+        out[nn] = nn * steps / dt
+        print(f"hertz-mindlin N={nn}: {out[nn]:.3g} particle-steps/s ({dt / steps * 1e3:.3f} ms/step, "
+              f"{contacts / nn:.2f} contacts/disk, phi={e.packing_fraction():.3f}; preparing the dense state took {t_prep:.0f} s)")
+    return out
+
+
+def rigid(n=1000):
+    sc = scenes.rigid(packing={"n": n})
+    t0 = time.perf_counter()
+    run = maxforce.simulate(sc)
+    wall = time.perf_counter() - t0
+    s = run.stages
+    c = run.snapshots[0]
+    print(f"rigid N={n} iterations={sc.accuracy.iterations}: static={bool(s['static'][0])} in {wall:.1f} s, "
+          f"{int(s['steps'][0])} steps; residual {s['residual'][0]:.2g}, "
+          f"|P_stress/P_walls - 1| = {abs(c.pressure / s['pressure_walls'][0] - 1):.2g}")
+
+
+def accuracy():
+    print("force_tol  wall_s  steps   max_residual  max|P_stress/P_walls-1|")
+    for tol in (1e-2, 3e-3, 1e-3, 3e-4, 1e-4):
+        sc = scenes.default(accuracy={"force_tol": tol, "pressure_tol": tol, "ke_tol": 1e-8 * tol / 1e-3})
+        t0 = time.perf_counter()
+        run = maxforce.simulate(sc)
+        wall = time.perf_counter() - t0
+        s = run.stages
+        dev = np.max(np.abs(s["pressure_stress"] / s["pressure_walls"] - 1))
+        print(f"{tol:8.0e}  {wall:6.1f}  {int(s['steps'].sum()):6d}  {s['residual'].max():.2e}      {dev:.2e}")
+
+
+if __name__ == "__main__":
+    what = sys.argv[1] if len(sys.argv) > 1 else "throughput"
+    arg = int(sys.argv[2]) if len(sys.argv) > 2 else None
+    if what == "throughput":
+        throughput(arg or 4000)
+    elif what == "rigid":
+        rigid(arg or 1000)
+    elif what == "accuracy":
+        accuracy()
+    else:
+        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy")
