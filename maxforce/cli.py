@@ -92,7 +92,7 @@ def _plot(samples, fits, out):
 def _sources(_args):
     from . import registry
 
-    print(registry.format_available())
+    print(registry.format_available(), end="")
     return 0
 
 
