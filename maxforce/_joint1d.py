@@ -335,10 +335,14 @@ class quadexp_segment_gen(stats.rv_continuous):
         lz = log_seg0(a, b, L)
 
         def fun(t, i):
-            lp = -t * (a[i] + b[i] * t) - lz[i]
-            lf = np.where(upper[i], self._logsf(t, a[i], b[i], L[i]),
-                          self._logcdf(t, a[i], b[i], L[i]))
-            r = np.where(upper[i], logqc[i] - lf, lf - logq[i])
+            ai, bi, Li, u = a[i], b[i], L[i], upper[i]
+            lp = -t * (ai + bi * t) - lz[i]
+            lf = np.empty(t.shape)
+            r = np.empty(t.shape)
+            lf[u] = self._logsf(t[u], ai[u], bi[u], Li[u])
+            lf[~u] = self._logcdf(t[~u], ai[~u], bi[~u], Li[~u])
+            r[u] = logqc[i][u] - lf[u]
+            r[~u] = lf[~u] - logq[i][~u]
             return r, np.exp(lp - lf)
         # start: exponential-tilt guess from the density at the ends
         x0 = L * np.exp(np.where(upper, log1mexp(logqc), logq))

@@ -60,14 +60,15 @@ _LOG_WK = np.log(_WK)
 with np.errstate(divide="ignore"):
     _LOG_WG = np.log(_WG)
 
-_GL_X, _GL_W = np.polynomial.legendre.leggauss(24)
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(10)
 
 
 # ----------------------------------------------------------------------------------------
 # log int_0^L exp(-a t - b t^2) dt
 # ----------------------------------------------------------------------------------------
 def _log_gl_seg(a, b, L):
-    """Gauss-Legendre (24 nodes) on [0, L]: exact to rounding when the exponent varies < ~8."""
+    """Gauss-Legendre (10 nodes) on [0, L]: exact to rounding when the exponent is monotone
+    over the interval and changes by less than 1 (error ~ 1/20! ~ 4e-19)."""
     t = 0.5 * L[..., None] * (1.0 + _GL_X)
     e = -a[..., None] * t - b[..., None] * t * t
     m = e.max(axis=-1)
@@ -80,9 +81,10 @@ def log_seg0(a, b, L):
     Completing the square maps the integral to ``int_{z1}^{z2} exp(-+z^2) dz`` with
     ``z1 = a / (2 sqrt|b|)``, ``z2 = z1 + sqrt|b| L``. Intervals on one side of the
     vertex use ``erfcx`` (``b > 0``) or Dawson's function (``b < 0``) differences scaled
-    so that the subtracted term is at most ``e^-1`` of the first; intervals straddling
-    the vertex are sums of positive terms; short intervals (the exponent varies by less
-    than 8 over them) use 24-point Gauss-Legendre, which is exact to rounding there.
+    so that the subtracted term is at most ``e^-1`` of the first (the integrand is
+    monotone there and its exponent changes by at least 1); intervals straddling the
+    vertex are sums of positive terms; shorter monotone intervals use 10-point
+    Gauss-Legendre, which is exact to rounding there.
     Every path is accurate to a few ulp (tests/test_joint_kernels.py against mpmath).
     """
     a, b, L = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (a, b, L)))
@@ -94,9 +96,11 @@ def log_seg0(a, b, L):
         z1 = np.where(b != 0, a / (2.0 * sq), 0.0)
         h = sq * L
         z2 = z1 + h
-        # variation of the exponent over the interval, in the t variable
-        var = np.abs(a) * L + np.abs(b) * L * L
-        short = (var < 8.0) | (b == 0)
+        # change of the exponent over the interval; the integrand is monotone there unless
+        # the interval straddles the vertex (z1 < 0 < z2), a sum of positive terms anyway
+        delta = np.abs(a * L + b * L * L)
+        straddle = (z1 < 0) & (z2 > 0)
+        short = ((delta < 1.0) & ~straddle) | (b == 0)
         zero = L == 0
         out[zero] = -np.inf
         # b == 0 : elementary

@@ -1,0 +1,273 @@
+r"""Maximum-likelihood fits of the Coulomb-masked joint to raw force pairs.
+
+In force units the joint (Eq. P2,a) is an exponential family on the fixed support
+``0 <= Ft <= mu Fn`` with sufficient statistics ``(Fn, Fn^2, Ft, Ft^2, Fn Ft)``; so
+
+* without a threshold the MLE is moment matching on the five sample means,
+  solved by :func:`maxforce.joint.solve_multipliers` (Newton on the convex dual);
+* with a detection threshold on ``Fn`` the likelihood is truncated to the wedge part
+  ``Fn >= threshold``: the same dual with that region's normalizer (a polar integral
+  beyond the cut), again moment matching, now of the truncated model.
+
+The work is done in units of the sample means (conditioning only). The reported
+multipliers are the paper's: the model of ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` with the
+*model's* means, and ``slope = mu <Fn>/<Ft>``. Their covariance is the inverse observed
+information (``n`` times the covariance of the sufficient statistics) carried through
+that normalization by the delta method (the means depend on the multipliers).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ._jointcore import PARAM_NAMES, log_z_many, raw_moments, suff_mean_cov
+from .errors import FitError, NoMaxentSolution
+from .joint import CoulombJoint, solve_multipliers
+
+__all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike"]
+
+_MIN_N = 10
+
+
+@dataclass(frozen=True)
+class JointStats:
+    """Sufficient statistics in units ``(unit_n, unit_t)``: ``n`` contacts, the sample means
+    ``means`` of ``T = (xn, xn^2, xt, xt^2, xn xt)``, ``slope = mu unit_n/unit_t`` and the
+    threshold cut ``tau = threshold/unit_n`` (0: none)."""
+
+    n: int
+    means: tuple
+    unit_n: float
+    unit_t: float
+    slope: float
+    tau: float = 0.0
+
+
+def joint_loglike(lam, stats: JointStats, *, rtol=1e-10):
+    """Log-likelihood (a density in force units) of multipliers ``lam`` in the units of
+    ``stats``, from the sufficient statistics alone; ``lam`` shape ``(..., 5)``.
+
+    ``-n (log Z_cut(lam) + lam . means) - n log(unit_n unit_t)``; ``-inf`` where not
+    normalizable. This is what an MCMC layer calls (one polar quadrature per row).
+    """
+    from .joint import coulomb_joint
+
+    lam = np.asarray(lam, dtype=float)
+    shape = lam.shape[:-1]
+    L = lam.reshape(-1, 5)
+    s = np.full(L.shape[0], stats.slope)
+    if stats.tau > 0:
+        from ._jointcore import in_domain
+        ok = in_domain(*L.T, s)
+        lz = np.full(L.shape[0], np.nan)
+        if ok.any():
+            n_ok = int(ok.sum())
+            lz[ok] = log_z_many([*L[ok].T, s[ok]], rtol=rtol,
+                                cut=(np.full(n_ok, stats.tau), 1.0, 0.0))
+    else:
+        lz = np.asarray(coulomb_joint.logZ(*L.T, s, rtol=rtol)).reshape(-1)
+    ll = -stats.n * (lz + L @ np.asarray(stats.means)) - stats.n * math.log(stats.unit_n * stats.unit_t)
+    ll = np.where(np.isnan(ll), -np.inf, ll).reshape(shape)
+    return ll[()] if ll.ndim == 0 else ll
+
+
+@dataclass(frozen=True)
+class JointFit:
+    """The result of :func:`fit_joint`.
+
+    Attributes
+    ----------
+    dist : CoulombJoint
+        The fitted joint of the mean-normalized forces (``<xn> = <xt> = 1`` in the model).
+    multipliers : dict
+        ``ln, lnn, lt, ltt, lc`` (Eq. P2,a) of ``dist``.
+    slope : float
+        ``mu <Fn>/<Ft>`` with the model's mean forces.
+    mean_fn, mean_ft : float
+        The model's mean forces (equal to the sample means without a threshold).
+    names : tuple
+        ``("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")``, the order of
+    cov, stderr : ndarray
+        Covariance (8x8, rank 5) and standard errors from the observed information by
+        the delta method.
+    loglike, aic, bic : float
+        Log-likelihood of the data used (density in force units, so comparable with
+        :class:`~maxforce.MarginalFit` on the same forces); 5 free parameters.
+    n, n_excluded : int
+        Contacts used; contacts below the threshold (not used).
+    repairs : dict
+        ``{"clipped": k, "dropped": k}``: Coulomb violations beyond the tolerance that
+        ``on_violation`` repaired (always reported), and ``"edge_rounded"``: contacts
+        above the limit by less than the tolerance, put on the edge.
+    converged : bool
+    message : str
+    stats : JointStats
+        For :func:`joint_loglike` (with ``natural``, the multipliers in its units).
+    """
+
+    dist: CoulombJoint
+    multipliers: dict
+    slope: float
+    mean_fn: float
+    mean_ft: float
+    cov: np.ndarray
+    stderr: np.ndarray
+    loglike: float
+    aic: float
+    bic: float
+    n: int
+    n_excluded: int
+    threshold: float | None
+    repairs: dict
+    converged: bool
+    message: str
+    stats: JointStats
+    natural: np.ndarray = field(default=None)
+    names: tuple = ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
+
+    def __str__(self):
+        vals = [*self.multipliers.values(), self.slope, self.mean_fn, self.mean_ft]
+        rows = [f"  {k:8s} = {v: .6g} +- {e:.2g}" for k, v, e in zip(self.names, vals, self.stderr)]
+        rep = ", ".join(f"{k}={v}" for k, v in self.repairs.items() if v)
+        return (f"JointFit(n={self.n}, loglike={self.loglike:.6g}, aic={self.aic:.6g}"
+                + (f", repairs: {rep}" if rep else "") + ")\n" + "\n".join(rows))
+
+
+def _validate(fn, ft, mu, threshold, on_violation, tol):
+    fn = np.asarray(fn, dtype=float).ravel()
+    ft = np.asarray(ft, dtype=float).ravel()
+    if fn.shape != ft.shape:
+        raise FitError(f"fit_joint: fn and ft must have the same length; got {fn.size} and "
+                       f"{ft.size}", reason="shape", n_fn=fn.size, n_ft=ft.size)
+    if not (math.isfinite(mu) and mu > 0):
+        raise FitError(f"fit_joint: mu must be finite and > 0; got {mu!r}", reason="mu", mu=mu)
+    bad = ~(np.isfinite(fn) & np.isfinite(ft))
+    if bad.any():
+        idx = np.flatnonzero(bad)
+        raise FitError(f"fit_joint: {idx.size} non-finite force(s), first at index {idx[0]}; "
+                       "drop them first", reason="nonfinite", count=int(idx.size), index=idx[:10])
+    if (ft < 0).any():
+        idx = np.flatnonzero(ft < 0)
+        raise FitError(f"fit_joint: ft is a magnitude but {idx.size} value(s) are negative "
+                       f"(min {ft.min():.6g} at index {idx[0]})", reason="negative",
+                       count=int(idx.size), index=idx[:10])
+    n_excl = 0
+    if threshold is not None:
+        keep = fn >= threshold
+        n_excl = int((~keep).sum())
+        fn, ft = fn[keep], ft[keep]
+    if (fn <= 0).any():
+        idx = np.flatnonzero(fn <= 0)
+        raise FitError(f"fit_joint: {idx.size} contact(s) with fn <= 0 (min {fn.min():.6g}); the "
+                       "wedge needs fn > 0 (drop tensile/zero contacts, or pass a threshold)",
+                       reason="negative", count=int(idx.size), index=idx[:10])
+    excess = ft - mu * fn
+    over = excess > tol * mu * fn
+    repairs = {"clipped": 0, "dropped": 0, "edge_rounded": int(((excess > 0) & ~over).sum())}
+    if over.any():
+        idx = np.flatnonzero(over)
+        worst = float(np.max(excess[over] / (mu * fn[over])))
+        if on_violation == "raise":
+            raise FitError(
+                f"fit_joint: {idx.size} contact(s) exceed the Coulomb limit ft <= mu fn by more "
+                f"than the tolerance {tol:g} (relative; worst {worst:.3g}, first at index "
+                f"{idx[0]}). Check mu={mu:g}, or pass on_violation='clip' or 'drop'.",
+                reason="coulomb_violation", count=int(idx.size), index=idx[:10], worst=worst)
+        if on_violation == "clip":
+            repairs["clipped"] = int(idx.size)
+        elif on_violation == "drop":
+            repairs["dropped"] = int(idx.size)
+            fn, ft = fn[~over], ft[~over]
+        else:
+            raise ValueError(f"fit_joint: on_violation must be 'raise', 'clip' or 'drop'; got "
+                             f"{on_violation!r}")
+    ft = np.minimum(ft, mu * fn)
+    if fn.size < _MIN_N:
+        raise FitError(f"fit_joint: {fn.size} contacts left; need at least {_MIN_N}",
+                       reason="too_few", n=int(fn.size))
+    if not (ft > 0).any():
+        raise FitError("fit_joint: every tangential force is zero (frictionless data?)",
+                       reason="constant", n=int(fn.size))
+    return fn, ft, n_excl, repairs
+
+
+def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12):
+    """Fit the Coulomb-masked joint (Eq. P2,a) to normal and tangential force magnitudes.
+
+    Parameters
+    ----------
+    fn, ft : array_like
+        Normal (``> 0``) and tangential (``>= 0``) force magnitudes, one pair per contact.
+    mu : float
+        Friction coefficient: the support is ``ft <= mu fn``.
+    threshold : float, optional
+        Detection threshold on ``fn``: contacts below are excluded (counted in
+        ``n_excluded``) and the likelihood is truncated to ``fn >= threshold``.
+    on_violation : {"raise", "clip", "drop"}
+        Contacts with ``ft > mu fn (1 + tol)`` are bad input: raise :class:`FitError`
+        (default), or put them on the Coulomb edge / drop them; the count is in ``repairs``.
+    tol : float
+        Relative tolerance on the Coulomb limit (rounding); such contacts go on the edge,
+        counted in ``repairs["edge_rounded"]``.
+    rtol : float
+        Quadrature tolerance.
+
+    Returns
+    -------
+    JointFit
+    """
+    mu = float(mu)
+    fn, ft, n_excl, repairs = _validate(fn, ft, mu, threshold, on_violation, tol)
+    n = fn.size
+    cn, ct = float(fn.mean()), float(ft.mean())
+    xn, xt = fn / cn, ft / ct
+    means = np.array([1.0, float(np.dot(xn, xn)) / n, 1.0, float(np.dot(xt, xt)) / n,
+                      float(np.dot(xn, xt)) / n])
+    s_c = mu * cn / ct
+    tau = 0.0 if threshold is None else float(threshold) / cn
+    cut = None if tau == 0.0 else (tau, 1.0, 0.0)
+    try:
+        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol)
+    except NoMaxentSolution as e:
+        raise FitError(f"fit_joint: no joint maxent density matches these data: {e}",
+                       reason="no_solution", means=means, slope=s_c) from e
+    _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut)
+    cov_lam = np.linalg.inv(cov_t) / n
+    # normalize by the (untruncated) model means
+    if cut is None:
+        mn = mt = 1.0
+        cov_f = cov_t
+    else:
+        mom = raw_moments((*lam, s_c), 1, rtol)
+        mn, mt = mom[(1, 0)], mom[(0, 1)]
+        cov_f = suff_mean_cov((*lam, s_c), rtol, None)[1]
+    dmn, dmt = -cov_f[0], -cov_f[2]
+    ln, lnn, lt, ltt, lc = lam
+    e = np.eye(5)
+    J = np.array([
+        mn * e[0] + ln * dmn,
+        mn * mn * e[1] + 2.0 * lnn * mn * dmn,
+        mt * e[2] + lt * dmt,
+        mt * mt * e[3] + 2.0 * ltt * mt * dmt,
+        mn * mt * e[4] + lc * (mt * dmn + mn * dmt),
+        s_c * (dmn / mt - mn * dmt / mt**2),
+        cn * dmn,
+        ct * dmt,
+    ])
+    cov = J @ cov_lam @ J.T
+    norm = np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt])
+    slope = s_c * mn / mt
+    dist = CoulombJoint(*norm, slope, rtol=rtol)
+    stats = JointStats(n=n, means=tuple(means), unit_n=cn, unit_t=ct, slope=s_c, tau=tau)
+    ll = float(joint_loglike(lam, stats, rtol=rtol))
+    k = 5
+    return JointFit(
+        dist=dist, multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=slope,
+        mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
+        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n, n_excluded=n_excl,
+        threshold=threshold, repairs=repairs, converged=bool(info["converged"]),
+        message=f"moment matching by Newton ({info['newton_solves']} solve(s)), relative "
+                f"gradient {info['gradient']:.2g}",
+        stats=stats, natural=lam)
