@@ -1,0 +1,30 @@
+"""The `maxforce demo` command: real sampling, fitting and a PNG."""
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+
+from maxforce.cli import PAPER_NORMAL, PAPER_TANGENTIAL, _unit_mean_multipliers, demo, main
+
+
+def test_demo_fits_the_truth_and_writes_png(tmp_path, capsys):
+    out = tmp_path / "demo.png"
+    fits = demo(n=4000, seed=7, out=str(out))
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for name, (la, lb) in (("normal", PAPER_NORMAL), ("tangential", PAPER_TANGENTIAL)):
+        f = fits[name]
+        la1, lb1 = _unit_mean_multipliers(la, lb)
+        assert abs(f.la - la1) < 5 * f.stderr[0] and abs(f.lb - lb1) < 5 * f.stderr[1]
+    text = capsys.readouterr().out
+    assert "+/-" in text and "wrote" in text
+
+
+def test_console_script_entry_point(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "maxforce.cli", "demo", "-n", "500", "--out", ""],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    assert "maxent marginal fit" in r.stdout
+    assert main(["demo", "-n", "300", "--out", str(tmp_path / "x.png")]) == 0
+    assert np.isfinite((tmp_path / "x.png").stat().st_size)
