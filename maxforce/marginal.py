@@ -430,12 +430,10 @@ class maxent_marginal_gen(stats.rv_continuous):
         if la.ndim and (la.size == 0):
             return out
         flat_a, flat_b, flat = la.reshape(-1), lb.reshape(-1), out.reshape(-1)
-        # group by parameter value when scalar-like (the common case)
         if flat_a.size and np.all(flat_a == flat_a[0]) and np.all(flat_b == flat_b[0]):
             flat[:] = _sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
         else:
-            for i in range(flat.size):
-                flat[i] = _sample(float(flat_a[i]), float(flat_b[i]), 1, rng)[0]
+            flat[:] = _sample_vec(flat_a, flat_b, rng)
         return out
 
     # -- construction ------------------------------------------------------
@@ -634,6 +632,38 @@ def _sample(a, b, n, rng):
         keep = e[np.log(u) <= -k2 * d * d][: n - filled]
         out[filled:filled + keep.size] = keep * c
         filled += keep.size
+    return out
+
+
+def _sample_vec(a, b, rng):
+    """One exact draw per (a[i], b[i]): the two rejection samplers of :func:`_sample`,
+    vectorized over parameters, rejected entries redrawn in place."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    out = np.empty(a.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+    g = np.flatnonzero(alpha < 0)
+    if g.size:
+        al, sig = alpha[g], 1.0 / np.sqrt(2.0 * b[g])
+        z = rng.standard_normal(g.size)
+        bad = np.flatnonzero(z < al)
+        while bad.size:
+            z[bad] = rng.standard_normal(bad.size)
+            bad = bad[z[bad] < al[bad]]
+        out[g] = (z - al) * sig
+    e_ = np.flatnonzero(alpha >= 0)
+    if e_.size:
+        ae, be = a[e_], b[e_]
+        c = 2.0 / (ae + np.sqrt(ae * ae + 8.0 * be))
+        k2 = be * c * c
+        e = rng.standard_exponential(e_.size)
+        bad = np.flatnonzero(np.log(rng.random(e_.size)) > -k2 * (e - 1.0) ** 2)
+        while bad.size:
+            e[bad] = rng.standard_exponential(bad.size)
+            u = rng.random(bad.size)
+            bad = bad[np.log(u) > -k2[bad] * (e[bad] - 1.0) ** 2]
+        out[e_] = e * c
     return out
 
 

@@ -27,4 +27,4 @@ def test_console_script_entry_point(tmp_path):
     assert r.returncode == 0, r.stderr
     assert "maxent marginal fit" in r.stdout
     assert main(["demo", "-n", "300", "--out", str(tmp_path / "x.png")]) == 0
-    assert np.isfinite((tmp_path / "x.png").stat().st_size)
+    assert (tmp_path / "x.png").stat().st_size > 1000

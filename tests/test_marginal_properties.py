@@ -112,3 +112,15 @@ def test_accuracy_knob_survives_freezing_and_costs_accuracy():
     assert err0 > 1e-4 and err2 < err0 * 1e-3
     with pytest.raises(ValueError):
         maxent_marginal.with_tolerance(rtol=0)
+
+
+def test_rvs_with_per_element_parameters_follows_each_law():
+    """Vectorized sampling over parameter arrays: each column passes a KS test."""
+    from scipy import stats
+
+    la = np.array([-0.65, 0.97, 300.0, -30.0, 1.0])
+    lb = np.array([0.58, 0.01, 0.5, 1.0, 0.0])
+    x = maxent_marginal.rvs(la, lb, size=(4000, 5), random_state=np.random.default_rng(9))
+    for k in range(5):
+        p = stats.kstest(x[:, k], maxent_marginal(la[k], lb[k]).cdf).pvalue
+        assert p > 1e-4, (la[k], lb[k], p)
