@@ -527,6 +527,19 @@ class Scene:
                     out.append(f"{k} = {_toml_value(v)}")
         return "\n".join(out) + "\n"
 
+    # ---------------------------------------------------------------- engines
+    def to_liggghts(self, directory, **options):
+        """Write an equivalent LIGGGHTS 3.8 input deck into ``directory``; returns the script path.
+
+        The deck writer belongs to the ``pymunk`` force source (reached through the registry;
+        the core never imports a source). ``options``: ``height`` (strain control to a final
+        top-wall height, for cross-checks at equal packing fraction), ``steps``, ``speed``.
+        What maps exactly and what cannot (``kt/kn`` in [1, 1.5], ``slip_reset = 1``, damping
+        form): see ``docs/driver.md``.
+        """
+        from .registry import get
+        return get("pymunk").write_liggghts(self, directory, **options)
+
 
 def _plain(sec) -> dict:
     return {f.name: (list(v) if isinstance(v := getattr(sec, f.name), tuple) else v)

@@ -5,6 +5,7 @@ Reached through the registry, never imported by the core::
     maxforce.load("pymunk", scene)        # one Contacts per read-out stage
     maxforce.simulate(scene)              # the full Run (stages, slips, snapshots)
     maxforce.simulate_ensemble(scene, 10) # independent packings on any executor
+    scene.to_liggghts("deck/")            # an equivalent LIGGGHTS 3.8 input deck
 
 Two contact models (``scene.physics.contact``): ``"hertz-mindlin"`` (the source paper's
 model, :mod:`.hertz`) and ``"rigid"`` (pymunk's impulse solver, :mod:`.rigid`).
@@ -13,7 +14,7 @@ from __future__ import annotations
 
 from maxforce.errors import MaxforceError
 
-__all__ = ["description", "iter_load", "simulate"]
+__all__ = ["description", "iter_load", "simulate", "write_liggghts"]
 
 description = "pymunk driver: 2D frictional compression/decompression of a Scene (hertz-mindlin or rigid contacts)"
 
@@ -44,3 +45,9 @@ def simulate(scene, *, progress: bool = False, checkpoint=None):
     """Run ``scene`` through its protocol and return a :class:`maxforce.ensemble.Run`."""
     from .protocol import simulate as _sim
     return _sim(_scene(scene), progress=progress, checkpoint=checkpoint)
+
+
+def write_liggghts(scene, directory, **options):
+    """Write an equivalent LIGGGHTS 3.8 input deck; see :mod:`.liggghts_deck`."""
+    from .liggghts_deck import write_deck
+    return write_deck(_scene(scene), directory, **options)
