@@ -3,6 +3,7 @@
     python benchmarks/bench_driver.py throughput [N]     # hertz-mindlin particle-steps/s in a dense packing
     python benchmarks/bench_driver.py rigid [N]          # rigid time to static, with the accuracy reached
     python benchmarks/bench_driver.py accuracy           # force_tol -> wall time, residual, stress/wall agreement
+    python benchmarks/bench_driver.py liggghts [N]       # LIGGGHTS on the same scene vs the driver, one process
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -45,6 +46,36 @@ def throughput(n=4000, steps=2000):
     return out
 
 
+def liggghts(n=4000, steps=2000):
+    """LIGGGHTS 3.8 on the same scene and start (deck from Scene.to_liggghts), dense state:
+    compress at constant speed to the driver's static height, then time `steps` steps."""
+    import re
+    import shutil
+    import subprocess
+    import tempfile
+    from pathlib import Path
+    exe = shutil.which("liggghts")
+    if exe is None:
+        print("liggghts not installed (apt-get install liggghts)")
+        return None
+    e = dense_engine(n)
+    hertz_rate = None
+    e.target = None
+    t0 = time.perf_counter()
+    e.step(steps)
+    hertz_rate = n * steps / (time.perf_counter() - t0)
+    sc = e.scene.replace(physics={"kt": 1.2 * e.scene.physics.kn, "slip_reset": 1.0})
+    with tempfile.TemporaryDirectory() as d:
+        sc.to_liggghts(d, height=float(e.walls[1]), steps=steps, speed=1.0)
+        log = subprocess.run([exe, "-in", "in.maxforce"], cwd=d, capture_output=True, text=True, check=True).stdout
+    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)
+    t, k, na = loops[-1]
+    lig_rate = int(na) * int(k) / float(t)
+    print(f"N={n} dense: liggghts {lig_rate:.3g} particle-steps/s, hertz-mindlin driver {hertz_rate:.3g} "
+          f"(ratio driver/liggghts = {hertz_rate / lig_rate:.2f}; LIGGGHTS with kt = 1.2 kn, slip_reset = 1)")
+    return lig_rate, hertz_rate
+
+
 def rigid(n=1000):
     sc = scenes.rigid(packing={"n": n})
     t0 = time.perf_counter()
@@ -78,5 +109,7 @@ if __name__ == "__main__":
         rigid(arg or 1000)
     elif what == "accuracy":
         accuracy()
+    elif what == "liggghts":
+        liggghts(arg or 4000)
     else:
-        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy")
+        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts")

@@ -418,7 +418,6 @@ class HertzEngine:
                 static = True
                 break
         self.wall_v[:] = 0.0
-        self.target_done = self.target
         return {
             "steps": self.step_count - steps0,
             "static": static,
