@@ -9,6 +9,8 @@ __version__ = "0.1.0"
 from .errors import MaxforceError, NoMaxentSolution, FitError
 from .marginal import maxent_marginal
 from .fitting import fit_marginal, MarginalFit, marginal_loglike
+from .joint import coulomb_joint
+from .jointfit import fit_joint, JointFit, joint_loglike
 from .contacts import Contacts
 from .registry import load, iter_load
 from . import registry as sources  # maxforce.sources.available()
@@ -25,6 +27,10 @@ __all__ = [
     "fit_marginal",
     "MarginalFit",
     "marginal_loglike",
+    "coulomb_joint",
+    "fit_joint",
+    "JointFit",
+    "joint_loglike",
     "Contacts",
     "load",
     "iter_load",

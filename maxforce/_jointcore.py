@@ -145,12 +145,18 @@ def logpdf_t(t, ln, lnn, lt, ltt, lc, s):
 
 
 def logpdf_gap(y, ln, lnn, lt, ltt, lc, s):
-    """``log int exp(-q(x, s x + y)) dx`` over x >= -y/s: the density of Eq. Py, y <= 0."""
+    """``log int exp(-q(x, s x + y)) dx`` over x >= c = -y/s: the density of Eq. Py, y <= 0.
+
+    The line ``xt = s xn + y`` enters the wedge at ``(c, 0)`` on the xn axis; from there
+    ``q(c + w, s w) = q(c, 0) + A' w + B_e w^2`` with ``B_e = lnn + lc s + ltt s^2`` (the
+    form along the Coulomb edge) and ``A' = ln + lt s + c (2 lnn + lc s)``: no large terms
+    cancel, however steep the wedge.
+    """
     with np.errstate(all="ignore"):
-        be = lnn + lc * s + ltt * s * s
-        ae = ln + lt * s + (2.0 * ltt * s + lc) * y
         c = -y / s
-        return -y * (lt + ltt * y) - c * (ae + be * c) + log_radial(0, ae + 2.0 * be * c, be)
+        be = lnn + lc * s + ltt * s * s
+        a1 = ln + lt * s + c * (2.0 * lnn + lc * s)
+        return -c * (ln + lnn * c) + log_radial(0, a1, be)
 
 
 def log_integrate_1d(logdens, lo, hi, params, rtol):
