@@ -41,8 +41,9 @@ def _worst_direction(ln, lnn, lt, ltt, lc, s):
     Av = ln + lt * U
     # score: B < 0 is worst; B == 0 with A <= 0 is bad; order by B then A
     bad = (Bv < 0) | ((Bv == 0) & ~(Av > 0))
-    key = np.where(bad, -1.0, 0.0) * 1e300 + Bv
-    k = np.argmin(key, axis=0)
+    # the most negative B among the failing candidates, else the smallest B
+    k = np.where(bad.any(axis=0), np.argmin(np.where(bad, Bv, np.inf), axis=0),
+                 np.argmin(Bv, axis=0))
     take = lambda X: np.take_along_axis(X, k[None], 0)[0]
     return take(U), take(Bv), take(Av), bad.any(axis=0)
 
