@@ -84,7 +84,8 @@ class CoulombJoint:
     @property
     def logZ(self):
         """``log Z_2`` (Eq. Za)."""
-        return float(log_moments(self.params, 0, self.rtol)[0])
+        # the order-2 integrals come in the same quadrature: moments() is then free
+        return float(log_moments(self.params, 2, self.rtol)[0])
 
     def logpdf(self, xn, xt):
         """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""

@@ -1,0 +1,257 @@
+"""Speed and accuracy-cost benchmarks of the Coulomb-masked joint (issue 3, part 4), and
+the figures of docs/joint.md.
+
+    python benchmarks/bench_joint.py              # Markdown tables
+    python benchmarks/bench_joint.py --check      # exit 1 if a speed target is missed
+    python benchmarks/bench_joint.py --figures    # also write docs/figures/joint_*.png
+
+Speed is reported as ratios against a baseline timed in the same process (best of
+several repeats). Accuracy is measured against the mpmath references in
+tests/reference/joint_reference.json (Cartesian iterated quadrature at 40 digits).
+"""
+from __future__ import annotations
+
+import argparse
+import itertools
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy import integrate
+
+import maxforce as mf
+from maxforce import coulomb_joint
+from maxforce._jointcore import _moments_cached
+
+ROOT = Path(__file__).resolve().parents[1]
+REF = json.loads((ROOT / "tests" / "reference" / "joint_reference.json").read_text())
+ACC_CASES = ["basic", "indefinite", "negative_ltt", "full_quadrant", "apex", "near_exponential",
+             "gauss_inside"]
+
+
+def best(f, repeat=5):
+    t = math.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        f()
+        t = min(t, time.perf_counter() - t0)
+    return t
+
+
+def dblquad_logz(p, eps):
+    ln, lnn, lt, ltt, lc, s = p
+    f = lambda y, x: math.exp(-(ln * x + lnn * x * x + lt * y + ltt * y * y + lc * x * y))
+    with np.errstate(all="ignore"):
+        import warnings
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                z = integrate.dblquad(f, 0, np.inf, 0, lambda x: s * x, epsabs=0, epsrel=eps)[0]
+            except OverflowError:
+                return math.inf
+    return math.log(z) if z > 0 and math.isfinite(z) else math.nan
+
+
+def mc_logz(p, n, seed=0):
+    """Importance sampling from independent exponentials with the reference's means."""
+    ln, lnn, lt, ltt, lc, s = p
+    m = REF_BY_PARAMS[tuple(p)]["moments"]
+    rng = np.random.default_rng(seed)
+    mn, mt = m["xn"], m["xt"]
+    x = rng.exponential(mn, n)
+    y = rng.exponential(mt, n)
+    logq = -x / mn - y / mt - math.log(mn * mt)
+    logf = -(ln * x + lnn * x * x + lt * y + ltt * y * y + lc * x * y)
+    w = np.where(y <= s * x, logf - logq, -np.inf)
+    mx = np.max(w)
+    return mx + math.log(np.mean(np.exp(w - mx))) if np.isfinite(mx) else -math.inf
+
+
+REF_BY_PARAMS = {tuple(r["params"]): r for r in REF.values()}
+
+
+# --------------------------------------------------------------------------------------
+def speed():
+    rows = []
+    p0 = np.array(REF["basic"]["params"])
+    counter = itertools.count()
+
+    def ours():
+        k = next(counter)
+        J = coulomb_joint(*(p0 * (1 + 1e-9 * k)))  # new parameters: nothing cached
+        J.logZ
+        J.moments()
+    t_ours = best(ours, 20)
+    t_dbl = best(lambda: dblquad_logz(tuple(p0), 1e-10), 3)
+    rows.append(("new parameters: logZ + moments() vs dblquad(normalizer, epsrel=1e-10), basic",
+                 t_ours, t_dbl, t_dbl / t_ours, ">= 50", t_dbl / t_ours >= 50))
+    for name in ("apex", "gauss_inside", "indefinite"):
+        ph = np.array(REF[name]["params"])
+
+        def ours_h():
+            k = next(counter)
+            J = coulomb_joint(*(ph * (1 + 1e-9 * k)))
+            J.logZ
+            J.moments()
+        th = best(ours_h, 20)
+        td = best(lambda: dblquad_logz(tuple(ph), 1e-10), 2)
+        rows.append((f"same, case {name}", th, td, td / th, ">= 50", td / th >= 50))
+
+    J = coulomb_joint(*p0)
+    J.logZ
+    rng = np.random.default_rng(1)
+    xn = rng.exponential(1.0, 10**6)
+    xt = rng.uniform(0, 1, 10**6) * J.slope * xn
+    ln, lnn, lt, ltt, lc, s = J.params
+    bare = lambda: -(ln * xn + lnn * xn * xn + lt * xt + ltt * xt * xt + lc * xn * xt)
+    t_lp = best(lambda: J.logpdf(xn, xt))
+    t_bare = best(bare)
+    rows.append(("logpdf on 1e6 pairs vs the bare numpy quadratic form", t_lp, t_bare,
+                 t_lp / t_bare, "<= 3", t_lp / t_bare <= 3))
+
+    T = coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2)
+    X = T.rvs(10**6, random_state=2)
+    mu = 0.5
+    fn, ft = 7.0 * X[:, 0], 7.0 * mu / T.slope * X[:, 1]
+
+    def sums():
+        return (fn.sum(), (fn * fn).sum(), ft.sum(), (ft * ft).sum(), (fn * ft).sum())
+    t_fit = best(lambda: (_moments_cached.cache_clear(), mf.fit_joint(fn, ft, mu)), 3)
+    t_sum = best(sums)
+    rows.append(("fit_joint on 1e6 contacts vs the five sufficient-statistic sums", t_fit, t_sum,
+                 t_fit / t_sum, "<= 20", t_fit / t_sum <= 20))
+    t_rvs = best(lambda: coulomb_joint(*(p0 * 1.0001)).rvs(10**5, random_state=3), 1)
+    print("| benchmark | maxforce [s] | baseline [s] | ratio | target | met |")
+    print("|---|---|---|---|---|---|")
+    for name, a, b, r, tgt, ok in rows:
+        print(f"| {name} | {a:.3g} | {b:.3g} | {r:.3g} | {tgt} | {'yes' if ok else 'NO'} |")
+    print(f"\n(rvs: 1e5 samples of a new distribution incl. sampler setup: {t_rvs:.2f} s)\n")
+    return all(r[-1] for r in rows)
+
+
+def accuracy(collect=None):
+    """Error of log Z against the mpmath reference versus time, three methods."""
+    out = {}
+    print("| case | method | knob | time [s] | abs. error of log Z |")
+    print("|---|---|---|---|---|")
+    for name in ACC_CASES:
+        r = REF[name]
+        p = tuple(r["params"])
+        ref = r["logZ"]
+        res = []
+        for rt in (1e-3, 1e-5, 1e-7, 1e-9, 1e-11, 1e-13):
+            def f():
+                _moments_cached.cache_clear()
+                return coulomb_joint(*p, rtol=rt).logZ
+            t = best(f, 5)
+            res.append(("maxforce", f"rtol={rt:g}", t, abs(f() - ref)))
+        for eps in (1e-4, 1e-7, 1e-10):
+            t0 = time.perf_counter()
+            v = dblquad_logz(p, eps)
+            res.append(("dblquad", f"epsrel={eps:g}", time.perf_counter() - t0, abs(v - ref)))
+        for n in (10**3, 10**4, 10**5, 10**6):
+            t0 = time.perf_counter()
+            v = mc_logz(p, n)
+            res.append(("Monte Carlo", f"n={n:g}", time.perf_counter() - t0, abs(v - ref)))
+        for meth, knob, t, e in res:
+            print(f"| {name} | {meth} | {knob} | {t:.2e} | {e:.1e} |")
+        out[name] = res
+    return out
+
+
+# --------------------------------------------------------------------------------------
+def figures(acc):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    figdir = ROOT / "docs" / "figures"
+    figdir.mkdir(parents=True, exist_ok=True)
+
+    # error against time
+    fig, axes = plt.subplots(1, len(acc), figsize=(3.0 * len(acc), 3.0), sharey=True)
+    for ax, (name, res) in zip(axes, acc.items()):
+        for meth, mk in [("maxforce", "o-"), ("dblquad", "s-"), ("Monte Carlo", "^-")]:
+            pts = [(t, max(e, 1e-17)) for m, _, t, e in res if m == meth and np.isfinite(e)]
+            if pts:
+                ax.loglog(*zip(*pts), mk, label=meth, ms=4)
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.axhline(1e-9, color="gray", lw=0.5, ls=":")
+    axes[0].set_ylabel("|error of log Z|")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(figdir / "joint_accuracy.png", dpi=110)
+    plt.close(fig)
+
+    # p2 and the coulomb gap at high and low pressure
+    apex = REF["apex"]["moments"]
+    a_p = REF["apex"]["params"]
+    s_apex = a_p[5] * apex["xn"] / apex["xt"]
+    m2 = coulomb_joint(*a_p).moments()
+    low = (m2["xn2"] / apex["xn"] ** 2, m2["xt2"] / apex["xt"] ** 2,
+           m2["xnxt"] / (apex["xn"] * apex["xt"]), s_apex)
+    sets = {"high pressure": (1.30, 1.70, 1.10, 3.0), "low pressure": low}
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    for ax, (label, mom) in zip(axes[:2], sets.items()):
+        J = coulomb_joint.from_moments(*mom)
+        xs = np.linspace(1e-3, 3.5, 300)
+        ys = np.linspace(0, 3.5, 300)
+        XN, XT = np.meshgrid(xs, ys)
+        P = J.pdf(XN, XT)
+        im = ax.pcolormesh(XN, XT, np.where(P > 0, P, np.nan), shading="auto", cmap="viridis")
+        ax.plot(xs, J.slope * xs, "w--", lw=0.8)
+        ax.set_xlim(0, 3.5)
+        ax.set_ylim(0, 3.5)
+        ax.set_xlabel("$x_n$")
+        ax.set_ylabel("$x_t$")
+        ax.set_title(f"$p_2$, {label}\n" + ", ".join(f"{k}={v:.3g}" for k, v in
+                                                     zip(("ln", "lnn", "lt", "ltt", "lc"), J.params)),
+                     fontsize=8)
+        fig.colorbar(im, ax=ax)
+        g = J.coulomb_gap()
+        y = np.linspace(-6, 0, 400)
+        axes[2].plot(y, g.pdf(y), label=f"{label}: $p_Y(0)$={float(g.pdf(0)):.3f}, slope={J.slope:g}")
+    axes[2].set_xlabel("$y = x_t - s\\,x_n$")
+    axes[2].set_ylabel("density")
+    axes[2].set_title("Coulomb gap (Eq. Py)", fontsize=9)
+    axes[2].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(figdir / "joint_p2_gap.png", dpi=110)
+    plt.close(fig)
+
+
+def paper_lc_table():
+    print("| <xn^2> | <xt^2> | <xn xt> | slope | exact lc | paper, solved | paper, printed |")
+    print("|---|---|---|---|---|---|---|")
+    for mom in [(1.30, 1.70, 1.10, 3.0), (1.35, 1.80, 1.17, 3.2), (1.40, 1.85, 1.20, 3.0),
+                (1.60, 1.95, 1.30, 2.0), (1.30, 1.70, 0.95, 3.0), (1.59, 2.0, 1.28, 3.5)]:
+        try:
+            lc = f"{coulomb_joint.from_moments(*mom).lc:.4f}"
+        except mf.NoMaxentSolution:
+            lc = "not attainable"
+        a = coulomb_joint.paper_lc(*mom[:3])
+        b = coulomb_joint.paper_lc(*mom[:3], form="printed")
+        print(f"| {mom[0]} | {mom[1]} | {mom[2]} | {mom[3]} | {lc} | {a:.4f} | {b:.4f} |")
+    print()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--check", action="store_true")
+    ap.add_argument("--figures", action="store_true")
+    a = ap.parse_args()
+    ok = speed()
+    paper_lc_table()
+    acc = accuracy()
+    if a.figures:
+        figures(acc)
+    if a.check and not ok:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()
