@@ -1,14 +1,17 @@
 """The ``maxforce`` command.
 
-``maxforce demo``     sample, fit, print and plot (the README's first command)
-``maxforce sources``  list the registered force sources
+``maxforce demo``              the built-in default scene: simulate a frictional packing
+                               (compress, then decompress), fit the maxent marginals and the
+                               joint, count slips, print and plot (the README's first command)
+``maxforce demo --synthetic``  sample forces at the paper's multipliers and fit them
+``maxforce sources``           list the registered force sources
 """
 from __future__ import annotations
 
 import argparse
 import sys
 
-__all__ = ["main", "demo"]
+__all__ = ["main", "demo", "scene_demo"]
 
 # The paper's fitted multipliers for its simulations at the higher pressure
 # (Figs. comsim1 and comsim2, upper panels).
@@ -89,6 +92,105 @@ def _plot(samples, fits, out):
     plt.close(fig)
 
 
+def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, progress=False):
+    """Run a scene (default: :func:`maxforce.scenes.default`) through the registered
+    driver, fit the maxent marginals of normal and tangential forces and the
+    Coulomb-masked joint at every measured pressure, and count the slips of the
+    decompression (the paper's protocol, Fig. "result").
+
+    Returns ``(run, table)``: the :class:`~maxforce.ensemble.Run` and a list of dicts,
+    one per snapshot, with the fits (or the reason a fit was impossible).
+    """
+    import numpy as np
+
+    from . import scenes
+    from .ensemble import simulate
+    from .errors import MaxforceError
+    from .fitting import fit_marginal
+    from .jointfit import fit_joint
+
+    scene = scenes.default() if scene is None else scene
+    run = simulate(scene, progress=progress)
+    table = []
+    for c in run.snapshots:
+        c = c.drop_walls()
+        row = {"pressure": float(c.pressure), "n": int(c.fn.size), "contacts": c}
+        for key, f in (("normal", c.fn), ("tangential", c.ft)):
+            try:
+                row[key] = fit_marginal(f)
+            except MaxforceError as e:
+                row[key] = e
+        try:
+            row["joint"] = fit_joint(c.fn, c.ft, c.mu, on_violation="clip")
+        except MaxforceError as e:
+            row["joint"] = e
+        table.append(row)
+    if not quiet:
+        print(f"scene: {scene.packing.n} disks, mu = {scene.physics.mu}, "
+              f"{scene.physics.contact} contacts; {len(table)} static states\n")
+        print(f"{'P':>8} {'contacts':>8} | {'la_n':>16} {'lb_n':>16} | {'la_t':>16} "
+              f"{'lb_t':>16} | {'lc (joint)':>16}")
+        for r in table:
+            cells = [f"{r['pressure']:8.3f}", f"{r['n']:8d}"]
+            for key in ("normal", "tangential"):
+                f = r[key]
+                cells.append(f"{f.la:7.3f} ± {f.stderr[0]:6.3f} {f.lb:7.3f} ± {f.stderr[1]:6.3f}"
+                             if not isinstance(f, Exception) else f"{'(' + f.reason + ')':>33}")
+            j = r["joint"]
+            cells.append(f"{j.multipliers['lc']:7.3f} ± {j.stderr[4]:6.3f}"
+                         if not isinstance(j, Exception) else f"({type(j).__name__})")
+            print(" | ".join([" ".join(cells[:2])] + cells[2:]))
+        if "slips" in scene.measure and run.decompression().size:
+            P, ns = run.cumulative_slips()
+            print("\nslips during decompression, N_s(P) (paper, Eq. defNs):")
+            print("  " + "  ".join(f"P={p:.3g}: {int(k)}" for p, k in zip(P, ns)))
+    if out:
+        _plot_scene(run, table, scene, out)
+        if not quiet:
+            print(f"\nwrote {out}")
+    return run, table
+
+
+def _plot_scene(run, table, scene, out):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .marginal import maxent_marginal
+
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    ends = [table[0], table[-1]] if len(table) > 1 else table[:1]
+    for ax, key, sub in ((axes[0], "normal", "n"), (axes[1], "tangential", "t")):
+        for r, color in zip(ends, ("C0", "C3")):
+            c = r["contacts"]
+            f = c.fn if key == "normal" else c.ft
+            x = f / f.mean()
+            ax.hist(x, bins=30, density=True, histtype="step", color=color,
+                    label=f"P = {r['pressure']:.3g}")
+            fit = r[key]
+            if not isinstance(fit, Exception):
+                g = np.linspace(0, x.max(), 300) * fit.scale / f.mean()
+                ax.plot(g * f.mean() / fit.scale, maxent_marginal(fit.la, fit.lb).pdf(g) *
+                        f.mean() / fit.scale, color=color, lw=1.5)
+        ax.set_xlabel(f"$x_{sub} = F_{sub}/\\langle F_{sub}\\rangle$")
+        ax.set_ylabel("pdf")
+        ax.set_title(f"{key} forces: data (steps) and maxent fits")
+        ax.legend(fontsize=8)
+    ax = axes[2]
+    if "slips" in scene.measure and run.decompression().size:
+        P, ns = run.cumulative_slips()
+        ax.plot(P, ns, "o-", color="k")
+        ax.set_xscale("log")
+        ax.invert_xaxis()
+        ax.set_xlabel("pressure P (decompressing)")
+        ax.set_ylabel("$N_s(P)$: slips since $P_{max}$")
+        ax.set_title("frictional slips on decompression")
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+
+
 def _sources(_args):
     from . import registry
 
@@ -96,14 +198,31 @@ def _sources(_args):
     return 0
 
 
+def _demo(a):
+    if a.synthetic:
+        demo(a.n, a.seed, a.out)
+        return 0
+    scene = None
+    if a.scene:
+        from .scene import Scene
+
+        scene = Scene.from_toml(a.scene)
+    scene_demo(scene, a.out, progress=a.progress)
+    return 0
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="maxforce", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="cmd", required=True)
-    p = sub.add_parser("demo", help="sample, fit and plot forces at the paper's multipliers")
-    p.add_argument("-n", type=int, default=5000, help="samples per force component (default 5000)")
-    p.add_argument("--seed", type=int, default=2024)
+    p = sub.add_parser("demo", help="simulate the default scene, fit, count slips, plot")
+    p.add_argument("--scene", help="a scene TOML file instead of the built-in default")
+    p.add_argument("--synthetic", action="store_true",
+                   help="no simulation: sample forces at the paper's multipliers and fit them")
+    p.add_argument("-n", type=int, default=5000, help="--synthetic: samples per component")
+    p.add_argument("--seed", type=int, default=2024, help="--synthetic: random seed")
     p.add_argument("--out", default="maxforce-demo.png", help="PNG to write ('' for none)")
-    p.set_defaults(func=lambda a: (demo(a.n, a.seed, a.out), 0)[1])
+    p.add_argument("--progress", action="store_true", help="show progress bars")
+    p.set_defaults(func=_demo)
     s = sub.add_parser("sources", help="list the registered force sources")
     s.set_defaults(func=_sources)
     args = parser.parse_args(argv)

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from maxforce.cli import PAPER_NORMAL, PAPER_TANGENTIAL, _unit_mean_multipliers, demo, main
 
@@ -22,9 +23,28 @@ def test_demo_fits_the_truth_and_writes_png(tmp_path, capsys):
 
 
 def test_console_script_entry_point(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "maxforce.cli", "demo", "-n", "500", "--out", ""],
+    r = subprocess.run([sys.executable, "-m", "maxforce.cli", "demo", "--synthetic", "-n", "500",
+                        "--out", ""],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert "maxent marginal fit" in r.stdout
-    assert main(["demo", "-n", "300", "--out", str(tmp_path / "x.png")]) == 0
+    assert main(["demo", "--synthetic", "-n", "300", "--out", str(tmp_path / "x.png")]) == 0
     assert (tmp_path / "x.png").stat().st_size > 1000
+
+
+def test_scene_demo_runs_the_driver_fits_and_counts_slips(tmp_path, capsys):
+    from maxforce import scenes
+    from maxforce.cli import scene_demo
+
+    tiny = scenes.default(packing={"n": 60}, protocol={"compress": [4.0], "decompress": [2.0, 1.0]})
+    out = tmp_path / "scene.png"
+    run, table = scene_demo(tiny, out=str(out))
+    assert out.read_bytes()[:4] == b"\x89PNG"
+    assert [round(r["pressure"], 1) for r in table] == [4.0, 2.0, 1.0]
+    for r in table:
+        assert r["n"] == r["contacts"].fn.size > 0
+        f = r["normal"]
+        if not isinstance(f, Exception):  # the fit used every particle-particle contact
+            assert f.n == r["n"] and float(f.dist.mean()) == pytest.approx(f.scale, rel=1e-12)
+    text = capsys.readouterr().out
+    assert "N_s(P)" in text and "static states" in text
