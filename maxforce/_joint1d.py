@@ -37,13 +37,15 @@ class _SliceGen(stats.rv_continuous):
 
     _kind = ""  # "n", "t" or "gap"
 
-    def __init__(self, *args, rtol=1e-12, **kwds):
+    def __init__(self, *args, rtol=1e-12, order=None, **kwds):
         super().__init__(*args, **kwds)
         self.rtol = float(rtol)
+        self.order = order
 
     def _updated_ctor_param(self):
         d = super()._updated_ctor_param()
         d["rtol"] = self.rtol
+        d["order"] = self.order
         return d
 
     def _shape_info(self):
@@ -67,14 +69,14 @@ class _SliceGen(stats.rv_continuous):
         return vals[inv].reshape(shape)
 
     def _logz(self, p):
-        return self._per_row(p, lambda r: float(log_moments(r, 0, self.rtol)[0]))
+        return self._per_row(p, lambda r: float(log_moments(r, 0, self.rtol, None, self.order)[0]))
 
     def _mono_moment(self, p, i, j):
         order = i + j
         idx = monomials(order).index((i, j))
 
         def f(r):
-            lj = log_moments(r, order, self.rtol)
+            lj = log_moments(r, order, self.rtol, None, self.order)
             return math.exp(lj[idx] - lj[0])
         return self._per_row(p, f)
 

@@ -7,12 +7,13 @@ are ``T = (xn, xn^2, xt, xt^2, xn xt)`` in the same order as the multipliers.
 from __future__ import annotations
 
 import math
+import numbers
 from functools import lru_cache
 
 import numpy as np
 
 from ._special import log_radial
-from ._wedge import log_integrate, log_seg0, monomials, polar_moments
+from ._wedge import fixed_polar_moments, log_integrate, log_seg0, monomials, polar_moments
 from .errors import NotNormalizable
 
 __all__ = ["PARAM_NAMES", "check_domain", "in_domain", "log_z", "raw_moments", "suff_mean_cov",
@@ -32,7 +33,7 @@ def _worst_direction(ln, lnn, lt, ltt, lc, s):
     ln, lnn, lt, ltt, lc, s = np.broadcast_arrays(*(np.asarray(v, dtype=float)
                                                    for v in (ln, lnn, lt, ltt, lc, s)))
     cand = [np.zeros_like(s), s]
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         us = np.where(ltt > 0, -lc / (2.0 * ltt), np.nan)
     us = np.where((us > 0) & (us < s), us, 0.0)
     cand.append(us)
@@ -48,8 +49,40 @@ def _worst_direction(ln, lnn, lt, ltt, lc, s):
     return take(U), take(Bv), take(Av), bad.any(axis=0)
 
 
+def _worst_direction_scalar(ln, lnn, lt, ltt, lc, s):
+    """:func:`_worst_direction` for Python floats (the frozen objects' fast path)."""
+    us = 0.0
+    if ltt > 0:
+        with np.errstate(over="ignore"):
+            v = -lc / (2.0 * ltt)
+        if 0.0 < v < s:
+            us = v
+    best = None
+    worst_bad = None
+    for u in (0.0, s, us):
+        B = lnn + lc * u + ltt * u * u
+        A = ln + lt * u
+        if B < 0 or (B == 0 and not A > 0):
+            if worst_bad is None or B < worst_bad[1]:
+                worst_bad = (u, B, A)
+        if best is None or B < best[1]:
+            best = (u, B, A)
+    if worst_bad is not None:
+        return (*worst_bad, True)
+    return (*best, False)
+
+
+def _scalars(vals):
+    return all(isinstance(v, (float, int)) for v in vals)
+
+
 def in_domain(ln, lnn, lt, ltt, lc, s):
     """Boolean mask: finite parameters, ``0 < slope < inf``, normalizable on the wedge."""
+    vals = (ln, lnn, lt, ltt, lc, s)
+    if _scalars(vals):
+        if not (all(math.isfinite(v) for v in vals) and s > 0):
+            return False
+        return not _worst_direction_scalar(*(float(v) for v in vals))[3]
     vals = [np.asarray(v, dtype=float) for v in (ln, lnn, lt, ltt, lc, s)]
     fin = np.logical_and.reduce([np.isfinite(v) for v in vals])
     sv = vals[5]
@@ -67,8 +100,8 @@ def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
     if not vals["slope"] > 0:
         raise NotNormalizable(
             f"{who}: slope = mu <Fn>/<Ft> must be > 0; got slope={vals['slope']!r}", params=vals)
-    u, B, A, bad = _worst_direction(ln, lnn, lt, ltt, lc, s)
-    if bool(bad):
+    u, B, A, bad = _worst_direction_scalar(*vals.values())
+    if bad:
         u, B, A = float(u), float(B), float(A)
         deg = math.degrees(math.atan(u))
         what = (f"the quadratic form is negative there: B = lnn + lc*u + ltt*u**2 = {B:.6g} < 0"
@@ -85,41 +118,86 @@ def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
 # ------------------------------------------------------------------------------------------
 # Normalizer and moments (cached per parameter set)
 # ------------------------------------------------------------------------------------------
+#: angular nodes of the default fixed rule, and the embedded-estimate bound above which the
+#: adaptive integrator takes over (the estimate is |Q_32 - Q_16|, i.e. the error of the
+#: 16-point rule; Gauss-Legendre converges geometrically, so Q_32 is then at rounding level)
+AUTO_NODES = 32
+AUTO_EST = 1e-8
+
+
+def _check_order(order):
+    if order is None:
+        return None
+    if isinstance(order, bool) or not isinstance(order, numbers.Integral) \
+            or not 1 <= int(order) <= 1 << 16:
+        raise ValueError(f"order (angular quadrature nodes) must be None (automatic) or an "
+                         f"integer in [1, 65536]; got {order!r}")
+    return int(order)
+
+
 @lru_cache(maxsize=4096)
-def _moments_cached(p, order, rtol, cut):
+def _moments_cached(p, order, rtol, cut, nodes):
+    if cut is None:
+        if nodes is None:
+            lj, est = fixed_polar_moments(p, order, AUTO_NODES, embedded=True)
+            if est[0] <= AUTO_EST:
+                return lj[:, 0]
+        else:
+            return fixed_polar_moments(p, order, nodes, embedded=False)[0][:, 0]
     arrs = [np.array([v]) for v in p]
     cutarg = None if cut is None else tuple(np.array([v]) for v in cut)
     lj, _ = polar_moments(arrs, order, cut=cutarg, rtol=rtol)
     return lj[:, 0].copy()
 
 
-def log_moments(p, order, rtol=1e-12, cut=None):
-    """``log J_ij`` (unnormalized) for i + j <= order, for one parameter tuple."""
+def log_moments(p, order, rtol=1e-12, cut=None, nodes=None):
+    """``log J_ij`` (unnormalized) for i + j <= order, for one parameter tuple.
+
+    Whole-wedge integrals (``cut=None``): ``nodes=None`` is the automatic rule (32-point
+    Gauss-Legendre in the angle, checked against the embedded 16-point rule; the adaptive
+    integrator at ``rtol`` when the check fails); ``nodes=n`` is exactly the n-point rule,
+    unchecked (the accuracy knob ``order`` of :class:`~maxforce.joint.CoulombJoint`).
+    Integrals beyond a cut are always adaptive.
+    """
     p = tuple(float(v) for v in p)
     cut = None if cut is None else tuple(float(v) for v in cut)
-    return _moments_cached(p, int(order), float(rtol), cut)
+    return _moments_cached(p, int(order), float(rtol), cut, nodes)
 
 
-def log_z(p, rtol=1e-12, cut=None):
-    return float(log_moments(p, 0, rtol, cut)[0])
+def log_z(p, rtol=1e-12, cut=None, nodes=None):
+    return float(log_moments(p, 0, rtol, cut, nodes)[0])
 
 
-def log_z_many(P, rtol=1e-12, cut=None):
-    """Vectorized ``log Z`` over parameter rows ``P`` (shape (6, n)); cut arrays per row."""
+def log_z_many(P, rtol=1e-12, cut=None, nodes=None):
+    """Vectorized ``log Z`` over parameter rows ``P`` (shape (6, n)); cut arrays per row.
+
+    Without a cut, every row first gets the fixed rule (one vectorized pass); with
+    ``nodes=None`` the rows whose embedded estimate fails go to the adaptive integrator.
+    """
     P = [np.asarray(v, dtype=float).ravel() for v in P]
+    if cut is None:
+        lj, est = fixed_polar_moments(P, 0, AUTO_NODES if nodes is None else nodes,
+                                      embedded=nodes is None)
+        out = lj[0]
+        if nodes is not None:
+            return out
+        bad = ~(est <= AUTO_EST)
+        if bad.any():
+            out[bad] = polar_moments([v[bad] for v in P], 0, rtol=rtol)[0][0]
+        return out
     lj, _ = polar_moments(P, 0, cut=cut, rtol=rtol)
     return lj[0]
 
 
-def raw_moments(p, order=2, rtol=1e-12, cut=None):
+def raw_moments(p, order=2, rtol=1e-12, cut=None, nodes=None):
     """``{(i, j): <xn^i xt^j>}`` for i + j <= order (normalized by Z)."""
-    lj = log_moments(p, order, rtol, cut)
+    lj = log_moments(p, order, rtol, cut, nodes)
     return {m: math.exp(lj[k] - lj[0]) for k, m in enumerate(monomials(order))}
 
 
-def suff_mean_cov(p, rtol=1e-12, cut=None):
+def suff_mean_cov(p, rtol=1e-12, cut=None, nodes=None):
     """Mean (5,) and covariance (5, 5) of ``T = (xn, xn^2, xt, xt^2, xn xt)``."""
-    mom = raw_moments(p, 4, rtol, cut)
+    mom = raw_moments(p, 4, rtol, cut, nodes)
     mean = np.array([mom[e] for e in T_EXP])
     cov = np.empty((5, 5))
     for a, ea in enumerate(T_EXP):

@@ -28,7 +28,8 @@ from scipy import special as sc
 
 from ._special import radial_moment_ratios
 
-__all__ = ["log_seg0", "log_integrate", "polar_moments", "monomials"]
+__all__ = ["log_seg0", "log_integrate", "polar_moments", "monomials", "radial_moments_fast",
+           "fixed_polar_moments"]
 
 _LOG_SQRT_PI_2 = math.log(math.sqrt(math.pi) / 2.0)
 
@@ -350,3 +351,193 @@ def polar_moments(params, order=0, *, cut=None, rtol=1e-12, n_grid=33):
 
     theta = np.arctan(s)
     return log_integrate(logf, np.zeros_like(theta), theta, rtol=rtol, n_grid=n_grid)
+
+
+# ----------------------------------------------------------------------------------------
+# The fast path: one fixed Gauss-Legendre rule over the opening angle
+# ----------------------------------------------------------------------------------------
+_SQRT1_2 = math.sqrt(0.5)
+_LOG_SQRT_PI_OVER_2 = 0.5 * math.log(math.pi / 2.0)
+_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
+#: standardized truncation point above which radial_moments_fast uses Gauss-Laguerre
+ALPHA_LAG = 2.5
+_LAG_U, _LAG_W = sc.roots_laguerre(40)
+_LAG_U2 = _LAG_U * _LAG_U
+_LAG_WU = {}
+
+
+def _lag_weights(kmax):
+    w = _LAG_WU.get(kmax)
+    if w is None:
+        w = _LAG_WU[kmax] = (_LAG_W[:, None] * _LAG_U[:, None] ** np.arange(kmax + 1)).copy()
+    return w
+
+
+def radial_moments_fast(A, B, kmax):
+    """``(log I_0, m)`` with ``m[k] = <x^k>`` for the weight ``exp(-A x - B x^2)`` on
+    ``[0, inf)``, ``B >= 0`` (``A > 0`` where ``B == 0``), any array shape.
+
+    Two regimes, arranged for many quadrature nodes in few numpy calls (no loops over a
+    continued fraction as in :func:`maxforce._special.radial_moment_ratios`):
+
+    * ``alpha = A / sqrt(2 B) < 2.5``: the Mills ratio (``erfcx``, ``log_ndtr`` below -1)
+      and the upward recursion of the standardized moments, stable there (relative error
+      <= 3e-14 up to ``m[3]`` at the switch).
+    * ``alpha >= 2.5`` (near-exponential, including ``B = 0``): in ``u = A x`` the weight is
+      ``exp(-u) exp(-eps u^2)`` with ``eps = B/A^2 <= 0.08``; 40-point Gauss-Laguerre of
+      the smooth factor ``u^k exp(-eps u^2)`` is a sum of positive terms accurate to
+      3e-15 on that range (exact at ``eps = 0``), where the textbook ``(1 - A I_0)/(2B)``
+      cancels catastrophically.
+
+    Checked against mpmath in tests/test_joint_kernels.py.
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    shape = A.shape
+    if A.ndim != 1:
+        A = A.ravel()
+        B = B.ravel()
+    n = A.size
+    with np.errstate(all="ignore"):
+        alpha = A / np.sqrt(2.0 * B)
+        lag = alpha >= ALPHA_LAG
+        nlag = int(np.count_nonzero(lag))
+        if nlag == n:
+            li, m = _radial_laguerre(A, B, kmax)
+        else:
+            # the recursion on every node (cheaper than gathering the subset), the
+            # Laguerre sums (cost ~ size) only where they are needed
+            li, m = _radial_mills(alpha, B, kmax)
+            if nlag:
+                li[lag], m[:, lag] = _radial_laguerre(A[lag], B[lag], kmax)
+    if len(shape) != 1:
+        li, m = li.reshape(shape), m.reshape((kmax + 1,) + shape)
+    return li, m
+
+
+def _radial_mills(al, B, kmax):
+    lsig = -0.5 * np.log(2.0 * B)
+    lm = _LOG_SQRT_PI_OVER_2 + np.log(sc.erfcx(al * _SQRT1_2))
+    if al.min() < -1.0:
+        lm = np.where(al >= -1.0, lm, sc.log_ndtr(-al) + 0.5 * al * al + _LOG_SQRT_2PI)
+    li = lsig + lm
+    m = np.empty((kmax + 1, al.size))
+    m[0] = 1.0
+    if kmax >= 1:
+        sig = np.exp(lsig)
+        w_prev, w_cur = 1.0, np.exp(-lm) - al
+        scale = sig
+        m[1] = w_cur * sig
+        for k in range(1, kmax):
+            w_prev, w_cur = w_cur, k * w_prev - al * w_cur
+            scale = scale * sig
+            m[k + 1] = w_cur * scale
+    return li, m
+
+
+def _radial_laguerre(A, B, kmax):
+    G = np.exp(np.multiply.outer(-B / (A * A), _LAG_U2)) @ _lag_weights(kmax)   # (n, kmax+1)
+    g0 = G[:, 0]
+    li = np.log(g0 / A)
+    m = (G / g0[:, None]).T / A ** _ARANGE[:kmax + 1, None]
+    return li, m
+
+
+_ARANGE = np.arange(64.0)
+
+
+_GL_RULES = {}
+
+
+def _gl_rule(n, embedded):
+    """Nodes on [-1, 1] of the n-point Gauss-Legendre rule (followed by those of the
+    ``n//2``-point rule when ``embedded``) and the weight matrix (nodes, 1 or 2)."""
+    key = (int(n), bool(embedded))
+    rule = _GL_RULES.get(key)
+    if rule is None:
+        x, w = np.polynomial.legendre.leggauss(key[0])
+        if embedded:
+            x2, w2 = np.polynomial.legendre.leggauss(max(key[0] // 2, 1))
+            W = np.zeros((x.size + x2.size, 2))
+            W[:x.size, 0] = w
+            W[x.size:, 1] = w2
+            x = np.concatenate([x, x2])
+        else:
+            W = w[:, None]
+        rule = _GL_RULES[key] = (x, W)
+    return rule
+
+
+def _mono_tables(order):
+    t = _MONO_INDEX.get(order)
+    if t is None:
+        ii, jj = (np.array(v)[:, None] for v in zip(*monomials(order)))
+        t = _MONO_INDEX[order] = (ii, jj, (1 + ii + jj)[:, 0])
+    return t
+
+
+def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
+    """``log J_ij`` over the whole wedge by one ``n``-point Gauss-Legendre rule in the angle.
+
+    Parameters
+    ----------
+    params : six floats or 1d arrays ``(ln, lnn, lt, ltt, lc, slope)`` (normalizable; not
+        checked here), one entry per problem.
+    order : int
+        Highest total degree of the monomials (``monomials(order)``).
+    n : int
+        Angular nodes: the accuracy knob. The radial integrals are closed forms, so the
+        error is that of Gauss-Legendre on a smooth angular integrand: geometric in ``n``
+        for the smooth cases, slow for peaks narrower than the node spacing.
+    embedded : bool
+        Also evaluate the ``n//2``-point rule in the same call and return the largest
+        relative difference over the monomials (the error of the ``n//2`` rule: a safe
+        bound for the ``n`` rule, which converges geometrically). ``nan`` otherwise.
+
+    Returns
+    -------
+    logJ : ndarray (len(monomials(order)), problems)
+    est : ndarray (problems,)
+    """
+    x, W = _gl_rule(n, embedded)
+    if all(isinstance(v, float) for v in params):
+        ln, lnn, lt, ltt, lc, s = params
+        half = 0.5 * math.atan(s)
+        lhalf = np.log(np.array([half]))
+        th = half * (1.0 + x)                               # (N,)
+    else:
+        ln, lnn, lt, ltt, lc, s = (np.asarray(v, dtype=float).reshape(-1, 1) for v in params)
+        half = 0.5 * np.arctan(s)                           # (R, 1)
+        lhalf = np.log(half[:, 0])
+        th = half * (1.0 + x)                               # (R, N)
+    co, si = np.cos(th), np.sin(th)
+    A = ln * co + lt * si
+    B = (lnn * co + lc * si) * co + ltt * si * si
+    np.maximum(B, 0.0, out=B)
+    li, m = radial_moments_fast(A, B, 1 + order)        # (..., N), (kmax + 1, ..., N)
+    ii, jj, kk = _mono_tables(order)
+    with np.errstate(all="ignore"):
+        top = li.max(axis=-1, keepdims=True)
+        me = m * np.exp(li - top)
+        if order:
+            if co.ndim == 2:
+                ii, jj = ii[:, None], jj[:, None]
+            F = co ** ii * si ** jj * me[kk]
+        else:
+            F = me[1:2]
+        q = F @ W                                           # (monomials, [R,] 1 or 2)
+        q0 = q[..., 0]
+        logj = np.log(q0) + (top[..., 0] + lhalf)
+        if embedded:
+            est = np.max(np.abs(q0 - q[..., 1]) / q0, axis=0)
+        if logj.ndim == 1:
+            logj = logj[:, None]
+            est = np.array([est if embedded and est == est else np.inf])
+        elif embedded:
+            est[~np.isfinite(est)] = np.inf
+        if not embedded:
+            est = np.full(logj.shape[1], np.nan)
+    return logj, est
+
+
+_MONO_INDEX = {}

@@ -30,8 +30,8 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, check_domain, in_domain, log_integrate_1d, log_moments,
-                         log_z_many, logpdf_n, raw_moments, suff_mean_cov)
+from ._jointcore import (PARAM_NAMES, _check_order, check_domain, in_domain, log_integrate_1d,
+                         log_moments, log_z_many, logpdf_n, raw_moments, suff_mean_cov)
 from ._wedge import log_seg0
 from .errors import NoMaxentSolution, NotNormalizable
 
@@ -40,8 +40,8 @@ __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipli
 _SHAPES = "ln, lnn, lt, ltt, lc, slope"
 
 
-def _gen(cls, rtol, **kw):
-    return cls(shapes=_SHAPES, rtol=rtol, **kw)
+def _gen(cls, rtol, order, **kw):
+    return cls(shapes=_SHAPES, rtol=rtol, order=order, **kw)
 
 
 class CoulombJoint:
@@ -53,15 +53,23 @@ class CoulombJoint:
         The Lagrange multipliers of Eq. (P2,a).
     slope : float
         ``mu <Fn>/<Ft>``: the wedge is ``0 <= xt <= slope * xn``.
+    order : int or None
+        Angular quadrature nodes of ``logZ`` and the moments (the accuracy knob; see
+        docs/joint.md). ``None`` (default): a 32-point Gauss-Legendre rule checked against
+        its embedded 16-point rule, falling back to the adaptive integrator when the check
+        fails (peaked integrands); an integer ``n``: exactly the ``n``-point rule, no check
+        (error geometric in ``n`` for smooth cases). Kept by the derived 1D distributions.
     rtol : float
-        Tolerance of the angular and 1D quadratures (the accuracy knob; see docs/joint.md).
+        Tolerance of the adaptive quadratures: the fallback, the tails beyond a cut (cdf,
+        sf of the marginals and of the gap) and the 1D lower-tail integrals.
     """
 
-    def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
-        check_domain(ln, lnn, lt, ltt, lc, slope)
-        self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = (
-            float(v) for v in (ln, lnn, lt, ltt, lc, slope))
+    def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
+        vals = tuple(float(v) for v in (ln, lnn, lt, ltt, lc, slope))
+        check_domain(*vals)
+        self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
         self.rtol = float(rtol)
+        self.order = _check_order(order)
         self._pinv = None
 
     # -- basics ----------------------------------------------------------------------
@@ -79,13 +87,14 @@ class CoulombJoint:
 
     def __repr__(self):
         args = ", ".join(f"{k}={v:.6g}" for k, v in zip(PARAM_NAMES, self.params))
-        return f"coulomb_joint({args})"
+        extra = "" if self.order is None else f", order={self.order}"
+        return f"coulomb_joint({args}{extra})"
 
     @property
     def logZ(self):
         """``log Z_2`` (Eq. Za)."""
         # the order-2 integrals come in the same quadrature: moments() is then free
-        return float(log_moments(self.params, 2, self.rtol)[0])
+        return float(log_moments(self.params, 2, self.rtol, None, self.order)[0])
 
     def logpdf(self, xn, xt):
         """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""
@@ -131,7 +140,7 @@ class CoulombJoint:
     # -- moments -------------------------------------------------------------------------
     def moments(self):
         """``{"xn", "xt", "xn2", "xt2", "xnxt", "cov"}``: raw moments and the 2x2 covariance."""
-        m = raw_moments(self.params, 2, self.rtol)
+        m = raw_moments(self.params, 2, self.rtol, None, self.order)
         cov = np.array([[m[(2, 0)] - m[(1, 0)] ** 2, m[(1, 1)] - m[(1, 0)] * m[(0, 1)]],
                         [m[(1, 1)] - m[(1, 0)] * m[(0, 1)], m[(0, 2)] - m[(0, 1)] ** 2]])
         return {"xn": m[(1, 0)], "xt": m[(0, 1)], "xn2": m[(2, 0)], "xt2": m[(0, 2)],
@@ -140,7 +149,7 @@ class CoulombJoint:
     def suffstats_mean_cov(self):
         """Mean and covariance of ``T = (xn, xn^2, xt, xt^2, xn xt)``: the gradient and
         Hessian of ``-log Z`` (the Fisher information per contact)."""
-        return suff_mean_cov(self.params, self.rtol)
+        return suff_mean_cov(self.params, self.rtol, None, self.order)
 
     def entropy(self):
         """Differential entropy ``log Z + lambda . <T>`` (nats)."""
@@ -152,17 +161,18 @@ class CoulombJoint:
         """The 1D marginal of ``"n"`` (normal) or ``"t"`` (tangential): a frozen scipy
         distribution (pdf closed-form; cdf, sf, ppf, moments, rvs ...)."""
         if which in ("n", "xn", "normal"):
-            return _gen(_joint1d.joint_marginal_n_gen, self.rtol, a=0.0,
+            return _gen(_joint1d.joint_marginal_n_gen, self.rtol, self.order, a=0.0,
                         name="joint_marginal_n")(*self.params)
         if which in ("t", "xt", "tangential"):
-            return _gen(_joint1d.joint_marginal_t_gen, self.rtol, a=0.0,
+            return _gen(_joint1d.joint_marginal_t_gen, self.rtol, self.order, a=0.0,
                         name="joint_marginal_t")(*self.params)
         raise ValueError(f"marginal(which): which must be 'n' or 't'; got {which!r}")
 
     def coulomb_gap(self):
         """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. Py, in units of
         ``<Ft>``): its density at 0 measures the contacts piled up at the Coulomb limit."""
-        return _gen(_joint1d.coulomb_gap_gen, self.rtol, b=0.0, name="coulomb_gap")(*self.params)
+        return _gen(_joint1d.coulomb_gap_gen, self.rtol, self.order, b=0.0,
+                    name="coulomb_gap")(*self.params)
 
     def conditional_t(self, xn):
         """The distribution of ``xt`` given ``xn`` (array-like ``xn > 0``): the density
@@ -364,11 +374,14 @@ class coulomb_joint_gen:
 
     param_names = PARAM_NAMES
 
-    def __call__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
-        return CoulombJoint(ln, lnn, lt, ltt, lc, slope, rtol=rtol)
+    def __call__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
+        return CoulombJoint(ln, lnn, lt, ltt, lc, slope, rtol=rtol, order=order)
 
-    def logZ(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12):
-        """``log Z_2`` for broadcast parameter arrays; ``nan`` where not normalizable."""
+    def logZ(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
+        """``log Z_2`` for broadcast parameter arrays; ``nan`` where not normalizable.
+
+        One vectorized fixed-rule pass over all rows (``order``: as for
+        :class:`CoulombJoint`), the adaptive integrator for rows whose check fails."""
         P = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
                                   (ln, lnn, lt, ltt, lc, slope)))
         shape = P[0].shape
@@ -376,11 +389,11 @@ class coulomb_joint_gen:
         ok = in_domain(*P)
         out = np.full(P[0].shape, np.nan)
         if ok.any():
-            out[ok] = log_z_many([v[ok] for v in P], rtol=rtol)
+            out[ok] = log_z_many([v[ok] for v in P], rtol=rtol, nodes=_check_order(order))
         out = out.reshape(shape)
         return out[()] if out.ndim == 0 else out
 
-    def loglike_suffstats(self, params, stats, *, rtol=1e-10):
+    def loglike_suffstats(self, params, stats, *, rtol=1e-10, order=None):
         r"""Log-likelihood ``-n log Z - lambda . S`` from sufficient statistics.
 
         Parameters
@@ -399,11 +412,11 @@ class coulomb_joint_gen:
             st = np.asarray(stats, dtype=float)
             n, sums = float(st[0]), st[1:6]
         P = np.asarray(params, dtype=float)
-        lz = self.logZ(*np.moveaxis(P, -1, 0), rtol=rtol)
+        lz = self.logZ(*np.moveaxis(P, -1, 0), rtol=rtol, order=order)
         ll = -n * lz - P[..., :5] @ sums
         return np.where(np.isnan(ll), -np.inf, ll)
 
-    def from_moments(self, xn2, xt2, xnxt, slope, *, xn=1.0, xt=1.0, rtol=1e-12):
+    def from_moments(self, xn2, xt2, xnxt, slope, *, xn=1.0, xt=1.0, rtol=1e-12, order=None):
         """The joint with the given moments, solving all five multipliers exactly.
 
         With mean-normalized forces ``<xn> = <xt> = 1`` (the defaults). Raises
@@ -412,7 +425,7 @@ class coulomb_joint_gen:
         m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
         _check_attainable(m, float(slope))
         lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12))
-        return CoulombJoint(*lam, slope, rtol=rtol)
+        return CoulombJoint(*lam, slope, rtol=rtol, order=order)
 
     @staticmethod
     def paper_lc(xn2, xt2, xnxt, *, form="solved"):

@@ -292,3 +292,29 @@ def test_loglike_suffstats_matches_sum_of_logpdf():
     walkers = np.array([p, (1.0, 0.5, 1.0, -0.3, 0.2, 9.0)])  # the second is not normalizable
     out = coulomb_joint.loglike_suffstats(walkers, np.r_[500, T])
     assert out.shape == (2,) and out[0] == pytest.approx(ll, rel=1e-9) and out[1] == -np.inf
+
+
+# -------------------------------------------------------------------------------------
+# the accuracy knob
+# -------------------------------------------------------------------------------------
+def test_order_knob_costs_accuracy_and_survives_freezing():
+    r = REF["gauss_inside"]          # a narrow angular peak: the fixed rule needs many nodes
+    ref = r["logZ"]
+    errs = {o: abs(coulomb_joint(*r["params"], order=o).logZ - ref) for o in (16, 32, 64, 256)}
+    assert errs[16] > 1e-2 and errs[32] > 1e-6          # too few nodes: visibly wrong
+    assert errs[64] < 1e-9 * abs(ref) and errs[256] < 1e-9 * abs(ref)
+    # the default checks its 32-point rule and falls back to the adaptive integrator here
+    assert abs(coulomb_joint(*r["params"]).logZ - ref) < 1e-9 * abs(ref)
+    J = coulomb_joint(*r["params"], order=16)
+    for d in (J.marginal("n"), J.marginal("t"), J.coulomb_gap()):
+        assert d.dist.order == 16
+    # the derived distributions use the same (inaccurate) rule as the joint they came from
+    assert J.marginal("n").mean() == pytest.approx(J.moments()["xn"], rel=1e-13)
+    assert "order=16" in repr(J)
+    assert coulomb_joint.logZ(*r["params"], order=16) == pytest.approx(J.logZ, rel=1e-13)
+
+
+@pytest.mark.parametrize("bad", [0, -3, 2.5, True, "32"])
+def test_order_must_be_a_positive_integer(bad):
+    with pytest.raises((ValueError, TypeError)):
+        coulomb_joint(1.0, 0.5, 1.0, 0.5, 0.3, 2.0, order=bad)

@@ -71,3 +71,60 @@ def test_log_integrate_many_problems_and_integrands():
     ref1 = np.log(1 - np.exp(-h) * (1 + h))
     np.testing.assert_allclose(out[0], ref0, rtol=0, atol=1e-13)
     np.testing.assert_allclose(out[1], ref1, rtol=0, atol=1e-12)
+
+
+# -------------------------------------------------------------------------------------
+# the fast path: radial kernel without continued-fraction loops, fixed angular rule
+# -------------------------------------------------------------------------------------
+# (A, B) through both regimes of radial_moments_fast: alpha = A/sqrt(2B) far below,
+# just below and just above the switch at 2.5, deep in the near-exponential side, B = 0,
+# and Gaussians centred far out (alpha << -1: the log_ndtr branch)
+RADIAL_CASES = [
+    (1.0, 0.5), (-3.0, 0.5), (-40.0, 1.0), (0.0, 2.0), (2.49 * math.sqrt(2 * 0.3), 0.3),
+    (2.51 * math.sqrt(2 * 0.3), 0.3), (3.0, 0.5), (5.0, 0.1), (30.0, 1.0), (1.0, 1e-8),
+    (2.0, 0.0), (1e3, 1e-3), (-1.2 * math.sqrt(2 * 4.0), 4.0), (10.0, 3.0),
+]
+
+
+def _ref_radial(A, B, kmax):
+    A, B = mp.mpf(A), mp.mpf(B)
+    v = -A / (2 * B) if B > 0 else mp.mpf(0)
+    pts = [0, v, mp.inf] if v > 0 else [0, mp.inf]
+    I = [mp.quad(lambda x, k=k: x**k * mp.exp(-A * x - B * x * x), pts) for k in range(kmax + 1)]
+    return float(mp.log(I[0])), [float(I[k] / I[0]) for k in range(kmax + 1)]
+
+
+def test_radial_moments_fast_against_mpmath():
+    from maxforce._wedge import radial_moments_fast
+
+    A = np.array([c[0] for c in RADIAL_CASES])
+    B = np.array([c[1] for c in RADIAL_CASES])
+    li, m = radial_moments_fast(A, B, 5)
+    for i, (a, b) in enumerate(RADIAL_CASES):
+        rli, rm = _ref_radial(a, b, 5)
+        assert abs(li[i] - rli) <= 2e-15 * max(1.0, abs(rli)), (a, b)
+        for k in range(1, 6):
+            # measured: <= 3e-14 up to k = 3 (the moments of order 2), 7e-13 at k = 5
+            tol = 1e-13 if k <= 3 else 3e-12
+            assert abs(m[k, i] - rm[k]) <= tol * rm[k], (a, b, k, m[k, i], rm[k])
+
+
+def test_fixed_rule_converges_and_its_estimate_is_safe():
+    from maxforce._wedge import fixed_polar_moments
+
+    ref = fixed_polar_moments((1.0, 0.5, 1.0, -0.3, 0.2, 1.5), 2, 256, embedded=False)[0][:, 0]
+    errs = []
+    for n in (4, 8, 16, 32):
+        lj, est = fixed_polar_moments((1.0, 0.5, 1.0, -0.3, 0.2, 1.5), 2, n)
+        err = np.max(np.abs(lj[:, 0] - ref))
+        errs.append(err)
+        assert err <= max(est[0], 1e-14)        # |Q_n - Q_n/2| bounds the error of Q_n
+    assert errs[0] > 1e3 * errs[2] and errs[3] < 1e-13     # geometric convergence in n
+    # vectorized over parameter rows = row by row
+    P = [np.array([1.0, 30.0]), np.array([0.5, 1.0]), np.array([1.0, 30.0]),
+         np.array([-0.3, 1.0]), np.array([0.2, 0.5]), np.array([1.5, 1.5])]
+    lj, est = fixed_polar_moments(P, 1, 32)
+    for r in range(2):
+        lr, er = fixed_polar_moments(tuple(float(v[r]) for v in P), 1, 32)
+        np.testing.assert_allclose(lj[:, r], lr[:, 0], rtol=1e-14, atol=1e-14)
+        assert est[r] == pytest.approx(er[0], rel=1e-6, abs=1e-15)
