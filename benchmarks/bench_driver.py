@@ -4,6 +4,7 @@
     python benchmarks/bench_driver.py rigid [N]          # rigid time to static, with the accuracy reached
     python benchmarks/bench_driver.py accuracy           # force_tol -> wall time, residual, stress/wall agreement
     python benchmarks/bench_driver.py liggghts [N]       # LIGGGHTS on the same scene vs the driver, one process
+    python benchmarks/bench_driver.py effects            # time saved by dropping measurements
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -76,6 +77,25 @@ def liggghts(n=4000, steps=2000):
     return lig_rate, hertz_rate
 
 
+def effects(repeats=2):
+    """What dropping a measurement saves: the default scene with and without `slips`, and
+    with contacts read out at one stage only (same seed, identical remaining outputs)."""
+    base = scenes.default()
+    variants = {"all measured": base,
+                "no slips": base.replace(measure=["forces", "stress", "walls"]),
+                "walls only": base.replace(measure=["walls"])}
+    times = {}
+    for name, sc in variants.items():
+        best = np.inf
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            maxforce.simulate(sc)
+            best = min(best, time.perf_counter() - t0)
+        times[name] = best
+    for name, t in times.items():
+        print(f"{name:14s} {t:6.2f} s  ({t / times['all measured']:.3f} of all measured)")
+
+
 def rigid(n=1000):
     sc = scenes.rigid(packing={"n": n})
     t0 = time.perf_counter()
@@ -109,7 +129,9 @@ if __name__ == "__main__":
         rigid(arg or 1000)
     elif what == "accuracy":
         accuracy()
+    elif what == "effects":
+        effects()
     elif what == "liggghts":
         liggghts(arg or 4000)
     else:
-        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts")
+        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects")

@@ -193,8 +193,10 @@ class RigidEngine:
             res = math.sqrt(float(np.mean(np.sum(self.net_force ** 2, axis=1)))) / fbar if fbar > 0 else math.inf
             ke = self.kinetic_energy() / self.n / max(fbar * dmin, 1e-300)
             if p > 0:
-                # mean pressure -> target (scale-free: only the scale changes)
+                # mean pressure -> target (scale-free: only the scale changes); the command
+                # stays within [1/4, 4] x target so the loose approach cannot crush the packing
                 self.p_cmd *= min(2.0, max(0.5, (target / p) ** 0.5))
+                self.p_cmd = min(4.0 * target, max(0.25 * target, self.p_cmd))
             if callback is not None:
                 callback(self)
             if res < acc.force_tol and ke < acc.ke_tol and abs(p / target - 1) < acc.pressure_tol:
