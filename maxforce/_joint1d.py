@@ -19,10 +19,13 @@ from scipy import stats
 
 from ._jointcore import (in_domain, invert, log_integrate_1d, log_moments, logpdf_gap, logpdf_n,
                          logpdf_t)
+from ._jointrvs import WedgeSampler
 from ._special import log1mexp
 from ._wedge import log_seg0, monomials, polar_moments
 
 __all__ = ["joint_marginal_n", "joint_marginal_t", "coulomb_gap", "quadexp_segment"]
+
+_SAMPLERS = {}   # parameter tuple -> WedgeSampler (the 1D objects are re-created freely)
 
 
 def _rows(*shapes):
@@ -160,6 +163,24 @@ class _SliceGen(stats.rv_continuous):
     def _bracket(self, logq, logqc, upper, mean, sd, p):
         raise NotImplementedError
 
+    def _rvs(self, *p, size=None, random_state=None):
+        """Exact draws through the joint's rejection sampler (:mod:`maxforce._jointrvs`) when
+        the shapes are one parameter set; scipy's inversion otherwise."""
+        rows = np.unique(np.stack([np.ravel(v) for v in np.broadcast_arrays(*p)]), axis=1)
+        if rows.shape[1] != 1:
+            return super()._rvs(*p, size=size, random_state=random_state)
+        key = tuple(float(v) for v in rows[:, 0])
+        sampler = _SAMPLERS.get(key)
+        if sampler is None:
+            if len(_SAMPLERS) > 64:
+                _SAMPLERS.clear()
+            sampler = _SAMPLERS[key] = WedgeSampler(key)
+        shape = () if size is None else ((size,) if np.ndim(size) == 0 else tuple(size))
+        n = math.prod(shape)
+        x, u = sampler.sample_xu(n, random_state)
+        out = {"n": x, "t": x * u, "gap": -x * (key[5] - u)}[self._kind]
+        return out.reshape(shape)
+
     def _stats(self, *p, moments="mv"):
         p = np.broadcast_arrays(*p)
         m = self._split(p)
@@ -190,6 +211,8 @@ class joint_marginal_n_gen(_PositiveSlice):
     ``ltt``). It vanishes at ``x = 0``: the wedge has zero width there.
     """
 
+    _kind = "n"
+
     def _log_unnorm(self, x, *p):
         return logpdf_n(x, *p)
 
@@ -217,6 +240,8 @@ class joint_marginal_t_gen(_PositiveSlice):
     ``p_t(t) = e^{-lt t - ltt t^2} int_{t/slope}^inf e^{-(ln + lc t) x - lnn x^2} dx / Z``
     (Eq. P2,a integrated over ``xn``), a one-sided Gaussian integral in closed form.
     """
+
+    _kind = "t"
 
     def _log_unnorm(self, x, *p):
         return logpdf_t(x, *p)
@@ -248,6 +273,8 @@ class coulomb_gap_gen(_SliceGen):
     along the Coulomb edge, is the pile-up of contacts at the sliding threshold.
     ``P(y <= -c)`` is the wedge integral beyond the cut ``slope xn - xt >= c``.
     """
+
+    _kind = "gap"
 
     def _log_unnorm(self, x, *p):
         return logpdf_gap(x, *p)

@@ -32,6 +32,7 @@ import numpy as np
 from . import _joint1d
 from ._jointcore import (PARAM_NAMES, _check_order, check_domain, in_domain, log_integrate_1d,
                          log_moments, log_z_many, logpdf_n, raw_moments, suff_mean_cov)
+from ._jointrvs import WedgeSampler
 from ._wedge import log_seg0
 from .errors import NoMaxentSolution, NotNormalizable
 
@@ -70,7 +71,7 @@ class CoulombJoint:
         self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
         self.rtol = float(rtol)
         self.order = _check_order(order)
-        self._pinv = None
+        self._sampler_state = None
 
     # -- basics ----------------------------------------------------------------------
     @property
@@ -185,38 +186,23 @@ class CoulombJoint:
 
     # -- sampling ----------------------------------------------------------------------
     def _sampler(self):
-        if self._pinv is None:
-            from scipy.stats.sampling import NumericalInversePolynomial
-
-            p = self.params
-            lz = self.logZ
-
-            class _D:  # the normal marginal, for UNU.RAN's PINV
-                def logpdf(self, x):
-                    return float(logpdf_n(np.array([x]), *p)[0] - lz) if x > 0 else -np.inf
-
-                def pdf(self, x):
-                    return math.exp(self.logpdf(x))
-
-            mom = self.moments()
-            self._pinv = NumericalInversePolynomial(
-                _D(), center=mom["xn"], domain=(0.0, np.inf), u_resolution=1e-12)
-        return self._pinv
+        if self._sampler_state is None:
+            self._sampler_state = WedgeSampler(self.params)
+        return self._sampler_state
 
     def rvs(self, size=1, random_state=None):
-        """Samples, shape ``(size, 2)`` (columns ``xn, xt``).
+        """Exact samples, shape ``(size, 2)`` (columns ``xn, xt``; ``size`` may be a tuple).
 
-        ``xn`` by numerical inversion of its marginal (UNU.RAN PINV, u-error <= 1e-12),
-        ``xt`` given ``xn`` by Newton inversion of the closed-form conditional cdf.
+        Two rejection stages with rigorous envelopes (:mod:`maxforce._jointrvs`): the ray
+        slope ``u = xt/xn`` from its closed-form density under a piecewise-constant
+        envelope, then ``xn`` given ``u`` from the log-concave radial density under a
+        three-piece exponential envelope. No inversion or interpolation error; ``xt <=
+        slope xn`` holds exactly. The envelope is built once per frozen distribution.
         """
         rng = np.random.default_rng(random_state)
-        size = int(size)
-        u = rng.random((size, 2))
-        xn = self._sampler().ppf(u[:, 0])
-        xn = np.maximum(xn, np.finfo(float).tiny)
-        xt = _joint1d.quadexp_segment.ppf(u[:, 1], self.lt + self.lc * xn, self.ltt,
-                                          self.slope * xn)
-        return np.column_stack([xn, xt])
+        shape = (int(size),) if np.ndim(size) == 0 else tuple(int(k) for k in size)
+        n = math.prod(shape)
+        return self._sampler().sample(n, rng).reshape(shape + (2,))
 
 
 # ------------------------------------------------------------------------------------------
