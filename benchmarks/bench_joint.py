@@ -71,6 +71,8 @@ def mc_logz(p, n, seed=0):
 
 
 REF_BY_PARAMS = {tuple(r["params"]): r for r in REF.values()}
+SPEED_CASES = ["basic", "apex", "indefinite", "negative_ltt", "near_exponential", "closed_wedge",
+               "full_quadrant", "paper_low_pressure", "gauss_inside", "gauss_outside"]
 
 
 # --------------------------------------------------------------------------------------
@@ -78,27 +80,23 @@ def speed():
     rows = []
     p0 = np.array(REF["basic"]["params"])
     counter = itertools.count()
-
-    def ours():
-        k = next(counter)
-        J = coulomb_joint(*(p0 * (1 + 1e-9 * k)))  # new parameters: nothing cached
-        J.logZ
-        J.moments()
-    t_ours = best(ours, 20)
-    t_dbl = best(lambda: dblquad_logz(tuple(p0), 1e-10), 3)
-    rows.append(("new parameters: logZ + moments() vs dblquad(normalizer, epsrel=1e-10), basic",
-                 t_ours, t_dbl, t_dbl / t_ours, ">= 50", t_dbl / t_ours >= 50))
-    for name in ("apex", "gauss_inside", "indefinite"):
+    for name in SPEED_CASES:
         ph = np.array(REF[name]["params"])
 
         def ours_h():
             k = next(counter)
-            J = coulomb_joint(*(ph * (1 + 1e-9 * k)))
+            J = coulomb_joint(*(ph * (1 + 1e-9 * k)))   # new parameters: nothing cached
             J.logZ
             J.moments()
-        th = best(ours_h, 20)
-        td = best(lambda: dblquad_logz(tuple(ph), 1e-10), 2)
-        rows.append((f"same, case {name}", th, td, td / th, ">= 50", td / th >= 50))
+        th = best(ours_h, 30)
+        dbl = []
+        td = best(lambda: dbl.append(dblquad_logz(tuple(ph), 1e-10)), 3)
+        label = ("new parameters: logZ + moments() vs dblquad(normalizer, epsrel=1e-10), "
+                 if name == SPEED_CASES[0] else "same, ") + f"case {name}"
+        if math.isfinite(dbl[0]):
+            rows.append((label, th, td, td / th, ">= 50", td / th >= 50))
+        else:
+            print(f"({name}: dblquad overflows; maxforce {_fmt_t(th)})")
 
     J = coulomb_joint(*p0)
     J.logZ
@@ -123,43 +121,73 @@ def speed():
     t_sum = best(sums)
     rows.append(("fit_joint on 1e6 contacts vs the five sufficient-statistic sums", t_fit, t_sum,
                  t_fit / t_sum, "<= 20", t_fit / t_sum <= 20))
-    t_rvs = best(lambda: coulomb_joint(*(p0 * 1.0001)).rvs(10**5, random_state=3), 1)
+    rvs_times = {}
+    for name in ("basic", "apex", "indefinite", "gauss_inside", "full_quadrant"):
+        pr = np.array(REF[name]["params"])
+        rvs_times[name] = best(lambda: coulomb_joint(*(pr * (1 + 1e-9 * next(counter)))).rvs(
+            10**5, random_state=3), 3)
     print("| benchmark | maxforce [s] | baseline [s] | ratio | target | met |")
     print("|---|---|---|---|---|---|")
     for name, a, b, r, tgt, ok in rows:
         print(f"| {name} | {a:.3g} | {b:.3g} | {r:.3g} | {tgt} | {'yes' if ok else 'NO'} |")
-    print(f"\n(rvs: 1e5 samples of a new distribution incl. sampler setup: {t_rvs:.2f} s)\n")
+    print("\nrvs, 1e5 exact samples of a new distribution including the envelope setup: "
+          + ", ".join(f"{k} {_fmt_t(v)}" for k, v in rvs_times.items()) + "\n")
     return all(r[-1] for r in rows)
 
 
-def accuracy(collect=None):
-    """Error of log Z against the mpmath reference versus time, three methods."""
+ORDERS = (4, 8, 16, 32, 64, 128, 256, 1024)
+EPSRELS = (1e-4, 1e-6, 1e-8, 1e-10, 1e-12)
+MC_NS = (10**3, 10**4, 10**5, 10**6)
+
+
+def accuracy():
+    """Error of log Z against the mpmath reference versus time: maxforce at several angular
+    orders (and its default, order=None), dblquad at several epsrel, Monte Carlo with n."""
     out = {}
     print("| case | method | knob | time [s] | abs. error of log Z |")
     print("|---|---|---|---|---|")
+    counter = itertools.count()
     for name in ACC_CASES:
         r = REF[name]
         p = tuple(r["params"])
         ref = r["logZ"]
         res = []
-        for rt in (1e-3, 1e-5, 1e-7, 1e-9, 1e-11, 1e-13):
+        for order in (*ORDERS, None):
             def f():
+                next(counter)
                 _moments_cached.cache_clear()
-                return coulomb_joint(*p, rtol=rt).logZ
-            t = best(f, 5)
-            res.append(("maxforce", f"rtol={rt:g}", t, abs(f() - ref)))
-        for eps in (1e-4, 1e-7, 1e-10):
+                return coulomb_joint(*p, order=order).logZ
+            t = best(f, 7)
+            knob = "order=None (default)" if order is None else f"order={order}"
+            res.append(("maxforce" if order else "maxforce default", knob, t, abs(f() - ref)))
+        for eps in EPSRELS:
             t0 = time.perf_counter()
             v = dblquad_logz(p, eps)
             res.append(("dblquad", f"epsrel={eps:g}", time.perf_counter() - t0, abs(v - ref)))
-        for n in (10**3, 10**4, 10**5, 10**6):
+        for n in MC_NS:
             t0 = time.perf_counter()
             v = mc_logz(p, n)
             res.append(("Monte Carlo", f"n={n:g}", time.perf_counter() - t0, abs(v - ref)))
         for meth, knob, t, e in res:
             print(f"| {name} | {meth} | {knob} | {t:.2e} | {e:.1e} |")
         out[name] = res
+    print()
+    # the same, compact: one row per method and knob, one column per case
+    knobs = [(m, k) for m, k, _, _ in out[ACC_CASES[0]]]
+    print("| method | knob | " + " | ".join(ACC_CASES) + " |")
+    print("|---|---|" + "---|" * len(ACC_CASES))
+    for i, (m, k) in enumerate(knobs):
+        cells = []
+        for name in ACC_CASES:
+            _, _, t, e = out[name][i]
+            cells.append(f"{e:.0e} in {_fmt_t(t)}" if math.isfinite(e) else f"fails ({_fmt_t(t)})")
+        print(f"| {m} | {k} | " + " | ".join(cells) + " |")
+    print()
     return out
+
+
+def _fmt_t(t):
+    return f"{t * 1e6:.0f} us" if t < 1e-3 else (f"{t * 1e3:.1f} ms" if t < 1 else f"{t:.2f} s")
 
 
 # --------------------------------------------------------------------------------------
@@ -172,17 +200,24 @@ def figures(acc):
     figdir.mkdir(parents=True, exist_ok=True)
 
     # error against time
-    fig, axes = plt.subplots(1, len(acc), figsize=(3.0 * len(acc), 3.0), sharey=True)
+    fig, axes = plt.subplots(1, len(acc), figsize=(2.9 * len(acc), 3.3), sharey=True)
     for ax, (name, res) in zip(axes, acc.items()):
         for meth, mk in [("maxforce", "o-"), ("dblquad", "s-"), ("Monte Carlo", "^-")]:
-            pts = [(t, max(e, 1e-17)) for m, _, t, e in res if m == meth and np.isfinite(e)]
+            pts = [(t, max(e, 1e-17), k) for m, k, t, e in res if m == meth and np.isfinite(e)]
             if pts:
-                ax.loglog(*zip(*pts), mk, label=meth, ms=4)
+                ax.loglog([q[0] for q in pts], [q[1] for q in pts], mk, label=meth, ms=3.5)
+            if meth == "maxforce":
+                for t, e, k in pts:
+                    if k.split("=")[1] in ("4", "16", "64", "1024"):
+                        ax.annotate(k.split("=")[1], (t, e), fontsize=6, xytext=(2, 2),
+                                    textcoords="offset points")
+        d = [(t, max(e, 1e-17)) for m, _, t, e in res if m == "maxforce default"]
+        ax.loglog(*zip(*d), "*", color="k", ms=9, label="maxforce default")
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("time [s]")
         ax.axhline(1e-9, color="gray", lw=0.5, ls=":")
     axes[0].set_ylabel("|error of log Z|")
-    axes[0].legend(fontsize=7)
+    axes[0].legend(fontsize=6)
     fig.tight_layout()
     fig.savefig(figdir / "joint_accuracy.png", dpi=110)
     plt.close(fig)

@@ -318,3 +318,26 @@ def test_order_knob_costs_accuracy_and_survives_freezing():
 def test_order_must_be_a_positive_integer(bad):
     with pytest.raises((ValueError, TypeError)):
         coulomb_joint(1.0, 0.5, 1.0, 0.5, 0.3, 2.0, order=bad)
+
+
+def test_gap_density_at_zero_obeys_the_edge_identities(case):
+    # integrating d/dxn and d/dxt of p2 over the wedge (divergence theorem; the boundary
+    # terms are the densities on the edges) gives, exactly,
+    #   slope * p_Y(0) = ln + 2 lnn <xn> + lc <xt>
+    #   p_Y(0) = p_t(0) - (lt + 2 ltt <xt> + lc <xn>)
+    # an independent check of the gap density and the moments (docs/joint.md)
+    r, J = case
+    ln, lnn, lt, ltt, lc, s = J.params
+    m = r["moments"]
+    py0 = float(J.coulomb_gap().pdf(0.0))
+    terms = np.array([ln, 2 * lnn * m["xn"], lc * m["xt"]])
+    assert abs(s * py0 - terms.sum()) <= 1e-9 * np.abs(terms).sum()
+    terms = np.array([lt, 2 * ltt * m["xt"], lc * m["xn"]])
+    pt0 = float(J.marginal("t").pdf(0.0))
+    assert abs(py0 - (pt0 - terms.sum())) <= 1e-9 * (np.abs(terms).sum() + pt0)
+    # and the cone's scaling (virial) identity: the field (xn, xt) is tangent to both edges,
+    # so int div((xn, xt) p2) = 0, i.e. <lambda . (xn, 2 xn^2, xt, 2 xt^2, 2 xn xt)> = 2
+    mo = J.moments()
+    terms = np.array([ln * mo["xn"], 2 * lnn * mo["xn2"], lt * mo["xt"], 2 * ltt * mo["xt2"],
+                      2 * lc * mo["xnxt"]])
+    assert abs(terms.sum() - 2.0) <= 1e-9 * np.abs(terms).sum()
