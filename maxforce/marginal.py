@@ -168,13 +168,20 @@ def _logcdf(x, a, b):
     return out.reshape(shape)
 
 
-def _cumulants(a, b, kmax=4):
-    """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
+def _flat(a, b):
+    """Broadcast and flatten ``(a, b)``; also the standardised truncation point
+    ``alpha = a / sqrt(2 b)`` (``inf`` for the exponential, ``b == 0``)."""
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     shape = a.shape
     a, b = a.ravel(), b.ravel()
     with np.errstate(divide="ignore", invalid="ignore"):
         alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+    return a, b, alpha, shape
+
+
+def _cumulants(a, b, kmax=4):
+    """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
+    a, b, alpha, shape = _flat(a, b)
     mean = np.empty_like(a)
     mu = np.zeros((kmax + 1, a.size))
     pos = alpha >= 0
@@ -402,11 +409,7 @@ class maxent_marginal_gen(stats.rv_continuous):
         return m[n]
 
     def _entropy(self, la, lb):
-        a, b = np.broadcast_arrays(np.asarray(la, float), np.asarray(lb, float))
-        shape = a.shape
-        a, b = a.ravel(), b.ravel()
-        with np.errstate(divide="ignore", invalid="ignore"):
-            alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+        a, b, alpha, shape = _flat(la, lb)
         out = np.empty_like(a)
         pos = alpha >= 0
         if pos.any():
