@@ -416,6 +416,9 @@ def radial_moments_fast(A, B, kmax):
 
 
 def _radial_mills(al, B, kmax):
+    # sigma = 1/sqrt(2B); <x> = sigma (lambda(alpha) - alpha) with lambda the inverse Mills
+    # ratio, then <x^(k+1)> = sigma^2 (k <x^(k-1)> - A <x^k>): the standardized recursion
+    # (stable below the switch) written in x units, one row per power
     lsig = -0.5 * np.log(2.0 * B)
     lm = _LOG_SQRT_PI_OVER_2 + np.log(sc.erfcx(al * _SQRT1_2))
     if al.min() < -1.0:
@@ -425,13 +428,11 @@ def _radial_mills(al, B, kmax):
     m[0] = 1.0
     if kmax >= 1:
         sig = np.exp(lsig)
-        w_prev, w_cur = 1.0, np.exp(-lm) - al
-        scale = sig
-        m[1] = w_cur * sig
+        s2 = sig * sig
+        a = al / sig
+        np.multiply(np.exp(-lm) - al, sig, out=m[1])
         for k in range(1, kmax):
-            w_prev, w_cur = w_cur, k * w_prev - al * w_cur
-            scale = scale * sig
-            m[k + 1] = w_cur * scale
+            np.multiply(k * m[k - 1] - a * m[k], s2, out=m[k + 1])
     return li, m
 
 
@@ -499,17 +500,13 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
     logJ : ndarray (len(monomials(order)), problems)
     est : ndarray (problems,)
     """
-    x, W = _gl_rule(n, embedded)
     if all(isinstance(v, float) for v in params):
-        ln, lnn, lt, ltt, lc, s = params
-        half = 0.5 * math.atan(s)
-        lhalf = np.log(np.array([half]))
-        th = half * (1.0 + x)                               # (N,)
-    else:
-        ln, lnn, lt, ltt, lc, s = (np.asarray(v, dtype=float).reshape(-1, 1) for v in params)
-        half = 0.5 * np.arctan(s)                           # (R, 1)
-        lhalf = np.log(half[:, 0])
-        th = half * (1.0 + x)                               # (R, N)
+        return _fixed_scalar(params, order, n, embedded)
+    x, W = _gl_rule(n, embedded)
+    ln, lnn, lt, ltt, lc, s = (np.asarray(v, dtype=float).reshape(-1, 1) for v in params)
+    half = 0.5 * np.arctan(s)                               # (R, 1)
+    lhalf = np.log(half[:, 0])
+    th = half * (1.0 + x)                                   # (R, N)
     co, si = np.cos(th), np.sin(th)
     A = ln * co + lt * si
     B = (lnn * co + lc * si) * co + ltt * si * si
@@ -541,3 +538,43 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
 
 
 _MONO_INDEX = {}
+
+
+def _fixed_scalar(params, order, n, embedded):
+    """:func:`fixed_polar_moments` for one parameter set, in as few numpy calls as possible
+    (the frozen distribution's path: its cost is call overhead, not arithmetic)."""
+    ln, lnn, lt, ltt, lc, s = params
+    x, W = _gl_rule(n, embedded)
+    half = 0.5 * math.atan(s)
+    th = half * (1.0 + x)
+    co, si = np.cos(th), np.sin(th)
+    o2 = max(order, 2)
+    ii, jj, kk = _mono_tables(o2)
+    if o2 == 2:                      # rows 1, cos, sin, cos^2, cos sin, sin^2
+        V = np.empty((6, x.size))
+        V[0] = 1.0
+        V[1] = co
+        V[2] = si
+        np.multiply(co, co, out=V[3])
+        np.multiply(co, si, out=V[4])
+        np.multiply(si, si, out=V[5])
+    else:
+        V = co ** ii * si ** jj
+    pad = (0.0,) * (ii.shape[0] - 6)
+    AB = np.array(((0.0, ln, lt, 0.0, 0.0, 0.0) + pad, (0.0, 0.0, 0.0, lnn, lc, ltt) + pad)) @ V
+    A, B = AB[0], AB[1]
+    np.maximum(B, 0.0, out=B)
+    li, m = radial_moments_fast(A, B, 1 + order)
+    nm = (order + 1) * (order + 2) // 2
+    with np.errstate(all="ignore"):
+        top = li.max()
+        me = m * np.exp(li - top)
+        q = (V[:nm] * me[kk[:nm]]) @ W
+        q0 = q[:, 0]
+        logj = np.log(q0) + (top + math.log(half))
+        if embedded:
+            est = float(np.max(np.abs(q0 - q[:, 1]) / q0))
+            est = est if est == est and est < math.inf else math.inf
+        else:
+            est = math.nan
+    return logj[:, None], np.array([est])
