@@ -42,7 +42,8 @@ def best(f, repeat=5):
 
 
 def dblquad_logz(p, eps):
-    ln, lnn, lt, ltt, lc, s = p
+    # Python floats: with numpy scalars in the integrand dblquad runs ~2.3x slower
+    ln, lnn, lt, ltt, lc, s = (float(v) for v in p)
     f = lambda y, x: math.exp(-(ln * x + lnn * x * x + lt * y + ltt * y * y + lc * x * y))
     with np.errstate(all="ignore"):
         import warnings

@@ -94,13 +94,17 @@ def in_domain(ln, lnn, lt, ltt, lc, s):
 
 def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
     """Raise :class:`NotNormalizable` (a ``ValueError``) naming the failing direction."""
-    vals = dict(zip(PARAM_NAMES, (float(v) for v in (ln, lnn, lt, ltt, lc, s))))
+    p = (float(ln), float(lnn), float(lt), float(ltt), float(lc), float(s))
+    if all(math.isfinite(v) for v in p) and p[5] > 0:
+        u, B, A, bad = _worst_direction_scalar(*p)
+        if not bad:
+            return
+    vals = dict(zip(PARAM_NAMES, p))
     if not all(math.isfinite(v) for v in vals.values()):
         raise NotNormalizable(f"{who}: all parameters must be finite; got {vals}", params=vals)
     if not vals["slope"] > 0:
         raise NotNormalizable(
             f"{who}: slope = mu <Fn>/<Ft> must be > 0; got slope={vals['slope']!r}", params=vals)
-    u, B, A, bad = _worst_direction_scalar(*vals.values())
     if bad:
         u, B, A = float(u), float(B), float(A)
         deg = math.degrees(math.atan(u))

@@ -280,8 +280,15 @@ def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60)
 # Polar wedge integrals
 # ----------------------------------------------------------------------------------------
 def monomials(order):
-    """The (i, j) with i + j <= order, in a fixed order."""
-    return [(i, d - i) for d in range(order + 1) for i in range(d, -1, -1)]
+    """The (i, j) with i + j <= order, in a fixed order (a cached tuple)."""
+    mons = _MONOMIALS.get(order)
+    if mons is None:
+        mons = _MONOMIALS[order] = tuple((i, d - i) for d in range(order + 1)
+                                         for i in range(d, -1, -1))
+    return mons
+
+
+_MONOMIALS = {}
 
 
 def _log_tail_moments(A, B, r0, kmax):
@@ -399,7 +406,9 @@ def radial_moments_fast(A, B, kmax):
         B = B.ravel()
     n = A.size
     with np.errstate(all="ignore"):
-        alpha = A / np.sqrt(2.0 * B)
+        lsig = -0.5 * np.log(2.0 * B)          # sigma = 1/sqrt(2B)
+        sig = np.exp(lsig)
+        alpha = A * sig
         lag = alpha >= ALPHA_LAG
         nlag = int(np.count_nonzero(lag))
         if nlag == n:
@@ -407,7 +416,7 @@ def radial_moments_fast(A, B, kmax):
         else:
             # the recursion on every node (cheaper than gathering the subset), the
             # Laguerre sums (cost ~ size) only where they are needed
-            li, m = _radial_mills(alpha, B, kmax)
+            li, m = _radial_mills(alpha, A, lsig, sig, kmax)
             if nlag:
                 li[lag], m[:, lag] = _radial_laguerre(A[lag], B[lag], kmax)
     if len(shape) != 1:
@@ -415,11 +424,10 @@ def radial_moments_fast(A, B, kmax):
     return li, m
 
 
-def _radial_mills(al, B, kmax):
-    # sigma = 1/sqrt(2B); <x> = sigma (lambda(alpha) - alpha) with lambda the inverse Mills
-    # ratio, then <x^(k+1)> = sigma^2 (k <x^(k-1)> - A <x^k>): the standardized recursion
-    # (stable below the switch) written in x units, one row per power
-    lsig = -0.5 * np.log(2.0 * B)
+def _radial_mills(al, A, lsig, sig, kmax):
+    # <x> = sigma (lambda(alpha) - alpha) with lambda the inverse Mills ratio, then
+    # <x^(k+1)> = sigma^2 (k <x^(k-1)> - A <x^k>): the standardized recursion (stable
+    # below the switch) written in x units
     lm = _LOG_SQRT_PI_OVER_2 + np.log(sc.erfcx(al * _SQRT1_2))
     if al.min() < -1.0:
         lm = np.where(al >= -1.0, lm, sc.log_ndtr(-al) + 0.5 * al * al + _LOG_SQRT_2PI)
@@ -427,12 +435,12 @@ def _radial_mills(al, B, kmax):
     m = np.empty((kmax + 1, al.size))
     m[0] = 1.0
     if kmax >= 1:
-        sig = np.exp(lsig)
         s2 = sig * sig
-        a = al / sig
         np.multiply(np.exp(-lm) - al, sig, out=m[1])
-        for k in range(1, kmax):
-            np.multiply(k * m[k - 1] - a * m[k], s2, out=m[k + 1])
+        if kmax >= 2:
+            np.multiply(1.0 - A * m[1], s2, out=m[2])
+        for k in range(2, kmax):
+            np.multiply(k * m[k - 1] - A * m[k], s2, out=m[k + 1])
     return li, m
 
 

@@ -30,7 +30,7 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, _check_order, check_domain, in_domain, log_integrate_1d,
+from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain, in_domain, log_integrate_1d,
                          log_moments, log_z_many, logpdf_n, raw_moments, suff_mean_cov)
 from ._jointrvs import WedgeSampler
 from ._wedge import log_seg0
@@ -69,6 +69,7 @@ class CoulombJoint:
         vals = tuple(float(v) for v in (ln, lnn, lt, ltt, lc, slope))
         check_domain(*vals)
         self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
+        self._p = vals
         self.rtol = float(rtol)
         self.order = _check_order(order)
         self._sampler_state = None
@@ -95,7 +96,7 @@ class CoulombJoint:
     def logZ(self):
         """``log Z_2`` (Eq. Za)."""
         # the order-2 integrals come in the same quadrature: moments() is then free
-        return float(log_moments(self.params, 2, self.rtol, None, self.order)[0])
+        return float(_moments_cached(self._p, 2, self.rtol, None, self.order)[0])
 
     def logpdf(self, xn, xt):
         """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""
@@ -141,11 +142,13 @@ class CoulombJoint:
     # -- moments -------------------------------------------------------------------------
     def moments(self):
         """``{"xn", "xt", "xn2", "xt2", "xnxt", "cov"}``: raw moments and the 2x2 covariance."""
-        m = raw_moments(self.params, 2, self.rtol, None, self.order)
-        cov = np.array([[m[(2, 0)] - m[(1, 0)] ** 2, m[(1, 1)] - m[(1, 0)] * m[(0, 1)]],
-                        [m[(1, 1)] - m[(1, 0)] * m[(0, 1)], m[(0, 2)] - m[(0, 1)] ** 2]])
-        return {"xn": m[(1, 0)], "xt": m[(0, 1)], "xn2": m[(2, 0)], "xt2": m[(0, 2)],
-                "xnxt": m[(1, 1)], "cov": cov}
+        lj = _moments_cached(self._p, 2, self.rtol, None, self.order).tolist()
+        # monomials(2): 1, xn, xt, xn^2, xn xt, xt^2
+        l0 = lj[0]
+        xn, xt, xn2, xnxt, xt2 = (math.exp(v - l0) for v in lj[1:])
+        cnt = xnxt - xn * xt
+        cov = np.array(((xn2 - xn * xn, cnt), (cnt, xt2 - xt * xt)))
+        return {"xn": xn, "xt": xt, "xn2": xn2, "xt2": xt2, "xnxt": xnxt, "cov": cov}
 
     def suffstats_mean_cov(self):
         """Mean and covariance of ``T = (xn, xn^2, xt, xt^2, xn xt)``: the gradient and
