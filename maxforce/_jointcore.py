@@ -13,7 +13,8 @@ from functools import lru_cache
 import numpy as np
 
 from ._special import log_radial
-from ._wedge import fixed_polar_moments, log_integrate, log_seg0, monomials, polar_moments
+from ._wedge import (fixed_polar_moments, fixed_scalar, log_integrate, log_seg0, monomials,
+                     polar_moments)
 from .errors import NotNormalizable
 
 __all__ = ["PARAM_NAMES", "check_domain", "in_domain", "log_z", "raw_moments", "suff_mean_cov",
@@ -143,11 +144,14 @@ def _check_order(order):
 def _moments_cached(p, order, rtol, cut, nodes):
     if cut is None:
         if nodes is None:
-            lj, est = fixed_polar_moments(p, order, AUTO_NODES, embedded=True)
-            if est[0] <= AUTO_EST:
-                return lj[:, 0]
+            # 32 nodes suffice for smooth integrands; 256 resolve angular peaks down to a
+            # few hundredths of a radian; the adaptive integrator takes the rest
+            for n in (AUTO_NODES, 8 * AUTO_NODES):
+                lj, est = fixed_scalar(p, order, n, True)
+                if est <= AUTO_EST:
+                    return lj
         else:
-            return fixed_polar_moments(p, order, nodes, embedded=False)[0][:, 0]
+            return fixed_scalar(p, order, nodes, False)[0]
     arrs = [np.array([v]) for v in p]
     cutarg = None if cut is None else tuple(np.array([v]) for v in cut)
     lj, _ = polar_moments(arrs, order, cut=cutarg, rtol=rtol)
@@ -187,7 +191,13 @@ def log_z_many(P, rtol=1e-12, cut=None, nodes=None):
             return out
         bad = ~(est <= AUTO_EST)
         if bad.any():
-            out[bad] = polar_moments([v[bad] for v in P], 0, rtol=rtol)[0][0]
+            Pb = [v[bad] for v in P]
+            lj2, est2 = fixed_polar_moments(Pb, 0, 8 * AUTO_NODES, embedded=True)
+            sub = lj2[0]
+            worse = ~(est2 <= AUTO_EST)
+            if worse.any():
+                sub[worse] = polar_moments([v[worse] for v in Pb], 0, rtol=rtol)[0][0]
+            out[bad] = sub
         return out
     lj, _ = polar_moments(P, 0, cut=cut, rtol=rtol)
     return lj[0]

@@ -467,9 +467,10 @@ def _gl_rule(n, embedded):
         x, w = np.polynomial.legendre.leggauss(key[0])
         if embedded:
             x2, w2 = np.polynomial.legendre.leggauss(max(key[0] // 2, 1))
-            W = np.zeros((x.size + x2.size, 2))
+            W = np.zeros((x.size + x2.size, 2))   # columns: Q_n and Q_n - Q_n/2
             W[:x.size, 0] = w
-            W[x.size:, 1] = w2
+            W[:x.size, 1] = w
+            W[x.size:, 1] = -w2
             x = np.concatenate([x, x2])
         else:
             W = w[:, None]
@@ -509,7 +510,8 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
     est : ndarray (problems,)
     """
     if all(isinstance(v, float) for v in params):
-        return _fixed_scalar(params, order, n, embedded)
+        logj, est = fixed_scalar(params, order, n, embedded)
+        return logj[:, None], np.array([est])
     x, W = _gl_rule(n, embedded)
     ln, lnn, lt, ltt, lc, s = (np.asarray(v, dtype=float).reshape(-1, 1) for v in params)
     half = 0.5 * np.arctan(s)                               # (R, 1)
@@ -534,7 +536,7 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
         q0 = q[..., 0]
         logj = np.log(q0) + (top[..., 0] + lhalf)
         if embedded:
-            est = np.max(np.abs(q0 - q[..., 1]) / q0, axis=0)
+            est = np.max(np.abs(q[..., 1]) / q0, axis=0)
         if logj.ndim == 1:
             logj = logj[:, None]
             est = np.array([est if embedded and est == est else np.inf])
@@ -548,9 +550,10 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
 _MONO_INDEX = {}
 
 
-def _fixed_scalar(params, order, n, embedded):
-    """:func:`fixed_polar_moments` for one parameter set, in as few numpy calls as possible
-    (the frozen distribution's path: its cost is call overhead, not arithmetic)."""
+def fixed_scalar(params, order, n, embedded=True):
+    """:func:`fixed_polar_moments` for one tuple of floats, in as few numpy calls as possible
+    (the frozen distribution's path: its cost is call overhead, not arithmetic). Returns
+    ``(logJ (monomials,), est float)``."""
     ln, lnn, lt, ltt, lc, s = params
     x, W = _gl_rule(n, embedded)
     half = 0.5 * math.atan(s)
@@ -581,8 +584,8 @@ def _fixed_scalar(params, order, n, embedded):
         q0 = q[:, 0]
         logj = np.log(q0) + (top + math.log(half))
         if embedded:
-            est = float(np.max(np.abs(q0 - q[:, 1]) / q0))
+            est = float(np.max(np.abs(q[:, 1]) / q0))
             est = est if est == est and est < math.inf else math.inf
         else:
             est = math.nan
-    return logj[:, None], np.array([est])
+    return logj, est
