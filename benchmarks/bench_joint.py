@@ -162,13 +162,11 @@ def accuracy():
             knob = "order=None (default)" if order is None else f"order={order}"
             res.append(("maxforce" if order else "maxforce default", knob, t, abs(f() - ref)))
         for eps in EPSRELS:
-            t0 = time.perf_counter()
-            v = dblquad_logz(p, eps)
-            res.append(("dblquad", f"epsrel={eps:g}", time.perf_counter() - t0, abs(v - ref)))
+            t = best(lambda: dblquad_logz(p, eps), 3)
+            res.append(("dblquad", f"epsrel={eps:g}", t, abs(dblquad_logz(p, eps) - ref)))
         for n in MC_NS:
-            t0 = time.perf_counter()
-            v = mc_logz(p, n)
-            res.append(("Monte Carlo", f"n={n:g}", time.perf_counter() - t0, abs(v - ref)))
+            t = best(lambda: mc_logz(p, n), 3)
+            res.append(("Monte Carlo", f"n={n:g}", t, abs(mc_logz(p, n) - ref)))
         for meth, knob, t, e in res:
             print(f"| {name} | {meth} | {knob} | {t:.2e} | {e:.1e} |")
         out[name] = res
