@@ -123,16 +123,23 @@ def speed():
     rows.append(("fit_joint on 1e6 contacts vs the five sufficient-statistic sums", t_fit, t_sum,
                  t_fit / t_sum, "<= 20", t_fit / t_sum <= 20))
     rvs_times = {}
-    for name in ("basic", "apex", "indefinite", "gauss_inside", "full_quadrant"):
-        pr = np.array(REF[name]["params"])
-        rvs_times[name] = best(lambda: coulomb_joint(*(pr * (1 + 1e-9 * next(counter)))).rvs(
+    from maxforce._jointrvs import WedgeSampler
+    rvs_cases = {k: REF[k]["params"] for k in ("basic", "apex", "indefinite", "gauss_inside",
+                                               "gauss_outside", "full_quadrant")}
+    rvs_cases["slope=1e15"] = (1.0, 0.5, 2.0, 0.3, 0.0, 1e15)
+    for name, pr in rvs_cases.items():
+        pr = np.array(pr)
+        t_all = best(lambda: coulomb_joint(*(pr * (1 + 1e-9 * next(counter)))).rvs(
             10**5, random_state=3), 3)
+        t_set = best(lambda: WedgeSampler(tuple(pr * (1 + 1e-9 * next(counter)))), 3)
+        rvs_times[name] = (t_all, t_set)
     print("| benchmark | maxforce [s] | baseline [s] | ratio | target | met |")
     print("|---|---|---|---|---|---|")
     for name, a, b, r, tgt, ok in rows:
         print(f"| {name} | {a:.3g} | {b:.3g} | {r:.3g} | {tgt} | {'yes' if ok else 'NO'} |")
-    print("\nrvs, 1e5 exact samples of a new distribution including the envelope setup: "
-          + ", ".join(f"{k} {_fmt_t(v)}" for k, v in rvs_times.items()) + "\n")
+    print("\nrvs, 1e5 exact samples of a new distribution including the envelope setup "
+          "(setup alone): " + ", ".join(f"{k} {_fmt_t(a)} ({_fmt_t(b)})"
+                                        for k, (a, b) in rvs_times.items()) + "\n")
     return all(r[-1] for r in rows)
 
 
@@ -273,12 +280,47 @@ def paper_lc_table():
     print()
 
 
+def reference_errors():
+    """Largest deviations from the mpmath references (the default method)."""
+    print("| case | abs. error of log Z | max rel. error of the moments |")
+    print("|---|---|---|")
+    for name, r in REF.items():
+        _moments_cached.cache_clear()
+        J = coulomb_joint(*r["params"])
+        m = J.moments()
+        em = max(abs(m[k] - v) / abs(v) for k, v in r["moments"].items())
+        print(f"| {name} | {abs(J.logZ - r['logZ']):.1e} | {em:.1e} |")
+    print()
+
+
+def gap_at_zero():
+    """p_Y(0) against the edge identity slope p_Y(0) = ln + 2 lnn <xn> + lc <xt>."""
+    apex = REF["apex"]["moments"]
+    a_p = REF["apex"]["params"]
+    m2 = coulomb_joint(*a_p).moments()
+    low = (m2["xn2"] / apex["xn"] ** 2, m2["xt2"] / apex["xt"] ** 2,
+           m2["xnxt"] / (apex["xn"] * apex["xt"]), a_p[5] * apex["xn"] / apex["xt"])
+    print("| moments (<xn^2>, <xt^2>, <xn xt>, slope) | p_Y(0) | (ln + 2 lnn + lc)/slope |")
+    print("|---|---|---|")
+    for label, mom in [("high pressure (figure)", (1.30, 1.70, 1.10, 3.0)),
+                       ("low pressure (figure)", low), ("", (1.35, 1.8, 1.17, 3.2)),
+                       ("", (1.4, 1.85, 1.2, 3.0))]:
+        J = coulomb_joint.from_moments(*mom)
+        ln, lnn, lt, ltt, lc, s = J.params
+        txt = ", ".join(f"{v:.4g}" for v in mom)
+        print(f"| {label} {txt} | {float(J.coulomb_gap().pdf(0.0)):.6f} | "
+              f"{(ln + 2 * lnn + lc) / s:.6f} |")
+    print()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--check", action="store_true")
     ap.add_argument("--figures", action="store_true")
     a = ap.parse_args()
     ok = speed()
+    reference_errors()
+    gap_at_zero()
     paper_lc_table()
     acc = accuracy()
     if a.figures:
