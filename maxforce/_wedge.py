@@ -368,16 +368,20 @@ _LOG_SQRT_PI_OVER_2 = 0.5 * math.log(math.pi / 2.0)
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 #: standardized truncation point above which radial_moments_fast uses Gauss-Laguerre
 ALPHA_LAG = 2.5
-_LAG_U, _LAG_W = sc.roots_laguerre(40)
-_LAG_U2 = _LAG_U * _LAG_U
-_LAG_WU = {}
+#: (largest eps = B/A^2, Gauss-Laguerre nodes): measured against mpmath, relative error
+#: <= 3e-15 for <x^k>, k <= 5, over 0 <= eps <= the bound (eps <= 0.08 at alpha >= 2.5)
+_LAG_NODES = ((0.004, 12), (0.01, 16), (0.02, 24), (0.04, 30), (math.inf, 40))
+_LAG_RULES = {}
 
 
-def _lag_weights(kmax):
-    w = _LAG_WU.get(kmax)
-    if w is None:
-        w = _LAG_WU[kmax] = (_LAG_W[:, None] * _LAG_U[:, None] ** np.arange(kmax + 1)).copy()
-    return w
+def _lag_rule(eps_max, kmax):
+    """(u^2, w u^k matrix (M, kmax + 1)) of the shortest adequate Gauss-Laguerre rule."""
+    M = next(m for bound, m in _LAG_NODES if eps_max <= bound)
+    rule = _LAG_RULES.get((M, kmax))
+    if rule is None:
+        u, w = sc.roots_laguerre(M)
+        rule = _LAG_RULES[(M, kmax)] = (u * u, (w[:, None] * u[:, None] ** np.arange(kmax + 1)).copy())
+    return rule
 
 
 def radial_moments_fast(A, B, kmax):
@@ -391,10 +395,10 @@ def radial_moments_fast(A, B, kmax):
       and the upward recursion of the standardized moments, stable there (relative error
       <= 3e-14 up to ``m[3]`` at the switch).
     * ``alpha >= 2.5`` (near-exponential, including ``B = 0``): in ``u = A x`` the weight is
-      ``exp(-u) exp(-eps u^2)`` with ``eps = B/A^2 <= 0.08``; 40-point Gauss-Laguerre of
-      the smooth factor ``u^k exp(-eps u^2)`` is a sum of positive terms accurate to
-      3e-15 on that range (exact at ``eps = 0``), where the textbook ``(1 - A I_0)/(2B)``
-      cancels catastrophically.
+      ``exp(-u) exp(-eps u^2)`` with ``eps = B/A^2 <= 0.08``; Gauss-Laguerre (12 to 40
+      nodes by the largest ``eps``, :data:`_LAG_NODES`) of the smooth factor
+      ``u^k exp(-eps u^2)`` is a sum of positive terms accurate to 3e-15 on that range
+      (exact at ``eps = 0``), where the textbook ``(1 - A I_0)/(2B)`` cancels.
 
     Checked against mpmath in tests/test_joint_kernels.py.
     """
@@ -445,7 +449,9 @@ def _radial_mills(al, A, lsig, sig, kmax):
 
 
 def _radial_laguerre(A, B, kmax):
-    G = np.exp(np.multiply.outer(-B / (A * A), _LAG_U2)) @ _lag_weights(kmax)   # (n, kmax+1)
+    eps = B / (A * A)
+    u2, wu = _lag_rule(float(eps.max()), kmax)
+    G = np.exp(np.multiply.outer(-eps, u2)) @ wu        # (n, kmax + 1)
     g0 = G[:, 0]
     li = np.log(g0 / A)
     m = (G / g0[:, None]).T / A ** _ARANGE[:kmax + 1, None]

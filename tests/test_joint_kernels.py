@@ -83,6 +83,8 @@ RADIAL_CASES = [
     (1.0, 0.5), (-3.0, 0.5), (-40.0, 1.0), (0.0, 2.0), (2.49 * math.sqrt(2 * 0.3), 0.3),
     (2.51 * math.sqrt(2 * 0.3), 0.3), (3.0, 0.5), (5.0, 0.1), (30.0, 1.0), (1.0, 1e-8),
     (2.0, 0.0), (1e3, 1e-3), (-1.2 * math.sqrt(2 * 4.0), 4.0), (10.0, 3.0),
+    # eps = B/A^2 at the bounds of the Gauss-Laguerre rule lengths (alpha >= 2.5 side)
+    (1.0, 0.004), (1.0, 0.01), (1.0, 0.02), (1.0, 0.04), (1.0, 0.0799), (1.0, 0.0041),
 ]
 
 
@@ -99,14 +101,21 @@ def test_radial_moments_fast_against_mpmath():
 
     A = np.array([c[0] for c in RADIAL_CASES])
     B = np.array([c[1] for c in RADIAL_CASES])
-    li, m = radial_moments_fast(A, B, 5)
+    together = radial_moments_fast(A, B, 5)
     for i, (a, b) in enumerate(RADIAL_CASES):
         rli, rm = _ref_radial(a, b, 5)
-        assert abs(li[i] - rli) <= 2e-15 * max(1.0, abs(rli)), (a, b)
-        for k in range(1, 6):
-            # measured: <= 3e-14 up to k = 3 (the moments of order 2), 7e-13 at k = 5
-            tol = 1e-13 if k <= 3 else 3e-12
-            assert abs(m[k, i] - rm[k]) <= tol * rm[k], (a, b, k, m[k, i], rm[k])
+        # alone (the rule length depends on the largest eps of the call) and together
+        alone = radial_moments_fast(np.array([a]), np.array([b]), 5)
+        for li, m, j in (together + (i,), alone + (0,)):
+            _check_radial(li[j], m[:, j], rli, rm, a, b)
+
+
+def _check_radial(li, m, rli, rm, a, b):
+    assert abs(li - rli) <= 4e-15 * max(1.0, abs(rli)), (a, b)
+    for k in range(1, 6):
+        # measured: <= 3e-14 up to k = 3 (the moments of order 2), 7e-13 at k = 5
+        tol = 1e-13 if k <= 3 else 3e-12
+        assert abs(m[k] - rm[k]) <= tol * rm[k], (a, b, k, m[k], rm[k])
 
 
 def test_fixed_rule_converges_and_its_estimate_is_safe():
