@@ -17,8 +17,10 @@ the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
 
     Z_2 = \int_0^{\arctan s} d\theta \int_0^\infty \rho\, e^{-A\rho - B\rho^2} d\rho,
 
-a closed-form radial integral (:func:`maxforce._special.log_radial`) under a smooth
-angular one done by adaptive Gauss-Kronrod in log space (:mod:`maxforce._wedge`). The
+a closed-form radial integral under a smooth angular one: a fixed Gauss-Legendre rule
+checked by its embedded half-order rule in the common case, adaptive Gauss-Kronrod in log
+space where that check fails (:mod:`maxforce._wedge`; the ``order`` knob fixes the rule).
+Samples are exact (two rejection stages, :mod:`maxforce._jointrvs`). The
 parameter domain is every normalizable set: ``B(theta) > 0`` on the wedge's closed range
 of directions, or ``B = 0`` with ``A > 0`` there; this is wider than positive-definite
 (``ltt < 0`` and indefinite forms are fine when the wedge excludes the bad directions).
