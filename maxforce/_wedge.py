@@ -408,23 +408,27 @@ def radial_moments_fast(A, B, kmax):
     if A.ndim != 1:
         A = A.ravel()
         B = B.ravel()
-    n = A.size
     with np.errstate(all="ignore"):
-        lsig = -0.5 * np.log(2.0 * B)          # sigma = 1/sqrt(2B)
-        sig = np.exp(lsig)
-        alpha = A * sig
-        lag = alpha >= ALPHA_LAG
-        nlag = int(np.count_nonzero(lag))
-        if nlag == n:
-            li, m = _radial_laguerre(A, B, kmax)
-        else:
-            # the recursion on every node (cheaper than gathering the subset), the
-            # Laguerre sums (cost ~ size) only where they are needed
-            li, m = _radial_mills(alpha, A, lsig, sig, kmax)
-            if nlag:
-                li[lag], m[:, lag] = _radial_laguerre(A[lag], B[lag], kmax)
+        li, m = _radial_core(A, B, kmax)
     if len(shape) != 1:
         li, m = li.reshape(shape), m.reshape((kmax + 1,) + shape)
+    return li, m
+
+
+def _radial_core(A, B, kmax):
+    """:func:`radial_moments_fast` on 1d float arrays, inside the caller's errstate."""
+    lsig = -0.5 * np.log(2.0 * B)              # sigma = 1/sqrt(2B)
+    sig = np.exp(lsig)
+    alpha = A * sig
+    lag = alpha >= ALPHA_LAG
+    nlag = int(np.count_nonzero(lag))
+    if nlag == A.size:
+        return _radial_laguerre(A, B, kmax)
+    # the recursion on every node (cheaper than gathering the subset), the Laguerre sums
+    # (cost ~ size) only where they are needed
+    li, m = _radial_mills(alpha, A, lsig, sig, kmax)
+    if nlag:
+        li[lag], m[:, lag] = _radial_laguerre(A[lag], B[lag], kmax)
     return li, m
 
 
@@ -581,9 +585,9 @@ def fixed_scalar(params, order, n, embedded=True):
     AB = np.array(((0.0, ln, lt, 0.0, 0.0, 0.0) + pad, (0.0, 0.0, 0.0, lnn, lc, ltt) + pad)) @ V
     A, B = AB[0], AB[1]
     np.maximum(B, 0.0, out=B)
-    li, m = radial_moments_fast(A, B, 1 + order)
     nm = (order + 1) * (order + 2) // 2
     with np.errstate(all="ignore"):
+        li, m = _radial_core(A, B, 1 + order)
         top = li.max()
         me = m * np.exp(li - top)
         q = (V[:nm] * me[kk[:nm]]) @ W
