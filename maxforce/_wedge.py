@@ -376,7 +376,7 @@ _LAG_RULES = {}
 
 def _lag_rule(eps_max, kmax):
     """(u^2, w u^k matrix (M, kmax + 1)) of the shortest adequate Gauss-Laguerre rule."""
-    M = next(m for bound, m in _LAG_NODES if eps_max <= bound)
+    M = next((m for bound, m in _LAG_NODES if eps_max <= bound), _LAG_NODES[-1][1])
     rule = _LAG_RULES.get((M, kmax))
     if rule is None:
         u, w = sc.roots_laguerre(M)
@@ -453,7 +453,7 @@ def _radial_mills(al, A, lsig, sig, kmax):
 
 
 def _radial_laguerre(A, B, kmax):
-    eps = B / (A * A)
+    eps = B / A / A                  # not B/(A*A): A*A underflows for tiny A
     u2, wu = _lag_rule(float(eps.max()), kmax)
     G = np.exp(np.multiply.outer(-eps, u2)) @ wu        # (n, kmax + 1)
     g0 = G[:, 0]

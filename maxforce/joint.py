@@ -98,7 +98,12 @@ class CoulombJoint:
     def logZ(self):
         """``log Z_2`` (Eq. Za)."""
         # the order-2 integrals come in the same quadrature: moments() is then free
-        return float(_moments_cached(self._p, 2, self.rtol, None, self.order)[0])
+        lz = float(_moments_cached(self._p, 2, self.rtol, None, self.order)[0])
+        if not math.isfinite(lz):
+            # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the order-2
+            # pass: log Z alone needs only <x>
+            lz = float(_moments_cached(self._p, 0, self.rtol, None, self.order)[0])
+        return lz
 
     def logpdf(self, xn, xt):
         """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""

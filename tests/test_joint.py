@@ -341,3 +341,20 @@ def test_gap_density_at_zero_obeys_the_edge_identities(case):
     terms = np.array([ln * mo["xn"], 2 * lnn * mo["xn2"], lt * mo["xt"], 2 * ltt * mo["xt2"],
                       2 * lc * mo["xnxt"]])
     assert abs(terms.sum() - 2.0) <= 1e-9 * np.abs(terms).sum()
+
+
+@settings(max_examples=60, deadline=None)
+@given(params())
+def test_fast_path_agrees_with_the_adaptive_integrator(p):
+    # whatever the checked fixed rule accepts must match the adaptive Gauss-Kronrod path
+    from maxforce._jointcore import in_domain
+    from maxforce._wedge import fixed_scalar, polar_moments
+
+    if not in_domain(*p) or any(0 < abs(v) < 1e-30 for v in p):
+        return   # |multipliers| < 1e-30: <x^3> ~ 1/ln^3 overflows (docs/joint.md, limits)
+    p = tuple(float(v) for v in p)
+    lj, est = fixed_scalar(p, 2, 32)
+    ref = polar_moments([np.array([v]) for v in p], 2, rtol=1e-13)[0][:, 0]
+    if est <= 1e-8:
+        assert np.max(np.abs(lj - ref)) <= 1e-11 * max(1.0, abs(ref[0]))
+    assert abs(coulomb_joint(*p).logZ - ref[0]) <= 1e-11 * max(1.0, abs(ref[0]))
