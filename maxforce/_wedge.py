@@ -380,7 +380,8 @@ def _lag_rule(eps_max, kmax):
     rule = _LAG_RULES.get((M, kmax))
     if rule is None:
         u, w = sc.roots_laguerre(M)
-        rule = _LAG_RULES[(M, kmax)] = (u * u, (w[:, None] * u[:, None] ** np.arange(kmax + 1)).copy())
+        wu = (w[:, None] * u[:, None] ** np.arange(kmax + 1)).copy()
+        rule = _LAG_RULES[(M, kmax)] = (u * u, wu)
     return rule
 
 

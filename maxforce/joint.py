@@ -32,8 +32,8 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain, in_domain, log_integrate_1d,
-                         log_moments, log_z_many, logpdf_n, raw_moments, suff_mean_cov)
+from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain, in_domain,
+                         log_integrate_1d, log_moments, log_z_many, logpdf_n, suff_mean_cov)
 from ._jointrvs import WedgeSampler
 from ._wedge import log_seg0
 from .errors import NoMaxentSolution, NotNormalizable
