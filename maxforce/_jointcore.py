@@ -96,7 +96,7 @@ def in_domain(ln, lnn, lt, ltt, lc, s):
 def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
     """Raise :class:`NotNormalizable` (a ``ValueError``) naming the failing direction."""
     p = (float(ln), float(lnn), float(lt), float(ltt), float(lc), float(s))
-    if all(math.isfinite(v) for v in p) and p[5] > 0:
+    if math.isfinite(sum(p)) and p[5] > 0:      # inf + (-inf) = nan: caught as well
         u, B, A, bad = _worst_direction_scalar(*p)
         if not bad:
             return
@@ -106,6 +106,7 @@ def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
     if not vals["slope"] > 0:
         raise NotNormalizable(
             f"{who}: slope = mu <Fn>/<Ft> must be > 0; got slope={vals['slope']!r}", params=vals)
+    u, B, A, bad = _worst_direction_scalar(*p)    # (again, if the finite sum overflowed)
     if bad:
         u, B, A = float(u), float(B), float(A)
         deg = math.degrees(math.atan(u))

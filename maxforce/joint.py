@@ -68,7 +68,7 @@ class CoulombJoint:
     """
 
     def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
-        vals = tuple(float(v) for v in (ln, lnn, lt, ltt, lc, slope))
+        vals = (float(ln), float(lnn), float(lt), float(ltt), float(lc), float(slope))
         check_domain(*vals)
         self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
         self._p = vals
