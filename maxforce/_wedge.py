@@ -368,6 +368,7 @@ _LOG_SQRT_PI_OVER_2 = 0.5 * math.log(math.pi / 2.0)
 _LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
 #: standardized truncation point above which radial_moments_fast uses Gauss-Laguerre
 ALPHA_LAG = 2.5
+_EPS_LAG = 0.5 / ALPHA_LAG**2              # the same switch in eps = B/A^2
 #: (largest eps = B/A^2, Gauss-Laguerre nodes): measured against mpmath, relative error
 #: <= 3e-15 for <x^k>, k <= 5, over 0 <= eps <= the bound (eps <= 0.08 at alpha >= 2.5)
 _LAG_NODES = ((0.004, 12), (0.01, 16), (0.02, 24), (0.04, 30), (math.inf, 40))
@@ -375,13 +376,15 @@ _LAG_RULES = {}
 
 
 def _lag_rule(eps_max, kmax):
-    """(u^2, w u^k matrix (M, kmax + 1)) of the shortest adequate Gauss-Laguerre rule."""
-    M = next((m for bound, m in _LAG_NODES if eps_max <= bound), _LAG_NODES[-1][1])
+    """``(-u^2, w u^k matrix (M, kmax + 1))`` of the shortest adequate Gauss-Laguerre rule."""
+    for bound, M in _LAG_NODES:
+        if eps_max <= bound:
+            break
     rule = _LAG_RULES.get((M, kmax))
     if rule is None:
         u, w = sc.roots_laguerre(M)
         wu = (w[:, None] * u[:, None] ** np.arange(kmax + 1)).copy()
-        rule = _LAG_RULES[(M, kmax)] = (u * u, wu)
+        rule = _LAG_RULES[(M, kmax)] = (-u * u, wu)
     return rule
 
 
@@ -418,18 +421,21 @@ def radial_moments_fast(A, B, kmax):
 
 def _radial_core(A, B, kmax):
     """:func:`radial_moments_fast` on 1d float arrays, inside the caller's errstate."""
-    lsig = -0.5 * np.log(2.0 * B)              # sigma = 1/sqrt(2B)
-    sig = np.exp(lsig)
-    alpha = A * sig
-    lag = alpha >= ALPHA_LAG
+    # alpha = A/sqrt(2B) >= 2.5  <=>  A > 0 and eps = B/A^2 <= 1/12.5 = 0.08
+    eps = B / A / A                            # not B/(A*A): A*A underflows for tiny A
+    lag = eps <= _EPS_LAG
+    if A.min() <= 0.0:
+        lag &= A > 0.0
     nlag = int(np.count_nonzero(lag))
     if nlag == A.size:
-        return _radial_laguerre(A, B, kmax)
+        return _radial_laguerre(A, eps, kmax)
+    lsig = -0.5 * np.log(2.0 * B)              # sigma = 1/sqrt(2B)
+    sig = np.exp(lsig)
     # the recursion on every node (cheaper than gathering the subset), the Laguerre sums
     # (cost ~ size) only where they are needed
-    li, m = _radial_mills(alpha, A, lsig, sig, kmax)
+    li, m = _radial_mills(A * sig, A, lsig, sig, kmax)
     if nlag:
-        li[lag], m[:, lag] = _radial_laguerre(A[lag], B[lag], kmax)
+        li[lag], m[:, lag] = _radial_laguerre(A[lag], eps[lag], kmax)
     return li, m
 
 
@@ -453,10 +459,9 @@ def _radial_mills(al, A, lsig, sig, kmax):
     return li, m
 
 
-def _radial_laguerre(A, B, kmax):
-    eps = B / A / A                  # not B/(A*A): A*A underflows for tiny A
-    u2, wu = _lag_rule(float(eps.max()), kmax)
-    G = np.exp(np.multiply.outer(-eps, u2)) @ wu        # (n, kmax + 1)
+def _radial_laguerre(A, eps, kmax):
+    neg_u2, wu = _lag_rule(float(eps.max()), kmax)
+    G = np.exp(np.multiply.outer(eps, neg_u2)) @ wu      # (n, kmax + 1)
     g0 = G[:, 0]
     li = np.log(g0 / A)
     m = (G / g0[:, None]).T / A ** _ARANGE[:kmax + 1, None]
