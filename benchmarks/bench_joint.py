@@ -72,6 +72,7 @@ def mc_logz(p, n, seed=0):
 
 
 REF_BY_PARAMS = {tuple(r["params"]): r for r in REF.values()}
+ROUNDS = 7
 SPEED_CASES = ["basic", "apex", "indefinite", "negative_ltt", "near_exponential", "closed_wedge",
                "full_quadrant", "paper_low_pressure", "gauss_inside", "gauss_outside"]
 
@@ -89,13 +90,21 @@ def speed():
             J = coulomb_joint(*(ph * (1 + 1e-9 * k)))   # new parameters: nothing cached
             J.logZ
             J.moments()
-        th = best(ours_h, 30)
+        # interleaved rounds: on a shared machine the ratio drifts with the load, so the
+        # table shows the median round and the range over ROUNDS rounds
         dbl = []
-        td = best(lambda: dbl.append(dblquad_logz(tuple(ph), 1e-10)), 3)
+        pairs = []
+        for _ in range(ROUNDS):
+            th = best(ours_h, 100)
+            td = best(lambda: dbl.append(dblquad_logz(tuple(ph), 1e-10)), 3)
+            pairs.append((td / th, th, td))
+        pairs.sort()
+        r, th, td = pairs[len(pairs) // 2]
         label = ("new parameters: logZ + moments() vs dblquad(normalizer, epsrel=1e-10), "
                  if name == SPEED_CASES[0] else "same, ") + f"case {name}"
         if math.isfinite(dbl[0]):
-            rows.append((label, th, td, td / th, ">= 50", td / th >= 50))
+            rows.append((label, th, td, f"{r:.3g} ({pairs[0][0]:.3g}-{pairs[-1][0]:.3g})",
+                         ">= 50", r >= 50))
         else:
             print(f"({name}: dblquad overflows; maxforce {_fmt_t(th)})")
 
@@ -133,10 +142,12 @@ def speed():
             10**5, random_state=3), 3)
         t_set = best(lambda: WedgeSampler(tuple(pr * (1 + 1e-9 * next(counter)))), 3)
         rvs_times[name] = (t_all, t_set)
-    print("| benchmark | maxforce [s] | baseline [s] | ratio | target | met |")
+    print(f"| benchmark | maxforce [s] | baseline [s] | ratio (median; range of {ROUNDS} rounds) "
+          "| target | met |")
     print("|---|---|---|---|---|---|")
     for name, a, b, r, tgt, ok in rows:
-        print(f"| {name} | {a:.3g} | {b:.3g} | {r:.3g} | {tgt} | {'yes' if ok else 'NO'} |")
+        r = r if isinstance(r, str) else f"{r:.3g}"
+        print(f"| {name} | {a:.3g} | {b:.3g} | {r} | {tgt} | {'yes' if ok else 'NO'} |")
     print("\nrvs, 1e5 exact samples of a new distribution including the envelope setup "
           "(setup alone): " + ", ".join(f"{k} {_fmt_t(a)} ({_fmt_t(b)})"
                                         for k, (a, b) in rvs_times.items()) + "\n")
@@ -165,7 +176,7 @@ def accuracy():
                 next(counter)
                 _moments_cached.cache_clear()
                 return coulomb_joint(*p, order=order).logZ
-            t = best(f, 7)
+            t = best(f, 50)
             knob = "order=None (default)" if order is None else f"order={order}"
             res.append(("maxforce" if order else "maxforce default", knob, t, abs(f() - ref)))
         for eps in EPSRELS:
