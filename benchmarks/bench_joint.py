@@ -16,12 +16,13 @@ import itertools
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+
 from scipy import integrate
 
+from _timing import best  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 import maxforce as mf
 from maxforce import coulomb_joint
 from maxforce._jointcore import _moments_cached
@@ -30,15 +31,6 @@ ROOT = Path(__file__).resolve().parents[1]
 REF = json.loads((ROOT / "tests" / "reference" / "joint_reference.json").read_text())
 ACC_CASES = ["basic", "indefinite", "negative_ltt", "full_quadrant", "apex", "near_exponential",
              "gauss_inside"]
-
-
-def best(f, repeat=5):
-    t = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        t = min(t, time.perf_counter() - t0)
-    return t
 
 
 def dblquad_logz(p, eps):

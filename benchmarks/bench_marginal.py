@@ -13,26 +13,18 @@ import argparse
 import json
 import math
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
+
 from scipy import stats
 
+from _timing import best  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 import maxforce as mf
 from maxforce import maxent_marginal
 
 REF = json.loads((Path(__file__).resolve().parents[1] / "tests" / "reference"
                   / "marginal_mpmath.json").read_text())
-
-
-def best(f, repeat=7):
-    t = math.inf
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        f()
-        t = min(t, time.perf_counter() - t0)
-    return t
 
 
 def as_truncnorm(la, lb):
