@@ -1,269 +1,20 @@
-"""LIGGGHTS / LAMMPS ``dump local`` files of ``compute pair/gran/local`` and ``wall/gran/local``.
-
-Facts about LIGGGHTS 3.8's output (checked against the Debian ``liggghts`` program with the
-scripts in ``tests/data_liggghts``):
-
-* The ``ITEM: ENTRIES c_ID[1] ... c_ID[k]`` header carries no quantity names.
-* Columns come in the compute's fixed internal order, whatever order the keywords were typed
-  in: ``pos`` (6) ``vel`` (6) ``id`` (3) ``force`` (3) ``force_normal`` (3)
-  ``force_tangential`` (3) ``torque`` (3) ``history`` (3 for ``tangential history``)
-  ``contactArea`` (1) ``delta`` (1) ``contactPoint`` (3) ``heatFlux`` (1); only the requested
-  blocks are present. With no keywords the set is ``pos vel id force torque history contactArea``.
-* Pair rows: ``pos`` = x1 (remapped into the box), x2 (remapped); ``id`` = id1, id2, periodic
-  flag; ``force`` = force on id1 from id2 (repulsive: ``F . (x1 - x2) > 0``);
-  ``force_normal`` = ``(F . n) n`` with ``n`` the unit vector from 1 to 2.
-* Wall rows (``wall/gran/local``): ``pos`` = contact point, particle centre; ``id`` = wall-mesh
-  index, triangle id, particle id; ``force`` = force on the particle from the wall;
-  ``contactPoint`` is printed as zeros (the contact point is in ``pos``).
-* Every value, ids included, is printed with 6 significant digits (ids above 999999 lose
-  digits), and lines end with a trailing space. Only one ``pair/gran/local`` compute may exist
-  per run.
-
-Mapping to :class:`maxforce.Contacts`: ``i`` = id1 (walls: the particle), ``j`` = id2 (walls:
-the mesh index); ``branch`` = x2 - x1 minimum-imaged along periodic box directions (walls:
-contact point - particle centre); ``force`` = the force exerted by i on j (``-F``).
-``fn`` = ``-(F . n)`` (compressive positive) and ``ft = |F x n|``, with ``n`` the unit branch
-vector; when ``force_normal`` and ``force_tangential`` are present they are used instead. The
-6-digit positions limit the accuracy of a decomposition from the total force: the Coulomb
-ratio ``ft/(mu fn)`` is then good to ~1e-3.
-"""
+"""Streaming reader of ``dump local`` files: headers, chunked numeric rows, boxes, decomposition."""
 from __future__ import annotations
 
 import re
 import warnings
-from dataclasses import replace
 from itertools import islice
 from pathlib import Path
 
 import numpy as np
 
-from maxforce.contacts import Contacts, Provenance, concatenate
+from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
-from maxforce.registry import expand_spec, open_binary
+from maxforce.registry import open_binary
 
-__all__ = ["description", "iter_load", "iter_atoms", "columns", "keywords_from_script", "BLOCKS", "DEFAULT_KEYWORDS"]
-
-description = "LIGGGHTS/LAMMPS dump local of compute pair/gran/local or wall/gran/local (.gz ok, many steps per file)"
-
-#: (keyword, width) in LIGGGHTS 3.8's fixed output order; history width is set by the model
-BLOCKS = (
-    ("pos", 6), ("vel", 6), ("id", 3), ("force", 3), ("force_normal", 3), ("force_tangential", 3),
-    ("torque", 3), ("history", None), ("contactArea", 1), ("delta", 1), ("contactPoint", 3), ("heatFlux", 1),
-)
-DEFAULT_KEYWORDS = ("pos", "vel", "id", "force", "torque", "history", "contactArea")
-_KNOWN = tuple(k for k, _ in BLOCKS)
-
-UNIT_STYLES = {
-    "si": {"force": "N", "length": "m", "time": "s"},
-    "cgs": {"force": "dyne", "length": "cm", "time": "s"},
-}
+from .script import columns
 
 CHUNK_ROWS = 65536
-
-
-def columns(keywords=None, *, history_size: int = 3) -> tuple[dict[str, slice], int]:
-    """Column slices of each requested block, and the total column count.
-
-    ``keywords`` is the keyword list as typed in the ``compute`` command (a string or a
-    sequence; ``None`` or empty = LIGGGHTS' default set). Order and repetition do not matter.
-    """
-    if keywords is None:
-        kws = set(DEFAULT_KEYWORDS)
-    else:
-        toks = keywords.split() if isinstance(keywords, str) else [str(k) for k in keywords]
-        bad = [t for t in toks if t not in _KNOWN]
-        if bad:
-            raise MaxforceError(f"unknown pair/gran/local keyword(s) {bad}; LIGGGHTS 3.8 knows {' '.join(_KNOWN)}")
-        kws = set(toks) if toks else set(DEFAULT_KEYWORDS)
-    out, n = {}, 0
-    for name, width in BLOCKS:
-        if name in kws:
-            w = history_size if width is None else width
-            out[name] = slice(n, n + w)
-            n += w
-    return out, n
-
-
-_COMPUTE = re.compile(r"^\s*compute\s+(\S+)\s+\S+\s+(pair/gran/local|wall/gran/local)\b(.*)$")
-
-
-def keywords_from_script(path) -> dict:
-    """Read a LIGGGHTS input script for what the reader needs.
-
-    Returns ``{"computes": {id: (style, keywords)}, "timestep": float|None,
-    "units": str|None, "mu": float|None}``. ``mu`` is read from
-    ``coefficientFriction peratomtypepair 1 <mu>`` (one atom type only). ``include``d files are
-    followed relative to the script's directory.
-    """
-    path = Path(path)
-    info = {"computes": {}, "timestep": None, "units": None, "mu": None}
-    _scan_script(path, info, depth=0)
-    return info
-
-
-def _scan_script(path: Path, info: dict, depth: int):
-    try:
-        text = path.read_text(errors="replace")
-    except OSError as e:
-        raise SourceError(f"cannot read input script: {e.strerror or e}", file=str(path), reason="not_found") from e
-    text = re.sub(r"&[ \t]*\r?\n", " ", text)  # LAMMPS line continuation
-    for ln in text.splitlines():
-        ln = ln.split("#", 1)[0].strip()
-        if not ln:
-            continue
-        m = _COMPUTE.match(ln)
-        if m:
-            kws = m.group(3).split()
-            if any("$" in k for k in kws):
-                raise SourceError(f"compute {m.group(1)} uses variables ({' '.join(kws)}); pass keywords= explicitly",
-                                  file=str(path), reason="format")
-            info["computes"][m.group(1)] = (m.group(2), tuple(kws))
-            continue
-        toks = ln.split()
-        if toks[0] == "timestep" and len(toks) > 1:
-            try:
-                info["timestep"] = float(toks[1])
-            except ValueError:
-                pass
-        elif toks[0] == "units" and len(toks) > 1:
-            info["units"] = toks[1]
-        elif toks[0] == "include" and len(toks) > 1 and depth < 8:
-            inc = Path(toks[1])
-            _scan_script(inc if inc.is_absolute() else path.parent / inc, info, depth + 1)
-        elif "coefficientFriction" in toks:
-            k = toks.index("coefficientFriction")
-            rest = toks[k + 1:]
-            if len(rest) == 3 and rest[0] == "peratomtypepair" and rest[1] == "1":
-                try:
-                    info["mu"] = float(rest[2])
-                except ValueError:
-                    pass
-
-
-# ---------------------------------------------------------------------- reading
-def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, atoms=None, mu=None,
-              volume=None, units=None, timestep=None, history_size=3, errors="raise", duplicates="raise",
-              empty="keep", chunk_rows=CHUNK_ROWS):
-    """Stream the snapshots of LIGGGHTS ``dump local`` file(s).
-
-    Parameters
-    ----------
-    spec : path, glob pattern, directory, or list of them
-        Dump files, read in natural order (``pair500`` before ``pair1000``); ``.gz`` is fine.
-    keywords : str or sequence, optional
-        The ``compute pair/gran/local`` keywords as typed (``"pos id force"``). Default: read
-        from ``input_script``, else LIGGGHTS' default set.
-    input_script : path, optional
-        The LIGGGHTS input script; supplies keywords (matched by the compute id in the
-        ``ENTRIES`` header), ``timestep``, ``units`` and ``mu`` when not given.
-    wall : bool, optional
-        The files are ``wall/gran/local`` dumps (default: from the script's compute style).
-    walls : path, glob or list, optional
-        ``wall/gran/local`` dumps to merge into the pair snapshots, matched by time step
-        (same ``keywords`` unless the script says otherwise). Wall rows are marked in ``wall``.
-    atoms : path, glob or list, optional
-        Per-atom ``dump custom`` files (columns ``id`` and ``x y z``, ``xu yu zu`` or
-        ``xs ys zs``; ``radius`` if present), matched by time step. They supply the branch
-        vectors when the local dump lacks ``pos`` (it then needs ``id``), and the radii
-        (``extra["radius_i"]``, ``extra["radius_j"]``).
-    mu : float, optional
-        Friction coefficient for the metadata.
-    volume : float or "box", optional
-        Volume for the stress and pressure. Default: the box volume when the box is periodic
-        in all directions, else none (pressure unknown). ``"box"`` forces the box volume.
-    units : str or dict, optional
-        LAMMPS unit style (``"si"``, ``"cgs"``) or a mapping; default from the script, else ``"si"``.
-    timestep : float, optional
-        Time-step length; ``time = step * timestep``.
-    history_size : int
-        Width of the ``history`` block (3 for ``tangential history``).
-    errors : {"raise", "warn"}
-        ``"warn"``: skip malformed rows, yield truncated snapshots, and emit one counted
-        ``SourceWarning`` per file; the provenance records what was dropped.
-    duplicates : {"raise", "keep", "first"}
-        What to do when a time step appears twice.
-    empty : {"keep", "skip", "raise"}
-        Snapshots with zero entries (e.g. step 0 of a compression).
-    """
-    if errors not in ("raise", "warn"):
-        raise MaxforceError(f"errors must be 'raise' or 'warn'; got {errors!r}")
-    if duplicates not in ("raise", "keep", "first"):
-        raise MaxforceError(f"duplicates must be 'raise', 'keep' or 'first'; got {duplicates!r}")
-    if empty not in ("keep", "skip", "raise"):
-        raise MaxforceError(f"empty must be 'keep', 'skip' or 'raise'; got {empty!r}")
-    script = keywords_from_script(input_script) if input_script is not None else None
-    if script is not None:
-        mu = script["mu"] if mu is None else mu
-        timestep = script["timestep"] if timestep is None else timestep
-        units = script["units"] if units is None else units
-    units = "si" if units is None else units
-    if isinstance(units, str):
-        if units not in UNIT_STYLES:
-            raise MaxforceError(f"unit style {units!r} not known to the reader ({', '.join(UNIT_STYLES)}); pass units= as a dict")
-        units = UNIT_STYLES[units]
-    opts = dict(keywords=keywords, script=script, wall=wall, mu=mu, volume=volume, units=units,
-                timestep=timestep, history_size=int(history_size), errors=errors, empty=empty,
-                chunk_rows=int(chunk_rows), atoms=None if atoms is None else _AtomsIndex(iter_atoms(atoms)))
-    seen: set[int] = set()
-    wall_iter = None
-    if walls is not None:
-        wopts = dict(opts, wall=True, empty="keep")
-        wall_iter = _Lookahead(_iter_files(expand_spec(walls), wopts))
-    for snap in _iter_files(expand_spec(spec), opts):
-        if snap.step is not None and snap.step in seen:
-            if duplicates == "raise":
-                p = snap.provenance
-                raise SourceError(f"time step {snap.step} appears twice; pass duplicates='keep' or 'first'",
-                                  file=p.file, line=p.lines[0] if p.lines else None, reason="duplicate_frame",
-                                  step=snap.step)
-            if duplicates == "first":
-                continue
-        seen.add(snap.step)
-        if wall_iter is not None:
-            snap = _merge_walls(snap, wall_iter)
-        if len(snap) == 0 and empty != "keep":
-            if empty == "skip":
-                continue
-            p = snap.provenance
-            raise SourceError(f"snapshot at step {snap.step} has no contacts (pass empty='keep' or 'skip')",
-                              file=p.file, line=p.lines[0] if p.lines else None, reason="empty", step=snap.step)
-        yield snap
-
-
-class _Lookahead:
-    def __init__(self, it):
-        self.it, self.buf = iter(it), None
-
-    def peek(self):
-        if self.buf is None:
-            self.buf = next(self.it, None)
-        return self.buf
-
-    def pop(self):
-        x = self.peek()
-        self.buf = None
-        return x
-
-
-def _merge_walls(snap: Contacts, walls: _Lookahead) -> Contacts:
-    w = walls.peek()
-    while w is not None and w.step is not None and snap.step is not None and w.step < snap.step:
-        walls.pop()
-        w = walls.peek()
-    if w is None or w.step != snap.step:
-        raise SourceError(f"no wall/gran/local snapshot for time step {snap.step} (walls= files must share the pair dumps' steps)",
-                          file=snap.provenance.file, reason="walls_mismatch", step=snap.step)
-    walls.pop()
-    both = concatenate([snap, w])
-    note = f"merged {len(w)} wall contacts from {w.provenance.file}"
-    prov = Provenance("liggghts", file=snap.provenance.file, lines=snap.provenance.lines,
-                      rows_in=(snap.provenance.rows_in or 0) + (w.provenance.rows_in or 0),
-                      dropped={**w.provenance.dropped, **snap.provenance.dropped},
-                      notes=snap.provenance.notes + (note,), options=snap.provenance.options,
-                      parts=(snap.provenance, w.provenance))
-    # the pressure is recomputed from both kinds of contact when the volume is known
-    return replace(both, volume=snap.volume, pressure=None, provenance=prov)
-
 
 def _iter_files(paths, opts):
     for p in paths:
@@ -470,87 +221,6 @@ def _read_snapshot(r: _Reader, opts, warned):
                       options={"keywords": " ".join(cols), "wall": is_wall, "compute": cid})
     return Contacts(**c, step=step, time=t, volume=vol, mu=opts["mu"], units=opts["units"], provenance=prov)
 
-
-def iter_atoms(spec):
-    """Stream per-atom ``dump custom`` snapshots: yields ``(step, box, {column: array})``."""
-    for path in expand_spec(spec):
-        with open_binary(path) as f:
-            r = _Reader(f, str(path))
-            while True:
-                step = n = box = names = None
-                while True:
-                    ln = r.readline()
-                    if not ln:
-                        if step is None:
-                            break
-                        raise r.error("file ends inside a snapshot header", "truncated")
-                    st = ln.strip()
-                    if not st:
-                        continue
-                    if not st.startswith(_ITEM):
-                        raise r.error(f"expected an 'ITEM:' header line, found {st[:60]!r}", "format")
-                    item = st[5:].strip().upper()
-                    if item == b"TIMESTEP":
-                        step = _int_line(r, "time step")
-                    elif item == b"NUMBER OF ATOMS":
-                        n = _int_line(r, "number of atoms")
-                    elif item.startswith(b"BOX BOUNDS"):
-                        box = _box(r, st[5:].strip().split()[2:])
-                    elif item.startswith(b"ATOMS"):
-                        names = [t.decode("ascii", "replace") for t in st[5:].split()[1:]]
-                        break
-                    elif item in (b"TIME", b"UNITS"):
-                        r.readline()
-                    else:
-                        raise r.error(f"not a per-atom dump header item: {st[:60]!r}", "format")
-                if step is None:
-                    break
-                if n is None or names is None:
-                    raise r.error("per-atom snapshot lacks NUMBER OF ATOMS or ATOMS", "format")
-                start = r.lineno + 1
-                lines = r.rows(n)
-                if len(lines) < n:
-                    raise r.error(f"per-atom snapshot at step {step} is truncated: {len(lines)} of {n} rows",
-                                  "truncated", expected=n, found=len(lines))
-                a, _ = _parse(lines, len(names), r.name, start, "raise")
-                yield step, box, {nm: a[:, k] for k, nm in enumerate(names)}
-
-
-class _AtomsIndex:
-    """Per-atom positions and radii by id, for the local-dump step asked for (steps ascending)."""
-
-    def __init__(self, it):
-        self.it = _Lookahead(it)
-
-    def get(self, step, r):
-        x = self.it.peek()
-        while x is not None and x[0] < step:
-            self.it.pop()
-            x = self.it.peek()
-        if x is None or x[0] != step:
-            raise r.error(f"no per-atom snapshot for time step {step} in atoms=", "atoms_mismatch", step=step)
-        _, box, cols = x
-        if "id" not in cols:
-            raise r.error("the atoms= dump has no id column", "columns")
-        for trip in (("x", "y", "z"), ("xu", "yu", "zu"), ("xs", "ys", "zs")):
-            if all(t in cols for t in trip):
-                xyz = np.column_stack([cols[t] for t in trip])
-                if trip[0] == "xs":
-                    xyz = box.lo + xyz * box.length
-                break
-        else:
-            raise r.error("the atoms= dump has no x y z (or xu yu zu, xs ys zs) columns", "columns")
-        ids = cols["id"]
-        if ids.size and (ids.min() < 0 or ids.max() > 1e8 or np.any(ids != np.rint(ids))):
-            raise r.error("the atoms= dump's ids are not small non-negative integers", "format")
-        size = int(ids.max()) + 1 if ids.size else 0
-        pos = np.full((size, 3), np.nan)
-        pos[ids.astype(np.int64)] = xyz
-        rad = None
-        if "radius" in cols:
-            rad = np.full(size, np.nan)
-            rad[ids.astype(np.int64)] = cols["radius"]
-        return pos, rad
 
 
 def _int_line(r, what):
@@ -822,3 +492,18 @@ class _Accumulator:
         if "i" in kw:
             kw["wall"] = np.full(n, self.is_wall)
         return kw
+
+
+class _Lookahead:
+    def __init__(self, it):
+        self.it, self.buf = iter(it), None
+
+    def peek(self):
+        if self.buf is None:
+            self.buf = next(self.it, None)
+        return self.buf
+
+    def pop(self):
+        x = self.peek()
+        self.buf = None
+        return x
