@@ -28,6 +28,14 @@ def shared_data(shared_dir) -> Path:
     return shared_dir / "data"
 
 
+def shared_dataset(shared_data: Path, name: str) -> Path:
+    """The folder ``../shared/data/<name>``, or a skip saying it is missing."""
+    d = shared_data / name
+    if not d.is_dir():
+        pytest.skip(f"{name} not in ../shared/data")
+    return d
+
+
 @pytest.fixture(scope="session")
 def liggghts_bin() -> str:
     exe = shutil.which("liggghts") or shutil.which("lmp_serial") or shutil.which("lmp")

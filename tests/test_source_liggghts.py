@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import shared_dataset
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -210,10 +211,7 @@ def test_gzip_streams_identically(dumps, tmp_path):
 # ---------------------------------------------------------------------- shared real data
 @pytest.fixture(scope="module")
 def fcf(shared_data):
-    d = shared_data / "liggghts_forcechainfinder_compression2d"
-    if not d.is_dir():
-        pytest.skip("liggghts_forcechainfinder_compression2d not in ../shared/data")
-    return d
+    return shared_dataset(shared_data, "liggghts_forcechainfinder_compression2d")
 
 
 def test_force_chain_finder_dumps(fcf):

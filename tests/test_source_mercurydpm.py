@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import shared_dataset
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -14,10 +15,7 @@ from maxforce.errors import SourceError, SourceWarning
 
 @pytest.fixture(scope="module")
 def fstat(shared_data):
-    d = shared_data / "mercurydpm_fstat_selftests"
-    if not d.is_dir():
-        pytest.skip("mercurydpm_fstat_selftests not in ../shared/data")
-    return d
+    return shared_dataset(shared_data, "mercurydpm_fstat_selftests")
 
 
 def _rows(path):

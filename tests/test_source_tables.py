@@ -5,6 +5,7 @@ import warnings
 
 import numpy as np
 import pytest
+from conftest import shared_dataset
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -108,10 +109,7 @@ def test_rigidlibrary_annulus_is_pre_symmetrized(shared_data):
 # ---------------------------------------------------------------------- PeGS1 matrices and bonds
 @pytest.fixture(scope="module")
 def square(shared_data):
-    d = shared_data / "rigidlibrary_square_shear_pegs1"
-    if not d.is_dir():
-        pytest.skip("rigidlibrary_square_shear_pegs1 not in ../shared/data")
-    return d
+    return shared_dataset(shared_data, "rigidlibrary_square_shear_pegs1")
 
 
 def test_pegs1_matrix_and_bonds_agree(square):
