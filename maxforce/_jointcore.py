@@ -54,8 +54,7 @@ def _worst_direction_scalar(ln, lnn, lt, ltt, lc, s):
     """:func:`_worst_direction` for Python floats (the frozen objects' fast path)."""
     us = 0.0
     if ltt > 0:
-        with np.errstate(over="ignore"):
-            v = -lc / (2.0 * ltt)
+        v = -lc / (2.0 * ltt)                   # Python floats: overflow gives inf, no error
         if 0.0 < v < s:
             us = v
     best = None

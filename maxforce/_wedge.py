@@ -26,6 +26,7 @@ import math
 import numpy as np
 from scipy import special as sc
 
+from ._kernels import radial_many, wedge_rows
 from ._special import radial_moment_ratios
 
 __all__ = ["log_seg0", "log_integrate", "polar_moments", "monomials", "radial_moments_fast",
@@ -363,112 +364,20 @@ def polar_moments(params, order=0, *, cut=None, rtol=1e-12, n_grid=33):
 # ----------------------------------------------------------------------------------------
 # The fast path: one fixed Gauss-Legendre rule over the opening angle
 # ----------------------------------------------------------------------------------------
-_SQRT1_2 = math.sqrt(0.5)
-_LOG_SQRT_PI_OVER_2 = 0.5 * math.log(math.pi / 2.0)
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
-#: standardized truncation point above which radial_moments_fast uses Gauss-Laguerre
-ALPHA_LAG = 2.5
-_EPS_LAG = 0.5 / ALPHA_LAG**2              # the same switch in eps = B/A^2
-#: (largest eps = B/A^2, Gauss-Laguerre nodes): measured against mpmath, relative error
-#: <= 3e-15 for <x^k>, k <= 5, over 0 <= eps <= the bound (eps <= 0.08 at alpha >= 2.5)
-_LAG_NODES = ((0.004, 12), (0.01, 16), (0.02, 24), (0.04, 30), (math.inf, 40))
-_LAG_RULES = {}
-
-
-def _lag_rule(eps_max, kmax):
-    """``(-u^2, w u^k matrix (M, kmax + 1))`` of the shortest adequate Gauss-Laguerre rule."""
-    for bound, M in _LAG_NODES:
-        if eps_max <= bound:
-            break
-    rule = _LAG_RULES.get((M, kmax))
-    if rule is None:
-        u, w = sc.roots_laguerre(M)
-        wu = (w[:, None] * u[:, None] ** np.arange(kmax + 1)).copy()
-        rule = _LAG_RULES[(M, kmax)] = (-u * u, wu)
-    return rule
-
-
 def radial_moments_fast(A, B, kmax):
     """``(log I_0, m)`` with ``m[k] = <x^k>`` for the weight ``exp(-A x - B x^2)`` on
     ``[0, inf)``, ``B >= 0`` (``A > 0`` where ``B == 0``), any array shape.
 
-    Two regimes, arranged for many quadrature nodes in few numpy calls (no loops over a
-    continued fraction as in :func:`maxforce._special.radial_moment_ratios`):
-
-    * ``alpha = A / sqrt(2 B) < 2.5``: the Mills ratio (``erfcx``, ``log_ndtr`` below -1)
-      and the upward recursion of the standardized moments, stable there (relative error
-      <= 3e-14 up to ``m[3]`` at the switch).
-    * ``alpha >= 2.5`` (near-exponential, including ``B = 0``): in ``u = A x`` the weight is
-      ``exp(-u) exp(-eps u^2)`` with ``eps = B/A^2 <= 0.08``; Gauss-Laguerre (12 to 40
-      nodes by the largest ``eps``, :data:`_LAG_NODES`) of the smooth factor
-      ``u^k exp(-eps u^2)`` is a sum of positive terms accurate to 3e-15 on that range
-      (exact at ``eps = 0``), where the textbook ``(1 - A I_0)/(2B)`` cancels.
-
+    The compiled kernel :func:`maxforce._kernels.radial` elementwise (Mills-ratio
+    recursion below ``alpha = A/sqrt(2B) = 2.5``, Gauss-Laguerre in ``u = A x`` above it:
+    no continued fraction to iterate as in :func:`maxforce._special.radial_moment_ratios`).
     Checked against mpmath in tests/test_joint_kernels.py.
     """
-    A = np.asarray(A, dtype=float)
-    B = np.asarray(B, dtype=float)
+    A, B = np.broadcast_arrays(np.asarray(A, dtype=float), np.asarray(B, dtype=float))
     shape = A.shape
-    if A.ndim != 1:
-        A = A.ravel()
-        B = B.ravel()
-    with np.errstate(all="ignore"):
-        li, m = _radial_core(A, B, kmax)
-    if len(shape) != 1:
-        li, m = li.reshape(shape), m.reshape((kmax + 1,) + shape)
-    return li, m
-
-
-def _radial_core(A, B, kmax):
-    """:func:`radial_moments_fast` on 1d float arrays, inside the caller's errstate."""
-    # alpha = A/sqrt(2B) >= 2.5  <=>  A > 0 and eps = B/A^2 <= 1/12.5 = 0.08
-    eps = B / A / A                            # not B/(A*A): A*A underflows for tiny A
-    lag = eps <= _EPS_LAG
-    if A.min() <= 0.0:
-        lag &= A > 0.0
-    nlag = int(np.count_nonzero(lag))
-    if nlag == A.size:
-        return _radial_laguerre(A, eps, kmax)
-    lsig = -0.5 * np.log(2.0 * B)              # sigma = 1/sqrt(2B)
-    sig = np.exp(lsig)
-    # the recursion on every node (cheaper than gathering the subset), the Laguerre sums
-    # (cost ~ size) only where they are needed
-    li, m = _radial_mills(A * sig, A, lsig, sig, kmax)
-    if nlag:
-        li[lag], m[:, lag] = _radial_laguerre(A[lag], eps[lag], kmax)
-    return li, m
-
-
-def _radial_mills(al, A, lsig, sig, kmax):
-    # <x> = sigma (lambda(alpha) - alpha) with lambda the inverse Mills ratio, then
-    # <x^(k+1)> = sigma^2 (k <x^(k-1)> - A <x^k>): the standardized recursion (stable
-    # below the switch) written in x units
-    lm = _LOG_SQRT_PI_OVER_2 + np.log(sc.erfcx(al * _SQRT1_2))
-    if al.min() < -1.0:
-        lm = np.where(al >= -1.0, lm, sc.log_ndtr(-al) + 0.5 * al * al + _LOG_SQRT_2PI)
-    li = lsig + lm
-    m = np.empty((kmax + 1, al.size))
-    m[0] = 1.0
-    if kmax >= 1:
-        s2 = sig * sig
-        np.multiply(np.exp(-lm) - al, sig, out=m[1])
-        if kmax >= 2:
-            np.multiply(1.0 - A * m[1], s2, out=m[2])
-        for k in range(2, kmax):
-            np.multiply(k * m[k - 1] - A * m[k], s2, out=m[k + 1])
-    return li, m
-
-
-def _radial_laguerre(A, eps, kmax):
-    neg_u2, wu = _lag_rule(float(eps.max()), kmax)
-    G = np.exp(np.multiply.outer(eps, neg_u2)) @ wu      # (n, kmax + 1)
-    g0 = G[:, 0]
-    li = np.log(g0 / A)
-    m = (G / g0[:, None]).T / A ** _ARANGE[:kmax + 1, None]
-    return li, m
-
-
-_ARANGE = np.arange(64.0)
+    li, m = radial_many(np.ascontiguousarray(A).ravel(), np.ascontiguousarray(B).ravel(),
+                        int(kmax))
+    return li.reshape(shape), m.reshape((kmax + 1,) + shape)
 
 
 _GL_RULES = {}
@@ -489,17 +398,9 @@ def _gl_rule(n, embedded):
             W[x.size:, 1] = -w2
             x = np.concatenate([x, x2])
         else:
-            W = w[:, None]
+            W = w[:, None].copy()
         rule = _GL_RULES[key] = (x, W)
     return rule
-
-
-def _mono_tables(order):
-    t = _MONO_INDEX.get(order)
-    if t is None:
-        ii, jj = (np.array(v)[:, None] for v in zip(*monomials(order)))
-        t = _MONO_INDEX[order] = (ii, jj, (1 + ii + jj)[:, 0])
-    return t
 
 
 def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
@@ -524,84 +425,20 @@ def fixed_polar_moments(params, order=0, n=32, *, embedded=True):
     -------
     logJ : ndarray (len(monomials(order)), problems)
     est : ndarray (problems,)
+
+    Notes
+    -----
+    One call of the compiled :func:`maxforce._kernels.wedge_rows` (rows in a loop).
     """
-    if all(isinstance(v, float) for v in params):
-        logj, est = fixed_scalar(params, order, n, embedded)
-        return logj[:, None], np.array([est])
     x, W = _gl_rule(n, embedded)
-    ln, lnn, lt, ltt, lc, s = (np.asarray(v, dtype=float).reshape(-1, 1) for v in params)
-    half = 0.5 * np.arctan(s)                               # (R, 1)
-    lhalf = np.log(half[:, 0])
-    th = half * (1.0 + x)                                   # (R, N)
-    co, si = np.cos(th), np.sin(th)
-    A = ln * co + lt * si
-    B = (lnn * co + lc * si) * co + ltt * si * si
-    np.maximum(B, 0.0, out=B)
-    li, m = radial_moments_fast(A, B, 1 + order)        # (..., N), (kmax + 1, ..., N)
-    ii, jj, kk = _mono_tables(order)
-    with np.errstate(all="ignore"):
-        top = li.max(axis=-1, keepdims=True)
-        me = m * np.exp(li - top)
-        if order:
-            if co.ndim == 2:
-                ii, jj = ii[:, None], jj[:, None]
-            F = co ** ii * si ** jj * me[kk]
-        else:
-            F = me[1:2]
-        q = F @ W                                           # (monomials, [R,] 1 or 2)
-        q0 = q[..., 0]
-        logj = np.log(q0) + (top[..., 0] + lhalf)
-        if embedded:
-            est = np.max(np.abs(q[..., 1]) / q0, axis=0)
-        if logj.ndim == 1:
-            logj = logj[:, None]
-            est = np.array([est if embedded and est == est else np.inf])
-        elif embedded:
-            est[~np.isfinite(est)] = np.inf
-        if not embedded:
-            est = np.full(logj.shape[1], np.nan)
-    return logj, est
-
-
-_MONO_INDEX = {}
+    P = np.column_stack(np.broadcast_arrays(*(np.asarray(v, dtype=float).ravel()
+                                              for v in params)))
+    return wedge_rows(P, int(order), x, W)
 
 
 def fixed_scalar(params, order, n, embedded=True):
-    """:func:`fixed_polar_moments` for one tuple of floats, in as few numpy calls as possible
-    (the frozen distribution's path: its cost is call overhead, not arithmetic). Returns
-    ``(logJ (monomials,), est float)``."""
-    ln, lnn, lt, ltt, lc, s = params
+    """:func:`fixed_polar_moments` for one tuple of floats (the frozen distribution's path).
+    Returns ``(logJ (monomials,), est float)``."""
     x, W = _gl_rule(n, embedded)
-    half = 0.5 * math.atan(s)
-    th = half * (1.0 + x)
-    co, si = np.cos(th), np.sin(th)
-    o2 = max(order, 2)
-    ii, jj, kk = _mono_tables(o2)
-    if o2 == 2:                      # rows 1, cos, sin, cos^2, cos sin, sin^2
-        V = np.empty((6, x.size))
-        V[0] = 1.0
-        V[1] = co
-        V[2] = si
-        np.multiply(co, co, out=V[3])
-        np.multiply(co, si, out=V[4])
-        np.multiply(si, si, out=V[5])
-    else:
-        V = co ** ii * si ** jj
-    pad = (0.0,) * (ii.shape[0] - 6)
-    AB = np.array(((0.0, ln, lt, 0.0, 0.0, 0.0) + pad, (0.0, 0.0, 0.0, lnn, lc, ltt) + pad)) @ V
-    A, B = AB[0], AB[1]
-    np.maximum(B, 0.0, out=B)
-    nm = (order + 1) * (order + 2) // 2
-    with np.errstate(all="ignore"):
-        li, m = _radial_core(A, B, 1 + order)
-        top = li.max()
-        me = m * np.exp(li - top)
-        q = (V[:nm] * me[kk[:nm]]) @ W
-        q0 = q[:, 0]
-        logj = np.log(q0) + (top + math.log(half))
-        if embedded:
-            est = float(np.max(np.abs(q[:, 1]) / q0))
-            est = est if est == est and est < math.inf else math.inf
-        else:
-            est = math.nan
-    return logj, est
+    logj, est = wedge_rows(np.array((params,), dtype=float), order, x, W)
+    return logj[:, 0], float(est[0])

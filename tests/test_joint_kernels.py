@@ -104,7 +104,7 @@ def test_radial_moments_fast_against_mpmath():
     together = radial_moments_fast(A, B, 5)
     for i, (a, b) in enumerate(RADIAL_CASES):
         rli, rm = _ref_radial(a, b, 5)
-        # alone (the rule length depends on the largest eps of the call) and together
+        # alone and together (elementwise: no element's regime may leak into another's)
         alone = radial_moments_fast(np.array([a]), np.array([b]), 5)
         for li, m, j in (together + (i,), alone + (0,)):
             _check_radial(li[j], m[:, j], rli, rm, a, b)
@@ -137,3 +137,46 @@ def test_fixed_rule_converges_and_its_estimate_is_safe():
         lr, er = fixed_polar_moments(tuple(float(v[r]) for v in P), 1, 32)
         np.testing.assert_allclose(lj[:, r], lr[:, 0], rtol=1e-14, atol=1e-14)
         assert est[r] == pytest.approx(er[0], rel=1e-6, abs=1e-15)
+
+
+# alpha swept across the regimes (Mills-ratio recursion below 2.5, Gauss-Laguerre above) at
+# three scales of B: the worst relative error measured is 5e-14 at <x^4> (alpha ~ 2.4)
+@pytest.mark.parametrize("B", [1e-6, 0.7, 1e4])
+def test_radial_kernel_alpha_sweep(B):
+    from maxforce._kernels import radial_many
+
+    al = np.array([-30.0, -3.0, -1.0 - 1e-12, -1.0, 0.0, 1.0, 2.0, 2.4, 2.5 - 1e-12, 2.5,
+                   2.5 + 1e-12, 4.0, 20.0])
+    A = al * math.sqrt(2 * B)
+    li, m = radial_many(A, np.full(al.size, B), 4)
+    for i in range(al.size):
+        rli, rm = _ref_radial(A[i], B, 4)
+        # log I_0 = log sigma + log R(alpha): rounding of the larger of the two parts
+        assert abs(li[i] - rli) <= 4e-15 * max(1.0, abs(rli), 0.5 * abs(math.log(2 * B))), al[i]
+        for k in range(1, 5):
+            tol = 1e-13 if k <= 3 else 3e-13
+            assert abs(m[k, i] - rm[k]) <= tol * rm[k], (al[i], k)
+
+
+def test_compiled_kernels_equal_their_python_execution():
+    """NUMBA_DISABLE_JIT=1 runs the kernels as Python (the documented debugging mode): the
+    compiled code must give the same numbers to rounding."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from maxforce._wedge import fixed_polar_moments
+
+    P = [[1.0, 30.0, 0.5], [0.5, 1.0, 0.1], [1.0, 30.0, 1.0], [-0.3, 1.0, 0.1],
+         [0.2, 0.5, -0.8], [1.5, 1.5, 0.5]]
+    code = ("import json, sys; from maxforce._wedge import fixed_polar_moments as f; "
+            "P = json.loads(sys.argv[1]); lj, est = f(P, 2, 32); "
+            "print(json.dumps([lj.tolist(), est.tolist()]))")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = subprocess.run([sys.executable, "-c", code, json.dumps(P)], env=env, check=True,
+                         capture_output=True, text=True).stdout
+    lj_py, est_py = (np.array(v) for v in json.loads(out))
+    lj, est = fixed_polar_moments([np.array(v) for v in P], 2, 32)
+    np.testing.assert_allclose(lj, lj_py, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(est, est_py, rtol=1e-6, atol=1e-15)
