@@ -271,15 +271,15 @@ def _wedge_exponential_start(m, s):
     return np.array([a, eps, b, eps * (s * s + 1.0), 0.0])
 
 
-def _newton(m, s, lam, cut, rtol, maxiter, gtol):
+def _newton(m, s, lam, cut, rtol, maxiter, gtol, nodes=None):
     """Damped Newton on ``log Z + lam . m`` inside the domain: (lam, converged, rel. gradient)."""
     def f_of(l):
-        return float(log_moments((*l, s), 0, rtol, cut)[0]) + float(l @ m)
+        return float(log_moments((*l, s), 0, rtol, cut, nodes)[0]) + float(l @ m)
 
     f = f_of(lam)
     rel = np.inf
     for _ in range(maxiter):
-        mean, cov = suff_mean_cov((*lam, s), rtol, cut)
+        mean, cov = suff_mean_cov((*lam, s), rtol, cut, nodes)
         g = m - mean
         rel = float(np.max(np.abs(g) / np.maximum(np.abs(m), 1e-300)))
         if rel < gtol:
@@ -304,7 +304,7 @@ def _newton(m, s, lam, cut, rtol, maxiter, gtol):
     return lam, False, rel
 
 
-def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11):
+def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11, nodes=None):
     """Multipliers ``(ln, lnn, lt, ltt, lc)`` whose wedge density has ``<T> = m``.
 
     Minimises the convex dual ``log Z(lambda) + lambda . m`` by damped Newton with the
@@ -312,8 +312,10 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11)
     domain. When plain Newton stalls against the domain boundary far from the solution,
     it continues along the moment path ``m0 + tau (m - m0)`` from the start's own moments
     ``m0`` (each step a short Newton solve). ``cut = (c, 1, 0)`` restricts to ``xn >= c``
-    (a detection threshold). Returns ``(lam, info)``; raises :class:`NoMaxentSolution`
-    when the moments cannot be reached.
+    (a detection threshold). ``nodes``: the fixed angular rule of the whole-wedge
+    integrals (``None``: automatic, see :func:`maxforce._jointcore.log_moments`; integrals
+    beyond a cut are adaptive at ``rtol``). Returns ``(lam, info)``; raises
+    :class:`NoMaxentSolution` when the moments cannot be reached.
     """
     m = np.asarray(m, dtype=float)
     s = float(slope)
@@ -322,17 +324,17 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11)
         starts.insert(0, np.array(start, float))
     starts = [l for l in starts if in_domain(*l, s)]
     # f(lam) - f(lam*) = KL(p* || p_lam) >= 0: begin at the start closest in that sense
-    fs = [float(log_moments((*l, s), 0, rtol, cut)[0]) + float(l @ m) for l in starts]
+    fs = [float(log_moments((*l, s), 0, rtol, cut, nodes)[0]) + float(l @ m) for l in starts]
     lam0 = starts[int(np.argmin(fs))]
-    lam, ok, rel = _newton(m, s, lam0, cut, rtol, 40, gtol)
+    lam, ok, rel = _newton(m, s, lam0, cut, rtol, 40, gtol, nodes)
     steps = 1
     if not ok:
-        m0, _ = suff_mean_cov((*lam0, s), rtol, cut)
+        m0, _ = suff_mean_cov((*lam0, s), rtol, cut, nodes)
         lam, tau, dtau = lam0, 0.0, 0.25
         while tau < 1.0:
             nxt = min(1.0, tau + dtau)
             new, ok_, rel = _newton(m0 + nxt * (m - m0), s, lam, cut, rtol, 25,
-                                    gtol if nxt == 1.0 else 1e-8)
+                                    gtol if nxt == 1.0 else 1e-8, nodes)
             steps += 1
             if ok_:
                 lam, tau, dtau = new, nxt, min(2.0 * dtau, 0.5)
@@ -417,10 +419,12 @@ class coulomb_joint_gen:
 
         With mean-normalized forces ``<xn> = <xt> = 1`` (the defaults). Raises
         :class:`~maxforce.errors.NoMaxentSolution` when the moments are not attainable.
+        ``order`` (angular nodes, as for :class:`CoulombJoint`) is used by the solver too:
+        the multipliers are exact for that rule.
         """
         m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
         _check_attainable(m, float(slope))
-        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12))
+        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=_check_order(order))
         return CoulombJoint(*lam, slope, rtol=rtol, order=order)
 
     @staticmethod

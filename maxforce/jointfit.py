@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jointcore import PARAM_NAMES, log_z_many, raw_moments, suff_mean_cov
+from ._jointcore import PARAM_NAMES, _check_order, log_z_many, raw_moments, suff_mean_cov
 from .errors import FitError, NoMaxentSolution
 from .joint import CoulombJoint, solve_multipliers
 
@@ -45,12 +45,15 @@ class JointStats:
     tau: float = 0.0
 
 
-def joint_loglike(lam, stats: JointStats, *, rtol=1e-10):
+def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
     """Log-likelihood (a density in force units) of multipliers ``lam`` in the units of
     ``stats``, from the sufficient statistics alone; ``lam`` shape ``(..., 5)``.
 
     ``-n (log Z_cut(lam) + lam . means) - n log(unit_n unit_t)``; ``-inf`` where not
-    normalizable. This is what an MCMC layer calls (one polar quadrature per row).
+    normalizable. This is what an MCMC layer calls (one polar quadrature per row, in one
+    call of the compiled kernel). ``order``: the angular nodes of the whole-wedge rule, as
+    for :class:`~maxforce.joint.CoulombJoint` (the truncated likelihood, ``tau > 0``, is
+    always adaptive at ``rtol``).
     """
     from .joint import coulomb_joint
 
@@ -67,7 +70,7 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10):
             lz[ok] = log_z_many([*L[ok].T, s[ok]], rtol=rtol,
                                 cut=(np.full(n_ok, stats.tau), 1.0, 0.0))
     else:
-        lz = np.asarray(coulomb_joint.logZ(*L.T, s, rtol=rtol)).reshape(-1)
+        lz = np.asarray(coulomb_joint.logZ(*L.T, s, rtol=rtol, order=order)).reshape(-1)
     ll = -stats.n * (lz + L @ np.asarray(stats.means)) - stats.n * math.log(stats.unit_n * stats.unit_t)
     ll = np.where(np.isnan(ll), -np.inf, ll).reshape(shape)
     return ll[()] if ll.ndim == 0 else ll
@@ -193,7 +196,8 @@ def _validate(fn, ft, mu, threshold, on_violation, tol):
     return fn, ft, n_excl, repairs
 
 
-def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12):
+def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12,
+              order=None):
     """Fit the Coulomb-masked joint (Eq. P2,a) to normal and tangential force magnitudes.
 
     Parameters
@@ -212,13 +216,19 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
         Relative tolerance on the Coulomb limit (rounding); such contacts go on the edge,
         counted in ``repairs["edge_rounded"]``.
     rtol : float
-        Quadrature tolerance.
+        Tolerance of the adaptive quadratures (the fallback, and every integral of the
+        truncated likelihood when ``threshold`` is given).
+    order : int, optional
+        Angular nodes of the whole-wedge quadrature (the accuracy knob of
+        :class:`~maxforce.joint.CoulombJoint`; ``None``: 32 nodes checked by 16, with
+        fallbacks). The fit is then exact for that rule, and ``dist`` keeps it.
 
     Returns
     -------
     JointFit
     """
     mu = float(mu)
+    nodes = _check_order(order)
     fn, ft, n_excl, repairs = _validate(fn, ft, mu, threshold, on_violation, tol)
     n = fn.size
     cn, ct = float(fn.mean()), float(ft.mean())
@@ -229,20 +239,20 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     tau = 0.0 if threshold is None else float(threshold) / cn
     cut = None if tau == 0.0 else (tau, 1.0, 0.0)
     try:
-        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol)
+        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes)
     except NoMaxentSolution as e:
         raise FitError(f"fit_joint: no joint maxent density matches these data: {e}",
                        reason="no_solution", means=means, slope=s_c) from e
-    _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut)
+    _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
     cov_lam = np.linalg.inv(cov_t) / n
     # normalize by the (untruncated) model means
     if cut is None:
         mn = mt = 1.0
         cov_f = cov_t
     else:
-        mom = raw_moments((*lam, s_c), 1, rtol)
+        mom = raw_moments((*lam, s_c), 1, rtol, None, nodes)
         mn, mt = mom[(1, 0)], mom[(0, 1)]
-        cov_f = suff_mean_cov((*lam, s_c), rtol, None)[1]
+        cov_f = suff_mean_cov((*lam, s_c), rtol, None, nodes)[1]
     dmn, dmt = -cov_f[0], -cov_f[2]
     ln, lnn, lt, ltt, lc = lam
     e = np.eye(5)
@@ -259,9 +269,9 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     cov = J @ cov_lam @ J.T
     norm = np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt])
     slope = s_c * mn / mt
-    dist = CoulombJoint(*norm, slope, rtol=rtol)
+    dist = CoulombJoint(*norm, slope, rtol=rtol, order=nodes)
     stats = JointStats(n=n, means=tuple(means), unit_n=cn, unit_t=ct, slope=s_c, tau=tau)
-    ll = float(joint_loglike(lam, stats, rtol=rtol))
+    ll = float(joint_loglike(lam, stats, rtol=rtol, order=nodes))
     k = 5
     return JointFit(
         dist=dist, multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=slope,

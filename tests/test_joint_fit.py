@@ -103,3 +103,32 @@ def test_bad_input(fn, ft, reason):
     with pytest.raises(FitError) as ei:
         fit_joint(fn, ft, MU)
     assert ei.value.reason == reason
+
+
+def test_order_knob_of_the_fit(big):
+    """``order=n`` fits with the n-point angular rule: the model's moments match the data
+    under that rule exactly, and the multipliers converge to the default's as n grows
+    (measured on these data: n = 4 -> 0.15 relative, 8 -> 6e-6, 16 and 64 -> 1.4e-13)."""
+    fn, ft = big
+    ref = np.array(list(fit_joint(fn, ft, MU).multipliers.values()))
+    errs = {}
+    for n in (4, 8, 16):
+        F = fit_joint(fn, ft, MU, order=n)
+        assert F.dist.order == n and F.converged
+        m = F.dist.moments()               # computed with the same n-point rule
+        xn, xt = fn / fn.mean(), ft / ft.mean()
+        assert m["xn"] == pytest.approx(1, rel=1e-10)
+        assert m["xt2"] == pytest.approx(np.mean(xt * xt), rel=1e-10)
+        errs[n] = np.max(np.abs(np.array(list(F.multipliers.values())) / ref - 1))
+    assert errs[16] < 1e-11 < errs[8] < 1e-3 * errs[4]
+    with pytest.raises(ValueError, match="order"):
+        fit_joint(fn, ft, MU, order=0)
+
+
+def test_from_moments_order_knob():
+    J16 = coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2, order=16)
+    m = J16.moments()
+    assert J16.order == 16
+    assert [m["xn"], m["xn2"], m["xt"], m["xt2"], m["xnxt"]] == pytest.approx(
+        [1, 1.35, 1, 1.8, 1.17], rel=1e-10)
+    np.testing.assert_allclose(J16.params, TRUE.params, rtol=1e-9)
