@@ -240,3 +240,167 @@ def test_default_scene_runs_static_everywhere():
     assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
     p, ns = run.cumulative_slips()
     assert ns[-1] > 0
+
+
+# ---------------------------------------------------------------------- compiled vs numpy
+# The engine's step is compiled (sources/pymunk_driver/_hertz_kernel.py). The reference
+# below is the numpy formulation it replaced, written independently of the kernel: the
+# force law on arrays, forces summed per disk with bincount, wall contacts, semi-implicit
+# Euler and the servo. The kernel keeps numpy's operation order, so everything but the
+# boundary-stress trace (BLAS dot vs a plain sum) must agree to the bit.
+
+def _law_numpy(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt, slip_reset, friction):
+    touching = overlap > 0
+    d = np.where(touching, overlap, 0.0)
+    s = np.sqrt(d * reff)
+    fn = np.maximum(s * (kn * d - 0.5 * gn * vn), 0.0)
+    if not friction:
+        z = np.zeros_like(fn)
+        return fn, z, z, np.zeros(fn.shape, bool)
+    h = np.where(touching, hist + vt * dt, 0.0)
+    kts = kt * s
+    ft = -kts * h - 0.5 * gt * s * vt
+    cap = mu * fn
+    slipped = np.abs(ft) > cap
+    ftr = np.copysign(slip_reset * cap, ft)
+    ft = np.where(slipped, ftr, ft)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        h = np.where(slipped, np.where(kts > 0, -ftr / kts, 0.0), h)
+    return fn, ft, h, slipped
+
+
+def _step_numpy(e):
+    """One step of engine ``e``'s state in numpy; returns the new state (``e`` untouched)."""
+    x, v, r, n = e.x.copy(), e.v.copy(), e.r, e.n
+    pi, pj = e.pi, e.pj
+    law = dict(kn=e.kn, kt=e.kt, gn=e.gn, gt=e.gt, dt=e.dt, slip_reset=e.reset)
+    d = x[pi] - x[pj]
+    dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+    nrm = d / dist[:, None]
+    tx, ty = -nrm[:, 1], nrm[:, 0]
+    dv = v[pi] - v[pj]
+    vn = dv[:, 0] * nrm[:, 0] + dv[:, 1] * nrm[:, 1]
+    vt = dv[:, 0] * tx + dv[:, 1] * ty
+    if e.rotation:
+        vt -= e.w[pi] * r[pi] + e.w[pj] * r[pj]
+    fn, ft, hist, slipped = _law_numpy(e.rsum - dist, e.reff, vn, vt, e.hist, e.mu, friction=e.friction, **law)
+    fx, fy = fn * nrm[:, 0] + ft * tx, fn * nrm[:, 1] + ft * ty
+    Fx = np.bincount(pi, fx, n) - np.bincount(pj, fx, n)
+    Fy = np.bincount(pi, fy, n) - np.bincount(pj, fy, n)
+    tq = -(np.bincount(pi, r[pi] * ft, n) + np.bincount(pj, r[pj] * ft, n))
+    wi, wk, ax, sg = e.wi, e.wk, e.wax, e.wsign
+    overlap_w = r[wi] - sg * (x[wi, ax] - e.walls[wk])
+    vn_w = sg * (v[wi, ax] - e.wall_v[wk])
+    vt_w = np.where(ax == 1, -sg * v[wi, 0], sg * v[wi, 1])
+    if e.rotation:
+        vt_w = vt_w - e.w[wi] * r[wi]
+    fn_w, ft_w, whist, wslipped = _law_numpy(overlap_w, r[wi], vn_w, vt_w, e.whist, e.wall_mu,
+                                             friction=e.friction and e.wall_mu > 0, **law)
+    on_y = ax == 1
+    fwx = np.where(on_y, -sg * ft_w, sg * fn_w)
+    fwy = np.where(on_y, sg * fn_w, sg * ft_w)
+    Fx += np.bincount(wi, fwx, n)
+    Fy += np.bincount(wi, fwy, n)
+    tq -= np.bincount(wi, r[wi] * ft_w, n)
+    cen = 0.5 * (e.walls[[2, 0]] + e.walls[[3, 1]])
+    lever = x[wi] - cen - (r[wi] - 0.5 * overlap_w)[:, None] * np.where(on_y[:, None], [0.0, 1.0], [1.0, 0.0]) * sg[:, None]
+    trace = -float(lever[:, 0] @ fwx + lever[:, 1] @ fwy)
+    force = np.column_stack((Fx, Fy))
+    # semi-implicit Euler, then the servo on this step's wall pressure, then the walls
+    v += e.dt * (force * e.inv_m[:, None])
+    v *= e.damp
+    x += e.dt * v
+    out = dict(x=x, v=v, force=force, hist=hist, whist=whist, fn=fn, ft=ft, slipped=slipped,
+               wall_force=np.bincount(wk, fn_w, 4), wall_shear=np.bincount(wk, ft_w, 4), trace=trace,
+               slips=int(slipped.sum()), wall_slips=int(wslipped.sum()))
+    if e.rotation:
+        w = e.w + e.dt * tq / e.inertia
+        w *= e.damp
+        out.update(torque=tq, w=w, theta=e.theta + e.dt * w)
+    area = (e.walls[1] - e.walls[0]) * (e.walls[3] - e.walls[2])
+    p = 0.5 * trace / area
+    vmax = e.scene.protocol.wall_speed
+    approach = e._approach
+    if approach and p >= 0.5 * e.target:
+        approach = False
+    elif not approach and p < 0.2 * e.target and not e._decompressing:
+        approach = True
+    u = -vmax if approach else max(-vmax, min(vmax, -(e.target - p) * e._gain))
+    wall_v = e.wall_v.copy()
+    for name in e.servo:
+        wall_v[1 if name == "top" else 3] = u
+    out.update(wall_v=wall_v, walls=e.walls + e.dt * wall_v)
+    return out
+
+
+def _loaded_random_state(seed, *, mu=0.1, wall_mu=None):
+    """A compressed SMALL packing, then random velocities, spins and spring elongations
+    (large enough that some contacts hit the Coulomb cap), the servo in control."""
+    phys = {"mu": mu} if wall_mu is None else {"mu": mu, "wall_mu": wall_mu}
+    e = HertzEngine(SMALL.replace(physics=phys, measure=SMALL.measure if mu > 0 else ["forces"]), seed)
+    e.relax(5.0, max_steps=3000)
+    rng = np.random.default_rng(seed)
+    e.v += rng.normal(0, 0.05, e.v.shape)
+    e._build()                                   # fresh list: the step below needs no rebuild
+    if e.rotation:
+        e.w += rng.normal(0, 0.1, e.n)
+        e.hist = rng.normal(0, 3e-3, e.pi.size)
+        e.whist = rng.normal(0, 3e-3, e.wi.size)
+    e.target, e._approach, e._decompressing, e._gain = 5.0, False, False, e._servo_gain(5.0)
+    return e
+
+
+@pytest.mark.parametrize("seed, mu, wall_mu", [(0, 0.1, None), (1, 0.3, 0.0), (2, 0.0, 0.0)])
+def test_compiled_step_equals_the_numpy_formulation(seed, mu, wall_mu):
+    e = _loaded_random_state(seed, mu=mu, wall_mu=wall_mu)
+    ref = _step_numpy(e)
+    slips0, rebuilds0 = e.slips, e.cost["rebuilds"]
+    e.step(1)
+    assert e.cost["rebuilds"] == rebuilds0
+    for k in ("x", "v", "force", "hist", "whist", "wall_force", "wall_shear") + (("w", "theta", "torque") if e.rotation else ()):
+        np.testing.assert_array_equal(getattr(e, k), ref[k], err_msg=k)
+    np.testing.assert_array_equal(e._fn, ref["fn"])
+    np.testing.assert_array_equal(e._ft, ref["ft"])
+    assert e._wall_trace == pytest.approx(ref["trace"], rel=1e-13)
+    np.testing.assert_allclose(e.wall_v, ref["wall_v"], rtol=1e-9, atol=0)
+    np.testing.assert_allclose(e.walls, ref["walls"], rtol=1e-15, atol=0)
+    if mu > 0:
+        assert ref["slips"] > 0                   # the state exercises the cap
+        assert e.slips - slips0 == ref["slips"]
+        ev = e.events[-1]
+        assert np.array_equal(ev[:, 1:], np.column_stack((e.pi, e.pj))[ref["slipped"]])
+        assert np.all(ev[:, 0] == e.step_count - 1)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.lists(st.tuples(st.floats(-0.02, 0.05), st.floats(0.1, 0.7), st.floats(-5, 5), st.floats(-5, 5),
+                       st.floats(-0.05, 0.05), st.floats(0.0, 1.0)), min_size=1, max_size=30),
+    st.floats(0.05, 1.0), st.booleans())
+def test_compiled_force_law_equals_the_numpy_formulation(rows, reset, friction):
+    ov, reff, vn, vt, h, mu = map(np.array, zip(*rows))
+    law = dict(kn=2e5, kt=5e4, gn=200.0, gt=100.0, dt=1e-3, slip_reset=reset, friction=friction)
+    for a, b in zip(hertz_mindlin_forces(ov, reff, vn, vt, h, mu, **law), _law_numpy(ov, reff, vn, vt, h, mu, **law)):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_compiled_kernel_equals_its_python_execution():
+    """NUMBA_DISABLE_JIT=1 runs the kernel as Python: 200 steps of a small frictional run
+    (servo, slips, rebuilds) must give the compiled result to the bit."""
+    import json
+    import os
+    import subprocess
+    import sys
+
+    code = ("import json; import numpy as np; from maxforce import scenes; "
+            "from sources.pymunk_driver.hertz import HertzEngine; "
+            "sc = scenes.default(packing={'n': 30}, protocol={'compress': [5.0], 'decompress': []}); "
+            "e = HertzEngine(sc, 3); e.relax(5.0, max_steps=200); "
+            "print(json.dumps([e.x.tolist(), e.hist.tolist(), e.slips, e.cost['rebuilds'], e.walls.tolist()]))")
+    env = dict(os.environ, NUMBA_DISABLE_JIT="1")
+    out = [json.loads(subprocess.run([sys.executable, "-c", code], env=env if jit_off else None, check=True,
+                                     capture_output=True, text=True, cwd=os.path.dirname(os.path.dirname(__file__))).stdout)
+           for jit_off in (True, False)]
+    assert out[0][2] > 0 and out[0][3] > 1          # slips counted, list rebuilt
+    for a, b in zip(*out):
+        np.testing.assert_array_equal(np.array(a), np.array(b))

@@ -1,4 +1,4 @@
-"""The ``hertz-mindlin`` contact model: the paper's force law, vectorized in numpy.
+"""The ``hertz-mindlin`` contact model: the paper's force law, compiled with numba.
 
 Why not pymunk's contact finder here: pymunk 7.4 reports contact geometry only for
 contacts its impulse solver *processes* -- a sensor shape, or an arbiter rejected in
@@ -9,7 +9,8 @@ callbacks (~13x slower per step). Its integrator also moves positions *before* a
 user forces, which turns a force computed from the current state into an explicit-Euler
 update. So this model finds contacts with a Verlet neighbour list (``scipy.spatial.cKDTree``,
 rebuilt when a disk or wall has moved half the skin) and integrates with semi-implicit
-(symplectic) Euler, all on arrays; pymunk powers the ``rigid`` model.
+(symplectic) Euler; pymunk powers the ``rigid`` model. The steps between two rebuilds
+(forces, integration, servo) run in one compiled call, :func:`._hertz_kernel.advance`.
 
 Force law (source paper, "Numerical Simulations"): for overlap ``delta > 0`` and
 ``1/R = 1/R_i + 1/R_j`` (``R = R_i`` at a wall), with ``s = sqrt(delta R)``,
@@ -30,6 +31,7 @@ import math
 import numpy as np
 from scipy.spatial import cKDTree
 
+from . import _hertz_kernel as _k
 from .packing import initial_packing
 
 __all__ = ["hertz_mindlin_forces", "HertzEngine"]
@@ -43,6 +45,9 @@ _WALL_SIGN = np.array([1.0, -1.0, 1.0, -1.0])  # inward normal along the axis
 def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
                          slip_reset=0.8, friction=True):
     """The paper's Hertz-Mindlin force law on arrays of contacts (non-contacts: overlap <= 0).
+
+    Each contact goes through :func:`._hertz_kernel.contact_force`, the compiled function
+    the engine's step calls per contact.
 
     Parameters
     ----------
@@ -62,25 +67,17 @@ def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
         Normal force (>= 0, repulsive), signed tangential force along ``that``, the new
         elongation (0 where not touching), and the mask of Coulomb cap events.
     """
-    touching = overlap > 0
-    d = np.where(touching, overlap, 0.0)
-    s = np.sqrt(d * reff)
-    fn = s * (kn * d - 0.5 * gn * vn)
-    np.maximum(fn, 0.0, out=fn)
-    if not friction:
-        z = np.zeros_like(fn)
-        return fn, z, z, np.zeros(fn.shape, bool)
-    h = np.where(touching, hist + vt * dt, 0.0)
-    kts = kt * s
-    ft = -kts * h - 0.5 * gt * s * vt
-    cap = mu * fn
-    slipped = np.abs(ft) > cap
-    if slipped.any():
-        ftr = np.copysign(slip_reset * cap, ft)
-        ft = np.where(slipped, ftr, ft)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            h = np.where(slipped, np.where(kts > 0, -ftr / kts, 0.0), h)
-    return fn, ft, h, slipped
+    overlap, reff, vn = (np.asarray(a, float) for a in (overlap, reff, vn))
+    shape = np.broadcast_shapes(overlap.shape, reff.shape, vn.shape,
+                                *(np.shape(a) for a in (vt, hist, mu) if a is not None))
+    z = np.zeros(shape)
+    cols = [np.ascontiguousarray(np.broadcast_to(z if a is None else np.asarray(a, float), shape)).ravel()
+            for a in (overlap, reff, vn, vt, hist, mu)]
+    fn, ft, h = (np.empty(z.size) for _ in range(3))
+    slipped = np.empty(z.size, bool)
+    _k.force_law(*cols, float(kn), float(kt), float(gn), float(gt), float(dt), float(slip_reset), bool(friction),
+                 fn, ft, h, slipped)
+    return fn.reshape(shape), ft.reshape(shape), h.reshape(shape), slipped.reshape(shape)
 
 
 class HertzEngine:
@@ -91,6 +88,9 @@ class HertzEngine:
     ``slip_accounting``; it moves only the servo walls. ``initial = (x, radii, (W, H))``
     replaces the random loose packing (tests, restarts). ``cost`` counts the work done per
     effect (contact evaluations), for the tests that show dropping a measurement is cheaper.
+
+    Stepping and force evaluation are compiled (:mod:`._hertz_kernel`); the first engine
+    of a process loads them from numba's disk cache (compiles them once per install).
     """
 
     def __init__(self, scene, seed: int, *, initial=None):
@@ -130,12 +130,19 @@ class HertzEngine:
         self.events: list[np.ndarray] = []   # (step, i, j) rows of slip events
         self.cost = {"steps": 0, "pair_evaluations": 0, "slip_checks": 0, "readouts": 0, "rebuilds": 0}
         self.target = None
+        self._events = np.zeros((0, 3), np.int64)
+        self._scratch = np.zeros((n, _k.SCRATCH))
         self._build()
         self.force = np.zeros((n, 2))
         self.torque = np.zeros(n)
         self.wall_force = np.zeros(4)
         self.wall_shear = np.zeros(4)
         self._wall_trace = 0.0
+        g = (0.0, 0.0) if self.g is None else self.g
+        self._prm = np.array([self.kn, self.kt, self.gn, self.gt, self.dt, self.mu, self.wall_mu, self.reset,
+                              self.damp, self.skin, g[0], g[1]], float)
+        self._flags = np.array([self.friction, self.rotation, self.friction and self.wall_mu > 0,
+                                self.count_slips and self.friction, self.g is not None], np.int64)
 
     # ------------------------------------------------------------------ neighbour lists
     def _pair_keys(self, i, j):
@@ -174,104 +181,78 @@ class HertzEngine:
         self.rsum = self.r[pi] + self.r[pj]
         self.wax = _WALL_AXIS[wk]
         self.wsign = _WALL_SIGN[wk]
+        # per-contact outputs of the kernel (forces and cap events at the last evaluation)
+        self._fn, self._ft, self._slipped = np.zeros(pi.size), np.zeros(pi.size), np.zeros(pi.size, bool)
+        self._fn_w, self._ft_w, self._wslipped = np.zeros(wi.size), np.zeros(wi.size), np.zeros(wi.size, bool)
         self.x_ref = x.copy()
         self.walls_ref = self.walls.copy()
         self.cost["rebuilds"] += 1
 
-    def _maybe_rebuild(self):
-        dx = self.x - self.x_ref
-        dmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", dx, dx))))
-        dwall = float(np.max(np.abs(self.walls - self.walls_ref)))
-        if 2 * dmax > self.skin or dmax + dwall > self.skin:
-            self._build()
-
     # ------------------------------------------------------------------ forces
+    def _kernel_forces(self, hist, whist, force, torque, wall_force, wall_shear, log):
+        """One compiled force evaluation into the given output arrays; returns
+        ``(trace, pair slips, wall slips)`` and logs cap events if ``log``."""
+        flags = self._flags.copy()
+        flags[_k.COUNT] = log
+        ev = self._event_buffer() if log else self._events[:0]
+        trace, ns, nws, nev = _k.forces(
+            self.x, self.v, self._w(), self.r, self.pi, self.pj, self.reff, self.rsum, self.hist, hist,
+            self._fn, self._ft, self._slipped, self.wi, self.wk, self.whist, whist,
+            self._fn_w, self._ft_w, self._wslipped, self.walls, self.wall_v, self._prm, flags,
+            force, torque, self._scratch, wall_force, wall_shear, ev, 0, self.step_count)
+        if nev:
+            self.events.append(ev[:nev].copy())
+        return trace, ns, nws
+
     def compute_forces(self, *, readout=False):
-        """Contact forces at the current state; with ``readout`` also return the contact table."""
-        x, v, r, n = self.x, self.v, self.r, self.n
-        pi, pj = self.pi, self.pj
-        d = x[pi] - x[pj]                               # j -> i
-        dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
-        overlap = self.rsum - dist
-        nrm = d / dist[:, None]
-        tx, ty = -nrm[:, 1], nrm[:, 0]
-        dv = v[pi] - v[pj]
-        vn = dv[:, 0] * nrm[:, 0] + dv[:, 1] * nrm[:, 1]
-        if self.friction:
-            vt = dv[:, 0] * tx + dv[:, 1] * ty
-            if self.rotation:
-                vt -= self.w[pi] * r[pi] + self.w[pj] * r[pj]
-        else:
-            vt = None
-        fn, ft, hist, slipped = hertz_mindlin_forces(
-            overlap, self.reff, vn, vt, self.hist, self.mu, kn=self.kn, kt=self.kt, gn=self.gn, gt=self.gt,
-            dt=self.dt, slip_reset=self.reset, friction=self.friction)
-        self.cost["pair_evaluations"] += pi.size
-        fx = fn * nrm[:, 0] + ft * tx
-        fy = fn * nrm[:, 1] + ft * ty
-        Fx = np.bincount(pi, fx, n) - np.bincount(pj, fx, n)
-        Fy = np.bincount(pi, fy, n) - np.bincount(pj, fy, n)
-        if self.rotation:
-            tq = -(np.bincount(pi, r[pi] * ft, n) + np.bincount(pj, r[pj] * ft, n))
-        # walls
-        wi, wk = self.wi, self.wk
-        ax, sg = self.wax, self.wsign
-        xw = x[wi, ax]
-        dist_w = sg * (xw - self.walls[wk])
-        overlap_w = r[wi] - dist_w
-        vwi = v[wi]
-        vn_w = sg * (vwi[np.arange(wi.size), ax] - self.wall_v[wk])   # normal points into the box
-        if self.friction:
-            # that = z x n: for n = +y, that = -x; n = -y: +x; n = +x: +y; n = -x: -y
-            vt_w = np.where(ax == 1, -sg * (vwi[:, 0]), sg * (vwi[:, 1]))
-            if self.rotation:
-                vt_w = vt_w - self.w[wi] * r[wi]
-        else:
-            vt_w = None
-        fn_w, ft_w, whist, wslipped = hertz_mindlin_forces(
-            overlap_w, r[wi], vn_w, vt_w, self.whist, self.wall_mu, kn=self.kn, kt=self.kt, gn=self.gn,
-            gt=self.gt, dt=self.dt, slip_reset=self.reset, friction=self.friction and self.wall_mu > 0)
-        # force on the disk: fn_w n + ft_w that
-        on_y = ax == 1
-        fwx = np.where(on_y, -sg * ft_w, sg * fn_w)
-        fwy = np.where(on_y, sg * fn_w, sg * ft_w)
-        Fx += np.bincount(wi, fwx, n)
-        Fy += np.bincount(wi, fwy, n)
-        if self.rotation:
-            tq -= np.bincount(wi, r[wi] * ft_w, n)
+        """Contact forces at the current state; with ``readout`` also return the contact table.
+
+        Without ``readout`` the evaluation is committed (history, forces, wall forces,
+        counted slips), as a step does before it moves the disks."""
+        self.cost["pair_evaluations"] += self.pi.size
         if readout:
             # a read-out observes the state: it commits nothing (history, slips, forces)
             self.cost["readouts"] += 1
-            return self._table(pi, pj, d, nrm, tx, ty, overlap, fn, ft, slipped,
-                               wi, wk, ax, sg, overlap_w, fn_w, ft_w, wslipped, Fx, Fy)
-        self.wall_force = np.bincount(wk, fn_w, 4)
-        self.wall_shear = np.bincount(wk, ft_w, 4) if self.friction else np.zeros(4)
-        # boundary stress: sigma_ab = -(1/A) sum_wall (x_c - centre)_a f_b (f on the disk)
-        cen = 0.5 * (self.walls[[2, 0]] + self.walls[[3, 1]])
-        lever = x[wi] - cen - (r[wi] - 0.5 * overlap_w)[:, None] * np.where(on_y[:, None], [0.0, 1.0], [1.0, 0.0]) * sg[:, None]
-        self._wall_trace = -float(lever[:, 0] @ fwx + lever[:, 1] @ fwy)
-        if self.rotation:
-            self.torque = tq
-        self.force = np.column_stack((Fx, Fy))
-        self.hist, self.whist = hist, whist
-        if self.count_slips and self.friction:
-            self.cost["slip_checks"] += pi.size
-            k = np.count_nonzero(slipped)
-            if k:
-                self.slips += k
-                idx = np.flatnonzero(slipped)
-                self.events.append(np.column_stack((np.full(k, self.step_count), pi[idx], pj[idx])))
-            self.wall_slips += int(np.count_nonzero(wslipped))
+            force = np.zeros((self.n, 2))
+            wall_force = np.zeros(4)
+            self._kernel_forces(np.empty_like(self.hist), np.empty_like(self.whist), force,
+                                np.zeros(self.n), wall_force, np.zeros(4), False)
+            return self._table(force, wall_force)
+        trace, ns, nws = self._kernel_forces(self.hist, self.whist, self.force, self.torque,
+                                             self.wall_force, self.wall_shear, bool(self._flags[_k.COUNT]))
+        self._wall_trace = trace
+        self._count(1, ns, nws)
         return None
 
-    def _table(self, pi, pj, d, nrm, tx, ty, overlap, fn, ft, slipped,
-               wi, wk, ax, sg, overlap_w, fn_w, ft_w, wslipped, Fx, Fy):
+    def _w(self):
+        return self.w if self.rotation else self._scratch[:0, 0]
+
+    def _event_buffer(self):
+        if self._events.shape[0] < self.pi.size + 1:
+            self._events = np.zeros((max(4096, 2 * self.pi.size), 3), np.int64)
+        return self._events
+
+    def _count(self, steps, ns, nws):
+        if self._flags[_k.COUNT]:
+            self.cost["slip_checks"] += steps * self.pi.size
+            self.slips += ns
+            self.wall_slips += nws
+
+    def _table(self, force, wall_force):
         x, r = self.x, self.r
+        pi, pj, wi, wk = self.pi, self.pj, self.wi, self.wk
+        fn, ft, slipped = self._fn, self._ft, self._slipped
+        fn_w, ft_w, wslipped = self._fn_w, self._ft_w, self._wslipped
+        d = x[pi] - x[pj]                               # j -> i
+        dist = np.sqrt(d[:, 0] ** 2 + d[:, 1] ** 2)
+        overlap = self.rsum - dist
+        ax, sg = self.wax, self.wsign
+        overlap_w = r[wi] - sg * (x[wi, ax] - self.walls[wk])
         c = overlap > 0
         cw = overlap_w > 0
         ip, jp = pi[c], pj[c]
-        nn = nrm[c]
-        tt = np.column_stack((tx[c], ty[c]))
+        nn = d[c] / dist[c, None]
+        tt = np.column_stack((-nn[:, 1], nn[:, 0]))
         f_on_i = fn[c, None] * nn + ft[c, None] * tt
         nw = np.zeros((wi.size, 2))
         nw[np.arange(wi.size), ax] = sg
@@ -291,31 +272,51 @@ class HertzEngine:
             "mu_contact": np.concatenate((np.full(ip.size, self.mu), np.full(iw.size, self.wall_mu))),
             "sliding": np.concatenate((slipped[c], wslipped[cw])),
             "delta": np.concatenate((overlap[c], overlap_w[cw])),
-            "net_force": np.column_stack((Fx, Fy)),
-            "wall_force": np.bincount(wk, fn_w, 4),
+            "net_force": force,
+            "wall_force": wall_force,
         }
         return table
 
     # ------------------------------------------------------------------ stepping
+    def _servo_vector(self):
+        """The servo state for the kernel: walls at ``wall_speed`` while the pressure is
+        below half its target (the loose approach; re-entered if an impact spike ended it
+        early while compressing), then proportional control ``v = -(P_target - P)/(K tau)``
+        with the gain of :meth:`_servo_gain`, capped at ``wall_speed``."""
+        if self.target is None:
+            return np.zeros(8)
+        return np.array([1.0, self.target, self._approach, self._decompressing, self._gain,
+                         self.scene.protocol.wall_speed, "top" in self.servo, "right" in self.servo], float)
+
     def step(self, nsteps: int = 1):
-        dt = self.dt
-        for _ in range(nsteps):
-            self.compute_forces()
-            acc = self.force * self.inv_m[:, None]
-            if self.g is not None:
-                acc += self.g
-            self.v += dt * acc
-            self.v *= self.damp
-            self.x += dt * self.v
-            if self.rotation:
-                self.w += dt * self.torque / self.inertia
-                self.w *= self.damp
-                self.theta += dt * self.w
-            self._servo()
-            self.walls += dt * self.wall_v
-            self.step_count += 1
-            self.time += dt
-            self._maybe_rebuild()
+        """``nsteps`` semi-implicit Euler steps, compiled; the neighbour list is rebuilt
+        (numpy/scipy) after every step that moved a disk or wall far enough."""
+        sv = self._servo_vector()
+        log = bool(self._flags[_k.COUNT])
+        empty = self._scratch[:0, 0]
+        done = 0
+        while done < nsteps:
+            ev = self._event_buffer() if log else self._events[:0]
+            k, self.time, trace, ns, nws, nev, rebuild = _k.advance(
+                nsteps - done, self.step_count, self.time, self.x, self.v, self._w(),
+                self.theta if self.rotation else empty, self.r, self.inv_m,
+                self.inertia if self.rotation else empty,
+                self.pi, self.pj, self.reff, self.rsum, self.hist, self._fn, self._ft, self._slipped,
+                self.wi, self.wk, self.whist, self._fn_w, self._ft_w, self._wslipped,
+                self.walls, self.wall_v, self.x_ref, self.walls_ref, self._prm, self._flags, sv,
+                self.force, self.torque, self._scratch, self.wall_force, self.wall_shear, ev)
+            done += k
+            self.step_count += k
+            self.cost["pair_evaluations"] += k * self.pi.size
+            if k:
+                self._wall_trace = trace
+            self._count(k, ns, nws)
+            if nev:
+                self.events.append(ev[:nev].copy())
+            if rebuild:
+                self._build()
+        if self.target is not None:
+            self._approach = bool(sv[_k.S_APPROACH])
         self.cost["steps"] += nsteps
 
     def area(self) -> float:
@@ -328,27 +329,6 @@ class HertzEngine:
         stress tensor exactly; with frictionless walls it is the mean of the normal stresses
         ``(F_top/W + F_right/H)/2``."""
         return 0.5 * self._wall_trace / self.area()
-
-    def _servo(self):
-        """Servo walls: at ``wall_speed`` while the pressure is below half its target (the
-        loose approach), then proportional control ``v = -(P_target - P)/(K tau)`` with
-        ``K ~ k_c/(4 H)`` the packing's estimated pressure stiffness (``k_c`` the Hertz
-        stiffness of a contact carrying ``P d``) and ``tau`` a few sound-crossing times,
-        slow enough not to ring, capped at ``wall_speed``."""
-        if self.target is None:
-            return
-        p = self.wall_pressure()
-        vmax = self.scene.protocol.wall_speed
-        if self._approach and p >= 0.5 * self.target:
-            self._approach = False
-        elif not self._approach and p < 0.2 * self.target and not self._decompressing:
-            self._approach = True   # an impact spike ended the approach too early
-        if self._approach:
-            u = -vmax
-        else:
-            u = max(-vmax, min(vmax, -(self.target - p) * self._gain))
-        for wname in self.servo:
-            self.wall_v[1 if wname == "top" else 3] = u
 
     def _servo_gain(self, target):
         dmax = float(2 * self.r.max())

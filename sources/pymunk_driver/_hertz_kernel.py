@@ -1,0 +1,275 @@
+"""Compiled kernels of the ``hertz-mindlin`` engine (private; numba, cached on disk).
+
+What numpy did per step in ~100 calls on pair-length arrays (gathers of the pair
+columns, the force law, six ``bincount``s, the wall contacts, the integration) is here
+one loop over the neighbour-list pairs, one over the wall candidates and one over the
+disks; :func:`advance` runs whole stretches of steps (servo included) until the
+neighbour list must be rebuilt, so Python is entered once per rebuild, not per step.
+
+The arithmetic is the numpy formulation's, operation for operation and in the same
+order (forces summed per disk as ``bincount`` does: the ``i``-side sums, minus the
+``j``-side sums, plus the wall sums), so a step agrees with the numpy reference in
+``tests/test_driver_hertz.py`` to the last bit except for the boundary-stress trace (a
+plain sum here, BLAS' blocked dot there). Pairs that do not touch contribute nothing
+and are skipped. Setting ``NUMBA_DISABLE_JIT=1`` runs the same code as Python (slowly).
+
+Parameter vectors (built by :class:`~.hertz.HertzEngine`):
+
+* ``prm`` (float): kn, kt, gamma_n, gamma_t, dt, mu, wall_mu, slip_reset, damp, skin, g_x, g_y
+* ``flags`` (int): friction, rotation, wall friction, count slips, gravity
+* ``sv`` (float, servo): active, target, approach, decompressing, gain, v_max, top, right;
+  ``sv[2]`` (the approach flag) is updated in place.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+
+__all__ = ["contact_force", "force_law", "forces", "advance"]
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+# prm / flags / sv slots
+KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY = range(12)
+FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY = range(5)
+S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT = range(8)
+# scratch columns: i-side force (2), j-side force (2), wall force (2), i/j/wall torque
+_FA, _FB, _FW, _TA, _TB, _TW = 0, 2, 4, 6, 7, 8
+SCRATCH = 9
+
+
+@_jit
+def contact_force(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction):
+    """One contact of the paper's law: ``(fn, ft, new history, slipped)``; see
+    :func:`~.hertz.hertz_mindlin_forces`."""
+    touching = overlap > 0
+    d = overlap if touching else 0.0
+    s = math.sqrt(d * reff)
+    fn = s * (kn * d - 0.5 * gn * vn)
+    if fn < 0.0:                # np.maximum(fn, 0) (a NaN stays NaN)
+        fn = 0.0
+    if not friction:
+        return fn, 0.0, 0.0, False
+    h = hist + vt * dt if touching else 0.0
+    kts = kt * s
+    ft = -kts * h - 0.5 * gt * s * vt
+    cap = mu * fn
+    slipped = abs(ft) > cap
+    if slipped:
+        ft = math.copysign(reset * cap, ft)
+        h = -ft / kts if kts > 0 else 0.0
+    return fn, ft, h, slipped
+
+
+@_jit
+def force_law(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction, fn, ft, h, slipped):
+    """:func:`contact_force` over 1-d arrays (``mu`` an array too), into ``fn, ft, h, slipped``."""
+    for c in range(overlap.shape[0]):
+        fn[c], ft[c], h[c], slipped[c] = contact_force(overlap[c], reff[c], vn[c], vt[c], hist[c], mu[c],
+                                                       kn, kt, gn, gt, dt, reset, friction)
+
+
+@_jit
+def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
+           wi, wk, whist, whist_out, fn_w, ft_w, sl_w, walls, wall_v, prm, flags,
+           F, T, S, wall_force, wall_shear, ev, nev, step):
+    """Contact forces at the state ``x, v, w``: per-pair ``fn_p, ft_p, sl_p`` and new
+    history ``hist_out`` (may be ``hist``), the same per wall candidate, net force ``F``
+    and torque ``T`` per disk (``S`` is scratch), normal and shear force per wall. With
+    ``flags[COUNT]`` slipping pairs are logged as ``(step, i, j)`` rows of ``ev`` from row
+    ``nev``. Returns ``(boundary-stress trace, pair slips, wall slips, nev)``."""
+    kn, kt, gn, gt, dt = prm[KN], prm[KT], prm[GN], prm[GT], prm[DT]
+    mu, wmu, reset = prm[MU], prm[WMU], prm[RESET]
+    friction = flags[FRICTION] != 0
+    rotation = flags[ROTATION] != 0
+    wfriction = flags[WALL_FRICTION] != 0
+    count = flags[COUNT] != 0
+    n = x.shape[0]
+    for a in range(n):
+        for b in range(SCRATCH):
+            S[a, b] = 0.0
+    nslip = 0
+    for c in range(pi.shape[0]):
+        i, j = pi[c], pj[c]
+        dx = x[i, 0] - x[j, 0]
+        dy = x[i, 1] - x[j, 1]
+        dist = math.sqrt(dx * dx + dy * dy)
+        overlap = rsum[c] - dist
+        if not overlap > 0:
+            fn_p[c] = 0.0
+            ft_p[c] = 0.0
+            hist_out[c] = 0.0
+            sl_p[c] = False
+            continue
+        nx = dx / dist
+        ny = dy / dist
+        tx, ty = -ny, nx
+        dvx = v[i, 0] - v[j, 0]
+        dvy = v[i, 1] - v[j, 1]
+        vn = dvx * nx + dvy * ny
+        vt = 0.0
+        if friction:
+            vt = dvx * tx + dvy * ty
+            if rotation:
+                vt -= w[i] * r[i] + w[j] * r[j]
+        fn, ft, h, sl = contact_force(overlap, reff[c], vn, vt, hist[c], mu, kn, kt, gn, gt, dt, reset, friction)
+        fn_p[c] = fn
+        ft_p[c] = ft
+        hist_out[c] = h
+        sl_p[c] = sl
+        fx = fn * nx + ft * tx
+        fy = fn * ny + ft * ty
+        S[i, _FA] += fx
+        S[i, _FA + 1] += fy
+        S[j, _FB] += fx
+        S[j, _FB + 1] += fy
+        if rotation:
+            S[i, _TA] += r[i] * ft
+            S[j, _TB] += r[j] * ft
+        if sl:
+            nslip += 1
+            if count:
+                ev[nev, 0] = step
+                ev[nev, 1] = i
+                ev[nev, 2] = j
+                nev += 1
+    # walls: 0 bottom (y = 0), 1 top, 2 left (x = 0), 3 right; normal = sg e_ax into the box
+    for k in range(4):
+        wall_force[k] = 0.0
+        wall_shear[k] = 0.0
+    cx = 0.5 * (walls[2] + walls[3])
+    cy = 0.5 * (walls[0] + walls[1])
+    sx = 0.0
+    sy = 0.0
+    nwslip = 0
+    for c in range(wi.shape[0]):
+        i, k = wi[c], wk[c]
+        on_y = k < 2
+        ax = 1 if on_y else 0
+        sg = 1.0 if k % 2 == 0 else -1.0
+        overlap = r[i] - sg * (x[i, ax] - walls[k])
+        vn = sg * (v[i, ax] - wall_v[k])
+        vt = 0.0
+        if friction:
+            vt = -sg * v[i, 0] if on_y else sg * v[i, 1]     # that = z x n
+            if rotation:
+                vt = vt - w[i] * r[i]
+        fn, ft, h, sl = contact_force(overlap, r[i], vn, vt, whist[c], wmu, kn, kt, gn, gt, dt, reset, wfriction)
+        fn_w[c] = fn
+        ft_w[c] = ft
+        whist_out[c] = h
+        sl_w[c] = sl
+        if sl:
+            nwslip += 1
+        if on_y:
+            fwx = -sg * ft
+            fwy = sg * fn
+        else:
+            fwx = sg * fn
+            fwy = sg * ft
+        S[i, _FW] += fwx
+        S[i, _FW + 1] += fwy
+        if rotation:
+            S[i, _TW] += r[i] * ft
+        wall_force[k] += fn
+        wall_shear[k] += ft
+        # lever from the box centre to the contact point (boundary stress)
+        arm = r[i] - 0.5 * overlap
+        ex = 0.0 if on_y else 1.0
+        sx += (x[i, 0] - cx - arm * ex * sg) * fwx
+        sy += (x[i, 1] - cy - arm * (1.0 - ex) * sg) * fwy
+    for a in range(n):
+        F[a, 0] = S[a, _FA] - S[a, _FB] + S[a, _FW]
+        F[a, 1] = S[a, _FA + 1] - S[a, _FB + 1] + S[a, _FW + 1]
+        if rotation:
+            T[a] = -(S[a, _TA] + S[a, _TB]) - S[a, _TW]
+    return -(sx + sy), nslip, nwslip, nev
+
+
+@_jit
+def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff, rsum, hist, fn_p, ft_p, sl_p,
+            wi, wk, whist, fn_w, ft_w, sl_w, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
+            F, T, S, wall_force, wall_shear, ev):
+    """Up to ``nsteps`` semi-implicit Euler steps (forces, kick, drift, servo, walls),
+    stopping after a step that moved a disk or wall far enough for a neighbour-list
+    rebuild, or before one whose slips might overflow ``ev``.
+
+    Returns ``(steps done, time, trace, pair slips, wall slips, logged events, rebuild)``.
+    """
+    dt, damp, skin = prm[DT], prm[DAMP], prm[SKIN]
+    gx, gy = prm[GX], prm[GY]
+    gravity = flags[GRAVITY] != 0
+    rotation = flags[ROTATION] != 0
+    count = flags[COUNT] != 0
+    n = x.shape[0]
+    m = pi.shape[0]
+    trace = 0.0
+    nslip = 0
+    nwslip = 0
+    nev = 0
+    done = 0
+    rebuild = False
+    while done < nsteps:
+        if count and nev + m > ev.shape[0]:
+            break
+        trace, a, b, nev = forces(x, v, w, r, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p,
+                                  wi, wk, whist, whist, fn_w, ft_w, sl_w, walls, wall_v, prm, flags,
+                                  F, T, S, wall_force, wall_shear, ev, nev, step0 + done)
+        nslip += a
+        nwslip += b
+        dmax2 = 0.0
+        for i in range(n):
+            ax = F[i, 0] * inv_m[i]
+            ay = F[i, 1] * inv_m[i]
+            if gravity:
+                ax += gx
+                ay += gy
+            v[i, 0] += dt * ax
+            v[i, 1] += dt * ay
+            v[i, 0] *= damp
+            v[i, 1] *= damp
+            x[i, 0] += dt * v[i, 0]
+            x[i, 1] += dt * v[i, 1]
+            if rotation:
+                w[i] += dt * T[i] / inertia[i]
+                w[i] *= damp
+                theta[i] += dt * w[i]
+            ddx = x[i, 0] - x_ref[i, 0]
+            ddy = x[i, 1] - x_ref[i, 1]
+            d2 = ddx * ddx + ddy * ddy
+            if d2 > dmax2:
+                dmax2 = d2
+        if sv[S_ACTIVE] != 0:
+            # servo on the wall pressure of this step's forces (HertzEngine._servo_gain)
+            target = sv[S_TARGET]
+            area = (walls[1] - walls[0]) * (walls[3] - walls[2])
+            p = 0.5 * trace / area
+            vmax = sv[S_VMAX]
+            approach = sv[S_APPROACH] != 0
+            if approach and p >= 0.5 * target:
+                approach = False
+            elif not approach and p < 0.2 * target and sv[S_DECOMP] == 0:
+                approach = True     # an impact spike ended the approach too early
+            if approach:
+                u = -vmax
+            else:
+                u = max(-vmax, min(vmax, -(target - p) * sv[S_GAIN]))
+            sv[S_APPROACH] = 1.0 if approach else 0.0
+            if sv[S_TOP] != 0:
+                wall_v[1] = u
+            if sv[S_RIGHT] != 0:
+                wall_v[3] = u
+        dwall = 0.0
+        for k in range(4):
+            walls[k] += dt * wall_v[k]
+            dw = abs(walls[k] - walls_ref[k])
+            if dw > dwall:
+                dwall = dw
+        time += dt
+        done += 1
+        dmax = math.sqrt(dmax2)
+        if 2 * dmax > skin or dmax + dwall > skin:
+            rebuild = True
+            break
+    return done, time, trace, nslip, nwslip, nev, rebuild
