@@ -5,7 +5,8 @@ import numpy as np
 
 from maxforce.registry import expand_spec, open_binary
 
-from .dump import _ITEM, _Lookahead, _Reader, _box, _int_line, _parse
+from .dump import _ITEM, _Lookahead, _box, _int_line
+from .rows import Reader as _Reader, read_rows
 
 
 def iter_atoms(spec):
@@ -44,12 +45,11 @@ def iter_atoms(spec):
                     break
                 if n is None or names is None:
                     raise r.error("per-atom snapshot lacks NUMBER OF ATOMS or ATOMS", "format")
-                start = r.lineno + 1
-                lines = r.rows(n)
-                if len(lines) < n:
-                    raise r.error(f"per-atom snapshot at step {step} is truncated: {len(lines)} of {n} rows",
-                                  "truncated", expected=n, found=len(lines))
-                a, _ = _parse(lines, len(names), r.name, start, "raise")
+                have = r.lines_ahead(n)
+                if have < n:
+                    raise r.error(f"per-atom snapshot at step {step} is truncated: {have} of {n} rows",
+                                  "truncated", line=r.lineno + have, expected=n, found=have)
+                a, _, _ = read_rows(r, n, len(names), "raise")
                 yield step, box, {nm: a[:, k] for k, nm in enumerate(names)}
 
 

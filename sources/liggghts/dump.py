@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import re
 import warnings
-from itertools import islice
 from pathlib import Path
 
 import numpy as np
@@ -12,6 +11,7 @@ from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import open_binary
 
+from .rows import Reader as _Reader, read_rows
 from .script import columns
 
 CHUNK_ROWS = 65536
@@ -19,27 +19,6 @@ CHUNK_ROWS = 65536
 def _iter_files(paths, opts):
     for p in paths:
         yield from _read_file(p, opts)
-
-
-class _Reader:
-    """Line reader over a binary file that counts lines (1-based)."""
-
-    def __init__(self, f, name):
-        self.f, self.name, self.lineno = f, name, 0
-
-    def readline(self) -> bytes:
-        ln = self.f.readline()
-        if ln:
-            self.lineno += 1
-        return ln
-
-    def rows(self, n) -> list[bytes]:
-        out = list(islice(self.f, n))
-        self.lineno += len(out)
-        return out
-
-    def error(self, msg, reason, line=None, **values):
-        return SourceError(msg, file=self.name, line=self.lineno if line is None else line, reason=reason, **values)
 
 
 def _read_file(path: Path, opts):
@@ -156,21 +135,17 @@ def _read_snapshot(r: _Reader, opts, warned):
     got = 0
     dropped_rows = 0
     truncated = False
+    out = None
     while got < nrows:
         want = min(opts["chunk_rows"], nrows - got)
-        start_line = r.lineno + 1
-        lines = r.rows(want)
-        if len(lines) < want:
-            truncated = True
-        data, bad = _parse(lines, ncols, r.name, start_line, opts["errors"])
+        if out is None:
+            out = np.empty((want, ncols))
+        data, nlines, bad = read_rows(r, want, ncols, opts["errors"], out=out)
         dropped_rows += bad
-        # a next-snapshot header inside the block means the count was too large
-        if data is None:
-            truncated = True
-            data = np.empty((0, ncols))
         acc.add(data)
-        got += len(lines)
-        if truncated:
+        got += nlines
+        if nlines < want:
+            truncated = True
             break
     if truncated:
         if opts["errors"] == "raise":
@@ -275,52 +250,6 @@ def _box(r, flags):
     bflags = [f.decode("ascii", "replace") for f in flags if f not in (b"xy", b"xz", b"yz")]
     per = np.array([f.startswith("p") for f in bflags[:3]] + [False] * (3 - len(bflags[:3])))
     return _Box(lo, hi, per, tric)
-
-
-def _parse(lines, ncols, name, start_line, errors):
-    """Parse data rows; returns (array (m, ncols), number of malformed rows dropped)."""
-    if not lines:
-        return np.empty((0, ncols)), 0
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            a = np.loadtxt(lines, dtype=np.float64, comments=None, ndmin=2)
-        if a.shape == (len(lines), ncols):
-            return a, 0
-    except ValueError:
-        pass
-    # slow path: find the exact bad line(s)
-    good, bad = [], 0
-    for k, ln in enumerate(lines):
-        toks = ln.split()
-        lineno = start_line + k
-        if toks and toks[0] == b"ITEM:":
-            raise SourceError(f"a header line {ln.strip()[:40]!r} appears where a data row was expected "
-                              "(fewer rows than NUMBER OF ENTRIES said)", file=name, line=lineno, reason="count_mismatch")
-        problem = None
-        if len(toks) != ncols:
-            problem = f"{len(toks)} fields where {ncols} were expected"
-            reason = "columns"
-        else:
-            try:
-                good.append([float(t) for t in toks])
-                continue
-            except ValueError:
-                badtok = next(t for t in toks if not _isfloat(t))
-                problem = f"non-numeric field {badtok[:30].decode('ascii', 'replace')!r}"
-                reason = "non_numeric"
-        if errors == "raise":
-            raise SourceError(problem, file=name, line=lineno, reason=reason)
-        bad += 1
-    return (np.array(good, dtype=np.float64).reshape(-1, ncols), bad)
-
-
-def _isfloat(t):
-    try:
-        float(t)
-        return True
-    except ValueError:
-        return False
 
 
 class _Accumulator:

@@ -1,0 +1,334 @@
+"""Numeric rows of dump files: a buffered line reader and a compiled row parser.
+
+:func:`read_rows` parses a block of whitespace-separated numeric rows in one pass over the
+file's bytes (no per-line Python objects) with :func:`parse_rows`, a numba kernel. A field
+is what ``bytes.split()`` makes of the line (ASCII whitespace separates fields) and its value
+is what ``float()`` gives, bit for bit:
+
+* the kernel converts a field ``[+-]digits[.digits][(e|E)[+-]digits]`` (a digit before or
+  after the point) whose significand ``w`` (leading zeros dropped) is at most ``2**53`` and
+  whose decimal exponent ``e`` has ``|e| <= 22`` (or ``22 < e <= 37`` with ``w * 10**(e - 22)``
+  still at most ``2**53``): then ``w`` and ``10**|e|`` are exact doubles and one IEEE
+  multiplication or division rounds the exact value correctly (Clinger's fast path). That
+  covers LIGGGHTS' 6-significant-digit output (magnitudes down to 1e-16) and ``%.15g``
+  down to 1e-7.
+* every other field (``nan``, ``inf``, 16 or more significant digits, large exponents,
+  underscores, anything malformed) flags its line, and the flagged lines go through Python:
+  ``float()`` per field, or ``numpy.loadtxt`` on many of them at once (both round correctly
+  with CPython's ``dtoa``), with the field-count and non-numeric checks that give a
+  malformed line's error its line number and reason.
+"""
+from __future__ import annotations
+
+import warnings
+
+import numba
+import numpy as np
+
+from maxforce.errors import SourceError
+
+__all__ = ["parse_rows", "read_rows", "Reader"]
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+#: 10**k, k = 0..22: all exact doubles
+_POW10 = np.array([10.0**k for k in range(23)])
+_IPOW10 = np.array([10**k for k in range(16)], dtype=np.int64)
+_TWO53 = 2**53
+_WMAX = 10**17                  # accumulate significand digits while w < 1e17 (fits int64)
+
+#: status of a line after :func:`parse_rows`
+OK, BAD_COUNT, SLOW_FIELD = 0, 1, 2
+
+
+@_jit
+def _blank(c):
+    # the ASCII whitespace of bytes.split() except the newline: space \t \v \f \r
+    return c == 32 or c == 9 or c == 11 or c == 12 or c == 13
+
+
+@_jit
+def parse_rows(buf, pos, nmax, out, flag, starts, final):
+    """Parse up to ``nmax`` lines of ``buf`` (uint8) from offset ``pos``.
+
+    Row ``k`` goes to ``out[k]`` (``out.shape[1]`` fields expected), its status to
+    ``flag[k]`` (:data:`OK`; :data:`BAD_COUNT`: not ``out.shape[1]`` fields;
+    :data:`SLOW_FIELD`: the right count, but a field outside the fast path, ``out[k]`` then
+    incomplete) and its start offset to ``starts[k]``. Lines end at ``\\n``; a last line
+    without one is parsed when ``final`` (the end of the file) and left for the next call
+    otherwise. Returns ``(lines parsed, offset after the last one)``; ``starts[lines]`` is
+    that offset.
+    """
+    end = buf.shape[0]
+    ncols = out.shape[1]
+    k = 0
+    while k < nmax and pos < end:
+        starts[k] = pos
+        col = 0
+        slow = False
+        while True:
+            c = 10
+            while pos < end:
+                c = int(buf[pos])
+                if _blank(c):
+                    pos += 1
+                else:
+                    break
+            if pos >= end or c == 10:
+                break
+            # one field: sign, digits, point, digits, exponent
+            neg = c == 45
+            if neg or c == 43:
+                pos += 1
+            w = 0
+            e10 = 0
+            ndig = 0
+            big = False
+            while pos < end:
+                d = int(buf[pos]) - 48
+                if d < 0 or d > 9:
+                    break
+                ndig += 1
+                if w < _WMAX:
+                    w = w * 10 + d
+                else:
+                    big = True
+                pos += 1
+            if pos < end and buf[pos] == 46:
+                pos += 1
+                while pos < end:
+                    d = int(buf[pos]) - 48
+                    if d < 0 or d > 9:
+                        break
+                    ndig += 1
+                    if w < _WMAX:
+                        w = w * 10 + d
+                        e10 -= 1
+                    else:
+                        big = True
+                    pos += 1
+            good = ndig > 0 and not big
+            if good and pos < end and (int(buf[pos]) | 32) == 101:  # e or E
+                pos += 1
+                eneg = False
+                if pos < end and (buf[pos] == 45 or buf[pos] == 43):
+                    eneg = buf[pos] == 45
+                    pos += 1
+                ed = 0
+                ex = 0
+                while pos < end:
+                    d = int(buf[pos]) - 48
+                    if d < 0 or d > 9:
+                        break
+                    ed += 1
+                    if ex < 100000:
+                        ex = ex * 10 + d
+                    pos += 1
+                if ed == 0:
+                    good = False
+                e10 += -ex if eneg else ex
+            if pos < end:
+                c = int(buf[pos])
+                if not (c == 10 or _blank(c)):
+                    good = False
+                    while pos < end:       # skip the rest of the field
+                        c = int(buf[pos])
+                        if c == 10 or _blank(c):
+                            break
+                        pos += 1
+            if good:
+                v = 0.0
+                if w != 0:
+                    if w > _TWO53:
+                        good = False
+                    elif e10 >= 0:
+                        if e10 <= 22:
+                            v = w * _POW10[e10]
+                        elif e10 <= 37 and w <= _TWO53 // _IPOW10[e10 - 22]:
+                            v = (w * _IPOW10[e10 - 22]) * _POW10[22]
+                        else:
+                            good = False
+                    elif e10 >= -22:
+                        v = w / _POW10[-e10]
+                    else:
+                        good = False
+                if good and col < ncols:
+                    out[k, col] = -v if neg else v
+            if not good:
+                slow = True
+            col += 1
+        if pos < end:
+            pos += 1                       # the newline
+        elif not final:
+            pos = starts[k]                # an incomplete line: wait for more bytes
+            break
+        if col != ncols:
+            flag[k] = BAD_COUNT
+        elif slow:
+            flag[k] = SLOW_FIELD
+        else:
+            flag[k] = OK
+        k += 1
+    starts[k] = pos
+    return k, pos
+
+
+class Reader:
+    """Buffered line reader over a binary file that counts lines (1-based).
+
+    ``readline`` serves the headers; :func:`read_rows` takes blocks of whole lines straight
+    from the buffer. An ``OSError``/``EOFError`` of the file (a corrupt ``.gz``) is raised
+    when the lines it cut off are asked for, as a plain line-by-line read would.
+    """
+
+    PIECE = 1 << 18
+
+    def __init__(self, f, name):
+        self.f, self.name, self.lineno = f, name, 0
+        self.buf, self.pos, self.eof, self.exc = b"", 0, False, None
+
+    def _more(self, nbytes):
+        """Append about ``nbytes`` (at least one piece; less at the end of the file) to the unread rest."""
+        parts = [self.buf[self.pos:]]
+        got = 0
+        while not self.eof and (got == 0 or got < nbytes):
+            try:
+                b = self.f.read(self.PIECE)
+            except (OSError, EOFError) as e:
+                self.exc, self.eof = e, True
+                break
+            if not b:
+                self.eof = True
+                break
+            parts.append(b)
+            got += len(b)
+        self.buf, self.pos = b"".join(parts), 0
+
+    def readline(self) -> bytes:
+        while True:
+            i = self.buf.find(b"\n", self.pos)
+            if i >= 0:
+                ln = self.buf[self.pos:i + 1]
+                self.pos = i + 1
+                self.lineno += 1
+                return ln
+            if self.eof:
+                if self.exc is not None:
+                    raise self.exc
+                ln = self.buf[self.pos:]
+                self.buf, self.pos = b"", 0
+                if ln:
+                    self.lineno += 1
+                return ln
+            self._more(self.PIECE)
+
+    def lines_ahead(self, n):
+        """Buffer ``n`` more lines (or the rest of the file); returns ``min(n, lines left)``."""
+        have = self.buf.count(b"\n", self.pos)
+        while have < n and not self.eof:
+            rest = len(self.buf) - self.pos
+            per = rest / have if have else 128.0
+            self._more(int((n - have) * per * 1.02))
+            have += self.buf.count(b"\n", rest)
+        if have >= n:
+            return n
+        if self.exc is not None:
+            raise self.exc
+        return have + (not self.buf.endswith(b"\n") and len(self.buf) > self.pos)
+
+    def error(self, msg, reason, line=None, **values):
+        return SourceError(msg, file=self.name, line=self.lineno if line is None else line, reason=reason, **values)
+
+
+#: flagged lines beyond this many go to numpy.loadtxt at once before the per-line path
+_BATCH = 256
+
+
+def read_rows(r: Reader, n, ncols, errors, out=None):
+    """Read up to ``n`` rows of ``ncols`` numbers from ``r``.
+
+    Returns ``(rows (m, ncols), lines read, malformed rows dropped)``; fewer than ``n`` lines
+    read means the file ended. A malformed row raises :class:`SourceError` with its line
+    number (``errors="raise"``) or is dropped and counted (``"warn"``); a header line where
+    a row was expected always raises. ``out``, if given, is a ``(>= n, ncols)`` float array
+    to parse into (the result is then a view of it).
+    """
+    if n <= 0:
+        return np.empty((0, ncols)), 0, 0
+    if out is None or out.shape[0] < n or out.shape[1] != ncols:
+        out = np.empty((n, ncols))
+    flag = np.empty(n, dtype=np.int8)
+    starts = np.empty(n + 1, dtype=np.int64)
+    first = r.lineno + 1
+    got = used = 0
+    flagged = []                       # (row, line, status)
+    while True:
+        final = r.eof and r.exc is None
+        m, end = parse_rows(np.frombuffer(r.buf, dtype=np.uint8), r.pos, n - got, out[got:], flag[got:],
+                            starts[got:], final)
+        if m:
+            for k in np.flatnonzero(flag[got:got + m]).tolist():
+                k += got
+                flagged.append((k, r.buf[starts[k]:starts[k + 1]], flag[k]))
+            used += end - r.pos
+            r.pos = end
+            r.lineno += m
+            got += m
+        if got == n or r.eof:
+            break
+        r._more(int((n - got) * (used / got if got else 128.0) * 1.02) + 1)
+    if got < n and r.exc is not None:
+        raise r.exc
+    data = out[:got]
+    if not flagged:
+        return data, got, 0
+    todo = np.ones(len(flagged), dtype=bool)
+    slow = [q for q, (_, _, st) in enumerate(flagged) if st == SLOW_FIELD]
+    if len(slow) > _BATCH:
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                a = np.loadtxt([flagged[q][1] for q in slow], dtype=np.float64, comments=None, ndmin=2)
+            if a.shape == (len(slow), ncols):
+                data[[flagged[q][0] for q in slow]] = a
+                todo[slow] = False
+        except ValueError:
+            pass
+    keep = np.ones(got, dtype=bool)
+    for q in np.flatnonzero(todo):
+        k, ln, _ = flagged[q]
+        row = _slow_row(ln, ncols, r.name, first + k, errors)
+        if row is None:
+            keep[k] = False
+        else:
+            data[k] = row
+    if keep.all():
+        return data, got, 0
+    return data[keep], got, int(got - keep.sum())
+
+
+def _slow_row(ln, ncols, name, lineno, errors):
+    """One line's values by ``float()``; None for a malformed row (``errors="warn"``)."""
+    toks = ln.split()
+    if toks and toks[0] == b"ITEM:":
+        raise SourceError(f"a header line {ln.strip()[:40]!r} appears where a data row was expected "
+                          "(fewer rows than NUMBER OF ENTRIES said)", file=name, line=lineno, reason="count_mismatch")
+    if len(toks) != ncols:
+        problem, reason = f"{len(toks)} fields where {ncols} were expected", "columns"
+    else:
+        try:
+            return [float(t) for t in toks]
+        except ValueError:
+            badtok = next(t for t in toks if not _isfloat(t))
+            problem, reason = f"non-numeric field {badtok[:30].decode('ascii', 'replace')!r}", "non_numeric"
+    if errors == "raise":
+        raise SourceError(problem, file=name, line=lineno, reason=reason)
+    return None
+
+
+def _isfloat(t):
+    try:
+        float(t)
+        return True
+    except ValueError:
+        return False
