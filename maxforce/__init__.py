@@ -6,7 +6,7 @@ from __future__ import annotations
 
 __version__ = "0.1.0"
 
-from .errors import MaxforceError, NoMaxentSolution, FitError
+from .errors import MaxforceError, NoMaxentSolution, FitError, BoundaryFitWarning
 from .marginal import maxent_marginal
 from .fitting import fit_marginal, MarginalFit, marginal_loglike
 from .joint import coulomb_joint
@@ -23,6 +23,7 @@ __all__ = [
     "MaxforceError",
     "NoMaxentSolution",
     "FitError",
+    "BoundaryFitWarning",
     "maxent_marginal",
     "fit_marginal",
     "MarginalFit",

@@ -101,7 +101,6 @@ def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, 
     Returns ``(run, table)``: the :class:`~maxforce.ensemble.Run` and a list of dicts,
     one per snapshot, with the fits (or the reason a fit was impossible).
     """
-    import numpy as np
 
     from . import scenes
     from .ensemble import simulate
@@ -121,7 +120,8 @@ def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, 
             except MaxforceError as e:
                 row[key] = e
         try:
-            row["joint"] = fit_joint(c.fn, c.ft, c.mu, on_violation="clip")
+            # boundary maxima are flagged in the table (and explained below it), not warned
+            row["joint"] = fit_joint(c.fn, c.ft, c.mu, on_violation="clip", boundary="allow")
         except MaxforceError as e:
             row["joint"] = e
         table.append(row)
@@ -137,9 +137,15 @@ def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, 
                 cells.append(f"{f.la:7.3f} ± {f.stderr[0]:6.3f} {f.lb:7.3f} ± {f.stderr[1]:6.3f}"
                              if not isinstance(f, Exception) else f"{'(' + f.reason + ')':>33}")
             j = r["joint"]
-            cells.append(f"{j.multipliers['lc']:7.3f} ± {j.stderr[4]:6.3f}"
-                         if not isinstance(j, Exception) else f"({type(j).__name__})")
+            if isinstance(j, Exception):
+                cells.append(f"({getattr(j, 'reason', type(j).__name__)})")
+            else:
+                cells.append(f"{j.multipliers['lc']:7.3f} ± {j.stderr[4]:6.3f}"
+                             + (" b" if j.on_boundary else ""))
             print(" | ".join([" ".join(cells[:2])] + cells[2:]))
+        notes = _table_notes(table)
+        if notes:
+            print("\n" + "\n".join(notes))
         if "slips" in scene.measure and run.decompression().size:
             P, ns = run.cumulative_slips()
             print("\nslips during decompression, N_s(P) (paper, Eq. defNs):")
@@ -149,6 +155,23 @@ def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, 
         if not quiet:
             print(f"\nwrote {out}")
     return run, table
+
+
+def _table_notes(table):
+    """One line per kind of flag that appears in the demo table."""
+    notes = []
+    if any(not isinstance(r["joint"], Exception) and r["joint"].on_boundary for r in table):
+        notes.append("b: the joint's maximum-likelihood member lies on the boundary of its "
+                     "domain (the quadratic form vanishes along a wedge direction, or on all of "
+                     "it): the "
+                     "data are broader than the family and its moments are not matched "
+                     "(docs/joint.md, 'Moments the family cannot attain'); errors are "
+                     "conditional on that face.")
+    if any(isinstance(r[k], Exception) and getattr(r[k], "reason", "") == "cv_too_large"
+           for r in table for k in ("normal", "tangential")):
+        notes.append("cv_too_large: the variance of F/<F> is above 1 (broader than the "
+                     "exponential): no maxent marginal exists on [0, inf).")
+    return notes
 
 
 def _plot_scene(run, table, scene, out):

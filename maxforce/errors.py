@@ -143,3 +143,26 @@ class NotNormalizable(MaxforceError):
 
 
 __all__ += ["NotNormalizable"]
+
+
+class BoundaryFitWarning(UserWarning):
+    """A joint fit's maximum-likelihood member lies on the boundary of the normalizable
+    domain (``B(u) = 0`` along some wedge direction), so it does not reproduce the sample
+    moments: the data are broader than the family. The fit is returned (``on_boundary``).
+
+    Attributes
+    ----------
+    direction : float
+        ``u* = xt/xn`` where the quadratic form vanishes.
+    moments, reached : ndarray
+        The sample moments of ``(xn, xn^2, xt, xt^2, xn xt)`` and those of the fitted member.
+    """
+
+    def __init__(self, message: str, *, direction=None, moments=None, reached=None):
+        super().__init__(message)
+        self.direction = direction
+        self.moments = moments
+        self.reached = reached
+
+
+__all__ += ["BoundaryFitWarning"]

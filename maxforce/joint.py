@@ -33,10 +33,10 @@ import numpy as np
 
 from . import _joint1d
 from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain, in_domain,
-                         log_integrate_1d, log_moments, log_z_many, logpdf_n, suff_mean_cov)
+                         log_integrate_1d, log_z_many, logpdf_n, suff_mean_cov)
 from ._jointrvs import WedgeSampler
+from ._jointsolve import _check_attainable, solve_multipliers
 from ._wedge import log_seg0
-from .errors import NoMaxentSolution, NotNormalizable
 
 __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
 
@@ -213,153 +213,6 @@ class CoulombJoint:
         shape = (int(size),) if np.ndim(size) == 0 else tuple(int(k) for k in size)
         n = math.prod(shape)
         return self._sampler().sample(n, rng).reshape(shape + (2,))
-
-
-# ------------------------------------------------------------------------------------------
-# Multipliers from moments
-# ------------------------------------------------------------------------------------------
-def _check_attainable(m, s):
-    xn, xn2, xt, xt2, xnxt = m
-    vals = dict(xn=xn, xn2=xn2, xt=xt, xt2=xt2, xnxt=xnxt, slope=s)
-    problems = []
-    if not (xn > 0 and xt > 0):
-        problems.append("the means must be > 0")
-    if not xn2 > xn * xn:
-        problems.append(f"Var(xn) = {xn2 - xn * xn:.6g} must be > 0")
-    if not xt2 > xt * xt:
-        problems.append(f"Var(xt) = {xt2 - xt * xt:.6g} must be > 0")
-    if not xt < s * xn:
-        problems.append(f"<xt> = {xt:.6g} must be < slope*<xn> = {s * xn:.6g} "
-                        "(xt <= slope xn pointwise; equality only on the edge)")
-    if not xnxt > 0:
-        problems.append("<xn xt> must be > 0")
-    if not xt2 < s * xnxt:
-        problems.append(f"<xt^2> = {xt2:.6g} must be < slope*<xn xt> = {s * xnxt:.6g}")
-    if not xnxt < s * xn2:
-        problems.append(f"<xn xt> = {xnxt:.6g} must be < slope*<xn^2> = {s * xn2:.6g}")
-    if not xnxt * xnxt < xn2 * xt2:
-        problems.append("Cauchy-Schwarz <xn xt>^2 < <xn^2><xt^2> fails")
-    if problems:
-        err = NoMaxentSolution(
-            "coulomb_joint.from_moments: these moments are not attainable by any density on "
-            "the wedge 0 <= xt <= slope*xn: " + "; ".join(problems) + f" (given {vals})")
-        err.moments = vals
-        raise err
-
-
-def _independent_start(m):
-    """The uncorrelated half-line maxent marginals with the same means and variances."""
-    from .marginal import maxent_marginal
-
-    lam = np.zeros(5)
-    for k, (i1, i2) in enumerate([(0, 1), (2, 3)]):
-        mean, sq = m[i1], m[i2]
-        s2 = min(max(sq / mean**2 - 1.0, 1e-3), 0.98)
-        la, lb = maxent_marginal.multipliers(s2)
-        lam[2 * k], lam[2 * k + 1] = float(la) / mean, float(lb) / mean**2
-    return lam
-
-
-def _wedge_exponential_start(m, s):
-    """``exp(-a xn - b xt)`` on the wedge with the target means (closed form:
-    ``<xn> = 1/a + 1/(a + b s)``, ``<xt> = s/(a + b s)``), plus tiny quadratic terms."""
-    mn, mt = m[0], m[2]
-    c = s / mt                      # a + b s
-    a = 1.0 / (mn - 1.0 / c) if mn > 1.0 / c else 2.0 / mn
-    b = (c - a) / s
-    eps = 1e-6 * a * a
-    return np.array([a, eps, b, eps * (s * s + 1.0), 0.0])
-
-
-def _newton(m, s, lam, cut, rtol, maxiter, gtol, nodes=None):
-    """Damped Newton on ``log Z + lam . m`` inside the domain: (lam, converged, rel. gradient)."""
-    def f_of(l):
-        return float(log_moments((*l, s), 0, rtol, cut, nodes)[0]) + float(l @ m)
-
-    f = f_of(lam)
-    rel = np.inf
-    for _ in range(maxiter):
-        mean, cov = suff_mean_cov((*lam, s), rtol, cut, nodes)
-        g = m - mean
-        rel = float(np.max(np.abs(g) / np.maximum(np.abs(m), 1e-300)))
-        if rel < gtol:
-            return lam, True, rel
-        d = np.sqrt(np.diag(cov))
-        try:
-            step = -np.linalg.solve(cov / np.outer(d, d), g / d) / d
-        except np.linalg.LinAlgError:
-            return lam, False, rel
-        dec = -float(g @ step)
-        t = 1.0
-        while t > 1e-4:
-            new = lam + t * step
-            if in_domain(*new, s):
-                fn = f_of(new)
-                if fn <= f - 1e-4 * t * dec or dec < 1e-20:
-                    break
-            t *= 0.5
-        else:
-            return lam, False, rel   # stalled (against the domain boundary): let the caller continue
-        lam, f = new, fn
-    return lam, False, rel
-
-
-def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11, nodes=None):
-    """Multipliers ``(ln, lnn, lt, ltt, lc)`` whose wedge density has ``<T> = m``.
-
-    Minimises the convex dual ``log Z(lambda) + lambda . m`` by damped Newton with the
-    covariance of ``T`` as the Hessian (diagonally rescaled), staying in the normalizable
-    domain. When plain Newton stalls against the domain boundary far from the solution,
-    it continues along the moment path ``m0 + tau (m - m0)`` from the start's own moments
-    ``m0`` (each step a short Newton solve). ``cut = (c, 1, 0)`` restricts to ``xn >= c``
-    (a detection threshold). ``nodes``: the fixed angular rule of the whole-wedge
-    integrals (``None``: automatic, see :func:`maxforce._jointcore.log_moments`; integrals
-    beyond a cut are adaptive at ``rtol``). Returns ``(lam, info)``; raises
-    :class:`NoMaxentSolution` when the moments cannot be reached.
-    """
-    m = np.asarray(m, dtype=float)
-    s = float(slope)
-    starts = [_independent_start(m), _wedge_exponential_start(m, s)]
-    if start is not None:
-        starts.insert(0, np.array(start, float))
-    starts = [l for l in starts if in_domain(*l, s)]
-    # f(lam) - f(lam*) = KL(p* || p_lam) >= 0: begin at the start closest in that sense
-    fs = [float(log_moments((*l, s), 0, rtol, cut, nodes)[0]) + float(l @ m) for l in starts]
-    lam0 = starts[int(np.argmin(fs))]
-    lam, ok, rel = _newton(m, s, lam0, cut, rtol, 40, gtol, nodes)
-    steps = 1
-    if not ok:
-        m0, _ = suff_mean_cov((*lam0, s), rtol, cut, nodes)
-        lam, tau, dtau = lam0, 0.0, 0.25
-        while tau < 1.0:
-            nxt = min(1.0, tau + dtau)
-            new, ok_, rel = _newton(m0 + nxt * (m - m0), s, lam, cut, rtol, 25,
-                                    gtol if nxt == 1.0 else 1e-8, nodes)
-            steps += 1
-            if ok_:
-                lam, tau, dtau = new, nxt, min(2.0 * dtau, 0.5)
-            else:
-                dtau *= 0.25
-                if dtau < 1e-5 or steps > 400:
-                    break
-        ok = tau == 1.0
-    if ok:
-        return lam, {"newton_solves": steps, "gradient": rel, "converged": True}
-    u = None
-    try:
-        check_domain(*lam, s)
-    except NotNormalizable as e:
-        u = e.u
-    err = NoMaxentSolution(
-        f"coulomb_joint.from_moments: no normalizable multipliers reach <T> = {m.tolist()} on "
-        f"the wedge with slope={s:.6g} (relative gradient still {rel:.3g} after "
-        f"{steps} Newton solves; last multipliers {np.round(lam, 6).tolist()}). The moments "
-        "lie outside what this exponential family can attain (e.g. too broad for a "
-        "non-negative quadratic form along some wedge direction).")
-    err.moments = m
-    err.multipliers = lam
-    err.direction = u
-    raise err
 
 
 class coulomb_joint_gen:

@@ -7,7 +7,12 @@ In force units the joint (Eq. P2,a) is an exponential family on the fixed suppor
   solved by :func:`maxforce.joint.solve_multipliers` (Newton on the convex dual);
 * with a detection threshold on ``Fn`` the likelihood is truncated to the wedge part
   ``Fn >= threshold``: the same dual with that region's normalizer (a polar integral
-  beyond the cut), again moment matching, now of the truncated model.
+  beyond the cut), again moment matching, now of the truncated model;
+* when the sample moments are outside what the family attains (the family is not steep:
+  its domain includes ``B(u) = 0`` along a wedge direction), the likelihood's maximum over
+  the domain lies on that boundary and does not match the moments; it is returned with
+  ``on_boundary = True`` (``boundary="warn"``, the default, also warns) and its covariance is
+  that of the MLE restricted to the active face.
 
 The work is done in units of the sample means (conditioning only). The reported
 multipliers are the paper's: the model of ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` with the
@@ -18,12 +23,14 @@ that normalization by the delta method (the means depend on the multipliers).
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._jointcore import PARAM_NAMES, _check_order, log_z_many, raw_moments, suff_mean_cov
-from .errors import FitError, NoMaxentSolution
+from ._jointsolve import active_face, face_text
+from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
 from .joint import CoulombJoint, solve_multipliers
 
 __all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike"]
@@ -105,6 +112,15 @@ class JointFit:
         ``on_violation`` repaired (always reported), and ``"edge_rounded"``: contacts
         above the limit by less than the tolerance, put on the edge.
     converged : bool
+        The optimization converged (interior: the moments are matched to ~1e-11; on the
+        boundary: the constrained maximum is found, the moments are not matched).
+    on_boundary : bool
+        The maximum-likelihood member lies on the domain boundary (``B(u*) = 0``).
+    direction : float or None
+        ``u* = xt/xn`` of the boundary in the units of ``dist`` (``None`` inside the domain).
+    reached : ndarray or None
+        On the boundary, the model moments of ``(xn, xn^2, xt, xt^2, xn xt)`` (in units of
+        the sample means) next to the sample's (``stats.means``).
     message : str
     stats : JointStats
         For :func:`joint_loglike` (with ``natural``, the multipliers in its units).
@@ -128,6 +144,9 @@ class JointFit:
     message: str
     stats: JointStats
     natural: np.ndarray = field(default=None)
+    on_boundary: bool = False
+    direction: float | None = None
+    reached: np.ndarray | None = None
     names: tuple = ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
 
     def __str__(self):
@@ -197,7 +216,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol):
 
 
 def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12,
-              order=None):
+              order=None, boundary="warn"):
     """Fit the Coulomb-masked joint (Eq. P2,a) to normal and tangential force magnitudes.
 
     Parameters
@@ -222,6 +241,12 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
         Angular nodes of the whole-wedge quadrature (the accuracy knob of
         :class:`~maxforce.joint.CoulombJoint`; ``None``: 32 nodes checked by 16, with
         fallbacks). The fit is then exact for that rule, and ``dist`` keeps it.
+    boundary : {"warn", "allow", "raise"}
+        When the maximum of the likelihood lies on the boundary of the domain (the data
+        are broader than every member with matching moments: docs/joint.md, "Moments the
+        family cannot attain"): return it with ``on_boundary=True`` and a
+        :class:`~maxforce.errors.BoundaryFitWarning` (default), return it silently, or
+        raise :class:`FitError` (``reason="boundary"``).
 
     Returns
     -------
@@ -229,6 +254,9 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     """
     mu = float(mu)
     nodes = _check_order(order)
+    if boundary not in ("warn", "allow", "raise"):
+        raise ValueError(f"fit_joint: boundary must be 'warn', 'allow' or 'raise'; got "
+                         f"{boundary!r}")
     fn, ft, n_excl, repairs = _validate(fn, ft, mu, threshold, on_violation, tol)
     n = fn.size
     cn, ct = float(fn.mean()), float(ft.mean())
@@ -239,12 +267,31 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     tau = 0.0 if threshold is None else float(threshold) / cn
     cut = None if tau == 0.0 else (tau, 1.0, 0.0)
     try:
-        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes)
+        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes,
+                                      allow_boundary=True)
     except NoMaxentSolution as e:
-        raise FitError(f"fit_joint: no joint maxent density matches these data: {e}",
-                       reason="no_solution", means=means, slope=s_c) from e
+        raise FitError(f"fit_joint: the likelihood maximum was not found: {e}",
+                       reason="no_solution", means=means, reached=e.reached,
+                       slope=s_c) from e
+    on_b = bool(info["boundary"])
+    if on_b:
+        gaps = ", ".join(f"{k} {a:.4g} (model {b:.4g})" for k, a, b in
+                         zip(("<xn^2>", "<xt^2>", "<xn xt>"), means[[1, 3, 4]],
+                             info["reached"][[1, 3, 4]]))
+        u = float(info["direction"])
+        text = (f"fit_joint: the maximum-likelihood member lies on the boundary of the domain "
+                f"({face_text(lam, s_c)}, in units of the sample means): the data are broader "
+                f"than the family, which cannot match their moments ({gaps}). See "
+                f"docs/joint.md, 'Moments the family cannot attain'.")
+        if boundary == "raise":
+            raise FitError(text + " (boundary='warn' or 'allow' returns that member)",
+                           reason="boundary", means=means, reached=info["reached"],
+                           direction=u, slope=s_c)
+        if boundary == "warn":
+            warnings.warn(BoundaryFitWarning(text, direction=u, moments=means,
+                                             reached=info["reached"]), stacklevel=2)
     _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
-    cov_lam = np.linalg.inv(cov_t) / n
+    cov_lam = _restricted_inverse(cov_t, lam, s_c) / n if on_b else np.linalg.inv(cov_t) / n
     # normalize by the (untruncated) model means
     if cut is None:
         mn = mt = 1.0
@@ -277,7 +324,19 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
         dist=dist, multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=slope,
         mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
         loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n, n_excluded=n_excl,
-        threshold=threshold, repairs=repairs, converged=bool(info["converged"]),
-        message=f"moment matching by Newton ({info['newton_solves']} solve(s)), relative "
-                f"gradient {info['gradient']:.2g}",
-        stats=stats, natural=lam)
+        threshold=threshold, repairs=repairs, converged=True,
+        message=(f"constrained maximum on the domain boundary (log barrier), moments "
+                 f"{info['gradient']:.2g} away (relative)" if on_b else
+                 f"moment matching by Newton ({info['newton_solves']} solve(s)), relative "
+                 f"gradient {info['gradient']:.2g}"),
+        stats=stats, natural=lam, on_boundary=on_b,
+        direction=(float(info["direction"]) * mn / mt if on_b else None),
+        reached=(info["reached"] if on_b else None))
+
+
+def _restricted_inverse(cov_t, lam, s):
+    """``P (P^T I P)^-1 P^T`` with ``P`` an orthonormal basis of the active face: the
+    multipliers that keep ``B = 0`` at every wedge direction where it vanishes at ``lam``
+    (:func:`maxforce._jointsolve.active_face`)."""
+    P = active_face(lam, s)[1]
+    return P @ np.linalg.inv(P.T @ cov_t @ P) @ P.T

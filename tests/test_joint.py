@@ -14,6 +14,7 @@ from maxforce.errors import NoMaxentSolution, NotNormalizable
 
 REF = json.loads((Path(__file__).parent / "reference" / "joint_reference.json").read_text())
 RTOL = 1e-9  # the bar; measured errors are 1e-16..1e-13 (docs/joint.md)
+TIGHT = 1e-12  # logZ and moments: measured <= 7.2e-14 relative (guards against regressions)
 
 
 @pytest.fixture(scope="module", params=sorted(REF))
@@ -29,10 +30,10 @@ def _rel(a, b):
 
 def test_logz_and_moments_against_mpmath(case):
     r, J = case
-    assert abs(J.logZ - r["logZ"]) <= RTOL * max(1.0, abs(r["logZ"]))
+    assert abs(J.logZ - r["logZ"]) <= TIGHT * max(1.0, abs(r["logZ"]))
     m = J.moments()
     for k, v in r["moments"].items():
-        assert _rel(m[k], v) <= RTOL, k
+        assert _rel(m[k], v) <= TIGHT, k
     cov = m["cov"]
     assert np.allclose(cov, cov.T) and np.all(np.linalg.eigvalsh(cov) > 0)
 
