@@ -116,6 +116,9 @@ def test_fit_joint_returns_the_boundary_maximum_and_warns():
     assert e.value.reason == "boundary" and e.value.values["reached"].shape == (5,)
     with pytest.raises(ValueError, match="boundary"):
         fit_joint(fn, ft, mu, boundary="no")
+    # the truncated likelihood (detection threshold) has the same boundary maximum, nearly
+    T = fit_joint(fn, ft, mu, threshold=0.1, boundary="allow")
+    assert T.on_boundary and T.direction == pytest.approx(F.direction, rel=1e-2)
 
 
 def test_interior_fit_is_not_flagged():
