@@ -5,10 +5,14 @@
     python benchmarks/bench_driver.py accuracy           # force_tol -> wall time, residual, stress/wall agreement
     python benchmarks/bench_driver.py liggghts [N]       # LIGGGHTS on the same scene vs the driver, one process
     python benchmarks/bench_driver.py effects            # time saved by dropping measurements
+    python benchmarks/bench_driver.py default            # wall time of the default scene (maxforce demo)
+    python benchmarks/bench_driver.py compile            # first-call cost of the compiled kernel, cold and cached
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
-one process: ``throughput`` also times N=300 in the same run.
+one process: ``throughput`` also times N=300 in the same run, ``liggghts`` interleaves
+rounds of both codes and prints the median and range of each and of their ratio (the
+machine is shared: single timings move by 10-30 %).
 """
 from __future__ import annotations
 
@@ -47,34 +51,76 @@ def throughput(n=4000, steps=2000):
     return out
 
 
-def liggghts(n=4000, steps=2000):
+def _spread(xs):
+    xs = np.asarray(xs, float)
+    return f"median {np.median(xs):.3g} (range {xs.min():.3g}-{xs.max():.3g}, {xs.size} rounds)"
+
+
+def liggghts(n=4000, steps=2000, rounds=3):
     """LIGGGHTS 3.8 on the same scene and start (deck from Scene.to_liggghts), dense state:
-    compress at constant speed to the driver's static height, then time `steps` steps."""
+    compress at constant speed to the driver's static height, then time `steps` steps;
+    `rounds` interleaved timings of both codes (the driver from its static dense state)."""
     import re
     import shutil
     import subprocess
     import tempfile
-    from pathlib import Path
     exe = shutil.which("liggghts")
     if exe is None:
         print("liggghts not installed (apt-get install liggghts)")
         return None
     e = dense_engine(n)
-    hertz_rate = None
     e.target = None
-    t0 = time.perf_counter()
-    e.step(steps)
-    hertz_rate = n * steps / (time.perf_counter() - t0)
     sc = e.scene.replace(physics={"kt": 1.2 * e.scene.physics.kn, "slip_reset": 1.0})
+    hertz, lig = [], []
     with tempfile.TemporaryDirectory() as d:
         sc.to_liggghts(d, height=float(e.walls[1]), steps=steps, speed=1.0)
-        log = subprocess.run([exe, "-in", "in.maxforce"], cwd=d, capture_output=True, text=True, check=True).stdout
-    loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)
-    t, k, na = loops[-1]
-    lig_rate = int(na) * int(k) / float(t)
-    print(f"N={n} dense: liggghts {lig_rate:.3g} particle-steps/s, hertz-mindlin driver {hertz_rate:.3g} "
-          f"(ratio driver/liggghts = {hertz_rate / lig_rate:.2f}; LIGGGHTS with kt = 1.2 kn, slip_reset = 1)")
-    return lig_rate, hertz_rate
+        for _ in range(rounds):
+            t0 = time.perf_counter()
+            e.step(steps)
+            hertz.append(n * steps / (time.perf_counter() - t0))
+            log = subprocess.run([exe, "-in", "in.maxforce"], cwd=d, capture_output=True, text=True, check=True).stdout
+            loops = re.findall(r"Loop time of ([0-9.eE+-]+) on \d+ procs for (\d+) steps with (\d+) atoms", log)
+            t, k, na = loops[-1]
+            lig.append(int(na) * int(k) / float(t))
+    ratio = np.array(hertz) / np.array(lig)
+    print(f"N={n} dense, particle-steps/s: liggghts {_spread(lig)}; hertz-mindlin driver {_spread(hertz)}; "
+          f"driver/liggghts {_spread(ratio)} (LIGGGHTS with kt = 1.2 kn, slip_reset = 1)")
+    return lig, hertz
+
+
+def default(repeats=3):
+    """Wall time of the default scene (what `maxforce demo` simulates), kernel cache warm."""
+    sc = scenes.default()
+    HertzEngine(sc, 0).step(1)             # load the compiled kernel once
+    times, steps = [], 0
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        run = maxforce.simulate(sc)
+        times.append(time.perf_counter() - t0)
+        steps = int(run.stages["steps"].sum())
+    print(f"default scene (N = {sc.packing.n}, {len(sc.stages())} stages, {steps} steps): wall s {_spread(times)}, "
+          f"static everywhere: {bool(run.stages['static'].all())}")
+    return times
+
+
+def compile_cost():
+    """Time to the first step in a fresh process: with an empty numba cache (compilation)
+    and with the cache written by the first (loading), against the import alone."""
+    import os
+    import subprocess
+    import tempfile
+    code = ("import time; t0 = time.perf_counter(); from maxforce import scenes; "
+            "from sources.pymunk_driver.hertz import HertzEngine; t1 = time.perf_counter(); "
+            "e = HertzEngine(scenes.default(), 0); e.step(1); e.compute_forces(readout=True); "
+            "t2 = time.perf_counter(); print(t1 - t0, t2 - t1)")
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    with tempfile.TemporaryDirectory() as cache:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        for what in ("empty cache (compile)", "cached (load)"):
+            out = subprocess.run([sys.executable, "-c", code], env=env, cwd=root, capture_output=True,
+                                 text=True, check=True).stdout
+            t_imp, t_first = map(float, out.split())
+            print(f"{what:22s}: import {t_imp:.2f} s, first engine + step + read-out {t_first:.2f} s")
 
 
 def effects(repeats=2):
@@ -133,5 +179,10 @@ if __name__ == "__main__":
         effects()
     elif what == "liggghts":
         liggghts(arg or 4000)
+    elif what == "default":
+        default(arg or 3)
+    elif what == "compile":
+        compile_cost()
     else:
-        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects")
+        raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
+                         "default, compile")

@@ -246,8 +246,9 @@ def test_default_scene_runs_static_everywhere():
 # The engine's step is compiled (sources/pymunk_driver/_hertz_kernel.py). The reference
 # below is the numpy formulation it replaced, written independently of the kernel: the
 # force law on arrays, forces summed per disk with bincount, wall contacts, semi-implicit
-# Euler and the servo. The kernel keeps numpy's operation order, so everything but the
-# boundary-stress trace (BLAS dot vs a plain sum) must agree to the bit.
+# Euler and the servo. The kernel keeps numpy's operation order, so everything must agree
+# to the bit, provided the boundary-stress trace is summed in order here too (a BLAS dot
+# differs in the last bits, and the servo carries that into the trajectory).
 
 def _law_numpy(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt, slip_reset, friction):
     touching = overlap > 0
@@ -304,7 +305,7 @@ def _step_numpy(e):
     tq -= np.bincount(wi, r[wi] * ft_w, n)
     cen = 0.5 * (e.walls[[2, 0]] + e.walls[[3, 1]])
     lever = x[wi] - cen - (r[wi] - 0.5 * overlap_w)[:, None] * np.where(on_y[:, None], [0.0, 1.0], [1.0, 0.0]) * sg[:, None]
-    trace = -float(lever[:, 0] @ fwx + lever[:, 1] @ fwy)
+    trace = -float(np.cumsum(lever[:, 0] * fwx)[-1] + np.cumsum(lever[:, 1] * fwy)[-1])
     force = np.column_stack((Fx, Fy))
     # semi-implicit Euler, then the servo on this step's wall pressure, then the walls
     v += e.dt * (force * e.inv_m[:, None])
@@ -326,6 +327,7 @@ def _step_numpy(e):
     elif not approach and p < 0.2 * e.target and not e._decompressing:
         approach = True
     u = -vmax if approach else max(-vmax, min(vmax, -(e.target - p) * e._gain))
+    out["approach"] = approach
     wall_v = e.wall_v.copy()
     for name in e.servo:
         wall_v[1 if name == "top" else 3] = u
@@ -361,15 +363,41 @@ def test_compiled_step_equals_the_numpy_formulation(seed, mu, wall_mu):
         np.testing.assert_array_equal(getattr(e, k), ref[k], err_msg=k)
     np.testing.assert_array_equal(e._fn, ref["fn"])
     np.testing.assert_array_equal(e._ft, ref["ft"])
-    assert e._wall_trace == pytest.approx(ref["trace"], rel=1e-13)
-    np.testing.assert_allclose(e.wall_v, ref["wall_v"], rtol=1e-9, atol=0)
-    np.testing.assert_allclose(e.walls, ref["walls"], rtol=1e-15, atol=0)
+    assert e._wall_trace == ref["trace"]
+    np.testing.assert_array_equal(e.wall_v, ref["wall_v"])
+    np.testing.assert_array_equal(e.walls, ref["walls"])
     if mu > 0:
         assert ref["slips"] > 0                   # the state exercises the cap
         assert e.slips - slips0 == ref["slips"]
         ev = e.events[-1]
         assert np.array_equal(ev[:, 1:], np.column_stack((e.pi, e.pj))[ref["slipped"]])
         assert np.all(ev[:, 0] == e.step_count - 1)
+
+
+def test_compiled_run_equals_the_numpy_formulation_through_rebuilds():
+    # the loose approach of SMALL: walls moving, contacts forming, slips, neighbour-list
+    # rebuilds; 600 compiled steps (one call per rebuild) against 600 numpy steps
+    import copy
+    e = HertzEngine(SMALL, 4)
+    e.target, e._approach, e._decompressing, e._gain = 5.0, True, False, e._servo_gain(5.0)
+    e.step(1500)                       # into contact
+    ref = copy.deepcopy(e)
+    slips0, rebuilds0 = e.slips, e.cost["rebuilds"]
+    e.step(600)
+    nslip = 0
+    for _ in range(600):
+        out = _step_numpy(ref)
+        for k in ("x", "v", "hist", "whist", "w", "theta", "walls", "wall_v"):
+            setattr(ref, k, out[k])
+        ref._approach = out["approach"]
+        nslip += out["slips"]
+        dx = ref.x - ref.x_ref
+        dmax = math.sqrt(float(np.max(np.einsum("ij,ij->i", dx, dx))))
+        if 2 * dmax > ref.skin or dmax + float(np.max(np.abs(ref.walls - ref.walls_ref))) > ref.skin:
+            ref._build()
+    assert e.cost["rebuilds"] - rebuilds0 >= 3 and e.slips - slips0 == nslip > 0
+    for k in ("x", "v", "w", "theta", "hist", "walls"):
+        np.testing.assert_array_equal(getattr(e, k), getattr(ref, k), err_msg=k)
 
 
 @settings(max_examples=100, deadline=None)

@@ -8,10 +8,13 @@ neighbour list must be rebuilt, so Python is entered once per rebuild, not per s
 
 The arithmetic is the numpy formulation's, operation for operation and in the same
 order (forces summed per disk as ``bincount`` does: the ``i``-side sums, minus the
-``j``-side sums, plus the wall sums), so a step agrees with the numpy reference in
-``tests/test_driver_hertz.py`` to the last bit except for the boundary-stress trace (a
-plain sum here, BLAS' blocked dot there). Pairs that do not touch contribute nothing
-and are skipped. Setting ``NUMBA_DISABLE_JIT=1`` runs the same code as Python (slowly).
+``j``-side sums, plus the wall sums; no fused multiply-adds), so steps and whole runs
+agree with the numpy reference in ``tests/test_driver_hertz.py`` to the last bit. The
+boundary-stress trace that drives the servo is summed in contact order; the numpy engine
+this replaced took it as a BLAS dot, whose last bits differ, and the servo carries that
+into the trajectory (same physics, another realization of the relaxation). Pairs that
+do not touch contribute nothing and are skipped. Setting ``NUMBA_DISABLE_JIT=1`` runs
+the same code as Python (slowly).
 
 Parameter vectors (built by :class:`~.hertz.HertzEngine`):
 

@@ -229,7 +229,7 @@ class HertzEngine:
 
     def _event_buffer(self):
         if self._events.shape[0] < self.pi.size + 1:
-            self._events = np.zeros((max(4096, 2 * self.pi.size), 3), np.int64)
+            self._events = np.zeros((max(1 << 16, 2 * self.pi.size), 3), np.int64)
         return self._events
 
     def _count(self, steps, ns, nws):
