@@ -289,10 +289,33 @@ def _barrier(m, s, lam, cut, rtol, nodes):
                     break
                 t *= 0.5
             else:
-                ok = dec < 1e-10               # no descent left: converged to rounding
+                # no descent left: converged if the decrement is at the rounding level of
+                # f = log Z + lam . m (whose two terms cancel for sharply peaked members)
+                lam_x = L @ x
+                ok = dec < 1e-10 * (1.0 + abs(float(lam_x @ m)))
                 break
             x, Fx = new, Fn
     return L @ x, ok
+
+
+def _kkt_residual(g, lam, s):
+    """The KKT residual of a boundary point: ``|N kappa - g| / |g|`` for the dual gradient
+    ``g = m - <T>`` and the least-squares ``kappa`` on the normals ``N`` of the active
+    directions (:func:`active_face`); ``inf`` when some ``kappa < 0`` (the gradient points
+    into the domain). 0 at a boundary minimum. The barrier's own convergence flag can miss
+    a minimum when ``f`` cancels heavily (a member sharply peaked along its soft ray).
+    (For a wide run of active directions, three representatives stand for the cone of
+    normals, so the sign test there is approximate.)"""
+    ua = active_face(lam, s)[0]
+    ng = float(np.linalg.norm(g))
+    if not ng > 0:
+        return 0.0
+    N = np.zeros((5, ua.size))
+    N[1], N[3], N[4] = 1.0, ua ** 2, ua
+    kappa = np.linalg.lstsq(N, g, rcond=None)[0]
+    if kappa.min() < -1e-6 * np.abs(kappa).max():     # the gradient points into the domain:
+        return math.inf                              # not a minimum
+    return float(np.linalg.norm(N @ kappa - g)) / ng
 
 
 def _moment_gaps(m, reached):
@@ -364,7 +387,8 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
     b, _, _, u = domain_margin(lamb, s)
     ln, lnn, lt, ltt, lc = lamb
     rel, gaps = _moment_gaps(m, reached)
-    boundary = ok_b and b <= 1e-8 * (abs(ln) + abs(lt) * s) ** 2
+    on_face = b <= 1e-8 * (abs(ln) + abs(lt) * s) ** 2
+    boundary = on_face and (ok_b or _kkt_residual(m - reached, lamb, s) <= 1e-7)
     if boundary and allow_boundary:
         return lamb, {"newton_solves": steps + 1, "gradient": rel, "converged": False,
                       "boundary": True, "direction": u, "margin": b, "reached": reached}

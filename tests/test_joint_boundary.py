@@ -14,7 +14,7 @@ import pytest
 from maxforce import (BoundaryFitWarning, FitError, NoMaxentSolution, coulomb_joint, fit_joint,
                       joint_loglike)
 from maxforce._jointcore import in_domain, suff_mean_cov
-from maxforce._jointsolve import active_face, solve_multipliers
+from maxforce._jointsolve import _kkt_residual, active_face, solve_multipliers
 
 
 def _normal(u):
@@ -47,6 +47,8 @@ def test_boundary_minimum_is_the_kkt_point(name, lam_b, push):
     assert info["boundary"] and not info["converged"]
     np.testing.assert_allclose(lam, lam_b, rtol=0, atol=1e-7)
     np.testing.assert_allclose(info["reached"], m_b, rtol=1e-7)
+    assert _kkt_residual(m - info["reached"], lam, S) < 1e-6      # the optimality certificate
+    assert _kkt_residual(-(m - info["reached"]), lam, S) == np.inf  # pointing inward: not one
     # the active face found at the solution contains the constructed directions
     ua, P = active_face(lam, S)
     for u, _ in push:
@@ -128,3 +130,25 @@ def test_interior_fit_is_not_flagged():
         warnings.simplefilter("error")
         F = fit_joint(X[:, 0], X[:, 1] * 0.5 / lam.slope, 0.5)
     assert not F.on_boundary and F.direction is None and F.reached is None
+
+
+from hypothesis import assume, given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=25, deadline=None)
+@given(ltt=st.floats(0.05, 1.0), frac=st.floats(0.1, 0.9), ln=st.floats(0.5, 3.0),
+       lt=st.floats(-0.3, 2.0), kappa=st.floats(0.005, 0.1), s=st.floats(0.5, 4.0))
+def test_random_tangent_faces(ltt, frac, ln, lt, kappa, s):
+    """Random one-sided tangencies B(u) = ltt (u - u*)^2 pushed outward along n(u*)."""
+    u = frac * s
+    assume(ln + lt * u > 0.05)              # A(u*) > 0: the boundary member is normalizable
+    lam_b = np.array([ln, ltt * u * u, lt, ltt, -2.0 * ltt * u])
+    for _ in range(8):                     # B(u*) = 0 exactly may round to -1e-17: nudge lnn
+        if in_domain(*lam_b, s):
+            break
+        lam_b[1] = np.nextafter(lam_b[1], np.inf)
+    assert in_domain(*lam_b, s)
+    m = suff_mean_cov((*lam_b, s))[0] + kappa * _normal(u)
+    lam, info = solve_multipliers(m, s, allow_boundary=True)
+    assert info["boundary"]
+    np.testing.assert_allclose(lam, lam_b, rtol=0, atol=1e-6 * max(1.0, np.abs(lam_b).max()))
