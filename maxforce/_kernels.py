@@ -23,8 +23,14 @@ numpy that is ~50 calls on 48-element arrays, here one call):
   by one Gauss-Legendre rule in the polar angle over the radial closed form, with the
   embedded half-order rule's difference as an error estimate.
 
-Both are checked against mpmath (tests/test_joint_kernels.py) and against each other's
-numpy formulation. Setting ``NUMBA_DISABLE_JIT=1`` runs the same code as Python.
+Checked against mpmath (tests/test_joint_kernels.py). Setting ``NUMBA_DISABLE_JIT=1``
+runs the same code as Python (tested equal to rounding).
+
+Why the marginal keeps :func:`maxforce._special.radial_moment_ratios` (its continued
+fraction above ``alpha = 2``): that kernel serves *any* moment order (``moment(n)`` of the
+marginal, the adaptive joint integrals of high order) and is vectorized over large arrays,
+while the Gauss-Laguerre lengths here are validated only up to ``<x^5>`` (what the joint's
+moments up to order 4 need). Two kernels with two contracts, each tested against mpmath.
 """
 from __future__ import annotations
 
