@@ -293,3 +293,38 @@ def test_corrupt_gzip_is_reported_as_io(tmp_path):
     assert 1 <= len(seen) < k and all(len(s) == n for s in seen)
     assert (n + 9) * len(seen) <= ei.value.line < (n + 9) * (len(seen) + 1)
     assert raw.count(b"\n", 0, len(raw) // 3) < ei.value.line   # well past the first 1 MB block
+
+
+# ---------------------------------------------------------------------- geometry kernel
+@pytest.mark.parametrize("py", [False, True], ids=["jit", "python"])
+@pytest.mark.parametrize("wall", [False, True])
+def test_decomposition_kernel_matches_the_numpy_formulation(py, wall):
+    from sources.liggghts import decompose as D
+    rng = np.random.default_rng(7 + wall)
+    n = 5000 if not py else 300
+    a = _rows(rng, n)
+    a[:, 9:12] *= 10.0 ** rng.uniform(-6, 3, (n, 1))
+    a[:5, 3:6] = a[:5, 0:3]                               # coincident centres: nan, as numpy gives
+    per = np.array([True, False, True])
+    L = np.array([0.05, 1.0, 0.3])
+    branch, fn, ft, force = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((n, 3))
+    bv = D.branch_vectors.py_func if py else D.branch_vectors
+    tf = D.total_force.py_func if py else D.total_force
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bv(a, 0, wall, per, L, branch)
+        tf(a, 9, branch, fn, ft, force)
+        b = a[:, 0:3] - a[:, 3:6] if wall else a[:, 3:6] - a[:, 0:3]
+        for d in np.flatnonzero(per):
+            b[:, d] -= L[d] * np.round(b[:, d] / L[d])
+        F = a[:, 9:12]
+        nrm = np.sqrt(np.einsum("ij,ij->i", b, b))
+        fn_ref = -np.einsum("ij,ij->i", F, b) / nrm
+        ft_ref = np.linalg.norm(np.cross(F, b), axis=1) / nrm
+    np.testing.assert_array_equal(branch, b)
+    np.testing.assert_array_equal(force, -F)
+    assert np.isnan(fn[:5]).all() and np.isnan(ft[:5]).all()
+    # the sums' order may differ from einsum's: a few ulp of the terms
+    scale = np.linalg.norm(F, axis=1)
+    assert np.all(np.abs(fn[5:] - fn_ref[5:]) <= 8 * np.spacing(scale[5:]))
+    assert np.all(np.abs(ft[5:] - ft_ref[5:]) <= 8 * np.spacing(scale[5:]))
+    assert np.all(ft[5:] >= 0)

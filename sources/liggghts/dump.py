@@ -11,6 +11,7 @@ from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import open_binary
 
+from .decompose import branch_vectors, total_force
 from .rows import Reader as _Reader, read_rows
 from .script import columns
 
@@ -305,18 +306,16 @@ class _Accumulator:
             p0 = c["pos"].start
             branch = self._col("branch", 3)[lo:hi]
             if self.is_wall:  # pos = contact point, particle centre
-                np.subtract(a[:, p0:p0 + 3], a[:, p0 + 3:p0 + 6], out=branch)
                 self._col("point", 3)[lo:hi] = a[:, p0:p0 + 3]
-            else:  # pos = x1, x2 (remapped into the box)
-                np.subtract(a[:, p0 + 3:p0 + 6], a[:, p0:p0 + 3], out=branch)
+            # pos = x1, x2 (remapped into the box): minimum image along periodic directions
+            per = np.zeros(3, dtype=np.bool_)
             if self.box is not None and np.any(self.box.periodic):
                 if self.box.triclinic:
                     self._note("triclinic box: branch vectors not minimum-imaged")
                 else:
-                    for d in np.flatnonzero(self.box.periodic):
-                        L = self.box.length[d]
-                        col = branch[:, d]
-                        col -= L * np.round(col / L)
+                    per = np.asarray(self.box.periodic, dtype=np.bool_)
+            L = self.box.length if self.box is not None else np.ones(3)
+            branch_vectors(a, p0, self.is_wall, per, np.asarray(L, dtype=np.float64), branch)
         if self.atoms is not None:
             ids = a[:, c["id"]]
             pos_by_id, rad_by_id = self.atoms
@@ -363,11 +362,27 @@ class _Accumulator:
                 self._col("j", 0, np.int64)[lo:hi] = ids[:, 1]
                 self._col("extra.periodic", 0, np.bool_)[lo:hi] = ids[:, 2] != 0
         # normal and tangential: fn = -(F . n), ft = |F x n|, n = branch/|branch|
-        norm = None if branch is None else np.sqrt(np.einsum("ij,ij->i", branch, branch))
         fnv = a[:, c["force_normal"]] if "force_normal" in c else None
         ftv = a[:, c["force_tangential"]] if "force_tangential" in c else None
         fn = self._col("fn", 0)[lo:hi]
         ft = self._col("ft", 0)[lo:hi]
+        if F is not None and branch is not None and fnv is None and ftv is None:
+            total_force(a, c["force"].start, branch, fn, ft, self._col("force", 3)[lo:hi])
+            self._note("fn from the total force on the centre line")
+            self._note("ft = |F x n| from the total force (6-digit positions: Coulomb ratio good to ~1e-3)")
+        else:
+            self._split(F, fnv, ftv, branch, fn, ft, lo, hi)
+        for key, col in (("vel", "extra.vel"), ("torque", "extra.torque"), ("history", "extra.history"),
+                         ("contactArea", "extra.contact_area"), ("delta", "extra.delta"), ("heatFlux", "extra.heat_flux")):
+            if key in c:
+                w = c[key].stop - c[key].start
+                v = a[:, c[key]]
+                self._col(col, 0 if w == 1 else w)[lo:hi] = v[:, 0] if w == 1 else v
+        self.n = hi
+
+    def _split(self, F, fnv, ftv, branch, fn, ft, lo, hi):
+        """fn, ft and force from force_normal / force_tangential (or the total force without pos)."""
+        norm = None if branch is None else np.sqrt(np.einsum("ij,ij->i", branch, branch))
         if fnv is not None:
             if norm is not None:
                 np.divide(np.einsum("ij,ij->i", fnv, branch), norm, out=fn)
@@ -400,13 +415,6 @@ class _Accumulator:
             fo = self._col("force", 3)[lo:hi]
             np.add(fnv, ftv, out=fo)
             np.negative(fo, out=fo)
-        for key, col in (("vel", "extra.vel"), ("torque", "extra.torque"), ("history", "extra.history"),
-                         ("contactArea", "extra.contact_area"), ("delta", "extra.delta"), ("heatFlux", "extra.heat_flux")):
-            if key in c:
-                w = c[key].stop - c[key].start
-                v = a[:, c[key]]
-                self._col(col, 0 if w == 1 else w)[lo:hi] = v[:, 0] if w == 1 else v
-        self.n = hi
 
     def contacts(self) -> dict:
         n = self.n

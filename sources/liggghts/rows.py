@@ -6,7 +6,7 @@ is what ``bytes.split()`` makes of the line (ASCII whitespace separates fields) 
 is what ``float()`` gives, bit for bit:
 
 * the kernel converts a field ``[+-]digits[.digits][(e|E)[+-]digits]`` (a digit before or
-  after the point) whose significand ``w`` (leading zeros dropped) is at most ``2**53`` and
+  after the point) whose significand ``w`` (the digits as an integer) is at most ``2**53`` and
   whose decimal exponent ``e`` has ``|e| <= 22`` (or ``22 < e <= 37`` with ``w * 10**(e - 22)``
   still at most ``2**53``): then ``w`` and ``10**|e|`` are exact doubles and one IEEE
   multiplication or division rounds the exact value correctly (Clinger's fast path). That
@@ -20,6 +20,7 @@ is what ``float()`` gives, bit for bit:
 """
 from __future__ import annotations
 
+import io
 import warnings
 
 import numba
@@ -35,10 +36,9 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 _POW10 = np.array([10.0**k for k in range(23)])
 _IPOW10 = np.array([10**k for k in range(16)], dtype=np.int64)
 _TWO53 = 2**53
-_WMAX = 10**17                  # accumulate significand digits while w < 1e17 (fits int64)
 
 #: status of a line after :func:`parse_rows`
-OK, BAD_COUNT, SLOW_FIELD = 0, 1, 2
+OK, BAD_COUNT, SLOW_FIELD, ODD_BYTES = 0, 1, 2, 3
 
 
 @_jit
@@ -48,13 +48,20 @@ def _blank(c):
 
 
 @_jit
+def _odd(c):
+    # bytes numpy.loadtxt would read as whitespace (latin-1 \x1c-\x1f, \x85, \xa0) or that
+    # are not ASCII: such a line is never handed to loadtxt
+    return c >= 128 or 28 <= c <= 31
+
+
+@_jit
 def parse_rows(buf, pos, nmax, out, flag, starts, final):
     """Parse up to ``nmax`` lines of ``buf`` (uint8) from offset ``pos``.
 
     Row ``k`` goes to ``out[k]`` (``out.shape[1]`` fields expected), its status to
     ``flag[k]`` (:data:`OK`; :data:`BAD_COUNT`: not ``out.shape[1]`` fields;
     :data:`SLOW_FIELD`: the right count, but a field outside the fast path, ``out[k]`` then
-    incomplete) and its start offset to ``starts[k]``. Lines end at ``\\n``; a last line
+    incomplete; :data:`ODD_BYTES`: the same with a non-ASCII byte or one of ``\\x1c``-``\\x1f``) and its start offset to ``starts[k]``. Lines end at ``\\n``; a last line
     without one is parsed when ``final`` (the end of the file) and left for the next call
     otherwise. Returns ``(lines parsed, offset after the last one)``; ``starts[lines]`` is
     that offset.
@@ -66,6 +73,7 @@ def parse_rows(buf, pos, nmax, out, flag, starts, final):
         starts[k] = pos
         col = 0
         slow = False
+        odd = False
         while True:
             c = 10
             while pos < end:
@@ -76,38 +84,52 @@ def parse_rows(buf, pos, nmax, out, flag, starts, final):
                     break
             if pos >= end or c == 10:
                 break
+            if slow:                       # the line goes to Python anyway: only count its fields
+                while pos < end:
+                    c = int(buf[pos])
+                    if c == 10 or _blank(c):
+                        break
+                    odd |= _odd(c)
+                    pos += 1
+                col += 1
+                continue
             # one field: sign, digits, point, digits, exponent
             neg = c == 45
             if neg or c == 43:
                 pos += 1
-            w = 0
-            e10 = 0
-            ndig = 0
-            big = False
+            w = 0                          # wraps past 18 digits: then unused
+            p0 = pos
+            while pos < end and buf[pos] == 48:
+                pos += 1                   # leading zeros
+            nz = pos - p0
+            p0 = pos
             while pos < end:
                 d = int(buf[pos]) - 48
                 if d < 0 or d > 9:
                     break
-                ndig += 1
-                if w < _WMAX:
-                    w = w * 10 + d
-                else:
-                    big = True
+                w = w * 10 + d
                 pos += 1
+            ndig = pos - p0                # significant digits
+            e10 = 0
             if pos < end and buf[pos] == 46:
                 pos += 1
+                p1 = pos
+                if ndig == 0:
+                    while pos < end and buf[pos] == 48:
+                        pos += 1
+                    nz += pos - p1
+                    p1z = pos
+                else:
+                    p1z = p1
                 while pos < end:
                     d = int(buf[pos]) - 48
                     if d < 0 or d > 9:
                         break
-                    ndig += 1
-                    if w < _WMAX:
-                        w = w * 10 + d
-                        e10 -= 1
-                    else:
-                        big = True
+                    w = w * 10 + d
                     pos += 1
-            good = ndig > 0 and not big
+                e10 = p1 - pos
+                ndig += pos - p1z
+            good = 0 < ndig + nz and ndig <= 18
             if good and pos < end and (int(buf[pos]) | 32) == 101:  # e or E
                 pos += 1
                 eneg = False
@@ -135,6 +157,7 @@ def parse_rows(buf, pos, nmax, out, flag, starts, final):
                         c = int(buf[pos])
                         if c == 10 or _blank(c):
                             break
+                        odd |= _odd(c)
                         pos += 1
             if good:
                 v = 0.0
@@ -164,6 +187,8 @@ def parse_rows(buf, pos, nmax, out, flag, starts, final):
             break
         if col != ncols:
             flag[k] = BAD_COUNT
+        elif odd:
+            flag[k] = ODD_BYTES
         elif slow:
             flag[k] = SLOW_FIELD
         else:
@@ -240,7 +265,8 @@ class Reader:
         return SourceError(msg, file=self.name, line=self.lineno if line is None else line, reason=reason, **values)
 
 
-#: flagged lines beyond this many go to numpy.loadtxt at once before the per-line path
+#: a block with more flagged lines than this and than 1/8 of its lines (and none with a wrong
+#: field count) goes to numpy.loadtxt at once; the others line by line to float()
 _BATCH = 256
 
 
@@ -261,15 +287,21 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
     starts = np.empty(n + 1, dtype=np.int64)
     first = r.lineno + 1
     got = used = 0
-    flagged = []                       # (row, line, status)
+    flagged = []                       # (row, line) for the per-line path
     while True:
         final = r.eof and r.exc is None
         m, end = parse_rows(np.frombuffer(r.buf, dtype=np.uint8), r.pos, n - got, out[got:], flag[got:],
                             starts[got:], final)
         if m:
-            for k in np.flatnonzero(flag[got:got + m]).tolist():
-                k += got
-                flagged.append((k, r.buf[starts[k]:starts[k + 1]], flag[k]))
+            fl = np.flatnonzero(flag[got:got + m])
+            if len(fl) > max(m >> 3, _BATCH) and (flag[fl + got] == SLOW_FIELD).all():
+                # many fields off the fast path (%.17g output, say): the whole block at once
+                a = _loadtxt(r.buf[r.pos:end], m, ncols)
+                if a is not None:
+                    out[got:got + m] = a
+                    fl = fl[:0]
+            for k in (fl + got).tolist():
+                flagged.append((k, r.buf[starts[k]:starts[k + 1]]))
             used += end - r.pos
             r.pos = end
             r.lineno += m
@@ -282,21 +314,8 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
     data = out[:got]
     if not flagged:
         return data, got, 0
-    todo = np.ones(len(flagged), dtype=bool)
-    slow = [q for q, (_, _, st) in enumerate(flagged) if st == SLOW_FIELD]
-    if len(slow) > _BATCH:
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                a = np.loadtxt([flagged[q][1] for q in slow], dtype=np.float64, comments=None, ndmin=2)
-            if a.shape == (len(slow), ncols):
-                data[[flagged[q][0] for q in slow]] = a
-                todo[slow] = False
-        except ValueError:
-            pass
     keep = np.ones(got, dtype=bool)
-    for q in np.flatnonzero(todo):
-        k, ln, _ = flagged[q]
+    for k, ln in flagged:
         row = _slow_row(ln, ncols, r.name, first + k, errors)
         if row is None:
             keep[k] = False
@@ -305,6 +324,22 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
     if keep.all():
         return data, got, 0
     return data[keep], got, int(got - keep.sum())
+
+
+def _loadtxt(block: bytes, m, ncols):
+    """``numpy.loadtxt`` of ``m`` lines of ``ncols`` numbers, or None if it does not make them.
+
+    For blocks whose lines have ``ncols`` fields by ``bytes.split()`` and only ASCII other than
+    ``\\x1c``-``\\x1f`` (no :data:`BAD_COUNT` or :data:`ODD_BYTES` line): loadtxt then splits
+    them the same way (a ``\\r`` inside a line makes it fail, and the lines go one by one).
+    """
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            a = np.loadtxt(io.BytesIO(block), dtype=np.float64, comments=None, ndmin=2)
+    except ValueError:
+        return None
+    return a if a.shape == (m, ncols) else None
 
 
 def _slow_row(ln, ncols, name, lineno, errors):
