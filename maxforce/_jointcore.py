@@ -12,8 +12,9 @@ from functools import lru_cache
 
 import numpy as np
 
+from ._kernels import domain_rows, wedge_rows
 from ._special import log_radial
-from ._wedge import (fixed_polar_moments, fixed_scalar, log_integrate, log_seg0, monomials,
+from ._wedge import (_gl_rule, fixed_scalar, log_integrate, log_seg0, monomials,
                      polar_moments)
 from .errors import NotNormalizable
 
@@ -29,29 +30,9 @@ T_EXP = ((1, 0), (2, 0), (0, 1), (0, 2), (1, 1))
 # Domain: B(u) = lnn + lc u + ltt u^2 > 0 on u = xt/xn in [0, slope], or B = 0 with
 # A(u) = ln + lt u > 0 there.
 # ------------------------------------------------------------------------------------------
-def _worst_direction(ln, lnn, lt, ltt, lc, s):
-    """(u, B(u), A(u)) at the direction where normalizability is weakest (vectorized)."""
-    ln, lnn, lt, ltt, lc, s = np.broadcast_arrays(*(np.asarray(v, dtype=float)
-                                                   for v in (ln, lnn, lt, ltt, lc, s)))
-    cand = [np.zeros_like(s), s]
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        us = np.where(ltt > 0, -lc / (2.0 * ltt), np.nan)
-    us = np.where((us > 0) & (us < s), us, 0.0)
-    cand.append(us)
-    U = np.stack(cand)
-    Bv = lnn + lc * U + ltt * U * U
-    Av = ln + lt * U
-    # score: B < 0 is worst; B == 0 with A <= 0 is bad; order by B then A
-    bad = (Bv < 0) | ((Bv == 0) & ~(Av > 0))
-    # the most negative B among the failing candidates, else the smallest B
-    k = np.where(bad.any(axis=0), np.argmin(np.where(bad, Bv, np.inf), axis=0),
-                 np.argmin(Bv, axis=0))
-    take = lambda X: np.take_along_axis(X, k[None], 0)[0]
-    return take(U), take(Bv), take(Av), bad.any(axis=0)
-
-
 def _worst_direction_scalar(ln, lnn, lt, ltt, lc, s):
-    """:func:`_worst_direction` for Python floats (the frozen objects' fast path)."""
+    """``(u, B(u), A(u), bad)`` at the direction where normalizability is weakest, for
+    Python floats (for arrays: :func:`maxforce._kernels.domain_rows`, the same logic)."""
     us = 0.0
     if ltt > 0:
         v = -lc / (2.0 * ltt)                   # Python floats: overflow gives inf, no error
@@ -83,13 +64,9 @@ def in_domain(ln, lnn, lt, ltt, lc, s):
         if not (all(math.isfinite(v) for v in vals) and s > 0):
             return False
         return not _worst_direction_scalar(*(float(v) for v in vals))[3]
-    vals = [np.asarray(v, dtype=float) for v in (ln, lnn, lt, ltt, lc, s)]
-    fin = np.logical_and.reduce([np.isfinite(v) for v in vals])
-    sv = vals[5]
-    ok = fin & (sv > 0)
-    safe = [np.where(ok, v, 1.0) for v in vals]
-    _, _, _, bad = _worst_direction(*safe)
-    return ok & ~bad
+    vals = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in vals))
+    shape = vals[0].shape
+    return domain_rows(np.column_stack([v.ravel() for v in vals])).reshape(shape)
 
 
 def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
@@ -176,31 +153,49 @@ def log_z(p, rtol=1e-12, cut=None, nodes=None):
     return float(log_moments(p, 0, rtol, cut, nodes)[0])
 
 
-def log_z_many(P, rtol=1e-12, cut=None, nodes=None):
-    """Vectorized ``log Z`` over parameter rows ``P`` (shape (6, n)); cut arrays per row.
+def log_z_rows(P, rtol=1e-12, nodes=None):
+    """``log Z`` of each row of ``P`` (shape (n, 6), normalizable rows): the fixed rule on
+    all rows in one call of the compiled kernel; with ``nodes=None`` the rows whose embedded
+    estimate fails get 256/128 nodes, then the adaptive integrator."""
+    P = np.ascontiguousarray(P, dtype=float)
+    x, W = _gl_rule(AUTO_NODES if nodes is None else nodes, nodes is None)
+    lj, est = wedge_rows(P, 0, x, W)
+    out = lj[0]
+    if nodes is not None:
+        return out
+    bad = ~(est <= AUTO_EST)
+    if bad.any():
+        Pb = P[bad]
+        lj2, est2 = wedge_rows(Pb, 0, *_gl_rule(8 * AUTO_NODES, True))
+        sub = lj2[0]
+        worse = ~(est2 <= AUTO_EST)
+        if worse.any():
+            sub[worse] = polar_moments(list(Pb[worse].T), 0, rtol=rtol)[0][0]
+        out[bad] = sub
+    return out
 
-    Without a cut, every row first gets the fixed rule (one vectorized pass); with
-    ``nodes=None`` the rows whose embedded estimate fails go to the adaptive integrator.
-    """
+
+def log_z_many(P, rtol=1e-12, cut=None, nodes=None):
+    """Vectorized ``log Z`` over parameter rows ``P`` (six arrays, shape (n,) each); with a
+    cut, cut arrays per row (always adaptive). Without: :func:`log_z_rows`."""
     P = [np.asarray(v, dtype=float).ravel() for v in P]
     if cut is None:
-        lj, est = fixed_polar_moments(P, 0, AUTO_NODES if nodes is None else nodes,
-                                      embedded=nodes is None)
-        out = lj[0]
-        if nodes is not None:
-            return out
-        bad = ~(est <= AUTO_EST)
-        if bad.any():
-            Pb = [v[bad] for v in P]
-            lj2, est2 = fixed_polar_moments(Pb, 0, 8 * AUTO_NODES, embedded=True)
-            sub = lj2[0]
-            worse = ~(est2 <= AUTO_EST)
-            if worse.any():
-                sub[worse] = polar_moments([v[worse] for v in Pb], 0, rtol=rtol)[0][0]
-            out[bad] = sub
-        return out
+        return log_z_rows(np.column_stack(P), rtol, nodes)
     lj, _ = polar_moments(P, 0, cut=cut, rtol=rtol)
     return lj[0]
+
+
+def log_z_rows_checked(P, rtol=1e-12, nodes=None):
+    """:func:`log_z_rows` with ``nan`` for the rows of ``P`` (n, 6) that are not
+    normalizable (:func:`maxforce._kernels.domain_rows`)."""
+    P = np.ascontiguousarray(P, dtype=float)
+    ok = domain_rows(P)
+    out = np.full(P.shape[0], np.nan)
+    if ok.all():
+        out[:] = log_z_rows(P, rtol, nodes)
+    elif ok.any():
+        out[ok] = log_z_rows(P[ok], rtol, nodes)
+    return out
 
 
 def raw_moments(p, order=2, rtol=1e-12, cut=None, nodes=None):

@@ -40,7 +40,7 @@ import numba
 import numpy as np
 from scipy import special as sc
 
-__all__ = ["radial", "radial_many", "wedge_rows", "EPS_LAG"]
+__all__ = ["radial", "radial_many", "wedge_rows", "domain_rows", "EPS_LAG"]
 
 #: standardized truncation point alpha above which the radial moments use Gauss-Laguerre
 ALPHA_LAG = 2.5
@@ -204,3 +204,33 @@ def wedge_rows(P, order, x, W):
         else:
             est[r] = math.nan
     return logj, est
+
+
+@_jit
+def _fails(ln, lnn, lt, ltt, lc, u):
+    B = lnn + lc * u + ltt * u * u
+    return B < 0.0 or (B == 0.0 and not ln + lt * u > 0.0)
+
+
+@_jit
+def domain_rows(P):
+    """Normalizability of each row ``(ln, lnn, lt, ltt, lc, slope)`` of ``P``: finite,
+    ``slope > 0``, and at the candidate directions ``u`` in ``[0, slope]`` where
+    ``B(u) = lnn + lc u + ltt u^2`` is smallest (the ends, and the vertex when ``ltt > 0``),
+    ``B > 0``, or ``B = 0`` with ``A = ln + lt u > 0`` (the logic of
+    :func:`maxforce._jointcore._worst_direction_scalar`)."""
+    R = P.shape[0]
+    ok = np.empty(R, dtype=np.bool_)
+    for r in range(R):
+        ln, lnn, lt, ltt, lc, s = P[r, 0], P[r, 1], P[r, 2], P[r, 3], P[r, 4], P[r, 5]
+        good = (math.isfinite(ln) and math.isfinite(lnn) and math.isfinite(lt)
+                and math.isfinite(ltt) and math.isfinite(lc) and math.isfinite(s) and s > 0.0)
+        if good:
+            if _fails(ln, lnn, lt, ltt, lc, 0.0) or _fails(ln, lnn, lt, ltt, lc, s):
+                good = False
+            elif ltt > 0.0:
+                v = -lc / (2.0 * ltt)
+                if 0.0 < v < s and _fails(ln, lnn, lt, ltt, lc, v):
+                    good = False
+        ok[r] = good
+    return ok

@@ -32,8 +32,8 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain, in_domain,
-                         log_integrate_1d, log_z_many, logpdf_n, suff_mean_cov)
+from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain,
+                         log_integrate_1d, log_z_rows_checked, logpdf_n, suff_mean_cov)
 from ._jointrvs import WedgeSampler
 from ._jointsolve import _check_attainable, solve_multipliers
 from ._wedge import log_seg0
@@ -233,15 +233,11 @@ class coulomb_joint_gen:
 
         One vectorized fixed-rule pass over all rows (``order``: as for
         :class:`CoulombJoint`), the adaptive integrator for rows whose check fails."""
-        P = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
-                                  (ln, lnn, lt, ltt, lc, slope)))
-        shape = P[0].shape
-        P = [v.ravel() for v in P]
-        ok = in_domain(*P)
-        out = np.full(P[0].shape, np.nan)
-        if ok.any():
-            out[ok] = log_z_many([v[ok] for v in P], rtol=rtol, nodes=_check_order(order))
-        out = out.reshape(shape)
+        cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
+                                     (ln, lnn, lt, ltt, lc, slope)))
+        shape = cols[0].shape
+        out = log_z_rows_checked(np.column_stack([v.ravel() for v in cols]), rtol,
+                                 _check_order(order)).reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     def loglike_suffstats(self, params, stats, *, rtol=1e-10, order=None):

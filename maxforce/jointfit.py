@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jointcore import PARAM_NAMES, _check_order, log_z_many, raw_moments, suff_mean_cov
+from ._jointcore import (PARAM_NAMES, _check_order, log_z_many, log_z_rows_checked, raw_moments,
+                         suff_mean_cov)
 from ._jointsolve import active_face, face_text
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
 from .joint import CoulombJoint, solve_multipliers
@@ -62,8 +63,6 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
     for :class:`~maxforce.joint.CoulombJoint` (the truncated likelihood, ``tau > 0``, is
     always adaptive at ``rtol``).
     """
-    from .joint import coulomb_joint
-
     lam = np.asarray(lam, dtype=float)
     shape = lam.shape[:-1]
     L = lam.reshape(-1, 5)
@@ -77,7 +76,7 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
             lz[ok] = log_z_many([*L[ok].T, s[ok]], rtol=rtol,
                                 cut=(np.full(n_ok, stats.tau), 1.0, 0.0))
     else:
-        lz = np.asarray(coulomb_joint.logZ(*L.T, s, rtol=rtol, order=order)).reshape(-1)
+        lz = log_z_rows_checked(np.column_stack([L, s]), rtol, _check_order(order))
     ll = -stats.n * (lz + L @ np.asarray(stats.means)) - stats.n * math.log(stats.unit_n * stats.unit_t)
     ll = np.where(np.isnan(ll), -np.inf, ll).reshape(shape)
     return ll[()] if ll.ndim == 0 else ll
