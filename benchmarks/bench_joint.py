@@ -142,8 +142,24 @@ def speed():
         print(f"| {name} | {a:.3g} | {b:.3g} | {r} | {tgt} | {'yes' if ok else 'NO'} |")
     print("\nrvs, 1e5 exact samples of a new distribution including the envelope setup "
           "(setup alone): " + ", ".join(f"{k} {_fmt_t(a)} ({_fmt_t(b)})"
-                                        for k, (a, b) in rvs_times.items()) + "\n")
+                                        for k, (a, b) in rvs_times.items()))
+    print("joint_loglike from sufficient statistics (what an MCMC layer calls), per "
+          "parameter row: " + ", ".join(f"{k} row(s) {_fmt_t(t)}" for k, t in loglike_rows())
+          + "\n")
     return all(r[-1] for r in rows)
+
+
+def loglike_rows():
+    """Cost per row of joint_loglike for 1, 64 (an emcee ensemble) and 1024 rows."""
+    J = coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2)
+    st = mf.jointfit.JointStats(n=1000, means=(1, 1.35, 1, 1.8, 1.17), unit_n=1.0, unit_t=1.0,
+                                slope=J.slope)
+    rng = np.random.default_rng(0)
+    out = []
+    for R in (1, 64, 1024):
+        L = J.multipliers * (1 + 0.01 * rng.standard_normal((R, 5)))
+        out.append((R, best(lambda: mf.joint_loglike(L, st), 20) / R))
+    return out
 
 
 ORDERS = (4, 8, 16, 32, 64, 128, 256, 1024)
