@@ -61,8 +61,8 @@ def _check_attainable(m, s):
     if problems:
         err = NoMaxentSolution(
             "coulomb_joint.from_moments: these moments are not attainable by any density on "
-            "the wedge 0 <= xt <= slope*xn: " + "; ".join(problems) + f" (given {vals})")
-        err.moments = vals
+            "the wedge 0 <= xt <= slope*xn: " + "; ".join(problems) + f" (given {vals})",
+            moments=vals)
         raise err
 
 
@@ -403,10 +403,6 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
     err = NoMaxentSolution(
         f"coulomb_joint.from_moments: no normalizable multipliers reach <T> = {m.tolist()} on "
         f"the wedge with slope={s:.6g}. " + where + " See docs/joint.md, 'Moments the "
-        "family cannot attain'.")
-    err.moments = m
-    err.reached = reached
-    err.multipliers = lamb
-    err.direction = u if boundary else None
-    err.boundary = boundary
+        "family cannot attain'.", moments=m, reached=reached, multipliers=lamb,
+        direction=u if boundary else None, boundary=boundary)
     raise err

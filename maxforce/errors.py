@@ -14,12 +14,27 @@ class NoMaxentSolution(MaxforceError):
     Attributes
     ----------
     sigma2 : float or ndarray
-        The offending normalized variance(s) (``var / mean**2``), when known.
+        The offending normalized variance(s) (``var / mean**2``), when known (marginal).
+    moments : ndarray or dict or None
+        The requested moments (joint: ``<xn>, <xn^2>, <xt>, <xt^2>, <xn xt>``).
+    reached, multipliers : ndarray or None
+        Joint: the moments and multipliers of the closest member the solver found (the
+        minimum of the convex dual).
+    direction : float or None
+        Joint, on the domain boundary: ``u* = xt/xn`` where the quadratic form vanishes.
+    boundary : bool
+        Joint: that closest member lies on the boundary of the normalizable domain.
     """
 
-    def __init__(self, message: str, *, sigma2=None):
+    def __init__(self, message: str, *, sigma2=None, moments=None, reached=None,
+                 multipliers=None, direction=None, boundary=False):
         super().__init__(message)
         self.sigma2 = sigma2
+        self.moments = moments
+        self.reached = reached
+        self.multipliers = multipliers
+        self.direction = direction
+        self.boundary = boundary
 
 
 class FitError(MaxforceError):
