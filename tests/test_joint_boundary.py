@@ -152,3 +152,23 @@ def test_random_tangent_faces(ltt, frac, ln, lt, kappa, s):
     lam, info = solve_multipliers(m, s, allow_boundary=True)
     assert info["boundary"]
     np.testing.assert_allclose(lam, lam_b, rtol=0, atol=1e-6 * max(1.0, np.abs(lam_b).max()))
+
+
+def test_real_dem_contacts_sit_on_the_boundary(shared_data):
+    """The shared 2D DEM snapshot (1024 frictional disks, mu = 0.1; 28 % of its contacts
+    slide, i.e. sit exactly on the Coulomb edge) is outside what the family attains: its
+    likelihood maximum is on the face lnn = 0, certified by the KKT conditions."""
+    import maxforce
+    from conftest import shared_dataset
+
+    p = shared_dataset(shared_data, "rigidlibrary_sim_frictional_disks_2d") / "Contact5000.dat"
+    (c,) = maxforce.load("table", p, names="I J nx ny fullmobi fn fts fte".split(), fn="fn",
+                         ft="fts", sliding="fullmobi", mu=0.1)
+    keep = c.fn > 0
+    with pytest.warns(BoundaryFitWarning, match="xn axis"):
+        F = fit_joint(c.fn[keep], c.ft[keep], 0.1)
+    assert F.on_boundary and F.direction == 0.0
+    lam, s = F.natural, F.stats.slope
+    assert abs(lam[1]) < 1e-9 * abs(lam[0])                     # lnn = 0: B(0) = 0
+    assert _kkt_residual(np.array(F.stats.means) - F.reached, lam, s) < 1e-6
+    assert 0.25 < np.mean(c.sliding[keep]) < 0.31
