@@ -354,8 +354,19 @@ def _loaded_random_state(seed, *, mu=0.1, wall_mu=None):
 
 @pytest.mark.parametrize("seed, mu, wall_mu", [(0, 0.1, None), (1, 0.3, 0.0), (2, 0.0, 0.0)])
 def test_compiled_step_equals_the_numpy_formulation(seed, mu, wall_mu):
+    import copy
     e = _loaded_random_state(seed, mu=mu, wall_mu=wall_mu)
     ref = _step_numpy(e)
+    # a read-out commits nothing; a committed evaluation is the step's first half
+    hist0 = e.hist.copy()
+    table = e.compute_forces(readout=True)
+    np.testing.assert_array_equal(table["net_force"], ref["force"])
+    np.testing.assert_array_equal(e.hist, hist0)
+    c = copy.deepcopy(e)
+    c.compute_forces()
+    for k in ("force", "hist", "whist", "wall_force"):
+        np.testing.assert_array_equal(getattr(c, k), ref[k], err_msg=k)
+    assert c._wall_trace == ref["trace"] and c.slips - e.slips == (ref["slips"] if mu > 0 else 0)
     slips0, rebuilds0 = e.slips, e.cost["rebuilds"]
     e.step(1)
     assert e.cost["rebuilds"] == rebuilds0
