@@ -233,13 +233,24 @@ def test_checkpoint_resume_gives_the_uninterrupted_run(tmp_path, small_run):
         maxforce.simulate(SMALL.with_seed(5), checkpoint=ck)
 
 
-@pytest.mark.slow
 def test_default_scene_runs_static_everywhere():
+    # ~1 s with the compiled step (it was the slow test before the kernel)
     run = maxforce.simulate(scenes.default())
     assert run.stages["static"].all()
     assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
     p, ns = run.cumulative_slips()
     assert ns[-1] > 0
+
+
+@pytest.mark.slow
+def test_paper_scene_runs_static_everywhere():
+    """The paper-sized scene (N = 4000, mu = 0.1, P 83.5 -> 0.27): static at every stage,
+    stress equal to the wall pressure, slips growing on decompression."""
+    run = maxforce.simulate(scenes.paper())
+    assert run.stages["static"].all()
+    assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
+    p, ns = run.cumulative_slips()
+    assert np.all(np.diff(ns) >= 0) and ns[-1] > ns[1] > 0
 
 
 # ---------------------------------------------------------------------- compiled vs numpy
