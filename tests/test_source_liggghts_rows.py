@@ -328,3 +328,34 @@ def test_decomposition_kernel_matches_the_numpy_formulation(py, wall):
     assert np.all(np.abs(fn[5:] - fn_ref[5:]) <= 8 * np.spacing(scale[5:]))
     assert np.all(np.abs(ft[5:] - ft_ref[5:]) <= 8 * np.spacing(scale[5:]))
     assert np.all(ft[5:] >= 0)
+
+
+@pytest.mark.parametrize("py", [False, True], ids=["jit", "python"])
+def test_particle_ids_kernel(py, tmp_path):
+    from sources.liggghts import decompose as D
+    rng = np.random.default_rng(11)
+    n = 400
+    a = _rows(rng, n)
+    a[:, 8] = rng.integers(0, 2, n)
+    f = D.particle_ids.py_func if py else D.particle_ids
+    i, j, tri, per = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, bool)
+    assert f(a, 6, False, i, j, tri[:0], per) == (-1, a[:, 6:8].max())
+    np.testing.assert_array_equal(i, a[:, 6].astype(np.int64))
+    np.testing.assert_array_equal(j, a[:, 7].astype(np.int64))
+    np.testing.assert_array_equal(per, a[:, 8] != 0)
+    assert f(a, 6, True, i, j, tri, per[:0]) == (-1, a[:, 8].max())
+    np.testing.assert_array_equal(i, a[:, 8].astype(np.int64))
+    np.testing.assert_array_equal(tri, a[:, 7].astype(np.int64))
+    for bad in (np.nan, np.inf, 2.0**53 + 2):
+        b = a.copy()
+        b[123, 7] = bad
+        assert f(b, 6, False, i, j, tri[:0], per)[0] == 123
+    # through the reader: the row and the value are named
+    text = _dump(a).splitlines(keepends=True)
+    toks = text[9 + 200].split()
+    toks[6] = "nan"
+    text[9 + 200] = " ".join(toks) + " \n"
+    p = tmp_path / "nanid.txt"
+    p.write_text("".join(text))
+    with pytest.raises(maxforce.MaxforceError, match=r"finite integers; found np.float64\(nan\) in data row 201 "):
+        maxforce.load("liggghts", p, keywords=KW, chunk_rows=64)

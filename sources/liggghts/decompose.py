@@ -1,4 +1,4 @@
-"""Compiled per-row geometry of the reader: branch vectors and the total-force decomposition.
+"""Compiled per-row work of the reader: branch vectors, the total-force decomposition, particle ids.
 
 One pass over the parsed rows instead of a dozen numpy passes over strided column views.
 The arithmetic is the numpy formulation's, term for term: ``x2 - x1`` (walls: contact point
@@ -13,7 +13,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-__all__ = ["branch_vectors", "total_force"]
+__all__ = ["branch_vectors", "total_force", "particle_ids"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -54,3 +54,29 @@ def total_force(a, f0, branch, fn, ft, force):
         force[r, 0] = -f_0
         force[r, 1] = -f_1
         force[r, 2] = -f_2
+
+
+@_jit
+def particle_ids(a, i0, wall, i, j, tri, periodic):
+    """The three ``id`` columns of ``a`` at ``i0`` as integers. Pairs: ``i, j`` = id1, id2 and
+    ``periodic`` = flag != 0; walls: ``i`` = particle, ``j`` = mesh, ``tri`` = triangle (the
+    unused output may be empty). Returns ``(first row holding a non-finite id or one beyond
+    2**53, or -1; the largest particle id)``."""
+    mx = -np.inf
+    for r in range(a.shape[0]):
+        x0 = a[r, i0]
+        x1 = a[r, i0 + 1]
+        x2 = a[r, i0 + 2]
+        if not (abs(x0) <= 2.0**53 and abs(x1) <= 2.0**53 and abs(x2) <= 2.0**53):
+            return r, mx
+        if wall:
+            i[r] = np.int64(x2)
+            j[r] = np.int64(x0)
+            tri[r] = np.int64(x1)
+            mx = max(mx, x2)
+        else:
+            i[r] = np.int64(x0)
+            j[r] = np.int64(x1)
+            periodic[r] = x2 != 0.0
+            mx = max(mx, max(x0, x1))
+    return -1, mx

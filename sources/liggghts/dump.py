@@ -11,11 +11,12 @@ from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import open_binary
 
-from .decompose import branch_vectors, total_force
+from .decompose import branch_vectors, particle_ids, total_force
 from .rows import Reader as _Reader, read_rows
 from .script import columns
 
 CHUNK_ROWS = 65536
+_NO_IDS, _NO_FLAGS = np.empty(0, np.int64), np.empty(0, np.bool_)
 
 def _iter_files(paths, opts):
     for p in paths:
@@ -131,7 +132,9 @@ def _read_snapshot(r: _Reader, opts, warned):
         if "id" not in cols:
             raise r.error("atoms= needs the id keyword in the local dump to match contacts to atoms", "columns")
         atoms = opts["atoms"].get(step, r)
-    acc = _Accumulator(nrows, cols, is_wall, box, atoms)
+    # preallocate as many rows as the header says, if the rest of the file can hold them (a
+    # field takes >= 2 bytes) and up to 4M rows; beyond, the columns grow geometrically
+    acc = _Accumulator(nrows, cols, is_wall, box, atoms, sure=min(r.bytes_left() // (2 * ncols), 1 << 22))
     acc.add(np.empty((0, ncols)))  # allocate the columns (and check the keywords suffice)
     got = 0
     dropped_rows = 0
@@ -256,8 +259,9 @@ def _box(r, flags):
 class _Accumulator:
     """Turns chunks of raw rows into Contacts columns, preallocated to the declared row count."""
 
-    def __init__(self, nrows, cols, is_wall, box, atoms=None):
+    def __init__(self, nrows, cols, is_wall, box, atoms=None, sure=0):
         self.cap, self.cols, self.is_wall, self.box = nrows, cols, is_wall, box
+        self.sure = min(nrows, sure)   # rows the rest of the file can certainly hold
         self.atoms = atoms
         self.n = 0
         self.size = 0
@@ -274,10 +278,11 @@ class _Accumulator:
         return a
 
     def _reserve(self, hi):
-        # grow geometrically (never trust the header's count for allocation: it may be corrupt)
+        # grow geometrically (never trust the header's count for allocation beyond what the
+        # file's size can back: it may be corrupt)
         if hi <= self.size:
             return
-        new = min(max(hi, 2 * self.size), max(self.cap, hi))
+        new = min(max(hi, 2 * self.size, self.sure), max(self.cap, hi))
         for k, v in self.out.items():
             b = np.empty((new,) + v.shape[1:], dtype=v.dtype)
             b[: self.n] = v[: self.n]
@@ -345,22 +350,19 @@ class _Accumulator:
         if "contactPoint" in c and not self.is_wall:
             self._col("point", 3)[lo:hi] = a[:, c["contactPoint"]]
         if "id" in c:
-            ids = a[:, c["id"]]
-            badm = ~np.isfinite(ids) | (np.abs(ids) > 2.0**53)
-            if badm.any():
-                raise MaxforceError(f"particle ids must be finite integers; found {ids[badm][0]!r} "
-                                    f"in data row {self.n + int(np.flatnonzero(badm.any(axis=1))[0]) + 1} of the snapshot")
-            if m:
-                mx = float(np.max(ids[:, :2] if not self.is_wall else ids[:, 2]))
-                self.id_max = mx if self.id_max is None else max(self.id_max, mx)
             if self.is_wall:
-                self._col("i", 0, np.int64)[lo:hi] = ids[:, 2]
-                self._col("j", 0, np.int64)[lo:hi] = ids[:, 0]
-                self._col("extra.triangle", 0, np.int64)[lo:hi] = ids[:, 1]
+                i, j = self._col("i", 0, np.int64)[lo:hi], self._col("j", 0, np.int64)[lo:hi]
+                tri, per = self._col("extra.triangle", 0, np.int64)[lo:hi], _NO_FLAGS
             else:
-                self._col("i", 0, np.int64)[lo:hi] = ids[:, 0]
-                self._col("j", 0, np.int64)[lo:hi] = ids[:, 1]
-                self._col("extra.periodic", 0, np.bool_)[lo:hi] = ids[:, 2] != 0
+                i, j = self._col("i", 0, np.int64)[lo:hi], self._col("j", 0, np.int64)[lo:hi]
+                tri, per = _NO_IDS, self._col("extra.periodic", 0, np.bool_)[lo:hi]
+            bad, mx = particle_ids(a, c["id"].start, self.is_wall, i, j, tri, per)
+            if bad >= 0:
+                row = a[bad, c["id"]]
+                raise MaxforceError(f"particle ids must be finite integers; found {row[~(np.abs(row) <= 2.0**53)][0]!r} "
+                                    f"in data row {self.n + bad + 1} of the snapshot")
+            if m:
+                self.id_max = mx if self.id_max is None else max(self.id_max, mx)
         # normal and tangential: fn = -(F . n), ft = |F x n|, n = branch/|branch|
         fnv = a[:, c["force_normal"]] if "force_normal" in c else None
         ftv = a[:, c["force_tangential"]] if "force_tangential" in c else None

@@ -21,6 +21,7 @@ is what ``float()`` gives, bit for bit:
 from __future__ import annotations
 
 import io
+import os
 import warnings
 
 import numba
@@ -260,6 +261,16 @@ class Reader:
         if self.exc is not None:
             raise self.exc
         return have + (not self.buf.endswith(b"\n") and len(self.buf) > self.pos)
+
+    def bytes_left(self):
+        """Unread bytes of a plain file (0 when unknown: compressed or not a file)."""
+        raw = getattr(self.f, "raw", None)
+        if not isinstance(raw, io.FileIO):
+            return 0
+        try:
+            return max(os.fstat(raw.fileno()).st_size - self.f.tell(), 0) + len(self.buf) - self.pos
+        except (OSError, ValueError):
+            return 0
 
     def error(self, msg, reason, line=None, **values):
         return SourceError(msg, file=self.name, line=self.lineno if line is None else line, reason=reason, **values)
