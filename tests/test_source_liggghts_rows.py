@@ -156,13 +156,23 @@ def test_digit_strings_parse_or_fail_as_float(sign, ip, point, fp, e, ed, junk):
     _check_token(tok, py=True)                    # the same code without the JIT
 
 
-def test_many_slow_fields_in_one_block_via_loadtxt():
-    # %.17g needs the exact fallback for most fields; beyond _BATCH lines it runs as one loadtxt
+def test_many_slow_fields_in_one_block_via_loadtxt(monkeypatch):
+    # %.17g needs the exact fallback for most fields: beyond _BATCH lines (and 1/8 of the
+    # block) the block goes to numpy.loadtxt at once
+    calls = []
+    orig = R._loadtxt
+    monkeypatch.setattr(R, "_loadtxt", lambda *a: calls.append(orig(*a)) or calls[-1])
     rng = np.random.default_rng(3)
     lines = [(" ".join("%.17g" % v for v in rng.normal(size=4) * 1e-3) + "\n").encode() for _ in range(3 * R._BATCH)]
-    lines[7] = b"nan -inf 1_0 1.5\n"
+    lines[5] = b"nan -inf 1e400 -0\n"
     data, n, bad = _read(lines, 4, piece=1000)
     assert n == len(lines) and bad == 0
+    assert calls and all(c is not None for c in calls)       # the block path was taken
+    _assert_float_bits(data, lines)
+    lines[7] = b"1_0 2 3 4\n"                                  # float() takes it, loadtxt does not
+    calls.clear()
+    data, n, bad = _read(lines, 4)
+    assert calls == [None]
     _assert_float_bits(data, lines)
     lines[100] = b"1 2 3 x4\n"                      # one bad line: per-line path, exact line number
     with pytest.raises(SourceError) as ei:
@@ -171,6 +181,11 @@ def test_many_slow_fields_in_one_block_via_loadtxt():
     data, n, bad = _read(lines, 4, errors="warn")
     assert bad == 1 and n == len(lines)
     _assert_float_bits(data, lines[:100] + lines[101:])
+    lines[100] = b"1 2 3 4\xa05\n"                  # loadtxt would split at \xa0: never sent to it
+    calls.clear()
+    with pytest.raises(SourceError) as ei:
+        _read(lines[:7] + lines[8:], 4)
+    assert calls == [] and ei.value.line == 100 and ei.value.reason == "non_numeric"
 
 
 # ---------------------------------------------------------------------- lines

@@ -12,11 +12,16 @@ is what ``float()`` gives, bit for bit:
   multiplication or division rounds the exact value correctly (Clinger's fast path). That
   covers LIGGGHTS' 6-significant-digit output (magnitudes down to 1e-16) and ``%.15g``
   down to 1e-7.
-* every other field (``nan``, ``inf``, 16 or more significant digits, large exponents,
-  underscores, anything malformed) flags its line, and the flagged lines go through Python:
-  ``float()`` per field, or ``numpy.loadtxt`` on many of them at once (both round correctly
-  with CPython's ``dtoa``), with the field-count and non-numeric checks that give a
-  malformed line's error its line number and reason.
+* every other field (``nan``, ``inf``, ``w`` above ``2**53`` -- 17 significant digits, some
+  of 16 --, large exponents, underscores, anything malformed) flags its line, and the flagged
+  lines go through Python: ``float()`` per field, or ``numpy.loadtxt`` a block at a time when
+  more than 1/8 of a block is flagged (both round with CPython's ``dtoa``), with the
+  field-count and non-numeric checks that give a malformed line's error its line number and
+  reason.
+
+Only ASCII whitespace separates fields: a byte that is not printable ASCII inside a field
+makes the row malformed unless ``float()`` takes the field (``numpy.loadtxt``, which the
+reader used before, also splits at ``\\x1c``-``\\x1f``, latin-1 ``\\x85`` and ``\\xa0``).
 """
 from __future__ import annotations
 
@@ -50,9 +55,9 @@ def _blank(c):
 
 @_jit
 def _odd(c):
-    # bytes numpy.loadtxt would read as whitespace (latin-1 \x1c-\x1f, \x85, \xa0) or that
-    # are not ASCII: such a line is never handed to loadtxt
-    return c >= 128 or 28 <= c <= 31
+    # a byte inside a field that is not printable ASCII: numpy.loadtxt reads some as whitespace
+    # (\x1c-\x1f, latin-1 \x85 and \xa0) or may stop at them (\x00): such a line never goes to it
+    return c < 32 or c >= 127
 
 
 @_jit
@@ -62,9 +67,9 @@ def parse_rows(buf, pos, nmax, out, flag, starts, final):
     Row ``k`` goes to ``out[k]`` (``out.shape[1]`` fields expected), its status to
     ``flag[k]`` (:data:`OK`; :data:`BAD_COUNT`: not ``out.shape[1]`` fields;
     :data:`SLOW_FIELD`: the right count, but a field outside the fast path, ``out[k]`` then
-    incomplete; :data:`ODD_BYTES`: the same with a non-ASCII byte or one of ``\\x1c``-``\\x1f``) and its start offset to ``starts[k]``. Lines end at ``\\n``; a last line
-    without one is parsed when ``final`` (the end of the file) and left for the next call
-    otherwise. Returns ``(lines parsed, offset after the last one)``; ``starts[lines]`` is
+    incomplete; :data:`ODD_BYTES`: the same with a byte that is not printable ASCII) and its
+    start offset to ``starts[k]``. Lines end at ``\\n``; a last line without one is parsed
+    when ``final`` (the end of the file) and left for the next call otherwise. Returns ``(lines parsed, offset after the last one)``; ``starts[lines]`` is
     that offset.
     """
     end = buf.shape[0]
@@ -340,9 +345,10 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
 def _loadtxt(block: bytes, m, ncols):
     """``numpy.loadtxt`` of ``m`` lines of ``ncols`` numbers, or None if it does not make them.
 
-    For blocks whose lines have ``ncols`` fields by ``bytes.split()`` and only ASCII other than
-    ``\\x1c``-``\\x1f`` (no :data:`BAD_COUNT` or :data:`ODD_BYTES` line): loadtxt then splits
-    them the same way (a ``\\r`` inside a line makes it fail, and the lines go one by one).
+    For blocks whose lines have ``ncols`` fields by ``bytes.split()`` and only printable ASCII
+    in them (no :data:`BAD_COUNT` or :data:`ODD_BYTES` line): loadtxt then splits them the same
+    way (a ``\\r`` inside a line makes it fail, and the lines go one by one) and converts each
+    field as ``float()`` does, or fails (``1_0``).
     """
     try:
         with warnings.catch_warnings():
