@@ -44,7 +44,7 @@ def _assert_float_bits(data, lines):
 
 def _kernel_status(line: bytes, ncols, py=False):
     """Run the kernel (or its Python version, as under NUMBA_DISABLE_JIT=1) on one line."""
-    f = R.parse_rows.py_func if py else R.parse_rows
+    f = getattr(R.parse_rows, "py_func", R.parse_rows) if py else R.parse_rows
     out = np.full((1, ncols), -1.0)
     flag = np.empty(1, np.int8)
     starts = np.empty(2, np.int64)
@@ -323,8 +323,8 @@ def test_decomposition_kernel_matches_the_numpy_formulation(py, wall):
     per = np.array([True, False, True])
     L = np.array([0.05, 1.0, 0.3])
     branch, fn, ft, force = np.empty((n, 3)), np.empty(n), np.empty(n), np.empty((n, 3))
-    bv = D.branch_vectors.py_func if py else D.branch_vectors
-    tf = D.total_force.py_func if py else D.total_force
+    bv = getattr(D.branch_vectors, "py_func", D.branch_vectors) if py else D.branch_vectors
+    tf = getattr(D.total_force, "py_func", D.total_force) if py else D.total_force
     with np.errstate(invalid="ignore", divide="ignore"):
         bv(a, 0, wall, per, L, branch)
         tf(a, 9, branch, fn, ft, force)
@@ -352,7 +352,7 @@ def test_particle_ids_kernel(py, tmp_path):
     n = 400
     a = _rows(rng, n)
     a[:, 8] = rng.integers(0, 2, n)
-    f = D.particle_ids.py_func if py else D.particle_ids
+    f = getattr(D.particle_ids, "py_func", D.particle_ids) if py else D.particle_ids
     i, j, tri, per = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n, bool)
     assert f(a, 6, False, i, j, tri[:0], per) == (-1, a[:, 6:8].max())
     np.testing.assert_array_equal(i, a[:, 6].astype(np.int64))

@@ -312,15 +312,15 @@ class _Accumulator:
             branch = self._col("branch", 3)[lo:hi]
             if self.is_wall:  # pos = contact point, particle centre
                 self._col("point", 3)[lo:hi] = a[:, p0:p0 + 3]
-            # pos = x1, x2 (remapped into the box): minimum image along periodic directions
-            per = np.zeros(3, dtype=np.bool_)
+            # pairs: pos = x1, x2 (remapped into the box); minimum image along periodic directions
+            image = np.zeros(3, dtype=np.bool_)
             if self.box is not None and np.any(self.box.periodic):
                 if self.box.triclinic:
                     self._note("triclinic box: branch vectors not minimum-imaged")
                 else:
-                    per = np.asarray(self.box.periodic, dtype=np.bool_)
-            L = self.box.length if self.box is not None else np.ones(3)
-            branch_vectors(a, p0, self.is_wall, per, np.asarray(L, dtype=np.float64), branch)
+                    image = np.asarray(self.box.periodic, dtype=np.bool_)
+            L = np.asarray(self.box.length if self.box is not None else np.ones(3), dtype=np.float64)
+            branch_vectors(a, p0, self.is_wall, image, L, branch)
         if self.atoms is not None:
             ids = a[:, c["id"]]
             pos_by_id, rad_by_id = self.atoms
@@ -350,11 +350,10 @@ class _Accumulator:
         if "contactPoint" in c and not self.is_wall:
             self._col("point", 3)[lo:hi] = a[:, c["contactPoint"]]
         if "id" in c:
-            if self.is_wall:
-                i, j = self._col("i", 0, np.int64)[lo:hi], self._col("j", 0, np.int64)[lo:hi]
+            i, j = self._col("i", 0, np.int64)[lo:hi], self._col("j", 0, np.int64)[lo:hi]
+            if self.is_wall:   # id = mesh, triangle, particle
                 tri, per = self._col("extra.triangle", 0, np.int64)[lo:hi], _NO_FLAGS
-            else:
-                i, j = self._col("i", 0, np.int64)[lo:hi], self._col("j", 0, np.int64)[lo:hi]
+            else:              # id = id1, id2, periodic flag
                 tri, per = _NO_IDS, self._col("extra.periodic", 0, np.bool_)[lo:hi]
             bad, mx = particle_ids(a, c["id"].start, self.is_wall, i, j, tri, per)
             if bad >= 0:
