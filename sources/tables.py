@@ -23,7 +23,6 @@ Negative normal forces (bad photoelastic fits) are kept and flagged (``Contacts.
 """
 from __future__ import annotations
 
-import re
 import warnings
 from pathlib import Path
 
@@ -573,9 +572,7 @@ class PegsSource:
 
 
 def _dense(path, errors):
-    first = None
     rows = []
-    ncol = None
     for data, lines in _dense_rows(path):
         rows.append(data)
     if not rows:

@@ -116,7 +116,7 @@ def test_order_knob_of_the_fit(big):
         F = fit_joint(fn, ft, MU, order=n)
         assert F.dist.order == n and F.converged
         m = F.dist.moments()               # computed with the same n-point rule
-        xn, xt = fn / fn.mean(), ft / ft.mean()
+        xt = ft / ft.mean()
         assert m["xn"] == pytest.approx(1, rel=1e-10)
         assert m["xt2"] == pytest.approx(np.mean(xt * xt), rel=1e-10)
         errs[n] = np.max(np.abs(np.array(list(F.multipliers.values())) / ref - 1))

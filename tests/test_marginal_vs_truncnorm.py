@@ -12,7 +12,6 @@ import math
 from pathlib import Path
 
 import numpy as np
-import pytest
 from scipy import stats
 
 from maxforce import maxent_marginal

@@ -58,7 +58,6 @@ def test_column_counts_and_header_facts(dumps):
         names = hdr.split()[2:]
         assert names == [f"c_pg[{n}]" for n in range(1, len(names) + 1)]  # no quantity names
         assert len(names) == liggghts.columns(kw)[1]
-        row = text[text.index(hdr) + 1] if text.index(hdr) + 1 < len(text) else None
         data_rows = [ln for ln in text if ln and not ln.startswith("ITEM") and len(ln.split()) == len(names)]
         assert data_rows and all(ln.endswith(" ") for ln in data_rows[:50])  # trailing space
     assert liggghts.columns(None)[1] == 25 and liggghts.columns("pos id force")[1] == 12

@@ -7,7 +7,6 @@ import gzip
 import io
 import re
 import struct
-import warnings
 
 import numpy as np
 import pytest

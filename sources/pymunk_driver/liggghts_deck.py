@@ -117,7 +117,7 @@ def write_deck(scene, directory, *, height: float | None = None, steps: int = 50
     ph = scene.physics
     dt = scene.time_step()
     zt = float(r.max()) + 0.5
-    lo, hi = -2.0, max(w, h) + 2.0
+    lo = -2.0
     with open(d / "data.maxforce", "w") as f:
         f.write(f"maxforce scene seed {scene.seed}\n\n{n} atoms\n2 atom types\n\n")
         f.write(f"{lo - 1:.10g} {w + 3:.10g} xlo xhi\n{lo - 1:.10g} {h + 3:.10g} ylo yhi\n{-zt:.10g} {zt:.10g} zlo zhi\n\nAtoms\n\n")
