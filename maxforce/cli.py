@@ -120,8 +120,13 @@ def scene_demo(scene=None, out: str = "maxforce-demo.png", quiet: bool = False, 
             except MaxforceError as e:
                 row[key] = e
         try:
-            # boundary maxima are flagged in the table (and explained below it), not warned
-            row["joint"] = fit_joint(c.fn, c.ft, c.mu, on_violation="clip", boundary="allow")
+            # the wedge needs fn > 0: touching contacts with zero force (a damped contact
+            # opening) are left out of the joint fit and counted; boundary maxima are
+            # flagged in the table (and explained below it), not warned
+            pos = c.fn > 0
+            row["joint_excluded"] = int((~pos).sum())
+            row["joint"] = fit_joint(c.fn[pos], c.ft[pos], c.mu, on_violation="clip",
+                                     boundary="allow")
         except MaxforceError as e:
             row["joint"] = e
         table.append(row)
@@ -167,6 +172,10 @@ def _table_notes(table):
                      "data are broader than the family and its moments are not matched "
                      "(docs/joint.md, 'Moments the family cannot attain'); errors are "
                      "conditional on that face.")
+    excl = sum(r.get("joint_excluded", 0) for r in table)
+    if excl:
+        notes.append(f"{excl} contact(s) with fn = 0 (touching, no force) left out of the joint "
+                     "fits, whose support is fn > 0.")
     if any(isinstance(r[k], Exception) and getattr(r[k], "reason", "") == "cv_too_large"
            for r in table for k in ("normal", "tangential")):
         notes.append("cv_too_large: the variance of F/<F> is above 1 (broader than the "

@@ -45,5 +45,23 @@ def test_scene_demo_runs_the_driver_fits_and_counts_slips(tmp_path, capsys):
         f = r["normal"]
         if not isinstance(f, Exception):  # the fit used every particle-particle contact
             assert f.n == r["n"] and float(f.dist.mean()) == pytest.approx(f.scale, rel=1e-12)
+        # zero-force contacts never reach the joint fit (its support is fn > 0)
+        j = r["joint"]
+        assert r["joint_excluded"] == int((r["contacts"].fn <= 0).sum())
+        assert not (isinstance(j, Exception) and getattr(j, "reason", "") == "negative")
     text = capsys.readouterr().out
     assert "N_s(P)" in text and "static states" in text
+
+
+def test_table_notes_explain_every_flag():
+    from maxforce.cli import _table_notes
+    from maxforce.errors import FitError
+
+    class Fit:
+        on_boundary = True
+    table = [{"joint": Fit(), "joint_excluded": 2, "normal": None,
+              "tangential": FitError("x", reason="cv_too_large")}]
+    notes = "\n".join(_table_notes(table))
+    assert "b: " in notes and "2 contact(s) with fn = 0" in notes and "cv_too_large" in notes
+    assert _table_notes([{"joint": FitError("x", reason="no_solution"), "normal": None,
+                          "tangential": None}]) == []
