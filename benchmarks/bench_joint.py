@@ -332,6 +332,23 @@ def gap_at_zero():
     print()
 
 
+def order_fit_table():
+    """fit_joint at fixed angular orders on 60,000 contacts (docs/joint.md, Fitting)."""
+    T = coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2)
+    X = T.rvs(60000, random_state=7)
+    mu = 0.5
+    fn, ft = 7.0 * X[:, 0], 7.0 * mu / T.slope * X[:, 1]
+    ref = np.array(list(mf.fit_joint(fn, ft, mu).multipliers.values()))
+    print("| order | max rel. change of the multipliers vs default | fit time |\n|---|---|---|")
+    for n in (4, 8, 16, 32, None):
+        F = mf.fit_joint(fn, ft, mu, order=n)
+        e = np.max(np.abs(np.array(list(F.multipliers.values())) / ref - 1))
+        t = best(lambda: mf.fit_joint(fn, ft, mu, order=n), 5)
+        print(f"| {'None (default)' if n is None else n} | {'-' if n is None else f'{e:.1e}'} "
+              f"| {_fmt_t(t)} |")
+    print()
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--check", action="store_true")
@@ -341,6 +358,7 @@ def main():
     reference_errors()
     gap_at_zero()
     paper_lc_table()
+    order_fit_table()
     acc = accuracy()
     if a.figures:
         figures(acc)
