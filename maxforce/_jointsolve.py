@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from ._jointcore import in_domain, log_moments, suff_mean_cov
+from ._jointcore import _worst_direction_scalar, in_domain, log_moments, suff_mean_cov
 from .errors import NoMaxentSolution
 
 __all__ = ["solve_multipliers", "domain_margin", "active_face", "face_text"]
@@ -124,25 +124,11 @@ def _newton(m, s, lam, cut, rtol, maxiter, gtol, nodes=None):
 
 
 def domain_margin(lam, s):
-    """``(b, grad b, hess b, u*)``: the smallest value ``b`` of ``B(u) = lnn + lc u + ltt u^2``
-    over the wedge's directions ``u = xt/xn`` in ``[0, s]``, attained at ``u*``, with its
-    gradient (5,) and Hessian (5, 5) in ``(ln, lnn, lt, ltt, lc)`` (``b`` is concave: a
-    minimum of linear functions; smooth where the minimizing ``u*`` does not switch)."""
-    _, lnn, _, ltt, lc = (float(v) for v in lam)
-    cands = [(lnn, 0.0, False), (lnn + lc * s + ltt * s * s, s, False)]
-    if ltt > 0.0:
-        v = -lc / (2.0 * ltt)
-        if 0.0 < v < s:
-            cands.append((lnn + lc * v + ltt * v * v, v, True))
-    b, u, vertex = min(cands, key=lambda c: c[0])
-    g = np.zeros(5)
-    g[1], g[3], g[4] = 1.0, u * u, u
-    H = np.zeros((5, 5))
-    if vertex:      # b = lnn - lc^2 / (4 ltt): second derivatives in (ltt, lc)
-        H[4, 4] = -0.5 / ltt
-        H[3, 4] = H[4, 3] = -u / ltt
-        H[3, 3] = -2.0 * u * u / ltt
-    return b, g, H, u
+    """``(b, u*)``: the smallest value ``b`` of ``B(u) = lnn + lc u + ltt u^2`` over the
+    wedge's directions ``u = xt/xn`` in ``[0, s]`` and where it is attained (the candidates
+    of :func:`maxforce._jointcore._worst_direction_scalar`: the ends and the vertex)."""
+    u, b, _, _ = _worst_direction_scalar(*(float(v) for v in lam), float(s))
+    return b, u
 
 
 def active_face(lam, s, rtol=1e-7):
@@ -384,7 +370,7 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
                      "boundary": False}
     with np.errstate(all="ignore"):
         reached = suff_mean_cov((*lamb, s), rtol, cut, nodes)[0]
-    b, _, _, u = domain_margin(lamb, s)
+    b, u = domain_margin(lamb, s)
     ln, lnn, lt, ltt, lc = lamb
     rel, gaps = _moment_gaps(m, reached)
     on_face = b <= 1e-8 * (abs(ln) + abs(lt) * s) ** 2
