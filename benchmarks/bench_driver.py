@@ -23,7 +23,7 @@ import numpy as np
 
 import maxforce
 from maxforce import scenes
-from sources.pymunk_driver.hertz import HertzEngine
+from maxforce_sources.driver.hertz import HertzEngine
 
 
 def dense_engine(n, seed=0):
@@ -110,7 +110,7 @@ def compile_cost():
     import subprocess
     import tempfile
     code = ("import time; t0 = time.perf_counter(); from maxforce import scenes; "
-            "from sources.pymunk_driver.hertz import HertzEngine; t1 = time.perf_counter(); "
+            "from maxforce_sources.driver.hertz import HertzEngine; t1 = time.perf_counter(); "
             "e = HertzEngine(scenes.default(), 0); e.step(1); e.compute_forces(readout=True); "
             "t2 = time.perf_counter(); print(t1 - t0, t2 - t1)")
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

@@ -13,7 +13,7 @@ from .joint import coulomb_joint
 from .jointfit import fit_joint, JointFit, joint_loglike
 from .contacts import Contacts
 from .registry import load, iter_load
-from . import registry as sources  # maxforce.sources.available()
+from . import sources  # maxforce.sources.available()
 from .scene import Scene
 from . import scenes
 from .ensemble import simulate, simulate_ensemble

@@ -18,21 +18,35 @@ Conventions (all sources follow them)
 * Wall contacts are marked in ``wall`` (``True``); for them ``j`` is the wall's index
   (``-1`` when the source does not number its walls). They are never mixed in unmarked.
 
+Where facts live
+----------------
+* Per-contact numbers: the columns above and ``extra``.
+* The packing's scalars every source may know: ``step``, ``time``, ``pressure``, ``volume``,
+  ``mu``, ``units``.
+* ``meta``: everything else *measured* about the snapshot, as ``name -> JSON scalar`` (a
+  driver's stage record: ``target_pressure``, ``pressure_walls``, ``pressure_stress``,
+  ``residual``, ``ke``, ``phi``, ``static``, ``stage``, ``phase``). A report or a pooled
+  analysis reads it without knowing the source.
+* ``provenance``: where the snapshot came from and what was done to it; its ``options`` are
+  the *reader's or generator's* settings (keywords, column mapping, seed), not measurements.
+
 Saved files (``Contacts.save`` / ``Contacts.read``) are numpy ``.npz`` archives: one array
 per column under its name (``extra`` columns as ``extra.<name>``) and a JSON document of the
-metadata under ``__meta__`` (format ``"maxforce.contacts"``, ``version 1``). They open with
-plain ``numpy.load`` in any language that reads npz.
+metadata under ``__meta__`` (format ``"maxforce.contacts"``, ``version 1``; ``meta`` under the
+key ``"meta"``, absent in older files). They open with plain ``numpy.load`` in any language
+that reads npz, and are read with ``allow_pickle=False``.
 """
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
-from .errors import MaxforceError
+from .errors import MaxforceError, SourceError
 
 __all__ = ["Contacts", "Provenance", "concatenate"]
 
@@ -62,7 +76,7 @@ class Provenance:
     Attributes
     ----------
     source : str
-        Registry name of the source (``"liggghts"``, ``"pegs"``, ``"pymunk"``, ...).
+        Registry name of the source (``"liggghts"``, ``"pegs"``, ``"driver"``, ...).
     file : str or None
         The file read (``None`` for simulations run in memory).
     lines : tuple of int or None
@@ -192,6 +206,10 @@ class Contacts:
         E.g. ``{"force": "N", "length": "m", "time": "s"}``; ``{}`` means unstated.
     provenance : Provenance, optional
         Where the snapshot came from; defaults to ``Provenance("memory")``.
+    meta : mapping of str to scalar, optional
+        Measured facts about the snapshot beyond the fields above (see "Where facts live" in
+        the module docstring); values must be ``None``, ``bool``, ``int``, ``float`` or ``str``.
+        Kept by ``select``; pooled by ``concatenate`` where the parts agree.
 
     Notes
     -----
@@ -218,6 +236,7 @@ class Contacts:
     mu: float | None = None
     units: Mapping[str, str] = field(default_factory=dict)
     provenance: Provenance = field(default_factory=lambda: Provenance("memory"))
+    meta: Mapping[str, Any] = field(default_factory=dict)
 
     # ------------------------------------------------------------------ validation
     def __post_init__(self):
@@ -259,6 +278,7 @@ class Contacts:
             k = int(np.flatnonzero(self.ft < 0)[0])
             raise MaxforceError(f"ft is a magnitude and must be >= 0; ft[{k}] = {self.ft[k]!r}")
         set_(self, "units", dict(self.units))
+        set_(self, "meta", _meta_dict(self.meta))
         if self.pressure is None and self.branch is not None and self.volume is not None:
             s = self.stress()
             set_(self, "pressure", float(np.trace(s) / s.shape[0]) if n else 0.0)
@@ -436,6 +456,7 @@ class Contacts:
             "volume": self.volume,
             "mu": self.mu,
             "units": dict(self.units),
+            "meta": dict(self.meta),
             "provenance": self.provenance.to_dict(),
         }
 
@@ -452,24 +473,73 @@ class Contacts:
 
     @classmethod
     def read(cls, path) -> "Contacts":
-        """Read a snapshot written by ``save``."""
+        """Read a snapshot written by ``save``.
+
+        Raises ``SourceError`` naming the file and a ``reason`` for anything that is not an
+        intact maxforce contacts file: ``"not_found"``, ``"not_npz"`` (not a zip/npz
+        archive), ``"damaged"`` (a truncated or corrupt member), ``"no_meta"``,
+        ``"bad_meta"`` (metadata not the JSON ``save`` writes, or a missing key),
+        ``"version"`` (a newer format), ``"columns"`` (columns that do not fit together).
+        """
         path = Path(path)
+        name = str(path)
         try:
             z = np.load(path, allow_pickle=False)
-        except (OSError, ValueError) as e:
-            raise MaxforceError(f"{path}: not a readable npz archive ({e})") from e
-        with z:
-            if "__meta__" not in z.files:
-                raise MaxforceError(f"{path}: no __meta__ entry; not a maxforce contacts file")
-            meta = json.loads(str(z["__meta__"]))
-            if meta.get("format") != _FORMAT or meta.get("version", 0) > _VERSION:
-                raise MaxforceError(f"{path}: format {meta.get('format')!r} version {meta.get('version')!r}; "
-                                    f"this maxforce reads {_FORMAT!r} up to version {_VERSION}")
-            kw = {k: z[k] for k in ("fn", "ft") + _OPTIONAL if k in z.files}
-            kw["extra"] = {k[6:]: z[k] for k in z.files if k.startswith("extra.")}
-        return cls(**kw, step=meta["step"], time=meta["time"], pressure=meta["pressure"],
-                   volume=meta["volume"], mu=meta["mu"], units=meta["units"],
-                   provenance=Provenance.from_dict(meta["provenance"]))
+        except FileNotFoundError as e:
+            raise SourceError("no such file", file=name, reason="not_found") from e
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+            raise SourceError(f"not a readable npz archive ({type(e).__name__}: {e})", file=name,
+                              reason="not_npz") from e
+        if not isinstance(z, np.lib.npyio.NpzFile):
+            raise SourceError("a single .npy array, not an npz archive written by Contacts.save", file=name,
+                              reason="not_npz")
+        try:
+            with z:
+                if "__meta__" not in z.files:
+                    raise SourceError("no __meta__ entry; not a maxforce contacts file", file=name, reason="no_meta")
+                try:
+                    meta = json.loads(str(z["__meta__"][()]))
+                except json.JSONDecodeError as e:
+                    raise SourceError(f"the __meta__ entry is not JSON ({e.msg} at character {e.pos})", file=name,
+                                      reason="bad_meta") from e
+                if not isinstance(meta, dict):
+                    raise SourceError(f"the __meta__ entry is a JSON {type(meta).__name__}, not an object",
+                                      file=name, reason="bad_meta")
+                if meta.get("format") != _FORMAT or not isinstance(meta.get("version"), int) \
+                        or meta["version"] > _VERSION:
+                    raise SourceError(f"format {meta.get('format')!r} version {meta.get('version')!r}; "
+                                      f"this maxforce reads {_FORMAT!r} up to version {_VERSION}", file=name,
+                                      reason="version")
+                kw = {k: z[k] for k in ("fn", "ft") + _OPTIONAL if k in z.files}
+                kw["extra"] = {k[6:]: z[k] for k in z.files if k.startswith("extra.")}
+        except SourceError:
+            raise
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
+            raise SourceError(f"damaged npz member ({type(e).__name__}: {e})", file=name, reason="damaged") from e
+        try:
+            scalars = {k: meta[k] for k in ("step", "time", "pressure", "volume", "mu", "units")}
+            prov = Provenance.from_dict(meta["provenance"])
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise SourceError(f"metadata lacks or garbles {e} (a file save() did not write)", file=name,
+                              reason="bad_meta") from e
+        try:
+            return cls(**kw, **scalars, meta=meta.get("meta") or {}, provenance=prov)
+        except (MaxforceError, TypeError) as e:
+            raise SourceError(f"the stored columns do not make a snapshot: {e}", file=name, reason="columns") from e
+
+
+def _meta_dict(m) -> dict:
+    if not isinstance(m, Mapping):
+        raise MaxforceError(f"meta must be a mapping of name -> scalar; got {type(m).__name__}")
+    out = {}
+    for k, v in m.items():
+        if isinstance(v, np.generic):
+            v = v.item()
+        if not (v is None or isinstance(v, (bool, int, float, str))):
+            raise MaxforceError(f"meta[{k!r}] = {v!r} ({type(v).__name__}): meta values are None, bool, int, "
+                                "float or str; put arrays in extra or columns")
+        out[str(k)] = v
+    return out
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -500,16 +570,34 @@ def _as_col(name, v, dtype, rank, n=None):
     return _readonly(a)
 
 
-def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts]) -> Contacts:
+def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts], *, same_packing: bool = False) -> Contacts:
     """Pool several snapshots into one (columns present in all are kept).
 
-    Scalar metadata (``step``, ``time``, ``pressure``, ``volume``, ``mu``) survive only when
-    all snapshots agree; the provenance lists the parts. ``extra`` columns present in all
-    parts are kept.
+    Parameters
+    ----------
+    snapshots : sequence of Contacts
+    same_packing : bool
+        ``False`` (default): the parts are different packings (stages, runs, files). The pool's
+        ``volume`` is the sum of the parts' volumes (when all are known) and its ``pressure``
+        is the Love-Weber pressure of the union over that volume,
+        ``sum_k P_k V_k / sum_k V_k`` (when every part has both); otherwise a pressure
+        survives only if all parts agree, else it is ``None``. ``True``: the parts are
+        pieces of one packing (e.g. its pair and its wall contacts): ``volume`` must agree and
+        ``pressure`` is recomputed from the union's contacts (``None`` without branch vectors);
+        parts without a volume (wall dumps) take the others'.
+
+    Returns
+    -------
+    Contacts
+        ``step``, ``time``, ``mu`` and each ``meta`` entry survive only when all snapshots
+        agree; the provenance lists the parts. ``extra`` columns present in all parts are kept.
     """
     snaps = list(snapshots)
     if not snaps:
         raise MaxforceError("concatenate() needs at least one snapshot")
+    bad = [type(s).__name__ for s in snaps if not isinstance(s, Contacts)]
+    if bad:
+        raise MaxforceError(f"concatenate() pools Contacts; got {bad[0]}")
     kw = {}
     for k in ("fn", "ft") + _OPTIONAL:
         cols = [getattr(s, k) for s in snaps]
@@ -520,36 +608,52 @@ def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts]) -> Contacts:
     common = set(snaps[0].extra)
     for s in snaps[1:]:
         common &= set(s.extra)
-    kw["extra"] = {k: np.concatenate([s.extra[k] for s in snaps]) for k in sorted(common)}
-    for k in ("step", "time", "pressure", "volume", "mu"):
-        vals = {getattr(s, k) for s in snaps}
-        kw[k] = vals.pop() if len(vals) == 1 else None
+    kw["extra"] = {k: np.concatenate([s.extra[k] for s in snaps]) for k in sorted(common)
+                   if len({s.extra[k].shape[1:] for s in snaps}) == 1}
+    for k in ("step", "time", "mu"):
+        kw[k] = _agreed([getattr(s, k) for s in snaps])
+    vols = [s.volume for s in snaps]
+    pres = [s.pressure for s in snaps]
+    if same_packing:
+        known = [x for x in vols if x is not None]
+        v = _agreed(known) if known else None
+        if v is None and known:
+            raise MaxforceError(f"same_packing=True needs one volume; the parts have {sorted(set(known))}")
+        kw["volume"] = v
+        kw["pressure"] = None  # recomputed from the union's contacts when branch vectors are known
+    elif len(snaps) == 1:
+        kw["volume"], kw["pressure"] = vols[0], pres[0]
+    else:
+        if all(x is not None for x in vols):
+            kw["volume"] = float(sum(vols))
+            kw["pressure"] = (float(sum(p * v for p, v in zip(pres, vols)) / kw["volume"])
+                              if all(p is not None for p in pres) else None)
+        else:
+            kw["volume"] = None
+            kw["pressure"] = _agreed(pres)
     units = [dict(s.units) for s in snaps]
     if any(u != units[0] for u in units):
         raise MaxforceError(f"cannot pool snapshots with different units: {units[0]} vs "
                             f"{next(u for u in units if u != units[0])}")
     kw["units"] = units[0]
+    keys = set(snaps[0].meta).intersection(*(s.meta for s in snaps[1:]))
+    kw["meta"] = {k: v for k in sorted(keys) if (v := _agreed([s.meta[k] for s in snaps], none=False)) is not None}
     srcs = {s.provenance.source for s in snaps}
     kw["provenance"] = Provenance(source=srcs.pop() if len(srcs) == 1 else "mixed",
                                   parts=tuple(s.provenance for s in snaps))
     return Contacts(**kw)
 
 
+def _agreed(vals, none=True):
+    """The common value of ``vals`` (``None`` if they differ, or if any is ``None``)."""
+    first = vals[0]
+    if first is None:
+        return None
+    for v in vals[1:]:
+        if v is None or type(v) is not type(first) or v != first:
+            return None
+    return first
+
+
 Contacts.concatenate = staticmethod(concatenate)  # type: ignore[attr-defined]
 
-
-class NpzSource:
-    """The registry source ``"npz"``: snapshots saved with ``Contacts.save`` (one per file).
-
-    ``maxforce.load("npz", "run/*.npz")`` reads them back in natural file order.
-    """
-
-    description = "maxforce's own .npz snapshots (written by Contacts.save)"
-
-    def iter_load(self, spec, **options):
-        if options:
-            raise MaxforceError(f"the npz source takes no options; got {sorted(options)}")
-        from .registry import expand_spec
-
-        for p in expand_spec(spec, pattern="*.npz"):
-            yield Contacts.read(p)

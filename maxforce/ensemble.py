@@ -2,8 +2,10 @@
 ``simulate_ensemble`` over any ``concurrent.futures.Executor`` (local processes, dask).
 
 The core never imports a driver: ``simulate`` and ``simulate_ensemble`` reach the engine
-through the source registry (``maxforce.registry.get(source)``, by default the
-``pymunk`` source's entry point), which must provide ``simulate(scene, **options) -> Run``.
+through the source registry (``maxforce.registry.get_driver(source)``, by default the
+``driver`` source's entry point), which follows the ``maxforce.registry.Driver`` protocol:
+``simulate(scene, *, progress, checkpoint) -> Run``. ``Run`` is the core's type, so a driver
+imports it from here (sources depend on the core; the core never on a source).
 """
 from __future__ import annotations
 
@@ -139,22 +141,25 @@ def ensemble_seeds(scene: Scene, n: int) -> list[int]:
 
 
 def _driver(source: str):
-    from .registry import get
-    src = get(source)
-    if not callable(getattr(src, "simulate", None)):
-        raise MaxforceError(f"force source {source!r} cannot simulate a scene (it has no simulate(scene))")
-    return src
+    from .registry import get_driver
+    return get_driver(source)
 
 
-def simulate(scene: Scene, *, source: str = "pymunk", **options) -> Run:
+def simulate(scene: Scene, *, source: str = "driver", **options) -> Run:
     """Run ``scene`` once through the protocol with the driver registered as ``source``.
 
     ``options`` go to the driver (``progress=True`` for a tqdm bar, ``checkpoint=path``
     to write a checkpoint after each stage and resume from it after an interruption).
+    Raises ``NotADriverError`` when ``source`` is a file reader and ``MaxforceError`` when
+    the driver returns something other than a ``Run``.
     """
     if not isinstance(scene, Scene):
         raise MaxforceError(f"simulate needs a Scene; got {type(scene).__name__}")
-    return _driver(source).simulate(scene, **options)
+    run = _driver(source).simulate(scene, **options)
+    if not isinstance(run, Run):
+        raise MaxforceError(f"driver {source!r} returned {type(run).__name__} from simulate(scene); "
+                            "a driver returns a maxforce.ensemble.Run")
+    return run
 
 
 def _run_one(scene_dict: dict, source: str, options: dict) -> Run:
@@ -162,7 +167,7 @@ def _run_one(scene_dict: dict, source: str, options: dict) -> Run:
 
 
 def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, *,
-                      source: str = "pymunk", progress: bool = False,
+                      source: str = "driver", progress: bool = False,
                       checkpoint_dir: str | os.PathLike | None = None) -> Ensemble:
     """Run ``n`` independent packings of ``scene`` (seeds from ``ensemble_seeds``).
 
@@ -176,7 +181,7 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
         at most ``n``), shut down afterwards. A dask ``Client`` is used through
         ``client.get_executor()``; an executor you pass is left running.
     source : str
-        The registered driver (``"pymunk"``).
+        The registered driver (``"driver"``; see ``maxforce.sources.drivers()``).
     progress : bool
         A tqdm bar over finished runs.
     checkpoint_dir : path, optional

@@ -181,3 +181,23 @@ class BoundaryFitWarning(UserWarning):
 
 
 __all__ += ["BoundaryFitWarning"]
+
+
+class NotADriverError(MaxforceError, LookupError):
+    """A registered force source was asked to run a scene but is a file reader.
+
+    Attributes
+    ----------
+    name : str
+        The source's registered name.
+    missing : tuple of str
+        The ``Driver`` methods it lacks (``"simulate"``, ``"write_deck"``).
+    """
+
+    def __init__(self, message: str, *, name: str, missing=()):
+        super().__init__(message)
+        self.name = name
+        self.missing = tuple(missing)
+
+
+__all__ += ["NotADriverError"]

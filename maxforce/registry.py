@@ -16,9 +16,25 @@ one by declaring, in its ``pyproject.toml``::
 The core never imports a source by name: it finds them all here. ``register`` adds one at
 run time (in-process, e.g. in a notebook) without packaging.
 
+A *driver* is a source that runs a :class:`maxforce.Scene` rather than reading files: on
+top of ``description`` and ``iter_load(scene, **options)`` it has
+
+* ``simulate(scene, *, progress=False, checkpoint=None)`` returning a
+  :class:`maxforce.ensemble.Run`, and
+* ``write_deck(scene, directory, **options)`` writing an equivalent input deck for an
+  external engine (returns the script path; may raise ``MaxforceError`` if it has none).
+
+Drivers register in the same ``maxforce.sources`` group; the ``Driver`` protocol tells them
+apart (``get_driver`` and ``drivers``). One group keeps one namespace of names, so
+``maxforce.load("driver", scene)`` and ``maxforce.simulate(scene, source="driver")`` reach
+the same object.
+
 The helpers ``expand_spec`` and ``open_binary`` are for source authors: they turn the
 ``spec`` a user passes (a path, a glob pattern, a directory, or a list of those) into
 naturally sorted paths, and open plain or ``.gz`` files.
+
+The registry imports no source and ``Contacts`` only for type checks: sources import the
+core, never the other way round.
 """
 from __future__ import annotations
 
@@ -27,17 +43,21 @@ import gzip
 import io
 import importlib.metadata as _md
 import re
+import warnings
 from pathlib import Path
 from typing import Any, Iterator, Protocol, runtime_checkable
 
 from .contacts import Contacts
-from .errors import MaxforceError, SourceError, UnknownSourceError
+from .errors import MaxforceError, NotADriverError, SourceError, UnknownSourceError
 
 __all__ = [
     "GROUP",
     "Source",
+    "Driver",
     "available",
+    "drivers",
     "get",
+    "get_driver",
     "register",
     "load",
     "iter_load",
@@ -50,6 +70,8 @@ GROUP = "maxforce.sources"
 
 _runtime: dict[str, Any] = {}
 _cache: dict[str, Any] = {}
+# old names kept working (with a DeprecationWarning): old -> current
+_ALIASES = {"pymunk": "driver"}
 
 
 @runtime_checkable
@@ -59,6 +81,22 @@ class Source(Protocol):
     description: str
 
     def iter_load(self, spec, **options) -> Iterator[Contacts]:  # pragma: no cover - protocol
+        ...
+
+
+@runtime_checkable
+class Driver(Protocol):
+    """What a scene driver provides on top of ``Source`` (see the module docstring)."""
+
+    description: str
+
+    def iter_load(self, spec, **options) -> Iterator[Contacts]:  # pragma: no cover - protocol
+        ...
+
+    def simulate(self, scene, *, progress: bool = False, checkpoint=None):  # pragma: no cover - protocol
+        ...
+
+    def write_deck(self, scene, directory, **options):  # pragma: no cover - protocol
         ...
 
 
@@ -96,6 +134,11 @@ def register(name: str, source, *, replace: bool = False) -> None:
 
 def get(name: str):
     """The source registered as ``name`` (importing its module on first use)."""
+    if name in _ALIASES and name not in _runtime and name not in _entry_points():
+        new = _ALIASES[name]
+        warnings.warn(f"the force source {name!r} is now called {new!r}; use {new!r}",
+                      DeprecationWarning, stacklevel=3)
+        name = new
     if name in _runtime:
         return _runtime[name]
     if name in _cache:
@@ -118,6 +161,35 @@ def get(name: str):
                             f"{type(e).__name__}: {e}") from e
     _cache[name] = obj
     return obj
+
+
+def get_driver(name: str):
+    """The driver registered as ``name``: a source with ``simulate`` and ``write_deck``.
+
+    Raises ``UnknownSourceError`` when nothing is registered as ``name`` and
+    ``NotADriverError`` when ``name`` is a file reader (it cannot run a scene).
+    """
+    src = get(name)
+    missing = [m for m in ("simulate", "write_deck") if not callable(getattr(src, m, None))]
+    if missing:
+        raise NotADriverError(
+            f"force source {name!r} is not a scene driver: it lacks {', '.join(missing)}(scene, ...); "
+            f"drivers: {', '.join(drivers()) or '(none)'}", name=name, missing=missing)
+    return src
+
+
+def drivers() -> dict[str, str]:
+    """``name -> description`` of the registered sources that are drivers (``Driver`` protocol)."""
+    out = {}
+    for name in _names():
+        try:
+            src = get(name)
+        except MaxforceError:
+            continue
+        if all(callable(getattr(src, m, None)) for m in ("simulate", "write_deck")):
+            desc = str(getattr(src, "description", "")).strip().splitlines()
+            out[name] = desc[0] if desc else "(no description)"
+    return out
 
 
 def available() -> dict[str, str]:

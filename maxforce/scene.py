@@ -528,17 +528,17 @@ class Scene:
         return "\n".join(out) + "\n"
 
     # ---------------------------------------------------------------- engines
-    def to_liggghts(self, directory, **options):
+    def to_liggghts(self, directory, *, driver: str = "driver", **options):
         """Write an equivalent LIGGGHTS 3.8 input deck into ``directory``; returns the script path.
 
-        The deck writer belongs to the ``pymunk`` force source (reached through the registry;
-        the core never imports a source). ``options``: ``height`` (strain control to a final
+        The deck writer is the ``write_deck`` of the registered driver ``driver`` (reached
+        through the registry; the core never imports a source). ``options``: ``height`` (strain control to a final
         top-wall height, for cross-checks at equal packing fraction), ``steps``, ``speed``.
         What maps exactly and what cannot (``kt/kn`` in [1, 1.5], ``slip_reset = 1``, damping
         form): see ``docs/driver.md``.
         """
-        from .registry import get
-        return get("pymunk").write_liggghts(self, directory, **options)
+        from .registry import get_driver
+        return get_driver(driver).write_deck(self, directory, **options)
 
 
 def _plain(sec) -> dict:

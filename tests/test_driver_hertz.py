@@ -10,8 +10,8 @@ from scipy.integrate import quad
 
 import maxforce
 from maxforce import Scene, scenes
-from sources.pymunk_driver.hertz import HertzEngine, hertz_mindlin_forces
-from sources.pymunk_driver.protocol import iter_stages
+from maxforce_sources.driver.hertz import HertzEngine, hertz_mindlin_forces
+from maxforce_sources.driver.protocol import iter_stages
 
 # A small scene for the default suite: static in a couple of seconds.
 SMALL = scenes.default(packing={"n": 120}, protocol={"compress": [5.0], "decompress": [2.0, 0.8]})
@@ -116,7 +116,7 @@ def test_static_state_force_balance_and_pressures(small_run):
         np.add.at(f_on, c.i, -c.force)
         fbar = c.fn[~c.wall].mean()
         assert math.sqrt(np.mean(np.sum(f_on ** 2, axis=1))) / fbar < 1.5 * sc.accuracy.force_tol
-        assert c.pressure == pytest.approx(c.provenance.options["pressure_walls"], rel=1e-3)
+        assert c.pressure == pytest.approx(c.meta["pressure_walls"], rel=1e-3)
         assert not c.over_coulomb(1e-12).any()
         assert c.wall.any() and set(np.unique(c.j[c.wall])) <= {0, 1, 2, 3}
         # branch vectors of particle contacts have length ~ r_i + r_j - delta
@@ -205,11 +205,11 @@ def test_decompression_slips(small_run):
 
 def test_load_through_the_registry_streams_contacts():
     sc = SMALL.replace(protocol={"compress": [5.0], "decompress": []})
-    snaps = maxforce.load("pymunk", sc)
+    snaps = maxforce.load("driver", sc)
     assert len(snaps) == 1 and isinstance(snaps[0], maxforce.Contacts)
-    assert snaps[0].provenance.source == "pymunk" and snaps[0].mu == 0.1
+    assert snaps[0].provenance.source == "driver" and snaps[0].mu == 0.1
     with pytest.raises(maxforce.MaxforceError, match="unknown option"):
-        maxforce.load("pymunk", sc, mu=0.3)
+        maxforce.load("driver", sc, mu=0.3)
 
 
 def test_same_seed_same_run_other_seed_other_packing():
@@ -443,7 +443,7 @@ def test_compiled_kernel_equals_its_python_execution():
     import sys
 
     code = ("import json; import numpy as np; from maxforce import scenes; "
-            "from sources.pymunk_driver.hertz import HertzEngine; "
+            "from maxforce_sources.driver.hertz import HertzEngine; "
             "sc = scenes.default(packing={'n': 30}, protocol={'compress': [5.0], 'decompress': []}); "
             "e = HertzEngine(sc, 3); e.relax(5.0, max_steps=200); "
             "print(json.dumps([e.x.tolist(), e.hist.tolist(), e.slips, e.cost['rebuilds'], e.walls.tolist()]))")

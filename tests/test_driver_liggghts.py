@@ -81,7 +81,7 @@ def _liggghts(liggghts_bin, scene, height, width, d):
 
 @pytest.mark.liggghts
 def test_cross_check_with_liggghts(liggghts_bin, tmp_path):
-    from sources.pymunk_driver.packing import initial_packing
+    from maxforce_sources.driver.packing import initial_packing
     out = []
     for seed in (0, 1):
         run, snap = _driver(seed)

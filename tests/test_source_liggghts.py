@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 import maxforce
 from maxforce import MaxforceError
 from maxforce.errors import SourceError, SourceWarning
-from sources import liggghts
+from maxforce_sources import liggghts
 
 DATA = Path(__file__).parent / "data_liggghts"
 RADIUS = 0.001

@@ -14,7 +14,7 @@ from hypothesis import given, settings, strategies as st
 
 import maxforce
 from maxforce.errors import SourceError, SourceWarning
-from sources.liggghts import rows as R
+from maxforce_sources.liggghts import rows as R
 
 KW = "id pos delta force"   # 13 columns: pos(6) id(3) force(3) delta(1)
 
@@ -313,7 +313,7 @@ def test_corrupt_gzip_is_reported_as_io(tmp_path):
 @pytest.mark.parametrize("py", [False, True], ids=["jit", "python"])
 @pytest.mark.parametrize("wall", [False, True])
 def test_decomposition_kernel_matches_the_numpy_formulation(py, wall):
-    from sources.liggghts import decompose as D
+    from maxforce_sources.liggghts import decompose as D
     rng = np.random.default_rng(7 + wall)
     n = 5000 if not py else 300
     a = _rows(rng, n)
@@ -346,7 +346,7 @@ def test_decomposition_kernel_matches_the_numpy_formulation(py, wall):
 
 @pytest.mark.parametrize("py", [False, True], ids=["jit", "python"])
 def test_particle_ids_kernel(py, tmp_path):
-    from sources.liggghts import decompose as D
+    from maxforce_sources.liggghts import decompose as D
     rng = np.random.default_rng(11)
     n = 400
     a = _rows(rng, n)

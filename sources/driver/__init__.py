@@ -1,22 +1,32 @@
-"""The ``pymunk`` force source: a frictional-compression driver for :class:`maxforce.Scene`.
+"""The ``driver`` force source: frictional compression / decompression of a :class:`maxforce.Scene`.
 
-Reached through the registry, never imported by the core::
+A scene driver in the sense of :class:`maxforce.registry.Driver`, reached through the
+registry and never imported by the core::
 
-    maxforce.load("pymunk", scene)        # one Contacts per read-out stage
-    maxforce.simulate(scene)              # the full Run (stages, slips, snapshots)
-    maxforce.simulate_ensemble(scene, 10) # independent packings on any executor
-    scene.to_liggghts("deck/")            # an equivalent LIGGGHTS 3.8 input deck
+    maxforce.load("driver", scene)         # one Contacts per read-out stage
+    maxforce.simulate(scene)               # the full Run (stages, slips, snapshots)
+    maxforce.simulate_ensemble(scene, 10)  # independent packings on any executor
+    scene.to_liggghts("deck/")             # an equivalent LIGGGHTS 3.8 input deck (write_deck)
 
-Two contact models (``scene.physics.contact``): ``"hertz-mindlin"`` (the source paper's
-model, :mod:`.hertz`) and ``"rigid"`` (pymunk's impulse solver, :mod:`.rigid`).
+Which engine does what (``scene.physics.contact`` chooses):
+
+* ``"hertz-mindlin"`` (the source paper's contact model): :mod:`.hertz`, a soft-sphere DEM
+  engine of its own, compiled with numba (:mod:`._hertz_kernel`); it does not use pymunk.
+* ``"rigid"``: :mod:`.rigid`, pymunk's rigid-body impulse solver.
+
+:mod:`.protocol` runs the stages (relax to static, read out) on either engine,
+:mod:`.packing` builds the initial packing, :mod:`.liggghts_deck` writes the LIGGGHTS deck.
+The source was registered as ``"pymunk"`` before; that name still works with a
+``DeprecationWarning``.
 """
 from __future__ import annotations
 
 from maxforce.errors import MaxforceError
 
-__all__ = ["description", "iter_load", "simulate", "write_liggghts"]
+__all__ = ["description", "iter_load", "simulate", "write_deck"]
 
-description = "pymunk driver: 2D frictional compression/decompression of a Scene (hertz-mindlin or rigid contacts)"
+description = ("scene driver: 2D frictional compression/decompression of a Scene "
+               "(hertz-mindlin: numba DEM engine; rigid: pymunk)")
 
 
 def _scene(spec):
@@ -27,13 +37,13 @@ def _scene(spec):
         return Scene.from_dict(spec)
     if isinstance(spec, str) or hasattr(spec, "__fspath__"):
         return Scene.from_toml(spec)
-    raise MaxforceError(f"the pymunk source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
+    raise MaxforceError(f"the driver source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
 
 
 def iter_load(spec, *, progress: bool = False, checkpoint=None, **options):
     """Run the scene ``spec`` and yield one ``Contacts`` per read-out stage, as each becomes static."""
     if options:
-        raise MaxforceError(f"unknown option(s) for the pymunk source: {', '.join(sorted(options))}; "
+        raise MaxforceError(f"unknown option(s) for the driver source: {', '.join(sorted(options))}; "
                             "set physics and accuracy in the Scene")
     from .protocol import iter_stages
     for _k, _rec, snap in iter_stages(_scene(spec), progress=progress, checkpoint=checkpoint):
@@ -42,12 +52,19 @@ def iter_load(spec, *, progress: bool = False, checkpoint=None, **options):
 
 
 def simulate(scene, *, progress: bool = False, checkpoint=None):
-    """Run ``scene`` through its protocol and return a :class:`maxforce.ensemble.Run`."""
+    """Run ``scene`` through its protocol and return a :class:`maxforce.ensemble.Run`.
+
+    The result is the core's ``Run``: a driver depends on the core (it builds ``Contacts``
+    too), the core never on a driver, so importing ``Run`` here keeps the dependency one way.
+    """
     from .protocol import simulate as _sim
     return _sim(_scene(scene), progress=progress, checkpoint=checkpoint)
 
 
-def write_liggghts(scene, directory, **options):
+def write_deck(scene, directory, **options):
     """Write an equivalent LIGGGHTS 3.8 input deck; see :mod:`.liggghts_deck`."""
-    from .liggghts_deck import write_deck
-    return write_deck(_scene(scene), directory, **options)
+    from .liggghts_deck import write_deck as _write
+    return _write(_scene(scene), directory, **options)
+
+
+write_liggghts = write_deck  # the older name

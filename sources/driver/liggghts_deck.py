@@ -146,7 +146,7 @@ def write_deck(scene, directory, *, height: float | None = None, steps: int = 50
         runs, total = f"run {nmove}\nunfix movetop\nrun {steps}", nmove + steps
     cols = " ".join(f"c_pg[{k}]" for k in range(1, ncol + 1))
     wcols = " ".join(f"c_wg[{k}]" for k in range(1, ncol + 1))
-    script = f"""# maxforce scene -> LIGGGHTS 3.8 (written by sources.pymunk_driver.liggghts_deck)
+    script = f"""# maxforce scene -> LIGGGHTS 3.8 (written by maxforce_sources.driver.liggghts_deck)
 # N = {n}, mu = {mu}, wall_mu = {muw}, kn' = {ph.kn}, kt' = {ph.kt_}, target P = {max(scene.stage_pressures())}
 # Y = {mat['young']:.10g}, nu = {mat['nu']:.10g} (kt/kn = {ph.kt_ / ph.kn:.6g}), e = {e:.10g}; W = {w:.10g}
 atom_style granular

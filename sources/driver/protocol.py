@@ -56,7 +56,7 @@ def to_contacts(table: dict, engine, scene, stage: int, phase: str, target: floa
         pressure=None if stress else (float(record["pressure_walls"]) if "walls" in meas else None),
         volume=engine.area() if stress else None,
         mu=scene.physics.mu, units={},
-        provenance=Provenance("pymunk", options=opts,
+        meta={k: v for k, v in opts.items() if k not in ("contact", "seed")}, provenance=Provenance("driver", options={k: opts[k] for k in ("contact", "seed")},
                               notes=(f"{scene.physics.contact} contacts; walls are j = 0 bottom, 1 top, 2 left, 3 right",)),
     )
 

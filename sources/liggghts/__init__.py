@@ -144,7 +144,7 @@ def _merge_walls(snap: Contacts, walls: _Lookahead) -> Contacts:
         raise SourceError(f"no wall/gran/local snapshot for time step {snap.step} (walls= files must share the pair dumps' steps)",
                           file=snap.provenance.file, reason="walls_mismatch", step=snap.step)
     walls.pop()
-    both = concatenate([snap, w])
+    both = concatenate([snap, w], same_packing=True)
     note = f"merged {len(w)} wall contacts from {w.provenance.file}"
     prov = Provenance("liggghts", file=snap.provenance.file, lines=snap.provenance.lines,
                       rows_in=(snap.provenance.rows_in or 0) + (w.provenance.rows_in or 0),
@@ -152,4 +152,4 @@ def _merge_walls(snap: Contacts, walls: _Lookahead) -> Contacts:
                       notes=snap.provenance.notes + (note,), options=snap.provenance.options,
                       parts=(snap.provenance, w.provenance))
     # the pressure is recomputed from both kinds of contact when the volume is known
-    return replace(both, volume=snap.volume, pressure=None, provenance=prov)
+    return replace(both, provenance=prov)

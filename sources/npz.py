@@ -1,0 +1,28 @@
+"""The ``npz`` source: snapshots saved with :meth:`maxforce.Contacts.save`, one per file.
+
+``maxforce.load("npz", "run/*.npz")`` reads them back in natural file order; the format is
+described in :mod:`maxforce.contacts`.
+"""
+from __future__ import annotations
+
+from maxforce.contacts import Contacts
+from maxforce.errors import MaxforceError
+from maxforce.registry import expand_spec
+
+__all__ = ["NpzSource", "npz"]
+
+
+class NpzSource:
+    """The registry source ``"npz"`` (see the module docstring)."""
+
+    description = "maxforce's own .npz snapshots (written by Contacts.save)"
+
+    def iter_load(self, spec, **options):
+        """Yield ``Contacts.read(path)`` for each file of ``spec`` (a path, glob, directory or list)."""
+        if options:
+            raise MaxforceError(f"the npz source takes no options; got {sorted(options)}")
+        for p in expand_spec(spec, pattern="*.npz"):
+            yield Contacts.read(p)
+
+
+npz = NpzSource()
