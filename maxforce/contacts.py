@@ -265,11 +265,18 @@ class Contacts:
             extra[str(k)] = _readonly(a)
         set_(self, "extra", extra)
         if self.step is not None:
-            set_(self, "step", int(self.step))
+            st = self.step
+            if isinstance(st, bool) or not isinstance(st, (int, np.integer)) and not (
+                    isinstance(st, (float, np.floating)) and float(st).is_integer()):
+                raise MaxforceError(f"step must be an integer time-step number; got {st!r}")
+            set_(self, "step", int(st))
         for k in ("time", "pressure", "volume", "mu"):
             v = getattr(self, k)
             if v is not None:
-                set_(self, k, float(v))
+                try:
+                    set_(self, k, float(v))
+                except (TypeError, ValueError) as e:
+                    raise MaxforceError(f"{k} must be a number; got {v!r}") from e
         if self.volume is not None and not self.volume > 0:
             raise MaxforceError(f"volume must be positive; got {self.volume}")
         if self.mu is not None and not self.mu >= 0:
@@ -554,14 +561,20 @@ def _as_col(name, v, dtype, rank, n=None):
     a = np.asarray(v)
     if dtype is np.int64:
         if a.size and not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.bool_)):
-            af = np.asarray(a, dtype=float)
+            try:
+                af = np.asarray(a, dtype=float)
+            except (TypeError, ValueError) as e:
+                raise MaxforceError(f"column {name!r} holds ids and must be integers; got dtype {a.dtype}") from e
             if not np.all(np.isfinite(af)) or np.any(af != np.round(af)):
                 raise MaxforceError(f"column {name!r} holds ids and must be integers")
         a = a.astype(np.int64, copy=False)
     elif dtype is np.bool_:
         a = a.astype(bool, copy=False)
     else:
-        a = np.asarray(a, dtype=dtype)
+        try:
+            a = np.asarray(a, dtype=dtype)
+        except (TypeError, ValueError) as e:
+            raise MaxforceError(f"column {name!r} must hold numbers; got dtype {a.dtype}") from e
     if a.ndim != 1 + rank:
         want = "(n,)" if rank == 0 else "(n, d)"
         raise MaxforceError(f"column {name!r} has shape {a.shape}; expected {want}")

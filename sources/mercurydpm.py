@@ -10,8 +10,11 @@ per contact *side*, 16 whitespace-separated columns::
 normal force (positive repulsive), ``ft`` the tangential magnitude, ``(c)`` the contact point,
 ``(n)``/``(t)`` unit normal and tangential directions. Particle-particle contacts are written
 twice, as ``(i, j)`` and ``(j, i)`` with the same forces: ``pairs="once"`` (default) keeps the
-``i < j`` row of each pair (the provenance counts any pair whose two rows disagree, or that
-has one row only, which is then kept); ``pairs="both"`` keeps every row.
+``i < j`` row of each pair (the provenance counts any pair that has one row only, which is
+then kept; two rows of a pair that disagree in ``fn`` or ``ft`` raise, or with
+``errors="warn"`` are counted and the ``i < j`` row kept); ``pairs="both"`` keeps every row.
+Rows with a non-finite force raise ``reason="non_finite"`` (``errors="warn"``: dropped and
+counted in ``provenance.dropped``).
 """
 from __future__ import annotations
 
@@ -22,6 +25,8 @@ import numpy as np
 from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary
+
+from ._checks import choice, friction
 
 __all__ = ["description", "iter_load", "NCOLS"]
 
@@ -52,8 +57,10 @@ def iter_load(spec, *, pairs="once", mu=None, units=None, errors="raise", duplic
     for opt, val, allowed in (("pairs", pairs, ("once", "both")), ("errors", errors, ("raise", "warn")),
                               ("duplicates", duplicates, ("raise", "keep", "first")),
                               ("empty", empty, ("keep", "skip", "raise"))):
-        if val not in allowed:
-            raise MaxforceError(f"{opt} must be one of {allowed}; got {val!r}")
+        choice(opt, val, allowed)
+    mu = friction(mu)
+    if units is not None and not isinstance(units, dict):
+        raise MaxforceError(f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
     for path in expand_spec(spec, pattern="*.fstat"):
         yield from _read(path, pairs, mu, units or {}, errors, duplicates, empty)
 
@@ -62,6 +69,8 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
     name = str(path)
     seen = set()
     bad_total = 0
+    mism_total = 0
+    produced = 0
     with open_binary(path) as f:
         lineno = 0
         header: list = []
@@ -76,11 +85,15 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
             if header_line is None:
                 raise SourceError("contact rows before any '#' header block", file=name, line=row_lines[0],
                                   reason="format")
-            snap, bad = _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, errors)
+            nonlocal mism_total
+            snap, bad, mism = _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, errors)
             bad_total += bad
+            mism_total += mism
             return snap
 
         def emit(snap):
+            nonlocal produced
+            produced += 1
             t = snap.time
             if t in seen:
                 if duplicates == "raise":
@@ -129,6 +142,18 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
             out = emit(snap) if snap is not None else None
             if out is not None:
                 yield out
+    if not produced:
+        # 0 bytes, only whitespace, an empty .gz: never silence
+        if empty == "raise":
+            raise SourceError("the file holds no output time (it is empty or only whitespace)", file=name,
+                              reason="empty")
+        if empty == "keep":
+            yield Contacts(fn=np.empty(0), ft=np.empty(0), mu=mu, units=units,
+                           provenance=Provenance("mercurydpm", file=name, rows_in=0,
+                                                 notes=("empty file: no output time",)))
+    if mism_total:
+        warnings.warn(f"{name}: {mism_total} particle pair(s) whose two rows disagree in fn or ft; the i < j row "
+                      "was kept (errors='warn')", SourceWarning, stacklevel=3)
     if bad_total:
         warnings.warn(f"{name}: skipped {bad_total} malformed row(s) (errors='warn')", SourceWarning, stacklevel=3)
 
@@ -142,6 +167,14 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
         raise SourceError(f"bad header block {b' | '.join(header)[:80]!r}: expected '# time 0' then '# xmin ... zmax'",
                           file=name, line=header_line, reason="format")
     a, keep_lines, bad = _parse(rows, row_lines, name, errors)
+    nonfinite = ~np.isfinite(a[:, 8:10]).all(axis=1)
+    n_nonfinite = int(nonfinite.sum())
+    if n_nonfinite:
+        k = int(np.flatnonzero(nonfinite)[0])
+        if errors == "raise":
+            raise SourceError(f"non-finite force fn = {float(a[k, 8])!r}, ft = {float(a[k, 9])!r}", file=name,
+                              line=int(keep_lines[k]), reason="non_finite")
+        a, keep_lines = a[~nonfinite], keep_lines[~nonfinite]
     if a.shape[0]:
         tcol = a[:, 0]
         off = np.flatnonzero(tcol != time)
@@ -182,8 +215,15 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
             first = np.flatnonzero(newg)
             two = first[counts == 2]
             r1, r2 = ppidx[two], ppidx[two + 1]
-            mism = int((~np.isclose(a[r1, 8], a[r2, 8], rtol=1e-9, atol=0) |
-                        ~np.isclose(a[r1, 9], a[r2, 9], rtol=1e-9, atol=0)).sum())
+            off = ~np.isclose(a[r1, 8], a[r2, 8], rtol=1e-9, atol=0) | ~np.isclose(a[r1, 9], a[r2, 9], rtol=1e-9, atol=0)
+            mism = int(off.sum())
+            if mism and errors == "raise":
+                k = int(np.flatnonzero(off)[0])
+                raise SourceError(f"the two rows of contact {int(i[r1[k]])}-{int(j[r1[k]])} disagree: fn {float(a[r1[k], 8])!r} vs "
+                                  f"{float(a[r2[k], 8])!r}, ft {float(a[r1[k], 9])!r} vs {float(a[r2[k], 9])!r} (MercuryDPM writes one "
+                                  "interaction twice with equal forces); pass errors='warn' to keep the i < j row",
+                                  file=name, line=int(keep_lines[max(r1[k], r2[k])]), reason="pair_mismatch",
+                                  pair=(int(i[r1[k]]), int(j[r1[k]])))
         sel = np.sort(np.r_[ppidx[keep_pp], np.flatnonzero(wall)])
         notes.append(f"pairs='once': {ndouble} particle-particle contacts written twice kept once (i < j row), "
                      f"{nsingle} written once kept, {int(wall.sum())} wall rows; {rows_in} rows -> {sel.size} contacts")
@@ -209,13 +249,14 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
         if nover:
             notes.append(f"{nover} contact(s) with ft > mu fn kept (Contacts.over_coulomb())")
     last = int(keep_lines[-1]) if keep_lines.size else header_line + 2
-    prov = Provenance("mercurydpm", file=name, lines=(header_line, last), rows_in=rows_in,
-                      dropped={"malformed": bad} if bad else {}, notes=tuple(notes),
+    dropped = {k: v for k, v in (("malformed", bad), ("non_finite", n_nonfinite)) if v}
+    prov = Provenance("mercurydpm", file=name, lines=(header_line, last), rows_in=rows_in + bad + n_nonfinite,
+                      dropped=dropped, notes=tuple(notes),
                       options={"pairs": pairs, "box": box})
     snap = Contacts(fn=fn, ft=ft, i=i, j=j, wall=wall, point=a[:, 3:6], time=time, mu=mu, units=units,
                     extra={"delta": a[:, 6], "delta_t": a[:, 7], "normal": a[:, 10:13], "tangent": a[:, 13:16]},
                     provenance=prov)
-    return snap, bad
+    return snap, bad + n_nonfinite, mism if pairs == "once" else 0
 
 
 def _parse(rows, row_lines, name, errors):

@@ -32,6 +32,8 @@ from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary
 
+from ._checks import choice, count, friction, isnum, positive
+
 __all__ = ["table", "pegs", "TableSource", "PegsSource", "read_table", "symmetrize_sides"]
 
 CHUNK_LINES = 65536
@@ -58,7 +60,7 @@ class _Lines:
                     break
                 self.lineno += 1
                 try:
-                    s = raw.decode("utf-8")
+                    s = raw.decode("utf-8-sig" if self.lineno == 1 else "utf-8")  # Excel's BOM
                 except UnicodeDecodeError as e:
                     raise SourceError(f"not UTF-8 text ({e.reason} at byte {e.start})", file=self.name,
                                       line=self.lineno, reason="format") from e
@@ -97,16 +99,8 @@ def _guess_sep(line):
     return None
 
 
-def _isnum(t):
-    try:
-        float(t)
-        return True
-    except ValueError:
-        return False
-
-
 def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
-    """Float array (m, len(usecols)) of the chunk, plus kept line numbers and #bad rows."""
+    """Float array (m, len(usecols)) of the chunk, plus kept and malformed line numbers."""
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -114,10 +108,10 @@ def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
         if a.shape[0] == len(lines):
             # loadtxt ignores surplus columns outside usecols; check the field count per line cheaply
             if ncols_file is None or _fields_ok(lines, sep, ncols_file):
-                return a, nums, 0
+                return a, nums, nums[:0]
     except ValueError:
         pass
-    rows, keep, bad = [], [], 0
+    rows, keep, bad = [], [], []
     for ln, no in zip(lines, nums):
         toks = _split(ln, sep)
         if ncols_file is not None and len(toks) != ncols_file:
@@ -130,12 +124,13 @@ def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
                 keep.append(no)
                 continue
             except ValueError:
-                badtok = next(toks[c] for c in usecols if not _isnum(toks[c]))
+                badtok = next(toks[c] for c in usecols if not isnum(toks[c]))
                 problem, reason = f"non-numeric field {badtok[:30]!r}", "non_numeric"
         if errors == "raise":
             raise SourceError(problem, file=name, line=int(no), reason=reason)
-        bad += 1
-    return np.array(rows, dtype=np.float64).reshape(-1, len(usecols)), np.asarray(keep, dtype=np.int64), bad
+        bad.append(no)
+    return (np.array(rows, dtype=np.float64).reshape(-1, len(usecols)), np.asarray(keep, dtype=np.int64),
+            np.asarray(bad, dtype=np.int64))
 
 
 def _fields_ok(lines, sep, n):
@@ -151,10 +146,13 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
 
     ``columns`` maps our names to a column name (header or ``names``) or a 0-based index.
     ``data`` is a dict of float arrays by our names. Yields ``("meta", info)`` first, where
-    ``info`` has the resolved column indices and dropped-row counts are in ``info["bad"]``.
+    ``info`` has the resolved column indices; the line numbers of malformed rows skipped
+    (``errors="warn"``) accumulate in ``info["bad_lines"]`` (a list of arrays), their count in
+    ``info["bad"]``.
     """
+    chunk_lines = count("chunk_lines", chunk_lines)
     L = _Lines(path, comment)
-    info = {"bad": 0, "header_line": None, "sep": None, "columns": None}
+    info = {"bad": 0, "bad_lines": [], "header_line": None, "sep": None, "columns": None}
     try:
         it = L.chunks(chunk_lines)
         first = next(it, None)
@@ -166,7 +164,12 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
             sep = _guess_sep(lines[0])
         info["sep"] = sep
         toks = _split(lines[0], sep)
-        is_header = header if header is not None else not all(_isnum(t) for t in toks)
+        numeric = all(isnum(t) for t in toks)
+        is_header = header if header is not None else not numeric
+        if is_header and numeric and names is None:
+            raise SourceError(f"header=True but the first line {lines[0][:60]!r} is all numbers (a data row); "
+                              "pass header=False (or leave header unset to detect it)", file=L.name,
+                              line=int(nums[0]), reason="header")
         colnames = None
         if is_header:
             colnames = toks
@@ -205,7 +208,9 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
             lines, nums = chunk
             if lines:
                 a, kept, bad = _parse_chunk(lines, nums, sep, usecols, ncols_file, L.name, errors)
-                info["bad"] += bad
+                if bad.size:
+                    info["bad"] += int(bad.size)
+                    info["bad_lines"].append(bad)
                 yield {k: a[:, c] for c, k in enumerate(order)}, kept
             chunk = next(it, None)
     finally:
@@ -214,18 +219,21 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
 
 # ---------------------------------------------------------------------- frames and snapshots
 def _frames(stream, has_frame, name, duplicates):
-    """Group streamed chunks into frames (contiguous runs of equal frame value)."""
+    """Group streamed chunks into frames (contiguous runs of equal frame value).
+
+    Yields ``(frame value, data, line numbers, first line of the next frame or None)``.
+    """
     buf: list = []
     cur = None
     seen = set()
     skip = False
 
-    def flush():
+    def flush(next_first=None):
         if not buf:
             return None
         data = {k: np.concatenate([b[0][k] for b in buf]) for k in buf[0][0]}
         lines = np.concatenate([b[1] for b in buf])
-        return cur, data, lines
+        return cur, data, lines, next_first
 
     for data, lines in stream:
         if not has_frame:
@@ -240,7 +248,7 @@ def _frames(stream, has_frame, name, duplicates):
         for s, e in zip(starts, ends):
             v = fr[s]
             if cur is not None and v != cur:
-                out = flush()
+                out = flush(int(lines[s]))
                 buf = []
                 if out is not None:
                     yield out
@@ -259,6 +267,10 @@ def _frames(stream, has_frame, name, duplicates):
     out = flush()
     if out is not None:
         yield out
+
+
+def _counts(d) -> str:
+    return ", ".join(f"{v} {k.replace('_', ' ')} row(s)" for k, v in sorted(d.items()))
 
 
 def _ids(x, name, what, lines):
@@ -281,7 +293,7 @@ class TableSource:
                   i=None, j=None, wall_id=None, mu=None, mu_contact=None, sliding=None, extra=(),
                   sep="auto", comment="#", header=None, names=None, units=None, scale=1.0,
                   errors="raise", duplicates="raise", empty="keep", chunk_lines=CHUNK_LINES, _symmetrize=None,
-                  _source="table", _fixed_options=None):
+                  _source="table", _fixed_options=None, _unique_pairs=False):
         """Stream the snapshots (one per frame value, or one per file) of delimited table(s).
 
         Parameters
@@ -313,9 +325,11 @@ class TableSource:
         units : dict, optional
             e.g. ``{"force": "N"}``.
         scale : float
-            Multiply the forces by this (e.g. a calibration).
+            Multiply the forces by this (e.g. a calibration); finite and > 0.
         errors : {"raise", "warn"}
-            ``"warn"`` skips malformed rows with one counted ``SourceWarning`` per file.
+            ``"warn"`` skips malformed rows, non-finite forces and self-contacts (``i == j``),
+            counted per snapshot in ``provenance.dropped`` (and in ``rows_in``), with one
+            counted ``SourceWarning`` per file.
         duplicates : {"raise", "keep", "first"}
             A frame value that reappears after other frames.
         empty : {"keep", "skip", "raise"}
@@ -327,12 +341,15 @@ class TableSource:
             raise MaxforceError("fn= needs ft= too (pass a column of zeros if the table has none)")
         if force is not None and angle is None:
             raise MaxforceError("force= needs angle= (the angle between the force and the contact normal)")
-        if angle_unit not in ("rad", "deg"):
-            raise MaxforceError(f"angle_unit must be 'rad' or 'deg'; got {angle_unit!r}")
+        choice("angle_unit", angle_unit, ("rad", "deg"))
         for opt, val, allowed in (("errors", errors, ("raise", "warn")), ("duplicates", duplicates, ("raise", "keep", "first")),
                                   ("empty", empty, ("keep", "skip", "raise"))):
-            if val not in allowed:
-                raise MaxforceError(f"{opt} must be one of {allowed}; got {val!r}")
+            choice(opt, val, allowed)
+        mu = friction(mu)
+        scale = positive("scale", scale)
+        chunk_lines = count("chunk_lines", chunk_lines)
+        if units is not None and not isinstance(units, dict):
+            raise MaxforceError(f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
         extra = [extra] if isinstance(extra, (str, int)) else list(extra)
         cols = {"fn": fn, "ft": ft, "force": force, "angle": angle, "frame": frame, "i": i, "j": j,
                 "mu_contact": mu_contact, "sliding": sliding}
@@ -344,7 +361,8 @@ class TableSource:
             yield from self._read_file(path, cols, frame is not None, dict(
                 angle_unit=angle_unit, wall_id=wall_id, mu=mu, sep=sep, comment=comment, header=header,
                 names=names, units=units or {}, scale=float(scale), errors=errors, duplicates=duplicates,
-                empty=empty, chunk_lines=chunk_lines, symmetrize=_symmetrize, source=_source, options=options))
+                empty=empty, chunk_lines=chunk_lines, symmetrize=_symmetrize, source=_source, options=options,
+                unique_pairs=_unique_pairs))
 
     def _read_file(self, path, cols, has_frame, o):
         name = str(path)
@@ -352,24 +370,48 @@ class TableSource:
                             errors=o["errors"], chunk_lines=o["chunk_lines"])
         _, info = next(stream)
         produced = 0
-        for fr, data, lines in _frames(stream, has_frame, name, o["duplicates"]):
-            snap = self._snapshot(fr, data, lines, name, info, o)
+        taken = [0]   # malformed rows already attributed to a snapshot
+
+        def bad_before(limit):
+            """Malformed rows not yet attributed with a line number below ``limit`` (None: all)."""
+            allbad = np.concatenate(info["bad_lines"]) if info["bad_lines"] else np.empty(0, np.int64)
+            upto = allbad.size if limit is None else int(np.searchsorted(allbad, limit))
+            n, taken[0] = max(upto - taken[0], 0), max(upto, taken[0])
+            return n
+
+        def bad_left():
+            return bad_before(None)
+
+        lost: dict = {}
+        for fr, data, lines, next_first in _frames(stream, has_frame, name, o["duplicates"]):
+            # a malformed row belongs to the frame of the good rows before it
+            snap = self._snapshot(fr, data, lines, name, info, o, bad_before(next_first))
             if snap is None:
                 continue
             produced += 1
+            for k, v in snap.provenance.dropped.items():
+                lost[k] = lost.get(k, 0) + v
             yield snap
-        if info["bad"]:
-            warnings.warn(f"{name}: skipped {info['bad']} malformed row(s) (errors='warn')", SourceWarning, stacklevel=4)
+        if produced == 0 and info["bad"]:
+            lost["malformed"] = info["bad"]
+        if lost:
+            warnings.warn(f"{name}: skipped {_counts(lost)} (errors='warn'; counted in provenance.dropped)",
+                          SourceWarning, stacklevel=4)
         if produced == 0:
+            nbad = bad_left()
             if o["empty"] == "raise":
-                raise SourceError("no data rows", file=name, reason="empty")
+                raise SourceError("no data rows" + (f" ({nbad} malformed row(s) skipped)" if nbad else ""),
+                                  file=name, reason="empty", malformed=nbad)
             if o["empty"] == "keep":
                 yield Contacts(fn=np.empty(0), ft=np.empty(0), mu=o["mu"], units=o["units"],
-                               provenance=Provenance(o["source"], file=name, rows_in=0, options=o["options"],
+                               provenance=Provenance(o["source"], file=name, rows_in=nbad, options=o["options"],
+                                                     dropped={"malformed": nbad} if nbad else {},
                                                      notes=("no data rows",)))
 
-    def _snapshot(self, fr, data, lines, name, info, o):
+    def _snapshot(self, fr, data, lines, name, info, o, nbad=0):
         notes = []
+        dropped = {"malformed": nbad} if nbad else {}
+        rows_in = int(lines.size) + nbad
         sc = o["scale"]
         if "fn" in data:
             fnv = data["fn"] * sc
@@ -377,6 +419,11 @@ class TableSource:
         else:
             F = data["force"] * sc
             a = data["angle"] if o["angle_unit"] == "rad" else np.deg2rad(data["angle"])
+            fa = np.abs(data["angle"][np.isfinite(data["angle"])])
+            if o["angle_unit"] == "rad" and fa.size and fa.min() > 2 * np.pi:
+                warnings.warn(f"{name}: every angle exceeds 2 pi (smallest |angle| {fa.min():g}): they look like "
+                              "degrees; pass angle_unit='deg' if they are", SourceWarning, stacklevel=5)
+                notes.append("every angle exceeds 2 pi (degrees read as radians?)")
             fnv = F * np.cos(a)
             fts = F * np.sin(a)
             notes.append("fn = |F| cos(angle), ft = |F sin(angle)|")
@@ -389,6 +436,7 @@ class TableSource:
             data = {k2: v[keep] for k2, v in data.items()}
             lines, fnv, fts = lines[keep], fnv[keep], fts[keep]
             info["bad"] += int(bad_nf.sum())
+            dropped["non_finite"] = int(bad_nf.sum())
         ii = _ids(data.get("i"), name, "i ids", lines)
         jj = _ids(data.get("j"), name, "j ids", lines)
         wall = None
@@ -403,11 +451,16 @@ class TableSource:
         kw = dict(fn=fnv, ft=np.abs(fts), i=ii, j=jj, wall=wall,
                   mu_contact=data.get("mu_contact"),
                   sliding=None if data.get("sliding") is None else data["sliding"] != 0, extra=extra)
-        rows_in = int(fnv.size)
+        if ii is not None and jj is not None:
+            kw, lines = _drop_self_contacts(kw, lines, name, o["errors"], dropped, notes)
+            if o["unique_pairs"]:
+                kw, lines = _drop_repeated_pairs(kw, lines, name, o["errors"], dropped, notes)
         sym = o["symmetrize"]
         if sym is not None and ii is not None and jj is not None:
-            kw, snotes = symmetrize_sides(kw, mode=sym, name=name, lines=lines, errors=o["errors"])
+            kw, snotes, sdrop = symmetrize_sides(kw, mode=sym, name=name, lines=lines, errors=o["errors"])
             notes.extend(snotes)
+            for k2, v in sdrop.items():
+                dropped[k2] = dropped.get(k2, 0) + v
         nneg = int((kw["fn"] < 0).sum())
         if nneg:
             notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
@@ -419,7 +472,6 @@ class TableSource:
         step = None
         if fr is not None and np.isfinite(fr) and fr == int(fr):
             step = int(fr)
-        dropped = {}
         prov = Provenance(o["source"], file=name, lines=(int(lines[0]), int(lines[-1])) if lines.size else None,
                           rows_in=rows_in, dropped=dropped, notes=tuple(notes),
                           options={**o["options"], **({"frame_value": float(fr)} if fr is not None else {})})
@@ -432,7 +484,9 @@ def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="rais
     ``mode="average"``: one row per unordered pair ``{i, j}`` (``i < j``): ``fn`` = mean of
     the sides, ``ft`` = mean of the magnitudes; ``extra["fn_sides"]``/``["ft_sides"]`` hold
     both (NaN for a missing side) and ``extra["sides"]`` the count. ``mode="both"``: rows kept.
-    Wall rows pass through unchanged. Returns the new column dict and provenance notes.
+    Wall rows pass through unchanged. A pair with more than two rows raises
+    (``errors="raise"``) or keeps its first two, the others counted as dropped
+    ``"duplicate_row"``. Returns the new column dict, provenance notes and dropped counts.
     """
     if mode not in ("average", "both"):
         raise MaxforceError(f"symmetrize must be 'average' or 'both'; got {mode!r}")
@@ -456,13 +510,16 @@ def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="rais
         msg = (f"contact {a[rows[0]]}-{b[rows[0]]} appears {counts[g]} times in one frame "
                f"(at most one row per side expected)")
         if errors == "raise":
-            raise SourceError(msg, file=name, line=None if lines is None else int(lines[rows[-1]]), reason="duplicate_row")
+            raise SourceError(msg + "; pass errors='warn' to keep the first two", file=name,
+                              line=None if lines is None else int(lines[rows[-1]]), reason="duplicate_row")
+    nmore = int(np.maximum(counts - 2, 0).sum())
+    dropped = {"duplicate_row": nmore} if nmore and mode == "average" else {}
     n2 = int((counts == 2).sum())
     n1 = int((counts == 1).sum())
     nw = int(wall.sum())
     if mode == "both":
         return kw, [f"symmetrize='both': every row kept ({n2} contacts seen from both sides appear twice, "
-                    f"{n1} from one side, {nw} wall rows)"]
+                    f"{n1} from one side, {nw} wall rows)"], {}
     fn, ft = kw["fn"], kw["ft"]
     first = np.flatnonzero(newgrp)
     fn_sides = np.full((ngroups, 2), np.nan)
@@ -490,8 +547,58 @@ def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="rais
     if "ft_signed" in kw.get("extra", {}):
         pass  # per-side signs are not comparable between the two fits; magnitudes are in ft_sides
     out["extra"] = extra
-    return out, [f"symmetrize='average': {n2} contacts averaged over their two sides (fn mean, |ft| mean), "
-                 f"{n1} seen from one side kept as is, {nw} wall rows; {i.size} rows -> {ngroups + nw} contacts"]
+    notes = [f"symmetrize='average': {n2} contacts averaged over their two sides (fn mean, |ft| mean), "
+             f"{n1} seen from one side kept as is, {nw} wall rows; {i.size} rows -> {ngroups + nw} contacts"]
+    if nmore:
+        notes.append(f"{nmore} row(s) beyond two per contact left out (errors='warn')")
+    return out, notes, dropped
+
+
+def _take_rows(kw, keep):
+    out = dict(kw)
+    for k, v in kw.items():
+        if k == "extra":
+            out[k] = {e: x[keep] for e, x in v.items()}
+        elif v is not None:
+            out[k] = v[keep]
+    return out
+
+
+def _drop_self_contacts(kw, lines, name, errors, dropped, notes):
+    """Rows with ``i == j`` that are not wall rows: a particle does not touch itself."""
+    wall = kw["wall"] if kw.get("wall") is not None else np.zeros(kw["i"].size, bool)
+    self_ = (kw["i"] == kw["j"]) & ~wall
+    if not self_.any():
+        return kw, lines
+    k = int(np.flatnonzero(self_)[0])
+    if errors == "raise":
+        raise SourceError(f"self-contact: particle {int(kw['i'][k])} touches itself (i == j); pass errors='warn' "
+                          "to leave such rows out (counted)", file=name, line=int(lines[k]), reason="self_contact")
+    n = int(self_.sum())
+    dropped["self_contact"] = dropped.get("self_contact", 0) + n
+    notes.append(f"{n} self-contact row(s) (i == j) left out")
+    return _take_rows(kw, ~self_), lines[~self_]
+
+
+def _drop_repeated_pairs(kw, lines, name, errors, dropped, notes):
+    """A file with one row per contact (bonds) holding a pair twice (as ``i, j`` or ``j, i``)."""
+    pp = ~(kw["wall"] if kw.get("wall") is not None else np.zeros(kw["i"].size, bool))
+    a, b = np.minimum(kw["i"], kw["j"]), np.maximum(kw["i"], kw["j"])
+    key = np.where(pp, a, -1 - np.arange(a.size)), np.where(pp, b, -1)
+    _, first = np.unique(np.stack(key, axis=1), axis=0, return_index=True)
+    rep_ = np.ones(a.size, bool)
+    rep_[first] = False
+    if not rep_.any():
+        return kw, lines
+    k = int(np.flatnonzero(rep_)[0])
+    if errors == "raise":
+        raise SourceError(f"contact {int(a[k])}-{int(b[k])} appears twice (this file holds one row per contact); "
+                          "pass errors='warn' to keep the first row (counted)", file=name, line=int(lines[k]),
+                          reason="duplicate_row")
+    n = int(rep_.sum())
+    dropped["duplicate_row"] = dropped.get("duplicate_row", 0) + n
+    notes.append(f"{n} repeated row(s) of one contact left out (first kept)")
+    return _take_rows(kw, ~rep_), lines[~rep_]
 
 
 class PegsSource:
@@ -520,8 +627,10 @@ class PegsSource:
         errors, duplicates, empty :
             As for ``table``.
         """
-        if symmetrize not in ("average", "both"):
-            raise MaxforceError(f"symmetrize must be 'average' or 'both'; got {symmetrize!r}")
+        choice("symmetrize", symmetrize, ("average", "both"))
+        choice("format", format, ("auto", "adjacency", "matrix", "bonds"))
+        choice("errors", errors, ("raise", "warn"))
+        mu = friction(mu)
         units = {"force": "N"} if units is None else units
         for path in expand_spec(spec):
             fmt = format if format != "auto" else _detect(path)
@@ -534,7 +643,7 @@ class PegsSource:
             elif fmt == "bonds":
                 for snap in table.iter_load(path, names=["i", "j", "zero", "f_tangential", "f_normal"], header=False,
                                             sep=None, fn="f_normal", ft="f_tangential", i="i", j="j", mu=mu,
-                                            units=units, errors=errors, empty=empty, _source="pegs",
+                                            units=units, errors=errors, empty=empty, _source="pegs", _unique_pairs=True,
                                             _fixed_options={"format": "bonds", "symmetrize": "n/a (one side per contact)"}):
                     yield _with_note(snap, "bonds file: one row per contact (lower-triangle entry, i > j), "
                                            "from one side's fit only; nothing to symmetrize")
@@ -559,13 +668,31 @@ class PegsSource:
                               f"{T.shape[0]}x{T.shape[1]}", file=str(path), reason="columns")
         nz = (N != 0) | (T != 0)
         r, c = np.nonzero(nz)
+        notes, dropped = [], {}
+        bad = ~(np.isfinite(N[r, c]) & np.isfinite(T[r, c]))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            if errors == "raise":
+                raise SourceError(f"non-finite force at matrix entry ({r[k]}, {c[k]}): normal {float(N[r[k], c[k]])!r}, "
+                                  f"tangential {float(T[r[k], c[k]])!r}; pass errors='warn' to leave such entries out (counted)",
+                                  file=str(path), line=int(r[k]) + 1, reason="non_finite")
+            dropped["non_finite"] = int(bad.sum())
+            notes.append(f"{int(bad.sum())} non-finite matrix entrie(s) left out")
+        rows_in = int(r.size)
+        r, c = r[~bad], c[~bad]
         kw = dict(fn=N[r, c], ft=np.abs(T[r, c]), i=r.astype(np.int64), j=c.astype(np.int64),
                   wall=np.zeros(r.size, bool), extra={"ft_signed": T[r, c]} if np.any(T[r, c] < 0) else {})
-        kw, notes = symmetrize_sides(kw, mode=symmetrize, name=str(path), errors=errors)
+        kw, _ = _drop_self_contacts(kw, r + 1, str(path), errors, dropped, notes)
+        kw, snotes, sdrop = symmetrize_sides(kw, mode=symmetrize, name=str(path), errors=errors)
+        notes = snotes + notes
+        for k2, v in sdrop.items():
+            dropped[k2] = dropped.get(k2, 0) + v
         nneg = int((kw["fn"] < 0).sum())
         if nneg:
             notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
-        prov = Provenance("pegs", file=str(path), lines=(1, N.shape[0]), rows_in=int(r.size),
+        if dropped:
+            warnings.warn(f"{path}: skipped {_counts(dropped)} (errors='warn')", SourceWarning, stacklevel=4)
+        prov = Provenance("pegs", file=str(path), lines=(1, N.shape[0]), rows_in=rows_in, dropped=dropped,
                           notes=tuple(notes + [f"tangential matrix: {tpath}", "ids are 0-based matrix indices"]),
                           options={"format": "matrix", "symmetrize": symmetrize})
         return Contacts(**kw, mu=mu, units=units, provenance=prov)

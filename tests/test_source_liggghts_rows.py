@@ -371,5 +371,5 @@ def test_particle_ids_kernel(py, tmp_path):
     text[9 + 200] = " ".join(toks) + " \n"
     p = tmp_path / "nanid.txt"
     p.write_text("".join(text))
-    with pytest.raises(maxforce.MaxforceError, match=r"finite integers; found np.float64\(nan\) in data row 201 "):
+    with pytest.raises(maxforce.MaxforceError, match=r"non-negative integers; found \[.*nan.*\] in data row 201 "):
         maxforce.load("liggghts", p, keywords=KW, chunk_rows=64)

@@ -36,6 +36,8 @@ from maxforce.contacts import Contacts, Provenance, concatenate
 from maxforce.errors import MaxforceError, SourceError
 from maxforce.registry import expand_spec
 
+from .._checks import choice, count, friction, positive
+
 
 from .atoms import _AtomsIndex, iter_atoms
 from .dump import CHUNK_ROWS, _iter_files, _Lookahead
@@ -90,25 +92,28 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     empty : {"keep", "skip", "raise"}
         Snapshots with zero entries (e.g. step 0 of a compression).
     """
-    if errors not in ("raise", "warn"):
-        raise MaxforceError(f"errors must be 'raise' or 'warn'; got {errors!r}")
-    if duplicates not in ("raise", "keep", "first"):
-        raise MaxforceError(f"duplicates must be 'raise', 'keep' or 'first'; got {duplicates!r}")
-    if empty not in ("keep", "skip", "raise"):
-        raise MaxforceError(f"empty must be 'keep', 'skip' or 'raise'; got {empty!r}")
+    choice("errors", errors, ("raise", "warn"))
+    choice("duplicates", duplicates, ("raise", "keep", "first"))
+    choice("empty", empty, ("keep", "skip", "raise"))
+    chunk_rows = count("chunk_rows", chunk_rows)
+    history_size = count("history_size", history_size, minimum=0, maximum=1024)
+    if volume is not None and not (isinstance(volume, str) and volume == "box"):
+        volume = positive("volume", volume)
     script = keywords_from_script(input_script) if input_script is not None else None
     if script is not None:
         mu = script["mu"] if mu is None else mu
         timestep = script["timestep"] if timestep is None else timestep
         units = script["units"] if units is None else units
+    mu = friction(mu)
+    timestep = None if timestep is None else positive("timestep", timestep)
     units = "si" if units is None else units
     if isinstance(units, str):
         if units not in UNIT_STYLES:
             raise MaxforceError(f"unit style {units!r} not known to the reader ({', '.join(UNIT_STYLES)}); pass units= as a dict")
         units = UNIT_STYLES[units]
     opts = dict(keywords=keywords, script=script, wall=wall, mu=mu, volume=volume, units=units,
-                timestep=timestep, history_size=int(history_size), errors=errors, empty=empty,
-                chunk_rows=int(chunk_rows), atoms=None if atoms is None else _AtomsIndex(iter_atoms(atoms)))
+                timestep=timestep, history_size=history_size, errors=errors, empty=empty,
+                chunk_rows=chunk_rows, atoms=None if atoms is None else _AtomsIndex(iter_atoms(atoms)))
     seen: set[int] = set()
     wall_iter = None
     if walls is not None:

@@ -33,6 +33,7 @@ def _read_file(path: Path, opts):
         with f:
             r = _Reader(f, name)
             warned = {"rows": 0, "truncated": 0}
+            produced = 0
             while True:
                 try:
                     snap = _read_snapshot(r, opts, warned)
@@ -40,7 +41,17 @@ def _read_file(path: Path, opts):
                     raise r.error(f"cannot read: {e}", "io") from e
                 if snap is None:
                     break
+                produced += 1
                 yield snap
+            if not produced:
+                # 0 bytes, only whitespace, an empty .gz: no step to report, but never silence
+                if opts["empty"] == "raise":
+                    raise SourceError("the file holds no snapshot (it is empty or only whitespace)", file=name,
+                                      reason="empty")
+                if opts["empty"] == "keep":
+                    yield Contacts(fn=np.empty(0), ft=np.empty(0), mu=opts["mu"], units=opts["units"],
+                                   provenance=Provenance("liggghts", file=name, rows_in=0,
+                                                         notes=("empty file: no snapshot",)))
             if opts["errors"] == "warn" and (warned["rows"] or warned["truncated"]):
                 warnings.warn(f"{name}: skipped {warned['rows']} malformed row(s); "
                               f"{warned['truncated']} truncated snapshot(s) kept partial", SourceWarning, stacklevel=4)
@@ -134,7 +145,8 @@ def _read_snapshot(r: _Reader, opts, warned):
         atoms = opts["atoms"].get(step, r)
     # preallocate as many rows as the header says, if the rest of the file can hold them (a
     # field takes >= 2 bytes) and up to 4M rows; beyond, the columns grow geometrically
-    acc = _Accumulator(nrows, cols, is_wall, box, atoms, sure=min(r.bytes_left() // (2 * ncols), 1 << 22))
+    acc = _Accumulator(nrows, cols, is_wall, box, atoms, sure=min(r.bytes_left() // (2 * ncols), 1 << 22),
+                       where=(r.name, header_line))
     acc.add(np.empty((0, ncols)))  # allocate the columns (and check the keywords suffice)
     got = 0
     dropped_rows = 0
@@ -259,8 +271,9 @@ def _box(r, flags):
 class _Accumulator:
     """Turns chunks of raw rows into Contacts columns, preallocated to the declared row count."""
 
-    def __init__(self, nrows, cols, is_wall, box, atoms=None, sure=0):
+    def __init__(self, nrows, cols, is_wall, box, atoms=None, sure=0, where=(None, None)):
         self.cap, self.cols, self.is_wall, self.box = nrows, cols, is_wall, box
+        self.where = where   # file name and header line, for error messages
         self.sure = min(nrows, sure)   # rows the rest of the file can certainly hold
         self.atoms = atoms
         self.n = 0
@@ -356,10 +369,17 @@ class _Accumulator:
             else:              # id = id1, id2, periodic flag
                 tri, per = _NO_IDS, self._col("extra.periodic", 0, np.bool_)[lo:hi]
             bad, mx = particle_ids(a, c["id"].start, self.is_wall, i, j, tri, per)
+            if bad < 0 and m:
+                ids = a[:, c["id"].start:c["id"].start + (3 if self.is_wall else 2)]
+                wrong = np.flatnonzero(((ids != np.rint(ids)) | (ids < 0)).any(axis=1))
+                bad = int(wrong[0]) if wrong.size else -1
             if bad >= 0:
                 row = a[bad, c["id"]]
-                raise MaxforceError(f"particle ids must be finite integers; found {row[~(np.abs(row) <= 2.0**53)][0]!r} "
-                                    f"in data row {self.n + bad + 1} of the snapshot")
+                name, hl = self.where
+                raise SourceError(f"particle ids must be finite non-negative integers; found {row.tolist()} in data row "
+                                  f"{self.n + bad + 1} of the snapshot", file=name,
+                                  line=None if hl is None else hl + self.n + bad + 1, reason="bad_id",
+                                  ids=row.tolist())
             if m:
                 self.id_max = mx if self.id_max is None else max(self.id_max, mx)
         # normal and tangential: fn = -(F . n), ft = |F x n|, n = branch/|branch|

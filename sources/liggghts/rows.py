@@ -34,6 +34,8 @@ import numpy as np
 
 from maxforce.errors import SourceError
 
+from .._checks import isnum
+
 __all__ = ["parse_rows", "read_rows", "Reader"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -291,9 +293,11 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
 
     Returns ``(rows (m, ncols), lines read, malformed rows dropped)``; fewer than ``n`` lines
     read means the file ended. A malformed row raises :class:`SourceError` with its line
-    number (``errors="raise"``) or is dropped and counted (``"warn"``); a header line where
-    a row was expected always raises. ``out``, if given, is a ``(>= n, ncols)`` float array
-    to parse into (the result is then a view of it).
+    number (``errors="raise"``) or is dropped and counted (``"warn"``). A header line
+    (``ITEM:``) where a row was expected raises with ``errors="raise"``; with ``"warn"`` the
+    rows stop before it (fewer lines read than asked: the snapshot is truncated) and the
+    reader is left at that line, so the next snapshot is read from it. ``out``, if given, is a
+    ``(>= n, ncols)`` float array to parse into (the result is then a view of it).
     """
     if n <= 0:
         return np.empty((0, ncols)), 0, 0
@@ -308,8 +312,16 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
         final = r.eof and r.exc is None
         m, end = parse_rows(np.frombuffer(r.buf, dtype=np.uint8), r.pos, n - got, out[got:], flag[got:],
                             starts[got:], final)
+        stop = False
         if m:
             fl = np.flatnonzero(flag[got:got + m])
+            if errors == "warn" and fl.size:
+                heads = [k for k in fl[flag[got + fl] == BAD_COUNT].tolist()
+                         if r.buf[starts[got + k]:starts[got + k + 1]].lstrip().startswith(b"ITEM:")]
+                if heads:      # the next snapshot's header: this one is truncated
+                    m, stop = heads[0], True
+                    end = int(starts[got + m])
+                    fl = fl[fl < m]
             if len(fl) > max(m >> 3, _BATCH) and (flag[fl + got] == SLOW_FIELD).all():
                 # many fields off the fast path (%.17g output, say): the whole block at once
                 a = _loadtxt(r.buf[r.pos:end], m, ncols)
@@ -322,7 +334,7 @@ def read_rows(r: Reader, n, ncols, errors, out=None):
             r.pos = end
             r.lineno += m
             got += m
-        if got == n or r.eof:
+        if stop or got == n or r.eof:
             break
         r._more(int((n - got) * (used / got if got else 128.0) * 1.02) + 1)
     if got < n and r.exc is not None:
@@ -371,16 +383,9 @@ def _slow_row(ln, ncols, name, lineno, errors):
         try:
             return [float(t) for t in toks]
         except ValueError:
-            badtok = next(t for t in toks if not _isfloat(t))
+            badtok = next(t for t in toks if not isnum(t))
             problem, reason = f"non-numeric field {badtok[:30].decode('ascii', 'replace')!r}", "non_numeric"
     if errors == "raise":
         raise SourceError(problem, file=name, line=lineno, reason=reason)
     return None
 
-
-def _isfloat(t):
-    try:
-        float(t)
-        return True
-    except ValueError:
-        return False
