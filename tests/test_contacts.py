@@ -1,6 +1,8 @@
 """The Contacts data model: validation, physics helpers, selection, pooling, save/read."""
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
@@ -8,6 +10,7 @@ from hypothesis.extra import numpy as hnp
 
 from maxforce import Contacts, MaxforceError
 from maxforce.contacts import Provenance, concatenate
+from maxforce.errors import SourceError
 
 
 def _square_lattice(n=6, r=0.5, f=2.0):
@@ -189,3 +192,104 @@ def test_roundtrip_property(tmp_path_factory, fn, step, mu):
     np.testing.assert_array_equal(d.fn, fn)
     np.testing.assert_array_equal(d.ft, ft)
     assert d.step == step and d.mu == mu and len(d) == fn.size
+
+
+# ---------------------------------------------------------------------- measured metadata (meta)
+def test_meta_is_validated_kept_by_select_and_round_tripped(tmp_path):
+    meta = {"target_pressure": 5.0, "pressure_walls": 5.01, "residual": 1e-4, "ke": 2e-9, "phi": 0.82,
+            "static": True, "stage": np.int64(3), "phase": "compress"}
+    c = Contacts(fn=[1.0, 2.0, -0.5], ft=[0.1, 0.2, 0.0], meta=meta,
+                 provenance=Provenance("driver", options={"seed": 7}))
+    assert c.meta["stage"] == 3 and type(c.meta["stage"]) is int
+    assert c.select(negative=False).meta == c.meta
+    d = Contacts.read(c.save(tmp_path / "m.npz"))
+    assert d.meta == c.meta and d.provenance.options == {"seed": 7}
+    assert "meta" not in d.provenance.options
+    with pytest.raises(MaxforceError, match=r"meta\['f'\]"):
+        Contacts(fn=[1.0], ft=[0.0], meta={"f": np.ones(3)})
+    with pytest.raises(MaxforceError, match="mapping"):
+        Contacts(fn=[1.0], ft=[0.0], meta=[("a", 1)])
+
+
+def test_concatenate_pools_meta_where_the_parts_agree():
+    a = Contacts(fn=[1.0], ft=[0.0], meta={"target_pressure": 5.0, "static": True, "residual": 1e-4})
+    b = Contacts(fn=[2.0], ft=[0.0], meta={"target_pressure": 5.0, "static": True, "residual": 3e-4, "ke": 1.0})
+    assert concatenate([a, b]).meta == {"static": True, "target_pressure": 5.0}
+    c = Contacts(fn=[2.0], ft=[0.0], meta={"target_pressure": 5, "static": False})
+    assert concatenate([a, c]).meta == {}  # 5.0 vs 5 (float vs int) and True vs False: not agreed
+
+
+# ---------------------------------------------------------------------- pooled pressure (issue 12, 1)
+def test_pooled_pressure_is_the_union_stress_not_a_sum():
+    # two packings of equal volume at pressures 2 and 3 (square lattices, closed form P = f / 2r)
+    a = _square_lattice(n=4, f=2.0)
+    b = _square_lattice(n=4, f=3.0)
+    assert (a.pressure, b.pressure) == pytest.approx((2.0, 3.0), rel=1e-14)
+    c = concatenate([a, b])
+    assert c.volume == pytest.approx(a.volume + b.volume, rel=1e-15)
+    assert c.pressure == pytest.approx(2.5, rel=1e-14)  # was 5.0: the sum
+    # independently: the Love-Weber pressure of all contacts over the total area
+    s = np.einsum("ca,cb->ab", c.branch, c.force) / c.volume
+    assert c.pressure == pytest.approx(np.trace(s) / 2, rel=1e-14)
+    # unequal volumes weigh by volume
+    d = _square_lattice(n=8, f=3.0)
+    assert concatenate([a, d]).pressure == pytest.approx((2.0 * a.volume + 3.0 * d.volume) / (a.volume + d.volume))
+    # explicit pressures without volumes survive only when they agree
+    e = Contacts(fn=[1.0], ft=[0.0], pressure=30800.0)
+    f = Contacts(fn=[1.0], ft=[0.0], pressure=44411.0)
+    assert concatenate([e, f]).pressure is None
+    assert concatenate([e, e]).pressure == 30800.0
+    # pieces of one packing: the volume is shared and the pressure recomputed from the union
+    walls = a.select(np.arange(len(a)) % 3 == 0)
+    rest = a.select(np.arange(len(a)) % 3 != 0)
+    whole = concatenate([walls, rest], same_packing=True)
+    assert whole.volume == a.volume and whole.pressure == pytest.approx(a.pressure, rel=1e-14)
+    with pytest.raises(MaxforceError, match="one volume"):
+        concatenate([a, d], same_packing=True)
+
+
+# ---------------------------------------------------------------------- damaged files (issue 12, 4)
+def _damaged(tmp_path):
+    good = _square_lattice(n=3).save(tmp_path / "good.npz")
+    raw = good.read_bytes()
+    cases = {"truncated": raw[: len(raw) // 2], "empty": b"", "text": b"fn,ft\n1,2\n",
+             "tail_cut": raw[:-30]}
+    z = np.load(good)
+    arrays = {k: z[k] for k in z.files}
+    out = {k: tmp_path / f"{k}.npz" for k in cases}
+    for k, b in cases.items():
+        out[k].write_bytes(b)
+    for name, meta in (("bad_json", "{not json"), ("json_list", "[1, 2]"),
+                       ("no_provenance", json.dumps({"format": "maxforce.contacts", "version": 1})),
+                       ("future", json.dumps({"format": "maxforce.contacts", "version": 99}))):
+        np.savez(tmp_path / f"{name}.npz", **{**arrays, "__meta__": np.array(meta)})
+        out[name] = tmp_path / f"{name}.npz"
+    np.savez(tmp_path / "short_ft.npz", **{**arrays, "ft": arrays["ft"][:-1]})
+    out["short_ft"] = tmp_path / "short_ft.npz"
+    np.save(tmp_path / "plain.npy", np.ones(3))
+    out["npy"] = tmp_path / "plain.npy"
+    out["absent"] = tmp_path / "absent.npz"
+    return out
+
+
+def test_read_of_a_damaged_file_names_file_and_reason(tmp_path):
+    want = {"truncated": {"not_npz", "damaged"}, "empty": {"not_npz"}, "text": {"not_npz"},
+            "tail_cut": {"not_npz", "damaged"}, "bad_json": {"bad_meta"}, "json_list": {"bad_meta"},
+            "no_provenance": {"bad_meta"}, "future": {"version"}, "short_ft": {"columns"},
+            "npy": {"not_npz"}, "absent": {"not_found"}}
+    for name, path in _damaged(tmp_path).items():
+        with pytest.raises(SourceError) as ei:
+            Contacts.read(path)
+        e = ei.value
+        assert e.file == str(path) and str(path) in str(e), name
+        assert e.reason in want[name], (name, e.reason, str(e))
+
+
+def test_bad_scalars_and_columns_are_maxforce_errors():
+    for kw in ({"mu": "abc"}, {"pressure": "high"}, {"time": [1, 2]}, {"step": 1.5}, {"step": "3"}):
+        with pytest.raises(MaxforceError):
+            Contacts(fn=[1.0], ft=[0.0], **kw)
+    with pytest.raises(MaxforceError, match="numbers"):
+        Contacts(fn=["a"], ft=[0.0])
+    with pytest.raises(MaxforceError, match="integers"):
+        Contacts(fn=[1.0], ft=[0.0], i=["x"], j=[1])

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import shared_dataset
+from fuzzing import check_rule, mutate, mutations
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -324,41 +325,12 @@ def test_negative_normal_forces_are_kept_and_flagged(dumps):
 
 
 # ---------------------------------------------------------------------- fuzzing
-def _mutations():
-    return st.lists(st.tuples(st.sampled_from(["flip", "delete", "insert", "dupline", "truncate", "dropline"]),
-                              st.integers(0, 10**9), st.binary(min_size=1, max_size=4)), min_size=1, max_size=4)
-
-
 @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(muts=_mutations(), lenient=st.booleans())
+@given(muts=mutations(), lenient=st.booleans())
 def test_fuzz_mutated_real_dump(real_text, tmp_path, muts, lenient):
-    data = bytearray(real_text.encode())
-    for kind, pos, blob in muts:
-        p = pos % max(len(data), 1)
-        if kind == "flip":
-            data[p:p + len(blob)] = blob
-        elif kind == "delete":
-            del data[p:p + len(blob) * 7]
-        elif kind == "insert":
-            data[p:p] = blob
-        elif kind == "truncate":
-            del data[p:]
-        else:
-            lines = bytes(data).split(b"\n")
-            k = pos % len(lines)
-            lines[k:k + 1] = [lines[k]] * 2 if kind == "dupline" else []
-            data = bytearray(b"\n".join(lines))
     path = tmp_path / "fuzz.txt"
-    path.write_bytes(bytes(data))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SourceWarning)
-        try:
-            out = maxforce.load("liggghts", path, keywords=KW, errors="warn" if lenient else "raise")
-        except MaxforceError as e:
-            assert str(e)
-            return
-    for s in out:
-        assert s.fn.shape == s.ft.shape and np.all(s.ft[np.isfinite(s.ft)] >= 0)
+    path.write_bytes(mutate(real_text.encode(), muts))
+    check_rule("liggghts", path, keywords=KW, errors="warn" if lenient else "raise")
 
 
 # ---------------------------------------------------------------------- memory-flat streaming

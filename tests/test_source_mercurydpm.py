@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 from conftest import shared_dataset
+from fuzzing import check_rule, mutate, mutations
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -80,31 +81,11 @@ def test_fstat_bad_input(fstat, tmp_path):
         maxforce.load("mercurydpm", fstat / "hopper_3d_demo.fstat", pairs="average")
 
 
-_muts = st.lists(st.tuples(st.sampled_from(["flip", "delete", "insert", "truncate"]),
-                           st.integers(0, 10**9), st.binary(min_size=1, max_size=3)), min_size=1, max_size=4)
-
-
 @settings(max_examples=80, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(muts=_muts, lenient=st.booleans())
-def test_fuzz_fstat(fstat, tmp_path, muts, lenient):
-    data = bytearray((fstat / "chute_periodic.fstat").read_bytes()[:6000])
-    for kind, pos, blob in muts:
-        p = pos % max(len(data), 1)
-        if kind == "flip":
-            data[p:p + len(blob)] = blob
-        elif kind == "delete":
-            del data[p:p + 5 * len(blob)]
-        elif kind == "insert":
-            data[p:p] = blob
-        else:
-            del data[p:]
+@given(muts=mutations(), lenient=st.booleans(), pairs=st.sampled_from(["once", "both"]))
+def test_fuzz_fstat(fstat, tmp_path, muts, lenient, pairs):
     path = tmp_path / "fuzz.fstat"
-    path.write_bytes(bytes(data))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SourceWarning)
-        try:
-            out = maxforce.load("mercurydpm", path, errors="warn" if lenient else "raise", duplicates="keep")
-        except MaxforceError as e:
-            assert str(e)
-            return
-    assert all(np.all(s.ft >= 0) for s in out)
+    path.write_bytes(mutate((fstat / "chute_periodic.fstat").read_bytes()[:6000], muts))
+    # pairs='once' keeps one of a contact's two rows: rows and contacts are not one to one
+    check_rule("mercurydpm", path, one_row_per_contact=pairs == "both", pairs=pairs,
+               errors="warn" if lenient else "raise", duplicates="keep")

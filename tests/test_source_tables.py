@@ -6,6 +6,7 @@ import warnings
 import numpy as np
 import pytest
 from conftest import shared_dataset
+from fuzzing import check_rule, mutate, mutations
 from hypothesis import HealthCheck, given, settings, strategies as st
 
 import maxforce
@@ -237,55 +238,39 @@ def test_table_negative_and_over_coulomb_are_flagged_not_dropped(tmp_path):
 
 
 # ---------------------------------------------------------------------- fuzzing
-def _mutate(data: bytes, muts):
-    data = bytearray(data)
-    for kind, pos, blob in muts:
-        p = pos % max(len(data), 1)
-        if kind == "flip":
-            data[p:p + len(blob)] = blob
-        elif kind == "delete":
-            del data[p:p + 5 * len(blob)]
-        elif kind == "insert":
-            data[p:p] = blob
-        elif kind == "truncate":
-            del data[p:]
-        else:
-            lines = bytes(data).split(b"\n")
-            k = pos % len(lines)
-            lines[k:k + 1] = [lines[k]] * 2
-            data = bytearray(b"\n".join(lines))
-    return bytes(data)
-
-
-_muts = st.lists(st.tuples(st.sampled_from(["flip", "delete", "insert", "truncate", "dupline"]),
-                           st.integers(0, 10**9), st.binary(min_size=1, max_size=3)), min_size=1, max_size=4)
-
-
 @settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(muts=_muts, lenient=st.booleans(), sym=st.sampled_from(["average", "both"]))
+@given(muts=mutations(), lenient=st.booleans(), sym=st.sampled_from(["average", "both"]))
 def test_fuzz_pegs_adjacency(step09, tmp_path, muts, lenient, sym):
     path = tmp_path / "Adjacency_list.txt"
-    path.write_bytes(_mutate(step09.read_bytes()[:3000], muts))
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", SourceWarning)
-        try:
-            out = maxforce.load("pegs", path, symmetrize=sym, errors="warn" if lenient else "raise",
-                                duplicates="keep")
-        except MaxforceError as e:
-            assert str(e)
-            return
-    for s in out:
-        assert s.fn.shape == s.ft.shape and np.all(s.ft >= 0)
+    path.write_bytes(mutate(step09.read_bytes()[:3000], muts))
+    # 'average' merges the two sides of a contact: rows and contacts are not one to one
+    check_rule("pegs", path, one_row_per_contact=sym == "both", symmetrize=sym,
+               errors="warn" if lenient else "raise", duplicates="keep")
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(muts=_muts)
-def test_fuzz_pegs1_bonds(square, tmp_path, muts):
+@given(muts=mutations(), lenient=st.booleans())
+def test_fuzz_pegs1_bonds(square, tmp_path, muts, lenient):
     path = tmp_path / "X_bonds.txt"
-    path.write_bytes(_mutate((square / "DSC05384_solved_Tracke_bonds.txt").read_bytes()[:4000], muts))
-    try:
-        out = maxforce.load("pegs", path)
-    except MaxforceError as e:
-        assert str(e)
-        return
-    assert all(np.all(s.ft >= 0) for s in out)
+    path.write_bytes(mutate((square / "DSC05384_solved_Tracke_bonds.txt").read_bytes()[:4000], muts))
+    check_rule("pegs", path, errors="warn" if lenient else "raise")
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(muts=mutations(), lenient=st.booleans())
+def test_fuzz_pegs1_matrix(square, tmp_path, muts, lenient):
+    norm = sorted(square.glob("*_NormWeightedAdjacencyMatrix.dlm"))[0]
+    tan = norm.with_name(norm.name.replace("Norm", "Tan"))
+    path = tmp_path / "X_NormWeightedAdjacencyMatrix.dlm"
+    path.write_bytes(mutate(norm.read_bytes(), muts))
+    (tmp_path / "X_TanWeightedAdjacencyMatrix.dlm").write_bytes(tan.read_bytes())
+    check_rule("pegs", path, one_row_per_contact=False, errors="warn" if lenient else "raise")
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(muts=mutations(), lenient=st.booleans(), frame=st.booleans())
+def test_fuzz_table(step09, tmp_path, muts, lenient, frame):
+    path = tmp_path / "t.csv"
+    path.write_bytes(mutate(b"frame,i,j,ft,fn\n" + step09.read_bytes()[:3000], muts))
+    check_rule("table", path, fn="fn", ft="ft", i="i", j="j", wall_id=-1, frame="frame" if frame else None,
+               errors="warn" if lenient else "raise", duplicates="keep")
