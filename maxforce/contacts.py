@@ -1,6 +1,7 @@
 """The ``Contacts`` snapshot: one packing's contacts as columnar arrays plus metadata.
 
-Every analysis in maxforce consumes ``Contacts``; every source produces them.
+Every analysis in maxforce consumes ``Contacts``; every source produces them. The normalized
+forces ``x_n = F^(n)/<F^(n)>``, ``x_t = F^(t)/<F^(t)>`` are those of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force Distributions in Frictional Granular Media".
 
 Conventions (all sources follow them)
 -------------------------------------
@@ -336,7 +337,7 @@ class Contacts:
 
     # ------------------------------------------------------------------ physics
     def normalized(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(xn, xt) = (fn/<fn>, ft/<ft>)``, the paper's normalized forces.
+        """``(xn, xt) = (fn/<fn>, ft/<ft>)``, the normalized forces of the paper (module docstring).
 
         Means are over this snapshot as it is (including any negative ``fn``; use
         ``select(negative=False)`` first to exclude them).

@@ -1,6 +1,9 @@
 """Running a scene: the ``Run`` result (stages, snapshots, slips ``n(P)`` and ``N_s(P)``) and
 ``simulate_ensemble`` over any ``concurrent.futures.Executor`` (local processes, dask).
 
+The slip count ``N_s(P)`` and its density ``n(P)`` are those of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force Distributions in Frictional Granular Media",
+Eq. (35).
+
 The core never imports a driver: ``simulate`` and ``simulate_ensemble`` reach the engine
 through the source registry (``maxforce.registry.get_driver(source)``, by default the
 ``driver`` source's entry point), which follows the ``maxforce.registry.Driver`` protocol:
@@ -74,7 +77,7 @@ class Run:
 
     def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray]:
         """``(P, N_s)``: measured pressures of the decompression leg (from ``P_max`` down) and
-        the cumulative number of slips since ``P_max`` (source paper, Eq. defNs);
+        the cumulative number of slips since ``P_max`` (Eq. (35));
         ``N_s(P_max) = 0``."""
         self._need_slips()
         k = self.decompression()

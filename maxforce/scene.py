@@ -498,7 +498,10 @@ class Scene:
         """A scene from a TOML file path or a TOML document string."""
         p = Path(source) if not (isinstance(source, str) and "\n" in source) else None
         if p is not None and p.exists():
-            text = p.read_text()
+            try:
+                text = p.read_text(encoding="utf-8")
+            except UnicodeDecodeError as e:
+                raise _err("scene", str(source), f"not UTF-8 text ({e.reason} at byte {e.start})") from e
         elif isinstance(source, str) and (p is None or "=" in source or "[" in source):
             text = source
         else:

@@ -10,14 +10,14 @@ registry and never imported by the core::
 
 Which engine does what (``scene.physics.contact`` chooses):
 
-* ``"hertz-mindlin"`` (the source paper's contact model): :mod:`.hertz`, a soft-sphere DEM
-  engine of its own, compiled with numba (:mod:`._hertz_kernel`); it does not use pymunk.
+* ``"hertz-mindlin"``: the contact model of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force Distributions in Frictional Granular Media"
+  (Eqs. (6)-(13)), in :mod:`.hertz`, a soft-sphere DEM engine of
+  its own compiled with numba (:mod:`._hertz_kernel`); it does not use pymunk.
 * ``"rigid"``: :mod:`.rigid`, pymunk's rigid-body impulse solver.
 
 :mod:`.protocol` runs the stages (relax to static, read out) on either engine,
 :mod:`.packing` builds the initial packing, :mod:`.liggghts_deck` writes the LIGGGHTS deck.
-The source was registered as ``"pymunk"`` before; that name still works with a
-``DeprecationWarning``.
+The registry name ``"pymunk"`` is an alias of ``"driver"`` (with a ``DeprecationWarning``).
 """
 from __future__ import annotations
 
@@ -67,4 +67,4 @@ def write_deck(scene, directory, **options):
     return _write(_scene(scene), directory, **options)
 
 
-write_liggghts = write_deck  # the older name
+write_liggghts = write_deck  # alias of write_deck

@@ -1,5 +1,8 @@
 """An equivalent LIGGGHTS 3.8 input deck for a ``hertz-mindlin`` scene (cross-checks).
 
+"The paper" below is V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy,
+"Force Distributions in Frictional Granular Media"; its contact model is Eqs. (6)-(13).
+
 What is equivalent and what cannot be (checked against LIGGGHTS 3.8's models):
 
 * Geometry: the same loose packing (same seed, :func:`.packing.initial_packing`) as

@@ -20,8 +20,8 @@ is what ``float()`` gives, bit for bit:
   reason.
 
 Only ASCII whitespace separates fields: a byte that is not printable ASCII inside a field
-makes the row malformed unless ``float()`` takes the field (``numpy.loadtxt``, which the
-reader used before, also splits at ``\\x1c``-``\\x1f``, latin-1 ``\\x85`` and ``\\xa0``).
+makes the row malformed unless ``float()`` takes the field (``numpy.loadtxt`` would also
+split at ``\\x1c``-``\\x1f``, latin-1 ``\\x85`` and ``\\xa0``).
 """
 from __future__ import annotations
 
