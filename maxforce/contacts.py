@@ -34,13 +34,14 @@ Where facts live
 Saved files (``Contacts.save`` / ``Contacts.read``) are numpy ``.npz`` archives: one array
 per column under its name (``extra`` columns as ``extra.<name>``) and a JSON document of the
 metadata under ``__meta__`` (format ``"maxforce.contacts"``, ``version 1``; ``meta`` under the
-key ``"meta"``, absent in older files). They open with plain ``numpy.load`` in any language
+key ``"meta"`` and the list of stored columns under ``"columns"``, absent in older files). They open with plain ``numpy.load`` in any language
 that reads npz, and are read with ``allow_pickle=False``.
 """
 from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
@@ -465,6 +466,7 @@ class Contacts:
             "mu": self.mu,
             "units": dict(self.units),
             "meta": dict(self.meta),
+            "columns": self.columns(),
             "provenance": self.provenance.to_dict(),
         }
 
@@ -495,7 +497,7 @@ class Contacts:
             z = np.load(path, allow_pickle=False)
         except FileNotFoundError as e:
             raise SourceError("no such file", file=name, reason="not_found") from e
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile) as e:
+        except _DAMAGE as e:
             raise SourceError(f"not a readable npz archive ({type(e).__name__}: {e})", file=name,
                               reason="not_npz") from e
         if not isinstance(z, np.lib.npyio.NpzFile):
@@ -518,11 +520,21 @@ class Contacts:
                     raise SourceError(f"format {meta.get('format')!r} version {meta.get('version')!r}; "
                                       f"this maxforce reads {_FORMAT!r} up to version {_VERSION}", file=name,
                                       reason="version")
+                listed = meta.get("columns")
+                if isinstance(listed, list):
+                    # the zip directory can lose or rename a member without a CRC error
+                    stored = set(z.files) - {"__meta__"}
+                    if stored != set(listed):
+                        gone = sorted(set(listed) - stored)
+                        odd = sorted(stored - set(listed))
+                        raise SourceError(f"the archive's members do not match the columns save() wrote "
+                                          f"(missing {gone or 'none'}, unexpected {odd or 'none'})", file=name,
+                                          reason="damaged", missing=gone, unexpected=odd)
                 kw = {k: z[k] for k in ("fn", "ft") + _OPTIONAL if k in z.files}
                 kw["extra"] = {k[6:]: z[k] for k in z.files if k.startswith("extra.")}
         except SourceError:
             raise
-        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
+        except (*_DAMAGE, KeyError) as e:
             raise SourceError(f"damaged npz member ({type(e).__name__}: {e})", file=name, reason="damaged") from e
         try:
             scalars = {k: meta[k] for k in ("step", "time", "pressure", "volume", "mu", "units")}
@@ -536,7 +548,14 @@ class Contacts:
             raise SourceError(f"the stored columns do not make a snapshot: {e}", file=name, reason="columns") from e
 
 
+# what zipfile/numpy raise on a damaged archive (an encrypted or "newer version" entry:
+# RuntimeError, NotImplementedError; a corrupt deflate stream: zlib.error)
+_DAMAGE = (OSError, ValueError, EOFError, zipfile.BadZipFile, RuntimeError, NotImplementedError, zlib.error)
+
+
 def _meta_dict(m) -> dict:
+    if m is None:
+        return {}
     if not isinstance(m, Mapping):
         raise MaxforceError(f"meta must be a mapping of name -> scalar; got {type(m).__name__}")
     out = {}

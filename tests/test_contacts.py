@@ -2,9 +2,11 @@
 from __future__ import annotations
 
 import json
+import time
 
 import numpy as np
 import pytest
+from fuzzing import TIME_BOUND, mutate, mutations
 from hypothesis import given, settings, strategies as st
 from hypothesis.extra import numpy as hnp
 
@@ -293,3 +295,38 @@ def test_bad_scalars_and_columns_are_maxforce_errors():
         Contacts(fn=["a"], ft=[0.0])
     with pytest.raises(MaxforceError, match="integers"):
         Contacts(fn=[1.0], ft=[0.0], i=["x"], j=[1])
+
+
+_SAVED = None
+
+
+def _saved_lattice(tmp_path_factory):
+    global _SAVED
+    if _SAVED is None:
+        c = _square_lattice(n=4)
+        c = Contacts(**{k: getattr(c, k) for k in ("fn", "ft", "i", "j", "branch", "force", "volume", "mu")},
+                     extra={"delta": np.arange(len(c)) * 0.01}, meta={"phi": 0.8, "static": True},
+                     provenance=Provenance("driver", options={"seed": 3}))
+        _SAVED = (c, c.save(tmp_path_factory.mktemp("npz") / "c.npz").read_bytes())
+    return _SAVED
+
+
+@settings(max_examples=150, deadline=None)
+@given(muts=mutations(kinds=("flip", "delete", "insert", "truncate")))
+def test_fuzz_read_of_a_mutated_npz(tmp_path_factory, muts):
+    # the zip CRCs and the stored column list catch every change to the data: a read that
+    # succeeds gives back exactly what was saved
+    c, raw = _saved_lattice(tmp_path_factory)
+    p = tmp_path_factory.mktemp("fz") / "m.npz"
+    p.write_bytes(mutate(raw, muts))
+    t0 = time.perf_counter()
+    try:
+        d = Contacts.read(p)
+    except SourceError as e:
+        assert e.file == str(p) and e.reason in {"not_npz", "damaged", "no_meta", "bad_meta", "version", "columns"}
+    else:
+        assert d.columns() == c.columns() and d.meta == c.meta and d.provenance == c.provenance
+        for k in ("fn", "ft", "i", "j", "branch", "force"):
+            np.testing.assert_array_equal(getattr(d, k), getattr(c, k))
+        assert (d.volume, d.mu, d.pressure) == (c.volume, c.mu, c.pressure)
+    assert time.perf_counter() - t0 < TIME_BOUND

@@ -254,7 +254,7 @@ def test_paper_scene_runs_static_everywhere():
 
 
 # ---------------------------------------------------------------------- compiled vs numpy
-# The engine's step is compiled (sources/pymunk_driver/_hertz_kernel.py). The reference
+# The engine's step is compiled (sources/driver/_hertz_kernel.py). The reference
 # below is the numpy formulation it replaced, written independently of the kernel: the
 # force law on arrays, forces summed per disk with bincount, wall contacts, semi-implicit
 # Euler and the servo. The kernel keeps numpy's operation order, so everything must agree
