@@ -261,7 +261,13 @@ class Contacts:
             raise MaxforceError(f"branch, point and force must share one dimension; got dimensions {sorted(dims)}")
         extra = {}
         for k, v in dict(self.extra).items():
+            if np.ma.isMaskedArray(v) and np.ma.is_masked(v):
+                raise MaxforceError(f"extra column {k!r} is a masked array; Contacts keeps no masks (use NaN, or "
+                                    "a bool column of its own)")
             a = np.asarray(v)
+            if a.dtype == object:
+                raise MaxforceError(f"extra column {k!r} holds Python objects; extra columns are numeric, bool or "
+                                    "string arrays (save() writes them without pickling)")
             if a.ndim == 0 or a.shape[0] != n:
                 raise MaxforceError(f"extra column {k!r} has shape {a.shape}; its first dimension must be the {n} contacts")
             extra[str(k)] = _readonly(a)
@@ -578,7 +584,12 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _as_col(name, v, dtype, rank, n=None):
+    if np.ma.isMaskedArray(v) and np.ma.is_masked(v):
+        raise MaxforceError(f"column {name!r} is a masked array with {int(np.ma.count_masked(v))} masked entries; "
+                            "Contacts keeps no masks: build it from the rows you mean (or select() afterwards)")
     a = np.asarray(v)
+    if np.iscomplexobj(a):
+        raise MaxforceError(f"column {name!r} has complex dtype {a.dtype}; forces, ids and vectors are real")
     if dtype is np.int64:
         if a.size and not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.bool_)):
             try:

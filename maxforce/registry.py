@@ -263,6 +263,8 @@ def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
     Raises ``SourceError`` (reason ``"not_found"``) when something names no file.
     """
     items = list(spec) if isinstance(spec, (list, tuple)) else [spec]
+    if not items:
+        raise SourceError("the list of files is empty", reason="not_found")
     out: list[Path] = []
     for it in items:
         if not isinstance(it, (str, Path)):

@@ -347,10 +347,21 @@ class TableSource:
             choice(opt, val, allowed)
         mu = friction(mu)
         scale = positive("scale", scale)
+        if not (sep in ("auto", None) or (isinstance(sep, str) and sep)):
+            raise MaxforceError(f"sep must be 'auto', None (whitespace) or a non-empty string; got {sep!r}")
+        if not (comment is None or (isinstance(comment, str) and comment)):
+            raise MaxforceError(f"comment must be None or a non-empty string; got {comment!r}")
+        if header is not None and not isinstance(header, bool):
+            raise MaxforceError(f"header must be True, False or None (detect); got {header!r}")
+        if wall_id is not None and (isinstance(wall_id, bool) or not isinstance(wall_id, (int, np.integer))):
+            raise MaxforceError(f"wall_id must be the integer j value that marks a wall (PeGS: -1); got {wall_id!r}")
         chunk_lines = count("chunk_lines", chunk_lines)
         if units is not None and not isinstance(units, dict):
             raise MaxforceError(f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
         extra = [extra] if isinstance(extra, (str, int)) else list(extra)
+        bad = [e for e in extra if isinstance(e, bool) or not isinstance(e, (str, int, np.integer))]
+        if bad:
+            raise MaxforceError(f"extra= lists columns by header name or 0-based index; got {bad[0]!r}")
         cols = {"fn": fn, "ft": ft, "force": force, "angle": angle, "frame": frame, "i": i, "j": j,
                 "mu_contact": mu_contact, "sliding": sliding}
         for e in extra:

@@ -330,3 +330,30 @@ def test_fuzz_read_of_a_mutated_npz(tmp_path_factory, muts):
             np.testing.assert_array_equal(getattr(d, k), getattr(c, k))
         assert (d.volume, d.mu, d.pressure) == (c.volume, c.mu, c.pressure)
     assert time.perf_counter() - t0 < TIME_BOUND
+
+
+# ---------------------------------------------------------------------- arbitrary arrays in
+_any_dtype = st.sampled_from([np.float64, np.float32, np.float16, np.int64, np.int8, np.uint16, np.bool_,
+                              np.complex128])
+
+
+@settings(max_examples=80, deadline=None)
+@given(data=st.data(), dtype=_any_dtype, n=st.integers(0, 6), masked=st.booleans())
+def test_contacts_from_arbitrary_arrays(data, dtype, n, masked):
+    # nan, inf, extreme magnitudes, any dtype, masks: a faithful Contacts or a MaxforceError
+    fn = data.draw(hnp.arrays(dtype, n))
+    ft = data.draw(hnp.arrays(dtype, n))
+    if masked:
+        fn = np.ma.masked_array(fn, mask=data.draw(hnp.arrays(np.bool_, n)))
+    try:
+        with np.errstate(all="ignore"):
+            c = Contacts(fn=fn, ft=ft)
+    except MaxforceError as e:
+        assert str(e)
+        assert (np.iscomplexobj(fn) or (masked and np.ma.is_masked(fn))
+                or np.any(np.asarray(ft, dtype=np.float64) < 0))
+        return
+    assert not np.iscomplexobj(fn) and not (masked and np.ma.is_masked(fn))
+    np.testing.assert_array_equal(c.fn, np.asarray(fn, dtype=np.float64))
+    np.testing.assert_array_equal(c.ft, np.asarray(ft, dtype=np.float64))
+    assert c.fn.dtype == np.float64 and not c.fn.flags.writeable and len(c) == n

@@ -219,3 +219,22 @@ def test_liggghts_small_chunks_read_the_same(pair1000, tmp_path):
     (a,) = maxforce.load("liggghts", p, keywords=KW)
     (b,) = maxforce.load("liggghts", p, keywords=KW, chunk_rows=1)
     assert np.array_equal(a.fn, b.fn) and np.array_equal(a.ft, b.ft)
+
+
+@pytest.mark.parametrize("opt, value", [("sep", 5), ("sep", ""), ("comment", 5), ("header", "yes"), ("wall_id", "x"),
+                                        ("extra", [None])])
+def test_table_option_types(tmp_path, opt, value):
+    p = _w(tmp_path, "t.csv", "fn,ft,i,j\n1,0.1,1,2\n")
+    with pytest.raises(MaxforceError, match=opt):
+        maxforce.load("table", p, fn="fn", ft="ft", i="i", j="j", **{opt: value})
+
+
+def test_liggghts_option_types_and_an_empty_file_list(tmp_path):
+    p = _w(tmp_path, "x.txt", "")
+    with pytest.raises(MaxforceError, match="keywords must be"):
+        maxforce.load("liggghts", p, keywords=5)
+    with pytest.raises(MaxforceError, match="units must be"):
+        maxforce.load("liggghts", p, units=5)
+    with pytest.raises(SourceError) as ei:
+        maxforce.load("liggghts", [])
+    assert ei.value.reason == "not_found" and "empty" in str(ei.value)

@@ -97,6 +97,8 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     choice("empty", empty, ("keep", "skip", "raise"))
     chunk_rows = count("chunk_rows", chunk_rows)
     history_size = count("history_size", history_size, minimum=0, maximum=1024)
+    if keywords is not None:
+        columns(keywords, history_size=history_size)  # a bad keyword fails here, before any file
     if volume is not None and not (isinstance(volume, str) and volume == "box"):
         volume = positive("volume", volume)
     script = keywords_from_script(input_script) if input_script is not None else None
@@ -107,6 +109,8 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     mu = friction(mu)
     timestep = None if timestep is None else positive("timestep", timestep)
     units = "si" if units is None else units
+    if not isinstance(units, (str, dict)):
+        raise MaxforceError(f"units must be a LAMMPS unit style ({', '.join(UNIT_STYLES)}) or a dict; got {units!r}")
     if isinstance(units, str):
         if units not in UNIT_STYLES:
             raise MaxforceError(f"unit style {units!r} not known to the reader ({', '.join(UNIT_STYLES)}); pass units= as a dict")

@@ -32,7 +32,11 @@ def columns(keywords=None, *, history_size: int = 3) -> tuple[dict[str, slice], 
     if keywords is None:
         kws = set(DEFAULT_KEYWORDS)
     else:
-        toks = keywords.split() if isinstance(keywords, str) else [str(k) for k in keywords]
+        if not isinstance(keywords, str) and not (isinstance(keywords, (list, tuple))
+                                                  and all(isinstance(k, str) for k in keywords)):
+            raise MaxforceError(f"keywords must be a string or a list of strings as typed in the compute command "
+                                f"(e.g. 'pos id force'); got {keywords!r}")
+        toks = keywords.split() if isinstance(keywords, str) else list(keywords)
         bad = [t for t in toks if t not in _KNOWN]
         if bad:
             raise MaxforceError(f"unknown pair/gran/local keyword(s) {bad}; LIGGGHTS 3.8 knows {' '.join(_KNOWN)}")
