@@ -10,6 +10,8 @@ zero branches give nan there too).
 """
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
@@ -60,14 +62,18 @@ def total_force(a, f0, branch, fn, ft, force):
 def particle_ids(a, i0, wall, i, j, tri, periodic):
     """The three ``id`` columns of ``a`` at ``i0`` as integers. Pairs: ``i, j`` = id1, id2 and
     ``periodic`` = flag != 0; walls: ``i`` = particle, ``j`` = mesh, ``tri`` = triangle (the
-    unused output may be empty). Returns ``(first row holding a non-finite id or one beyond
-    2**53, or -1; the largest particle id)``."""
+    unused output may be empty). Returns ``(first row holding an id that is not a
+    non-negative integer up to 2**53 -- the periodic flag of a pair row is not an id --, or -1;
+    the largest particle id)``."""
     mx = -np.inf
     for r in range(a.shape[0]):
         x0 = a[r, i0]
         x1 = a[r, i0 + 1]
         x2 = a[r, i0 + 2]
         if not (abs(x0) <= 2.0**53 and abs(x1) <= 2.0**53 and abs(x2) <= 2.0**53):
+            return r, mx
+        if x0 < 0.0 or x1 < 0.0 or x0 != math.floor(x0) or x1 != math.floor(x1) or (
+                wall and (x2 < 0.0 or x2 != math.floor(x2))):
             return r, mx
         if wall:
             i[r] = np.int64(x2)

@@ -369,10 +369,6 @@ class _Accumulator:
             else:              # id = id1, id2, periodic flag
                 tri, per = _NO_IDS, self._col("extra.periodic", 0, np.bool_)[lo:hi]
             bad, mx = particle_ids(a, c["id"].start, self.is_wall, i, j, tri, per)
-            if bad < 0 and m:
-                ids = a[:, c["id"].start:c["id"].start + (3 if self.is_wall else 2)]
-                wrong = np.flatnonzero(((ids != np.rint(ids)) | (ids < 0)).any(axis=1))
-                bad = int(wrong[0]) if wrong.size else -1
             if bad >= 0:
                 row = a[bad, c["id"]]
                 name, hl = self.where
