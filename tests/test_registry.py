@@ -63,6 +63,18 @@ def thirdparty(tmp_path, monkeypatch):
             description = "yields the wrong thing"
             def iter_load(self, spec):
                 yield [1.0, 2.0]
+
+        class Engine:
+            description = "test driver: a Run with the scene's first target as every force"
+            def iter_load(self, scene):
+                yield from self.simulate(scene).snapshots
+            def simulate(self, scene, *, progress=False, checkpoint=None):
+                from maxforce.ensemble import Run
+                p = scene.protocol.compress[0]
+                snap = Contacts(fn=np.full(2, p), ft=np.zeros(2), meta={"target_pressure": p})
+                return Run(scene=scene, stages={"target": np.array([p])}, snapshots=[snap], snapshot_stage=(0,))
+            def write_deck(self, scene, directory, **options):
+                raise NotImplementedError
     '''))
     di = tmp_path / "mf_thirdparty_src-0.1.dist-info"
     di.mkdir()
@@ -71,6 +83,7 @@ def thirdparty(tmp_path, monkeypatch):
         "[maxforce.sources]\n"
         "counting = mf_thirdparty_src:Counting\n"
         "broken = mf_thirdparty_src:Broken\n"
+        "engine = mf_thirdparty_src:Engine\n"
         "missing = mf_thirdparty_nonexistent_module\n")
     monkeypatch.syspath_prepend(str(tmp_path))
     importlib.invalidate_caches()
@@ -177,3 +190,11 @@ def test_cli_lists_sources(capsys):
     out = capsys.readouterr().out
     assert rc in (0, None)
     assert out.rstrip("\n") == registry.format_available().rstrip("\n")
+
+
+def test_thirdparty_driver_via_entry_point(thirdparty):
+    assert "engine" in maxforce.sources.drivers() and "counting" not in maxforce.sources.drivers()
+    scene = maxforce.scenes.default(protocol={"compress": [7.0], "decompress": []})
+    run = maxforce.simulate(scene, source="engine")
+    assert run.snapshots[0].fn.tolist() == [7.0, 7.0] and run.snapshots[0].meta == {"target_pressure": 7.0}
+    assert maxforce.load("engine", scene)[0].meta["target_pressure"] == 7.0
