@@ -1,0 +1,740 @@
+r"""The source paper's quantitative claims, each a function of force snapshots at pressures.
+
+V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source file carries no arXiv id). Equation and figure
+names below are the paper's.
+
+Every function takes any sequence of :class:`~maxforce.Contacts` snapshots (or a
+simulation ``Run`` / ``Ensemble``, whose snapshots are used), groups them by pressure
+(``Contacts.pressure``, or ``pressures=``), pools each group and returns a small result
+with a readable ``str`` and ``to_dict()``:
+
+* :func:`multipliers_vs_pressure` — the marginal multipliers ``(la, lb)`` of Eq. (Pnew),
+  normal and tangential, with standard errors (the paper: the normal pdf loses its
+  maximum at low P, the tangential goes to ``(0.97, 0.01)``);
+* :func:`correlation_vs_pressure` — ``<xn xt>`` (the paper: never 1) and ``lc`` of Eq.
+  (P2,a) from the joint fit (the paper: weak in P but clearly nonzero), with intervals;
+* :func:`origin_density_exponent` — ``P2(0, 0; P)`` of the fitted joint in force units
+  and the exponent of a power law in P (the paper: ``1/P^2``), with whether ``-2`` is
+  inside its interval;
+* :func:`coulomb_gap_vs_pressure` — the density of ``Y = Ft - mu Fn`` (Eq. Py, Fig.
+  probslip) near ``Y = 0^-``, measured and predicted by the fitted joint, and the mass
+  within a band below 0 (the pile-up statistic) against P;
+* :func:`slip_count_divergence` — ``N_s(P)`` of Eq. (defNs) (Fig. result) averaged over
+  independent decompression legs with a band, with a power law and a logarithm fitted to
+  it and compared.
+
+Pooling: snapshots whose pressures agree within ``rtol`` form one group; each snapshot's
+forces are rescaled by ``P_group / P_snapshot`` (both components by one factor, so the
+Coulomb cone is kept) before pooling. Standard errors are those of the pooled
+maximum-likelihood fit (contacts taken as independent); with two or more snapshots in a
+group the snapshot-to-snapshot standard error is reported beside them (``ens_se``),
+which also carries the correlations between contacts of one packing.
+
+``PAPER_TABLE`` holds the paper's fitted multipliers (Figs. comsim1, comsim2, low).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+from scipy import optimize, special, stats
+
+from .errors import FitError, MaxforceError
+from .fitting import fit_marginal
+from .joint import coulomb_joint
+from .jointfit import fit_joint
+
+__all__ = [
+    "PAPER_TABLE",
+    "ClaimError",
+    "PressureGroup",
+    "group_by_pressure",
+    "MultiplierRow",
+    "MultiplierTable",
+    "multipliers_vs_pressure",
+    "CorrelationRow",
+    "CorrelationTable",
+    "correlation_vs_pressure",
+    "OriginDensity",
+    "origin_density_exponent",
+    "GapRow",
+    "GapTable",
+    "coulomb_gap_vs_pressure",
+    "SlipLaw",
+    "SlipDivergence",
+    "slip_count_divergence",
+    "paper_comparison",
+]
+
+#: The paper's fitted marginal multipliers ``(la, lb)`` at P = 83.5, 20, 0.27 (simulations).
+PAPER_TABLE = {
+    83.5: {"normal": (-0.99, 0.69), "tangential": (0.65, 0.10)},
+    20.0: {"normal": (-0.44, 0.48), "tangential": (0.96, 0.01)},
+    0.27: {"normal": (0.1, 0.28), "tangential": (0.97, 0.01)},
+}
+
+_Z95 = float(special.ndtri(0.975))
+
+
+class ClaimError(MaxforceError):
+    """A claim cannot be evaluated on the data given (too few pressures, legs, contacts...).
+
+    Attributes
+    ----------
+    claim : str
+        The function that could not evaluate it.
+    values : dict
+        The numbers that made it impossible (counts, pressures).
+    """
+
+    def __init__(self, message: str, *, claim: str, **values):
+        super().__init__(message)
+        self.claim = claim
+        self.values = values
+
+
+# --------------------------------------------------------------------------- results
+def _plain(x):
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)
+                if f.metadata.get("to_dict", True)}
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _plain(x.tolist())
+    if isinstance(x, (np.floating, float)):
+        v = float(x)
+        return v if math.isfinite(v) else None
+    if isinstance(x, (np.integer, np.bool_)):
+        return x.item()
+    return x
+
+
+class _Result:
+    def to_dict(self) -> dict:
+        """Plain Python (JSON-ready: NaN and inf become ``None``)."""
+        return _plain(self)
+
+
+def _pm(v, e, fmt="{: .3f}"):
+    if v is None or not math.isfinite(v):
+        return "      -      "
+    s = fmt.format(v)
+    return s + (f" ± {e:.2g}" if e is not None and math.isfinite(e) else "")
+
+
+# --------------------------------------------------------------------------- grouping
+@dataclass(frozen=True)
+class PressureGroup:
+    """Snapshots at one pressure, pooled: forces rescaled to ``pressure``, walls and
+    ``fn <= 0`` contacts left out (counted in ``n_dropped``)."""
+
+    pressure: float
+    fn: np.ndarray
+    ft: np.ndarray
+    mu: float | None
+    parts: tuple = ()  # per snapshot: (fn, ft), rescaled
+    n_dropped: int = 0
+
+    @property
+    def n_snapshots(self) -> int:
+        return len(self.parts)
+
+
+def _snapshots(data) -> list:
+    if hasattr(data, "runs"):
+        return [s for r in data.runs for s in r.snapshots]
+    if hasattr(data, "snapshots") and not callable(data.snapshots):
+        return list(data.snapshots)
+    if hasattr(data, "fn"):
+        return [data]
+    return list(data)
+
+
+def group_by_pressure(snapshots, *, pressures: Sequence[float] | None = None, mu: float | None = None,
+                      rtol: float = 0.05) -> list[PressureGroup]:
+    """Group snapshots by pressure and pool each group.
+
+    Parameters
+    ----------
+    snapshots : sequence of Contacts, or a Run / Ensemble
+    pressures : sequence of float, optional
+        One per snapshot; default each snapshot's ``pressure``.
+    mu : float, optional
+        Friction coefficient; default each snapshot's ``mu``.
+    rtol : float
+        Snapshots whose pressures are within ``rtol`` (relative) of a group's first member
+        join that group.
+
+    Returns
+    -------
+    list of PressureGroup
+        In decreasing pressure.
+    """
+    snaps = _snapshots(snapshots)
+    if not snaps:
+        raise ClaimError("no snapshots given", claim="group_by_pressure", n=0)
+    if pressures is None:
+        pressures = [s.pressure for s in snaps]
+    elif len(pressures) != len(snaps):
+        raise ClaimError(f"{len(pressures)} pressures for {len(snaps)} snapshots; give one per snapshot",
+                         claim="group_by_pressure", n_pressures=len(pressures), n_snapshots=len(snaps))
+    for k, p in enumerate(pressures):
+        if p is None or not (math.isfinite(p) and p > 0):
+            raise ClaimError(f"snapshot {k} has pressure {p!r}; every snapshot needs a positive "
+                             "pressure (Contacts.pressure, or pass pressures=)",
+                             claim="group_by_pressure", index=k, pressure=p)
+    order = np.argsort(-np.asarray(pressures, float), kind="stable")
+    clusters: list[list[int]] = []
+    for k in order:
+        if clusters and abs(pressures[k] / pressures[clusters[-1][0]] - 1) <= rtol:
+            clusters[-1].append(int(k))
+        else:
+            clusters.append([int(k)])
+    groups = []
+    for ks in clusters:
+        pg = float(np.mean([pressures[k] for k in ks]))
+        parts, dropped, mus = [], 0, set()
+        for k in ks:
+            c = snaps[k]
+            if getattr(c, "wall", None) is not None:
+                dropped += int(np.count_nonzero(c.wall))
+                c = c.drop_walls()
+            keep = c.fn > 0
+            dropped += int(keep.size - np.count_nonzero(keep))
+            f = pg / pressures[k]
+            parts.append((c.fn[keep] * f, c.ft[keep] * f))
+            m = mu if mu is not None else c.mu
+            if m is not None:
+                mus.add(float(m))
+        if len(mus) > 1:
+            raise ClaimError(f"snapshots at P = {pg:.4g} have different mu {sorted(mus)}; pass mu=",
+                             claim="group_by_pressure", pressure=pg, mu=sorted(mus))
+        fn = np.concatenate([p[0] for p in parts])
+        ft = np.concatenate([p[1] for p in parts])
+        groups.append(PressureGroup(pg, fn, ft, mus.pop() if mus else None, tuple(parts), dropped))
+    return groups
+
+
+def _need_mu(g: PressureGroup, claim: str) -> float:
+    if g.mu is None:
+        raise ClaimError(f"{claim}: the friction coefficient of the snapshots at P = {g.pressure:.4g} "
+                         "is unknown; pass mu=", claim=claim, pressure=g.pressure)
+    return g.mu
+
+
+def _ens_se(values) -> float:
+    v = np.asarray([x for x in values if x is not None and math.isfinite(x)], float)
+    return float(v.std(ddof=1) / math.sqrt(v.size)) if v.size >= 2 else math.nan
+
+
+# --------------------------------------------------------------------------- 1. multipliers
+@dataclass(frozen=True)
+class MultiplierRow(_Result):
+    """Fitted ``(la, lb)`` of one force component at one pressure (``nan`` and ``reason``
+    when no maxent marginal fits: e.g. CV >= 1, the ``cv`` is given)."""
+
+    pressure: float
+    component: str
+    la: float
+    lb: float
+    la_se: float
+    lb_se: float
+    la_ens_se: float
+    lb_ens_se: float
+    n: int
+    n_snapshots: int
+    cv: float
+    has_maximum: bool | None  # the pdf has an interior maximum (la < 0, lb > 0)
+    reason: str | None = None
+
+
+@dataclass(frozen=True)
+class MultiplierTable(_Result):
+    """The marginal multipliers against pressure (Eq. Pnew), both components."""
+
+    rows: tuple
+
+    def get(self, pressure: float, component: str) -> MultiplierRow:
+        """The row nearest ``pressure`` (relative) for ``component`` ("normal"/"tangential")."""
+        cand = [r for r in self.rows if r.component == component]
+        return min(cand, key=lambda r: abs(math.log(r.pressure / pressure)))
+
+    def __str__(self):
+        out = ["marginal multipliers vs pressure (Eq. Pnew); ± pooled MLE s.e. [snapshot s.e.]",
+               f"{'P':>8} {'comp':>10} {'la':>16} {'lb':>16} {'n':>7} {'CV':>6}  max?"]
+        for r in self.rows:
+            if r.reason:
+                out.append(f"{r.pressure:8.4g} {r.component:>10}   no maxent marginal: {r.reason}")
+                continue
+            ens = "" if math.isnan(r.la_ens_se) else f"  [{r.la_ens_se:.2g}, {r.lb_ens_se:.2g}]"
+            out.append(f"{r.pressure:8.4g} {r.component:>10} {_pm(r.la, r.la_se):>16} "
+                       f"{_pm(r.lb, r.lb_se):>16} {r.n:7d} {r.cv:6.3f}  "
+                       f"{'yes' if r.has_maximum else 'no'}{ens}")
+        return "\n".join(out)
+
+
+def _fit_row(p, comp, x, parts, threshold, nsnap):
+    n = int(x.size)
+    cv = float(x.std() / x.mean()) if n and x.mean() > 0 else math.nan
+    try:
+        f = fit_marginal(x, threshold=threshold)
+    except FitError as e:
+        return MultiplierRow(p, comp, math.nan, math.nan, math.nan, math.nan, math.nan, math.nan,
+                             n, nsnap, e.values.get("cv", cv), None, reason=str(e).split(";")[0])
+    las, lbs = [], []
+    if nsnap >= 2:
+        for y in parts:
+            try:
+                g = fit_marginal(y, threshold=threshold)
+                las.append(g.la)
+                lbs.append(g.lb)
+            except FitError:
+                pass
+    return MultiplierRow(p, comp, f.la, f.lb, float(f.stderr[0]), float(f.stderr[1]),
+                         _ens_se(las), _ens_se(lbs), f.n, nsnap, cv, bool(f.la < 0 < f.lb))
+
+
+def multipliers_vs_pressure(snapshots, *, threshold: float | None = None, threshold_t: float | None = None,
+                            pressures=None, rtol: float = 0.05) -> MultiplierTable:
+    """Maximum-likelihood ``(la, lb)`` of Eq. (Pnew) for ``Fn`` and ``Ft`` at each pressure.
+
+    Parameters
+    ----------
+    snapshots : sequence of Contacts, or a Run / Ensemble
+    threshold, threshold_t : float, optional
+        Detection thresholds (force units, after rescaling to the group pressure) for the
+        normal and the tangential fit (:func:`~maxforce.fit_marginal`).
+    pressures, rtol
+        See :func:`group_by_pressure`.
+
+    Returns
+    -------
+    MultiplierTable
+        Where no maxent marginal exists (coefficient of variation >= 1, e.g. the
+        tangential forces at low pressure) the row carries ``nan``, the CV and the reason
+        instead of failing the whole table.
+    """
+    rows = []
+    for g in group_by_pressure(snapshots, pressures=pressures, rtol=rtol):
+        rows.append(_fit_row(g.pressure, "normal", g.fn, [p[0] for p in g.parts], threshold, g.n_snapshots))
+        rows.append(_fit_row(g.pressure, "tangential", g.ft, [p[1] for p in g.parts], threshold_t,
+                             g.n_snapshots))
+    return MultiplierTable(tuple(rows))
+
+
+# --------------------------------------------------------------------------- 2. correlation
+def _corr(fn, ft):
+    """``<xn xt> = <fn ft>/(<fn><ft>)`` and its standard error (influence function)."""
+    mn, mt = fn.mean(), ft.mean()
+    r = float(np.mean(fn * ft) / (mn * mt))
+    infl = fn * ft / (mn * mt) - r * fn / mn - r * ft / mt
+    return r, float(infl.std(ddof=1) / math.sqrt(fn.size))
+
+
+@dataclass(frozen=True)
+class CorrelationRow(_Result):
+    """``<xn xt>`` (sample, with s.e.) and the joint fit's ``lc`` at one pressure; ``lo``/``hi``
+    are 95% intervals; ``lc_paper`` is the paper's approximation (Eq. lmcorr, solved form)."""
+
+    pressure: float
+    n: int
+    xnxt: float
+    xnxt_se: float
+    xnxt_lo: float
+    xnxt_hi: float
+    xnxt_ens_se: float
+    lc: float
+    lc_se: float
+    lc_lo: float
+    lc_hi: float
+    lc_paper: float
+    on_boundary: bool
+    one_excluded: bool  # 1 is outside the 95% interval of <xn xt>
+    lc_nonzero: bool  # 0 is outside the 95% interval of lc
+
+
+@dataclass(frozen=True)
+class CorrelationTable(_Result):
+    """``<xn xt>`` and ``lc`` against pressure (Eqs. DlnZc, P2,a)."""
+
+    rows: tuple
+    joint_fits: tuple = field(default=(), repr=False, compare=False, metadata={"to_dict": False})
+
+    def __str__(self):
+        out = ["correlation vs pressure: <xn xt> (never 1?) and lc of Eq. (P2,a) (nonzero?), 95% intervals",
+               f"{'P':>8} {'<xn xt>':>18} {'1 out':>5} {'lc':>18} {'0 out':>5} {'lc Eq.lmcorr':>12}"]
+        for r in self.rows:
+            b = " (boundary)" if r.on_boundary else ""
+            out.append(f"{r.pressure:8.4g} {_pm(r.xnxt, r.xnxt_se):>18} {str(r.one_excluded):>5} "
+                       f"{_pm(r.lc, r.lc_se):>18} {str(r.lc_nonzero):>5} {r.lc_paper:12.3f}{b}")
+        return "\n".join(out)
+
+
+def _joint(g: PressureGroup, claim: str, threshold=None):
+    mu = _need_mu(g, claim)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", category=UserWarning)  # boundary: recorded on the row
+        return fit_joint(g.fn, g.ft, mu, threshold=threshold, on_violation="clip", boundary="allow")
+
+
+def correlation_vs_pressure(snapshots, *, mu=None, pressures=None, rtol: float = 0.05) -> CorrelationTable:
+    """``<xn xt>`` with its standard error, and ``lc`` from :func:`~maxforce.fit_joint`, per pressure.
+
+    ``<xn xt> = <Fn Ft>/(<Fn><Ft>)`` (1 for uncorrelated forces) with a delta-method
+    standard error; ``lc`` with the joint fit's observed-information standard error
+    (Coulomb violations beyond rounding are clipped onto the edge, as the driver's capped
+    contacts are). Intervals are ``estimate ± 1.96 s.e.``.
+    """
+    rows, fits = [], []
+    for g in group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol):
+        r, se = _corr(g.fn, g.ft)
+        ens = _ens_se([_corr(a, b)[0] for a, b in g.parts]) if g.n_snapshots >= 2 else math.nan
+        f = _joint(g, "correlation_vs_pressure")
+        fits.append(f)
+        lc, lcse = f.multipliers["lc"], float(f.stderr[4])
+        m = f.stats.means
+        lcp = float(coulomb_joint.paper_lc(m[1], m[3], m[4]))
+        rows.append(CorrelationRow(g.pressure, int(g.fn.size), r, se, r - _Z95 * se, r + _Z95 * se, ens,
+                                   lc, lcse, lc - _Z95 * lcse, lc + _Z95 * lcse, lcp, f.on_boundary,
+                                   bool(abs(r - 1) > _Z95 * se), bool(abs(lc) > _Z95 * lcse)))
+    return CorrelationTable(tuple(rows), tuple(fits))
+
+
+# --------------------------------------------------------------------------- 3. P2(0,0;P)
+def _log_p2_origin(fit) -> tuple[float, float]:
+    """``log P2(0,0)`` in force units (``p2(0,0) / (<Fn><Ft>)``) and its delta-method s.e."""
+    lam = np.array([fit.multipliers[k] for k in ("ln", "lnn", "lt", "ltt", "lc")])
+    s = fit.slope
+    lz = fit.dist.logZ
+    val = -lz - math.log(fit.mean_fn) - math.log(fit.mean_ft)
+    mom = fit.dist.moments()
+    grad = np.zeros(8)
+    grad[:5] = [mom["xn"], mom["xn2"], mom["xt"], mom["xt2"], mom["xnxt"]]  # -dlogZ/dlambda = <T>
+    h = 1e-5 * s
+    lzs = coulomb_joint.logZ(*lam, np.array([s - h, s + h]))
+    grad[5] = -(lzs[1] - lzs[0]) / (2 * h)
+    grad[6], grad[7] = -1.0 / fit.mean_fn, -1.0 / fit.mean_ft
+    var = float(grad @ np.asarray(fit.cov) @ grad)
+    return val, math.sqrt(max(var, 0.0))
+
+
+@dataclass(frozen=True)
+class OriginDensity(_Result):
+    """``P2(0, 0; P)`` of the fitted joint (force units) and the power law ``c P^k`` fitted to it.
+
+    ``k_se`` is the weighted least-squares error, inflated by ``sqrt(chi2/dof)`` when that
+    exceeds 1 (``chi2``, ``dof`` given); ``minus_two_inside``: ``-2`` lies in ``k ± 1.96 k_se``.
+    ``normalized`` is ``p2(0, 0)`` of the mean-normalized joint (the part not fixed by
+    the mean forces scaling with P)."""
+
+    pressures: np.ndarray
+    log_p2: np.ndarray
+    log_p2_se: np.ndarray
+    normalized: np.ndarray
+    k: float
+    k_se: float
+    log_c: float
+    chi2: float
+    dof: int
+    minus_two_inside: bool
+
+    def __str__(self):
+        out = ["P2(0,0;P) of the fitted joint (force units); the paper: ~ 1/P^2",
+               f"{'P':>8} {'log P2(0,0)':>18} {'p2(0,0) normalized':>20}"]
+        for p, v, e, q in zip(self.pressures, self.log_p2, self.log_p2_se, self.normalized):
+            out.append(f"{p:8.4g} {_pm(v, e):>18} {q:20.4g}")
+        out.append(f"exponent k = {self.k:.3f} ± {self.k_se:.2g} (chi2 = {self.chi2:.3g}, dof = {self.dof}); "
+                   f"-2 {'inside' if self.minus_two_inside else 'outside'} the 95% interval")
+        return "\n".join(out)
+
+
+def origin_density_exponent(snapshots, *, mu=None, pressures=None, rtol: float = 0.05,
+                            fits=None) -> OriginDensity:
+    """Fit ``log P2(0, 0; P) = log c + k log P`` over the pressures (weighted by the delta-method
+    variances of the joint fits) and test the paper's ``k = -2``.
+
+    ``fits`` (a sequence of :class:`~maxforce.JointFit`, one per pressure group, e.g.
+    ``CorrelationTable.joint_fits``) skips refitting.
+    """
+    groups = group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol)
+    if len(groups) < 2:
+        raise ClaimError(f"origin_density_exponent needs at least 2 pressures; got {len(groups)}",
+                         claim="origin_density_exponent", n_pressures=len(groups))
+    if fits is None:
+        fits = [_joint(g, "origin_density_exponent") for g in groups]
+    P = np.array([g.pressure for g in groups])
+    v, e = np.array([_log_p2_origin(f) for f in fits]).T
+    q = np.array([math.exp(-f.dist.logZ) for f in fits])
+    X = np.column_stack([np.ones_like(P), np.log(P)])
+    w = 1.0 / np.maximum(e, 1e-300) ** 2
+    cov = np.linalg.inv(X.T @ (w[:, None] * X))
+    beta = cov @ (X.T @ (w * v))
+    dof = len(P) - 2
+    chi2 = float(np.sum(w * (v - X @ beta) ** 2))
+    inflate = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
+    k, kse = float(beta[1]), float(math.sqrt(cov[1, 1]) * inflate)
+    return OriginDensity(P, v, e, q, k, kse, float(beta[0]), chi2, dof, bool(abs(k + 2) <= _Z95 * kse))
+
+
+# --------------------------------------------------------------------------- 4. coulomb gap
+@dataclass(frozen=True)
+class GapRow(_Result):
+    """The coulomb gap ``y = (Ft - mu Fn)/<Ft>`` near 0 at one pressure.
+
+    ``mass`` is the fraction of contacts with ``-band < y <= 0`` (binomial ``mass_se``),
+    ``density0 = mass / band`` the measured density at ``0^-``; ``mass_pred``,
+    ``density0_pred`` the fitted joint's (``coulomb_gap().cdf``, ``.pdf(0)``);
+    ``at_limit`` the fraction within rounding of the Coulomb limit; ``edges``,
+    ``hist``, ``pdf_pred``: the measured histogram density on ``[y_min, 0]`` and the
+    prediction at the bin centres (Fig. probslip)."""
+
+    pressure: float
+    n: int
+    band: float
+    mass: float
+    mass_se: float
+    density0: float
+    mass_pred: float
+    density0_pred: float
+    at_limit: float
+    edges: np.ndarray
+    hist: np.ndarray
+    pdf_pred: np.ndarray
+
+
+@dataclass(frozen=True)
+class GapTable(_Result):
+    """The pile-up at the Coulomb limit against pressure (Eq. Py, Fig. probslip)."""
+
+    rows: tuple
+
+    def __str__(self):
+        b = self.rows[0].band if self.rows else math.nan
+        out = [f"coulomb gap y = (Ft - mu Fn)/<Ft> near 0: mass in (-{b:g}, 0] measured vs fitted joint",
+               f"{'P':>8} {'mass':>16} {'joint':>7} {'dens(0-)':>9} {'joint p(0)':>10} {'at limit':>8}"]
+        for r in self.rows:
+            out.append(f"{r.pressure:8.4g} {_pm(r.mass, r.mass_se, '{:.4f}'):>16} {r.mass_pred:7.4f} "
+                       f"{r.density0:9.3f} {r.density0_pred:10.3f} {r.at_limit:8.4f}")
+        return "\n".join(out)
+
+
+def coulomb_gap_vs_pressure(snapshots, *, band: float = 0.05, bins: int = 40, y_min: float = -2.0,
+                            mu=None, pressures=None, rtol: float = 0.05, fits=None,
+                            limit_rtol: float = 1e-6) -> GapTable:
+    """The density of ``y = (Ft - mu Fn)/<Ft>`` near ``0^-``, measured and from the fitted joint.
+
+    Parameters
+    ----------
+    band : float
+        Width (units of ``<Ft>``) of the band below 0 whose mass is the pile-up statistic.
+    bins, y_min : int, float
+        The histogram of ``y`` on ``[y_min, 0]`` returned for plotting.
+    fits : sequence of JointFit, optional
+        One per pressure group (skips refitting).
+    limit_rtol : float
+        Contacts with ``Ft >= mu Fn (1 - limit_rtol)`` count as at the limit.
+    """
+    if not band > 0:
+        raise ClaimError(f"band must be > 0 (units of <Ft>); got {band!r}", claim="coulomb_gap_vs_pressure",
+                         band=band)
+    groups = group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol)
+    if fits is None:
+        fits = [_joint(g, "coulomb_gap_vs_pressure") for g in groups]
+    edges = np.linspace(y_min, 0.0, bins + 1)
+    rows = []
+    for g, f in zip(groups, fits):
+        m = _need_mu(g, "coulomb_gap_vs_pressure")
+        y = np.minimum((g.ft - m * g.fn) / g.ft.mean(), 0.0)
+        n = y.size
+        mass = float(np.count_nonzero(y > -band)) / n
+        gap = f.dist.coulomb_gap()
+        # the joint's y is in units of its own <Ft>: same as the sample's without a threshold
+        mp = float(gap.sf(-band))
+        hist, _ = np.histogram(y, bins=edges)
+        hist = hist / (n * np.diff(edges))
+        centres = 0.5 * (edges[1:] + edges[:-1])
+        rows.append(GapRow(g.pressure, n, band, mass, math.sqrt(mass * (1 - mass) / n), mass / band, mp,
+                           float(gap.pdf(0.0)), float(np.mean(g.ft >= m * g.fn * (1 - limit_rtol))),
+                           edges, hist, gap.pdf(centres)))
+    return GapTable(tuple(rows))
+
+
+# --------------------------------------------------------------------------- 5. N_s(P)
+def _g(P, pmax, b):
+    """``((Pmax/P)^b - 1)/b``, and its ``b -> 0`` limit ``log(Pmax/P)``."""
+    L = np.log(pmax / np.asarray(P, float))
+    if abs(b) < 1e-10:
+        return L
+    return np.expm1(b * L) / b
+
+
+@dataclass(frozen=True)
+class SlipLaw(_Result):
+    """One model of ``N_s(P)`` fitted to the increments: ``A log(Pmax/P)`` (``b = 0``) or
+    ``A ((Pmax/P)^b - 1)/b`` (a power law ``~ P^-b`` as P -> 0)."""
+
+    name: str
+    A: float
+    A_se: float
+    b: float
+    b_se: float
+    chi2: float
+    dof: int
+    aic: float
+
+
+@dataclass(frozen=True)
+class SlipDivergence(_Result):
+    """``N_s(P)`` (Eq. defNs) averaged over legs, and the power law against the logarithm.
+
+    ``se`` is the standard error of the mean over legs (the band), ``legs`` the count;
+    ``preferred`` is the model with the lower AIC; ``p_log``: the likelihood-ratio p-value
+    of the logarithm (``b = 0``) against the power law (one degree of freedom);
+    ``grows``: the mean ``N_s`` increases at every step as P falls."""
+
+    pressure: np.ndarray
+    mean: np.ndarray
+    se: np.ndarray
+    legs: int
+    power: SlipLaw
+    log: SlipLaw
+    preferred: str
+    p_log: float
+    grows: bool
+    note: str = ""
+
+    def __str__(self):
+        out = [f"N_s(P) over {self.legs} decompression legs (Eq. defNs): mean ± s.e.",
+               "  " + "  ".join(f"P={p:.3g}: {m:.4g}±{s:.2g}" for p, m, s in zip(self.pressure, self.mean, self.se))]
+        for m in (self.power, self.log):
+            out.append(f"  {m.name:9s}: A = {m.A:.4g} ± {m.A_se:.2g}, b = {m.b:.3f} ± {m.b_se:.2g}, "
+                       f"chi2 = {m.chi2:.3g} (dof {m.dof}), AIC = {m.aic:.4g}")
+        out.append(f"  preferred: {self.preferred}; p(logarithm vs power law) = {self.p_log:.3g}; "
+                   f"grows as P falls: {self.grows}" + (f"\n  note: {self.note}" if self.note else ""))
+        return "\n".join(out)
+
+
+def _legs(legs):
+    if hasattr(legs, "runs"):
+        legs = legs.runs
+    out = []
+    for k, leg in enumerate(legs):
+        if hasattr(leg, "cumulative_slips"):
+            p, ns = leg.cumulative_slips()
+        else:
+            p, ns = leg
+        p, ns = np.asarray(p, float), np.asarray(ns, float)
+        if p.shape != ns.shape or p.ndim != 1 or p.size < 2:
+            raise ClaimError(f"leg {k}: (P, N_s) must be two 1-d arrays of one length >= 2; got shapes "
+                             f"{p.shape}, {ns.shape}", claim="slip_count_divergence", leg=k)
+        out.append((p, ns))
+    if not out:
+        raise ClaimError("no decompression legs given", claim="slip_count_divergence", legs=0)
+    n = {p.size for p, _ in out}
+    if len(n) > 1:
+        raise ClaimError(f"legs have different numbers of stages {sorted(n)}; they must follow one protocol",
+                         claim="slip_count_divergence", stages=sorted(n))
+    return out
+
+
+def slip_count_divergence(legs) -> SlipDivergence:
+    """Average ``N_s(P)`` over independent decompression legs and compare a power law with a logarithm.
+
+    Parameters
+    ----------
+    legs : Ensemble, or sequence of Run or of ``(P, N_s)`` pairs
+        Each leg from ``P_max`` down (``Run.cumulative_slips()``; ``N_s(P_max) = 0``), all
+        through the same pressure steps.
+
+    Returns
+    -------
+    SlipDivergence
+
+    Notes
+    -----
+    The models are fitted by weighted least squares to the *increments*
+    ``Delta N_k = N_s(P_k) - N_s(P_{k-1})`` (independent from step to step, unlike the
+    cumulative counts), weighted by their variance over legs (with one leg: the Poisson
+    variance ``Delta N``, said in ``note``): ``A [g(P_k) - g(P_{k-1})]`` with
+    ``g = ((Pmax/P)^b - 1)/b``, whose ``b -> 0`` limit is ``log(Pmax/P)``, so the
+    logarithm is the power law's nested special case; ``b > 0`` is a power-law
+    divergence ``~ P^-b``.
+    """
+    data = _legs(legs)
+    P = np.mean([p for p, _ in data], axis=0)
+    N = np.array([ns for _, ns in data])
+    mean = N.mean(axis=0)
+    nl = len(data)
+    dN = np.diff(N, axis=1)
+    dmean = dN.mean(axis=0)
+    note = ""
+    if nl >= 2:
+        se = N.std(axis=0, ddof=1) / math.sqrt(nl)
+        var = dN.var(axis=0, ddof=1) / nl
+    else:
+        se = np.sqrt(mean)
+        var = np.maximum(dmean, 1.0)
+        note = "one leg: Poisson variances assumed (slips come in avalanches, so they understate the error)"
+    var = np.maximum(var, 1e-12 * max(float(np.max(var)), 1.0))
+    sig = np.sqrt(var)
+    pmax = P[0]
+    m = dmean.size
+
+    def model(_, A, b):
+        gv = _g(P, pmax, b)
+        return A * np.diff(gv)
+
+    dof_p, dof_l = m - 2, m - 1
+    A0 = float(np.sum(dmean) / max(_g(P[-1:], pmax, 0.0)[0], 1e-300))
+    lin = np.diff(_g(P, pmax, 0.0))
+    wl = 1.0 / var
+    Al = float(np.sum(wl * lin * dmean) / np.sum(wl * lin * lin))
+    Al_se = float(1.0 / math.sqrt(np.sum(wl * lin * lin)))
+    chi_l = float(np.sum(wl * (dmean - Al * lin) ** 2))
+    log = SlipLaw("logarithm", Al, Al_se, 0.0, 0.0, chi_l, dof_l, chi_l + 2.0)
+    if m >= 3:
+        try:
+            (A, b), cov = optimize.curve_fit(model, None, dmean, p0=(A0, 0.1), sigma=sig,
+                                             absolute_sigma=True, maxfev=20000)
+            chi_p = float(np.sum(wl * (dmean - model(None, A, b)) ** 2))
+            A_se, b_se = (float(x) for x in np.sqrt(np.diag(cov)))
+        except (RuntimeError, ValueError) as e:
+            raise ClaimError(f"the power-law fit to N_s(P) did not converge: {e}",
+                             claim="slip_count_divergence", pressures=P.tolist()) from e
+        power = SlipLaw("power law", float(A), A_se, float(b), b_se, chi_p, dof_p, chi_p + 4.0)
+        p_log = float(stats.chi2.sf(max(chi_l - chi_p, 0.0), 1))
+    else:
+        power = SlipLaw("power law", math.nan, math.nan, math.nan, math.nan, math.nan, dof_p, math.nan)
+        p_log = math.nan
+        note = (note + "; " if note else "") + f"{m} increments: too few to fit the power law's exponent"
+    preferred = "power law" if power.aic < log.aic else "logarithm"
+    return SlipDivergence(P, mean, se, nl, power, log, preferred, p_log, bool(np.all(np.diff(mean) > 0)), note)
+
+
+# --------------------------------------------------------------------------- the paper's table
+def paper_comparison(table: MultiplierTable) -> str:
+    """The measured multipliers beside ``PAPER_TABLE`` at the paper's pressures (nearest
+    measured pressure within 5%; ``-`` where not measured)."""
+    out = [f"{'P':>6} {'comp':>10} {'paper (la, lb)':>16} {'measured la':>16} {'measured lb':>16}"]
+    for P, comps in PAPER_TABLE.items():
+        for comp, (la, lb) in comps.items():
+            try:
+                r = table.get(P, comp)
+            except ValueError:
+                r = None
+            if r is None or abs(r.pressure / P - 1) > 0.05:
+                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16} {'(not measured)':>16}")
+            elif r.reason:
+                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16}   none: CV = {r.cv:.2f} (no maxent marginal)")
+            else:
+                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16} {_pm(r.la, r.la_se):>16} "
+                           f"{_pm(r.lb, r.lb_se):>16}")
+    return "\n".join(out)
