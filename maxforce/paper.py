@@ -44,6 +44,7 @@ from typing import Sequence
 import numpy as np
 from scipy import optimize, special, stats
 
+from . import scenes
 from .errors import FitError, MaxforceError
 from .fitting import fit_marginal
 from .joint import coulomb_joint
@@ -69,6 +70,13 @@ __all__ = [
     "SlipDivergence",
     "slip_count_divergence",
     "paper_comparison",
+    "PAPER_PRESSURES",
+    "protocol_scene",
+    "split_paths",
+    "PathClaims",
+    "Reproduction",
+    "evaluate",
+    "reproduce",
 ]
 
 #: The paper's fitted marginal multipliers ``(la, lb)`` at P = 83.5, 20, 0.27 (simulations).
@@ -342,7 +350,10 @@ def _corr(fn, ft):
 @dataclass(frozen=True)
 class CorrelationRow(_Result):
     """``<xn xt>`` (sample, with s.e.) and the joint fit's ``lc`` at one pressure; ``lo``/``hi``
-    are 95% intervals; ``lc_paper`` is the paper's approximation (Eq. lmcorr, solved form)."""
+    are 95% intervals; ``lc_paper`` is the paper's approximation (Eq. lmcorr, solved form;
+    ``nan`` where its root is imaginary). When the joint's likelihood maximum lies on the
+    domain boundary (``on_boundary``) the standard errors are those of the face, which can
+    fix ``lc``: ``lc_nonzero`` is then ``None`` (no statement)."""
 
     pressure: float
     n: int
@@ -358,7 +369,7 @@ class CorrelationRow(_Result):
     lc_paper: float
     on_boundary: bool
     one_excluded: bool  # 1 is outside the 95% interval of <xn xt>
-    lc_nonzero: bool  # 0 is outside the 95% interval of lc
+    lc_nonzero: bool | None  # 0 is outside the 95% interval of lc (None: fit on the boundary)
 
 
 @dataclass(frozen=True)
@@ -372,9 +383,10 @@ class CorrelationTable(_Result):
         out = ["correlation vs pressure: <xn xt> (never 1?) and lc of Eq. (P2,a) (nonzero?), 95% intervals",
                f"{'P':>8} {'<xn xt>':>18} {'1 out':>5} {'lc':>18} {'0 out':>5} {'lc Eq.lmcorr':>12}"]
         for r in self.rows:
-            b = " (boundary)" if r.on_boundary else ""
+            b = " (on the domain boundary: no statement on lc)" if r.on_boundary else ""
             out.append(f"{r.pressure:8.4g} {_pm(r.xnxt, r.xnxt_se):>18} {str(r.one_excluded):>5} "
-                       f"{_pm(r.lc, r.lc_se):>18} {str(r.lc_nonzero):>5} {r.lc_paper:12.3f}{b}")
+                       f"{_pm(r.lc, r.lc_se):>18} {'-' if r.lc_nonzero is None else str(r.lc_nonzero):>5} "
+                       f"{r.lc_paper:12.3f}{b}")
         return "\n".join(out)
 
 
@@ -404,7 +416,8 @@ def correlation_vs_pressure(snapshots, *, mu=None, pressures=None, rtol: float =
         lcp = float(coulomb_joint.paper_lc(m[1], m[3], m[4]))
         rows.append(CorrelationRow(g.pressure, int(g.fn.size), r, se, r - _Z95 * se, r + _Z95 * se, ens,
                                    lc, lcse, lc - _Z95 * lcse, lc + _Z95 * lcse, lcp, f.on_boundary,
-                                   bool(abs(r - 1) > _Z95 * se), bool(abs(lc) > _Z95 * lcse)))
+                                   bool(abs(r - 1) > _Z95 * se),
+                                   None if f.on_boundary else bool(abs(lc) > _Z95 * lcse)))
     return CorrelationTable(tuple(rows), tuple(fits))
 
 
@@ -645,7 +658,7 @@ def _legs(legs):
     return out
 
 
-def slip_count_divergence(legs) -> SlipDivergence:
+def slip_count_divergence(legs, *, p_max: float | None = None) -> SlipDivergence:
     """Average ``N_s(P)`` over independent decompression legs and compare a power law with a logarithm.
 
     Parameters
@@ -653,6 +666,10 @@ def slip_count_divergence(legs) -> SlipDivergence:
     legs : Ensemble, or sequence of Run or of ``(P, N_s)`` pairs
         Each leg from ``P_max`` down (``Run.cumulative_slips()``; ``N_s(P_max) = 0``), all
         through the same pressure steps.
+    p_max : float, optional
+        Count from this pressure instead of each leg's first (the stages above it, e.g.
+        the paper's ``P = 83.5`` before its ``P_max = 35.4``, are dropped and ``N_s`` is
+        re-zeroed there; stages within 5% of ``p_max`` are kept).
 
     Returns
     -------
@@ -669,6 +686,12 @@ def slip_count_divergence(legs) -> SlipDivergence:
     divergence ``~ P^-b``.
     """
     data = _legs(legs)
+    if p_max is not None:
+        k0 = int(np.argmax(data[0][0] <= p_max * 1.05))
+        if not data[0][0][k0] <= p_max * 1.05 or data[0][0].size - k0 < 2:
+            raise ClaimError(f"p_max = {p_max:g} leaves fewer than 2 stages of the legs (pressures "
+                             f"{np.round(data[0][0], 4).tolist()})", claim="slip_count_divergence", p_max=p_max)
+        data = [(p[k0:], ns[k0:] - ns[k0]) for p, ns in data]
     P = np.mean([p for p, _ in data], axis=0)
     N = np.array([ns for _, ns in data])
     mean = N.mean(axis=0)
@@ -738,3 +761,160 @@ def paper_comparison(table: MultiplierTable) -> str:
                 out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16} {_pm(r.la, r.la_se):>16} "
                            f"{_pm(r.lb, r.lb_se):>16}")
     return "\n".join(out)
+
+
+# --------------------------------------------------------------------------- the paper's protocol
+#: The pressures of the paper's simulations (Figs. sim1, comsim1, comsim2, low, probslip, result).
+PAPER_PRESSURES = (0.27, 1.0, 5.0, 20.0, 35.4, 83.5)
+
+
+def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[float] = (35.4, 20.0, 5.0, 1.0, 0.27),
+                   loading: Sequence[float] = (5.0, 20.0, 35.4), **changes):
+    """``maxforce.scenes.paper()`` run through the paper's pressures on both paths.
+
+    Compression through ``loading`` (ascending) to ``top`` (the loading path), then
+    decompression through ``unloading`` (descending: the paper's decompression leg).
+    Snapshots at every stage; ``changes`` go to ``Scene.replace`` (e.g. ``seed=3``).
+    The loading path starts at 5: compressing the initial gas to P = 1 takes ~280,000
+    steps at N = 500, and to 0.27 it is not static after 400,000 (measured; see
+    docs/science.md), so low pressures are reached by unloading, as in the paper.
+    """
+    lo = sorted(float(x) for x in loading)
+    un = sorted((float(x) for x in unloading), reverse=True)
+    if not un:
+        raise ClaimError("protocol_scene needs at least one unloading pressure", claim="protocol_scene",
+                         unloading=un)
+    sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un})
+    return sc.replace(**changes) if changes else sc
+
+
+def split_paths(runs) -> dict:
+    """``{"loading": [...], "unloading": [...]}``: the snapshots of each run by the phase of
+    their stage (the last compression stage, where unloading starts, is in both)."""
+    if hasattr(runs, "runs"):
+        runs = runs.runs
+    out = {"loading": [], "unloading": []}
+    for r in runs:
+        ph = np.asarray(r.stages["phase"])
+        last_c = int(np.flatnonzero(ph == "compress")[-1])
+        for snap, k in zip(r.snapshots, r.snapshot_stage):
+            if ph[k] == "compress":
+                out["loading"].append(snap)
+            if ph[k] == "decompress" or k == last_c:
+                out["unloading"].append(snap)
+    return out
+
+
+@dataclass(frozen=True)
+class PathClaims(_Result):
+    """Part 1's claims on the snapshots of one path (loading or unloading)."""
+
+    path: str
+    multipliers: MultiplierTable
+    correlation: CorrelationTable
+    origin: OriginDensity | None
+    gap: GapTable
+
+    def __str__(self):
+        parts = [f"== {self.path} path ==", str(self.multipliers), str(self.correlation)]
+        if self.origin is not None:
+            parts.append(str(self.origin))
+        parts.append(str(self.gap))
+        return "\n\n".join(parts)
+
+
+def _path_claims(path, snaps, band):
+    m = multipliers_vs_pressure(snaps)
+    c = correlation_vs_pressure(snaps)
+    o = origin_density_exponent(snaps, fits=c.joint_fits) if len(c.rows) >= 2 else None
+    g = coulomb_gap_vs_pressure(snaps, band=band, fits=c.joint_fits)
+    return PathClaims(path, m, c, o, g)
+
+
+@dataclass(frozen=True)
+class Reproduction(_Result):
+    """Every claim of the paper evaluated on an ensemble of runs of its protocol.
+
+    ``paths`` maps ``"loading"``/``"unloading"`` to :class:`PathClaims`; ``slips`` is the
+    :class:`SlipDivergence` of the decompression legs (``None`` with ``note`` when the
+    runs did not count slips); ``table`` the multipliers beside the paper's for each path."""
+
+    n: int
+    legs: int
+    scene: dict
+    paths: dict
+    slips: SlipDivergence | None
+    wall_time: float | None = None
+    note: str = ""
+
+    def table(self) -> str:
+        """The paper's multipliers (``PAPER_TABLE``) beside the measured ones on each path."""
+        out = [f"{'P':>6} {'comp':>10} {'paper':>14} " + " ".join(f"{k + ' la':>16} {k + ' lb':>16}"
+                                                                   for k in self.paths)]
+        for P, comps in PAPER_TABLE.items():
+            for comp, (la, lb) in comps.items():
+                cells = []
+                for pc in self.paths.values():
+                    r = pc.multipliers.get(P, comp) if pc.multipliers.rows else None
+                    if r is None or abs(r.pressure / P - 1) > 0.05:
+                        cells.append(f"{'-':>16} {'-':>16}")
+                    elif r.reason:
+                        cells.append(f"{'none: CV':>16} {r.cv:16.2f}")
+                    else:
+                        cells.append(f"{_pm(r.la, r.la_se):>16} {_pm(r.lb, r.lb_se):>16}")
+                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>14} " + " ".join(cells))
+        return "\n".join(out)
+
+    def __str__(self):
+        head = (f"the paper's protocol: N = {self.n}, {self.legs} independent legs"
+                + (f", {self.wall_time:.0f} s wall" if self.wall_time else ""))
+        parts = [head, "marginal multipliers beside the paper's (Figs. comsim1, comsim2, low):", self.table()]
+        parts += [str(pc) for pc in self.paths.values()]
+        parts.append(str(self.slips) if self.slips is not None else f"N_s(P): {self.note}")
+        return "\n\n".join(parts)
+
+
+def evaluate(runs, *, band: float = 0.05, p_max: float | None = 35.4, scene=None,
+             wall_time: float | None = None) -> Reproduction:
+    """Evaluate every claim on simulated runs (an ``Ensemble`` or a sequence of ``Run``).
+
+    ``p_max``: where ``N_s`` starts counting (the paper's average ``P_max = 35.4``; ``None``:
+    each leg's first decompression stage)."""
+    rl = list(runs.runs if hasattr(runs, "runs") else runs)
+    if not rl:
+        raise ClaimError("evaluate needs at least one run", claim="evaluate", legs=0)
+    split = split_paths(rl)
+    paths = {k: _path_claims(k, v, band) for k, v in split.items() if v}
+    slips, note = None, ""
+    try:
+        slips = slip_count_divergence(rl, p_max=p_max)
+    except MaxforceError as e:  # no slips measured, or no decompression leg
+        note = str(e)
+    sc = scene if scene is not None else rl[0].scene
+    return Reproduction(sc.packing.n, len(rl), sc.to_dict(), paths, slips, wall_time, note)
+
+
+def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None, progress: bool = False,
+              band: float = 0.05, p_max: float | None = 35.4) -> Reproduction:
+    """Run the paper's protocol as ``legs`` independent packings through
+    :func:`~maxforce.simulate_ensemble` and evaluate every claim.
+
+    Parameters
+    ----------
+    scene : Scene, optional
+        Default :func:`protocol_scene` (N = 4000: hours on 2 cores, see docs/science.md);
+        e.g. ``protocol_scene(n=500, pressures=(0.27, 20, 83.5))`` for a reduced run.
+    legs : int
+        Independent runs (the paper averages 10 decompression legs).
+    executor, checkpoint_dir, progress
+        As for :func:`~maxforce.simulate_ensemble` (local processes, a dask ``Client``;
+        per-run checkpoints so an interrupted reproduction resumes).
+    """
+    import time
+
+    from .ensemble import simulate_ensemble
+
+    scene = protocol_scene() if scene is None else scene
+    t0 = time.perf_counter()
+    ens = simulate_ensemble(scene, legs, executor, progress=progress, checkpoint_dir=checkpoint_dir)
+    return evaluate(ens, band=band, p_max=p_max, scene=scene, wall_time=time.perf_counter() - t0)

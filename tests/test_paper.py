@@ -78,7 +78,7 @@ def test_no_maxent_marginal_is_a_row_not_a_failure():
 
 def test_correlation_and_lc_recovered():
     J1 = mf.coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2)
-    J2 = mf.coulomb_joint.from_moments(1.5, 2.0, 1.30, 3.0)
+    J2 = mf.coulomb_joint.from_moments(1.4, 1.9, 1.22, 3.0)
     snaps = _joint_snapshots({50.0: J1, 2.0: J2})
     c = pp.correlation_vs_pressure(snaps)
     for r, J in zip(c.rows, (J1, J2)):

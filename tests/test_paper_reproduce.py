@@ -1,0 +1,56 @@
+"""The paper's protocol (maxforce.paper.reproduce) at reduced scale: the code path of the
+N = 4000 reproduction (benchmarks/reproduce_paper.py) on N = 500, 3 independent legs.
+
+The assertions are the paper's qualitative claims that hold at this size (with margins
+far beyond the leg-to-leg scatter measured for them), and the bookkeeping of the paths.
+"""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from maxforce import paper as pp
+
+
+@pytest.fixture(scope="module")
+def reduced():
+    scene = pp.protocol_scene(n=500, loading=(20.0,), unloading=(20.0, 1.0, 0.27))
+    return pp.reproduce(scene, 3)
+
+
+def test_reduced_protocol_paths_and_table(reduced):
+    r = reduced
+    assert r.n == 500 and r.legs == 3 and r.wall_time > 0
+    load, unload = r.paths["loading"], r.paths["unloading"]
+    assert [round(x.pressure, 1) for x in load.correlation.rows] == [83.5, 20.0]
+    assert [round(x.pressure, 2) for x in unload.correlation.rows] == [83.5, 20.0, 1.0, 0.27]
+    assert all(x.n_snapshots == 3 for x in unload.multipliers.rows)
+    table = r.table()
+    assert table.count("\n") == 6 and "(-0.99, 0.69)" in table and "(0.97, 0.01)" in table
+    json.dumps(r.to_dict())
+    assert "N_s(P)" in str(r)
+
+
+def test_reduced_protocol_claims(reduced):
+    un = reduced.paths["unloading"]
+    m = un.multipliers
+    # the normal pdf has its maximum at the top pressure and the low-pressure pdf has a
+    # larger la (the maximum moves to 0 as P falls: the paper loses it at 0.27)
+    top, low = m.get(83.5, "normal"), m.get(0.27, "normal")
+    assert top.has_maximum and top.la < -0.2
+    assert low.la > top.la + 3 * math.hypot(low.la_ens_se, top.la_ens_se)
+    # <xn xt> is never 1
+    assert all(x.one_excluded and x.xnxt > 1.1 for x in un.correlation.rows)
+    # the coulomb-gap density near 0 is larger at the lowest than at the highest pressure
+    g_top, g_low = un.gap.rows[0], un.gap.rows[-1]
+    assert g_low.pressure < 0.3 < 80 < g_top.pressure
+    assert g_low.mass > g_top.mass + 3 * math.hypot(g_low.mass_se, g_top.mass_se)
+    # N_s grows as P falls, and the band is a real spread over legs
+    s = reduced.slips
+    assert s.legs == 3 and s.grows and np.all(s.se[1:] > 0)
+    assert s.pressure[0] == pytest.approx(20.0, rel=1e-2)  # counted from p_max = 35.4's nearest stage
+    # P2(0,0) grows as P falls, with a negative exponent measured to better than 0.2
+    assert un.origin.k < -1 and un.origin.k_se < 0.2
