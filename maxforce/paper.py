@@ -769,15 +769,16 @@ PAPER_PRESSURES = (0.27, 1.0, 5.0, 20.0, 35.4, 83.5)
 
 
 def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[float] = (35.4, 20.0, 5.0, 1.0, 0.27),
-                   loading: Sequence[float] = (5.0, 20.0, 35.4), **changes):
+                   loading: Sequence[float] = (20.0, 35.4), **changes):
     """``maxforce.scenes.paper()`` run through the paper's pressures on both paths.
 
     Compression through ``loading`` (ascending) to ``top`` (the loading path), then
     decompression through ``unloading`` (descending: the paper's decompression leg).
     Snapshots at every stage; ``changes`` go to ``Scene.replace`` (e.g. ``seed=3``).
-    The loading path starts at 5: compressing the initial gas to P = 1 takes ~280,000
-    steps at N = 500, and to 0.27 it is not static after 400,000 (measured; see
-    docs/science.md), so low pressures are reached by unloading, as in the paper.
+    The loading path starts at 20: from the initial gas, compressing to P = 1 takes
+    ~280,000 steps at N = 500 and to 0.27 is not static after 400,000; at N = 4000 even
+    P = 5 is not static after 400,000 (measured; see docs/science.md). Low pressures are
+    reached by unloading, as in the paper.
     """
     lo = sorted(float(x) for x in loading)
     un = sorted((float(x) for x in unloading), reverse=True)
