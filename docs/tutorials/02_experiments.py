@@ -1,0 +1,1 @@
+../../tutorials/02_experiments.py

@@ -1,0 +1,1 @@
+../../tutorials/03_joint_and_slips.py
