@@ -743,23 +743,28 @@ def slip_count_divergence(legs, *, p_max: float | None = None) -> SlipDivergence
 
 
 # --------------------------------------------------------------------------- the paper's table
-def paper_comparison(table: MultiplierTable) -> str:
-    """The measured multipliers beside ``PAPER_TABLE`` at the paper's pressures (nearest
-    measured pressure within 5%; ``-`` where not measured)."""
-    out = [f"{'P':>6} {'comp':>10} {'paper (la, lb)':>16} {'measured la':>16} {'measured lb':>16}"]
+def paper_comparison(tables) -> str:
+    """The measured multipliers beside ``PAPER_TABLE`` at the paper's pressures.
+
+    ``tables``: a :class:`MultiplierTable`, or a mapping of column names to tables (e.g.
+    ``{"loading": ..., "unloading": ...}``). The nearest measured pressure within 5% is
+    used; ``-`` where not measured, ``none: CV`` where no maxent marginal exists."""
+    if isinstance(tables, MultiplierTable):
+        tables = {"measured": tables}
+    out = [f"{'P':>6} {'comp':>10} {'paper':>14} " + " ".join(f"{k + ' la':>16} {k + ' lb':>16}"
+                                                               for k in tables)]
     for P, comps in PAPER_TABLE.items():
         for comp, (la, lb) in comps.items():
-            try:
-                r = table.get(P, comp)
-            except ValueError:
-                r = None
-            if r is None or abs(r.pressure / P - 1) > 0.05:
-                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16} {'(not measured)':>16}")
-            elif r.reason:
-                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16}   none: CV = {r.cv:.2f} (no maxent marginal)")
-            else:
-                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>16} {_pm(r.la, r.la_se):>16} "
-                           f"{_pm(r.lb, r.lb_se):>16}")
+            cells = []
+            for t in tables.values():
+                r = t.get(P, comp) if any(x.component == comp for x in t.rows) else None
+                if r is None or abs(r.pressure / P - 1) > 0.05:
+                    cells.append(f"{'-':>16} {'-':>16}")
+                elif r.reason:
+                    cells.append(f"{'none: CV':>16} {r.cv:16.2f}")
+                else:
+                    cells.append(f"{_pm(r.la, r.la_se):>16} {_pm(r.lb, r.lb_se):>16}")
+            out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>14} " + " ".join(cells))
     return "\n".join(out)
 
 
@@ -850,21 +855,7 @@ class Reproduction(_Result):
 
     def table(self) -> str:
         """The paper's multipliers (``PAPER_TABLE``) beside the measured ones on each path."""
-        out = [f"{'P':>6} {'comp':>10} {'paper':>14} " + " ".join(f"{k + ' la':>16} {k + ' lb':>16}"
-                                                                   for k in self.paths)]
-        for P, comps in PAPER_TABLE.items():
-            for comp, (la, lb) in comps.items():
-                cells = []
-                for pc in self.paths.values():
-                    r = pc.multipliers.get(P, comp) if pc.multipliers.rows else None
-                    if r is None or abs(r.pressure / P - 1) > 0.05:
-                        cells.append(f"{'-':>16} {'-':>16}")
-                    elif r.reason:
-                        cells.append(f"{'none: CV':>16} {r.cv:16.2f}")
-                    else:
-                        cells.append(f"{_pm(r.la, r.la_se):>16} {_pm(r.lb, r.lb_se):>16}")
-                out.append(f"{P:6g} {comp:>10} {f'({la}, {lb})':>14} " + " ".join(cells))
-        return "\n".join(out)
+        return paper_comparison({k: pc.multipliers for k, pc in self.paths.items()})
 
     def __str__(self):
         head = (f"the paper's protocol: N = {self.n}, {self.legs} independent legs"

@@ -61,7 +61,9 @@ def test_multipliers_recovered_and_maximum_lost():
     assert d["rows"][0]["component"] == "normal"
     assert "no" in str(t) and "80" in str(t)
     text = pp.paper_comparison(t)
-    assert "(-0.99, 0.69)" in text and "not measured" in text  # P = 20 was not measured
+    assert "(-0.99, 0.69)" in text
+    row20 = next(ln for ln in text.splitlines() if ln.split()[:2] == ["20", "normal"])
+    assert row20.split()[-2:] == ["-", "-"]  # P = 20 was not measured
 
 
 def test_no_maxent_marginal_is_a_row_not_a_failure():
@@ -73,7 +75,7 @@ def test_no_maxent_marginal_is_a_row_not_a_failure():
     assert math.isnan(r.la) and r.reason and r.cv > 1.5 and r.has_maximum is None
     assert "coefficient of variation" in r.reason
     assert t.get(0.27, "normal").reason is None
-    assert "none: CV" in pp.paper_comparison(t)
+    assert "none: CV" in pp.paper_comparison({"a": t, "b": t})
 
 
 def test_correlation_and_lc_recovered():
@@ -136,6 +138,10 @@ def test_coulomb_gap_mass_and_pile_up():
     assert hi.at_limit < 0.01 and abs(lo.at_limit - 0.15) < 0.01
     assert lo.mass > hi.mass + 10 * lo.mass_se and lo.density0 > hi.density0
     assert lo.mass > 2 * lo.mass_pred  # the smooth joint cannot carry the pile-up
+    # the prediction at 0 is the fitted joint's: the exact edge identity with unit means
+    fit = pp.correlation_vs_pressure(snaps).joint_fits[0]
+    m = fit.multipliers
+    assert hi.density0_pred == pytest.approx((m["ln"] + 2 * m["lnn"] + m["lc"]) / fit.slope, rel=1e-6)
     # the histogram is a density on [y_min, 0]
     c = snaps[0]
     y = (c.ft - c.mu * c.fn) / c.ft.mean()
