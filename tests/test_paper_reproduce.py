@@ -54,3 +54,18 @@ def test_reduced_protocol_claims(reduced):
     assert s.pressure[0] == pytest.approx(20.0, rel=1e-2)  # counted from p_max = 35.4's nearest stage
     # P2(0,0) grows as P falls, with a negative exponent measured to better than 0.2
     assert un.origin.k < -1 and un.origin.k_se < 0.2
+
+
+@pytest.mark.slow
+def test_paper_protocol_at_n_1000():
+    """What docs/science.md finds at N = 500 and N = 4000, on N = 1000 x 4 legs: the top
+    pressure's normal fit is the paper's within 4 combined standard errors (pooled MLE and
+    leg-to-leg), the state at P = 20 depends on the path (unloading widens the normal
+    distribution: larger la), and the normal pdf has lost its maximum at 0.27."""
+    r = pp.reproduce(pp.protocol_scene(n=1000), 4)
+    top = r.paths["loading"].multipliers.get(83.5, "normal")
+    assert abs(top.la - pp.PAPER_TABLE[83.5]["normal"][0]) < 4 * math.hypot(top.la_se, top.la_ens_se)
+    lo20 = r.paths["loading"].multipliers.get(20.0, "normal")
+    un20 = r.paths["unloading"].multipliers.get(20.0, "normal")
+    assert un20.la - lo20.la > 3 * math.hypot(lo20.la_ens_se, un20.la_ens_se)
+    assert not r.paths["unloading"].multipliers.get(0.27, "normal").has_maximum
