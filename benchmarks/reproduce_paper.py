@@ -10,7 +10,8 @@ paper's decompression leg), run through ``maxforce.simulate_ensemble`` on ``--wo
 local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). With
 ``--checkpoints DIR`` every leg writes a checkpoint after each stage and an interrupted
 run resumes. Prints the multipliers beside the paper's table for both paths, then every
-claim (maxforce.paper.evaluate), the wall time and the machine.
+claim (maxforce.paper.evaluate), the wall time and the machine; ``--json FILE`` writes every
+number (``Reproduction.to_dict()``), ``--report DIR`` a report through ``maxforce.report``.
 """
 from __future__ import annotations
 
@@ -22,6 +23,7 @@ import platform
 import sys
 import time
 
+import maxforce
 from maxforce import paper
 
 
@@ -45,9 +47,14 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoints", default=None, help="directory for per-leg checkpoints (resume)")
     ap.add_argument("--json", default=None, help="also write every number to this JSON file")
     ap.add_argument("--progress", action="store_true", help="a progress bar over finished legs")
+    ap.add_argument("--report", default=None, help="write a report directory with maxforce.report "
+                    "(when this version has it)")
     a = ap.parse_args(argv)
     n = a.n or (4000 if a.full else 500)
     legs = a.legs or (10 if a.full else 3)
+    if a.report and not callable(getattr(maxforce, "report", None)):
+        print("--report: this version of maxforce has no maxforce.report; use --json", file=sys.stderr)
+        return 2
     scene = paper.protocol_scene(n=n)
     client = None
     if a.scheduler:
@@ -68,6 +75,9 @@ def main(argv=None) -> int:
     print(rep)
     print(f"\nmachine: {machine()}; {legs} legs of N = {n} in {rep.wall_time:.1f} s wall "
           f"({rep.wall_time / legs:.1f} s per leg; {time.strftime('%Y-%m-%d')})")
+    if a.report:
+        path = maxforce.report(rep, a.report, title=f"The paper's protocol, N = {n}, {legs} legs")
+        print(f"report: {path}")
     if a.json:
         out = rep.to_dict()
         out["machine"] = machine()

@@ -624,6 +624,14 @@ class SlipDivergence(_Result):
     grows: bool
     note: str = ""
 
+    def curve(self, P, model: str = "power law") -> np.ndarray:
+        """The fitted ``N_s`` of ``model`` ("power law" or "logarithm") at pressures ``P``."""
+        m = {"power law": self.power, "logarithm": self.log}.get(model)
+        if m is None:
+            raise ClaimError(f"model must be 'power law' or 'logarithm'; got {model!r}", claim="curve",
+                             model=model)
+        return m.A * _g(P, self.pressure[0], m.b)
+
     def __str__(self):
         out = [f"N_s(P) over {self.legs} decompression legs (Eq. defNs): mean ± s.e.",
                "  " + "  ".join(f"P={p:.3g}: {m:.4g}±{s:.2g}" for p, m, s in zip(self.pressure, self.mean, self.se))]

@@ -157,7 +157,7 @@ def test_coulomb_gap_mass_and_pile_up():
 
 def _legs(A, b, P, legs=6, noise=0.03, seed=0):
     rng = np.random.default_rng(seed)
-    g = pp._g(P, P[0], b)
+    g = np.log(P[0] / P) if b == 0 else ((P[0] / P) ** b - 1) / b
     out = []
     for _ in range(legs):
         inc = np.diff(A * g) * (1 + noise * rng.standard_normal(P.size - 1))
@@ -171,7 +171,14 @@ def test_slip_divergence_power_law_recovered():
     assert s.legs == 6 and s.grows
     assert abs(s.power.b - 0.5) < Z * s.power.b_se and s.power.b_se < 0.1
     assert s.preferred == "power law" and s.p_log < 1e-6
-    assert np.all(s.se > 0) and s.se[0] == 0 or s.se[0] < 1e-9
+    assert s.se[0] == 0 and np.all(s.se[1:] > 0)
+    # the fitted curve is the model: A ((Pmax/P)^b - 1)/b
+    q = s.pressure
+    np.testing.assert_allclose(s.curve(q), s.power.A * ((q[0] / q) ** s.power.b - 1) / s.power.b,
+                               rtol=1e-12, atol=1e-9)
+    assert s.curve(q, "logarithm")[0] == 0.0
+    with pytest.raises(pp.ClaimError, match="model must be"):
+        s.curve(P, "cubic")
     json.dumps(s.to_dict())
     assert "power law" in str(s)
 

@@ -90,9 +90,9 @@ NS_GROWS = s.grows
 fig, ax = plt.subplots(figsize=(5, 3.5))
 ax.errorbar(s.pressure, s.mean, yerr=s.se, fmt="o", color="0.2", label=f"{s.legs} legs, mean ± s.e.")
 pp = np.geomspace(s.pressure[-1], s.pressure[0], 100)
-ax.plot(pp, s.log.A * paper._g(pp, s.pressure[0], 0.0), "C0", label="logarithm")
+ax.plot(pp, s.curve(pp, "logarithm"), "C0", label="logarithm")
 if np.isfinite(s.power.b):
-    ax.plot(pp, s.power.A * paper._g(pp, s.pressure[0], s.power.b), "C1--", label=f"power law, b = {s.power.b:.2f}")
+    ax.plot(pp, s.curve(pp, "power law"), "C1--", label=f"power law, b = {s.power.b:.2f}")
 ax.set_xscale("log")
 ax.set_xlabel("P")
 ax.set_ylabel(r"$N_s(P)$")
