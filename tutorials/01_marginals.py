@@ -125,33 +125,42 @@ SELF_CONSISTENCY = max(f.self_consistency["max_rel_diff"] for f in fits.values()
 # %% [markdown]
 # ## Bayesian posterior of the multipliers
 # The likelihood depends on the data only through two sufficient statistics, so a chain
-# costs the same for 1e3 or 1e6 contacts. `maxforce.bayes.sample` (when installed in
-# this version) returns an arviz `InferenceData`; here the same posterior is sampled with
-# emcee directly from `marginal_loglike` under a flat prior on the natural parameters,
-# then mapped to `(la, lb)` (the multipliers of the normalized model: `la = a m`,
-# `lb = b m^2` with `m` the model's mean in the units of the statistics).
+# costs the same for 1e3 or 1e6 contacts. With `maxforce.bayes` (the Bayesian layer: an
+# arviz `InferenceData` with the posterior of `la`, `lb`, `scale`) the tutorial uses it;
+# otherwise it samples the same posterior with emcee directly from `marginal_loglike` under
+# a flat prior on the natural parameters `(a, b)`, mapped to the multipliers of the
+# normalized model (`la = a m`, `lb = b m^2`, `m` the model's mean in the units of the
+# statistics).
 
 # %%
 fit = fits[P_LO, "normal"]
-st = fit.stats
+f_lo = forces[P_LO]["normal"]
+bayes = getattr(mf, "bayes", None)
+if bayes is not None and hasattr(bayes, "sample"):
+    METHOD = "maxforce.bayes.sample"
+    idata = bayes.sample("maxent", f_lo[f_lo > 0], seed=1, progress=False)
+    la_post = idata.posterior["la"].values.ravel()
+    lb_post = idata.posterior["lb"].values.ravel()
+else:
+    METHOD = "emcee on marginal_loglike"
+    st = fit.stats
 
+    def log_prob(theta):
+        return float(mf.marginal_loglike(theta[0], theta[1], st))
 
-def log_prob(theta):
-    return float(mf.marginal_loglike(theta[0], theta[1], st))
-
-
-rng = np.random.default_rng(1)
-nwalk, nsteps = 16, (600 if QUICK else 3000)
-start = np.asarray(fit.natural) + 1e-3 * rng.standard_normal((nwalk, 2))
-sampler = emcee.EnsembleSampler(nwalk, 2, log_prob)
-sampler.run_mcmc(start, nsteps, progress=False)
-tau = sampler.get_autocorr_time(tol=0)
-burn = int(5 * tau.max())
-draws = sampler.get_chain(discard=burn, thin=max(1, int(tau.max() / 2)), flat=True)
-m = mf.maxent_marginal(draws[:, 0], draws[:, 1]).mean()
-la_post, lb_post = draws[:, 0] * m, draws[:, 1] * m**2
+    rng = np.random.default_rng(1)
+    nwalk, nsteps = 16, (600 if QUICK else 3000)
+    start = np.asarray(fit.natural) + 1e-3 * rng.standard_normal((nwalk, 2))
+    sampler = emcee.EnsembleSampler(nwalk, 2, log_prob)
+    sampler.run_mcmc(start, nsteps, progress=False)
+    tau = sampler.get_autocorr_time(tol=0)
+    burn = int(5 * tau.max())
+    draws = sampler.get_chain(discard=burn, thin=max(1, int(tau.max() / 2)), flat=True)
+    m = mf.maxent_marginal(draws[:, 0], draws[:, 1]).mean()
+    la_post, lb_post = draws[:, 0] * m, draws[:, 1] * m**2
+    print(f"tau = {tau.round(1)}, {draws.shape[0]} draws after burn-in {burn}")
 POSTERIOR = {"la": (la_post.mean(), la_post.std()), "lb": (lb_post.mean(), lb_post.std())}
-print(f"tau = {tau.round(1)}, {draws.shape[0]} draws after burn-in {burn}")
+print(f"{METHOD}:")
 print(f"posterior la = {la_post.mean():.3f} ± {la_post.std():.3f} (MLE {fit.la:.3f} ± {fit.stderr[0]:.3f})")
 print(f"posterior lb = {lb_post.mean():.3f} ± {lb_post.std():.3f} (MLE {fit.lb:.3f} ± {fit.stderr[1]:.3f})")
 
