@@ -648,10 +648,12 @@ def _legs(legs):
         legs = legs.runs
     out = []
     for k, leg in enumerate(legs):
-        if hasattr(leg, "cumulative_slips"):
-            p, ns = leg.cumulative_slips()
+        got = leg.cumulative_slips() if hasattr(leg, "cumulative_slips") else leg
+        if isinstance(got, (tuple, list)) and len(got) >= 2:
+            p, ns = got[0], got[1]  # (P, N_s[, ...]): extra entries (errors, onsets) are ignored
         else:
-            p, ns = leg
+            raise ClaimError(f"leg {k}: expected (P, N_s) or a Run; got {type(got).__name__}",
+                             claim="slip_count_divergence", leg=k)
         p, ns = np.asarray(p, float), np.asarray(ns, float)
         if p.shape != ns.shape or p.ndim != 1 or p.size < 2:
             raise ClaimError(f"leg {k}: (P, N_s) must be two 1-d arrays of one length >= 2; got shapes "

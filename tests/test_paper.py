@@ -213,3 +213,24 @@ def test_grouping_rescales_and_checks():
         pp.group_by_pressure([a, Contacts(fn=np.ones(2), ft=np.zeros(2), pressure=10.0, mu=0.3)])
     with pytest.raises(pp.ClaimError, match="unknown; pass mu"):
         pp.correlation_vs_pressure([Contacts(fn=np.ones(5) + np.arange(5), ft=np.ones(5), pressure=1.0)])
+
+
+def test_evaluate_on_constructed_runs_splits_paths_and_reports_missing_slips():
+    from maxforce.ensemble import Run
+    J = mf.coulomb_joint.from_moments(1.35, 1.8, 1.17, 3.2)
+    scene = mf.scenes.default(protocol={"compress": [5.0, 20.0], "decompress": [5.0]},
+                              measure=["forces", "stress", "walls"])
+    runs = []
+    for seed in range(2):
+        snaps = _joint_snapshots({5.0: J, 20.0: J}, n=1500, copies=1, seed=seed)
+        back = _joint_snapshots({5.0: J}, n=1500, copies=1, seed=10 + seed)
+        stages = {"phase": np.array(["compress", "compress", "decompress"]),
+                  "target": np.array([5.0, 20.0, 5.0]), "pressure_walls": np.array([5.0, 20.0, 5.0])}
+        runs.append(Run(scene, stages, [snaps[0], snaps[1], back[0]], (0, 1, 2)))
+    split = pp.split_paths(runs)
+    assert len(split["loading"]) == 4 and len(split["unloading"]) == 4  # the 20 stage is in both
+    rep = pp.evaluate(runs)
+    assert rep.slips is None and "slips" in rep.note
+    assert [round(r.pressure) for r in rep.paths["unloading"].correlation.rows] == [20, 5]
+    assert rep.legs == 2 and "(-0.99, 0.69)" in rep.table()
+    json.dumps(rep.to_dict())
