@@ -1,7 +1,7 @@
 """The source paper's simulation reproduced: every claim of maxforce.paper beside the paper's.
 
-    python benchmarks/reproduce_paper.py                 # reduced: N = 500, 3 legs (~10-20 s on 2 cores)
-    python benchmarks/reproduce_paper.py --full          # the paper's scale: N = 4000, 10 legs (hours)
+    python benchmarks/reproduce_paper.py                 # reduced: N = 500, 3 legs (~20 s on 2 shared cores)
+    python benchmarks/reproduce_paper.py --full          # N = 4000, 10 legs (~25-30 min on 2 shared cores)
     python benchmarks/reproduce_paper.py --n 1000 --legs 4 --workers 2 --checkpoints ckpt/ --json out.json
 
 Each leg is one independent packing of ``maxforce.scenes.paper()`` compressed through

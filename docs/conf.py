@@ -6,7 +6,8 @@ from their jupytext percent scripts by myst-nb, and a numpydoc API reference gen
 
 The tutorials are rendered without executing them (``tests/test_tutorials.py`` executes
 each in its reduced mode); ``MAXFORCE_DOCS_EXECUTE=1`` executes them during the build, in
-the reduced mode (``MAXFORCE_TUTORIAL_QUICK=1``).
+the reduced mode (``MAXFORCE_TUTORIAL_QUICK=1``), with their figures: 53 s for the whole
+build on the 2-core development machine under load, against 16 s without execution.
 """
 from __future__ import annotations
 
@@ -41,7 +42,8 @@ nb_execution_timeout = 300
 nb_execution_raise_on_error = True
 if EXECUTE:
     os.environ["MAXFORCE_TUTORIAL_QUICK"] = "1"
-    os.environ.setdefault("MPLBACKEND", "Agg")
+    # the kernels show figures inline (an Agg backend from the environment would hide them)
+    os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
 myst_enable_extensions = ["dollarmath"]
 myst_heading_anchors = 3
 

@@ -904,7 +904,7 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
     Parameters
     ----------
     scene : Scene, optional
-        Default :func:`protocol_scene` (N = 4000: hours on 2 cores, see docs/science.md);
+        Default :func:`protocol_scene` (N = 4000: one leg ~320 s on 2 shared cores, docs/science.md);
         e.g. ``protocol_scene(n=500, pressures=(0.27, 20, 83.5))`` for a reduced run.
     legs : int
         Independent runs (the paper averages 10 decompression legs).
