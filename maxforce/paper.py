@@ -905,7 +905,7 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
     ----------
     scene : Scene, optional
         Default :func:`protocol_scene` (N = 4000: one leg ~320 s on 2 shared cores, docs/science.md);
-        e.g. ``protocol_scene(n=500, pressures=(0.27, 20, 83.5))`` for a reduced run.
+        e.g. ``protocol_scene(n=500, loading=(20.0,), unloading=(20.0, 1.0, 0.27))`` for a reduced run.
     legs : int
         Independent runs (the paper averages 10 decompression legs).
     executor, checkpoint_dir, progress
