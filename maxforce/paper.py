@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 from typing import Sequence
@@ -45,6 +46,7 @@ import numpy as np
 from scipy import optimize, special, stats
 
 from . import scenes
+from .ensemble import simulate_ensemble
 from .errors import FitError, MaxforceError
 from .fitting import fit_marginal
 from .joint import coulomb_joint
@@ -912,10 +914,6 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
         As for :func:`~maxforce.simulate_ensemble` (local processes, a dask ``Client``;
         per-run checkpoints so an interrupted reproduction resumes).
     """
-    import time
-
-    from .ensemble import simulate_ensemble
-
     scene = protocol_scene() if scene is None else scene
     t0 = time.perf_counter()
     ens = simulate_ensemble(scene, legs, executor, progress=progress, checkpoint_dir=checkpoint_dir)
