@@ -16,7 +16,9 @@ import math
 
 import numpy as np
 from scipy import stats
+from scipy.stats._distn_infrastructure import _ShapeInfo   # pinned: tests/test_scipy_private_api.py
 
+from ._checks import MaskAware, check_order, check_tolerance
 from ._jointcore import (in_domain, invert, log_integrate_1d, log_moments, logpdf_gap, logpdf_n,
                          logpdf_t)
 from ._jointrvs import WedgeSampler
@@ -35,15 +37,15 @@ def _rows(*shapes):
     return uniq, inv.ravel()
 
 
-class _SliceGen(stats.rv_continuous):
+class _SliceGen(MaskAware, stats.rv_continuous):
     """Common machinery: per-parameter-set log Z and moments, rtol knob."""
 
     _kind = ""  # "n", "t" or "gap"
 
     def __init__(self, *args, rtol=1e-12, order=None, **kwds):
         super().__init__(*args, **kwds)
-        self.rtol = float(rtol)
-        self.order = order
+        self.rtol = check_tolerance(rtol, self.name or "coulomb_joint")
+        self.order = check_order(order, self.name or "coulomb_joint")
 
     def _updated_ctor_param(self):
         d = super()._updated_ctor_param()
@@ -52,7 +54,6 @@ class _SliceGen(stats.rv_continuous):
         return d
 
     def _shape_info(self):
-        from scipy.stats._distn_infrastructure import _ShapeInfo
         inf = np.inf
         return [_ShapeInfo("ln", False, (-inf, inf), (False, False)),
                 _ShapeInfo("lnn", False, (0, inf), (True, False)),
@@ -312,7 +313,7 @@ class coulomb_gap_gen(_SliceGen):
                    for k in range(n + 1))
 
 
-class quadexp_segment_gen(stats.rv_continuous):
+class quadexp_segment_gen(MaskAware, stats.rv_continuous):
     r"""``p(t) = e^{-a t - b t^2} / int_0^L e^{-a s - b s^2} ds`` on ``[0, L]``, any real a, b.
 
     The conditional of ``xt`` given ``xn`` under the joint: ``a = lt + lc xn``,
@@ -321,7 +322,6 @@ class quadexp_segment_gen(stats.rv_continuous):
     """
 
     def _shape_info(self):
-        from scipy.stats._distn_infrastructure import _ShapeInfo
         inf = np.inf
         return [_ShapeInfo("a", False, (-inf, inf), (False, False)),
                 _ShapeInfo("b", False, (-inf, inf), (False, False)),
@@ -378,17 +378,15 @@ class quadexp_segment_gen(stats.rv_continuous):
         t = invert(fun, np.zeros_like(L), L.copy(), x0, xtol=4e-16)
         return t.reshape(shape)
 
+    def _munp(self, n, a, b, L):
+        shape = np.shape(L)
+        a, b, L = (np.ravel(v).astype(float) for v in np.broadcast_arrays(a, b, L))
 
-def _seg_munp(n, a, b, L):
-    a, b, L = (np.ravel(v).astype(float) for v in np.broadcast_arrays(a, b, L))
-
-    def f(t, aa, bb, LL):
-        with np.errstate(divide="ignore"):
-            return n * np.log(t) - t * (aa + bb * t)
-    return np.exp(log_integrate_1d(f, np.zeros_like(L), L, [a, b, L], 1e-13) - log_seg0(a, b, L))
-
-
-quadexp_segment_gen._munp = lambda self, n, a, b, L: _seg_munp(n, a, b, L).reshape(np.shape(L))
+        def f(t, aa, bb, LL):
+            with np.errstate(divide="ignore"):
+                return n * np.log(t) - t * (aa + bb * t)
+        out = log_integrate_1d(f, np.zeros_like(L), L, [a, b, L], 1e-13) - log_seg0(a, b, L)
+        return np.exp(out).reshape(shape)
 
 joint_marginal_n = joint_marginal_n_gen(a=0.0, shapes="ln, lnn, lt, ltt, lc, slope",  name="joint_marginal_n")
 joint_marginal_t = joint_marginal_t_gen(a=0.0, shapes="ln, lnn, lt, ltt, lc, slope",  name="joint_marginal_t")

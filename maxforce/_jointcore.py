@@ -7,7 +7,6 @@ are ``T = (xn, xn^2, xt, xt^2, xn xt)`` in the same order as the multipliers.
 from __future__ import annotations
 
 import math
-import numbers
 from functools import lru_cache
 
 import numpy as np
@@ -105,16 +104,6 @@ def check_domain(ln, lnn, lt, ltt, lc, s, *, who="coulomb_joint"):
 #: 16-point rule; Gauss-Legendre converges geometrically, so Q_32 is then at rounding level)
 AUTO_NODES = 32
 AUTO_EST = 1e-8
-
-
-def _check_order(order):
-    if order is None:
-        return None
-    if isinstance(order, bool) or not isinstance(order, numbers.Integral) \
-            or not 1 <= int(order) <= 1 << 16:
-        raise ValueError(f"order (angular quadrature nodes) must be None (automatic) or an "
-                         f"integer in [1, 65536]; got {order!r}")
-    return int(order)
 
 
 @lru_cache(maxsize=4096)

@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ._wedge import radial_moments_fast
+from .errors import ConvergenceError
 
 __all__ = ["WedgeSampler"]
 
@@ -78,11 +79,14 @@ class WedgeSampler:
             order = np.argsort(lo, kind="stable")
             lo, hi = lo[order], hi[order]
         else:
-            raise RuntimeError(f"coulomb_joint.rvs: stage-1 envelope for {self.params} did not "
-                               f"converge ({lo.size} pieces)")
+            raise ConvergenceError(f"coulomb_joint.rvs: stage-1 envelope for {self.params} did "
+                                   f"not converge ({lo.size} pieces)", what="stage-1 envelope",
+                                   iterations=lo.size, params=self.params)
         if not np.all(np.isfinite(logc)):
-            raise RuntimeError(f"coulomb_joint.rvs: no finite stage-1 envelope for "
-                               f"{self.params} after {lo.size} pieces (domain boundary?)")
+            raise ConvergenceError(f"coulomb_joint.rvs: no finite stage-1 envelope for "
+                                   f"{self.params} after {lo.size} pieces (domain boundary?)",
+                                   what="stage-1 envelope", iterations=lo.size,
+                                   params=self.params)
         self.lo, self.w, self.logc = lo, hi - lo, logc
         self.logl = self._log_bound(lo, hi, upper=False)
         cum = np.cumsum(np.exp(logc - logc.max()) * self.w)
@@ -146,7 +150,9 @@ class WedgeSampler:
             todo = todo[~ok]
             if todo.size == 0:
                 return out
-        raise RuntimeError("coulomb_joint.rvs: stage-1 rejection did not terminate")
+        raise ConvergenceError(f"coulomb_joint.rvs: stage-1 rejection did not terminate "
+                               f"({todo.size} of {n} draws left after 10000 rounds)",
+                               what="stage-1 rejection", iterations=10_000, params=self.params)
 
     # -- stage 2 ------------------------------------------------------------------------
     @staticmethod
@@ -196,7 +202,9 @@ class WedgeSampler:
             todo = todo[~ok]
             if todo.size == 0:
                 return out
-        raise RuntimeError("coulomb_joint.rvs: stage-2 rejection did not terminate")
+        raise ConvergenceError(f"coulomb_joint.rvs: stage-2 rejection did not terminate "
+                               f"({todo.size} of {n} draws left after 10000 rounds)",
+                               what="stage-2 rejection", iterations=10_000)
 
     def sample_xu(self, size, rng):
         """Exact draws of ``(x, u) = (xn, xt/xn)``, two arrays of length ``size``."""
@@ -208,8 +216,3 @@ class WedgeSampler:
         """``(size, 2)`` exact draws ``(xn, xt)``."""
         x, u = self.sample_xu(size, rng)
         return np.column_stack([x, x * u])
-
-    def sample_gap(self, size, rng):
-        """Exact draws of ``y = xt - slope xn = -x (slope - u)`` (no cancellation near 0)."""
-        x, u = self.sample_xu(size, rng)
-        return -x * (self.params[5] - u)

@@ -133,7 +133,7 @@ def radial_moment_ratios(a, b, kmax: int):
     eps_side = alpha >= ALPHA_SWITCH
     if eps_side.any():
         ae = a[eps_side]
-        eps = b[eps_side] / (ae * ae)
+        eps = b[eps_side] / ae / ae        # not / (ae * ae): that underflows for tiny a
         finite_alpha = alpha[eps_side]
         rho = _eps_ratios(eps, max(kmax, 1), float(finite_alpha.min()))
         # I_0 = (1/a) * 1/(1 + 2 eps rho_1)

@@ -200,7 +200,8 @@ def _seed_breaks(logf, lo, hi, n_grid):
     return b
 
 
-def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60):
+def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60,
+                  max_pieces=None):
     """``log int_lo^hi exp(logf(x))`` for many problems and several integrands at once.
 
     Parameters
@@ -215,6 +216,11 @@ def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60)
         integrand (the true error of K15 is typically orders of magnitude smaller).
     n_init, n_grid : int
         Initial uniform pieces, and the grid of the peak finder (``n_grid=0``: none).
+    max_iter, max_pieces : int
+        Bounds of the work: bisection rounds, and pieces under refinement at once
+        (default ``max(2**15, 64 n)``); reaching either accepts every piece and returns
+        ``converged=False`` (a tolerance below the rounding level of the estimate would
+        otherwise double the pieces every round).
 
     Returns
     -------
@@ -237,6 +243,8 @@ def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60)
     acc = None
     log_rtol = math.log(rtol)
     converged = True
+    if max_pieces is None:
+        max_pieces = max(1 << 15, 64 * n)
     for it in range(max_iter):
         half = 0.5 * (b - a)
         mid = 0.5 * (a + b)
@@ -261,7 +269,7 @@ def log_integrate(logf, lo, hi, *, rtol=1e-12, n_init=4, n_grid=33, max_iter=60)
         for j in range(m_int):
             np.logaddexp.at(total[j], pid, logk[j])
         ok = np.all(logerr <= log_rtol + total[:, pid], axis=0) | (half <= 1e-15 * np.abs(mid))
-        if it == max_iter - 1:
+        if it == max_iter - 1 or 2 * int((~ok).sum()) > max_pieces:
             ok[:] = True
             converged = False
         for j in range(m_int):

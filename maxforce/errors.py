@@ -11,15 +11,28 @@ class MaxforceError(ValueError):
 class NoMaxentSolution(MaxforceError):
     """No maximum-entropy density on the support has the requested moments.
 
+    One class for both families; which fields are set says which raised it:
+
+    * the marginal (:meth:`maxforce.maxent_marginal.multipliers`, ``from_moments``) sets
+      ``sigma2`` only (``moments``, ``reached``, ``multipliers``, ``direction`` are
+      ``None``, ``boundary`` is ``False``);
+    * the joint (:meth:`maxforce.coulomb_joint.from_moments`) sets ``moments`` and, when
+      the solver ran, ``reached``, ``multipliers``, ``boundary`` and ``direction``
+      (``sigma2`` is ``None``).
+
     Attributes
     ----------
-    sigma2 : float or ndarray
-        The offending normalized variance(s) (``var / mean**2``), when known (marginal).
+    sigma2 : float or ndarray or None
+        Marginal: the offending normalized variance(s) (``var / mean**2``).
     moments : ndarray or dict or None
-        The requested moments (joint: ``<xn>, <xn^2>, <xt>, <xt^2>, <xn xt>``).
-    reached, multipliers : ndarray or None
-        Joint: the moments and multipliers of the closest member the solver found (the
-        minimum of the convex dual).
+        Joint: the requested moments ``<xn>, <xn^2>, <xt>, <xt^2>, <xn xt>`` (a dict with
+        ``slope`` when they failed the attainability check before any solve).
+    reached : ndarray or None
+        Joint: the moments of the closest member the solver found (the minimum of the
+        convex dual).
+    multipliers : ndarray or None
+        Joint: that member's ``(ln, lnn, lt, ltt, lc)`` (an array: the same name means an
+        array of the five multipliers everywhere in maxforce's numerics).
     direction : float or None
         Joint, on the domain boundary: ``u* = xt/xn`` where the quadratic form vanishes.
     boundary : bool
@@ -137,16 +150,17 @@ __all__ += ["SceneError", "NotStaticWarning"]
 
 
 class NotNormalizable(MaxforceError):
-    """Joint multipliers whose density has infinite mass on the Coulomb wedge.
+    """Multipliers whose density has infinite mass on its support (or are not finite): the
+    joint's on the Coulomb wedge, the marginal's on ``[0, inf)``.
 
     Attributes
     ----------
     params : dict
-        The multipliers and slope given.
+        The multipliers (and, for the joint, the slope) given.
     u : float or None
-        The failing direction ``xt/xn`` inside the wedge.
+        Joint: the failing direction ``xt/xn`` inside the wedge.
     B, A : float or None
-        The quadratic and linear parts of the exponent along that direction.
+        Joint: the quadratic and linear parts of the exponent along that direction.
     """
 
     def __init__(self, message: str, *, params=None, u=None, B=None, A=None):
@@ -181,3 +195,51 @@ class BoundaryFitWarning(UserWarning):
 
 
 __all__ += ["BoundaryFitWarning"]
+
+
+class ArgumentError(MaxforceError):
+    """An argument of a distribution or a fit (a tolerance, an option, a shape, a seed) has
+    a value it cannot take; raised before any work is done.
+
+    Attributes
+    ----------
+    name : str
+        The argument's name (``"rtol"``, ``"on_violation"``, ``"scale"``, ...).
+    value : object
+        The value given.
+    expected : str
+        What it must be (also in the message).
+    """
+
+    def __init__(self, who: str, name: str, value, expected: str):
+        super().__init__(f"{who}: {name} must be {expected}; got {value!r}")
+        self.name = name
+        self.value = value
+        self.expected = expected
+
+
+class ConvergenceError(MaxforceError, RuntimeError):
+    """An iteration of the numerics hit its bound without meeting its tolerance.
+
+    Not bad input: a ``RuntimeError`` (it is a ``ValueError`` only through
+    :class:`MaxforceError`, so that one ``except MaxforceError`` catches everything the
+    library raises). Report it with the numbers below.
+
+    Attributes
+    ----------
+    what : str
+        The iteration (``"stage-1 envelope"``, ``"multipliers root"``, ...).
+    iterations : int or None
+        Iterations (or pieces, or rounds) used.
+    values : dict
+        The numbers involved (parameters, residuals, status codes).
+    """
+
+    def __init__(self, message: str, *, what: str, iterations=None, **values):
+        super().__init__(message)
+        self.what = what
+        self.iterations = iterations
+        self.values = values
+
+
+__all__ += ["ArgumentError", "ConvergenceError"]

@@ -21,11 +21,13 @@ from __future__ import annotations
 
 import functools
 import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ._special import log1mexp, radial_moment_ratios
+from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import FitError
 from .marginal import _cumulants, _logsf, maxent_marginal
 
@@ -144,9 +146,22 @@ class MarginalFit:
         return "\n".join(lines)
 
 
-def _validate(forces, threshold, upper):
-    """Checks that cost two reductions over the data when nothing is wrong."""
+def _check_options(threshold, upper, rtol, maxiter):
+    """The options of :func:`fit_marginal`, before any work."""
+    check_real(rtol, "fit_marginal", "rtol", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    check_positive_int(maxiter, "fit_marginal", "maxiter")
+    for name, v in (("threshold", threshold), ("upper", upper)):
+        if v is not None and (isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0):
+            raise FitError(f"fit_marginal: {name} must be None or a real scalar; got {v!r}",
+                           reason=f"bad_{name}", **{name: v})
+
+
+def _validate(forces, threshold, upper, unit=1.0):
+    """Checks that cost two reductions over the data when nothing is wrong; the forces are
+    divided by ``unit`` (a power of two: exact)."""
     x = np.asarray(forces, dtype=float).ravel()
+    if unit != 1.0:
+        x = x / unit
     total = float(np.add.reduce(x))
     if not math.isfinite(total):
         bad = ~np.isfinite(x)
@@ -159,18 +174,20 @@ def _validate(forces, threshold, upper):
     if x.size and float(x.min()) < 0:
         idx = np.flatnonzero(x < 0)
         raise FitError(
-            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest {x.min():g}, "
+            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest "
+            f"{x.min() * unit:g}, "
             f"first at index {idx[0]}); magnitudes must be >= 0 — photoelastic solvers produce "
             "some: drop them or set a threshold",
-            reason="negative", indices=idx[:20], count=int(idx.size), minimum=float(x.min()))
-    t = 0.0 if threshold is None else float(threshold)
-    u = math.inf if upper is None else float(upper)
+            reason="negative", indices=idx[:20], count=int(idx.size),
+            minimum=float(x.min()) * unit)
+    t = 0.0 if threshold is None else float(threshold) / unit
+    u = math.inf if upper is None else float(upper) / unit
     if not (math.isfinite(t) and t >= 0):
         raise FitError(f"fit_marginal: threshold must be finite and >= 0; got {threshold!r}",
                        reason="bad_threshold", threshold=threshold)
     if not (u > t):
-        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold ({t!r})",
-                       reason="bad_upper", upper=upper, threshold=t)
+        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold "
+                       f"({threshold!r})", reason="bad_upper", upper=upper, threshold=threshold)
     if t > 0 or math.isfinite(u):
         g = x[(x >= t) & (x < u)] - t
         total = float(np.add.reduce(g))
@@ -178,7 +195,8 @@ def _validate(forces, threshold, upper):
         g = x
     if g.size < 3:
         raise FitError(
-            f"fit_marginal: {g.size} force(s) in the window [{t:g}, {u:g}); need at least 3",
+            f"fit_marginal: {g.size} force(s) in the window [{t * unit:g}, {u * unit:g}); "
+            "need at least 3",
             reason="too_few", n=int(g.size))
     return x, g, t, u, total
 
@@ -215,7 +233,42 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
         more spread out than the exponential; such data need the exponential or a
         heavier-tailed form.
     """
-    x, g, t, u, total = _validate(forces, threshold, upper)
+    # -- input validation and scaling -----------------------------------------------------
+    # masked entries are left out (counted in n_excluded); the work is done in a power-of-two
+    # unit c of the largest force, so the squares neither overflow nor underflow and the
+    # fit is the same in any force unit; the result is mapped back to force units at the end
+    _check_options(threshold, upper, rtol, maxiter)
+    (x,), n_masked = unmasked_forces("fit_marginal", forces)
+    c = pow2_unit(x)
+    fit = _fit_unit(x, threshold, upper, rtol, maxiter, c)
+    if c == 1.0 and not n_masked:
+        return fit
+    return _to_force_units(fit, c, threshold, upper, n_masked)
+
+
+def _to_force_units(fit, c, threshold, upper, n_masked):
+    """A fit done on ``F / c`` expressed for ``F``: ``scale`` and its covariance row times
+    ``c``, the log-likelihood (a density in force units) minus ``n log c``."""
+    st = fit.stats
+    stats = MarginalStats(n=st.n, m1=st.m1, m2=st.m2, unit=st.unit * c,
+                          threshold=0.0 if threshold is None else float(threshold),
+                          upper=math.inf if upper is None else float(upper))
+    d = np.array([1.0, 1.0, c])
+    with np.errstate(over="ignore"):
+        cov = fit.cov * np.outer(d, d)          # Var(scale) overflows beyond ~1e154
+    ll = fit.loglike - fit.n * math.log(c)
+    k = 2
+    return dataclasses.replace(
+        fit, dist=maxent_marginal(fit.la, fit.lb, scale=fit.scale * c), scale=fit.scale * c,
+        cov=cov, stderr=fit.stderr * d, loglike=ll, aic=2 * k - 2 * ll,
+        bic=k * math.log(fit.n) - 2 * ll, n_excluded=fit.n_excluded + n_masked,
+        threshold=threshold, upper=upper, stats=stats)
+
+
+def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
+    """:func:`fit_marginal` of ``forces / c`` (the threshold and upper limit given in
+    force units, as the user passed them; error messages quote force units)."""
+    x, g, t, u, total = _validate(forces, threshold, upper, c)
     n = int(g.size)
     # sufficient statistics: sum G and sum G^2 (two-pass only when the spread is tiny)
     gmean = total / n
@@ -225,8 +278,9 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
         var = float(np.dot(d, d)) / n
     if gmean <= 0 or var <= 0:
         raise FitError(
-            f"fit_marginal: all {n} forces in the window are equal ({g[0] + t:g}); a maxent "
-            "marginal needs a spread", reason="constant", value=float(g[0] + t), n=n)
+            f"fit_marginal: all {n} forces in the window are equal ({(g[0] + t) * c:g}); a "
+            "maxent marginal needs a spread", reason="constant", value=float(g[0] + t) * c,
+            n=n)
     unit = gmean
     var_g = var / (gmean * gmean)  # normalized variance of G (mean 1)
     m2 = var_g + 1.0
@@ -234,16 +288,16 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     converged, message = True, "moment matching (exact MLE)"
     if not math.isfinite(u):
         if var_g >= 1.0:
-            where = "" if t == 0 else f" above the threshold {t:g}"
-            need = "variance < mean**2" if t == 0 else f"variance < (mean - {t:g})**2"
+            where = "" if t == 0 else f" above the threshold {t * c:g}"
+            need = "variance < mean**2" if t == 0 else f"variance < (mean - {t * c:g})**2"
             raise FitError(
                 f"fit_marginal: the data{where} have coefficient of variation "
-                f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2:.6g} vs "
-                f"{unit**2:.6g}); no maxent marginal has that spread: every member is "
+                f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2 * c * c:.6g} vs "
+                f"{unit**2 * c * c:.6g}); no maxent marginal has that spread: every member is "
                 f"log-concave and needs {need}. The exponential (lb = 0) is the widest "
                 "member; such data need a heavier-tailed form",
-                reason="cv_too_large", cv=math.sqrt(var_g), mean=unit + t, variance=var_g * unit**2,
-                threshold=t)
+                reason="cv_too_large", cv=math.sqrt(var_g), mean=(unit + t) * c,
+                variance=var_g * unit**2 * c * c, threshold=t * c)
         a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
     else:
         a, b, converged, message = _newton_window(stats, rtol, maxiter)

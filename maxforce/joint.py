@@ -32,15 +32,30 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain,
+from ._checks import check_order, check_random_state, check_tolerance
+from ._jointcore import (PARAM_NAMES, _moments_cached, check_domain,
                          log_integrate_1d, log_z_rows_checked, logpdf_n, suff_mean_cov)
 from ._jointrvs import WedgeSampler
 from ._jointsolve import _check_attainable, solve_multipliers
 from ._wedge import log_seg0
+from .errors import ArgumentError, NotNormalizable
 
 __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
 
 _SHAPES = "ln, lnn, lt, ltt, lc, slope"
+
+
+def _params(*p):
+    """Six real scalars, or a :class:`~maxforce.errors.NotNormalizable` naming them."""
+    try:
+        if any(isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0 for v in p):
+            raise TypeError
+        return tuple(float(v) for v in p)
+    except (TypeError, ValueError):
+        raise NotNormalizable(f"coulomb_joint: the parameters (ln, lnn, lt, ltt, lc, slope) must "
+                              f"be six real scalars; got {p!r} (for arrays of parameter sets "
+                              f"use coulomb_joint.logZ or joint_loglike)",
+                              params=dict(zip(PARAM_NAMES, p))) from None
 
 
 def _gen(cls, rtol, order, **kw):
@@ -68,12 +83,12 @@ class CoulombJoint:
     """
 
     def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
-        vals = (float(ln), float(lnn), float(lt), float(ltt), float(lc), float(slope))
+        self.rtol = check_tolerance(rtol, "coulomb_joint")
+        self.order = check_order(order, "coulomb_joint")
+        vals = _params(ln, lnn, lt, ltt, lc, slope)
         check_domain(*vals)
         self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
         self._p = vals
-        self.rtol = float(rtol)
-        self.order = _check_order(order)
         self._sampler_state = None
 
     # -- basics ----------------------------------------------------------------------
@@ -106,23 +121,37 @@ class CoulombJoint:
         return lz
 
     def logpdf(self, xn, xt):
-        """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""
+        """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge, ``nan`` where ``xn``
+        or ``xt`` is ``nan``; masked where either is masked. Broadcasts."""
+        return _masked2(self._logpdf, xn, xt)
+
+    def _logpdf(self, xn, xt):
         xn = np.asarray(xn, dtype=float)
         xt = np.asarray(xt, dtype=float)
         q = xn * (self.ln + self.lnn * xn + self.lc * xt) + xt * (self.lt + self.ltt * xt)
         out = np.where((xt >= 0) & (xt <= self.slope * xn), -q - self.logZ, -np.inf)
+        out = np.where(np.isnan(xn) | np.isnan(xt), np.nan, out)
         return out[()] if out.ndim == 0 else out
 
     def pdf(self, xn, xt):
-        return np.exp(self.logpdf(xn, xt))
+        """``p_2(xn, xt)``: :meth:`logpdf` exponentiated (``nan`` and masks kept)."""
+        return _masked2(lambda a, b: np.exp(self._logpdf(a, b)), xn, xt)
 
     def cdf(self, xn, xt):
-        """``P(Xn <= xn, Xt <= xt)``: one closed-form slice under an adaptive 1D integral."""
+        """``P(Xn <= xn, Xt <= xt)``: one closed-form slice under an adaptive 1D integral
+        (``nan`` where ``xn`` or ``xt`` is ``nan``; masked where either is masked)."""
+        return _masked2(self._cdf, xn, xt)
+
+    def _cdf(self, xn, xt):
         a, b = np.broadcast_arrays(np.asarray(xn, dtype=float), np.asarray(xt, dtype=float))
         shape = a.shape
         a = np.clip(a.ravel(), 0.0, None)
         b = np.clip(b.ravel(), 0.0, None)
         out = np.zeros(a.shape)
+        nan = np.isnan(a) | np.isnan(b)
+        out[nan] = np.nan
+        a = np.where(nan, 0.0, a)
+        b = np.where(nan, 0.0, b)
         ainf, binf = np.isinf(a), np.isinf(b)
         both = ainf & binf
         out[both] = 1.0
@@ -143,7 +172,7 @@ class CoulombJoint:
                     return -x * (ln + lnn * x) + log_seg0(lt + lc * x, ltt, bb)
             p2 = log_integrate_1d(capped, m, af, [bf], self.rtol)
             out[fin] = np.exp(np.logaddexp(p1, p2) - self.logZ)
-        out = np.minimum(out, 1.0).reshape(shape)
+        out = np.where(nan, np.nan, np.minimum(out, 1.0)).reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     # -- moments -------------------------------------------------------------------------
@@ -177,7 +206,8 @@ class CoulombJoint:
         if which in ("t", "xt", "tangential"):
             return _gen(_joint1d.joint_marginal_t_gen, self.rtol, self.order, a=0.0,
                         name="joint_marginal_t")(*self.params)
-        raise ValueError(f"marginal(which): which must be 'n' or 't'; got {which!r}")
+        raise ArgumentError("coulomb_joint.marginal", "which", which,
+                            "'n' (normal) or 't' (tangential)")
 
     def coulomb_gap(self):
         """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. Py, in units of
@@ -189,9 +219,9 @@ class CoulombJoint:
         """The distribution of ``xt`` given ``xn`` (array-like ``xn > 0``): the density
         ``exp(-(lt + lc xn) t - ltt t^2)`` on ``[0, slope xn]``, frozen, broadcasting in ``xn``."""
         xn = np.asarray(xn, dtype=float)
-        if not np.all(xn > 0):
-            raise ValueError(f"conditional_t(xn): xn must be > 0 (the wedge has zero width at "
-                             f"xn = 0); got min(xn) = {xn.min()!r}")
+        if not np.all(np.isfinite(xn) & (xn > 0)):
+            raise ArgumentError("coulomb_joint.conditional_t", "xn", xn,
+                                "finite and > 0 (the wedge has zero width at xn = 0)")
         return _joint1d.quadexp_segment(self.lt + self.lc * xn, self.ltt, self.slope * xn)
 
     # -- sampling ----------------------------------------------------------------------
@@ -209,10 +239,32 @@ class CoulombJoint:
         three-piece exponential envelope. No inversion or interpolation error; ``xt <=
         slope xn`` holds exactly. The envelope is built once per frozen distribution.
         """
-        rng = np.random.default_rng(random_state)
-        shape = (int(size),) if np.ndim(size) == 0 else tuple(int(k) for k in size)
+        rng = check_random_state(random_state, "coulomb_joint.rvs")
+        if not isinstance(rng, np.random.Generator):
+            rng = np.random.default_rng(rng.randint(0, 2**63 - 1, dtype=np.int64))
+        shape = _size(size)
         n = math.prod(shape)
         return self._sampler().sample(n, rng).reshape(shape + (2,))
+
+
+def _size(size):
+    """``size`` (an integer or a tuple of integers >= 0) as a shape tuple."""
+    sizes = (size,) if np.ndim(size) == 0 else tuple(size)
+    for k in sizes:
+        if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ArgumentError("coulomb_joint.rvs", "size", size,
+                                "an integer >= 0 or a tuple of them")
+    return tuple(int(k) for k in sizes)
+
+
+def _masked2(fn, xn, xt):
+    """``fn(xn, xt)``; masked where ``xn`` or ``xt`` is masked (those entries as ``nan``)."""
+    if not (isinstance(xn, np.ma.MaskedArray) or isinstance(xt, np.ma.MaskedArray)):
+        return fn(xn, xt)
+    mask = np.ma.getmaskarray(xn) | np.ma.getmaskarray(xt)
+    vals = fn(np.ma.filled(np.ma.asarray(xn, dtype=float), np.nan),
+              np.ma.filled(np.ma.asarray(xt, dtype=float), np.nan))
+    return np.ma.masked_array(vals, mask=np.broadcast_to(mask, np.shape(vals)))
 
 
 class coulomb_joint_gen:
@@ -236,8 +288,9 @@ class coulomb_joint_gen:
         cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
                                      (ln, lnn, lt, ltt, lc, slope)))
         shape = cols[0].shape
+        rtol = check_tolerance(rtol, "coulomb_joint.logZ")
         out = log_z_rows_checked(np.column_stack([v.ravel() for v in cols]), rtol,
-                                 _check_order(order)).reshape(shape)
+                                 check_order(order, "coulomb_joint.logZ")).reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     def loglike_suffstats(self, params, stats, *, rtol=1e-10, order=None):
@@ -271,9 +324,12 @@ class coulomb_joint_gen:
         ``order`` (angular nodes, as for :class:`CoulombJoint`) is used by the solver too:
         the multipliers are exact for that rule.
         """
+        rtol = check_tolerance(rtol, "coulomb_joint.from_moments")
+        nodes = check_order(order, "coulomb_joint.from_moments")
         m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
-        _check_attainable(m, float(slope))
-        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=_check_order(order))
+        slope = float(slope)
+        _check_attainable(m, slope)
+        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=nodes)
         return CoulombJoint(*lam, slope, rtol=rtol, order=order)
 
     @staticmethod
@@ -298,7 +354,7 @@ class coulomb_joint_gen:
         elif form == "printed":
             disc = 1.0 / C**2 - 1.0 / A**2
         else:
-            raise ValueError(f"paper_lc: form must be 'solved' or 'printed'; got {form!r}")
+            raise ArgumentError("coulomb_joint.paper_lc", "form", form, "'solved' or 'printed'")
         with np.errstate(invalid="ignore"):
             out = (1.0 / A - 1.0 / C) + np.sqrt(disc)
         return out[()] if np.ndim(out) == 0 else out

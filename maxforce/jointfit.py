@@ -22,13 +22,16 @@ that normalization by the delta method (the means depend on the multipliers).
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._jointcore import (PARAM_NAMES, _check_order, log_z_many, log_z_rows_checked, raw_moments,
+from ._checks import (check_choice, check_order, check_real, check_tolerance, pow2_unit,
+                      unmasked_forces)
+from ._jointcore import (PARAM_NAMES, log_z_many, log_z_rows_checked, raw_moments,
                          suff_mean_cov)
 from ._jointsolve import active_face, face_text
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
@@ -76,8 +79,9 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
             lz[ok] = log_z_many([*L[ok].T, s[ok]], rtol=rtol,
                                 cut=(np.full(n_ok, stats.tau), 1.0, 0.0))
     else:
-        lz = log_z_rows_checked(np.column_stack([L, s]), rtol, _check_order(order))
-    ll = -stats.n * (lz + L @ np.asarray(stats.means)) - stats.n * math.log(stats.unit_n * stats.unit_t)
+        lz = log_z_rows_checked(np.column_stack([L, s]), rtol, check_order(order, "joint_loglike"))
+    log_units = math.log(stats.unit_n) + math.log(stats.unit_t)   # the product over/underflows
+    ll = -stats.n * (lz + L @ np.asarray(stats.means)) - stats.n * log_units
     ll = np.where(np.isnan(ll), -np.inf, ll).reshape(shape)
     return ll[()] if ll.ndim == 0 else ll
 
@@ -156,7 +160,36 @@ class JointFit:
                 + (f", repairs: {rep}" if rep else "") + ")\n" + "\n".join(rows))
 
 
-def _validate(fn, ft, mu, threshold, on_violation, tol):
+def _check_options(mu, threshold, on_violation, tol, rtol, order, boundary):
+    """The options of :func:`fit_joint`, before any work: ``(mu, threshold, nodes)``."""
+    who = "fit_joint"
+    check_choice(on_violation, who, "on_violation", ("raise", "clip", "drop"))
+    check_choice(boundary, who, "boundary", ("warn", "allow", "raise"))
+    check_real(tol, who, "tol", lo=0.0, hi=1.0, hi_open=True)
+    check_tolerance(rtol, who)
+    nodes = check_order(order, who)
+    if isinstance(mu, (bool, np.bool_)) or np.ndim(mu) != 0:
+        raise FitError(f"fit_joint: mu must be one friction coefficient (a real scalar > 0); "
+                       f"got {mu!r} (fit each friction coefficient's contacts separately)",
+                       reason="mu", mu=mu)
+    try:
+        mu = float(mu)
+    except (TypeError, ValueError):
+        raise FitError(f"fit_joint: mu must be a real number > 0; got {mu!r}", reason="mu",
+                       mu=mu) from None
+    if threshold is not None:
+        if isinstance(threshold, (bool, np.bool_)) or np.ndim(threshold) != 0:
+            raise FitError(f"fit_joint: threshold must be None or a real scalar >= 0; got "
+                           f"{threshold!r}", reason="bad_threshold", threshold=threshold)
+        t = float(threshold)
+        if not (math.isfinite(t) and t >= 0):
+            raise FitError(f"fit_joint: threshold must be finite and >= 0; got {threshold!r}",
+                           reason="bad_threshold", threshold=threshold)
+    return mu, nodes
+
+
+def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
+    # (forces in units of c; messages quote force units)
     fn = np.asarray(fn, dtype=float).ravel()
     ft = np.asarray(ft, dtype=float).ravel()
     if fn.shape != ft.shape:
@@ -172,7 +205,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol):
     if (ft < 0).any():
         idx = np.flatnonzero(ft < 0)
         raise FitError(f"fit_joint: ft is a magnitude but {idx.size} value(s) are negative "
-                       f"(min {ft.min():.6g} at index {idx[0]})", reason="negative",
+                       f"(min {ft.min() * c:.6g} at index {idx[0]})", reason="negative",
                        count=int(idx.size), index=idx[:10])
     n_excl = 0
     if threshold is not None:
@@ -181,7 +214,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol):
         fn, ft = fn[keep], ft[keep]
     if (fn <= 0).any():
         idx = np.flatnonzero(fn <= 0)
-        raise FitError(f"fit_joint: {idx.size} contact(s) with fn <= 0 (min {fn.min():.6g}); the "
+        raise FitError(f"fit_joint: {idx.size} contact(s) with fn <= 0 (min {fn.min() * c:.6g}); the "
                        "wedge needs fn > 0 (drop tensile/zero contacts, or pass a threshold)",
                        reason="negative", count=int(idx.size), index=idx[:10])
     excess = ft - mu * fn
@@ -201,9 +234,6 @@ def _validate(fn, ft, mu, threshold, on_violation, tol):
         elif on_violation == "drop":
             repairs["dropped"] = int(idx.size)
             fn, ft = fn[~over], ft[~over]
-        else:
-            raise ValueError(f"fit_joint: on_violation must be 'raise', 'clip' or 'drop'; got "
-                             f"{on_violation!r}")
     ft = np.minimum(ft, mu * fn)
     if fn.size < _MIN_N:
         raise FitError(f"fit_joint: {fn.size} contacts left; need at least {_MIN_N}",
@@ -251,12 +281,40 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     -------
     JointFit
     """
-    mu = float(mu)
-    nodes = _check_order(order)
-    if boundary not in ("warn", "allow", "raise"):
-        raise ValueError(f"fit_joint: boundary must be 'warn', 'allow' or 'raise'; got "
-                         f"{boundary!r}")
-    fn, ft, n_excl, repairs = _validate(fn, ft, mu, threshold, on_violation, tol)
+    # -- input validation and scaling -----------------------------------------------------
+    # options first; masked pairs (masked in fn or ft) are left out and counted in
+    # n_excluded; the work is done in a power-of-two unit c of the largest force (exact), so
+    # nothing over- or underflows and the fit is the same in any force unit
+    mu, nodes = _check_options(mu, threshold, on_violation, tol, rtol, order, boundary)
+    (fn, ft), n_masked = unmasked_forces("fit_joint", fn, ft)
+    c = pow2_unit(fn, ft)
+    thr = None if threshold is None else float(threshold) / c
+    fit = _fit_unit(fn / c, ft / c, mu, thr, on_violation, tol, rtol, nodes, boundary, c)
+    if c == 1.0 and not n_masked:
+        return fit
+    return _to_force_units(fit, c, threshold, n_masked)
+
+
+def _to_force_units(fit, c, threshold, n_masked):
+    """A fit of ``(fn, ft) / c`` expressed for ``(fn, ft)``: the mean forces and their
+    covariance rows times ``c``, the log-likelihood minus ``2 n log c``."""
+    d = np.ones(len(fit.names))
+    d[[fit.names.index("mean_fn"), fit.names.index("mean_ft")]] = c
+    with np.errstate(over="ignore"):
+        cov = fit.cov * np.outer(d, d)
+    st = fit.stats
+    stats = dataclasses.replace(st, unit_n=st.unit_n * c, unit_t=st.unit_t * c)
+    ll = fit.loglike - 2.0 * fit.n * math.log(c)
+    k = 5
+    return dataclasses.replace(
+        fit, mean_fn=fit.mean_fn * c, mean_ft=fit.mean_ft * c, cov=cov, stderr=fit.stderr * d,
+        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(fit.n) - 2 * ll,
+        n_excluded=fit.n_excluded + n_masked, threshold=threshold, stats=stats)
+
+
+def _fit_unit(fn, ft, mu, threshold, on_violation, tol, rtol, nodes, boundary, c=1.0):
+    """:func:`fit_joint` with validated options, of forces given in units of ``c``."""
+    fn, ft, n_excl, repairs = _validate(fn, ft, mu, threshold, on_violation, tol, c)
     n = fn.size
     cn, ct = float(fn.mean()), float(ft.mean())
     xn, xt = fn / cn, ft / ct
@@ -288,7 +346,7 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
                            direction=u, slope=s_c)
         if boundary == "warn":
             warnings.warn(BoundaryFitWarning(text, direction=u, moments=means,
-                                             reached=info["reached"]), stacklevel=2)
+                                             reached=info["reached"]), stacklevel=3)
     _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
     cov_lam = _restricted_inverse(cov_t, lam, s_c) / n if on_b else np.linalg.inv(cov_t) / n
     # normalize by the (untruncated) model means

@@ -29,10 +29,14 @@ from scipy import special as sc
 from scipy import stats
 from scipy import optimize
 from scipy.optimize import elementwise as _ew
-from scipy.stats._distn_infrastructure import rv_continuous_frozen
+from scipy.stats._distn_infrastructure import _ShapeInfo, rv_continuous_frozen  # pinned by
+#   tests/test_scipy_private_api.py
 
+from ._marginal_rvs import sample, sample_vec
 from ._special import ALPHA_SWITCH, _eps_ratios, log1mexp, log_mills, radial_moment_ratios
-from .errors import MaxforceError, NoMaxentSolution
+from ._checks import (MaskAware, apply_masked, check_positive_int, check_random_state,
+                      check_real)
+from .errors import ArgumentError, ConvergenceError, NotNormalizable, NoMaxentSolution
 
 __all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen"]
 
@@ -46,29 +50,29 @@ _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor seri
 def _check_params(la, lb):
     la = np.asarray(la, dtype=float)
     lb = np.asarray(lb, dtype=float)
-    bad = ~(np.isfinite(la) & np.isfinite(lb))
+
+    def fail(text, mask):
+        vals = {"la": la[mask] if la.ndim else la, "lb": lb[mask] if lb.ndim else lb}
+        vals = {k: (v if np.ndim(v) else float(v)) for k, v in vals.items()}
+        raise NotNormalizable(f"maxent_marginal: {text}; got la={vals['la']}, lb={vals['lb']}",
+                              params=vals)
+    la_b, lb_b = np.broadcast_arrays(la, lb)
+    bad = ~(np.isfinite(la_b) & np.isfinite(lb_b))
     if bad.any():
-        raise MaxforceError(
-            f"maxent_marginal: la and lb must be finite; got la={la[bad] if la.ndim else la}, "
-            f"lb={lb[bad] if lb.ndim else lb}"
-        )
-    if (lb < 0).any():
-        raise MaxforceError(
-            f"maxent_marginal: lb must be >= 0 (lb < 0 is not normalizable on [0, inf)); "
-            f"got lb={lb[lb < 0] if lb.ndim else lb}"
-        )
-    exp_bad = (lb == 0) & (la <= 0)
+        fail("la and lb must be finite", bad)
+    if (lb_b < 0).any():
+        fail("lb must be >= 0 (lb < 0 is not normalizable on [0, inf))", lb_b < 0)
+    exp_bad = (lb_b == 0) & (la_b <= 0)
     if exp_bad.any():
-        raise MaxforceError(
-            "maxent_marginal: with lb = 0 the density is the exponential exp(-la x), which "
-            f"needs la > 0; got la={la[exp_bad] if la.ndim else la}"
-        )
+        fail("with lb = 0 the density is the exponential exp(-la x), which needs la > 0",
+             exp_bad)
 
 
 def _check_root(res, what):
     if not np.all(res.success):
-        raise MaxforceError(f"{what}: the root solve did not converge (status {res.status}); "
-                            "loosen rtol or report this as a bug")
+        raise ConvergenceError(f"{what}: the root solve did not converge (status "
+                               f"{res.status}); loosen rtol or report this as a bug",
+                               what=what, status=res.status)
 
 
 class _Regimes:
@@ -110,9 +114,9 @@ def _logsf(x, a, b):
     es = reg.eps_side
     if es.any():
         ae, be, xe = a[es], b[es], x[es]
-        eps0 = be / (ae * ae)
+        eps0 = be / ae / ae
         ap = ae + 2.0 * be * xe
-        eps1 = be / (ap * ap)
+        eps1 = be / ap / ap
         out[es] = (-quad[es] - np.log1p(2.0 * be * xe / ae)
                    - _log1p_2eps_rho1(eps1) + _log1p_2eps_rho1(eps0))
     gs = ~es
@@ -254,7 +258,7 @@ def _eps_multipliers(eps):
     return rho1, eps * rho1 * rho1
 
 
-class maxent_marginal_gen(stats.rv_continuous):
+class maxent_marginal_gen(MaskAware, stats.rv_continuous):
     r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. P).
 
     A :class:`scipy.stats.rv_continuous` family with shapes ``la`` (any real when
@@ -262,7 +266,10 @@ class maxent_marginal_gen(stats.rv_continuous):
     (force units: ``F = scale * x``). Calling it freezes a distribution with every
     scipy method (``pdf logpdf cdf logcdf sf logsf ppf isf rvs mean var std median
     moment entropy stats interval support expect``). Invalid shapes raise
-    :class:`~maxforce.MaxforceError` (a ``ValueError``) instead of returning NaN.
+    :class:`~maxforce.errors.NotNormalizable` (a :class:`~maxforce.MaxforceError`)
+    instead of returning NaN; a non-positive ``scale`` of a frozen distribution and a bad
+    ``random_state`` an :class:`~maxforce.errors.ArgumentError`. Masked arrays give masked
+    results (``pdf``, ``cdf``, ``ppf``, ...); ``nan`` in gives ``nan`` out.
 
     Every method is accurate to about 1e-12 relative across the domain
     (``lb -> 0``, ``y -> +inf``, ``y -> -inf``, tails to 1e-300), tested against
@@ -282,8 +289,9 @@ class maxent_marginal_gen(stats.rv_continuous):
 
     def __init__(self, *args, rtol=4e-16, maxiter=50, **kwds):
         super().__init__(*args, **kwds)
-        self.rtol = float(rtol)
-        self.maxiter = int(maxiter)
+        self.rtol = check_real(rtol, "maxent_marginal", "rtol", lo=0.0, hi=1.0, lo_open=True,
+                               hi_open=True)
+        self.maxiter = check_positive_int(maxiter, "maxent_marginal", "maxiter", lo=0)
 
     def _updated_ctor_param(self):
         d = super()._updated_ctor_param()
@@ -291,8 +299,8 @@ class maxent_marginal_gen(stats.rv_continuous):
         return d
 
     def _shape_info(self):
-        return [stats._distn_infrastructure._ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
-                stats._distn_infrastructure._ShapeInfo("lb", False, (0, np.inf), (True, False))]
+        return [_ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
+                _ShapeInfo("lb", False, (0, np.inf), (True, False))]
 
     def _argcheck(self, la, lb):
         _check_params(la, lb)
@@ -434,9 +442,9 @@ class maxent_marginal_gen(stats.rv_continuous):
             return out
         flat_a, flat_b, flat = la.reshape(-1), lb.reshape(-1), out.reshape(-1)
         if flat_a.size and np.all(flat_a == flat_a[0]) and np.all(flat_b == flat_b[0]):
-            flat[:] = _sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
+            flat[:] = sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
         else:
-            flat[:] = _sample_vec(flat_a, flat_b, rng)
+            flat[:] = sample_vec(flat_a, flat_b, rng)
         return out
 
     # -- construction ------------------------------------------------------
@@ -452,10 +460,9 @@ class maxent_marginal_gen(stats.rv_continuous):
         closed-form start alone). Iterations also stop at the noise floor of the
         log-cdf. See docs/marginal.md for the measured error against time.
         """
-        if not (0 < rtol < 1):
-            raise MaxforceError(f"with_tolerance: rtol must be in (0, 1); got {rtol!r}")
-        if int(maxiter) < 0:
-            raise MaxforceError(f"with_tolerance: maxiter must be >= 0; got {maxiter!r}")
+        rtol = check_real(rtol, "maxent_marginal.with_tolerance", "rtol", lo=0.0, hi=1.0,
+                          lo_open=True, hi_open=True)
+        maxiter = check_positive_int(maxiter, "maxent_marginal.with_tolerance", "maxiter", lo=0)
         return maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb",
                                    rtol=rtol, maxiter=maxiter)
 
@@ -483,6 +490,8 @@ class maxent_marginal_gen(stats.rv_continuous):
             maxent density on ``[0, inf)`` has those moments. ``.sigma2`` holds the
             offending values.
         """
+        rtol = check_real(rtol, "maxent_marginal.multipliers", "rtol", lo=0.0, hi=1.0,
+                          lo_open=True, hi_open=True)
         s2 = np.asarray(sigma2, dtype=float)
         bad = ~np.isfinite(s2) | (s2 <= 0) | (s2 > 1)
         if bad.any():
@@ -537,13 +546,16 @@ class maxent_marginal_gen(stats.rv_continuous):
         """The frozen maxent marginal with the given mean and variance (``scale = mean``).
 
         Raises :class:`~maxforce.NoMaxentSolution` when ``var / mean**2`` is not in
-        ``(0, 1]`` and :class:`~maxforce.MaxforceError` when ``mean <= 0``.
+        ``(0, 1]`` and :class:`~maxforce.errors.ArgumentError` when ``mean <= 0``.
         """
         mean = np.asarray(mean, dtype=float)
         var = np.asarray(var, dtype=float)
         if not np.all(np.isfinite(mean) & (mean > 0)):
-            raise MaxforceError(f"from_moments: mean must be finite and > 0; got {mean}")
-        la, lb = self.multipliers(var / mean**2, rtol=rtol)
+            raise ArgumentError("maxent_marginal.from_moments", "mean", mean,
+                                "finite and > 0 (a mean force)")
+        # var / mean / mean, not var / mean**2: mean**2 overflows (underflows) for forces
+        # beyond 1e154 (below 1e-154) where var / mean is still representable
+        la, lb = self.multipliers(var / mean / mean, rtol=rtol)
         return self(la, lb, scale=mean)
 
 
@@ -560,13 +572,18 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         self.la, self.lb = shapes
         self.loc, self.scale = loc, scale
         _check_params(self.la, self.lb)
+        if not np.all(np.isfinite(scale) & (np.asarray(scale) > 0)):
+            raise ArgumentError("maxent_marginal", "scale", scale,
+                                "finite and > 0 (the force unit: F = scale * x)")
+        if not np.all(np.isfinite(loc)):
+            raise ArgumentError("maxent_marginal", "loc", loc, "finite")
         self._scalar = np.ndim(self.la) == 0 and np.ndim(self.lb) == 0 and np.ndim(scale) == 0 \
             and np.ndim(loc) == 0
         if self._scalar:
             self.log_z = float(radial_moment_ratios(self.la, self.lb, 0)[0])
             s = float(scale)
             self._A = float(self.la) / s
-            self._B = float(self.lb) / (s * s)
+            self._B = float(self.lb) / s / s       # not / (s * s): that overflows
             self._C = self.log_z + math.log(s)
         else:
             self.log_z = radial_moment_ratios(self.la, self.lb, 0)[0]
@@ -574,6 +591,9 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
     def logpdf(self, x):
         if not self._scalar:
             return super().logpdf(x)
+        return apply_masked(self._logpdf_scalar, x)
+
+    def _logpdf_scalar(self, x):
         x = np.asarray(x, dtype=float)
         scalar = x.ndim == 0
         x = np.atleast_1d(x - self.loc if self.loc else x)
@@ -588,86 +608,18 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
     def pdf(self, x):
         if not self._scalar:
             return super().pdf(x)
-        return np.exp(self.logpdf(x))
+        return apply_masked(lambda v: np.exp(self._logpdf_scalar(v)), x)
 
     def rvs(self, size=None, random_state=None):
         if not self._scalar:
             return super().rvs(size=size, random_state=random_state)
-        rng = self.dist._random_state if random_state is None else \
-            np.random.default_rng(random_state) if isinstance(random_state, (int, np.integer)) \
-            else random_state
+        rng = self.dist.random_state if random_state is None else \
+            check_random_state(random_state, "maxent_marginal.rvs")
         n = 1 if size is None else int(np.prod(size))
-        x = _sample(float(self.la), float(self.lb), n, rng) * float(self.scale) + float(self.loc)
+        x = sample(float(self.la), float(self.lb), n, rng) * float(self.scale) + float(self.loc)
         if size is None:
             return float(x[0])
         return x.reshape(size)
-
-
-def _sample(a, b, n, rng):
-    """n exact draws of the normalized variable (rejection; acceptance >= 0.5)."""
-    if hasattr(rng, "standard_exponential") and not hasattr(rng, "random"):
-        rng = np.random.default_rng(rng)
-    out = np.empty(n)
-    filled = 0
-    if b > 0 and a / math.sqrt(2.0 * b) < 0:
-        # normal proposal truncated at alpha < 0 (acceptance Q(alpha) >= 1/2):
-        # redraw the rejected ones in place
-        alpha = a / math.sqrt(2.0 * b)
-        z = rng.standard_normal(n)
-        idx = np.flatnonzero(z < alpha)
-        while idx.size:
-            r = rng.standard_normal(idx.size)
-            z[idx] = r
-            idx = idx[r < alpha]
-        z -= alpha
-        z *= 1.0 / math.sqrt(2.0 * b)
-        return z
-    # exponential proposal (Robert 1995) in force units: x = c E, accept w.p. exp(-b c^2 (E-1)^2)
-    c = 2.0 / (a + math.sqrt(a * a + 8.0 * b))
-    if b == 0.0:
-        return rng.standard_exponential(n) * c
-    k2 = b * c * c
-    while filled < n:
-        k = int((n - filled) * 1.35) + 16
-        e = rng.standard_exponential(k)
-        u = rng.random(k)
-        d = e - 1.0
-        keep = e[np.log(u) <= -k2 * d * d][: n - filled]
-        out[filled:filled + keep.size] = keep * c
-        filled += keep.size
-    return out
-
-
-def _sample_vec(a, b, rng):
-    """One exact draw per (a[i], b[i]): the two rejection samplers of :func:`_sample`,
-    vectorized over parameters, rejected entries redrawn in place."""
-    a = np.asarray(a, float)
-    b = np.asarray(b, float)
-    out = np.empty(a.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
-    g = np.flatnonzero(alpha < 0)
-    if g.size:
-        al, sig = alpha[g], 1.0 / np.sqrt(2.0 * b[g])
-        z = rng.standard_normal(g.size)
-        bad = np.flatnonzero(z < al)
-        while bad.size:
-            z[bad] = rng.standard_normal(bad.size)
-            bad = bad[z[bad] < al[bad]]
-        out[g] = (z - al) * sig
-    e_ = np.flatnonzero(alpha >= 0)
-    if e_.size:
-        ae, be = a[e_], b[e_]
-        c = 2.0 / (ae + np.sqrt(ae * ae + 8.0 * be))
-        k2 = be * c * c
-        e = rng.standard_exponential(e_.size)
-        bad = np.flatnonzero(np.log(rng.random(e_.size)) > -k2 * (e - 1.0) ** 2)
-        while bad.size:
-            e[bad] = rng.standard_exponential(bad.size)
-            u = rng.random(bad.size)
-            bad = bad[np.log(u) > -k2[bad] * (e[bad] - 1.0) ** 2]
-        out[e_] = e * c
-    return out
 
 
 maxent_marginal = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
