@@ -25,7 +25,7 @@ from scipy import integrate
 from _timing import best  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 import maxforce as mf
 from maxforce import coulomb_joint
-from maxforce._jointcore import _moments_cached
+from maxforce._angular import log_moments
 
 ROOT = Path(__file__).resolve().parents[1]
 REF = json.loads((ROOT / "tests" / "reference" / "joint_reference.json").read_text())
@@ -119,7 +119,7 @@ def speed():
 
     def sums():
         return (fn.sum(), (fn * fn).sum(), ft.sum(), (ft * ft).sum(), (fn * ft).sum())
-    t_fit = best(lambda: (_moments_cached.cache_clear(), mf.fit_joint(fn, ft, mu)), 3)
+    t_fit = best(lambda: (log_moments.cache_clear(), mf.fit_joint(fn, ft, mu)), 3)
     t_sum = best(sums)
     rows.append(("fit_joint on 1e6 contacts vs the five sufficient-statistic sums", t_fit, t_sum,
                  t_fit / t_sum, "<= 20", t_fit / t_sum <= 20))
@@ -182,7 +182,7 @@ def accuracy():
         for order in (*ORDERS, None):
             def f():
                 next(counter)
-                _moments_cached.cache_clear()
+                log_moments.cache_clear()
                 return coulomb_joint(*p, order=order).logZ
             t = best(f, 50)
             knob = "order=None (default)" if order is None else f"order={order}"
@@ -304,7 +304,7 @@ def reference_errors():
     print("| case | abs. error of log Z | max rel. error of the moments |")
     print("|---|---|---|")
     for name, r in REF.items():
-        _moments_cached.cache_clear()
+        log_moments.cache_clear()
         J = coulomb_joint(*r["params"])
         m = J.moments()
         em = max(abs(m[k] - v) / abs(v) for k, v in r["moments"].items())

@@ -4,11 +4,15 @@ All are ``scipy.stats.rv_continuous`` subclasses with the joint's six shapes
 ``(ln, lnn, lt, ltt, lc, slope)`` (the conditional: ``(a, b, L)``), so every scipy method
 works; the ones overridden here are exact or quadrature-accurate:
 
-* densities are closed forms (one slice integral done analytically, Eq. P2,a);
+* densities are closed forms (one slice integral done analytically, Eq. 28);
 * lower tails are adaptive integrals of the closed-form density, upper tails (or, for the
   gap, the lower tail) are polar wedge integrals beyond a straight cut, all sums of
   positive terms; each is used on the side of the mean where it is the small one;
 * ``ppf`` inverts them by safeguarded Newton.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -19,15 +23,47 @@ from scipy import stats
 from scipy.stats._distn_infrastructure import _ShapeInfo   # pinned: tests/test_scipy_private_api.py
 
 from ._checks import MaskAware, check_order, check_tolerance
-from ._jointcore import (in_domain, invert, log_integrate_1d, log_moments, logpdf_gap, logpdf_n,
-                         logpdf_t)
+from ._angular import log_moments, monomials, polar_moments
+from ._jointdomain import in_domain
 from ._jointrvs import WedgeSampler
+from ._slices import log_integrate_1d, log_seg0, logpdf_gap, logpdf_n, logpdf_t
 from ._special import log1mexp
-from ._wedge import log_seg0, monomials, polar_moments
 
-__all__ = ["joint_marginal_n", "joint_marginal_t", "coulomb_gap", "quadexp_segment"]
+__all__ = ["joint_marginal_n_gen", "joint_marginal_t_gen", "coulomb_gap_gen", "quadexp_segment",
+           "invert"]
 
 _SAMPLERS = {}   # parameter tuple -> WedgeSampler (the 1D objects are re-created freely)
+
+
+# Safeguarded Newton inversion of a monotone cdf (ppf, isf)
+def invert(fun, lo, hi, x0=None, *, xtol=1e-15, maxiter=200):
+    """Solve ``r(x) = 0`` (``r`` increasing in x) on brackets ``[lo, hi]`` elementwise.
+
+    ``fun(x, idx) -> (r, dr/dx)`` for the elements ``idx``. Newton steps that leave the
+    current bracket become bisections, so the iteration always converges.
+    """
+    lo = np.array(lo, dtype=float)
+    hi = np.array(hi, dtype=float)
+    x = 0.5 * (lo + hi) if x0 is None else np.clip(np.array(x0, dtype=float), lo, hi)
+    active = np.arange(x.size)
+    for _ in range(maxiter):
+        if active.size == 0:
+            break
+        xa = x[active]
+        r, d = fun(xa, active)
+        neg = r < 0
+        lo[active] = np.where(neg, xa, lo[active])
+        hi[active] = np.where(neg, hi[active], xa)
+        with np.errstate(all="ignore"):
+            xn = xa - r / d
+        la, ha = lo[active], hi[active]
+        bis = ~((xn > la) & (xn < ha) & np.isfinite(xn))
+        xn = np.where(r == 0, xa, np.where(bis, 0.5 * (la + ha), xn))
+        x[active] = xn
+        done = (r == 0) | (np.abs(xn - xa) <= xtol * np.maximum(np.abs(xn), 1e-300)) \
+            | (ha - la <= xtol * np.maximum(np.abs(ha), 1e-300))
+        active = active[~done]
+    return x
 
 
 def _rows(*shapes):
@@ -208,7 +244,7 @@ class joint_marginal_n_gen(_PositiveSlice):
     r"""Marginal of the normalized normal force under the Coulomb-masked joint.
 
     ``p_n(x) = e^{-ln x - lnn x^2} int_0^{slope x} e^{-(lt + lc x) t - ltt t^2} dt / Z``
-    (Eq. P2,a integrated over ``xt``; the inner integral is closed-form for any sign of
+    (Eq. 28 integrated over ``xt``; the inner integral is closed-form for any sign of
     ``ltt``). It vanishes at ``x = 0``: the wedge has zero width there.
     """
 
@@ -239,7 +275,7 @@ class joint_marginal_t_gen(_PositiveSlice):
     r"""Marginal of the normalized tangential force under the Coulomb-masked joint.
 
     ``p_t(t) = e^{-lt t - ltt t^2} int_{t/slope}^inf e^{-(ln + lc t) x - lnn x^2} dx / Z``
-    (Eq. P2,a integrated over ``xn``), a one-sided Gaussian integral in closed form.
+    (Eq. 28 integrated over ``xn``), a one-sided Gaussian integral in closed form.
     """
 
     _kind = "t"
@@ -266,7 +302,7 @@ class joint_marginal_t_gen(_PositiveSlice):
 
 
 class coulomb_gap_gen(_SliceGen):
-    r"""The normalized Coulomb gap ``y = xt - slope xn <= 0`` (Eq. Py in mean-normalized units).
+    r"""The normalized Coulomb gap ``y = xt - slope xn <= 0`` (Eq. 34 in mean-normalized units).
 
     ``Y = Ft - mu Fn = <Ft> y``. Its density is a one-sided Gaussian integral along the lines
     ``xt = slope xn + y``; its value at ``y = 0``, ``p_Y(0) = I_0(A_e, B_e)/Z`` with the
@@ -388,7 +424,4 @@ class quadexp_segment_gen(MaskAware, stats.rv_continuous):
         out = log_integrate_1d(f, np.zeros_like(L), L, [a, b, L], 1e-13) - log_seg0(a, b, L)
         return np.exp(out).reshape(shape)
 
-joint_marginal_n = joint_marginal_n_gen(a=0.0, shapes="ln, lnn, lt, ltt, lc, slope",  name="joint_marginal_n")
-joint_marginal_t = joint_marginal_t_gen(a=0.0, shapes="ln, lnn, lt, ltt, lc, slope",  name="joint_marginal_t")
-coulomb_gap = coulomb_gap_gen(b=0.0, shapes="ln, lnn, lt, ltt, lc, slope",  name="coulomb_gap")
 quadexp_segment = quadexp_segment_gen(name="quadexp_segment")

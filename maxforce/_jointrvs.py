@@ -2,11 +2,11 @@ r"""Exact sampling of the Coulomb-masked joint (private): two rejection stages, 
 numerical inversion.
 
 Write the wedge as ``xn = x``, ``xt = x u`` with ``u = xt/xn`` in ``[0, slope]``
-(``dxn dxt = x dx du``). The exponent of Eq. (P2,a) becomes ``-A(u) x - B(u) x^2`` with
+(``dxn dxt = x dx du``). The exponent of Eq. 28 becomes ``-A(u) x - B(u) x^2`` with
 ``A(u) = ln + lt u`` (linear) and ``B(u) = lnn + lc u + ltt u^2`` (quadratic), so
 
 * ``u`` has the density ``h(u) = I_1(A(u), B(u)) / Z`` with
-  ``I_k(a, b) = int_0^inf x^k e^{-a x - b x^2} dx`` (closed form, ``radial_moments_fast``);
+  ``I_k(a, b) = int_0^inf x^k e^{-a x - b x^2} dx`` (closed form, :func:`maxforce._radial.radial_moments`);
 * ``x`` given ``u`` has the density ``x e^{-A x - B x^2} / I_1(A, B)``, which is
   log-concave in ``x`` (``B >= 0`` on the wedge).
 
@@ -22,6 +22,10 @@ exponential sampled by inversion in closed form. Every acceptance test compares
 closed-form values, so the samples are exact up to floating-point rounding (relative
 errors ~1e-15 in the acceptance probabilities), with no u-resolution or interpolation
 error. ``xt = x u <= slope x`` holds exactly in floating point.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -29,7 +33,7 @@ import math
 
 import numpy as np
 
-from ._wedge import radial_moments_fast
+from ._radial import radial_moments
 from .errors import ConvergenceError
 
 __all__ = ["WedgeSampler"]
@@ -100,7 +104,7 @@ class WedgeSampler:
 
     def _log_h(self, u):
         A, B = self._AB(u)
-        li, m = radial_moments_fast(A, np.maximum(B, 0.0), 1)
+        li, m = radial_moments(A, np.maximum(B, 0.0), 1)
         with np.errstate(divide="ignore"):
             return li + np.log(m[1])
 
@@ -119,7 +123,7 @@ class WedgeSampler:
             Be = np.where(inside, pick(Be, lnn + uv * (lc + ltt * uv)), Be)
         Be = np.maximum(Be, 0.0)
         with np.errstate(all="ignore"):
-            li, m = radial_moments_fast(Ae, Be, 1)
+            li, m = radial_moments(Ae, Be, 1)
             out = li + np.log(m[1])
         return np.where((Be > 0) | (Ae > 0), out, np.inf)
 

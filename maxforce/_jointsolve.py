@@ -22,6 +22,10 @@ no member has the moments ``m``.
 The KKT conditions make the boundary case exact: at a boundary minimum,
 ``m - <T>_lambda = kappa grad b`` with ``kappa > 0`` and ``grad b = (0, 1, 0, u*^2, u*)``
 (in the order ``ln, lnn, lt, ltt, lc``), tested in tests/test_joint_boundary.py.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -29,15 +33,18 @@ import math
 
 import numpy as np
 
-from ._jointcore import _worst_direction_scalar, in_domain, log_moments, suff_mean_cov
+from ._angular import log_moments, suff_mean_cov
+from ._jointdomain import domain_margin, in_domain
 from .errors import NoMaxentSolution
 
-__all__ = ["solve_multipliers", "domain_margin", "active_face", "face_text"]
+__all__ = ["solve_multipliers", "check_attainable", "active_face", "face_text", "kkt_residual"]
 
 _NAMES = ("<xn>", "<xn^2>", "<xt>", "<xt^2>", "<xn xt>")
 
 
-def _check_attainable(m, s):
+def check_attainable(m, s):
+    """Raise :class:`NoMaxentSolution` when no density on the wedge has the moments ``m``
+    (necessary conditions: positive variances, the wedge's bounds, Cauchy-Schwarz)."""
     xn, xn2, xt, xt2, xnxt = m
     vals = dict(xn=xn, xn2=xn2, xt=xt, xt2=xt2, xnxt=xnxt, slope=s)
     problems = []
@@ -121,14 +128,6 @@ def _newton(m, s, lam, cut, rtol, maxiter, gtol, nodes=None):
             return lam, False, rel   # stalled (against the domain boundary): let the caller continue
         lam, f = new, fn
     return lam, False, rel
-
-
-def domain_margin(lam, s):
-    """``(b, u*)``: the smallest value ``b`` of ``B(u) = lnn + lc u + ltt u^2`` over the
-    wedge's directions ``u = xt/xn`` in ``[0, s]`` and where it is attained (the candidates
-    of :func:`maxforce._jointcore._worst_direction_scalar`: the ends and the vertex)."""
-    u, b, _, _ = _worst_direction_scalar(*(float(v) for v in lam), float(s))
-    return b, u
 
 
 def active_face(lam, s, rtol=1e-7):
@@ -284,7 +283,7 @@ def _barrier(m, s, lam, cut, rtol, nodes):
     return L @ x, ok
 
 
-def _kkt_residual(g, lam, s):
+def kkt_residual(g, lam, s):
     """The KKT residual of a boundary point: ``|N kappa - g| / |g|`` for the dual gradient
     ``g = m - <T>`` and the least-squares ``kappa`` on the normals ``N`` of the active
     directions (:func:`active_face`); ``inf`` when some ``kappa < 0`` (the gradient points
@@ -319,7 +318,7 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
     Minimises the convex dual ``log Z(lambda) + lambda . m`` in the three stages of this
     module's docstring. ``cut = (c, 1, 0)`` restricts to ``xn >= c`` (a detection
     threshold). ``nodes``: the fixed angular rule of the whole-wedge integrals (``None``:
-    automatic, see :func:`maxforce._jointcore.log_moments`; integrals beyond a cut are
+    automatic, see :func:`maxforce._angular.log_moments`; integrals beyond a cut are
     adaptive at ``rtol``).
 
     Returns ``(lam, info)`` with ``info["converged"]`` (moments matched to ``gtol``),
@@ -374,7 +373,7 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
     ln, lnn, lt, ltt, lc = lamb
     rel, gaps = _moment_gaps(m, reached)
     on_face = b <= 1e-8 * (abs(ln) + abs(lt) * s) ** 2
-    boundary = on_face and (ok_b or _kkt_residual(m - reached, lamb, s) <= 1e-7)
+    boundary = on_face and (ok_b or kkt_residual(m - reached, lamb, s) <= 1e-7)
     if boundary and allow_boundary:
         return lamb, {"newton_solves": steps + 1, "gradient": rel, "converged": False,
                       "boundary": True, "direction": u, "margin": b, "reached": reached}

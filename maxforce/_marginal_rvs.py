@@ -14,6 +14,10 @@ With a numpy ``Generator`` and one parameter set, the normal sampler is one comp
 and nothing else, where the numpy formulation spent as much again on masking, index
 compaction and the affine map (measured in benchmarks/bench_marginal.py). Other cases run
 vectorized numpy code, rejected entries redrawn in place.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 

@@ -16,6 +16,10 @@ The marginal is an exponential family in the natural parameters
 In every case the observed information equals ``n`` times that covariance
 (canonical parameters of an exponential family), which gives ``cov`` and
 ``stderr`` by the delta method for ``(la, lb, scale)``.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -26,10 +30,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._special import log1mexp, radial_moment_ratios
+from ._radial import radial_moments
+from ._special import log1mexp
 from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import FitError
-from .marginal import _cumulants, _logsf, maxent_marginal
+from .marginal import cumulants, log_sf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
 
@@ -63,10 +68,10 @@ def marginal_loglike(a, b, stats: MarginalStats):
     ok = (b > 0) | ((b == 0) & (a > 0))
     aa = np.where(ok, a, 1.0)
     bb = np.where(ok, b, 0.0)
-    log_z, _ = radial_moment_ratios(aa, bb, 0)
+    log_z, _ = radial_moments(aa, bb, 0)
     if math.isfinite(stats.upper):
         L = (stats.upper - stats.threshold) / stats.unit
-        log_z = log_z + log1mexp(_logsf(L, aa, bb))
+        log_z = log_z + log1mexp(log_sf(L, aa, bb))
     ll = -stats.n * (aa * stats.m1 + bb * stats.m2 + log_z + math.log(stats.unit))
     return np.where(ok, ll, -np.inf)
 
@@ -80,7 +85,7 @@ class MarginalFit:
     dist : frozen :data:`~maxforce.maxent_marginal`
         The fitted model in force units (``scale = .scale``), on ``[0, inf)``.
     la, lb : float
-        The normalized multipliers (Eq. Pnew): the model of ``x = F / scale``.
+        The normalized multipliers (Eq. 26): the model of ``x = F / scale``.
     scale : float
         The fitted model's mean force ``<F>`` (not the sample mean when a
         threshold cuts the data).
@@ -96,7 +101,7 @@ class MarginalFit:
     message : str
     self_consistency : dict
         The paper's check (computed on first access): the multipliers recomputed
-        through Eq. Eq1 from the fitted model's own mean and variance
+        through Eq. 25 from the fitted model's own mean and variance
         (``la_eq1``, ``lb_eq1``) and their largest relative difference from
         ``la``, ``lb`` (``max_rel_diff``).
     stats : MarginalStats
@@ -140,7 +145,7 @@ class MarginalFit:
             f"  lb    = {self.lb: .6g} +/- {se[1]:.2g}",
             f"  <F>   = {self.scale: .6g} +/- {se[2]:.2g}",
             f"  loglike = {self.loglike:.6g}, AIC = {self.aic:.6g}, BIC = {self.bic:.6g}",
-            f"  Eq1 self-consistency: max rel diff {self.self_consistency['max_rel_diff']:.1e}",
+            f"  Eq. 25 self-consistency: max rel diff {self.self_consistency['max_rel_diff']:.1e}",
             f"  {self.message}",
         ]
         return "\n".join(lines)
@@ -202,7 +207,7 @@ def _validate(forces, threshold, upper, unit=1.0):
 
 
 def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100):
-    """Fit the maxent marginal (Eq. P) to raw force magnitudes by maximum likelihood.
+    """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood.
 
     Parameters
     ----------
@@ -304,7 +309,7 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
     A = a / unit - 2.0 * b * t / unit**2
     B = b / unit**2
-    cum_mean, cum = _cumulants(A, B, 2)
+    cum_mean, cum = cumulants(A, B, 2)
     scale = float(cum_mean)
     la, lb = A * scale, B * scale * scale
     dist = maxent_marginal(la, lb, scale=scale)
@@ -313,7 +318,7 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     cov_ab = np.linalg.inv(cov_t) / n
     # delta method (a, b) -> (la, lb, scale) through (A, B)
     J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
-    _, mraw = radial_moment_ratios(A, B, 3)
+    _, mraw = radial_moments(A, B, 3)
     var_f = float(mraw[2] - mraw[1] ** 2)
     cov_f_f2 = float(mraw[3] - mraw[1] * mraw[2])
     ds = np.array([-var_f, -cov_f_f2])
@@ -335,13 +340,13 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
 
 def _window_moments(a, b, L, kmax=4):
     """Raw moments <g^k>, k = 0..kmax, of exp(-a g - b g^2) on [0, L)."""
-    _, m = radial_moment_ratios(a, b, kmax)
+    _, m = radial_moments(a, b, kmax)
     if not math.isfinite(L):
         return m
-    ls = float(_logsf(L, a, b))
+    ls = float(log_sf(L, a, b))
     sfL = math.exp(ls)
     # the part beyond L is L + G' with G' ~ maxent(a + 2 b L, b)
-    _, mt = radial_moment_ratios(a + 2 * b * L, b, kmax)
+    _, mt = radial_moments(a + 2 * b * L, b, kmax)
     tail = [sum(math.comb(k, j) * L ** (k - j) * mt[j] for j in range(k + 1)) for k in range(kmax + 1)]
     denom = -math.expm1(ls)
     return np.array([(m[k] - sfL * tail[k]) / denom for k in range(kmax + 1)])

@@ -2,7 +2,7 @@ r"""The Coulomb-masked joint maximum-entropy distribution of normal and tangenti
 
 Maximising the entropy under the means, the second moments and the correlation of the
 mean-normalized forces ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` on the Coulomb wedge gives the
-paper's Eq. (P2,a)
+paper's Eq. 28
 
 .. math::
 
@@ -10,7 +10,7 @@ paper's Eq. (P2,a)
         - \lambda_{tt} x_t^2 - \lambda_c x_n x_t}}{Z_2},
     \qquad 0 \le x_t \le s\,x_n,\quad s = \mu \langle F_n\rangle / \langle F_t\rangle,
 
-with ``Z_2`` of Eq. (Za). In polar coordinates ``xn = rho cos(theta)``, ``xt = rho sin(theta)``
+with ``Z_2`` of Eq. 29. In polar coordinates ``xn = rho cos(theta)``, ``xt = rho sin(theta)``
 the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
 
 .. math::
@@ -19,11 +19,15 @@ the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
 
 a closed-form radial integral under a smooth angular one: a fixed Gauss-Legendre rule
 checked by its embedded half-order rule in the common case, adaptive Gauss-Kronrod in log
-space where that check fails (:mod:`maxforce._wedge`; the ``order`` knob fixes the rule).
+space where that check fails (:mod:`maxforce._angular`; the ``order`` knob fixes the rule).
 Samples are exact (two rejection stages, :mod:`maxforce._jointrvs`). The
 parameter domain is every normalizable set: ``B(theta) > 0`` on the wedge's closed range
 of directions, or ``B = 0`` with ``A > 0`` there; this is wider than positive-definite
 (``ltt < 0`` and indefinite forms are fine when the wedge excludes the bad directions).
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -33,11 +37,11 @@ import numpy as np
 
 from . import _joint1d
 from ._checks import check_order, check_random_state, check_tolerance
-from ._jointcore import (PARAM_NAMES, _moments_cached, check_domain,
-                         log_integrate_1d, log_z_rows_checked, logpdf_n, suff_mean_cov)
+from ._angular import log_moments, log_z_rows_checked, suff_mean_cov
+from ._jointdomain import PARAM_NAMES, check_domain
+from ._slices import log_integrate_1d, log_seg0, logpdf_n
 from ._jointrvs import WedgeSampler
-from ._jointsolve import _check_attainable, solve_multipliers
-from ._wedge import log_seg0
+from ._jointsolve import check_attainable, solve_multipliers
 from .errors import ArgumentError, NotNormalizable
 
 __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
@@ -68,7 +72,7 @@ class CoulombJoint:
     Attributes
     ----------
     ln, lnn, lt, ltt, lc : float
-        The Lagrange multipliers of Eq. (P2,a).
+        The Lagrange multipliers of Eq. 28.
     slope : float
         ``mu <Fn>/<Ft>``: the wedge is ``0 <= xt <= slope * xn``.
     order : int or None
@@ -111,17 +115,17 @@ class CoulombJoint:
 
     @property
     def logZ(self):
-        """``log Z_2`` (Eq. Za)."""
+        """``log Z_2`` (Eq. 29)."""
         # the order-2 integrals come in the same quadrature: moments() is then free
-        lz = float(_moments_cached(self._p, 2, self.rtol, None, self.order)[0])
+        lz = float(log_moments(self._p, 2, self.rtol, None, self.order)[0])
         if not math.isfinite(lz):
             # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the order-2
             # pass: log Z alone needs only <x>
-            lz = float(_moments_cached(self._p, 0, self.rtol, None, self.order)[0])
+            lz = float(log_moments(self._p, 0, self.rtol, None, self.order)[0])
         return lz
 
     def logpdf(self, xn, xt):
-        """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge, ``nan`` where ``xn``
+        """``log p_2(xn, xt)`` (Eq. 28); ``-inf`` outside the wedge, ``nan`` where ``xn``
         or ``xt`` is ``nan``; masked where either is masked. Broadcasts."""
         return _masked2(self._logpdf, xn, xt)
 
@@ -178,7 +182,7 @@ class CoulombJoint:
     # -- moments -------------------------------------------------------------------------
     def moments(self):
         """``{"xn", "xt", "xn2", "xt2", "xnxt", "cov"}``: raw moments and the 2x2 covariance."""
-        lj = _moments_cached(self._p, 2, self.rtol, None, self.order).tolist()
+        lj = log_moments(self._p, 2, self.rtol, None, self.order).tolist()
         # monomials(2): 1, xn, xt, xn^2, xn xt, xt^2
         l0 = lj[0]
         xn, xt, xn2, xnxt, xt2 = (math.exp(v - l0) for v in lj[1:])
@@ -210,7 +214,7 @@ class CoulombJoint:
                             "'n' (normal) or 't' (tangential)")
 
     def coulomb_gap(self):
-        """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. Py, in units of
+        """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. 34, in units of
         ``<Ft>``): its density at 0 measures the contacts piled up at the Coulomb limit."""
         return _gen(_joint1d.coulomb_gap_gen, self.rtol, self.order, b=0.0,
                     name="coulomb_gap")(*self.params)
@@ -272,7 +276,7 @@ class coulomb_joint_gen:
 
     Calling it returns a frozen :class:`CoulombJoint`. Family-level methods:
     :meth:`logZ` (vectorized over parameter sets), :meth:`loglike_suffstats` (for MCMC),
-    :meth:`from_moments` (exact multipliers) and :meth:`paper_lc` (Eqs. lcnew/lmcorr).
+    :meth:`from_moments` (exact multipliers) and :meth:`paper_lc` (Eqs. 32 and 33).
     """
 
     param_names = PARAM_NAMES
@@ -328,22 +332,22 @@ class coulomb_joint_gen:
         nodes = check_order(order, "coulomb_joint.from_moments")
         m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
         slope = float(slope)
-        _check_attainable(m, slope)
+        check_attainable(m, slope)
         lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=nodes)
         return CoulombJoint(*lam, slope, rtol=rtol, order=order)
 
     @staticmethod
     def paper_lc(xn2, xt2, xnxt, *, form="solved"):
-        r"""The paper's second-order approximation of ``lc`` (Eqs. lcnew, lmcorr).
+        r"""The paper's second-order approximation of ``lc`` (Eqs. 32 and 33).
 
-        Eq. (lcnew), ``C = (1 - lc A)/(1 - lc + lc^2 A/2)`` with ``A = <xn^2><xt^2>``,
+        Eq. 32, ``C = (1 - lc A)/(1 - lc + lc^2 A/2)`` with ``A = <xn^2><xt^2>``,
         ``C = <xn xt>``, is the quadratic ``(CA/2) lc^2 + (A - C) lc + (C - 1) = 0``, whose root
         that vanishes at ``C = 1`` is
 
         ``lc = (1/A - 1/C) + sqrt(1/C^2 + 1/A^2 - 2/A)``     (``form="solved"``).
 
         The paper prints ``sqrt(1/C^2 - 1/A^2)`` under the root (``form="printed"``), which
-        is not a root of Eq. (lcnew) and does not vanish at ``C = 1``. ``nan`` where the
+        is not a root of Eq. 32 and does not vanish at ``C = 1``. ``nan`` where the
         root is imaginary. Both ignore the wedge and keep the uncorrelated marginal
         multipliers; compare with :meth:`from_moments` (docs/joint.md).
         """

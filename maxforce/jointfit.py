@@ -1,6 +1,6 @@
 r"""Maximum-likelihood fits of the Coulomb-masked joint to raw force pairs.
 
-In force units the joint (Eq. P2,a) is an exponential family on the fixed support
+In force units the joint (Eq. 28) is an exponential family on the fixed support
 ``0 <= Ft <= mu Fn`` with sufficient statistics ``(Fn, Fn^2, Ft, Ft^2, Fn Ft)``; so
 
 * without a threshold the MLE is moment matching on the five sample means,
@@ -19,6 +19,10 @@ multipliers are the paper's: the model of ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` wit
 *model's* means, and ``slope = mu <Fn>/<Ft>``. Their covariance is the inverse observed
 information (``n`` times the covariance of the sufficient statistics) carried through
 that normalization by the delta method (the means depend on the multipliers).
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -31,8 +35,8 @@ import numpy as np
 
 from ._checks import (check_choice, check_order, check_real, check_tolerance, pow2_unit,
                       unmasked_forces)
-from ._jointcore import (PARAM_NAMES, log_z_many, log_z_rows_checked, raw_moments,
-                         suff_mean_cov)
+from ._angular import log_z_many, log_z_rows_checked, raw_moments, suff_mean_cov
+from ._jointdomain import PARAM_NAMES, in_domain
 from ._jointsolve import active_face, face_text
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
 from .joint import CoulombJoint, solve_multipliers
@@ -71,7 +75,6 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
     L = lam.reshape(-1, 5)
     s = np.full(L.shape[0], stats.slope)
     if stats.tau > 0:
-        from ._jointcore import in_domain
         ok = in_domain(*L.T, s)
         lz = np.full(L.shape[0], np.nan)
         if ok.any():
@@ -95,7 +98,7 @@ class JointFit:
     dist : CoulombJoint
         The fitted joint of the mean-normalized forces (``<xn> = <xt> = 1`` in the model).
     multipliers : dict
-        ``ln, lnn, lt, ltt, lc`` (Eq. P2,a) of ``dist``.
+        ``ln, lnn, lt, ltt, lc`` (Eq. 28) of ``dist``.
     slope : float
         ``mu <Fn>/<Ft>`` with the model's mean forces.
     mean_fn, mean_ft : float
@@ -246,7 +249,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
 
 def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12,
               order=None, boundary="warn"):
-    """Fit the Coulomb-masked joint (Eq. P2,a) to normal and tangential force magnitudes.
+    """Fit the Coulomb-masked joint (Eq. 28) to normal and tangential force magnitudes.
 
     Parameters
     ----------

@@ -1,7 +1,7 @@
 r"""The maximum-entropy marginal of a mean-normalized contact force.
 
 Maximising the entropy on :math:`[0, \infty)` under the mean and the variance
-(paper, Eqs. P, Z) gives
+(paper, Eqs. 21, 22) gives
 
 .. math::
 
@@ -11,7 +11,7 @@ Maximising the entropy on :math:`[0, \infty)` under the mean and the variance
     y = \frac{\lambda_a}{2\sqrt{\lambda_b}},
 
 a normal truncated at 0; ``lb = 0`` (with ``la > 0``) is the exponential.
-(The paper's Eq. ZZ prints :math:`\sqrt{\pi}/(4\lambda)` where Eq. Z, and the
+(The paper's Eq. 27 prints :math:`\sqrt{\pi}/(4\lambda)` where Eq. 22, and the
 integral, have :math:`\sqrt{\pi/(4\lambda)}`.)
 
 Every method is computed in one of two stable representations (see
@@ -19,6 +19,10 @@ Every method is computed in one of two stable representations (see
 point ``alpha = la / sqrt(2 lb) = sqrt(2) y`` below ``ALPHA_SWITCH``, and the
 perturbed exponential ``exp(-u - eps u^2)``, ``u = la x``, ``eps = lb/la^2``,
 above it, which is exact at ``lb = 0``.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -33,17 +37,15 @@ from scipy.stats._distn_infrastructure import _ShapeInfo, rv_continuous_frozen  
 #   tests/test_scipy_private_api.py
 
 from ._marginal_rvs import sample, sample_vec
-from ._special import ALPHA_SWITCH, _eps_ratios, log1mexp, log_mills, radial_moment_ratios
+from ._radial import ALPHA_SWITCH, eps_ratios, radial_moments
+from ._special import log1mexp, log_mills, log_mills_scalar
 from ._checks import (MaskAware, apply_masked, check_positive_int, check_random_state,
                       check_real)
 from .errors import ArgumentError, ConvergenceError, NotNormalizable, NoMaxentSolution
 
-__all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen"]
+__all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen", "cumulants", "log_sf"]
 
 _HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
-_LOG_SQRT_PI_2 = 0.5 * math.log(math.pi / 2.0)
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
-_SQRT1_2 = math.sqrt(0.5)
 _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
 
 
@@ -87,7 +89,7 @@ class _Regimes:
         with np.errstate(divide="ignore", invalid="ignore"):
             self.alpha = np.where(self.b > 0, self.a / np.sqrt(2.0 * self.b), np.inf)
         self.eps_side = self.alpha >= ALPHA_SWITCH
-        self.log_z, _ = radial_moment_ratios(self.a, self.b, 0)
+        self.log_z, _ = radial_moments(self.a, self.b, 0)
         self.log_z = np.asarray(self.log_z)
         self.h0 = np.exp(-self.log_z)  # the density at 0 = hazard at 0
 
@@ -95,15 +97,11 @@ class _Regimes:
 def _log1p_2eps_rho1(eps):
     """``log1p(2 eps rho_1(eps)) = -log(alpha R(alpha))`` with ``eps = 1/(2 alpha^2)``."""
     eps = np.asarray(eps, dtype=float)
-    if eps.size == 0:
-        return eps.copy()
-    with np.errstate(divide="ignore"):
-        amin = float(np.sqrt(0.5 / max(float(eps.max()), 1e-300)))
-    rho1 = _eps_ratios(eps, 1, amin)[0]
+    rho1 = eps_ratios(eps, 1)[0]
     return np.log1p(2.0 * eps * rho1)
 
 
-def _logsf(x, a, b):
+def log_sf(x, a, b):
     """log P(X > x) for x >= 0, every regime (a, b broadcast with x)."""
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
@@ -153,7 +151,7 @@ def _logcdf(x, a, b):
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
-    out = np.atleast_1d(log1mexp(_logsf(x, a, b)))
+    out = np.atleast_1d(log1mexp(log_sf(x, a, b)))
     with np.errstate(divide="ignore", invalid="ignore"):
         alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
         w = x * np.sqrt(2.0 * b)
@@ -166,7 +164,7 @@ def _logcdf(x, a, b):
         d = a[low] * x[low] + b[low] * x[low] ** 2 + log_mills(-al) - log_mills(-al - wl)
         out[low] = sc.log_ndtr(al + wl) + log1mexp(np.minimum(d, 0.0)) - sc.log_ndtr(-al)
     if small.any():
-        log_z, _ = radial_moment_ratios(a[small], b[small], 0)
+        log_z, _ = radial_moments(a[small], b[small], 0)
         out[small] = _logcdf_series(x[small], a[small], b[small], log_z)
     out[x <= 0] = -np.inf
     return out.reshape(shape)
@@ -183,14 +181,14 @@ def _flat(a, b):
     return a, b, alpha, shape
 
 
-def _cumulants(a, b, kmax=4):
+def cumulants(a, b, kmax=4):
     """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
     a, b, alpha, shape = _flat(a, b)
     mean = np.empty_like(a)
     mu = np.zeros((kmax + 1, a.size))
     pos = alpha >= 0
     if pos.any():
-        _, m = radial_moment_ratios(a[pos], b[pos], kmax)
+        _, m = radial_moments(a[pos], b[pos], kmax)
         m1 = m[1]
         mean[pos] = m1
         for k in range(2, kmax + 1):
@@ -215,10 +213,10 @@ def _cumulants(a, b, kmax=4):
     return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
 
 
-# -- the root of Eq. M, in two stable variables -------------------------------
+# -- the root of Eq. 24, in two stable variables -------------------------------
 def _h_gauss(al, t):
     """log(var/mean^2) - t of the standardised truncated normal at truncation alpha."""
-    m, mu = _cumulants(al, 0.5, 2)
+    m, mu = cumulants(al, 0.5, 2)
     return np.log(mu[2]) - 2.0 * np.log(m) - t
 
 
@@ -226,18 +224,14 @@ def _h_eps(le, t):
     """log(1 - var/mean^2) - t of exp(-u - eps u^2), eps = exp(le), cancellation-free:
     1 - sigma2 = 4 eps (rho3 (1 + 2 eps rho3) - 2) / (1 + 2 eps rho3)^2."""
     eps = np.exp(le)
-    r3 = _eps_ratios(eps, 3, float(np.sqrt(0.5 / np.max(eps))))[2]
+    r3 = eps_ratios(eps, 3)[2]
     q = 1.0 + 2.0 * eps * r3
     return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
 
 
 def _h_gauss_scalar(al, t):
     """Scalar twin of :func:`_h_gauss` (the same formulas, without array overhead)."""
-    if al >= -1.0:
-        lm = _LOG_SQRT_PI_2 + math.log(sc.erfcx(al * _SQRT1_2))
-    else:
-        lm = float(sc.log_ndtr(-al)) + 0.5 * al * al + _LOG_SQRT_2PI
-    lam = math.exp(-lm)
+    lam = math.exp(-log_mills_scalar(al))
     r = lam - al
     v = 1.0 - lam * r if al < 0 else (1.0 - al * r) - r * r
     return math.log(v) - 2.0 * math.log(r) - t
@@ -248,18 +242,18 @@ def _alpha_lo(s2):
 
 
 def _gauss_multipliers(al):
-    """Eq. Eq1 at alpha = sqrt(2) y: la = alpha r, lb = r^2/2 with r = lambda(alpha) - alpha."""
-    m, _ = _cumulants(al, 0.5, 1)
+    """Eq. 25 at alpha = sqrt(2) y: la = alpha r, lb = r^2/2 with r = lambda(alpha) - alpha."""
+    m, _ = cumulants(al, 0.5, 1)
     return al * m, 0.5 * m * m
 
 
 def _eps_multipliers(eps):
-    rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / np.max(eps))))[0]
+    rho1 = eps_ratios(eps, 1)[0]
     return rho1, eps * rho1 * rho1
 
 
 class maxent_marginal_gen(MaskAware, stats.rv_continuous):
-    r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. P).
+    r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. 21).
 
     A :class:`scipy.stats.rv_continuous` family with shapes ``la`` (any real when
     ``lb > 0``; ``> 0`` when ``lb == 0``) and ``lb >= 0``, and the usual ``scale``
@@ -308,17 +302,17 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
 
     # -- densities ---------------------------------------------------------
     def _logpdf(self, x, la, lb):
-        log_z, _ = radial_moment_ratios(la, lb, 0)
+        log_z, _ = radial_moments(la, lb, 0)
         return -la * x - lb * x * x - log_z
 
     def _pdf(self, x, la, lb):
         return np.exp(self._logpdf(x, la, lb))
 
     def _logsf(self, x, la, lb):
-        return _logsf(x, la, lb)
+        return log_sf(x, la, lb)
 
     def _sf(self, x, la, lb):
-        return np.exp(_logsf(x, la, lb))
+        return np.exp(log_sf(x, la, lb))
 
     def _logcdf(self, x, la, lb):
         return _logcdf(x, la, lb)
@@ -335,7 +329,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
         logq, a, b = logq.ravel(), a.ravel(), b.ravel()
         # target on the sf side: T = -log sf
         t_sf = -logq if upper else -log1mexp(logq)
-        log_z = np.atleast_1d(radial_moment_ratios(a, b, 0)[0])
+        log_z = np.atleast_1d(radial_moments(a, b, 0)[0])
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
             # start: solve a x + b x^2 = T (exact for the exponential)
@@ -363,7 +357,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
             logp = -aa * xa - ba * xa * xa - lz
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 if upper:
-                    f = _logsf(xa, aa, ba)
+                    f = log_sf(xa, aa, ba)
                     xn = xa + (f - logq[act]) / np.exp(logp - f)  # f' = -pdf/sf
                     xn = np.where(xn > 0, xn, xa / 4.0)
                     rel = np.abs(xn - xa) / xn
@@ -404,7 +398,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
 
     # -- moments -----------------------------------------------------------
     def _stats(self, la, lb, moments="mv"):
-        mean, mu = _cumulants(la, lb, 4)
+        mean, mu = cumulants(la, lb, 4)
         var = mu[2]
         with np.errstate(invalid="ignore", divide="ignore"):
             skew = mu[3] / var**1.5 if "s" in moments else None
@@ -413,7 +407,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
 
     def _munp(self, n, la, lb):
         n = int(n)
-        _, m = radial_moment_ratios(la, lb, n)
+        _, m = radial_moments(la, lb, n)
         return m[n]
 
     def _entropy(self, la, lb):
@@ -421,7 +415,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
         out = np.empty_like(a)
         pos = alpha >= 0
         if pos.any():
-            log_z, m = radial_moment_ratios(a[pos], b[pos], 2)
+            log_z, m = radial_moments(a[pos], b[pos], 2)
             out[pos] = log_z + a[pos] * m[1] + b[pos] * m[2]
         neg = ~pos
         if neg.any():
@@ -469,7 +463,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
     def multipliers(self, sigma2, *, rtol=1e-15):
         r"""The multipliers ``(la, lb)`` of the unit-mean maxent marginal with variance ``sigma2``.
 
-        Solves the paper's Eq. M for ``y = la/(2 sqrt lb)`` and returns Eq. Eq1,
+        Solves the paper's Eq. 24 for ``y = la/(2 sqrt lb)`` and returns Eq. 25,
         ``lb = [-y + exp(-y^2)/(sqrt(pi) erfc y)]^2``, ``la = 2 y sqrt(lb)``, in a
         form that stays exact as ``sigma2 -> 1`` (``(1, 0)``, the exponential, at
         ``sigma2 == 1``) and as ``sigma2 -> 0``.
@@ -580,13 +574,13 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         self._scalar = np.ndim(self.la) == 0 and np.ndim(self.lb) == 0 and np.ndim(scale) == 0 \
             and np.ndim(loc) == 0
         if self._scalar:
-            self.log_z = float(radial_moment_ratios(self.la, self.lb, 0)[0])
+            self.log_z = float(radial_moments(self.la, self.lb, 0)[0])
             s = float(scale)
             self._A = float(self.la) / s
             self._B = float(self.lb) / s / s       # not / (s * s): that overflows
             self._C = self.log_z + math.log(s)
         else:
-            self.log_z = radial_moment_ratios(self.la, self.lb, 0)[0]
+            self.log_z = radial_moments(self.la, self.lb, 0)[0]
 
     def logpdf(self, x):
         if not self._scalar:
@@ -625,6 +619,6 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
 maxent_marginal = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
 
 # var/mean^2 at the representation switch: below it the root is sought in alpha
-_m, _mu = _cumulants(ALPHA_SWITCH, 0.5, 2)
+_m, _mu = cumulants(ALPHA_SWITCH, 0.5, 2)
 _H_SWITCH = float(_mu[2] / _m**2)
 del _m, _mu

@@ -9,7 +9,7 @@ from hypothesis import given, settings, strategies as st
 from scipy import integrate, stats
 
 from maxforce import coulomb_joint
-from maxforce._special import log_radial
+from maxforce._radial import log_radial
 from maxforce.errors import NoMaxentSolution, NotNormalizable
 
 REF = json.loads((Path(__file__).parent / "reference" / "joint_reference.json").read_text())
@@ -141,7 +141,7 @@ def params(draw):
 
 
 def _normalizable(p):
-    from maxforce._jointcore import in_domain
+    from maxforce._jointdomain import in_domain
     ln, lnn, lt, ltt, lc, s = p
     # keep away from the boundary so that scipy's quad (the reference) converges
     u = np.linspace(0, s, 401)
@@ -348,13 +348,14 @@ def test_gap_density_at_zero_obeys_the_edge_identities(case):
 @given(params())
 def test_fast_path_agrees_with_the_adaptive_integrator(p):
     # whatever the checked fixed rule accepts must match the adaptive Gauss-Kronrod path
-    from maxforce._jointcore import in_domain
-    from maxforce._wedge import fixed_scalar, polar_moments
+    from maxforce._angular import gl_rule, polar_moments, wedge_rows
+    from maxforce._jointdomain import in_domain
 
     if not in_domain(*p) or any(0 < abs(v) < 1e-30 for v in p):
         return   # |multipliers| < 1e-30: <x^3> ~ 1/ln^3 overflows (docs/joint.md, limits)
     p = tuple(float(v) for v in p)
-    lj, est = fixed_scalar(p, 2, 32)
+    lj, est = wedge_rows(np.array([p]), 2, *gl_rule(32, True))
+    lj, est = lj[:, 0], est[0]
     ref = polar_moments([np.array([v]) for v in p], 2, rtol=1e-13)[0][:, 0]
     if est <= 1e-8:
         assert np.max(np.abs(lj - ref)) <= 1e-11 * max(1.0, abs(ref[0]))

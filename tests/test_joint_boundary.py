@@ -13,8 +13,9 @@ import pytest
 
 from maxforce import (BoundaryFitWarning, FitError, NoMaxentSolution, coulomb_joint, fit_joint,
                       joint_loglike)
-from maxforce._jointcore import in_domain, suff_mean_cov
-from maxforce._jointsolve import _kkt_residual, active_face, solve_multipliers
+from maxforce._angular import suff_mean_cov
+from maxforce._jointdomain import in_domain
+from maxforce._jointsolve import kkt_residual, active_face, solve_multipliers
 
 
 def _normal(u):
@@ -47,8 +48,8 @@ def test_boundary_minimum_is_the_kkt_point(name, lam_b, push):
     assert info["boundary"] and not info["converged"]
     np.testing.assert_allclose(lam, lam_b, rtol=0, atol=1e-7)
     np.testing.assert_allclose(info["reached"], m_b, rtol=1e-7)
-    assert _kkt_residual(m - info["reached"], lam, S) < 1e-6      # the optimality certificate
-    assert _kkt_residual(-(m - info["reached"]), lam, S) == np.inf  # pointing inward: not one
+    assert kkt_residual(m - info["reached"], lam, S) < 1e-6      # the optimality certificate
+    assert kkt_residual(-(m - info["reached"]), lam, S) == np.inf  # pointing inward: not one
     # the active face found at the solution contains the constructed directions
     ua, P = active_face(lam, S)
     for u, _ in push:
@@ -170,5 +171,5 @@ def test_real_dem_contacts_sit_on_the_boundary(shared_data):
     assert F.on_boundary and F.direction == 0.0
     lam, s = F.natural, F.stats.slope
     assert abs(lam[1]) < 1e-9 * abs(lam[0])                     # lnn = 0: B(0) = 0
-    assert _kkt_residual(np.array(F.stats.means) - F.reached, lam, s) < 1e-6
+    assert kkt_residual(np.array(F.stats.means) - F.reached, lam, s) < 1e-6
     assert 0.25 < np.mean(c.sliding[keep]) < 0.31

@@ -5,7 +5,9 @@ import mpmath as mp
 import numpy as np
 import pytest
 
-from maxforce._wedge import log_integrate, log_seg0
+from maxforce._adaptive import log_integrate
+from maxforce._angular import gl_rule, wedge_rows
+from maxforce._slices import log_seg0
 
 mp.mp.dps = 40
 
@@ -76,7 +78,7 @@ def test_log_integrate_many_problems_and_integrands():
 # -------------------------------------------------------------------------------------
 # the fast path: radial kernel without continued-fraction loops, fixed angular rule
 # -------------------------------------------------------------------------------------
-# (A, B) through both regimes of radial_moments_fast: alpha = A/sqrt(2B) far below,
+# (A, B) through both regimes of radial_moments: alpha = A/sqrt(2B) far below,
 # just below and just above the switch at 2.5, deep in the near-exponential side, B = 0,
 # and Gaussians centred far out (alpha << -1: the log_ndtr branch)
 RADIAL_CASES = [
@@ -96,16 +98,16 @@ def _ref_radial(A, B, kmax):
     return float(mp.log(I[0])), [float(I[k] / I[0]) for k in range(kmax + 1)]
 
 
-def test_radial_moments_fast_against_mpmath():
-    from maxforce._wedge import radial_moments_fast
+def test_radial_moments_against_mpmath():
+    from maxforce._radial import radial_moments
 
     A = np.array([c[0] for c in RADIAL_CASES])
     B = np.array([c[1] for c in RADIAL_CASES])
-    together = radial_moments_fast(A, B, 5)
+    together = radial_moments(A, B, 5)
     for i, (a, b) in enumerate(RADIAL_CASES):
         rli, rm = _ref_radial(a, b, 5)
         # alone and together (elementwise: no element's regime may leak into another's)
-        alone = radial_moments_fast(np.array([a]), np.array([b]), 5)
+        alone = radial_moments(np.array([a]), np.array([b]), 5)
         for li, m, j in (together + (i,), alone + (0,)):
             _check_radial(li[j], m[:, j], rli, rm, a, b)
 
@@ -118,9 +120,15 @@ def _check_radial(li, m, rli, rm, a, b):
         assert abs(m[k] - rm[k]) <= tol * rm[k], (a, b, k, m[k], rm[k])
 
 
-def test_fixed_rule_converges_and_its_estimate_is_safe():
-    from maxforce._wedge import fixed_polar_moments
+def fixed_polar_moments(params, order, n, embedded=True):
+    """``log J_ij`` of the parameter rows ``params`` (six floats or six arrays) by the
+    compiled n-point angular rule (with the embedded estimate)."""
+    P = np.column_stack(np.broadcast_arrays(*(np.asarray(v, dtype=float).ravel()
+                                              for v in params)))
+    return wedge_rows(P, int(order), *gl_rule(n, embedded))
 
+
+def test_fixed_rule_converges_and_its_estimate_is_safe():
     ref = fixed_polar_moments((1.0, 0.5, 1.0, -0.3, 0.2, 1.5), 2, 256, embedded=False)[0][:, 0]
     errs = []
     for n in (4, 8, 16, 32):
@@ -143,7 +151,7 @@ def test_fixed_rule_converges_and_its_estimate_is_safe():
 # three scales of B: the worst relative error measured is 5e-14 at <x^4> (alpha ~ 2.4)
 @pytest.mark.parametrize("B", [1e-6, 0.7, 1e4])
 def test_radial_kernel_alpha_sweep(B):
-    from maxforce._kernels import radial_many
+    from maxforce._radial import radial_many
 
     al = np.array([-30.0, -3.0, -1.0 - 1e-12, -1.0, 0.0, 1.0, 2.0, 2.4, 2.5 - 1e-12, 2.5,
                    2.5 + 1e-12, 4.0, 20.0])
@@ -166,12 +174,11 @@ def test_compiled_kernels_equal_their_python_execution():
     import subprocess
     import sys
 
-    from maxforce._wedge import fixed_polar_moments
-
     P = [[1.0, 30.0, 0.5], [0.5, 1.0, 0.1], [1.0, 30.0, 1.0], [-0.3, 1.0, 0.1],
          [0.2, 0.5, -0.8], [1.5, 1.5, 0.5]]
-    code = ("import json, sys; from maxforce._wedge import fixed_polar_moments as f; "
-            "P = json.loads(sys.argv[1]); lj, est = f(P, 2, 32); "
+    code = ("import json, sys, numpy as np; from maxforce._angular import gl_rule, wedge_rows; "
+            "P = np.array(json.loads(sys.argv[1])).T.copy(); "
+            "lj, est = wedge_rows(P, 2, *gl_rule(32, True)); "
             "print(json.dumps([lj.tolist(), est.tolist()]))")
     env = dict(os.environ, NUMBA_DISABLE_JIT="1")
     out = subprocess.run([sys.executable, "-c", code, json.dumps(P)], env=env, check=True,
