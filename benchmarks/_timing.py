@@ -13,3 +13,11 @@ def best(f, repeat=7):
         f()
         t = min(t, time.perf_counter() - t0)
     return t
+
+
+def interleaved(ours, baseline, rounds=7, repeat=1):
+    """``(median, low, high)`` of ``t_baseline / t_ours`` over ``rounds`` interleaved rounds
+    (each the best of ``repeat`` calls): on a shared machine the load drifts, and timing the
+    two side by side in every round keeps it out of the ratio."""
+    ratios = sorted(best(baseline, repeat) / best(ours, repeat) for _ in range(rounds))
+    return ratios[len(ratios) // 2], ratios[0], ratios[-1]

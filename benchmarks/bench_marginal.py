@@ -19,7 +19,7 @@ import numpy as np
 
 from scipy import stats
 
-from _timing import best  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
+from _timing import best, interleaved  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 import maxforce as mf
 from maxforce import maxent_marginal
 
@@ -46,15 +46,15 @@ def speed():
     t_tn = best(lambda: tn.logpdf(x))
     rows.append(("logpdf, 1e6 points / bare numpy `-a*x - b*x*x - c`", t_ours / t_bare, "<= 2"))
     rows.append(("truncnorm.logpdf / maxforce logpdf", t_tn / t_ours, ">= 5"))
+    # rvs: median of 7 interleaved rounds (the ratio, with its range over the rounds)
+    for (la_, lb_), what in (((la, lb), "y<0"), ((0.64, 0.11), "y>0")):
+        dd, tt = maxent_marginal(la_, lb_), as_truncnorm(la_, lb_)
+        med, lo, hi = interleaved(lambda: dd.rvs(10**6, random_state=1),
+                                  lambda: tt.rvs(10**6, random_state=1), rounds=7)
+        rows.append((f"truncnorm.rvs(1e6) / maxforce rvs(1e6), la={la_}, lb={lb_} ({what}); "
+                     f"median of 7 interleaved rounds (range {lo:.1f}-{hi:.1f})", med, ">= 10"))
     t_rvs = best(lambda: d.rvs(10**6, random_state=1))
     t_tnrvs = best(lambda: tn.rvs(10**6, random_state=1), repeat=3)
-    rows.append(("truncnorm.rvs(1e6) / maxforce rvs(1e6), la=-0.65, lb=0.58 (y<0)",
-                 t_tnrvs / t_rvs, ">= 10"))
-    dt, tnt = maxent_marginal(0.64, 0.11), as_truncnorm(0.64, 0.11)
-    t_rvs2 = best(lambda: dt.rvs(10**6, random_state=1))
-    t_tnrvs2 = best(lambda: tnt.rvs(10**6, random_state=1), repeat=3)
-    rows.append(("truncnorm.rvs(1e6) / maxforce rvs(1e6), la=0.64, lb=0.11 (y>0)",
-                 t_tnrvs2 / t_rvs2, ">= 10"))
     t_norm = best(lambda: np.random.default_rng(1).standard_normal(10**6))
     rows.append(("maxforce rvs(1e6), y<0 / numpy standard_normal(1e6)", t_rvs / t_norm, "<= 2"))
     f = d.rvs(10**6, random_state=2) * 2.0

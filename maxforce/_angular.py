@@ -283,9 +283,9 @@ def log_moments(p, order, rtol=1e-12, cut=None, nodes=None):
     ``(c, alpha, beta)`` always adaptive at ``rtol``. The returned array is shared by the
     cache: do not modify it.
     """
-    p = tuple(float(v) for v in p)
-    cut = None if cut is None else tuple(float(v) for v in cut)
-    return _moments_cached(p, int(order), float(rtol), cut, nodes)
+    # (numpy and Python floats hash and compare alike: no conversion needed for the key)
+    cut = None if cut is None else tuple(map(float, cut))
+    return _moments_cached(tuple(p), int(order), float(rtol), cut, nodes)
 
 
 def log_z_rows(P, rtol=1e-12, nodes=None):

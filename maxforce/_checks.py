@@ -26,6 +26,9 @@ def check_real(value, who, name, *, lo=-math.inf, hi=math.inf, lo_open=False, hi
     interval; else :class:`ArgumentError`."""
     if value is None and allow_none:
         return None
+    if type(value) is float and (value > lo if lo_open else value >= lo) \
+            and (value < hi if hi_open else value <= hi):
+        return value                                   # the common case, quickly
     lb = "(" if lo_open else "["
     rb = ")" if hi_open else "]"
     expected = f"a real number in {lb}{lo:g}, {hi:g}{rb}"
@@ -121,17 +124,26 @@ def unmasked_forces(who, *arrays):
     return [v[keep] for v in out], int(mask.sum())
 
 
+#: forces whose largest magnitude lies in this range are fitted as given (their squares and
+#: the fits' unit conversions are far from over- and underflow); others are rescaled
+SAFE_RANGE = (1e-100, 1e100)
+
+
 def pow2_unit(*arrays):
-    """A power of two ``c`` near the largest finite magnitude in ``arrays`` (1 when there
-    is none): dividing by it is exact, so sums of squares neither overflow nor underflow
-    for forces anywhere in the float range, and a fit does not depend on the force unit."""
+    """The unit a fit works in: 1 when the largest finite value in ``arrays`` is within
+    :data:`SAFE_RANGE` (or there is none), else the power of two nearest above it. Dividing
+    by a power of two is exact, so sums of squares neither overflow nor underflow for
+    forces anywhere in the float range and a fit does not depend on the force unit.
+    (Negative values are refused by the fits before any square is taken.)"""
     top = 0.0
     for a in arrays:
         if a.size:
-            with np.errstate(invalid="ignore"):
-                m = float(np.max(np.abs(a), initial=0.0, where=np.isfinite(a)))
+            m = float(a.max())                            # one fast pass when all finite
+            if not math.isfinite(m):
+                with np.errstate(invalid="ignore"):
+                    m = float(np.max(np.abs(a), initial=0.0, where=np.isfinite(a)))
             top = max(top, m)
-    if not top > 0:
+    if not top > 0 or SAFE_RANGE[0] <= top <= SAFE_RANGE[1]:
         return 1.0
     return math.ldexp(1.0, math.frexp(top)[1])
 

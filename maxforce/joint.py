@@ -52,9 +52,7 @@ _SHAPES = "ln, lnn, lt, ltt, lc, slope"
 def _params(*p):
     """Six real scalars, or a :class:`~maxforce.errors.NotNormalizable` naming them."""
     try:
-        if any(isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0 for v in p):
-            raise TypeError
-        return tuple(float(v) for v in p)
+        return tuple(map(float, p))             # a sequence or an array raises TypeError
     except (TypeError, ValueError):
         raise NotNormalizable(f"coulomb_joint: the parameters (ln, lnn, lt, ltt, lc, slope) must "
                               f"be six real scalars; got {p!r} (for arrays of parameter sets "

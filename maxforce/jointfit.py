@@ -292,7 +292,9 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
     (fn, ft), n_masked = unmasked_forces("fit_joint", fn, ft)
     c = pow2_unit(fn, ft)
     thr = None if threshold is None else float(threshold) / c
-    fit = _fit_unit(fn / c, ft / c, mu, thr, on_violation, tol, rtol, nodes, boundary, c)
+    if c != 1.0:
+        fn, ft = fn / c, ft / c
+    fit = _fit_unit(fn, ft, mu, thr, on_violation, tol, rtol, nodes, boundary, c)
     if c == 1.0 and not n_masked:
         return fit
     return _to_force_units(fit, c, threshold, n_masked)

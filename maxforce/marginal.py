@@ -191,8 +191,10 @@ def cumulants(a, b, kmax=4):
         _, m = radial_moments(a[pos], b[pos], kmax)
         m1 = m[1]
         mean[pos] = m1
-        for k in range(2, kmax + 1):
-            mu[k, pos] = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
+        with np.errstate(over="ignore", invalid="ignore"):   # beyond <x^4> ~ 1e308
+            for k in range(2, kmax + 1):
+                mu[k, pos] = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j)
+                                 for j in range(k + 1))
         if kmax >= 4:
             mu[4, pos] -= 3.0 * mu[2, pos] ** 2
     neg = ~pos
@@ -206,8 +208,9 @@ def cumulants(a, b, kmax=4):
         r = lam - al
         mean[neg] = sig * r
         k2 = 1.0 - lam * r
-        cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
-               -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
+        with np.errstate(over="ignore", invalid="ignore"):   # k3, k4 for |alpha| > ~1e100
+            cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
+                   -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
         for k in range(2, kmax + 1):
             mu[k, neg] = cum[k] * sig**k
     return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
