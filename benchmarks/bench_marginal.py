@@ -55,12 +55,17 @@ def speed():
                      f"median of 7 interleaved rounds (range {lo:.1f}-{hi:.1f})", med, ">= 10"))
     t_rvs = best(lambda: d.rvs(10**6, random_state=1))
     t_tnrvs = best(lambda: tn.rvs(10**6, random_state=1), repeat=3)
-    t_norm = best(lambda: np.random.default_rng(1).standard_normal(10**6))
-    rows.append(("maxforce rvs(1e6), y<0 / numpy standard_normal(1e6)", t_rvs / t_norm, "<= 2"))
+    med, lo, hi = interleaved(lambda: np.random.default_rng(1).standard_normal(10**6),
+                              lambda: d.rvs(10**6, random_state=1), rounds=7, repeat=3)
+    rows.append((f"maxforce rvs(1e6), y<0 / numpy standard_normal(1e6); median of 7 "
+                 f"interleaved rounds (range {lo:.2f}-{hi:.2f})", med, "<= 2"))
     f = d.rvs(10**6, random_state=2) * 2.0
     t_sums = best(lambda: (f.sum(), (f * f).sum()))
     t_fit = best(lambda: mf.fit_marginal(f))
-    rows.append(("fit_marginal(1e6) / (sum(x), sum(x*x))", t_fit / t_sums, "<= 10"))
+    med, lo, hi = interleaved(lambda: (f.sum(), (f * f).sum()), lambda: mf.fit_marginal(f),
+                              rounds=7, repeat=3)
+    rows.append((f"fit_marginal(1e6) / (sum(x), sum(x*x)); median of 7 interleaved rounds "
+                 f"(range {lo:.1f}-{hi:.1f})", med, "<= 10"))
     abs_rows = [("bare numpy expression, 1e6", t_bare), ("maxforce logpdf, 1e6", t_ours),
                 ("truncnorm logpdf, 1e6", t_tn), ("maxforce rvs, 1e6", t_rvs),
                 ("truncnorm rvs, 1e6", t_tnrvs), ("two sums, 1e6", t_sums),

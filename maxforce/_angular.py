@@ -19,6 +19,8 @@ Eq. 29 and the ``J_ij`` give the moments (Eq. 30).
   checked by its embedded 16-point rule; rows failing the check get 256 (checked by 128)
   nodes; rows failing again the adaptive integrator at ``rtol``. A fixed ``nodes`` (the
   ``order`` knob of :class:`~maxforce.joint.CoulombJoint`) is exactly that rule, unchecked.
+* ``degree`` here is the highest total degree of the monomials ``xn^i xt^j``; the public
+  ``order`` (angular nodes) arrives as ``nodes``.
 * The cached per-parameter-set integrals (:func:`log_moments`) and the moments built from
   them (:func:`raw_moments`, :func:`suff_mean_cov`).
 
@@ -58,11 +60,11 @@ ESCALATION = (AUTO_NODES, 8 * AUTO_NODES)
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
-def monomials(order):
-    """The (i, j) with i + j <= order, in a fixed order (a cached tuple)."""
-    mons = _MONOMIALS.get(order)
+def monomials(degree):
+    """The (i, j) with i + j <= degree, in a fixed order (a cached tuple)."""
+    mons = _MONOMIALS.get(degree)
     if mons is None:
-        mons = _MONOMIALS[order] = tuple((i, d - i) for d in range(order + 1)
+        mons = _MONOMIALS[degree] = tuple((i, d - i) for d in range(degree + 1)
                                          for i in range(d, -1, -1))
     return mons
 
@@ -113,7 +115,7 @@ def gl_rule(n, embedded):
 
 
 @_jit
-def wedge_rows(P, order, x, W):
+def wedge_rows(P, degree, x, W):
     """``(log J (monomials, rows), est (rows,))`` over the whole wedge, one row of ``P``
     ``(rows, 6) = (ln, lnn, lt, ltt, lc, slope)`` at a time.
 
@@ -126,16 +128,16 @@ def wedge_rows(P, order, x, W):
     R = P.shape[0]
     N = x.size
     two = W.shape[1] == 2
-    kmax = order + 1
-    nm = (order + 1) * (order + 2) // 2
+    kmax = degree + 1
+    nm = (degree + 1) * (degree + 2) // 2
     logj = np.empty((nm, R))
     est = np.empty(R)
     li = np.empty(N)
     mm = np.empty((N, kmax + 1))
     co = np.empty(N)
     si = np.empty(N)
-    cp = np.empty(order + 1)
-    sp = np.empty(order + 1)
+    cp = np.empty(degree + 1)
+    sp = np.empty(degree + 1)
     q0 = np.empty(nm)
     q1 = np.empty(nm)
     for r in range(R):
@@ -163,13 +165,13 @@ def wedge_rows(P, order, x, W):
             e = math.exp(li[j] - top)
             cp[0] = 1.0
             sp[0] = 1.0
-            for d in range(order):
+            for d in range(degree):
                 cp[d + 1] = cp[d] * co[j]
                 sp[d + 1] = sp[d] * si[j]
             w0 = W[j, 0]
             w1 = W[j, 1] if two else 0.0
             k = 0
-            for d in range(order + 1):
+            for d in range(degree + 1):
                 f = mm[j, d + 1] * e
                 for i in range(d, -1, -1):
                     val = cp[i] * sp[d - i] * f
@@ -191,26 +193,26 @@ def wedge_rows(P, order, x, W):
     return logj, est
 
 
-def polar_moments(params, order=0, *, cut=None, rtol=1e-12, n_grid=33):
-    """``log J_ij`` over the wedge (or its part beyond a straight cut) for i + j <= order.
+def polar_moments(params, degree=0, *, cut=None, rtol=1e-12, n_grid=33):
+    """``log J_ij`` over the wedge (or its part beyond a straight cut) for i + j <= degree.
 
     Parameters
     ----------
     params : tuple of 1d arrays (ln, lnn, lt, ltt, lc, slope), one entry per problem
         Must be normalizable (not checked here).
-    order : int
-        Highest total degree of the monomials ``xn^i xt^j`` (``monomials(order)``).
+    degree : int
+        Highest total degree of the monomials ``xn^i xt^j`` (``monomials(degree)``).
     cut : None or (c, alpha, beta)
         Keep only ``alpha xn + beta xt >= c`` (``c >= 0``; arrays per problem).
 
     Returns
     -------
-    logJ : ndarray (len(monomials(order)), n)
+    logJ : ndarray (len(monomials(degree)), n)
     converged : bool
     """
     ln, lnn, lt, ltt, lc, s = (np.asarray(p, dtype=float).ravel() for p in params)
-    mons = monomials(order)
-    kmax = 1 + order
+    mons = monomials(degree)
+    kmax = 1 + degree
     ii = np.array([m[0] for m in mons])[:, None]
     jj = np.array([m[1] for m in mons])[:, None]
     if cut is not None:
@@ -241,13 +243,13 @@ def polar_moments(params, order=0, *, cut=None, rtol=1e-12, n_grid=33):
     return log_integrate(logf, np.zeros_like(theta), theta, rtol=rtol, n_grid=n_grid)
 
 
-def whole_wedge(P, order, rtol=1e-12, nodes=None):
-    """``log J_ij`` (monomials of total degree <= ``order``, rows) over the whole wedge for
+def whole_wedge(P, degree, rtol=1e-12, nodes=None):
+    """``log J_ij`` (monomials of total degree <= ``degree``, rows) over the whole wedge for
     the normalizable rows of ``P`` (n, 6), by the escalation policy of this module
     (``nodes=None``) or exactly the ``nodes``-point rule."""
     if nodes is not None:
-        return wedge_rows(P, order, *gl_rule(nodes, False))[0]
-    lj, est = wedge_rows(P, order, *gl_rule(ESCALATION[0], True))
+        return wedge_rows(P, degree, *gl_rule(nodes, False))[0]
+    lj, est = wedge_rows(P, degree, *gl_rule(ESCALATION[0], True))
     if P.shape[0] == 1:                           # one parameter set: no array bookkeeping
         if est[0] <= AUTO_EST:
             return lj
@@ -257,27 +259,27 @@ def whole_wedge(P, order, rtol=1e-12, nodes=None):
         if pending.size == 0:
             return lj
     for n in ESCALATION[1:]:
-        lj2, est2 = wedge_rows(np.ascontiguousarray(P[pending]), order, *gl_rule(n, True))
+        lj2, est2 = wedge_rows(np.ascontiguousarray(P[pending]), degree, *gl_rule(n, True))
         ok = est2 <= AUTO_EST
         lj[:, pending[ok]] = lj2[:, ok]
         pending = pending[~ok]
         if pending.size == 0:
             return lj
-    lj[:, pending] = polar_moments(list(P[pending].T), order, rtol=rtol)[0]
+    lj[:, pending] = polar_moments(list(P[pending].T), degree, rtol=rtol)[0]
     return lj
 
 
 @lru_cache(maxsize=4096)
-def _moments_cached(p, order, rtol, cut, nodes):
+def _moments_cached(p, degree, rtol, cut, nodes):
     if cut is None:
-        return whole_wedge(np.array((p,), dtype=float), order, rtol, nodes)[:, 0]
+        return whole_wedge(np.array((p,), dtype=float), degree, rtol, nodes)[:, 0]
     arrs = [np.array([v]) for v in p]
-    lj, _ = polar_moments(arrs, order, cut=tuple(np.array([v]) for v in cut), rtol=rtol)
+    lj, _ = polar_moments(arrs, degree, cut=tuple(np.array([v]) for v in cut), rtol=rtol)
     return lj[:, 0].copy()
 
 
-def log_moments(p, order, rtol=1e-12, cut=None, nodes=None):
-    """``log J_ij`` (unnormalized) for i + j <= order, for one parameter tuple (cached).
+def log_moments(p, degree, rtol=1e-12, cut=None, nodes=None):
+    """``log J_ij`` (unnormalized) for i + j <= degree, for one parameter tuple (cached).
 
     Whole-wedge integrals (``cut=None``) by :func:`whole_wedge`; integrals beyond a cut
     ``(c, alpha, beta)`` always adaptive at ``rtol``. The returned array is shared by the
@@ -285,7 +287,7 @@ def log_moments(p, order, rtol=1e-12, cut=None, nodes=None):
     """
     # (numpy and Python floats hash and compare alike: no conversion needed for the key)
     cut = None if cut is None else tuple(map(float, cut))
-    return _moments_cached(tuple(p), int(order), float(rtol), cut, nodes)
+    return _moments_cached(tuple(p), int(degree), float(rtol), cut, nodes)
 
 
 def log_z_rows(P, rtol=1e-12, nodes=None):
@@ -317,10 +319,10 @@ def log_z_rows_checked(P, rtol=1e-12, nodes=None):
     return out
 
 
-def raw_moments(p, order=2, rtol=1e-12, cut=None, nodes=None):
-    """``{(i, j): <xn^i xt^j>}`` for i + j <= order (normalized by Z)."""
-    lj = log_moments(p, order, rtol, cut, nodes)
-    return {m: math.exp(lj[k] - lj[0]) for k, m in enumerate(monomials(order))}
+def raw_moments(p, degree=2, rtol=1e-12, cut=None, nodes=None):
+    """``{(i, j): <xn^i xt^j>}`` for i + j <= degree (normalized by Z)."""
+    lj = log_moments(p, degree, rtol, cut, nodes)
+    return {m: math.exp(lj[k] - lj[0]) for k, m in enumerate(monomials(degree))}
 
 
 def suff_mean_cov(p, rtol=1e-12, cut=None, nodes=None):

@@ -112,11 +112,11 @@ class _SliceGen(MaskAware, stats.rv_continuous):
         return self._per_row(p, lambda r: float(log_moments(r, 0, self.rtol, None, self.order)[0]))
 
     def _mono_moment(self, p, i, j):
-        order = i + j
-        idx = monomials(order).index((i, j))
+        degree = i + j
+        idx = monomials(degree).index((i, j))
 
         def f(r):
-            lj = log_moments(r, order, self.rtol, None, self.order)
+            lj = log_moments(r, degree, self.rtol, None, self.order)
             return math.exp(lj[idx] - lj[0])
         return self._per_row(p, f)
 

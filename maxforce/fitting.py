@@ -61,8 +61,13 @@ def marginal_loglike(a, b, stats: MarginalStats):
     from sufficient statistics only; broadcasts over arrays of ``a``, ``b``.
 
     ``loglike = -n (a m1 + b m2 + log Z_window(a, b)) - n log(unit)`` (force density).
-    Invalid parameters (``b < 0``, or ``b == 0`` with ``a <= 0``) give ``-inf``.
+    Invalid parameters (``b < 0``, or ``b == 0`` with ``a <= 0``, or ``nan``) give ``-inf``;
+    masked ``a`` or ``b`` give a masked result.
     """
+    if np.ma.isMaskedArray(a) or np.ma.isMaskedArray(b):
+        mask = np.ma.getmaskarray(a) | np.ma.getmaskarray(b)
+        ll = marginal_loglike(np.ma.getdata(a), np.ma.getdata(b), stats)
+        return np.ma.masked_array(ll, mask=np.broadcast_to(mask, np.shape(ll)))
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     ok = (b > 0) | ((b == 0) & (a > 0))
@@ -281,6 +286,8 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     if not var > 1e-6 * gmean * gmean:
         d = g - gmean
         var = float(np.dot(d, d)) / n
+        if float(np.ptp(g)) <= 8.0 * np.finfo(float).eps * abs(gmean):
+            var = 0.0                          # equal to rounding: a spread of round-off
     if gmean <= 0 or var <= 0:
         raise FitError(
             f"fit_marginal: all {n} forces in the window are equal ({(g[0] + t) * c:g}); a "
@@ -315,7 +322,14 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     dist = maxent_marginal(la, lb, scale=scale)
     # observed information = n Cov(T) of the window model, T = (G, G^2) in G units
     cov_t = _window_cov(a, b, stats)
-    cov_ab = np.linalg.inv(cov_t) / n
+    try:
+        cov_ab = np.linalg.inv(cov_t) / n
+    except np.linalg.LinAlgError:
+        raise FitError(
+            f"fit_marginal: the {n} forces in the window are too narrowly spread (coefficient "
+            f"of variation {math.sqrt(var_g):.3g}): the covariance of (F, F^2), whose inverse "
+            "gives the standard errors, is singular to working precision; a maxent marginal "
+            "fit needs a wider spread", reason="constant", n=n, cv=math.sqrt(var_g)) from None
     # delta method (a, b) -> (la, lb, scale) through (A, B)
     J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
     _, mraw = radial_moments(A, B, 3)

@@ -114,10 +114,10 @@ class CoulombJoint:
     @property
     def logZ(self):
         """``log Z_2`` (Eq. 29)."""
-        # the order-2 integrals come in the same quadrature: moments() is then free
+        # the degree-2 integrals come in the same quadrature: moments() is then free
         lz = float(log_moments(self._p, 2, self.rtol, None, self.order)[0])
         if not math.isfinite(lz):
-            # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the order-2
+            # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the degree-2
             # pass: log Z alone needs only <x>
             lz = float(log_moments(self._p, 0, self.rtol, None, self.order)[0])
         return lz

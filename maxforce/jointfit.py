@@ -68,8 +68,13 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
     normalizable. This is what an MCMC layer calls (one polar quadrature per row, in one
     call of the compiled kernel). ``order``: the angular nodes of the whole-wedge rule, as
     for :class:`~maxforce.joint.CoulombJoint` (the truncated likelihood, ``tau > 0``, is
-    always adaptive at ``rtol``).
+    always adaptive at ``rtol``). A masked ``lam`` row gives a masked result.
     """
+    if np.ma.isMaskedArray(lam):
+        mask = np.ma.getmaskarray(lam).any(axis=-1)
+        ll = joint_loglike(np.ma.getdata(lam), stats, rtol=rtol, order=order)
+        return np.ma.masked_array(ll, mask=mask)
+    rtol = check_tolerance(rtol, "joint_loglike")
     lam = np.asarray(lam, dtype=float)
     shape = lam.shape[:-1]
     L = lam.reshape(-1, 5)

@@ -50,6 +50,10 @@ _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor seri
 
 
 def _check_params(la, lb):
+    if np.ma.isMaskedArray(la) or np.ma.isMaskedArray(lb):
+        raise ArgumentError("maxent_marginal", "la, lb", "<masked array>",
+                            "plain arrays (masked shape parameters are not supported: pass "
+                            "the unmasked values, e.g. arr.compressed())")
     la = np.asarray(la, dtype=float)
     lb = np.asarray(lb, dtype=float)
 

@@ -287,3 +287,11 @@ def test_error_classes():
     with pytest.raises(NotNormalizable) as e:
         maxent_marginal(-1.0, 0.0)
     assert e.value.params == {"la": -1.0, "lb": 0.0}
+
+
+@pytest.mark.parametrize("v", [5e98, 1 / 3, 7e-90, 5.0])
+def test_equal_forces_at_any_magnitude_are_constant(v):
+    # equal to rounding (total / n need not be exactly v): FitError, not a singular matrix
+    with pytest.raises(FitError) as e:
+        fit_marginal(np.full(40, v))
+    assert e.value.reason == "constant"
