@@ -131,8 +131,8 @@ class CoulombJoint:
         xn = np.asarray(xn, dtype=float)
         xt = np.asarray(xt, dtype=float)
         q = xn * (self.ln + self.lnn * xn + self.lc * xt) + xt * (self.lt + self.ltt * xt)
-        out = np.where((xt >= 0) & (xt <= self.slope * xn), -q - self.logZ, -np.inf)
-        out = np.where(np.isnan(xn) | np.isnan(xt), np.nan, out)
+        # outside the wedge -inf; nan compares False both ways, so nan stays nan
+        out = np.where((xt < 0) | (xt > self.slope * xn), -np.inf, -q - self.logZ)
         return out[()] if out.ndim == 0 else out
 
     def pdf(self, xn, xt):
