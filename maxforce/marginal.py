@@ -192,15 +192,23 @@ def cumulants(a, b, kmax=4):
     mu = np.zeros((kmax + 1, a.size))
     pos = alpha >= 0
     if pos.any():
-        _, m = radial_moments(a[pos], b[pos], kmax)
+        # moments of x / s with s the distribution's own scale (1/a near the exponential,
+        # sigma = 1/sqrt(2b) otherwise: both O(1) there), so that nothing over- or
+        # underflows before the cumulant itself does (then it is inf or 0, not nan)
+        ap, bp = a[pos], b[pos]
+        with np.errstate(divide="ignore"):
+            s = np.where(alpha[pos] >= ALPHA_SWITCH, 1.0 / ap, 1.0 / np.sqrt(2.0 * bp))
+        _, m = radial_moments(ap * s, bp * s * s, kmax)
         m1 = m[1]
-        mean[pos] = m1
-        with np.errstate(over="ignore", invalid="ignore"):   # beyond <x^4> ~ 1e308
+        mean[pos] = m1 * s
+        with np.errstate(over="ignore", invalid="ignore"):
             for k in range(2, kmax + 1):
-                mu[k, pos] = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j)
-                                 for j in range(k + 1))
-        if kmax >= 4:
-            mu[4, pos] -= 3.0 * mu[2, pos] ** 2
+                c = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
+                if k == 4:
+                    c = c - 3.0 * mu[2, pos] ** 2
+                mu[k, pos] = c
+            for k in range(2, kmax + 1):
+                mu[k, pos] = mu[k, pos] * s**k
     neg = ~pos
     if neg.any():
         # cumulants of z > alpha: k1 = lam, k2 = 1 - lam', k3 = lam'', k4 = -lam'''

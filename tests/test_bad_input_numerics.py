@@ -138,6 +138,8 @@ def test_extreme_moments_and_parameters_of_the_marginal():
     assert float(d.mean()) == pytest.approx(1e300, rel=1e-12)
     assert float(d.var()) == pytest.approx(1e300, rel=1e-10)
     assert float(maxent_marginal(1e-200, 0.0).mean()) == pytest.approx(1e200, rel=1e-14)
+    assert float(maxent_marginal(1e-200, 0.0).var()) == np.inf      # 1e400: not representable
+    assert float(maxent_marginal(1e-100, 0.0).var()) == pytest.approx(1e200, rel=1e-14)
     d = maxent_marginal.from_moments(1e-150, 0.5e-300)
     assert float(d.mean()) == pytest.approx(1e-150, rel=1e-12)
     assert float(d.var()) == pytest.approx(0.5e-300, rel=1e-10)
