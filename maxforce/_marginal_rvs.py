@@ -10,7 +10,8 @@ Two rejection samplers, chosen by the standardized truncation point
   (Robert 1995; exact at ``b = 0``).
 
 With a numpy ``Generator`` and one parameter set, the normal sampler is one compiled loop
-(numba drives the generator's own bit stream): a draw costs 1/Q(alpha) normal deviates
+(numba drives the generator's own bit stream, under the generator's lock as numpy's
+methods are, so one generator shared by threads stays consistent): a draw costs 1/Q(alpha) normal deviates
 and nothing else, where the numpy formulation spent as much again on masking, index
 compaction and the affine map (measured in benchmarks/bench_marginal.py). Other cases run
 vectorized numpy code, rejected entries redrawn in place.
@@ -47,7 +48,8 @@ def sample(a, b, n, rng):
         sd = 1.0 / math.sqrt(2.0 * b)
         mu = -0.5 * (a / b)
         if isinstance(rng, np.random.Generator):
-            return _normal_positive(int(n), rng, mu, sd)
+            with rng.bit_generator.lock:          # numpy's own methods take the same lock
+                return _normal_positive(int(n), rng, mu, sd)
         alpha = a / math.sqrt(2.0 * b)
         z = rng.standard_normal(n)
         idx = np.flatnonzero(z < alpha)

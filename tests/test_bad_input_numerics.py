@@ -297,3 +297,27 @@ def test_equal_forces_at_any_magnitude_are_constant(v):
     with pytest.raises(FitError) as e:
         fit_marginal(np.full(40, v))
     assert e.value.reason == "constant"
+
+
+def test_one_generator_shared_by_threads_gives_distinct_exact_draws():
+    # the compiled sampler holds the generator's lock, as numpy's own methods do
+    import threading
+
+    from scipy import stats
+
+    d = maxent_marginal(-0.65, 0.58)
+    rng = np.random.default_rng(0)
+    out = []
+
+    def work():
+        for _ in range(5):
+            out.append(d.rvs(20000, random_state=rng))
+    threads = [threading.Thread(target=work) for _ in range(4)]
+    with bounded():
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+    x = np.concatenate(out)
+    assert np.unique(x).size == x.size                 # no state reused across threads
+    assert stats.kstest(x, d.cdf).pvalue > 1e-4        # fails with probability 1e-4
