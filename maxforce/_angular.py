@@ -26,7 +26,9 @@ Eq. 29 and the ``J_ij`` give the moments (Eq. 30).
 
 Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
 Distributions in Frictional Granular Media" (the source text carries no arXiv id).
-Checked against mpmath in tests/test_joint_kernels.py.
+Checked against mpmath in tests/test_joint_kernels.py. (After editing
+:mod:`maxforce._radial`, delete the numba cache files in ``maxforce/__pycache__``: the
+cached :func:`wedge_rows` does not notice.)
 """
 from __future__ import annotations
 

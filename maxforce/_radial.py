@@ -28,6 +28,9 @@ Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "
 Distributions in Frictional Granular Media" (the source text carries no arXiv id).
 Checked against mpmath: tests/test_joint_kernels.py,
 tests/test_marginal_accuracy.py. ``NUMBA_DISABLE_JIT=1`` runs the same code as Python.
+(numba's disk cache does not notice an edit of a compiled function called from another
+module: after editing :mod:`maxforce._special` or this module, delete the ``*.nbi``/``*.nbc``
+files in ``maxforce/__pycache__``.)
 """
 from __future__ import annotations
 
