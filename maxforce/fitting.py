@@ -16,18 +16,25 @@ The marginal is an exponential family in the natural parameters
 In every case the observed information equals ``n`` times that covariance
 (canonical parameters of an exponential family), which gives ``cov`` and
 ``stderr`` by the delta method for ``(la, lb, scale)``.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
 import functools
 import math
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._special import log1mexp, radial_moment_ratios
+from ._radial import radial_moments
+from ._special import log1mexp
+from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import FitError
-from .marginal import _cumulants, _logsf, maxent_marginal
+from .marginal import cumulants, log_sf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
 
@@ -54,17 +61,22 @@ def marginal_loglike(a, b, stats: MarginalStats):
     from sufficient statistics only; broadcasts over arrays of ``a``, ``b``.
 
     ``loglike = -n (a m1 + b m2 + log Z_window(a, b)) - n log(unit)`` (force density).
-    Invalid parameters (``b < 0``, or ``b == 0`` with ``a <= 0``) give ``-inf``.
+    Invalid parameters (``b < 0``, or ``b == 0`` with ``a <= 0``, or ``nan``) give ``-inf``;
+    masked ``a`` or ``b`` give a masked result.
     """
+    if np.ma.isMaskedArray(a) or np.ma.isMaskedArray(b):
+        mask = np.ma.getmaskarray(a) | np.ma.getmaskarray(b)
+        ll = marginal_loglike(np.ma.getdata(a), np.ma.getdata(b), stats)
+        return np.ma.masked_array(ll, mask=np.broadcast_to(mask, np.shape(ll)))
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     ok = (b > 0) | ((b == 0) & (a > 0))
     aa = np.where(ok, a, 1.0)
     bb = np.where(ok, b, 0.0)
-    log_z, _ = radial_moment_ratios(aa, bb, 0)
+    log_z, _ = radial_moments(aa, bb, 0)
     if math.isfinite(stats.upper):
         L = (stats.upper - stats.threshold) / stats.unit
-        log_z = log_z + log1mexp(_logsf(L, aa, bb))
+        log_z = log_z + log1mexp(log_sf(L, aa, bb))
     ll = -stats.n * (aa * stats.m1 + bb * stats.m2 + log_z + math.log(stats.unit))
     return np.where(ok, ll, -np.inf)
 
@@ -78,7 +90,7 @@ class MarginalFit:
     dist : frozen :data:`~maxforce.maxent_marginal`
         The fitted model in force units (``scale = .scale``), on ``[0, inf)``.
     la, lb : float
-        The normalized multipliers (Eq. Pnew): the model of ``x = F / scale``.
+        The normalized multipliers (Eq. 26): the model of ``x = F / scale``.
     scale : float
         The fitted model's mean force ``<F>`` (not the sample mean when a
         threshold cuts the data).
@@ -94,7 +106,7 @@ class MarginalFit:
     message : str
     self_consistency : dict
         The paper's check (computed on first access): the multipliers recomputed
-        through Eq. Eq1 from the fitted model's own mean and variance
+        through Eq. 25 from the fitted model's own mean and variance
         (``la_eq1``, ``lb_eq1``) and their largest relative difference from
         ``la``, ``lb`` (``max_rel_diff``).
     stats : MarginalStats
@@ -138,15 +150,28 @@ class MarginalFit:
             f"  lb    = {self.lb: .6g} +/- {se[1]:.2g}",
             f"  <F>   = {self.scale: .6g} +/- {se[2]:.2g}",
             f"  loglike = {self.loglike:.6g}, AIC = {self.aic:.6g}, BIC = {self.bic:.6g}",
-            f"  Eq1 self-consistency: max rel diff {self.self_consistency['max_rel_diff']:.1e}",
+            f"  Eq. 25 self-consistency: max rel diff {self.self_consistency['max_rel_diff']:.1e}",
             f"  {self.message}",
         ]
         return "\n".join(lines)
 
 
-def _validate(forces, threshold, upper):
-    """Checks that cost two reductions over the data when nothing is wrong."""
+def _check_options(threshold, upper, rtol, maxiter):
+    """The options of :func:`fit_marginal`, before any work."""
+    check_real(rtol, "fit_marginal", "rtol", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    check_positive_int(maxiter, "fit_marginal", "maxiter")
+    for name, v in (("threshold", threshold), ("upper", upper)):
+        if v is not None and (isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0):
+            raise FitError(f"fit_marginal: {name} must be None or a real scalar; got {v!r}",
+                           reason=f"bad_{name}", **{name: v})
+
+
+def _validate(forces, threshold, upper, unit=1.0):
+    """Checks that cost two reductions over the data when nothing is wrong; the forces are
+    divided by ``unit`` (a power of two: exact)."""
     x = np.asarray(forces, dtype=float).ravel()
+    if unit != 1.0:
+        x = x / unit
     total = float(np.add.reduce(x))
     if not math.isfinite(total):
         bad = ~np.isfinite(x)
@@ -159,18 +184,20 @@ def _validate(forces, threshold, upper):
     if x.size and float(x.min()) < 0:
         idx = np.flatnonzero(x < 0)
         raise FitError(
-            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest {x.min():g}, "
+            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest "
+            f"{x.min() * unit:g}, "
             f"first at index {idx[0]}); magnitudes must be >= 0 — photoelastic solvers produce "
             "some: drop them or set a threshold",
-            reason="negative", indices=idx[:20], count=int(idx.size), minimum=float(x.min()))
-    t = 0.0 if threshold is None else float(threshold)
-    u = math.inf if upper is None else float(upper)
+            reason="negative", indices=idx[:20], count=int(idx.size),
+            minimum=float(x.min()) * unit)
+    t = 0.0 if threshold is None else float(threshold) / unit
+    u = math.inf if upper is None else float(upper) / unit
     if not (math.isfinite(t) and t >= 0):
         raise FitError(f"fit_marginal: threshold must be finite and >= 0; got {threshold!r}",
                        reason="bad_threshold", threshold=threshold)
     if not (u > t):
-        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold ({t!r})",
-                       reason="bad_upper", upper=upper, threshold=t)
+        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold "
+                       f"({threshold!r})", reason="bad_upper", upper=upper, threshold=threshold)
     if t > 0 or math.isfinite(u):
         g = x[(x >= t) & (x < u)] - t
         total = float(np.add.reduce(g))
@@ -178,13 +205,14 @@ def _validate(forces, threshold, upper):
         g = x
     if g.size < 3:
         raise FitError(
-            f"fit_marginal: {g.size} force(s) in the window [{t:g}, {u:g}); need at least 3",
+            f"fit_marginal: {g.size} force(s) in the window [{t * unit:g}, {u * unit:g}); "
+            "need at least 3",
             reason="too_few", n=int(g.size))
     return x, g, t, u, total
 
 
 def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100):
-    """Fit the maxent marginal (Eq. P) to raw force magnitudes by maximum likelihood.
+    """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood.
 
     Parameters
     ----------
@@ -215,7 +243,42 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
         more spread out than the exponential; such data need the exponential or a
         heavier-tailed form.
     """
-    x, g, t, u, total = _validate(forces, threshold, upper)
+    # -- input validation and scaling -----------------------------------------------------
+    # masked entries are left out (counted in n_excluded); the work is done in a power-of-two
+    # unit c of the largest force, so the squares neither overflow nor underflow and the
+    # fit is the same in any force unit; the result is mapped back to force units at the end
+    _check_options(threshold, upper, rtol, maxiter)
+    (x,), n_masked = unmasked_forces("fit_marginal", forces)
+    c = pow2_unit(x)
+    fit = _fit_unit(x, threshold, upper, rtol, maxiter, c)
+    if c == 1.0 and not n_masked:
+        return fit
+    return _to_force_units(fit, c, threshold, upper, n_masked)
+
+
+def _to_force_units(fit, c, threshold, upper, n_masked):
+    """A fit done on ``F / c`` expressed for ``F``: ``scale`` and its covariance row times
+    ``c``, the log-likelihood (a density in force units) minus ``n log c``."""
+    st = fit.stats
+    stats = MarginalStats(n=st.n, m1=st.m1, m2=st.m2, unit=st.unit * c,
+                          threshold=0.0 if threshold is None else float(threshold),
+                          upper=math.inf if upper is None else float(upper))
+    d = np.array([1.0, 1.0, c])
+    with np.errstate(over="ignore"):
+        cov = fit.cov * np.outer(d, d)          # Var(scale) overflows beyond ~1e154
+    ll = fit.loglike - fit.n * math.log(c)
+    k = 2
+    return dataclasses.replace(
+        fit, dist=maxent_marginal(fit.la, fit.lb, scale=fit.scale * c), scale=fit.scale * c,
+        cov=cov, stderr=fit.stderr * d, loglike=ll, aic=2 * k - 2 * ll,
+        bic=k * math.log(fit.n) - 2 * ll, n_excluded=fit.n_excluded + n_masked,
+        threshold=threshold, upper=upper, stats=stats)
+
+
+def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
+    """:func:`fit_marginal` of ``forces / c`` (the threshold and upper limit given in
+    force units, as the user passed them; error messages quote force units)."""
+    x, g, t, u, total = _validate(forces, threshold, upper, c)
     n = int(g.size)
     # sufficient statistics: sum G and sum G^2 (two-pass only when the spread is tiny)
     gmean = total / n
@@ -223,10 +286,13 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     if not var > 1e-6 * gmean * gmean:
         d = g - gmean
         var = float(np.dot(d, d)) / n
+        if float(np.ptp(g)) <= 8.0 * np.finfo(float).eps * abs(gmean):
+            var = 0.0                          # equal to rounding: a spread of round-off
     if gmean <= 0 or var <= 0:
         raise FitError(
-            f"fit_marginal: all {n} forces in the window are equal ({g[0] + t:g}); a maxent "
-            "marginal needs a spread", reason="constant", value=float(g[0] + t), n=n)
+            f"fit_marginal: all {n} forces in the window are equal ({(g[0] + t) * c:g}); a "
+            "maxent marginal needs a spread", reason="constant", value=float(g[0] + t) * c,
+            n=n)
     unit = gmean
     var_g = var / (gmean * gmean)  # normalized variance of G (mean 1)
     m2 = var_g + 1.0
@@ -234,32 +300,39 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     converged, message = True, "moment matching (exact MLE)"
     if not math.isfinite(u):
         if var_g >= 1.0:
-            where = "" if t == 0 else f" above the threshold {t:g}"
-            need = "variance < mean**2" if t == 0 else f"variance < (mean - {t:g})**2"
+            where = "" if t == 0 else f" above the threshold {t * c:g}"
+            need = "variance < mean**2" if t == 0 else f"variance < (mean - {t * c:g})**2"
             raise FitError(
                 f"fit_marginal: the data{where} have coefficient of variation "
-                f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2:.6g} vs "
-                f"{unit**2:.6g}); no maxent marginal has that spread: every member is "
+                f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2 * c * c:.6g} vs "
+                f"{unit**2 * c * c:.6g}); no maxent marginal has that spread: every member is "
                 f"log-concave and needs {need}. The exponential (lb = 0) is the widest "
                 "member; such data need a heavier-tailed form",
-                reason="cv_too_large", cv=math.sqrt(var_g), mean=unit + t, variance=var_g * unit**2,
-                threshold=t)
+                reason="cv_too_large", cv=math.sqrt(var_g), mean=(unit + t) * c,
+                variance=var_g * unit**2 * c * c, threshold=t * c)
         a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
     else:
         a, b, converged, message = _newton_window(stats, rtol, maxiter)
     # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
     A = a / unit - 2.0 * b * t / unit**2
     B = b / unit**2
-    cum_mean, cum = _cumulants(A, B, 2)
+    cum_mean, cum = cumulants(A, B, 2)
     scale = float(cum_mean)
     la, lb = A * scale, B * scale * scale
     dist = maxent_marginal(la, lb, scale=scale)
     # observed information = n Cov(T) of the window model, T = (G, G^2) in G units
     cov_t = _window_cov(a, b, stats)
-    cov_ab = np.linalg.inv(cov_t) / n
+    try:
+        cov_ab = np.linalg.inv(cov_t) / n
+    except np.linalg.LinAlgError:
+        raise FitError(
+            f"fit_marginal: the {n} forces in the window are too narrowly spread (coefficient "
+            f"of variation {math.sqrt(var_g):.3g}): the covariance of (F, F^2), whose inverse "
+            "gives the standard errors, is singular to working precision; a maxent marginal "
+            "fit needs a wider spread", reason="constant", n=n, cv=math.sqrt(var_g)) from None
     # delta method (a, b) -> (la, lb, scale) through (A, B)
     J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
-    _, mraw = radial_moment_ratios(A, B, 3)
+    _, mraw = radial_moments(A, B, 3)
     var_f = float(mraw[2] - mraw[1] ** 2)
     cov_f_f2 = float(mraw[3] - mraw[1] * mraw[2])
     ds = np.array([-var_f, -cov_f_f2])
@@ -281,13 +354,13 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
 
 def _window_moments(a, b, L, kmax=4):
     """Raw moments <g^k>, k = 0..kmax, of exp(-a g - b g^2) on [0, L)."""
-    _, m = radial_moment_ratios(a, b, kmax)
+    _, m = radial_moments(a, b, kmax)
     if not math.isfinite(L):
         return m
-    ls = float(_logsf(L, a, b))
+    ls = float(log_sf(L, a, b))
     sfL = math.exp(ls)
     # the part beyond L is L + G' with G' ~ maxent(a + 2 b L, b)
-    _, mt = radial_moment_ratios(a + 2 * b * L, b, kmax)
+    _, mt = radial_moments(a + 2 * b * L, b, kmax)
     tail = [sum(math.comb(k, j) * L ** (k - j) * mt[j] for j in range(k + 1)) for k in range(kmax + 1)]
     denom = -math.expm1(ls)
     return np.array([(m[k] - sfL * tail[k]) / denom for k in range(kmax + 1)])

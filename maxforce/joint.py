@@ -2,7 +2,7 @@ r"""The Coulomb-masked joint maximum-entropy distribution of normal and tangenti
 
 Maximising the entropy under the means, the second moments and the correlation of the
 mean-normalized forces ``xn = Fn/<Fn>``, ``xt = Ft/<Ft>`` on the Coulomb wedge gives the
-paper's Eq. (P2,a)
+paper's Eq. 28
 
 .. math::
 
@@ -10,7 +10,7 @@ paper's Eq. (P2,a)
         - \lambda_{tt} x_t^2 - \lambda_c x_n x_t}}{Z_2},
     \qquad 0 \le x_t \le s\,x_n,\quad s = \mu \langle F_n\rangle / \langle F_t\rangle,
 
-with ``Z_2`` of Eq. (Za). In polar coordinates ``xn = rho cos(theta)``, ``xt = rho sin(theta)``
+with ``Z_2`` of Eq. 29. In polar coordinates ``xn = rho cos(theta)``, ``xt = rho sin(theta)``
 the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
 
 .. math::
@@ -19,11 +19,15 @@ the exponent along a ray is ``-A(theta) rho - B(theta) rho^2`` and
 
 a closed-form radial integral under a smooth angular one: a fixed Gauss-Legendre rule
 checked by its embedded half-order rule in the common case, adaptive Gauss-Kronrod in log
-space where that check fails (:mod:`maxforce._wedge`; the ``order`` knob fixes the rule).
+space where that check fails (:mod:`maxforce._angular`; the ``order`` knob fixes the rule).
 Samples are exact (two rejection stages, :mod:`maxforce._jointrvs`). The
 parameter domain is every normalizable set: ``B(theta) > 0`` on the wedge's closed range
 of directions, or ``B = 0`` with ``A > 0`` there; this is wider than positive-definite
 (``ltt < 0`` and indefinite forms are fine when the wedge excludes the bad directions).
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -32,15 +36,28 @@ import math
 import numpy as np
 
 from . import _joint1d
-from ._jointcore import (PARAM_NAMES, _check_order, _moments_cached, check_domain,
-                         log_integrate_1d, log_z_rows_checked, logpdf_n, suff_mean_cov)
+from ._checks import check_order, check_random_state, check_tolerance
+from ._angular import log_moments, log_z_rows_checked, suff_mean_cov
+from ._jointdomain import PARAM_NAMES, check_domain
+from ._slices import log_integrate_1d, log_seg0, logpdf_n
 from ._jointrvs import WedgeSampler
-from ._jointsolve import _check_attainable, solve_multipliers
-from ._wedge import log_seg0
+from ._jointsolve import check_attainable, solve_multipliers
+from .errors import ArgumentError, NotNormalizable
 
 __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
 
 _SHAPES = "ln, lnn, lt, ltt, lc, slope"
+
+
+def _params(*p):
+    """Six real scalars, or a :class:`~maxforce.errors.NotNormalizable` naming them."""
+    try:
+        return tuple(map(float, p))             # a sequence or an array raises TypeError
+    except (TypeError, ValueError):
+        raise NotNormalizable(f"coulomb_joint: the parameters (ln, lnn, lt, ltt, lc, slope) must "
+                              f"be six real scalars; got {p!r} (for arrays of parameter sets "
+                              f"use coulomb_joint.logZ or joint_loglike)",
+                              params=dict(zip(PARAM_NAMES, p))) from None
 
 
 def _gen(cls, rtol, order, **kw):
@@ -53,7 +70,7 @@ class CoulombJoint:
     Attributes
     ----------
     ln, lnn, lt, ltt, lc : float
-        The Lagrange multipliers of Eq. (P2,a).
+        The Lagrange multipliers of Eq. 28.
     slope : float
         ``mu <Fn>/<Ft>``: the wedge is ``0 <= xt <= slope * xn``.
     order : int or None
@@ -68,12 +85,12 @@ class CoulombJoint:
     """
 
     def __init__(self, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-12, order=None):
-        vals = (float(ln), float(lnn), float(lt), float(ltt), float(lc), float(slope))
+        self.rtol = check_tolerance(rtol, "coulomb_joint")
+        self.order = check_order(order, "coulomb_joint")
+        vals = _params(ln, lnn, lt, ltt, lc, slope)
         check_domain(*vals)
         self.ln, self.lnn, self.lt, self.ltt, self.lc, self.slope = vals
         self._p = vals
-        self.rtol = float(rtol)
-        self.order = _check_order(order)
         self._sampler_state = None
 
     # -- basics ----------------------------------------------------------------------
@@ -96,33 +113,47 @@ class CoulombJoint:
 
     @property
     def logZ(self):
-        """``log Z_2`` (Eq. Za)."""
-        # the order-2 integrals come in the same quadrature: moments() is then free
-        lz = float(_moments_cached(self._p, 2, self.rtol, None, self.order)[0])
+        """``log Z_2`` (Eq. 29)."""
+        # the degree-2 integrals come in the same quadrature: moments() is then free
+        lz = float(log_moments(self._p, 2, self.rtol, None, self.order)[0])
         if not math.isfinite(lz):
-            # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the order-2
+            # multipliers so small (|lambda| < ~1e-100) that <x^3> overflows in the degree-2
             # pass: log Z alone needs only <x>
-            lz = float(_moments_cached(self._p, 0, self.rtol, None, self.order)[0])
+            lz = float(log_moments(self._p, 0, self.rtol, None, self.order)[0])
         return lz
 
     def logpdf(self, xn, xt):
-        """``log p_2(xn, xt)`` (Eq. P2,a); ``-inf`` outside the wedge. Broadcasts."""
+        """``log p_2(xn, xt)`` (Eq. 28); ``-inf`` outside the wedge, ``nan`` where ``xn``
+        or ``xt`` is ``nan``; masked where either is masked. Broadcasts."""
+        return _masked2(self._logpdf, xn, xt)
+
+    def _logpdf(self, xn, xt):
         xn = np.asarray(xn, dtype=float)
         xt = np.asarray(xt, dtype=float)
         q = xn * (self.ln + self.lnn * xn + self.lc * xt) + xt * (self.lt + self.ltt * xt)
-        out = np.where((xt >= 0) & (xt <= self.slope * xn), -q - self.logZ, -np.inf)
+        # outside the wedge -inf; nan compares False both ways, so nan stays nan
+        out = np.where((xt < 0) | (xt > self.slope * xn), -np.inf, -q - self.logZ)
         return out[()] if out.ndim == 0 else out
 
     def pdf(self, xn, xt):
-        return np.exp(self.logpdf(xn, xt))
+        """``p_2(xn, xt)``: :meth:`logpdf` exponentiated (``nan`` and masks kept)."""
+        return _masked2(lambda a, b: np.exp(self._logpdf(a, b)), xn, xt)
 
     def cdf(self, xn, xt):
-        """``P(Xn <= xn, Xt <= xt)``: one closed-form slice under an adaptive 1D integral."""
+        """``P(Xn <= xn, Xt <= xt)``: one closed-form slice under an adaptive 1D integral
+        (``nan`` where ``xn`` or ``xt`` is ``nan``; masked where either is masked)."""
+        return _masked2(self._cdf, xn, xt)
+
+    def _cdf(self, xn, xt):
         a, b = np.broadcast_arrays(np.asarray(xn, dtype=float), np.asarray(xt, dtype=float))
         shape = a.shape
         a = np.clip(a.ravel(), 0.0, None)
         b = np.clip(b.ravel(), 0.0, None)
         out = np.zeros(a.shape)
+        nan = np.isnan(a) | np.isnan(b)
+        out[nan] = np.nan
+        a = np.where(nan, 0.0, a)
+        b = np.where(nan, 0.0, b)
         ainf, binf = np.isinf(a), np.isinf(b)
         both = ainf & binf
         out[both] = 1.0
@@ -143,13 +174,13 @@ class CoulombJoint:
                     return -x * (ln + lnn * x) + log_seg0(lt + lc * x, ltt, bb)
             p2 = log_integrate_1d(capped, m, af, [bf], self.rtol)
             out[fin] = np.exp(np.logaddexp(p1, p2) - self.logZ)
-        out = np.minimum(out, 1.0).reshape(shape)
+        out = np.where(nan, np.nan, np.minimum(out, 1.0)).reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     # -- moments -------------------------------------------------------------------------
     def moments(self):
         """``{"xn", "xt", "xn2", "xt2", "xnxt", "cov"}``: raw moments and the 2x2 covariance."""
-        lj = _moments_cached(self._p, 2, self.rtol, None, self.order).tolist()
+        lj = log_moments(self._p, 2, self.rtol, None, self.order).tolist()
         # monomials(2): 1, xn, xt, xn^2, xn xt, xt^2
         l0 = lj[0]
         xn, xt, xn2, xnxt, xt2 = (math.exp(v - l0) for v in lj[1:])
@@ -177,10 +208,11 @@ class CoulombJoint:
         if which in ("t", "xt", "tangential"):
             return _gen(_joint1d.joint_marginal_t_gen, self.rtol, self.order, a=0.0,
                         name="joint_marginal_t")(*self.params)
-        raise ValueError(f"marginal(which): which must be 'n' or 't'; got {which!r}")
+        raise ArgumentError("coulomb_joint.marginal", "which", which,
+                            "'n' (normal) or 't' (tangential)")
 
     def coulomb_gap(self):
-        """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. Py, in units of
+        """The distribution of ``y = xt - slope xn`` on ``(-inf, 0]`` (Eq. 34, in units of
         ``<Ft>``): its density at 0 measures the contacts piled up at the Coulomb limit."""
         return _gen(_joint1d.coulomb_gap_gen, self.rtol, self.order, b=0.0,
                     name="coulomb_gap")(*self.params)
@@ -189,9 +221,9 @@ class CoulombJoint:
         """The distribution of ``xt`` given ``xn`` (array-like ``xn > 0``): the density
         ``exp(-(lt + lc xn) t - ltt t^2)`` on ``[0, slope xn]``, frozen, broadcasting in ``xn``."""
         xn = np.asarray(xn, dtype=float)
-        if not np.all(xn > 0):
-            raise ValueError(f"conditional_t(xn): xn must be > 0 (the wedge has zero width at "
-                             f"xn = 0); got min(xn) = {xn.min()!r}")
+        if not np.all(np.isfinite(xn) & (xn > 0)):
+            raise ArgumentError("coulomb_joint.conditional_t", "xn", xn,
+                                "finite and > 0 (the wedge has zero width at xn = 0)")
         return _joint1d.quadexp_segment(self.lt + self.lc * xn, self.ltt, self.slope * xn)
 
     # -- sampling ----------------------------------------------------------------------
@@ -209,10 +241,32 @@ class CoulombJoint:
         three-piece exponential envelope. No inversion or interpolation error; ``xt <=
         slope xn`` holds exactly. The envelope is built once per frozen distribution.
         """
-        rng = np.random.default_rng(random_state)
-        shape = (int(size),) if np.ndim(size) == 0 else tuple(int(k) for k in size)
+        rng = check_random_state(random_state, "coulomb_joint.rvs")
+        if not isinstance(rng, np.random.Generator):
+            rng = np.random.default_rng(rng.randint(0, 2**63 - 1, dtype=np.int64))
+        shape = _size(size)
         n = math.prod(shape)
         return self._sampler().sample(n, rng).reshape(shape + (2,))
+
+
+def _size(size):
+    """``size`` (an integer or a tuple of integers >= 0) as a shape tuple."""
+    sizes = (size,) if np.ndim(size) == 0 else tuple(size)
+    for k in sizes:
+        if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ArgumentError("coulomb_joint.rvs", "size", size,
+                                "an integer >= 0 or a tuple of them")
+    return tuple(int(k) for k in sizes)
+
+
+def _masked2(fn, xn, xt):
+    """``fn(xn, xt)``; masked where ``xn`` or ``xt`` is masked (those entries as ``nan``)."""
+    if not (isinstance(xn, np.ma.MaskedArray) or isinstance(xt, np.ma.MaskedArray)):
+        return fn(xn, xt)
+    mask = np.ma.getmaskarray(xn) | np.ma.getmaskarray(xt)
+    vals = fn(np.ma.filled(np.ma.asarray(xn, dtype=float), np.nan),
+              np.ma.filled(np.ma.asarray(xt, dtype=float), np.nan))
+    return np.ma.masked_array(vals, mask=np.broadcast_to(mask, np.shape(vals)))
 
 
 class coulomb_joint_gen:
@@ -220,7 +274,7 @@ class coulomb_joint_gen:
 
     Calling it returns a frozen :class:`CoulombJoint`. Family-level methods:
     :meth:`logZ` (vectorized over parameter sets), :meth:`loglike_suffstats` (for MCMC),
-    :meth:`from_moments` (exact multipliers) and :meth:`paper_lc` (Eqs. lcnew/lmcorr).
+    :meth:`from_moments` (exact multipliers) and :meth:`paper_lc` (Eqs. 32 and 33).
     """
 
     param_names = PARAM_NAMES
@@ -236,8 +290,9 @@ class coulomb_joint_gen:
         cols = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in
                                      (ln, lnn, lt, ltt, lc, slope)))
         shape = cols[0].shape
+        rtol = check_tolerance(rtol, "coulomb_joint.logZ")
         out = log_z_rows_checked(np.column_stack([v.ravel() for v in cols]), rtol,
-                                 _check_order(order)).reshape(shape)
+                                 check_order(order, "coulomb_joint.logZ")).reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     def loglike_suffstats(self, params, stats, *, rtol=1e-10, order=None):
@@ -271,23 +326,26 @@ class coulomb_joint_gen:
         ``order`` (angular nodes, as for :class:`CoulombJoint`) is used by the solver too:
         the multipliers are exact for that rule.
         """
+        rtol = check_tolerance(rtol, "coulomb_joint.from_moments")
+        nodes = check_order(order, "coulomb_joint.from_moments")
         m = np.array([xn, xn2, xt, xt2, xnxt], dtype=float)
-        _check_attainable(m, float(slope))
-        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=_check_order(order))
+        slope = float(slope)
+        check_attainable(m, slope)
+        lam, _ = solve_multipliers(m, slope, rtol=min(rtol, 1e-12), nodes=nodes)
         return CoulombJoint(*lam, slope, rtol=rtol, order=order)
 
     @staticmethod
     def paper_lc(xn2, xt2, xnxt, *, form="solved"):
-        r"""The paper's second-order approximation of ``lc`` (Eqs. lcnew, lmcorr).
+        r"""The paper's second-order approximation of ``lc`` (Eqs. 32 and 33).
 
-        Eq. (lcnew), ``C = (1 - lc A)/(1 - lc + lc^2 A/2)`` with ``A = <xn^2><xt^2>``,
+        Eq. 32, ``C = (1 - lc A)/(1 - lc + lc^2 A/2)`` with ``A = <xn^2><xt^2>``,
         ``C = <xn xt>``, is the quadratic ``(CA/2) lc^2 + (A - C) lc + (C - 1) = 0``, whose root
         that vanishes at ``C = 1`` is
 
         ``lc = (1/A - 1/C) + sqrt(1/C^2 + 1/A^2 - 2/A)``     (``form="solved"``).
 
         The paper prints ``sqrt(1/C^2 - 1/A^2)`` under the root (``form="printed"``), which
-        is not a root of Eq. (lcnew) and does not vanish at ``C = 1``. ``nan`` where the
+        is not a root of Eq. 32 and does not vanish at ``C = 1``. ``nan`` where the
         root is imaginary. Both ignore the wedge and keep the uncorrelated marginal
         multipliers; compare with :meth:`from_moments` (docs/joint.md).
         """
@@ -298,7 +356,7 @@ class coulomb_joint_gen:
         elif form == "printed":
             disc = 1.0 / C**2 - 1.0 / A**2
         else:
-            raise ValueError(f"paper_lc: form must be 'solved' or 'printed'; got {form!r}")
+            raise ArgumentError("coulomb_joint.paper_lc", "form", form, "'solved' or 'printed'")
         with np.errstate(invalid="ignore"):
             out = (1.0 / A - 1.0 / C) + np.sqrt(disc)
         return out[()] if np.ndim(out) == 0 else out

@@ -1,7 +1,7 @@
 r"""The maximum-entropy marginal of a mean-normalized contact force.
 
 Maximising the entropy on :math:`[0, \infty)` under the mean and the variance
-(paper, Eqs. P, Z) gives
+(paper, Eqs. 21, 22) gives
 
 .. math::
 
@@ -11,7 +11,7 @@ Maximising the entropy on :math:`[0, \infty)` under the mean and the variance
     y = \frac{\lambda_a}{2\sqrt{\lambda_b}},
 
 a normal truncated at 0; ``lb = 0`` (with ``la > 0``) is the exponential.
-(The paper's Eq. ZZ prints :math:`\sqrt{\pi}/(4\lambda)` where Eq. Z, and the
+(The paper's Eq. 27 prints :math:`\sqrt{\pi}/(4\lambda)` where Eq. 22, and the
 integral, have :math:`\sqrt{\pi/(4\lambda)}`.)
 
 Every method is computed in one of two stable representations (see
@@ -19,6 +19,10 @@ Every method is computed in one of two stable representations (see
 point ``alpha = la / sqrt(2 lb) = sqrt(2) y`` below ``ALPHA_SWITCH``, and the
 perturbed exponential ``exp(-u - eps u^2)``, ``u = la x``, ``eps = lb/la^2``,
 above it, which is exact at ``lb = 0``.
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force
+Distributions in Frictional Granular Media" (the source text carries no arXiv id); equation
+numbers are the paper's.
 """
 from __future__ import annotations
 
@@ -29,46 +33,52 @@ from scipy import special as sc
 from scipy import stats
 from scipy import optimize
 from scipy.optimize import elementwise as _ew
-from scipy.stats._distn_infrastructure import rv_continuous_frozen
+from scipy.stats._distn_infrastructure import _ShapeInfo, rv_continuous_frozen  # pinned by
+#   tests/test_scipy_private_api.py
 
-from ._special import ALPHA_SWITCH, _eps_ratios, log1mexp, log_mills, radial_moment_ratios
-from .errors import MaxforceError, NoMaxentSolution
+from ._marginal_rvs import sample, sample_vec
+from ._radial import ALPHA_SWITCH, eps_ratios, radial_moments
+from ._special import log1mexp, log_mills, log_mills_scalar
+from ._checks import (MaskAware, apply_masked, check_positive_int, check_random_state,
+                      check_real)
+from .errors import ArgumentError, ConvergenceError, NotNormalizable, NoMaxentSolution
 
-__all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen"]
+__all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen", "cumulants", "log_sf"]
 
 _HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
-_LOG_SQRT_PI_2 = 0.5 * math.log(math.pi / 2.0)
-_LOG_SQRT_2PI = 0.5 * math.log(2.0 * math.pi)
-_SQRT1_2 = math.sqrt(0.5)
 _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
 
 
 def _check_params(la, lb):
+    if np.ma.isMaskedArray(la) or np.ma.isMaskedArray(lb):
+        raise ArgumentError("maxent_marginal", "la, lb", "<masked array>",
+                            "plain arrays (masked shape parameters are not supported: pass "
+                            "the unmasked values, e.g. arr.compressed())")
     la = np.asarray(la, dtype=float)
     lb = np.asarray(lb, dtype=float)
-    bad = ~(np.isfinite(la) & np.isfinite(lb))
+
+    def fail(text, mask):
+        vals = {"la": la[mask] if la.ndim else la, "lb": lb[mask] if lb.ndim else lb}
+        vals = {k: (v if np.ndim(v) else float(v)) for k, v in vals.items()}
+        raise NotNormalizable(f"maxent_marginal: {text}; got la={vals['la']}, lb={vals['lb']}",
+                              params=vals)
+    la_b, lb_b = np.broadcast_arrays(la, lb)
+    bad = ~(np.isfinite(la_b) & np.isfinite(lb_b))
     if bad.any():
-        raise MaxforceError(
-            f"maxent_marginal: la and lb must be finite; got la={la[bad] if la.ndim else la}, "
-            f"lb={lb[bad] if lb.ndim else lb}"
-        )
-    if (lb < 0).any():
-        raise MaxforceError(
-            f"maxent_marginal: lb must be >= 0 (lb < 0 is not normalizable on [0, inf)); "
-            f"got lb={lb[lb < 0] if lb.ndim else lb}"
-        )
-    exp_bad = (lb == 0) & (la <= 0)
+        fail("la and lb must be finite", bad)
+    if (lb_b < 0).any():
+        fail("lb must be >= 0 (lb < 0 is not normalizable on [0, inf))", lb_b < 0)
+    exp_bad = (lb_b == 0) & (la_b <= 0)
     if exp_bad.any():
-        raise MaxforceError(
-            "maxent_marginal: with lb = 0 the density is the exponential exp(-la x), which "
-            f"needs la > 0; got la={la[exp_bad] if la.ndim else la}"
-        )
+        fail("with lb = 0 the density is the exponential exp(-la x), which needs la > 0",
+             exp_bad)
 
 
 def _check_root(res, what):
     if not np.all(res.success):
-        raise MaxforceError(f"{what}: the root solve did not converge (status {res.status}); "
-                            "loosen rtol or report this as a bug")
+        raise ConvergenceError(f"{what}: the root solve did not converge (status "
+                               f"{res.status}); loosen rtol or report this as a bug",
+                               what=what, status=res.status)
 
 
 class _Regimes:
@@ -83,7 +93,7 @@ class _Regimes:
         with np.errstate(divide="ignore", invalid="ignore"):
             self.alpha = np.where(self.b > 0, self.a / np.sqrt(2.0 * self.b), np.inf)
         self.eps_side = self.alpha >= ALPHA_SWITCH
-        self.log_z, _ = radial_moment_ratios(self.a, self.b, 0)
+        self.log_z, _ = radial_moments(self.a, self.b, 0)
         self.log_z = np.asarray(self.log_z)
         self.h0 = np.exp(-self.log_z)  # the density at 0 = hazard at 0
 
@@ -91,15 +101,11 @@ class _Regimes:
 def _log1p_2eps_rho1(eps):
     """``log1p(2 eps rho_1(eps)) = -log(alpha R(alpha))`` with ``eps = 1/(2 alpha^2)``."""
     eps = np.asarray(eps, dtype=float)
-    if eps.size == 0:
-        return eps.copy()
-    with np.errstate(divide="ignore"):
-        amin = float(np.sqrt(0.5 / max(float(eps.max()), 1e-300)))
-    rho1 = _eps_ratios(eps, 1, amin)[0]
+    rho1 = eps_ratios(eps, 1)[0]
     return np.log1p(2.0 * eps * rho1)
 
 
-def _logsf(x, a, b):
+def log_sf(x, a, b):
     """log P(X > x) for x >= 0, every regime (a, b broadcast with x)."""
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
@@ -110,9 +116,9 @@ def _logsf(x, a, b):
     es = reg.eps_side
     if es.any():
         ae, be, xe = a[es], b[es], x[es]
-        eps0 = be / (ae * ae)
+        eps0 = be / ae / ae
         ap = ae + 2.0 * be * xe
-        eps1 = be / (ap * ap)
+        eps1 = be / ap / ap
         out[es] = (-quad[es] - np.log1p(2.0 * be * xe / ae)
                    - _log1p_2eps_rho1(eps1) + _log1p_2eps_rho1(eps0))
     gs = ~es
@@ -149,7 +155,7 @@ def _logcdf(x, a, b):
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
-    out = np.atleast_1d(log1mexp(_logsf(x, a, b)))
+    out = np.atleast_1d(log1mexp(log_sf(x, a, b)))
     with np.errstate(divide="ignore", invalid="ignore"):
         alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
         w = x * np.sqrt(2.0 * b)
@@ -162,7 +168,7 @@ def _logcdf(x, a, b):
         d = a[low] * x[low] + b[low] * x[low] ** 2 + log_mills(-al) - log_mills(-al - wl)
         out[low] = sc.log_ndtr(al + wl) + log1mexp(np.minimum(d, 0.0)) - sc.log_ndtr(-al)
     if small.any():
-        log_z, _ = radial_moment_ratios(a[small], b[small], 0)
+        log_z, _ = radial_moments(a[small], b[small], 0)
         out[small] = _logcdf_series(x[small], a[small], b[small], log_z)
     out[x <= 0] = -np.inf
     return out.reshape(shape)
@@ -179,20 +185,30 @@ def _flat(a, b):
     return a, b, alpha, shape
 
 
-def _cumulants(a, b, kmax=4):
+def cumulants(a, b, kmax=4):
     """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
     a, b, alpha, shape = _flat(a, b)
     mean = np.empty_like(a)
     mu = np.zeros((kmax + 1, a.size))
     pos = alpha >= 0
     if pos.any():
-        _, m = radial_moment_ratios(a[pos], b[pos], kmax)
+        # moments of x / s with s the distribution's own scale (1/a near the exponential,
+        # sigma = 1/sqrt(2b) otherwise: both O(1) there), so that nothing over- or
+        # underflows before the cumulant itself does (then it is inf or 0, not nan)
+        ap, bp = a[pos], b[pos]
+        with np.errstate(divide="ignore"):
+            s = np.where(alpha[pos] >= ALPHA_SWITCH, 1.0 / ap, 1.0 / np.sqrt(2.0 * bp))
+        _, m = radial_moments(ap * s, bp * s * s, kmax)
         m1 = m[1]
-        mean[pos] = m1
-        for k in range(2, kmax + 1):
-            mu[k, pos] = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
-        if kmax >= 4:
-            mu[4, pos] -= 3.0 * mu[2, pos] ** 2
+        mean[pos] = m1 * s
+        with np.errstate(over="ignore", invalid="ignore"):
+            for k in range(2, kmax + 1):
+                c = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
+                if k == 4:
+                    c = c - 3.0 * mu[2, pos] ** 2
+                mu[k, pos] = c
+            for k in range(2, kmax + 1):
+                mu[k, pos] = mu[k, pos] * s**k
     neg = ~pos
     if neg.any():
         # cumulants of z > alpha: k1 = lam, k2 = 1 - lam', k3 = lam'', k4 = -lam'''
@@ -204,17 +220,18 @@ def _cumulants(a, b, kmax=4):
         r = lam - al
         mean[neg] = sig * r
         k2 = 1.0 - lam * r
-        cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
-               -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
+        with np.errstate(over="ignore", invalid="ignore"):   # k3, k4 for |alpha| > ~1e100
+            cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
+                   -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
         for k in range(2, kmax + 1):
             mu[k, neg] = cum[k] * sig**k
     return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
 
 
-# -- the root of Eq. M, in two stable variables -------------------------------
+# -- the root of Eq. 24, in two stable variables -------------------------------
 def _h_gauss(al, t):
     """log(var/mean^2) - t of the standardised truncated normal at truncation alpha."""
-    m, mu = _cumulants(al, 0.5, 2)
+    m, mu = cumulants(al, 0.5, 2)
     return np.log(mu[2]) - 2.0 * np.log(m) - t
 
 
@@ -222,18 +239,14 @@ def _h_eps(le, t):
     """log(1 - var/mean^2) - t of exp(-u - eps u^2), eps = exp(le), cancellation-free:
     1 - sigma2 = 4 eps (rho3 (1 + 2 eps rho3) - 2) / (1 + 2 eps rho3)^2."""
     eps = np.exp(le)
-    r3 = _eps_ratios(eps, 3, float(np.sqrt(0.5 / np.max(eps))))[2]
+    r3 = eps_ratios(eps, 3)[2]
     q = 1.0 + 2.0 * eps * r3
     return np.log(4.0 * eps) + np.log(r3 * q - 2.0) - 2.0 * np.log(q) - t
 
 
 def _h_gauss_scalar(al, t):
     """Scalar twin of :func:`_h_gauss` (the same formulas, without array overhead)."""
-    if al >= -1.0:
-        lm = _LOG_SQRT_PI_2 + math.log(sc.erfcx(al * _SQRT1_2))
-    else:
-        lm = float(sc.log_ndtr(-al)) + 0.5 * al * al + _LOG_SQRT_2PI
-    lam = math.exp(-lm)
+    lam = math.exp(-log_mills_scalar(al))
     r = lam - al
     v = 1.0 - lam * r if al < 0 else (1.0 - al * r) - r * r
     return math.log(v) - 2.0 * math.log(r) - t
@@ -244,25 +257,28 @@ def _alpha_lo(s2):
 
 
 def _gauss_multipliers(al):
-    """Eq. Eq1 at alpha = sqrt(2) y: la = alpha r, lb = r^2/2 with r = lambda(alpha) - alpha."""
-    m, _ = _cumulants(al, 0.5, 1)
+    """Eq. 25 at alpha = sqrt(2) y: la = alpha r, lb = r^2/2 with r = lambda(alpha) - alpha."""
+    m, _ = cumulants(al, 0.5, 1)
     return al * m, 0.5 * m * m
 
 
 def _eps_multipliers(eps):
-    rho1 = _eps_ratios(eps, 1, float(np.sqrt(0.5 / np.max(eps))))[0]
+    rho1 = eps_ratios(eps, 1)[0]
     return rho1, eps * rho1 * rho1
 
 
-class maxent_marginal_gen(stats.rv_continuous):
-    r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. P).
+class maxent_marginal_gen(MaskAware, stats.rv_continuous):
+    r"""The maxent marginal ``p(x) = exp(-la x - lb x^2) / Z`` on ``[0, inf)`` (Eq. 21).
 
     A :class:`scipy.stats.rv_continuous` family with shapes ``la`` (any real when
     ``lb > 0``; ``> 0`` when ``lb == 0``) and ``lb >= 0``, and the usual ``scale``
     (force units: ``F = scale * x``). Calling it freezes a distribution with every
     scipy method (``pdf logpdf cdf logcdf sf logsf ppf isf rvs mean var std median
     moment entropy stats interval support expect``). Invalid shapes raise
-    :class:`~maxforce.MaxforceError` (a ``ValueError``) instead of returning NaN.
+    :class:`~maxforce.errors.NotNormalizable` (a :class:`~maxforce.MaxforceError`)
+    instead of returning NaN; a non-positive ``scale`` of a frozen distribution and a bad
+    ``random_state`` an :class:`~maxforce.errors.ArgumentError`. Masked arrays give masked
+    results (``pdf``, ``cdf``, ``ppf``, ...); ``nan`` in gives ``nan`` out.
 
     Every method is accurate to about 1e-12 relative across the domain
     (``lb -> 0``, ``y -> +inf``, ``y -> -inf``, tails to 1e-300), tested against
@@ -282,8 +298,9 @@ class maxent_marginal_gen(stats.rv_continuous):
 
     def __init__(self, *args, rtol=4e-16, maxiter=50, **kwds):
         super().__init__(*args, **kwds)
-        self.rtol = float(rtol)
-        self.maxiter = int(maxiter)
+        self.rtol = check_real(rtol, "maxent_marginal", "rtol", lo=0.0, hi=1.0, lo_open=True,
+                               hi_open=True)
+        self.maxiter = check_positive_int(maxiter, "maxent_marginal", "maxiter", lo=0)
 
     def _updated_ctor_param(self):
         d = super()._updated_ctor_param()
@@ -291,8 +308,8 @@ class maxent_marginal_gen(stats.rv_continuous):
         return d
 
     def _shape_info(self):
-        return [stats._distn_infrastructure._ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
-                stats._distn_infrastructure._ShapeInfo("lb", False, (0, np.inf), (True, False))]
+        return [_ShapeInfo("la", False, (-np.inf, np.inf), (False, False)),
+                _ShapeInfo("lb", False, (0, np.inf), (True, False))]
 
     def _argcheck(self, la, lb):
         _check_params(la, lb)
@@ -300,17 +317,17 @@ class maxent_marginal_gen(stats.rv_continuous):
 
     # -- densities ---------------------------------------------------------
     def _logpdf(self, x, la, lb):
-        log_z, _ = radial_moment_ratios(la, lb, 0)
+        log_z, _ = radial_moments(la, lb, 0)
         return -la * x - lb * x * x - log_z
 
     def _pdf(self, x, la, lb):
         return np.exp(self._logpdf(x, la, lb))
 
     def _logsf(self, x, la, lb):
-        return _logsf(x, la, lb)
+        return log_sf(x, la, lb)
 
     def _sf(self, x, la, lb):
-        return np.exp(_logsf(x, la, lb))
+        return np.exp(log_sf(x, la, lb))
 
     def _logcdf(self, x, la, lb):
         return _logcdf(x, la, lb)
@@ -327,7 +344,7 @@ class maxent_marginal_gen(stats.rv_continuous):
         logq, a, b = logq.ravel(), a.ravel(), b.ravel()
         # target on the sf side: T = -log sf
         t_sf = -logq if upper else -log1mexp(logq)
-        log_z = np.atleast_1d(radial_moment_ratios(a, b, 0)[0])
+        log_z = np.atleast_1d(radial_moments(a, b, 0)[0])
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
             # start: solve a x + b x^2 = T (exact for the exponential)
@@ -355,7 +372,7 @@ class maxent_marginal_gen(stats.rv_continuous):
             logp = -aa * xa - ba * xa * xa - lz
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 if upper:
-                    f = _logsf(xa, aa, ba)
+                    f = log_sf(xa, aa, ba)
                     xn = xa + (f - logq[act]) / np.exp(logp - f)  # f' = -pdf/sf
                     xn = np.where(xn > 0, xn, xa / 4.0)
                     rel = np.abs(xn - xa) / xn
@@ -396,7 +413,7 @@ class maxent_marginal_gen(stats.rv_continuous):
 
     # -- moments -----------------------------------------------------------
     def _stats(self, la, lb, moments="mv"):
-        mean, mu = _cumulants(la, lb, 4)
+        mean, mu = cumulants(la, lb, 4)
         var = mu[2]
         with np.errstate(invalid="ignore", divide="ignore"):
             skew = mu[3] / var**1.5 if "s" in moments else None
@@ -405,7 +422,7 @@ class maxent_marginal_gen(stats.rv_continuous):
 
     def _munp(self, n, la, lb):
         n = int(n)
-        _, m = radial_moment_ratios(la, lb, n)
+        _, m = radial_moments(la, lb, n)
         return m[n]
 
     def _entropy(self, la, lb):
@@ -413,7 +430,7 @@ class maxent_marginal_gen(stats.rv_continuous):
         out = np.empty_like(a)
         pos = alpha >= 0
         if pos.any():
-            log_z, m = radial_moment_ratios(a[pos], b[pos], 2)
+            log_z, m = radial_moments(a[pos], b[pos], 2)
             out[pos] = log_z + a[pos] * m[1] + b[pos] * m[2]
         neg = ~pos
         if neg.any():
@@ -434,9 +451,9 @@ class maxent_marginal_gen(stats.rv_continuous):
             return out
         flat_a, flat_b, flat = la.reshape(-1), lb.reshape(-1), out.reshape(-1)
         if flat_a.size and np.all(flat_a == flat_a[0]) and np.all(flat_b == flat_b[0]):
-            flat[:] = _sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
+            flat[:] = sample(float(flat_a[0]), float(flat_b[0]), flat.size, rng)
         else:
-            flat[:] = _sample_vec(flat_a, flat_b, rng)
+            flat[:] = sample_vec(flat_a, flat_b, rng)
         return out
 
     # -- construction ------------------------------------------------------
@@ -452,17 +469,16 @@ class maxent_marginal_gen(stats.rv_continuous):
         closed-form start alone). Iterations also stop at the noise floor of the
         log-cdf. See docs/marginal.md for the measured error against time.
         """
-        if not (0 < rtol < 1):
-            raise MaxforceError(f"with_tolerance: rtol must be in (0, 1); got {rtol!r}")
-        if int(maxiter) < 0:
-            raise MaxforceError(f"with_tolerance: maxiter must be >= 0; got {maxiter!r}")
+        rtol = check_real(rtol, "maxent_marginal.with_tolerance", "rtol", lo=0.0, hi=1.0,
+                          lo_open=True, hi_open=True)
+        maxiter = check_positive_int(maxiter, "maxent_marginal.with_tolerance", "maxiter", lo=0)
         return maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb",
                                    rtol=rtol, maxiter=maxiter)
 
     def multipliers(self, sigma2, *, rtol=1e-15):
         r"""The multipliers ``(la, lb)`` of the unit-mean maxent marginal with variance ``sigma2``.
 
-        Solves the paper's Eq. M for ``y = la/(2 sqrt lb)`` and returns Eq. Eq1,
+        Solves the paper's Eq. 24 for ``y = la/(2 sqrt lb)`` and returns Eq. 25,
         ``lb = [-y + exp(-y^2)/(sqrt(pi) erfc y)]^2``, ``la = 2 y sqrt(lb)``, in a
         form that stays exact as ``sigma2 -> 1`` (``(1, 0)``, the exponential, at
         ``sigma2 == 1``) and as ``sigma2 -> 0``.
@@ -483,6 +499,8 @@ class maxent_marginal_gen(stats.rv_continuous):
             maxent density on ``[0, inf)`` has those moments. ``.sigma2`` holds the
             offending values.
         """
+        rtol = check_real(rtol, "maxent_marginal.multipliers", "rtol", lo=0.0, hi=1.0,
+                          lo_open=True, hi_open=True)
         s2 = np.asarray(sigma2, dtype=float)
         bad = ~np.isfinite(s2) | (s2 <= 0) | (s2 > 1)
         if bad.any():
@@ -537,13 +555,16 @@ class maxent_marginal_gen(stats.rv_continuous):
         """The frozen maxent marginal with the given mean and variance (``scale = mean``).
 
         Raises :class:`~maxforce.NoMaxentSolution` when ``var / mean**2`` is not in
-        ``(0, 1]`` and :class:`~maxforce.MaxforceError` when ``mean <= 0``.
+        ``(0, 1]`` and :class:`~maxforce.errors.ArgumentError` when ``mean <= 0``.
         """
         mean = np.asarray(mean, dtype=float)
         var = np.asarray(var, dtype=float)
         if not np.all(np.isfinite(mean) & (mean > 0)):
-            raise MaxforceError(f"from_moments: mean must be finite and > 0; got {mean}")
-        la, lb = self.multipliers(var / mean**2, rtol=rtol)
+            raise ArgumentError("maxent_marginal.from_moments", "mean", mean,
+                                "finite and > 0 (a mean force)")
+        # var / mean / mean, not var / mean**2: mean**2 overflows (underflows) for forces
+        # beyond 1e154 (below 1e-154) where var / mean is still representable
+        la, lb = self.multipliers(var / mean / mean, rtol=rtol)
         return self(la, lb, scale=mean)
 
 
@@ -560,20 +581,28 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         self.la, self.lb = shapes
         self.loc, self.scale = loc, scale
         _check_params(self.la, self.lb)
+        if not np.all(np.isfinite(scale) & (np.asarray(scale) > 0)):
+            raise ArgumentError("maxent_marginal", "scale", scale,
+                                "finite and > 0 (the force unit: F = scale * x)")
+        if not np.all(np.isfinite(loc)):
+            raise ArgumentError("maxent_marginal", "loc", loc, "finite")
         self._scalar = np.ndim(self.la) == 0 and np.ndim(self.lb) == 0 and np.ndim(scale) == 0 \
             and np.ndim(loc) == 0
         if self._scalar:
-            self.log_z = float(radial_moment_ratios(self.la, self.lb, 0)[0])
+            self.log_z = float(radial_moments(self.la, self.lb, 0)[0])
             s = float(scale)
             self._A = float(self.la) / s
-            self._B = float(self.lb) / (s * s)
+            self._B = float(self.lb) / s / s       # not / (s * s): that overflows
             self._C = self.log_z + math.log(s)
         else:
-            self.log_z = radial_moment_ratios(self.la, self.lb, 0)[0]
+            self.log_z = radial_moments(self.la, self.lb, 0)[0]
 
     def logpdf(self, x):
         if not self._scalar:
             return super().logpdf(x)
+        return apply_masked(self._logpdf_scalar, x)
+
+    def _logpdf_scalar(self, x):
         x = np.asarray(x, dtype=float)
         scalar = x.ndim == 0
         x = np.atleast_1d(x - self.loc if self.loc else x)
@@ -588,91 +617,23 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
     def pdf(self, x):
         if not self._scalar:
             return super().pdf(x)
-        return np.exp(self.logpdf(x))
+        return apply_masked(lambda v: np.exp(self._logpdf_scalar(v)), x)
 
     def rvs(self, size=None, random_state=None):
         if not self._scalar:
             return super().rvs(size=size, random_state=random_state)
-        rng = self.dist._random_state if random_state is None else \
-            np.random.default_rng(random_state) if isinstance(random_state, (int, np.integer)) \
-            else random_state
+        rng = self.dist.random_state if random_state is None else \
+            check_random_state(random_state, "maxent_marginal.rvs")
         n = 1 if size is None else int(np.prod(size))
-        x = _sample(float(self.la), float(self.lb), n, rng) * float(self.scale) + float(self.loc)
+        x = sample(float(self.la), float(self.lb), n, rng) * float(self.scale) + float(self.loc)
         if size is None:
             return float(x[0])
         return x.reshape(size)
 
 
-def _sample(a, b, n, rng):
-    """n exact draws of the normalized variable (rejection; acceptance >= 0.5)."""
-    if hasattr(rng, "standard_exponential") and not hasattr(rng, "random"):
-        rng = np.random.default_rng(rng)
-    out = np.empty(n)
-    filled = 0
-    if b > 0 and a / math.sqrt(2.0 * b) < 0:
-        # normal proposal truncated at alpha < 0 (acceptance Q(alpha) >= 1/2):
-        # redraw the rejected ones in place
-        alpha = a / math.sqrt(2.0 * b)
-        z = rng.standard_normal(n)
-        idx = np.flatnonzero(z < alpha)
-        while idx.size:
-            r = rng.standard_normal(idx.size)
-            z[idx] = r
-            idx = idx[r < alpha]
-        z -= alpha
-        z *= 1.0 / math.sqrt(2.0 * b)
-        return z
-    # exponential proposal (Robert 1995) in force units: x = c E, accept w.p. exp(-b c^2 (E-1)^2)
-    c = 2.0 / (a + math.sqrt(a * a + 8.0 * b))
-    if b == 0.0:
-        return rng.standard_exponential(n) * c
-    k2 = b * c * c
-    while filled < n:
-        k = int((n - filled) * 1.35) + 16
-        e = rng.standard_exponential(k)
-        u = rng.random(k)
-        d = e - 1.0
-        keep = e[np.log(u) <= -k2 * d * d][: n - filled]
-        out[filled:filled + keep.size] = keep * c
-        filled += keep.size
-    return out
-
-
-def _sample_vec(a, b, rng):
-    """One exact draw per (a[i], b[i]): the two rejection samplers of :func:`_sample`,
-    vectorized over parameters, rejected entries redrawn in place."""
-    a = np.asarray(a, float)
-    b = np.asarray(b, float)
-    out = np.empty(a.shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
-    g = np.flatnonzero(alpha < 0)
-    if g.size:
-        al, sig = alpha[g], 1.0 / np.sqrt(2.0 * b[g])
-        z = rng.standard_normal(g.size)
-        bad = np.flatnonzero(z < al)
-        while bad.size:
-            z[bad] = rng.standard_normal(bad.size)
-            bad = bad[z[bad] < al[bad]]
-        out[g] = (z - al) * sig
-    e_ = np.flatnonzero(alpha >= 0)
-    if e_.size:
-        ae, be = a[e_], b[e_]
-        c = 2.0 / (ae + np.sqrt(ae * ae + 8.0 * be))
-        k2 = be * c * c
-        e = rng.standard_exponential(e_.size)
-        bad = np.flatnonzero(np.log(rng.random(e_.size)) > -k2 * (e - 1.0) ** 2)
-        while bad.size:
-            e[bad] = rng.standard_exponential(bad.size)
-            u = rng.random(bad.size)
-            bad = bad[np.log(u) > -k2[bad] * (e[bad] - 1.0) ** 2]
-        out[e_] = e * c
-    return out
-
-
 maxent_marginal = maxent_marginal_gen(a=0.0, name="maxent_marginal", shapes="la, lb")
 
 # var/mean^2 at the representation switch: below it the root is sought in alpha
-_m, _mu = _cumulants(ALPHA_SWITCH, 0.5, 2)
+_m, _mu = cumulants(ALPHA_SWITCH, 0.5, 2)
 _H_SWITCH = float(_mu[2] / _m**2)
 del _m, _mu
