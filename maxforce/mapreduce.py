@@ -1,0 +1,296 @@
+r"""Fitting many force files as a map-reduce of additive sufficient statistics.
+
+The maxent marginal of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and
+S. Roy, "Force Distributions in Frictional Granular Media" (the source paper; its text
+gives no arXiv id), Eq. (21), is an exponential family in ``(F, F**2)``: its maximum-likelihood fit needs only the count, the mean and the sum of
+squared deviations of the forces in the fit window. Those merge exactly (Chan, Golub and
+LeVeque's pairwise update), so a sweep of thousands of files is fitted by
+
+* **map** -- read one file and reduce each of its snapshots to a :class:`SnapshotSummary`
+  (counts of what was read and dropped, :class:`MarginalSums` of normal and tangential
+  forces, and :class:`ForceHistogram` counts for the report), on any worker;
+* **reduce** -- merge the summaries in file order, here, and fit the merged statistics
+  (:func:`fit_marginal_sums`).
+
+Only the summaries travel. The merge order is the file order whatever order the workers
+finish in, so a run on a ``dask.distributed`` cluster gives the same numbers, to the last
+bit, as the same map-reduce run serially (``client=None``).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import FitError, MaxforceError
+
+__all__ = ["ForceHistogram", "MarginalSums", "SnapshotSummary", "summarize", "summarize_file",
+           "map_reduce", "merge_all", "fit_marginal_sums"]
+
+PER_OCTAVE = 32
+
+
+@dataclass(frozen=True, eq=False)
+class ForceHistogram:
+    """Counts of positive magnitudes in logarithmic bins fixed in advance, plus the zeros.
+
+    Bin ``k`` covers ``[2**(k/per_octave), 2**((k+1)/per_octave))``; ``counts[i]`` is bin
+    ``offset + i``. The bins do not depend on the data, so histograms of different files
+    merge by integer addition (``a + b``), in any order, exactly.
+    """
+
+    offset: int = 0
+    counts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    zeros: int = 0
+    per_octave: int = PER_OCTAVE
+
+    @classmethod
+    def of(cls, values, *, per_octave: int = PER_OCTAVE) -> "ForceHistogram":
+        """The histogram of ``values`` (finite, ``>= 0``)."""
+        x = np.asarray(values, dtype=float).ravel()
+        pos = x[x > 0]
+        zeros = int(x.size - pos.size)
+        if not pos.size:
+            return cls(0, np.zeros(0, np.int64), zeros, per_octave)
+        k = np.floor(np.log2(pos) * per_octave).astype(np.int64)
+        lo = int(k.min())
+        return cls(lo, np.bincount(k - lo).astype(np.int64), zeros, per_octave)
+
+    @property
+    def n(self) -> int:
+        return int(self.counts.sum()) + self.zeros
+
+    def edges(self) -> np.ndarray:
+        """Bin edges in force units (``len(counts) + 1`` of them)."""
+        k = self.offset + np.arange(self.counts.size + 1)
+        return np.exp2(k / self.per_octave)
+
+    def __add__(self, other: "ForceHistogram") -> "ForceHistogram":
+        if not isinstance(other, ForceHistogram):
+            return NotImplemented
+        if other.per_octave != self.per_octave:
+            raise MaxforceError(f"cannot merge histograms with {self.per_octave} and "
+                                f"{other.per_octave} bins per octave")
+        if not other.counts.size:
+            return ForceHistogram(self.offset, self.counts, self.zeros + other.zeros,
+                                  self.per_octave)
+        if not self.counts.size:
+            return ForceHistogram(other.offset, other.counts, self.zeros + other.zeros,
+                                  self.per_octave)
+        lo = min(self.offset, other.offset)
+        hi = max(self.offset + self.counts.size, other.offset + other.counts.size)
+        c = np.zeros(hi - lo, np.int64)
+        c[self.offset - lo:self.offset - lo + self.counts.size] += self.counts
+        c[other.offset - lo:other.offset - lo + other.counts.size] += other.counts
+        return ForceHistogram(lo, c, self.zeros + other.zeros, self.per_octave)
+
+    def to_dict(self) -> dict:
+        return {"offset": self.offset, "per_octave": self.per_octave, "zeros": self.zeros,
+                "counts": self.counts.tolist()}
+
+
+@dataclass(frozen=True, eq=False)
+class MarginalSums:
+    """The sufficient statistics of the forces in a window ``[threshold, upper)``.
+
+    ``n`` forces in the window, ``mean`` of ``G = F - threshold`` and ``m2``, the sum of
+    squared deviations of ``G`` from ``mean`` (two-pass within a part, Chan et al.'s update
+    across parts); ``n_excluded`` forces outside the window; ``hist`` of the forces in it.
+    """
+
+    n: int = 0
+    mean: float = 0.0
+    m2: float = 0.0
+    n_excluded: int = 0
+    threshold: float = 0.0
+    upper: float = math.inf
+    hist: ForceHistogram = field(default_factory=ForceHistogram)
+
+    @classmethod
+    def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "MarginalSums":
+        """The statistics of ``forces`` (magnitudes: finite and ``>= 0``, else FitError)."""
+        x = np.asarray(forces, dtype=float).ravel()
+        t = 0.0 if threshold is None else float(threshold)
+        u = math.inf if upper is None else float(upper)
+        if not (math.isfinite(t) and t >= 0) or not u > t:
+            raise FitError(f"{what}: the window [{threshold!r}, {upper!r}) must have a finite "
+                           "threshold >= 0 below upper", reason="bad_threshold",
+                           threshold=threshold, upper=upper)
+        bad = ~np.isfinite(x)
+        if bad.any():
+            raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first at "
+                           f"index {int(np.flatnonzero(bad)[0])}); repair or drop them",
+                           reason="nonfinite", count=int(bad.sum()))
+        if x.size and float(x.min()) < 0:
+            raise FitError(f"{what}: {int((x < 0).sum())} magnitude(s) are negative (smallest "
+                           f"{float(x.min()):g}); drop them first", reason="negative",
+                           count=int((x < 0).sum()), minimum=float(x.min()))
+        w = x[(x >= t) & (x < u)] if (t > 0 or math.isfinite(u)) else x
+        g = w - t if t > 0 else w
+        n = int(g.size)
+        mean = float(np.add.reduce(g)) / n if n else 0.0
+        d = g - mean
+        return cls(n, mean, float(np.dot(d, d)), int(x.size - n), t, u, ForceHistogram.of(w))
+
+    def __add__(self, other: "MarginalSums") -> "MarginalSums":
+        if not isinstance(other, MarginalSums):
+            return NotImplemented
+        if (other.threshold, other.upper) != (self.threshold, self.upper):
+            raise MaxforceError(f"cannot merge statistics of windows [{self.threshold}, "
+                                f"{self.upper}) and [{other.threshold}, {other.upper})")
+        n = self.n + other.n
+        if other.n == 0 or self.n == 0:
+            a = self if other.n == 0 else other
+            return MarginalSums(a.n, a.mean, a.m2, self.n_excluded + other.n_excluded,
+                                self.threshold, self.upper, self.hist + other.hist)
+        delta = other.mean - self.mean
+        mean = self.mean + delta * (other.n / n)
+        m2 = self.m2 + other.m2 + delta * delta * (self.n * other.n / n)
+        return MarginalSums(n, mean, m2, self.n_excluded + other.n_excluded, self.threshold,
+                            self.upper, self.hist + other.hist)
+
+
+def fit_marginal_sums(s: MarginalSums, *, rtol=1e-13, maxiter=100):
+    """Fit the maxent marginal (Eq. (21)) from merged statistics: the
+    :class:`~maxforce.MarginalFit` that :func:`maxforce.fit_marginal` gives on the pooled
+    forces (equal to it within rounding, ~1e-15 relative: the variance is accumulated in
+    another order).
+    """
+    from .fitting import MarginalFit, MarginalStats, _newton_window, _window_cov, marginal_loglike
+    from ._special import radial_moment_ratios
+    from .marginal import _cumulants, maxent_marginal
+
+    n, t, u = s.n, s.threshold, s.upper
+    if n < 3:
+        raise FitError(f"fit_marginal_sums: {n} force(s) in the window [{t:g}, {u:g}); need at "
+                       "least 3", reason="too_few", n=n)
+    gmean, var = s.mean, s.m2 / n
+    if gmean <= 0 or var <= 0:
+        raise FitError(f"fit_marginal_sums: all {n} forces in the window are equal "
+                       f"({gmean + t:g}); a maxent marginal needs a spread", reason="constant",
+                       value=gmean + t, n=n)
+    unit = gmean
+    var_g = var / (gmean * gmean)
+    stats = MarginalStats(n=n, m1=1.0, m2=var_g + 1.0, unit=unit, threshold=t, upper=u)
+    converged, message = True, "moment matching (exact MLE) on merged statistics"
+    if not math.isfinite(u):
+        if var_g >= 1.0:
+            raise FitError(f"fit_marginal_sums: the data have coefficient of variation "
+                           f"{math.sqrt(var_g):.4g} >= 1; no maxent marginal has that spread "
+                           "(every member is log-concave)", reason="cv_too_large",
+                           cv=math.sqrt(var_g), mean=unit + t, variance=var, threshold=t)
+        a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
+    else:
+        a, b, converged, message = _newton_window(stats, rtol, maxiter)
+    A = a / unit - 2.0 * b * t / unit**2
+    B = b / unit**2
+    scale = float(_cumulants(A, B, 2)[0])
+    la, lb = A * scale, B * scale * scale
+    cov_ab = np.linalg.inv(_window_cov(a, b, stats)) / n
+    J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
+    _, mraw = radial_moment_ratios(A, B, 3)
+    ds = np.array([-float(mraw[2] - mraw[1] ** 2), -float(mraw[3] - mraw[1] * mraw[2])])
+    J = np.array([[scale + A * ds[0], A * ds[1]],
+                  [2 * B * scale * ds[0], scale**2 + 2 * B * scale * ds[1]], ds]) @ J_AB
+    cov = J @ cov_ab @ J.T
+    ll = float(marginal_loglike(a, b, stats))
+    return MarginalFit(
+        dist=maxent_marginal(la, lb, scale=scale), la=float(la), lb=float(lb), scale=scale,
+        cov=cov, stderr=np.sqrt(np.clip(np.diag(cov), 0, None)), loglike=ll, aic=4 - 2 * ll,
+        bic=2 * math.log(n) - 2 * ll, n=n, n_excluded=s.n_excluded,
+        threshold=None if t == 0 else t, upper=None if math.isinf(u) else u,
+        converged=converged, message=message, stats=stats, natural=(float(a), float(b)))
+
+
+@dataclass(frozen=True, eq=False)
+class SnapshotSummary:
+    """What the report and the fits need from one snapshot, without its contacts.
+
+    ``rows``: contacts the source gave; ``walls``, ``negative``: particle-wall contacts
+    and negative normal forces left out (counted); ``over_coulomb``: contacts with
+    ``ft > mu fn`` (kept; counted); ``normal``, ``tangential``: :class:`MarginalSums`.
+    """
+
+    file: str | None
+    step: int | None
+    pressure: float | None
+    mu: float | None
+    rows: int
+    walls: int
+    negative: int
+    over_coulomb: int | None
+    normal: MarginalSums
+    tangential: MarginalSums
+    provenance: dict = field(default_factory=dict)
+
+
+def summarize(c, *, threshold=None, mu=None) -> SnapshotSummary:
+    """Reduce one :class:`~maxforce.Contacts` to a :class:`SnapshotSummary`: walls and
+    negative normal forces are left out (counted), ``threshold`` applies to ``fn``."""
+    rows = len(c)
+    walls = int(c.wall.sum()) if c.wall is not None else 0
+    fn, ft = np.asarray(c.fn), np.asarray(c.ft)
+    keep = ~c.wall if c.wall is not None else np.ones(rows, bool)
+    neg = keep & (fn < 0)
+    keep &= ~neg
+    fn, ft = fn[keep], ft[keep]
+    mu = c.mu if mu is None else mu
+    over = None if mu is None else int(np.count_nonzero(ft > mu * fn * (1 + 1e-6)))
+    where = c.provenance.file or c.provenance.source
+    return SnapshotSummary(
+        file=c.provenance.file, step=c.step, pressure=c.pressure, mu=mu, rows=rows, walls=walls,
+        negative=int(neg.sum()), over_coulomb=over,
+        normal=MarginalSums.of(fn, threshold=threshold, what=f"{where}: normal forces"),
+        tangential=MarginalSums.of(ft, what=f"{where}: tangential forces"),
+        provenance=c.provenance.to_dict())
+
+
+def summarize_file(source: str, path, options=None, threshold=None, mu=None) -> list:
+    """The map step: every snapshot of one file read through ``source``, summarized."""
+    from .registry import iter_load
+
+    return [summarize(c, threshold=threshold, mu=mu)
+            for c in iter_load(source, str(path), **(options or {}))]
+
+
+def merge_all(summaries) -> tuple[MarginalSums, MarginalSums]:
+    """The reduce step: normal and tangential statistics merged in the given order."""
+    summaries = list(summaries)
+    if not summaries:
+        raise MaxforceError("merge_all: no snapshots to merge")
+    n, t = summaries[0].normal, summaries[0].tangential
+    for s in summaries[1:]:
+        n, t = n + s.normal, t + s.tangential
+    return n, t
+
+
+def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, client=None,
+               progress=False) -> list:
+    """Summaries of every snapshot of ``spec`` (files in natural order), read serially or,
+    with a ``dask.distributed`` ``client``, one file per task on its workers.
+
+    Returns the :class:`SnapshotSummary` list in file order (whatever order tasks
+    finish in): ``merge_all`` of it is the same to the last bit either way.
+    """
+    from .registry import expand_spec
+
+    paths = [str(p) for p in expand_spec(spec)]
+    if client is None:
+        it = paths
+        if progress:
+            from tqdm.auto import tqdm
+            it = tqdm(paths, desc="reading", unit="file")
+        parts = [summarize_file(source, p, options, threshold, mu) for p in it]
+    else:
+        futs = client.map(summarize_file, [source] * len(paths), paths,
+                          [options] * len(paths), [threshold] * len(paths), [mu] * len(paths),
+                          pure=False)
+        if progress:
+            from distributed import as_completed
+            from tqdm.auto import tqdm
+            for _ in tqdm(as_completed(futs), total=len(futs), desc="reading", unit="file"):
+                pass
+        parts = client.gather(futs)
+    return [s for part in parts for s in part]
+

@@ -1,0 +1,512 @@
+r"""Fit reports: ``maxforce.report(results, path)`` writes what the library returned as a
+directory a person can open and a script can read.
+
+The page shows the fits of the maximum-entropy force distributions of V. S. Akella,
+M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, "Force Distributions in Frictional
+Granular Media" (the source paper; its text gives no arXiv id): the marginal Eq. (21), the
+Coulomb-masked joint Eq. (28), the coulomb gap Eq. (34) and the slip count ``N_s(P)``
+Eq. (35).
+
+Layout of the directory: ``index.html`` (no script, no network: figures beside it by
+relative links), ``summary.md`` (the same text), each figure as ``.png`` and ``.svg``, and
+``results.json`` whose ``numbers`` are every number the page shows at full precision and
+``shown`` the text it shows them as.
+"""
+from __future__ import annotations
+
+import datetime as _dt
+import math
+import platform
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import MaxforceError
+from . import _figures as figs
+from ._page import Page
+
+__all__ = ["report", "ReportError"]
+
+
+class ReportError(MaxforceError):
+    """The report cannot be written as asked (``path`` holds something else, or an input is
+    not something the report knows). ``path`` and ``what`` carry the offending values."""
+
+    def __init__(self, message, *, path=None, what=None):
+        super().__init__(message)
+        self.path = path
+        self.what = what
+
+
+def prepare_dir(path) -> Path:
+    """Create (or reuse) the report directory; refuse a file, or a non-empty directory that
+    is not an earlier report (it has no ``results.json``), before any work is done."""
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise ReportError(f"report path {str(out)!r} is a file; give a directory to write the "
+                          "report into", path=str(out))
+    if out.is_dir() and any(out.iterdir()) and not (out / "results.json").is_file():
+        raise ReportError(f"report directory {str(out)!r} is not empty and holds no earlier "
+                          "report (no results.json); choose a new or empty directory",
+                          path=str(out))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".maxforce-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ReportError(f"cannot write the report into {str(out)!r}: {e.strerror or e}",
+                          path=str(out)) from e
+    return out
+
+
+# ------------------------------------------------------------------------------ collection
+def _kind(obj):
+    from ..contacts import Contacts
+    from ..ensemble import Ensemble, Run
+    from ..fitting import MarginalFit
+    from ..jointfit import JointFit
+    from ..mapreduce import SnapshotSummary
+
+    if isinstance(obj, (Contacts, SnapshotSummary)):
+        return "data"
+    if isinstance(obj, MarginalFit):
+        return "marginal"
+    if isinstance(obj, JointFit):
+        return "joint"
+    if isinstance(obj, (Run, Ensemble)):
+        return "simulation"
+    if hasattr(obj, "posterior") and hasattr(obj, "groups"):
+        return "bayes"
+    if callable(getattr(obj, "to_markdown", None)) and (hasattr(obj, "rows")
+                                                        or callable(getattr(obj, "to_dict", None))):
+        return "comparison"
+    if isinstance(obj, dict) and "fit" in obj:
+        # a failed fit ({"fit": FitError(...)}) is shown as a row saying why
+        return "marginal" if isinstance(obj["fit"], Exception) else _kind(obj["fit"])
+    return None
+
+
+def _flatten(results, label=None, out=None):
+    """``(kind, label, item)`` for every object in ``results`` (an object, a list or tuple,
+    or a mapping of labels to objects; ``{"fit": ..., ...}`` is one explicit entry)."""
+    out = [] if out is None else out
+    if isinstance(results, dict) and "fit" not in results:
+        for k, v in results.items():
+            _flatten(v, str(k) if label is None else f"{label} / {k}", out)
+        return out
+    if isinstance(results, (list, tuple)):
+        for v in results:
+            _flatten(v, label, out)
+        return out
+    kind = _kind(results)
+    if kind is None:
+        raise ReportError(f"report: cannot show a {type(results).__name__}; it takes "
+                          "MarginalFit, JointFit, Contacts, a Run or Ensemble, an arviz "
+                          "InferenceData, a comparison table, or lists/mappings of those",
+                          what=type(results).__name__)
+    out.append((kind, label, results))
+    return out
+
+
+def _summaries(data):
+    from ..contacts import Contacts
+    from ..mapreduce import summarize
+
+    return [(lab, summarize(c) if isinstance(c, Contacts) else c) for lab, c in data]
+
+
+def _match(fit, candidates):
+    """The candidate ``(name, MarginalSums)`` whose window statistics are the fit's."""
+    st = fit.stats
+    for name, s in candidates:
+        if s.n == fit.n and s.threshold == st.threshold and s.upper == st.upper and \
+                abs(s.mean - st.unit) <= 1e-9 * abs(st.unit):
+            return name, s
+    return None, None
+
+
+def report(results, path, *, title=None) -> Path:
+    """Write a fit report of ``results`` into the directory ``path``.
+
+    Parameters
+    ----------
+    results : object, list or mapping
+        What the library returns: :class:`~maxforce.MarginalFit`, :class:`~maxforce.JointFit`,
+        :class:`~maxforce.Contacts` (or :class:`~maxforce.mapreduce.SnapshotSummary`), a
+        simulation :class:`~maxforce.ensemble.Run` or ``Ensemble``, an ``arviz.InferenceData``
+        (from ``maxforce.bayes.sample``), a comparison table (an object with
+        ``to_markdown()`` and ``rows`` or ``to_dict()``); or a list of them, or a mapping
+        ``label -> object``. A marginal fit finds its data among the ``Contacts`` given
+        (the snapshot, or all of them pooled, whose window statistics are the fit's); to
+        pair explicitly pass ``{"fit": fit, "hist": ForceHistogram or "forces": array,
+        "posterior": InferenceData, "component": "normal"}``, and for a joint
+        ``{"fit": joint_fit, "fn": fn, "ft": ft}``.
+    path : path
+        The report directory: created; an earlier report there is overwritten, anything
+        else is refused (:class:`ReportError`) before any work.
+    title : str, optional
+        The page title (escaped like every string).
+
+    Returns
+    -------
+    pathlib.Path
+        ``path/index.html``.
+    """
+    from .. import __version__
+
+    out = prepare_dir(path)
+    items = _flatten(results)
+    page = Page(str(title) if title is not None else "maxforce fit report")
+    by = {k: [(lab, it) for kind, lab, it in items if kind == k]
+          for k in ("data", "marginal", "bayes", "comparison", "joint", "simulation")}
+    summ = _summaries(by["data"])
+    if summ:
+        _data_section(page, out, summ)
+    if by["marginal"]:
+        _marginal_section(page, out, by["marginal"], summ)
+    if by["bayes"]:
+        _bayes_section(page, out, by["bayes"])
+    if by["comparison"]:
+        _comparison_section(page, out, by["comparison"])
+    if by["joint"]:
+        _joint_section(page, out, by["joint"], by["data"])
+    if by["simulation"]:
+        _simulation_section(page, out, by["simulation"])
+    made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
+            f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
+            f"{platform.python_version()})")
+    page.write(out, {"made": made, "maxforce_version": __version__})
+    return out / "index.html"
+
+
+# ------------------------------------------------------------------------------ sections
+def _data_section(page, out, summ):
+    page.section("data", "Data")
+    rows, fig_rows = [], []
+    pooled_rows = 0
+    for k, (lab, s) in enumerate(summ):
+        prov = s.provenance
+        key = f"data/{k}"
+        dropped = ", ".join(f"{r}: {v}" for r, v in (prov.get("dropped") or {}).items()) or "none"
+        used = s.normal.n + s.normal.n_excluded
+        pooled_rows += s.rows
+        rows.append([lab or f"snapshot {k + 1}", prov.get("file") or "(in memory)",
+                     prov.get("source", ""),
+                     page.num(f"{key}/step", s.step) if s.step is not None else "n/a",
+                     page.num(f"{key}/rows", s.rows), page.num(f"{key}/walls", s.walls),
+                     page.num(f"{key}/negative", s.negative),
+                     page.num(f"{key}/over_coulomb", s.over_coulomb),
+                     page.num(f"{key}/used", used), page.num(f"{key}/pressure", s.pressure),
+                     dropped])
+        fig_rows.append({"used": used, "pressure": s.pressure})
+    page.para(f"{len(summ)} snapshot(s), {page.num('data/rows_total', pooled_rows)} contacts "
+              "read. Particle-wall contacts and negative normal forces are left out of the "
+              "fits (counted below); contacts over the Coulomb limit (ft > mu fn) are kept "
+              "and counted.")
+    page.table(["snapshot", "file", "source", "step", "rows read", "walls", "fn < 0", "ft > mu fn",
+                "used", "pressure", "dropped by the source"], rows)
+    notes = []
+    for lab, s in summ:
+        for n in s.provenance.get("notes") or ():
+            if n not in notes:
+                notes.append(n)
+    for n in notes[:20]:
+        page.para(f"note: {n}", "note")
+    thr = {s.normal.threshold for _, s in summ}
+    if thr != {0.0}:
+        page.para("detection threshold on fn: " + ", ".join(
+            page.num(f"data/threshold/{i}", t) for i, t in enumerate(sorted(thr))))
+    if len(summ) > 1:
+        figs.save(figs.data(fig_rows), out, "data")
+        page.figure("data", "Contacts used and pressure per snapshot")
+
+
+def _posterior_band(idata, fit, grid):
+    """3%-97% quantiles of the pdf of ``x = F/fit.scale`` over (up to 200) posterior draws."""
+    from ..marginal import maxent_marginal
+
+    post = idata.posterior
+    if "la" not in post or "lb" not in post:
+        return None
+    la = np.asarray(post["la"]).ravel()
+    lb = np.asarray(post["lb"]).ravel()
+    sc = np.asarray(post["scale"]).ravel() / fit.scale if "scale" in post else np.ones_like(la)
+    take = np.linspace(0, la.size - 1, min(200, la.size)).astype(int)
+    la, lb, sc = la[take, None], lb[take, None], sc[take, None]
+    p = maxent_marginal(la, lb).pdf(grid[None, :] / sc) / sc
+    return grid, np.quantile(p, 0.03, axis=0), np.quantile(p, 0.97, axis=0)
+
+
+def _marginal_section(page, out, entries, summ):
+    from ..mapreduce import ForceHistogram, merge_all
+
+    page.section("marginals", "Marginal fits")
+    page.para("Maximum-likelihood fits of the maxent marginal p(x) = exp(-la x - lb x^2)/Z "
+              "(Eq. (21)) to x = F/<F>, with standard errors from the observed information. "
+              "Self-consistency: the multipliers recomputed from the fitted model's own mean "
+              "and variance through the paper's root equation (Eqs. (24)-(25)).")
+    cands = []
+    for lab, s in summ:
+        cands += [(f"{lab or s.file} normal", s.normal), (f"{lab or s.file} tangential", s.tangential)]
+    if len(summ) > 1:
+        try:
+            pn, pt = merge_all([s for _, s in summ])
+            cands += [("pooled normal", pn), ("pooled tangential", pt)]
+        except MaxforceError:
+            pass
+    rows = []
+    for k, (lab, e) in enumerate(entries):
+        fit, extra = (e["fit"], e) if isinstance(e, dict) else (e, {})
+        if isinstance(fit, Exception):
+            page.numbers[f"marginal/{k}/label"] = lab
+            rows.append([lab or f"fit {k + 1}", "not fitted:",
+                         f"{getattr(fit, 'reason', type(fit).__name__)}", str(fit), "", "", ""])
+            continue
+        hist = extra.get("hist")
+        if hist is None and extra.get("forces") is not None:
+            hist = ForceHistogram.of(_window(np.asarray(extra["forces"], float), fit))
+        name = extra.get("label") or lab
+        if hist is None:
+            mname, s = _match(fit, cands)
+            hist = None if s is None else s.hist
+            name = name or mname
+        name = name or f"fit {k + 1}"
+        comp = extra.get("component") or ("tangential" if "tangential" in name else
+                                            "normal" if "normal" in name else "")
+        key = f"marginal/{k}"
+        page.numbers[f"{key}/label"] = name
+        sc = fit.self_consistency
+        se = fit.stderr
+        rows.append([name, page.num(f"{key}/n", fit.n),
+                     page.num(f"{key}/la", fit.la, err=se[0]),
+                     page.num(f"{key}/lb", fit.lb, err=se[1]),
+                     page.num(f"{key}/scale", fit.scale, err=se[2]),
+                     page.num(f"{key}/loglike", fit.loglike, 7),
+                     page.num(f"{key}/self_consistency", sc["max_rel_diff"], 2)])
+        if hist is not None and hist.n:
+            sub = comp[:1] if comp else ""
+            xl = f"$x_{sub} = F_{sub}/\\langle F_{sub}\\rangle$" if sub else "$x = F/\\langle F\\rangle$"
+            band = None
+            if extra.get("posterior") is not None:
+                xmax = float(hist.edges()[-1] / fit.scale)
+                band = _posterior_band(extra["posterior"], fit, np.linspace(1e-4, xmax, 200))
+            fig, dmax = figs.marginal(fit, hist, xl, band)
+            figs.save(fig, out, f"marginal-{k}")
+            page.figure(f"marginal-{k}", f"{name}: histogram of F/<F> with the fitted maxent "
+                        f"pdf (linear and log axes) and the PP plot; largest |ECDF - CDF| at the "
+                        f"bin edges {page.num(f'{key}/pp_max', dmax, 2)}")
+    page.table(["fit", "n", "la", "lb", "<F>", "loglike", "Eq. (24) check: max rel. diff"], rows)
+
+
+def _window(x, fit):
+    t = fit.threshold or 0.0
+    u = math.inf if fit.upper is None else fit.upper
+    return x[(x >= t) & (x < u)]
+
+
+def _verdict(summary, attrs, nchain_indep):
+    ess = float(summary["ess_bulk"].min()) if "ess_bulk" in summary else float("nan")
+    ntau = attrs.get("n_tau", attrs.get("tau_multiple"))
+    words = []
+    ok = True
+    if ntau is not None:
+        ntau = float(np.min(ntau))
+        if ntau >= 50:
+            words.append(f"the chain is {ntau:.3g} autocorrelation times long (>= 50)")
+        else:
+            ok = False
+            words.append(f"the chain is only {ntau:.3g} autocorrelation times long (< 50: run "
+                         "longer)")
+    if math.isfinite(ess):
+        if ess >= 400:
+            words.append(f"the smallest bulk ESS is {ess:.0f} (>= 400)")
+        else:
+            ok = False
+            words.append(f"the smallest bulk ESS is {ess:.0f} (< 400: too few effective draws)")
+    if nchain_indep and "r_hat" in summary:
+        rh = float(summary["r_hat"].max())
+        words.append(f"r_hat of the independent ensembles is {rh:.3f}"
+                     + (" (< 1.01)" if rh < 1.01 else " (>= 1.01: not converged)"))
+        ok &= rh < 1.01
+    return ("Converged: " if ok else "Not converged: ") + "; ".join(words) + "."
+
+
+def _bayes_section(page, out, entries):
+    import arviz as az
+
+    page.section("bayes", "Bayesian fits")
+    for k, (lab, idata) in enumerate(entries):
+        idata = idata["fit"] if isinstance(idata, dict) else idata
+        name = lab or str(idata.attrs.get("model", f"posterior {k + 1}"))
+        page.sub(name)
+        key = f"bayes/{k}"
+        summary = az.summary(idata, hdi_prob=0.94)
+        tau = idata.attrs.get("tau")
+        tau = None if tau is None else np.atleast_1d(np.asarray(tau, float))
+        rows = []
+        for i, (pname, r) in enumerate(summary.iterrows()):
+            t = tau[i] if tau is not None and i < tau.size else None
+            rows.append([pname, page.num(f"{key}/{pname}/mean", r["mean"]),
+                         page.num(f"{key}/{pname}/sd", r["sd"], 3),
+                         page.num(f"{key}/{pname}/hdi_3", r["hdi_3%"]),
+                         page.num(f"{key}/{pname}/hdi_97", r["hdi_97%"]),
+                         page.num(f"{key}/{pname}/ess_bulk", r["ess_bulk"], 4),
+                         page.num(f"{key}/{pname}/tau", t, 3)])
+        page.table(["parameter", "mean", "sd", "94% HDI low", "94% HDI high", "ESS (bulk)",
+                    "tau (steps)"], rows)
+        indep = bool(idata.attrs.get("independent_chains", False))
+        page.para(_verdict(summary, idata.attrs, indep), "verdict")
+        if not indep:
+            page.para("The chains are the walkers of one emcee ensemble, which are not "
+                      "independent: convergence is judged by the autocorrelation time, not "
+                      "by r_hat.", "note")
+        names = list(idata.posterior.data_vars)
+        axes = az.plot_trace(idata, var_names=names, compact=True)
+        fig = np.ravel(axes)[0].figure
+        figs.save(fig, out, f"trace-{k}")
+        page.figure(f"trace-{k}", f"{name}: posterior densities and traces (arviz)")
+        if len(names) > 1:
+            axes = az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True)
+            fig = np.ravel(axes)[0].figure
+            figs.save(fig, out, f"pair-{k}")
+            page.figure(f"pair-{k}", f"{name}: pair plot of the posterior draws (binned)")
+
+
+def _table_rows(table):
+    rows = getattr(table, "rows", None)
+    if rows is None:
+        d = table.to_dict()
+        if isinstance(d, dict):  # column -> list
+            cols = list(d)
+            rows = [dict(zip(cols, vals)) for vals in zip(*(list(d[c]) for c in cols))]
+        else:
+            rows = list(d)
+    return [dict(r) for r in rows]
+
+
+def _comparison_section(page, out, entries):
+    page.section("comparison", "Comparison")
+    for k, (lab, table) in enumerate(entries):
+        table = table["fit"] if isinstance(table, dict) else table
+        rows = _table_rows(table)
+        if lab:
+            page.sub(lab)
+        if not rows:
+            page.para("(empty comparison table)")
+            continue
+        cols = [c for c in rows[0] if c != "dist"]
+        cells = []
+        for i, r in enumerate(rows):
+            line = []
+            for c in cols:
+                v = r.get(c)
+                if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
+                    line.append(page.num(f"comparison/{k}/{i}/{c}", v, 5))
+                else:
+                    line.append("" if v is None else str(v))
+            cells.append(line)
+        page.table(cols, cells)
+        forms = [(str(r.get(cols[0])), r["dist"]) for r in rows if hasattr(r.get("dist"), "pdf")]
+        if forms:
+            hist = getattr(table, "hist", None)
+            scale = getattr(table, "scale", 1.0)
+            figs.save(figs.comparison(forms, hist, scale, "$x = F/\\langle F\\rangle$"), out,
+                      f"comparison-{k}")
+            page.figure(f"comparison-{k}", "Every compared form's pdf on one plot")
+
+
+def _joint_section(page, out, entries, data):
+    from ..contacts import Contacts, concatenate
+
+    page.section("joint", "Joint")
+    page.para("Maximum-likelihood fit of the Coulomb-masked joint p2(xn, xt) (Eq. (28)) on the "
+              "wedge 0 <= xt <= s xn, s = mu <Fn>/<Ft>, and the distribution of the coulomb gap "
+              "y = xt - s xn (Eq. (34)) it predicts.")
+    pools = [c for _, c in data if isinstance(c, Contacts)]
+    for k, (lab, e) in enumerate(entries):
+        fit, extra = (e["fit"], e) if isinstance(e, dict) else (e, {})
+        name = extra.get("label") or lab or f"joint fit {k + 1}"
+        page.sub(name)
+        key = f"joint/{k}"
+        page.numbers[f"{key}/label"] = name
+        vals = [*fit.multipliers.values(), fit.slope, fit.mean_fn, fit.mean_ft]
+        page.table(["parameter", "value"],
+                   [[nm, page.num(f"{key}/{nm}", v, err=se)]
+                    for nm, v, se in zip(fit.names, vals, fit.stderr)])
+        rep = ", ".join(f"{r} {v}" for r, v in fit.repairs.items() if v) or "none"
+        page.para(f"n = {page.num(f'{key}/n', fit.n)} contacts, loglike "
+                  f"{page.num(f'{key}/loglike', fit.loglike, 7)}; Coulomb repairs: {rep}.")
+        if fit.on_boundary:
+            page.para("Boundary fit: the likelihood maximum lies on the boundary of the "
+                      "family's domain (the quadratic form vanishes along the direction xt/xn "
+                      f"= {page.num(f'{key}/direction', fit.direction)}): the data are broader "
+                      "than every member with their moments, which are not matched; errors are "
+                      "conditional on that face (docs/joint.md).", "verdict")
+        else:
+            page.para("Interior fit: the model matches the data's five moments.", "verdict")
+        fn, ft = extra.get("fn"), extra.get("ft")
+        if fn is None:
+            for c in pools + ([concatenate(pools)] if len(pools) > 1 else []):
+                c = c.drop_walls()
+                pos = np.asarray(c.fn) > 0
+                if int(pos.sum()) == fit.n and math.isclose(float(np.mean(c.fn[pos])),
+                                                            fit.stats.unit_n, rel_tol=1e-9):
+                    fn, ft = c.fn[pos], c.ft[pos]
+                    break
+        if fn is None:
+            continue
+        fn, ft = np.asarray(fn, float), np.asarray(ft, float)
+        xn, xt = fn / fit.mean_fn, ft / fit.mean_ft
+        fig = figs.joint(fit, xn, xt, f"slope s = {fit.slope:.3g}")
+        figs.save(fig, out, f"joint-{k}")
+        page.figure(f"joint-{k}", f"{name}: data over the fitted joint, its marginals and the "
+                    "coulomb gap")
+
+
+def _simulation_section(page, out, entries):
+    from ..ensemble import Ensemble
+
+    page.section("simulation", "Simulation")
+    for k, (lab, sim) in enumerate(entries):
+        runs = list(sim.runs) if isinstance(sim, Ensemble) else [sim]
+        first = runs[0]
+        scene = first.scene
+        name = lab or f"{len(runs)} run(s) of the scene"
+        page.sub(name)
+        key = f"simulation/{k}"
+        page.para(f"{page.num(f'{key}/runs', len(runs))} packing(s) of "
+                  f"{page.num(f'{key}/disks', scene.packing.n)} disks, mu = "
+                  f"{page.num(f'{key}/mu', scene.physics.mu)}, {scene.physics.contact} contacts.")
+        st = first.stages
+        cols = {c: np.mean([np.asarray(r.stages[c], float) for r in runs], axis=0)
+                for c in ("target", "pressure_walls", "phi", "residual")}
+        rows = []
+        for i in range(len(st["target"])):
+            rows.append([str(st["phase"][i]),
+                         page.num(f"{key}/stage/{i}/target", float(cols["target"][i])),
+                         page.num(f"{key}/stage/{i}/pressure", float(cols["pressure_walls"][i])),
+                         page.num(f"{key}/stage/{i}/phi", float(cols["phi"][i])),
+                         page.num(f"{key}/stage/{i}/residual", float(cols["residual"][i]), 2)])
+        page.table(["phase", "target P", "measured P (walls, mean)", "phi (mean)",
+                    "residual (mean)"], rows)
+        slips = None
+        if "slips" in scene.measure:
+            try:
+                if isinstance(sim, Ensemble) and len(runs) > 1:
+                    slips = sim.cumulative_slips()
+                else:
+                    P, ns = first.cumulative_slips()
+                    slips = (P, ns, None)
+            except MaxforceError:
+                slips = None
+        if slips is not None:
+            page.table(["P", "N_s(P)"] + (["s.e."] if slips[2] is not None else []),
+                       [[page.num(f"{key}/slips/{i}/P", float(p)),
+                         page.num(f"{key}/slips/{i}/Ns", float(n))]
+                        + ([page.num(f"{key}/slips/{i}/se", float(slips[2][i]), 2)]
+                           if slips[2] is not None else [])
+                        for i, (p, n) in enumerate(zip(slips[0], slips[1]))])
+        figs.save(figs.simulation(cols, slips), out, f"simulation-{k}")
+        page.figure(f"simulation-{k}", f"{name}: pressure, residual and packing fraction per "
+                    "stage, and the slips N_s(P) on decompression")

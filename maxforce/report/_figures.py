@@ -1,0 +1,248 @@
+"""The report's figures (matplotlib, Agg): binned data, never one marker per contact, so a
+million contacts draw as fast as a hundred; line styles differ as well as colours, so the
+curves stay distinct in grey scale."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+# Okabe-Ito colours paired with distinct line styles (distinct in grey scale too)
+STYLES = [("#000000", "-"), ("#d55e00", "--"), ("#0072b2", ":"), ("#009e73", "-."),
+          ("#cc79a7", (0, (5, 1, 1, 1))), ("#e69f00", (0, (1, 1)))]
+DATA_GREY = "0.72"
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
+                         "legend.fontsize": 8.5, "svg.fonttype": "none"})
+    return plt
+
+
+def save(fig, out: Path, name: str):
+    """Write ``name``.png and ``name``.svg and close the figure."""
+    fig.savefig(out / f"{name}.png", dpi=100)
+    fig.savefig(out / f"{name}.svg")
+    _plt().close(fig)
+
+
+def display_bins(hist, scale, wmin, lo=0.0):
+    """Merge the fine logarithmic bins of a :class:`~maxforce.mapreduce.ForceHistogram` into
+    display bins at least ``wmin`` wide in ``x = F/scale``; returns ``(edges, counts)``.
+    The zeros go in the first bin, which starts at ``lo`` (the window's lower end)."""
+    e = hist.edges() / scale
+    c = hist.counts
+    edges, counts = [lo], []
+    acc = hist.zeros
+    for k in range(c.size):
+        acc += int(c[k])
+        if e[k + 1] - edges[-1] >= wmin or k == c.size - 1:
+            edges.append(float(e[k + 1]))
+            counts.append(acc)
+            acc = 0
+    if not counts:
+        return np.array([lo, lo + wmin]), np.array([acc])
+    return np.array(edges), np.array(counts)
+
+
+def marginal(fit, hist, xlabel, band=None):
+    """Histogram of ``x = F/<F>`` on linear and logarithmic axes with the fitted pdf, and a
+    PP plot at the histogram's bin edges. Returns ``(fig, max |ECDF - CDF|)``."""
+    from ..marginal import maxent_marginal
+
+    plt = _plt()
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    d = maxent_marginal(fit.la, fit.lb)
+    t = 0.0 if not fit.threshold else fit.threshold / fit.scale
+    u = math.inf if fit.upper is None else fit.upper / fit.scale
+    mass = float(d.cdf(u) - d.cdf(t)) if (t > 0 or math.isfinite(u)) else 1.0
+    n = hist.n
+    xmax = float(hist.edges()[-1] / fit.scale) if hist.counts.size else 1.0
+    grid = np.linspace(t, min(xmax, u if math.isfinite(u) else xmax), 400)
+    pdf = d.pdf(grid) / mass
+    for ax, wmin, logy in ((axes[0], max(0.04, xmax / 60), False), (axes[1], max(0.1, xmax / 30), True)):
+        edges, counts = display_bins(hist, fit.scale, wmin, lo=t)
+        dens = counts / (n * np.diff(edges))
+        ax.stairs(dens, edges, fill=True, color=DATA_GREY, label=f"data, n = {n}")
+        if band is not None:
+            ax.fill_between(band[0], band[1], band[2], color=STYLES[2][0], alpha=0.35, lw=0,
+                            label="94% posterior band")
+        ax.plot(grid, pdf, color=STYLES[0][0], ls=STYLES[0][1], lw=1.6,
+                label=f"maxent fit: la = {fit.la:.3g}, lb = {fit.lb:.3g}")
+        ax.set_xlabel(xlabel)
+        ax.set_ylabel("probability density (per unit x)")
+        if logy:
+            ax.set_yscale("log")
+            pos = dens[dens > 0]
+            if pos.size:
+                ax.set_ylim(0.3 * pos.min(), 3 * max(pos.max(), pdf.max()))
+            ax.set_title("log scale: the tail")
+        else:
+            ax.set_title("linear scale")
+        ax.legend(loc="upper right")
+    # PP plot at the fine bin edges
+    e = hist.edges() / fit.scale
+    ecdf = (hist.zeros + np.concatenate(([0], np.cumsum(hist.counts)))) / n
+    mcdf = (d.cdf(np.clip(e, t, u)) - d.cdf(t)) / mass
+    ax = axes[2]
+    ax.plot([0, 1], [0, 1], color=STYLES[1][0], ls=STYLES[1][1], lw=1, label="y = x")
+    ax.plot(mcdf, ecdf, color=STYLES[0][0], ls="none", marker=".", ms=3, label="bin edges")
+    ax.set_xlabel("model CDF")
+    ax.set_ylabel("empirical CDF")
+    ax.set_title("PP plot")
+    ax.set_aspect("equal")
+    ax.legend(loc="lower right")
+    return fig, float(np.max(np.abs(ecdf - mcdf))) if e.size else float("nan")
+
+
+def joint(fit, xn, xt, mu_label):
+    """The data's density in ``(xn, xt)`` (binned image) under contours of the fitted joint
+    on the Coulomb wedge; the two marginals and the coulomb gap ``y = xt - slope xn``."""
+    plt = _plt()
+    d = fit.dist
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.7), constrained_layout=True)
+    xmax = float(np.quantile(xn, 0.995)) * 1.05 if xn.size else 3.0
+    ymax = min(fit.slope * xmax, float(np.quantile(xt, 0.995)) * 1.1 if xt.size else 1.0)
+    ax = axes[0]
+    H, ex, ey = np.histogram2d(xn, xt, bins=(80, 60), range=((0, xmax), (0, max(ymax, 1e-9))),
+                               density=True)
+    m = ax.pcolormesh(ex, ey, np.ma.masked_equal(H.T, 0), cmap="Greys", rasterized=True)
+    fig.colorbar(m, ax=ax, label="data density")
+    gx, gy = np.meshgrid(np.linspace(1e-3, xmax, 160), np.linspace(0, ymax, 120))
+    z = d.pdf(gx, gy)
+    finite = z[np.isfinite(z) & (z > 0)]
+    if finite.size:
+        levels = np.quantile(finite, [0.3, 0.6, 0.8, 0.9, 0.97])
+        ax.contour(gx, gy, z, levels=np.unique(levels), colors=STYLES[1][0], linewidths=1)
+    ax.plot([0, xmax], [0, fit.slope * xmax], color=STYLES[2][0], ls=STYLES[2][1], lw=1.3,
+            label=f"Coulomb edge, {mu_label}")
+    ax.set_xlim(0, xmax)
+    ax.set_ylim(0, ymax)
+    ax.set_xlabel("$x_n = F_n/\\langle F_n\\rangle$")
+    ax.set_ylabel("$x_t = F_t/\\langle F_t\\rangle$")
+    ax.set_title("data (grey) and fitted $p_2$ (contours)")
+    ax.legend(loc="upper left")
+    for ax, vals, which, lab in ((axes[1], xn, "n", "$x_n$"), (axes[2], xt, "t", "$x_t$")):
+        hi = float(np.quantile(vals, 0.999)) if vals.size else 1.0
+        ax.hist(vals, bins=50, range=(0, hi), density=True, color=DATA_GREY, label="data")
+        g = np.linspace(1e-4, hi, 200)
+        ax.plot(g, d.marginal(which).pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
+                label="joint's marginal")
+        ax.set_xlabel(lab + " (dimensionless)")
+        ax.set_ylabel("probability density")
+        ax.set_title(f"marginal of {lab}")
+        ax.legend(loc="upper right")
+    ax = axes[3]
+    y = xt - fit.slope * xn
+    lo = float(np.quantile(y, 0.005)) if y.size else -3.0
+    ax.hist(y, bins=50, range=(lo, 0), density=True, color=DATA_GREY, label="data")
+    g = np.linspace(lo, -1e-9, 200)
+    ax.plot(g, d.coulomb_gap().pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
+            label="fitted joint")
+    ax.set_yscale("log")
+    ax.set_xlabel("$y = x_t - s\\, x_n$ (units of $\\langle F_t\\rangle$)")
+    ax.set_ylabel("probability density")
+    ax.set_title("coulomb gap (Eq. (34))")
+    ax.legend(loc="upper left")
+    return fig
+
+
+def data(rows):
+    """Contacts per snapshot and, where known, the pressure."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
+    k = np.arange(len(rows))
+    axes[0].bar(k, [r["used"] for r in rows], color=DATA_GREY, edgecolor="k", lw=0.5)
+    axes[0].set_xlabel("snapshot (file order)")
+    axes[0].set_ylabel("contacts used")
+    axes[0].set_title("contacts per snapshot")
+    p = np.array([np.nan if r["pressure"] is None else r["pressure"] for r in rows])
+    axes[1].plot(k, p, color=STYLES[0][0], marker="o", ls="-")
+    axes[1].set_xlabel("snapshot (file order)")
+    axes[1].set_ylabel("pressure (source units)")
+    axes[1].set_title("pressure per snapshot")
+    return fig
+
+
+def simulation(stages, slips):
+    """Pressure, residual and packing fraction per stage; ``N_s(P)`` on decompression."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.4), constrained_layout=True)
+    k = np.arange(len(stages["target"]))
+    axes[0].plot(k, stages["target"], color=STYLES[1][0], ls=STYLES[1][1], marker="x",
+                 label="target")
+    axes[0].plot(k, stages["pressure_walls"], color=STYLES[0][0], marker="o", ls="-",
+                 label="measured (walls)")
+    axes[0].set_yscale("log")
+    axes[0].set_xlabel("stage")
+    axes[0].set_ylabel("pressure P (simulation units)")
+    axes[0].set_title("pressure per stage")
+    axes[0].legend()
+    axes[1].semilogy(k, stages["residual"], color=STYLES[0][0], marker="o")
+    axes[1].set_xlabel("stage")
+    axes[1].set_ylabel("RMS net force / <Fn>")
+    axes[1].set_title("residual at the static state")
+    axes[2].plot(k, stages["phi"], color=STYLES[0][0], marker="o")
+    axes[2].set_xlabel("stage")
+    axes[2].set_ylabel("packing fraction phi")
+    axes[2].set_title("packing fraction")
+    ax = axes[3]
+    if slips is not None:
+        P, ns, se = slips
+        if se is not None and np.all(np.isfinite(se)):
+            ax.errorbar(P, ns, yerr=se, color=STYLES[0][0], marker="o", capsize=3,
+                        label="mean ± s.e.")
+            ax.legend()
+        else:
+            ax.plot(P, ns, color=STYLES[0][0], marker="o")
+        ax.set_xscale("log")
+        ax.invert_xaxis()
+        ax.set_xlabel("pressure P (decompressing)")
+        ax.set_ylabel("$N_s(P)$: slips since $P_{max}$")
+        ax.set_title("slips on decompression (Eq. (35))")
+    else:
+        ax.set_axis_off()
+        ax.text(0.5, 0.5, "slips not measured", ha="center", va="center")
+    return fig
+
+
+def pressures(P, la, la_se, lb, lb_se, label):
+    """Multipliers against pressure (one marker per fitted pressure, with errors)."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
+    for ax, v, e, name in ((axes[0], la, la_se, "$\\lambda_a$"), (axes[1], lb, lb_se, "$\\lambda_b$")):
+        for (key, vals), (errs), (c, ls) in zip(v.items(), e.values(), STYLES):
+            ax.errorbar(P, vals, yerr=errs, color=c, ls=ls, marker="o", capsize=3, label=key)
+        ax.set_xscale("log")
+        ax.set_xlabel("pressure P (simulation units)")
+        ax.set_ylabel(name + " (dimensionless)")
+        ax.set_title(f"{name} of {label} against pressure")
+        ax.legend()
+    return fig
+
+
+def comparison(forms, hist, scale, xlabel):
+    """Every compared form's pdf on one plot, over the data's histogram when known."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.5, 3.8), constrained_layout=True)
+    xmax = 4.0
+    if hist is not None and hist.counts.size:
+        xmax = float(hist.edges()[-1] / scale)
+        edges, counts = display_bins(hist, scale, max(0.04, xmax / 60))
+        ax.stairs(counts / (hist.n * np.diff(edges)), edges, fill=True, color=DATA_GREY,
+                  label="data")
+    g = np.linspace(1e-4, xmax, 400)
+    for (name, dist), (c, ls) in zip(forms, STYLES * 2):
+        ax.plot(g, dist.pdf(g), color=c, ls=ls, lw=1.5, label=name)
+    ax.set_yscale("log")
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel("probability density")
+    ax.set_title("compared forms")
+    ax.legend()
+    return fig

@@ -1,0 +1,148 @@
+"""The report page: every number and string goes through here, so that what a person reads
+on ``index.html`` or in ``summary.md`` is what ``results.json`` holds, and every string that
+comes from data is escaped."""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+# no script may run on the page, whatever a file name or a note contains; images only from
+# beside the page (or data: URLs), styles only the one inline sheet shipped here
+CSP = ("default-src 'none'; script-src 'none'; object-src 'none'; img-src 'self' file: data:; "
+       "style-src 'unsafe-inline'; base-uri 'none'; form-action 'none'")
+
+STYLE = """
+body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 1.5rem auto;
+       padding: 0 1rem; color: #111; line-height: 1.45; }
+h1 { font-size: 1.6rem; } h2 { border-bottom: 1px solid #999; margin-top: 2.2rem; }
+table { border-collapse: collapse; margin: 0.6rem 0 1rem; font-size: 0.92rem; }
+th, td { border: 1px solid #bbb; padding: 0.2rem 0.55rem; text-align: right; }
+th { background: #eee; } td.text, th.text { text-align: left; }
+figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figcaption { font-size: 0.9rem; color: #333; }
+.verdict { font-weight: 600; } .note { color: #333; font-size: 0.92rem; }
+nav a { margin-right: 1rem; }
+"""
+
+
+def esc(s) -> str:
+    """HTML-escaped text (quotes included): data strings never become markup."""
+    return html.escape(str(s), quote=True)
+
+
+def md_esc(s) -> str:
+    """Text for Markdown: HTML-escaped (Markdown renders raw HTML) and table-safe."""
+    return esc(s).replace("|", "\\|").replace("\n", " ")
+
+
+def fmt(v, digits=4) -> str:
+    """A number as shown: integers whole, floats to ``digits`` significant digits."""
+    if v is None:
+        return "n/a"
+    if isinstance(v, (bool, np.bool_)):
+        return "yes" if v else "no"
+    if isinstance(v, (int, np.integer)):
+        return str(int(v))
+    v = float(v)
+    if not math.isfinite(v):
+        return str(v)
+    return f"{v:.{digits}g}"
+
+
+def _json_value(v):
+    if isinstance(v, (bool, np.bool_)):
+        return bool(v)
+    if isinstance(v, (int, np.integer)):
+        return int(v)
+    if isinstance(v, (float, np.floating)):
+        v = float(v)
+        return v if math.isfinite(v) else str(v)
+    return v
+
+
+class Page:
+    """Sections of HTML and Markdown, the numbers they show and the figures they embed."""
+
+    def __init__(self, title: str):
+        self.title = title
+        self.html: list[str] = []
+        self.md: list[str] = []
+        self.numbers: dict = {}
+        self.shown: dict = {}
+        self.figures: list[str] = []
+        self.sections: list[str] = []
+
+    # -- content -------------------------------------------------------------------------
+    def num(self, key: str, value, digits=4, err=None) -> str:
+        """Record ``value`` (and its error) under ``key``; return the text shown (escaped)."""
+        text = fmt(value, digits)
+        self.numbers[key] = _json_value(value)
+        if err is not None:
+            etext = fmt(err, 2)
+            self.numbers[key + ".stderr"] = _json_value(err)
+            self.shown[key + ".stderr"] = etext
+            self.shown[key] = text
+            return f"{text} ± {etext}"
+        self.shown[key] = text
+        return text
+
+    def section(self, anchor: str, heading: str):
+        self.sections.append(anchor)
+        self.html.append(f'<h2 id="{esc(anchor)}">{esc(heading)}</h2>')
+        self.md.append(f"\n## {md_esc(heading)}\n")
+
+    def sub(self, heading: str):
+        self.html.append(f"<h3>{esc(heading)}</h3>")
+        self.md.append(f"\n### {md_esc(heading)}\n")
+
+    def para(self, text: str, cls: str = ""):
+        c = f' class="{esc(cls)}"' if cls else ""
+        self.html.append(f"<p{c}>{esc(text)}</p>")
+        self.md.append(md_esc(text) + "\n")
+
+    def table(self, header, rows):
+        """``rows`` of cells; a cell is shown text (numbers already through ``num``)."""
+        h = "".join(f'<th class="text">{esc(c)}</th>' if k == 0 else f"<th>{esc(c)}</th>"
+                    for k, c in enumerate(header))
+        body = []
+        for r in rows:
+            body.append("<tr>" + "".join(
+                f'<td class="text">{esc(c)}</td>' if k == 0 else f"<td>{esc(c)}</td>"
+                for k, c in enumerate(r)) + "</tr>")
+        self.html.append(f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>")
+        self.md.append("| " + " | ".join(md_esc(c) for c in header) + " |")
+        self.md.append("|" + "---|" * len(header))
+        for r in rows:
+            self.md.append("| " + " | ".join(md_esc(c) for c in r) + " |")
+        self.md.append("")
+
+    def figure(self, name: str, caption: str):
+        """Embed the figure written as ``name``.png/.svg beside the page."""
+        self.figures.append(name)
+        self.html.append(f'<figure><img src="{esc(name)}.png" alt="{esc(caption)}">'
+                         f'<figcaption>{esc(caption)} (<a href="{esc(name)}.svg">SVG</a>)'
+                         "</figcaption></figure>")
+        self.md.append(f"![{md_esc(caption)}]({name}.png)\n")
+
+    # -- output --------------------------------------------------------------------------
+    def write(self, out: Path, meta: dict):
+        nav = "".join(f'<a href="#{esc(a)}">{esc(a)}</a>' for a in self.sections)
+        page = (
+            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+            f'<meta http-equiv="Content-Security-Policy" content="{CSP}">'
+            '<meta name="viewport" content="width=device-width, initial-scale=1">'
+            f"<title>{esc(self.title)}</title><style>{STYLE}</style></head><body>"
+            f"<h1>{esc(self.title)}</h1><p class=\"note\">{esc(meta['made'])}</p>"
+            f"<nav>{nav}</nav>\n" + "\n".join(self.html) + "\n</body></html>\n")
+        (out / "index.html").write_text(page, encoding="utf-8")
+        (out / "summary.md").write_text(f"# {md_esc(self.title)}\n\n{md_esc(meta['made'])}\n"
+                                        + "\n".join(self.md) + "\n", encoding="utf-8")
+        doc = {"format": "maxforce.report", "version": 1, "title": self.title, **meta,
+               "sections": self.sections, "figures": self.figures,
+               "numbers": self.numbers, "shown": self.shown}
+        (out / "results.json").write_text(json.dumps(doc, indent=1, allow_nan=False),
+                                          encoding="utf-8")
