@@ -17,6 +17,7 @@ from . import registry as sources  # maxforce.sources.available()
 from .scene import Scene
 from . import scenes
 from .ensemble import simulate, simulate_ensemble
+from .report import report  # the function; the package is maxforce.report
 
 __all__ = [
     "__version__",
@@ -40,4 +41,5 @@ __all__ = [
     "scenes",
     "simulate",
     "simulate_ensemble",
+    "report",
 ]

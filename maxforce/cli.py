@@ -331,6 +331,9 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
     prepare_dir(out)
     paths = expand_spec(list(specs))
     src = source or guess_source(paths)
+    from .registry import get
+
+    get(src)  # an unknown source is reported before any reading
     opts = dict(options or {})
     if mu is not None and src != "npz":
         opts.setdefault("mu", mu)
@@ -351,7 +354,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         from tqdm.auto import tqdm
 
         it = iter_load(src, files, **opts)
-        contacts = list(tqdm(it, desc="reading", unit="snapshot", disable=progress is False))
+        contacts = list(tqdm(it, desc="reading", unit="snapshot", disable=None if progress is None else not progress))
         if not contacts:
             raise MaxforceError(f"no snapshots in {', '.join(files)}")
         if threshold_frac:

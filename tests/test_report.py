@@ -1,0 +1,144 @@
+"""maxforce.report: the directory it writes, every shown number in results.json, escaping."""
+from __future__ import annotations
+
+import html
+import json
+import re
+import warnings
+
+import numpy as np
+import pytest
+
+import maxforce
+from maxforce.contacts import Provenance
+from maxforce.report import ReportError, prepare_dir
+
+EVIL = "<img src=x onerror=alert(1)>.dump"
+
+
+def _idata(fit, rng, ntau=60.0, n=400):
+    import arviz as az
+
+    post = {"la": rng.normal(fit.la, fit.stderr[0], (4, n)),
+            "lb": rng.normal(fit.lb, fit.stderr[1], (4, n)),
+            "scale": rng.normal(fit.scale, fit.stderr[2], (4, n))}
+    return az.from_dict(posterior=post, observed_data={"forces": np.ones(5)},
+                        attrs={"tau": [12.0, 14.0, 11.0], "n_tau": ntau})
+
+
+class _Table:
+    """A comparison table as maxforce.compare will give it (duck-typed)."""
+
+    def __init__(self, rows):
+        self.rows = rows
+
+    def to_markdown(self):
+        return "\n".join(str(r) for r in self.rows)
+
+
+@pytest.fixture(scope="module")
+def written(tmp_path_factory):
+    rng = np.random.default_rng(5)
+    j = maxforce.coulomb_joint(0.5, 0.6, 0.5, 0.3, 0.2, 2.0)
+    x = j.rvs(2000, random_state=rng)
+    c = maxforce.Contacts(fn=3 * x[:, 0], ft=0.5 * x[:, 1], mu=2.0 * 0.5 / 3, pressure=3.25,
+                          provenance=Provenance("table", file=EVIL, rows_in=2000,
+                                                notes=("<b>bold</b> & note",)))
+    fn, ft = maxforce.fit_marginal(c.fn), maxforce.fit_marginal(c.ft, threshold=0.05)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        jf = maxforce.fit_joint(c.fn, c.ft, c.mu, on_violation="clip", boundary="allow")
+    idata = _idata(fn, rng)
+    table = _Table([{"form": "maxent", "loo": -1234.5, "aic": 2.0,
+                     "dist": maxforce.maxent_marginal(fn.la, fn.lb)},
+                    {"form": "<exponential>", "loo": -1300.25, "aic": 130.0}])
+    d = tmp_path_factory.mktemp("rep") / "report"
+    page = maxforce.report({"data": c, "normal": {"fit": fn, "posterior": idata},
+                            "tangential": ft, "joint": jf, "posterior": idata,
+                            "comparison": table}, d, title="<script>alert('t')</script>")
+    return d, page, dict(fn=fn, ft=ft, jf=jf, c=c)
+
+
+def test_layout_and_figures(written):
+    d, page, _ = written
+    assert page == d / "index.html"
+    doc = json.loads((d / "results.json").read_text())
+    assert doc["sections"] == ["data", "marginals", "bayes", "comparison", "joint"]
+    assert doc["figures"], "no figures written"
+    for name in doc["figures"]:
+        assert (d / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert b"<svg" in (d / f"{name}.svg").read_bytes()[:2000]
+    text = (d / "index.html").read_text()
+    for name in doc["figures"]:  # figures beside the page, linked relatively
+        assert f'src="{name}.png"' in text
+    assert "http://" not in text.replace("http://www.w3.org", "") and "https://" not in text
+    assert (d / "summary.md").read_text().startswith("# ")
+
+
+def test_every_number_is_the_fits_and_is_shown(written):
+    d, _, r = written
+    doc = json.loads((d / "results.json").read_text())
+    nums, shown = doc["numbers"], doc["shown"]
+    assert nums["marginal/0/la"] == r["fn"].la and nums["marginal/0/la.stderr"] == r["fn"].stderr[0]
+    assert nums["marginal/1/lb"] == r["ft"].lb and nums["marginal/1/n"] == r["ft"].n
+    assert nums["joint/0/lc"] == r["jf"].multipliers["lc"]
+    assert nums["data/0/rows"] == 2000 and nums["data/0/pressure"] == 3.25
+    assert nums["comparison/0/1/loo"] == -1300.25
+    # the HTML's text holds every shown string (tags stripped, entities decoded)
+    body = html.unescape(re.sub(r"<[^>]+>", " ", (d / "index.html").read_text()))
+    missing = [k for k, t in shown.items() if t not in body]
+    assert not missing, missing[:5]
+    assert set(shown) <= set(nums)
+    md = html.unescape((d / "summary.md").read_text())
+    assert all(t in md for t in shown.values())
+
+
+def test_data_strings_are_escaped_and_no_script_ships(written):
+    d, _, _ = written
+    text = (d / "index.html").read_text()
+    assert "<script" not in text.lower()
+    assert EVIL not in text and html.escape(EVIL) in text
+    assert "<b>bold</b>" not in text and "&lt;b&gt;bold&lt;/b&gt; &amp; note" in text
+    assert "onerror=alert" not in re.sub(r"&lt;.*?&gt;", "", text)
+    assert "script-src 'none'" in text  # the CSP forbids any script at all
+    md = (d / "summary.md").read_text()
+    assert EVIL not in md and "<script" not in md
+
+
+def test_bayes_verdict_and_failed_fit(tmp_path):
+    rng = np.random.default_rng(1)
+    f = maxforce.fit_marginal(rng.gamma(3.0, 1.0, 500))
+    short = _idata(f, rng, ntau=8.0)
+    bad = maxforce.errors.FitError("fit_marginal: all 5 forces equal", reason="constant")
+    maxforce.report({"posterior": short, "broken": {"fit": bad}}, tmp_path / "r")
+    text = (tmp_path / "r" / "index.html").read_text()
+    assert "Not converged: the chain is only 8 autocorrelation times long" in text
+    assert "constant" in text and "all 5 forces equal" in text
+
+
+def test_simulation_section(tmp_path):
+    from maxforce import scenes
+
+    run = maxforce.simulate(scenes.default(packing={"n": 40}, protocol={
+        "compress": [4.0], "decompress": [2.0]}))
+    maxforce.report(run, tmp_path / "s")
+    doc = json.loads((tmp_path / "s" / "results.json").read_text())
+    assert doc["sections"] == ["simulation"]
+    P, ns = run.cumulative_slips()
+    assert [doc["numbers"][f"simulation/0/slips/{i}/Ns"] for i in range(len(P))] == ns.tolist()
+    assert doc["numbers"]["simulation/0/stage/0/pressure"] == run.stages["pressure_walls"][0]
+
+
+def test_refuses_what_it_cannot_write(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(ReportError, match="is a file"):
+        prepare_dir(f)
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "thesis.tex").write_text("x")
+    with pytest.raises(ReportError, match="not empty") as e:
+        maxforce.report(maxforce.fit_marginal([1.0, 2.0, 0.5, 3.0]), other)
+    assert e.value.path == str(other)
+    with pytest.raises(ReportError, match="cannot show a str"):
+        maxforce.report("forces.txt", tmp_path / "new")
