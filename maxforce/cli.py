@@ -27,10 +27,12 @@ PAPER_NORMAL = (-0.99, 0.69)
 PAPER_TANGENTIAL = (0.65, 0.10)
 
 # Packings in the demo's ensemble. Measured (benchmarks/bench_fit.py demo-size, docs/report.md):
-# the normal multipliers' standard errors of the pooled fit fall as 1/sqrt(packings); 24
-# packings bring la_n's error at the highest pressure from ~0.2 (one packing) to ~0.04.
-DEMO_RUNS = 24
-DEMO_RUNS_QUICK = 2
+# the pooled fit's standard error of la_n at the highest pressure is 0.22 for one packing,
+# 0.095 for 4 and 0.045 for 16 (1/sqrt(packings)), and one packing's la_n (-0.88) is 14 of
+# 16-packing errors from the ensemble's (-0.23): noise-dominated. 64 packings give ~0.022 in
+# about a minute on 2 cores; --quick's 4 packings (~0.1) take seconds.
+DEMO_RUNS = 64
+DEMO_RUNS_QUICK = 4
 
 
 class UsageError(MaxforceError):

@@ -1,0 +1,143 @@
+"""``maxforce fit`` speed, map-reduce scaling, and the demo's ensemble size.
+
+    python benchmarks/bench_fit.py speed [--rows 1000000] [--rounds 3]
+        a --rows LIGGGHTS dump local (the shared Force Chain Finder rows of pair4000.txt
+        repeated): reading it alone (maxforce.load) against ``maxforce fit`` on it (read,
+        marginal MLE, report with figures), median of interleaved rounds; target ratio <= 3.
+    python benchmarks/bench_fit.py scaling [--files 16] [--rows 100000]
+        map-reduce of --files dumps on a dask LocalCluster of 1 and of 2 worker processes:
+        contacts per second (the cluster's start-up not counted).
+    python benchmarks/bench_fit.py demo-size [--runs 1 4 16]
+        the default scene simulated as ensembles of --runs packings: the standard error of
+        la_n and lb_n of the pooled fit at the highest and lowest pressure (how the demo's
+        ensemble size was chosen).
+
+Every run prints the machine it ran on.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+import maxforce
+
+HERE = Path(__file__).resolve().parent
+SHARED = Path(os.environ.get("MAXFORCE_SHARED", HERE.parent.parent / "shared"))
+SRC = SHARED / "data" / "liggghts_forcechainfinder_compression2d" / "pair4000.txt"
+OPTS = {"keywords": "id pos delta force"}
+
+
+def machine():
+    return (f"{platform.node()}: {platform.processor() or platform.machine()}, "
+            f"{os.cpu_count()} cores, Python {platform.python_version()}, numpy {np.__version__}")
+
+
+def build(path: Path, rows: int, step: int = 0):
+    lines = SRC.read_bytes().splitlines(keepends=True)
+    head, body = lines[:9], lines[9:]
+    block = (body * -(-rows // len(body)))[:rows]
+    head[1] = b"%d\n" % step
+    head[3] = b"%d\n" % rows
+    with open(path, "wb") as f:
+        f.writelines(head)
+        f.writelines(block)
+    return path
+
+
+def speed(a):
+    from maxforce.cli import fit_files
+
+    with tempfile.TemporaryDirectory() as tmp:
+        dump = build(Path(tmp) / "dump.txt", a.rows)
+        maxforce.load("liggghts", dump, **OPTS, mu=0.5)  # compile and cache first
+        reads, fits, reps = [], [], []
+        for k in range(a.rounds):
+            t0 = time.perf_counter()
+            maxforce.load("liggghts", dump, **OPTS, mu=0.5)
+            reads.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            res, _ = fit_files([str(dump)], options=OPTS, mu=0.5, out=Path(tmp) / f"r{k}",
+                               progress=False, quiet=True)
+            fits.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            maxforce.report(res, Path(tmp) / f"again{k}")
+            reps.append(time.perf_counter() - t0)
+        r, f, p = (statistics.median(x) for x in (reads, fits, reps))
+        print(machine())
+        print(f"{a.rows} rows: read {r:.2f} s, maxforce fit {f:.2f} s (report alone {p:.2f} s); "
+              f"fit / read = {f / r:.2f} (median of {a.rounds} rounds; ratios per round "
+              f"{', '.join(f'{y / x:.2f}' for x, y in zip(reads, fits))})")
+
+
+def scaling(a):
+    from distributed import Client, LocalCluster
+
+    from maxforce.mapreduce import map_reduce, merge_all
+
+    with tempfile.TemporaryDirectory() as tmp:
+        files = [str(build(Path(tmp) / f"dump{k}.txt", a.rows, k)) for k in range(a.files)]
+        total = a.files * a.rows
+        print(machine())
+        out = {}
+        for workers in (1, 2):
+            with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                              dashboard_address=None) as cl, Client(cl) as client:
+                map_reduce("liggghts", files[:workers], options=OPTS, client=client)  # warm up
+                t0 = time.perf_counter()
+                summ = map_reduce("liggghts", files, options=OPTS, client=client)
+                dt = time.perf_counter() - t0
+            out[workers] = merge_all(summ)[0]
+            print(f"{workers} worker(s): {total} contacts in {dt:.2f} s = {total / dt:,.0f} "
+                  "contacts/s")
+        same = out[1].mean == out[2].mean and out[1].m2 == out[2].m2
+        print(f"merged statistics identical for 1 and 2 workers: {same}")
+
+
+def demo_size(a):
+    from maxforce import scenes
+    from maxforce.cli import scene_demo
+
+    print(machine())
+    for runs in a.runs:
+        t0 = time.perf_counter()
+        ens, table = scene_demo(scenes.default(), out=None, quiet=True, runs=runs)
+        dt = time.perf_counter() - t0
+        cells = []
+        for r in (table[0], table[-1]):
+            f = r["normal"]
+            cells.append(f"P={r['pressure']:.3g}: la_n {f.la:.3f} ± {f.stderr[0]:.3f}, "
+                         f"lb_n {f.lb:.3f} ± {f.stderr[1]:.3f}" if not isinstance(f, Exception)
+                         else f"P={r['pressure']:.3g}: ({f.reason})")
+        print(f"{runs:3d} packing(s), {dt:6.1f} s: " + "; ".join(cells))
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="mode", required=True)
+    s = sub.add_parser("speed")
+    s.add_argument("--rows", type=int, default=1_000_000)
+    s.add_argument("--rounds", type=int, default=3)
+    s.set_defaults(func=speed)
+    c = sub.add_parser("scaling")
+    c.add_argument("--files", type=int, default=16)
+    c.add_argument("--rows", type=int, default=100_000)
+    c.set_defaults(func=scaling)
+    d = sub.add_parser("demo-size")
+    d.add_argument("--runs", type=int, nargs="+", default=[1, 4, 16])
+    d.set_defaults(func=demo_size)
+    a = ap.parse_args(argv)
+    if not SRC.is_file() and a.mode != "demo-size":
+        sys.exit(f"needs the shared dump {SRC} (set MAXFORCE_SHARED)")
+    a.func(a)
+
+
+if __name__ == "__main__":
+    main()
