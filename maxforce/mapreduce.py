@@ -117,7 +117,7 @@ class MarginalSums:
             raise FitError(f"{what}: the window [{threshold!r}, {upper!r}) must have a finite "
                            "threshold >= 0 below upper", reason="bad_threshold",
                            threshold=threshold, upper=upper)
-        bad = ~np.isfinite(x)
+        bad = ~np.isfinite(x) if not math.isfinite(float(np.add.reduce(x))) else np.zeros(1, bool)
         if bad.any():
             raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first at "
                            f"index {int(np.flatnonzero(bad)[0])}); repair or drop them",

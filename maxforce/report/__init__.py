@@ -17,6 +17,7 @@ from __future__ import annotations
 import datetime as _dt
 import math
 import platform
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -285,8 +286,8 @@ def _marginal_section(page, out, entries, summ):
                      page.num(f"{key}/loglike", fit.loglike, 7),
                      page.num(f"{key}/self_consistency", sc["max_rel_diff"], 2)])
         if hist is not None and hist.n:
-            sub = comp[:1] if comp else ""
-            xl = f"$x_{sub} = F_{sub}/\\langle F_{sub}\\rangle$" if sub else "$x = F/\\langle F\\rangle$"
+            sub = {"n": "\u2099", "t": "\u209c"}.get(comp[:1], "")
+            xl = f"x{sub} = F{sub} / \u27e8F{sub}\u27e9 (dimensionless)"
             band = None
             if extra.get("posterior") is not None:
                 xmax = float(hist.edges()[-1] / fit.scale)
@@ -362,15 +363,15 @@ def _bayes_section(page, out, entries):
                       "independent: convergence is judged by the autocorrelation time, not "
                       "by r_hat.", "note")
         names = list(idata.posterior.data_vars)
-        axes = az.plot_trace(idata, var_names=names, compact=True)
-        fig = np.ravel(axes)[0].figure
-        figs.save(fig, out, f"trace-{k}")
-        page.figure(f"trace-{k}", f"{name}: posterior densities and traces (arviz)")
-        if len(names) > 1:
-            axes = az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True)
-            fig = np.ravel(axes)[0].figure
-            figs.save(fig, out, f"pair-{k}")
-            page.figure(f"pair-{k}", f"{name}: pair plot of the posterior draws (binned)")
+        with warnings.catch_warnings():  # arviz 0.23's own deprecation noise from matplotlib
+            warnings.simplefilter("ignore", DeprecationWarning)
+            axes = az.plot_trace(idata, var_names=names, compact=True)
+            figs.save(np.ravel(axes)[0].figure, out, f"trace-{k}")
+            page.figure(f"trace-{k}", f"{name}: posterior densities and traces (arviz)")
+            if len(names) > 1:
+                axes = az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True)
+                figs.save(np.ravel(axes)[0].figure, out, f"pair-{k}")
+                page.figure(f"pair-{k}", f"{name}: pair plot of the posterior draws (binned)")
 
 
 def _table_rows(table):

@@ -28,6 +28,7 @@ def _plt():
 def save(fig, out: Path, name: str):
     """Write ``name``.png and ``name``.svg and close the figure."""
     fig.savefig(out / f"{name}.png", dpi=100)
+    fig.set_layout_engine("none")  # the layout is done: do not solve it again for the SVG
     fig.savefig(out / f"{name}.svg")
     _plt().close(fig)
 
@@ -57,7 +58,10 @@ def marginal(fit, hist, xlabel, band=None):
     from ..marginal import maxent_marginal
 
     plt = _plt()
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6), constrained_layout=True)
+    # fixed margins (no layout solver) and plain-text labels (no mathtext parser): this figure
+    # is drawn for every fit, and matplotlib's layout and text metrics are most of its cost
+    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
+    fig.subplots_adjust(left=0.055, right=0.99, bottom=0.14, top=0.92, wspace=0.26)
     d = maxent_marginal(fit.la, fit.lb)
     t = 0.0 if not fit.threshold else fit.threshold / fit.scale
     u = math.inf if fit.upper is None else fit.upper / fit.scale
