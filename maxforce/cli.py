@@ -312,10 +312,10 @@ def _check_fit_args(a):
     if a.compare and _optional("", "compare") is None:
         raise UsageError("--compare: the comparison of forms (maxforce.compare) is not "
                          "available in this version of maxforce", option="--compare")
-    if a.scheduler and (a.joint or a.bayes or a.compare):
-        raise UsageError("--scheduler brings back only the marginals' statistics: --joint, "
-                         "--bayes and --compare need the contacts and are not available with "
-                         "--scheduler in this version", option="--scheduler")
+    if a.scheduler and (a.bayes or a.compare):
+        raise UsageError("--scheduler brings back only sufficient statistics: --bayes and "
+                         "--compare need the contacts and are not available with --scheduler "
+                         "in this version", option="--scheduler")
 
 
 def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, threshold_frac=None,
@@ -395,12 +395,17 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         if mu_used is None:
             raise UsageError("--joint needs the friction coefficient: the files do not give "
                              "one; pass --mu MU", option="--mu")
-        fn, ft = arr
-        pos = fn > 0
         try:
-            jf = fit_joint(fn[pos], ft[pos], mu_used, threshold=threshold, on_violation="clip",
-                           boundary="allow")
-            results["joint"] = {"fit": jf, "fn": fn[pos], "ft": ft[pos]}
+            if arr is None:  # merged statistics from the cluster: numbers, no scatter
+                from .mapreduce import fit_joint_sums
+
+                results["joint"] = {"fit": fit_joint_sums(merge_all(summ, joint=True)[2])}
+            else:
+                fn, ft = arr
+                pos = fn > 0
+                jf = fit_joint(fn[pos], ft[pos], mu_used, threshold=threshold,
+                               on_violation="clip", boundary="allow")
+                results["joint"] = {"fit": jf, "fn": fn[pos], "ft": ft[pos]}
         except MaxforceError as e:
             results["joint (failed)"] = {"fit": e, "component": "joint"}
     if bayes:

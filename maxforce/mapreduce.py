@@ -25,8 +25,8 @@ import numpy as np
 
 from .errors import FitError, MaxforceError
 
-__all__ = ["ForceHistogram", "MarginalSums", "SnapshotSummary", "summarize", "summarize_file",
-           "map_reduce", "merge_all", "fit_marginal_sums"]
+__all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
+           "summarize_file", "map_reduce", "merge_all", "fit_marginal_sums", "fit_joint_sums"]
 
 PER_OCTAVE = 32
 
@@ -204,12 +204,141 @@ def fit_marginal_sums(s: MarginalSums, *, rtol=1e-13, maxiter=100):
 
 
 @dataclass(frozen=True, eq=False)
+class JointSums:
+    """The joint's sufficient statistics of the contacts with ``fn >= threshold`` (and
+    ``fn > 0``) on the Coulomb wedge ``ft <= mu fn``: ``n`` contacts, the means ``mn``, ``mt``
+    and the co-moments ``snn``, ``stt``, ``snt`` (sums of products of deviations; merged by
+    Chan et al.'s update); ``n_excluded`` below the threshold or with ``fn <= 0``;
+    ``repairs`` as :class:`~maxforce.JointFit` counts them (contacts over the limit by more
+    than ``tol`` are put on the edge, ``"clipped"``; by less, ``"edge_rounded"``).
+    """
+
+    n: int = 0
+    mn: float = 0.0
+    mt: float = 0.0
+    snn: float = 0.0
+    stt: float = 0.0
+    snt: float = 0.0
+    n_excluded: int = 0
+    mu: float = 1.0
+    threshold: float = 0.0
+    repairs: tuple = (0, 0)  # (clipped, edge_rounded)
+
+    @classmethod
+    def of(cls, fn, ft, mu, *, threshold=None, tol=1e-9) -> "JointSums":
+        fn = np.asarray(fn, dtype=float).ravel()
+        ft = np.asarray(ft, dtype=float).ravel()
+        mu = float(mu)
+        if fn.shape != ft.shape or not (math.isfinite(mu) and mu > 0):
+            raise FitError(f"JointSums: fn and ft of equal length and mu > 0 needed; got "
+                           f"{fn.size}, {ft.size} and mu = {mu!r}", reason="shape", mu=mu)
+        if not (np.isfinite(fn).all() and np.isfinite(ft).all()) or (ft < 0).any():
+            raise FitError("JointSums: forces must be finite and ft >= 0", reason="nonfinite")
+        t = 0.0 if threshold is None else float(threshold)
+        keep = (fn >= t) & (fn > 0)
+        fn, ft = fn[keep], ft[keep]
+        excess = ft - mu * fn
+        over = excess > tol * mu * fn
+        rounded = int(((excess > 0) & ~over).sum())
+        ft = np.minimum(ft, mu * fn)
+        n = int(fn.size)
+        if not n:
+            return cls(0, 0.0, 0.0, 0.0, 0.0, 0.0, int(keep.size), mu, t, (0, 0))
+        mn, mt = float(np.add.reduce(fn)) / n, float(np.add.reduce(ft)) / n
+        dn, dt = fn - mn, ft - mt
+        return cls(n, mn, mt, float(dn @ dn), float(dt @ dt), float(dn @ dt),
+                   int(keep.size - n), mu, t, (int(over.sum()), rounded))
+
+    def __add__(self, o: "JointSums") -> "JointSums":
+        if not isinstance(o, JointSums):
+            return NotImplemented
+        if (o.mu, o.threshold) != (self.mu, self.threshold):
+            raise MaxforceError(f"cannot merge joint statistics with mu/threshold {self.mu}/"
+                                f"{self.threshold} and {o.mu}/{o.threshold}")
+        rep = (self.repairs[0] + o.repairs[0], self.repairs[1] + o.repairs[1])
+        exc = self.n_excluded + o.n_excluded
+        if o.n == 0 or self.n == 0:
+            a = self if o.n == 0 else o
+            return JointSums(a.n, a.mn, a.mt, a.snn, a.stt, a.snt, exc, self.mu, self.threshold, rep)
+        n = self.n + o.n
+        f = self.n * o.n / n
+        dn, dt = o.mn - self.mn, o.mt - self.mt
+        return JointSums(n, self.mn + dn * (o.n / n), self.mt + dt * (o.n / n),
+                         self.snn + o.snn + dn * dn * f, self.stt + o.stt + dt * dt * f,
+                         self.snt + o.snt + dn * dt * f, exc, self.mu, self.threshold, rep)
+
+
+def fit_joint_sums(s: JointSums, *, rtol=1e-12, order=None):
+    """Fit the Coulomb-masked joint (Eq. (28)) from merged :class:`JointSums`: the
+    :class:`~maxforce.JointFit` that ``fit_joint(fn, ft, mu, threshold=...,
+    on_violation="clip", boundary="allow")`` gives on the pooled contacts, equal to it within
+    rounding (the moments are accumulated in another order)."""
+    from ._jointcore import PARAM_NAMES, _check_order, raw_moments, suff_mean_cov
+    from .joint import CoulombJoint, solve_multipliers
+    from .jointfit import JointFit, JointStats, _restricted_inverse, joint_loglike
+    from .errors import NoMaxentSolution
+
+    n = s.n
+    if n < 10:
+        raise FitError(f"fit_joint_sums: {n} contacts; need at least 10", reason="too_few", n=n)
+    if not s.mt > 0:
+        raise FitError("fit_joint_sums: every tangential force is zero (frictionless data?)",
+                       reason="constant", n=n)
+    nodes = _check_order(order)
+    cn, ct, mu = s.mn, s.mt, s.mu
+    means = np.array([1.0, 1.0 + s.snn / (n * cn * cn), 1.0, 1.0 + s.stt / (n * ct * ct),
+                      1.0 + s.snt / (n * cn * ct)])
+    s_c = mu * cn / ct
+    tau = s.threshold / cn
+    cut = None if tau == 0.0 else (tau, 1.0, 0.0)
+    try:
+        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes,
+                                      allow_boundary=True)
+    except NoMaxentSolution as e:
+        raise FitError(f"fit_joint_sums: the likelihood maximum was not found: {e}",
+                       reason="no_solution", means=means, slope=s_c) from e
+    on_b = bool(info["boundary"])
+    _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
+    cov_lam = _restricted_inverse(cov_t, lam, s_c) / n if on_b else np.linalg.inv(cov_t) / n
+    if cut is None:
+        mn = mt = 1.0
+        cov_f = cov_t
+    else:
+        mom = raw_moments((*lam, s_c), 1, rtol, None, nodes)
+        mn, mt = mom[(1, 0)], mom[(0, 1)]
+        cov_f = suff_mean_cov((*lam, s_c), rtol, None, nodes)[1]
+    dmn, dmt = -cov_f[0], -cov_f[2]
+    ln, lnn, lt, ltt, lc = lam
+    e = np.eye(5)
+    J = np.array([mn * e[0] + ln * dmn, mn * mn * e[1] + 2.0 * lnn * mn * dmn,
+                  mt * e[2] + lt * dmt, mt * mt * e[3] + 2.0 * ltt * mt * dmt,
+                  mn * mt * e[4] + lc * (mt * dmn + mn * dmt),
+                  s_c * (dmn / mt - mn * dmt / mt**2), cn * dmn, ct * dmt])
+    cov = J @ cov_lam @ J.T
+    norm = np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt])
+    stats = JointStats(n=n, means=tuple(means), unit_n=cn, unit_t=ct, slope=s_c, tau=tau)
+    ll = float(joint_loglike(lam, stats, rtol=rtol, order=nodes))
+    return JointFit(
+        dist=CoulombJoint(*norm, s_c * mn / mt, rtol=rtol, order=nodes),
+        multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=s_c * mn / mt,
+        mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
+        loglike=ll, aic=10 - 2 * ll, bic=5 * math.log(n) - 2 * ll, n=n, n_excluded=s.n_excluded,
+        threshold=s.threshold or None,
+        repairs={"clipped": s.repairs[0], "dropped": 0, "edge_rounded": s.repairs[1]},
+        converged=True, message="fit from merged statistics"
+        + (" (on the domain boundary)" if on_b else ""), stats=stats, natural=lam,
+        on_boundary=on_b, direction=(float(info["direction"]) * mn / mt if on_b else None),
+        reached=(info["reached"] if on_b else None))
+
+
+@dataclass(frozen=True, eq=False)
 class SnapshotSummary:
     """What the report and the fits need from one snapshot, without its contacts.
 
     ``rows``: contacts the source gave; ``walls``, ``negative``: particle-wall contacts
     and negative normal forces left out (counted); ``over_coulomb``: contacts with
-    ``ft > mu fn`` (kept; counted); ``normal``, ``tangential``: :class:`MarginalSums`.
+    ``ft > mu fn`` (kept; counted); ``normal``, ``tangential``: :class:`MarginalSums`;
+    ``joint``: :class:`JointSums` when ``mu`` is known.
     """
 
     file: str | None
@@ -223,6 +352,7 @@ class SnapshotSummary:
     normal: MarginalSums
     tangential: MarginalSums
     provenance: dict = field(default_factory=dict)
+    joint: JointSums | None = None
 
 
 def summarize(c, *, threshold=None, mu=None) -> SnapshotSummary:
@@ -243,7 +373,8 @@ def summarize(c, *, threshold=None, mu=None) -> SnapshotSummary:
         negative=int(neg.sum()), over_coulomb=over,
         normal=MarginalSums.of(fn, threshold=threshold, what=f"{where}: normal forces"),
         tangential=MarginalSums.of(ft, what=f"{where}: tangential forces"),
-        provenance=c.provenance.to_dict())
+        provenance=c.provenance.to_dict(),
+        joint=None if not mu else JointSums.of(fn, ft, mu, threshold=threshold))
 
 
 def summarize_file(source: str, path, options=None, threshold=None, mu=None) -> list:
@@ -254,15 +385,22 @@ def summarize_file(source: str, path, options=None, threshold=None, mu=None) -> 
             for c in iter_load(source, str(path), **(options or {}))]
 
 
-def merge_all(summaries) -> tuple[MarginalSums, MarginalSums]:
-    """The reduce step: normal and tangential statistics merged in the given order."""
+def merge_all(summaries, *, joint=False):
+    """The reduce step: normal and tangential statistics (and with ``joint=True`` the
+    joint's) merged in the given order."""
     summaries = list(summaries)
     if not summaries:
         raise MaxforceError("merge_all: no snapshots to merge")
-    n, t = summaries[0].normal, summaries[0].tangential
+    n, t, j = summaries[0].normal, summaries[0].tangential, summaries[0].joint
     for s in summaries[1:]:
         n, t = n + s.normal, t + s.tangential
-    return n, t
+        if joint:
+            if j is None or s.joint is None:
+                raise MaxforceError("merge_all: the joint needs mu for every snapshot (pass mu)")
+            j = j + s.joint
+    if joint and j is None:
+        raise MaxforceError("merge_all: the joint needs mu (pass mu)")
+    return (n, t, j) if joint else (n, t)
 
 
 def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, client=None,

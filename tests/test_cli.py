@@ -117,7 +117,7 @@ def test_fit_rigidlibrary_shared(shared_data, tmp_path, capsys):
 def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
     distributed = pytest.importorskip("distributed")
     from maxforce.cli import fit_files
-    from maxforce.mapreduce import fit_marginal_sums, map_reduce, merge_all
+    from maxforce.mapreduce import fit_joint_sums, fit_marginal_sums, map_reduce, merge_all
 
     fcf = shared_dataset(shared_data, "liggghts_forcechainfinder_compression2d")
     spec = [str(fcf / "pair*.txt")]
@@ -127,10 +127,16 @@ def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
                                   dashboard_address=None) as cl, distributed.Client(cl) as client:
         remote, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "b", scheduler=client,
                               progress=False, quiet=True)
-    serial = fit_marginal_sums(merge_all(map_reduce("liggghts", spec, options=opts, mu=0.5))[0])
+        remote_joint, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "c",
+                                    scheduler=client, joint=True, progress=False, quiet=True)
+    n_sums, _, j_sums = merge_all(map_reduce("liggghts", spec, options=opts, mu=0.5), joint=True)
+    serial = fit_marginal_sums(n_sums)
     r = remote["pooled normal"]["fit"]
     assert (r.la, r.lb, *r.stderr) == (serial.la, serial.lb, *serial.stderr)  # to the bit
     assert r.la == pytest.approx(res["pooled normal"]["fit"].la, rel=1e-12)
+    rj, sj = remote_joint["joint"]["fit"], fit_joint_sums(j_sums)
+    assert list(rj.multipliers.values()) == list(sj.multipliers.values())  # to the bit
+    assert "joint" in _doc(tmp_path / "c")["sections"]
 
 
 def test_fit_dumps_the_real_liggghts_writes(liggghts_bin, tmp_path):

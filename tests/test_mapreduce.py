@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 import maxforce
-from maxforce.mapreduce import (ForceHistogram, MarginalSums, fit_marginal_sums, map_reduce,
-                                merge_all)
+from maxforce.mapreduce import (ForceHistogram, JointSums, MarginalSums, fit_joint_sums,
+                                fit_marginal_sums, map_reduce, merge_all)
 
 
 def _forces(n, seed):
@@ -27,6 +27,24 @@ def test_merged_fit_equals_the_pooled_fit(threshold):
     for u, v in ((a.la, b.la), (a.lb, b.lb), (a.scale, b.scale), (a.loglike, b.loglike)):
         assert u == pytest.approx(v, rel=1e-12, abs=1e-13)
     np.testing.assert_allclose(a.stderr, b.stderr, rtol=1e-10)
+
+
+@pytest.mark.parametrize("threshold", [None, 0.5])
+def test_merged_joint_fit_equals_the_pooled_fit(threshold):
+    x = maxforce.coulomb_joint(0.5, 0.6, 0.5, 0.3, 0.2, 2.0).rvs(3000, random_state=4)
+    fn, ft, mu = 3 * x[:, 0], 0.5 * x[:, 1], 2 * 0.5 / 3
+    ft[:3] *= 1.2  # three contacts over the Coulomb limit: clipped and counted
+    idx = np.split(np.arange(fn.size), [4, 900, 2100])
+    s = JointSums.of(fn[idx[0]], ft[idx[0]], mu, threshold=threshold)
+    for p in idx[1:]:
+        s = s + JointSums.of(fn[p], ft[p], mu, threshold=threshold)
+    a = fit_joint_sums(s)
+    b = maxforce.fit_joint(fn, ft, mu, threshold=threshold, on_violation="clip", boundary="allow")
+    assert (a.n, a.n_excluded, a.repairs) == (b.n, b.n_excluded, b.repairs)
+    np.testing.assert_allclose(list(a.multipliers.values()), list(b.multipliers.values()),
+                               rtol=1e-11, atol=1e-13)
+    np.testing.assert_allclose(a.stderr, b.stderr, rtol=1e-9)
+    assert a.loglike == pytest.approx(b.loglike, rel=1e-12)
 
 
 def test_histograms_merge_exactly_and_match_numpy():
