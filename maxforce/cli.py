@@ -345,11 +345,12 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         from distributed import Client
 
         client = scheduler if hasattr(scheduler, "map") else Client(scheduler)
-        summ = map_reduce(src, files, options=opts, mu=mu, client=client, progress=progress)
+        summ = map_reduce(src, files, options=opts, mu=mu, joint=joint, client=client,
+                          progress=progress)
         if threshold_frac:
             pn, _ = merge_all(summ)
             threshold = threshold_frac * pn.mean
-            summ = map_reduce(src, files, options=opts, mu=mu, threshold=threshold,
+            summ = map_reduce(src, files, options=opts, mu=mu, threshold=threshold, joint=joint,
                               client=client, progress=progress)
         contacts = None
     else:

@@ -355,9 +355,10 @@ class SnapshotSummary:
     joint: JointSums | None = None
 
 
-def summarize(c, *, threshold=None, mu=None) -> SnapshotSummary:
+def summarize(c, *, threshold=None, mu=None, joint=False) -> SnapshotSummary:
     """Reduce one :class:`~maxforce.Contacts` to a :class:`SnapshotSummary`: walls and
-    negative normal forces are left out (counted), ``threshold`` applies to ``fn``."""
+    negative normal forces are left out (counted), ``threshold`` applies to ``fn``; with
+    ``joint=True`` (and ``mu`` known) the joint's statistics too."""
     rows = len(c)
     walls = int(c.wall.sum()) if c.wall is not None else 0
     fn, ft = np.asarray(c.fn), np.asarray(c.ft)
@@ -374,14 +375,15 @@ def summarize(c, *, threshold=None, mu=None) -> SnapshotSummary:
         normal=MarginalSums.of(fn, threshold=threshold, what=f"{where}: normal forces"),
         tangential=MarginalSums.of(ft, what=f"{where}: tangential forces"),
         provenance=c.provenance.to_dict(),
-        joint=None if not mu else JointSums.of(fn, ft, mu, threshold=threshold))
+        joint=JointSums.of(fn, ft, mu, threshold=threshold) if (joint and mu) else None)
 
 
-def summarize_file(source: str, path, options=None, threshold=None, mu=None) -> list:
+def summarize_file(source: str, path, options=None, threshold=None, mu=None,
+                   joint=False) -> list:
     """The map step: every snapshot of one file read through ``source``, summarized."""
     from .registry import iter_load
 
-    return [summarize(c, threshold=threshold, mu=mu)
+    return [summarize(c, threshold=threshold, mu=mu, joint=joint)
             for c in iter_load(source, str(path), **(options or {}))]
 
 
@@ -403,8 +405,8 @@ def merge_all(summaries, *, joint=False):
     return (n, t, j) if joint else (n, t)
 
 
-def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, client=None,
-               progress=False) -> list:
+def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, joint=False,
+               client=None, progress=False) -> list:
     """Summaries of every snapshot of ``spec`` (files in natural order), read serially or,
     with a ``dask.distributed`` ``client``, one file per task on its workers.
 
@@ -419,11 +421,11 @@ def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, clie
         if progress:
             from tqdm.auto import tqdm
             it = tqdm(paths, desc="reading", unit="file")
-        parts = [summarize_file(source, p, options, threshold, mu) for p in it]
+        parts = [summarize_file(source, p, options, threshold, mu, joint) for p in it]
     else:
         futs = client.map(summarize_file, [source] * len(paths), paths,
                           [options] * len(paths), [threshold] * len(paths), [mu] * len(paths),
-                          pure=False)
+                          [joint] * len(paths), pure=False)
         if progress:
             from distributed import as_completed
             from tqdm.auto import tqdm

@@ -129,7 +129,8 @@ def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
                               progress=False, quiet=True)
         remote_joint, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "c",
                                     scheduler=client, joint=True, progress=False, quiet=True)
-    n_sums, _, j_sums = merge_all(map_reduce("liggghts", spec, options=opts, mu=0.5), joint=True)
+    n_sums, _, j_sums = merge_all(map_reduce("liggghts", spec, options=opts, mu=0.5, joint=True),
+                                  joint=True)
     serial = fit_marginal_sums(n_sums)
     r = remote["pooled normal"]["fit"]
     assert (r.la, r.lb, *r.stderr) == (serial.la, serial.lb, *serial.stderr)  # to the bit
