@@ -207,9 +207,9 @@ def _scene_report(scene, ens, table, out, progress):
         s = replace(summarize(r["contacts"]), pressure=r["pressure"])
         results[f"{lab} contacts"] = s
         for key in ("normal", "tangential"):
-            if not isinstance(r[key], Exception):
-                f = r["contacts"].fn if key == "normal" else r["contacts"].ft
-                results[f"{lab} {key}"] = {"fit": r[key], "forces": f, "component": key}
+            f = r["contacts"].fn if key == "normal" else r["contacts"].ft
+            results[f"{lab} {key}"] = {"fit": r[key], "forces": f, "component": key,
+                                       "pressure": r["pressure"]}
     sample = _optional("bayes", "sample")
     if sample is not None:  # Bayesian fits where this version has them
         for r in table:

@@ -256,13 +256,14 @@ def _marginal_section(page, out, entries, summ):
             cands += [("pooled normal", pn), ("pooled tangential", pt)]
         except MaxforceError:
             pass
-    rows = []
+    rows, shown_figs, trend, failed = [], [], {}, {}
     for k, (lab, e) in enumerate(entries):
         fit, extra = (e["fit"], e) if isinstance(e, dict) else (e, {})
         if isinstance(fit, Exception):
             page.numbers[f"marginal/{k}/label"] = lab
-            rows.append([lab or f"fit {k + 1}", "not fitted:",
-                         f"{getattr(fit, 'reason', type(fit).__name__)}", str(fit), "", "", ""])
+            reason = getattr(fit, "reason", type(fit).__name__)
+            rows.append([lab or f"fit {k + 1}", "not fitted", f"({reason})", "", "", "", ""])
+            failed.setdefault(reason, (lab, str(fit)))
             continue
         hist = extra.get("hist")
         if hist is None and extra.get("forces") is not None:
@@ -294,10 +295,25 @@ def _marginal_section(page, out, entries, summ):
                 band = _posterior_band(extra["posterior"], fit, np.linspace(1e-4, xmax, 200))
             fig, dmax = figs.marginal(fit, hist, xl, band)
             figs.save(fig, out, f"marginal-{k}")
-            page.figure(f"marginal-{k}", f"{name}: histogram of F/<F> with the fitted maxent "
-                        f"pdf (linear and log axes) and the PP plot; largest |ECDF - CDF| at the "
-                        f"bin edges {page.num(f'{key}/pp_max', dmax, 2)}")
+            shown_figs.append((f"marginal-{k}", f"{name}: histogram of F/<F> with the fitted "
+                               "maxent pdf (linear and log axes) and the PP plot; largest "
+                               "|ECDF - CDF| at the bin edges "
+                               f"{page.num(f'{key}/pp_max', dmax, 2)}"))
+        if extra.get("pressure") is not None:
+            trend.setdefault(comp or "forces", []).append(
+                (float(extra["pressure"]), fit.la, se[0], fit.lb, se[1]))
     page.table(["fit", "n", "la", "lb", "<F>", "loglike", "Eq. (24) check: max rel. diff"], rows)
+    for reason, (lab, msg) in failed.items():
+        page.para(f"({reason}), e.g. {lab}: {msg}", "note")
+    series = {c: np.array(sorted(v)).T for c, v in trend.items() if len(v) > 1}
+    if series:
+        figs.save(figs.pressures(series), out, "multipliers-pressure")
+        page.figure("multipliers-pressure", "The fitted multipliers against pressure (values "
+                    "and errors as in the table)")
+    for name, caption in shown_figs:
+        page.figure(name, caption)
+
+
 
 
 def _window(x, fit):

@@ -216,17 +216,19 @@ def simulation(stages, slips):
     return fig
 
 
-def pressures(P, la, la_se, lb, lb_se, label):
-    """Multipliers against pressure (one marker per fitted pressure, with errors)."""
+def pressures(series):
+    """The multipliers against pressure, one line per force component:
+    ``series[name] = (P, la, la_se, lb, lb_se)`` (arrays)."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
-    for ax, v, e, name in ((axes[0], la, la_se, "$\\lambda_a$"), (axes[1], lb, lb_se, "$\\lambda_b$")):
-        for (key, vals), (errs), (c, ls) in zip(v.items(), e.values(), STYLES):
-            ax.errorbar(P, vals, yerr=errs, color=c, ls=ls, marker="o", capsize=3, label=key)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.4), constrained_layout=True)
+    for ax, col, sym in ((axes[0], 1, "la"), (axes[1], 3, "lb")):
+        for (name, v), (c, ls) in zip(series.items(), STYLES):
+            ax.errorbar(v[0], v[col], yerr=v[col + 1], color=c, ls=ls, marker="os^v"[len(ax.lines) % 4],
+                        capsize=3, label=name)
         ax.set_xscale("log")
-        ax.set_xlabel("pressure P (simulation units)")
-        ax.set_ylabel(name + " (dimensionless)")
-        ax.set_title(f"{name} of {label} against pressure")
+        ax.set_xlabel("pressure P (source units)")
+        ax.set_ylabel(f"{sym} (dimensionless)")
+        ax.set_title(f"{sym} against pressure")
         ax.legend()
     return fig
 
