@@ -117,11 +117,12 @@ class MarginalSums:
             raise FitError(f"{what}: the window [{threshold!r}, {upper!r}) must have a finite "
                            "threshold >= 0 below upper", reason="bad_threshold",
                            threshold=threshold, upper=upper)
-        bad = ~np.isfinite(x) if not math.isfinite(float(np.add.reduce(x))) else np.zeros(1, bool)
-        if bad.any():
-            raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first at "
-                           f"index {int(np.flatnonzero(bad)[0])}); repair or drop them",
-                           reason="nonfinite", count=int(bad.sum()))
+        if not math.isfinite(float(np.add.reduce(x))):  # one reduction when all is well
+            bad = ~np.isfinite(x)
+            if bad.any():
+                raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first "
+                               f"at index {int(np.flatnonzero(bad)[0])}); repair or drop them",
+                               reason="nonfinite", count=int(bad.sum()))
         if x.size and float(x.min()) < 0:
             raise FitError(f"{what}: {int((x < 0).sum())} magnitude(s) are negative (smallest "
                            f"{float(x.min()):g}); drop them first", reason="negative",

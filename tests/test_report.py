@@ -129,6 +129,17 @@ def test_simulation_section(tmp_path):
     assert doc["numbers"]["simulation/0/stage/0/pressure"] == run.stages["pressure_walls"][0]
 
 
+def test_loose_fits_find_their_data(tmp_path):
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs((3000, 2), random_state=9)
+    c = maxforce.Contacts(fn=x[:, 0], ft=x[:, 1])
+    fits = [maxforce.fit_marginal(c.fn), maxforce.fit_marginal(c.ft, threshold=0.2)]
+    maxforce.report([c, *fits], tmp_path / "r")
+    doc = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert doc["numbers"]["marginal/0/label"].endswith("normal")
+    assert doc["numbers"]["marginal/1/label"].endswith("tangential")
+    assert {"marginal-0", "marginal-1"} <= set(doc["figures"])  # each drawn over its data
+
+
 def test_refuses_what_it_cannot_write(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")

@@ -165,7 +165,7 @@ def report(results, path, *, title=None) -> Path:
     if summ:
         _data_section(page, out, summ)
     if by["marginal"]:
-        _marginal_section(page, out, by["marginal"], summ)
+        _marginal_section(page, out, by["marginal"], summ, by["data"])
     if by["bayes"]:
         _bayes_section(page, out, by["bayes"])
     if by["comparison"]:
@@ -239,7 +239,7 @@ def _posterior_band(idata, fit, grid):
     return grid, np.quantile(p, 0.03, axis=0), np.quantile(p, 0.97, axis=0)
 
 
-def _marginal_section(page, out, entries, summ):
+def _marginal_section(page, out, entries, summ, data):
     from ..mapreduce import ForceHistogram, merge_all
 
     page.section("marginals", "Marginal fits")
@@ -271,6 +271,8 @@ def _marginal_section(page, out, entries, summ):
         name = extra.get("label") or lab
         if hist is None:
             mname, s = _match(fit, cands)
+            if s is None and (fit.threshold or fit.upper is not None):
+                mname, s = _match(fit, _windowed(data, fit))
             hist = None if s is None else s.hist
             name = name or mname
         name = name or f"fit {k + 1}"
@@ -314,6 +316,27 @@ def _marginal_section(page, out, entries, summ):
         page.figure(name, caption)
 
 
+
+
+def _windowed(data, fit):
+    """Candidates for a windowed fit: each Contacts' forces (walls and fn < 0 left out) in the
+    fit's window."""
+    from ..contacts import Contacts
+    from ..mapreduce import MarginalSums
+
+    out = []
+    for lab, c in data:
+        if not isinstance(c, Contacts):
+            continue
+        keep = (np.asarray(c.fn) >= 0) & (~c.wall if c.wall is not None else True)
+        for comp, f in (("normal", c.fn), ("tangential", c.ft)):
+            try:
+                out.append((f"{lab or c.provenance.file} {comp}",
+                            MarginalSums.of(np.asarray(f)[keep], threshold=fit.threshold,
+                                            upper=fit.upper)))
+            except MaxforceError:
+                pass
+    return out
 
 
 def _window(x, fit):

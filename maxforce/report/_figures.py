@@ -1,6 +1,10 @@
 """The report's figures (matplotlib, Agg): binned data, never one marker per contact, so a
 million contacts draw as fast as a hundred; line styles differ as well as colours, so the
-curves stay distinct in grey scale."""
+curves stay distinct in grey scale.
+
+Equation numbers in titles are those of Akella, Bandi, Hentschel, Procaccia and Roy, "Force
+Distributions in Frictional Granular Media" (the source paper; see :mod:`maxforce.report`).
+"""
 from __future__ import annotations
 
 import math
