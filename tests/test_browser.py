@@ -77,11 +77,19 @@ def _check(browser, page: Path, shot: Path):
     return text, imgs
 
 
-def test_demo_report_in_chromium(browser, tmp_path):
-    from maxforce.cli import demo
+def test_demo_reports_in_chromium(browser, tmp_path):
+    from maxforce import scenes
+    from maxforce.cli import demo, scene_demo
 
-    demo(n=2000, seed=3, out=str(tmp_path / "demo"), quiet=True)
-    _check(browser, tmp_path / "demo" / "index.html", _artifacts(tmp_path) / "demo-report.png")
+    demo(n=2000, seed=3, out=str(tmp_path / "synthetic"), quiet=True)
+    _check(browser, tmp_path / "synthetic" / "index.html",
+           _artifacts(tmp_path) / "demo-synthetic-report.png")
+    # the scene demo's report (a small scene): data, marginals, joint and simulation sections
+    tiny = scenes.default(packing={"n": 60}, protocol={"compress": [4.0], "decompress": [2.0]})
+    scene_demo(tiny, out=str(tmp_path / "scene"), quiet=True)
+    doc = json.loads((tmp_path / "scene" / "results.json").read_text())
+    assert {"data", "marginals", "simulation"} <= set(doc["sections"])
+    _check(browser, tmp_path / "scene" / "index.html", _artifacts(tmp_path) / "demo-report.png")
 
 
 def test_fit_report_with_a_hostile_file_name_in_chromium(browser, tmp_path):

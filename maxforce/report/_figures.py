@@ -100,7 +100,9 @@ def marginal(fit, hist, xlabel, band=None):
     mcdf = (d.cdf(np.clip(e, t, u)) - d.cdf(t)) / mass
     ax = axes[2]
     ax.plot([0, 1], [0, 1], color=STYLES[1][0], ls=STYLES[1][1], lw=1, label="y = x")
-    ax.plot(mcdf, ecdf, color=STYLES[0][0], ls="none", marker=".", ms=3, label="bin edges")
+    step = max(1, e.size // 200)  # at most ~200 markers: the plot shows the trend
+    ax.plot(mcdf[::step], ecdf[::step], color=STYLES[0][0], ls="none", marker=".", ms=3,
+            label="bin edges")
     ax.set_xlabel("model CDF")
     ax.set_ylabel("empirical CDF")
     ax.set_title("PP plot")
