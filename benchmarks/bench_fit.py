@@ -89,7 +89,7 @@ def scaling(a):
         out = {}
         for workers in (1, 2):
             with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                              dashboard_address=None) as cl, Client(cl) as client:
+                              dashboard_address=":0") as cl, Client(cl) as client:
                 map_reduce("liggghts", files[:workers], options=OPTS, client=client)  # warm up
                 t0 = time.perf_counter()
                 summ = map_reduce("liggghts", files, options=OPTS, client=client)

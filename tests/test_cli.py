@@ -124,7 +124,7 @@ def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
     opts = {"keywords": "id pos delta force"}
     res, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "a", progress=False, quiet=True)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cl, distributed.Client(cl) as client:
+                                  dashboard_address=":0") as cl, distributed.Client(cl) as client:
         remote, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "b", scheduler=client,
                               progress=False, quiet=True)
         remote_joint, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "c",
@@ -201,3 +201,41 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     r = _cli("fit", tmp_path / "missing.txt", "--debug", cwd=tmp_path)
     assert r.returncode != 0 and "Traceback" in r.stderr
     assert not (tmp_path / "maxforce-fit").exists() or not any((tmp_path / "maxforce-fit").iterdir())
+
+
+def test_fit_wires_bayes_and_compare_when_they_exist(tmp_path, monkeypatch):
+    """--bayes and --compare call maxforce.bayes.sample / maxforce.compare when this version
+    has them (stand-ins here, in the shapes issues 9 and 11 specify)."""
+    import types
+
+    import arviz as az
+
+    calls = []
+
+    def sample(model, data, *, threshold=None, progress=True):
+        calls.append((model, len(data), threshold))
+        f = maxforce.fit_marginal(data, threshold=threshold)
+        rng = np.random.default_rng(0)
+        return az.from_dict(posterior={"la": rng.normal(f.la, f.stderr[0], (2, 300)),
+                                       "lb": rng.normal(f.lb, f.stderr[1], (2, 300))},
+                            attrs={"tau": [10.0, 11.0], "n_tau": 55.0})
+
+    class Table:
+        rows = [{"form": "maxent", "aic": 1.0}, {"form": "exponential", "aic": 9.5}]
+
+        def to_markdown(self):
+            return "| form | aic |"
+
+    monkeypatch.setitem(sys.modules, "maxforce.bayes", types.SimpleNamespace(sample=sample))
+    monkeypatch.setattr(maxforce, "compare", lambda forces: Table(), raising=False)
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs((600, 2), random_state=3)
+    f = tmp_path / "forces.csv"
+    np.savetxt(f, x, delimiter=",", header="fn,ft", comments="")
+    out = tmp_path / "r"
+    assert main(["fit", str(f), "--source", "table", "--option", 'fn="fn"', "--option",
+                 'ft="ft"', "--bayes", "--compare", "--threshold", "0.1", "--out", str(out),
+                 "--no-progress"]) == 0
+    assert calls == [("maxent", 600, 0.1), ("maxent", 600, None)]
+    doc = _doc(out)
+    assert {"bayes", "comparison"} <= set(doc["sections"])
+    assert doc["numbers"]["comparison/0/1/aic"] == 9.5 and "trace-0" in doc["figures"]

@@ -76,7 +76,7 @@ def test_local_cluster_gives_the_serial_numbers_to_the_bit(npz_files):
     distributed = pytest.importorskip("distributed")
     serial = map_reduce("npz", [str(p) for p in npz_files])
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
-                                  dashboard_address=None) as cluster, \
+                                  dashboard_address=":0") as cluster, \
             distributed.Client(cluster) as client:
         remote = map_reduce("npz", [str(p) for p in npz_files], client=client)
     assert [s.step for s in remote] == list(range(6))
