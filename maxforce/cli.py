@@ -516,12 +516,12 @@ def _parser():
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="cmd", required=True, parser_class=_Parser)
     p = sub.add_parser("demo", help="simulate the default scene, fit, count slips, write a report")
-    p.add_argument("--out", default="maxforce-demo",
+    p.add_argument("--out", default="maxforce-demo", metavar="DIR",
                    help="report directory to write (default ./maxforce-demo; '' for none)")
     p.add_argument("--quick", action="store_true",
                    help=f"{DEMO_RUNS_QUICK} packings instead of {DEMO_RUNS}: a first look")
     p.add_argument("--runs", type=int, help=argparse.SUPPRESS)
-    p.add_argument("--scene", help="a scene TOML file instead of the built-in default")
+    p.add_argument("--scene", metavar="FILE", help="a scene TOML file instead of the built-in default")
     p.add_argument("--synthetic", action="store_true",
                    help="no simulation: sample forces at the paper's multipliers and fit them")
     p.add_argument("-n", type=int, default=None, help="--synthetic: samples per component (5000)")
@@ -531,14 +531,14 @@ def _parser():
     p.set_defaults(func=_demo)
     f = sub.add_parser("fit", help="fit force files and write a report")
     f.add_argument("spec", nargs="+", metavar="SPEC", help="files, globs or directories")
-    f.add_argument("--source", help="the registered source (default: told from the files)")
-    f.add_argument("--input-script", help="LIGGGHTS input script (columns, mu, units)")
+    f.add_argument("--source", metavar="NAME", help="the registered source (default: told from the files)")
+    f.add_argument("--input-script", metavar="FILE", help="LIGGGHTS input script (columns, mu, units)")
     f.add_argument("--option", action="append", metavar="KEY=VALUE",
                    help="a source option (repeatable; VALUE as JSON when it parses, e.g. fn=5)")
-    f.add_argument("--mu", type=float, help="friction coefficient (when the files lack it)")
+    f.add_argument("--mu", type=float, metavar="MU", help="friction coefficient (when the files lack it)")
     g = f.add_mutually_exclusive_group()
-    g.add_argument("--threshold", type=float, help="detection threshold on fn (force units)")
-    g.add_argument("--threshold-frac", type=float,
+    g.add_argument("--threshold", type=float, metavar="T", help="detection threshold on fn (force units)")
+    g.add_argument("--threshold-frac", type=float, metavar="F",
                    help="detection threshold as a fraction of the mean normal force")
     f.add_argument("--joint", action="store_true", help="fit the Coulomb-masked joint too")
     f.add_argument("--bayes", action="store_true", help="sample the posteriors (maxforce.bayes)")
@@ -548,7 +548,7 @@ def _parser():
     h.add_argument("--pool", action="store_true", help="pool all snapshots (the default)")
     f.add_argument("--scheduler", metavar="ADDRESS",
                    help="dask.distributed scheduler: read and reduce the files on its workers")
-    f.add_argument("--out", default="maxforce-fit", help="report directory (default ./maxforce-fit)")
+    f.add_argument("--out", default="maxforce-fit", metavar="DIR", help="report directory (default ./maxforce-fit)")
     f.add_argument("--title", help="the report's title")
     f.add_argument("--no-progress", action="store_true", help="no progress bars")
     f.add_argument("--debug", action="store_true", help="show tracebacks")
