@@ -18,6 +18,7 @@ from .scene import Scene
 from . import scenes
 from .ensemble import simulate, simulate_ensemble
 from . import paper  # the source paper's claims as functions
+from .report import report  # the function; the package is maxforce.report
 
 __all__ = [
     "__version__",
@@ -42,4 +43,5 @@ __all__ = [
     "simulate",
     "simulate_ensemble",
     "paper",
+    "report",
 ]
