@@ -18,7 +18,7 @@ from .scene import Scene
 from . import scenes
 from .ensemble import simulate, simulate_ensemble
 from . import paper  # the source paper's claims as functions
-from .report import report  # the function; the package is maxforce.report
+from .reporting import report  # the function; its package is maxforce.reporting
 
 __all__ = [
     "__version__",

@@ -58,7 +58,7 @@ def demo(n: int = 5000, seed: int = 2024, out: str | None = "maxforce-demo", qui
     from .marginal import maxent_marginal
 
     if out:
-        from .report import prepare_dir
+        from .reporting import prepare_dir
         prepare_dir(out)
     rng = np.random.default_rng(seed)
     fits, entries = {}, {}
@@ -78,7 +78,7 @@ def demo(n: int = 5000, seed: int = 2024, out: str | None = "maxforce-demo", qui
             print(f"  (unit-mean truth: la = {la1:.4f}, lb = {lb1:.4f}; within {z:.2f} "
                   "standard errors)\n")
     if out:
-        from .report import report
+        from .reporting import report
         page = report(entries, out, title=f"maxforce demo: {n} synthetic forces per component")
         if not quiet:
             print(f"wrote {page}")
@@ -126,7 +126,7 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
     from .jointfit import fit_joint
 
     if out:
-        from .report import prepare_dir
+        from .reporting import prepare_dir
         prepare_dir(out)
     scene = scenes.default() if scene is None else scene
     if runs == 1:
@@ -199,7 +199,7 @@ def _scene_report(scene, ens, table, out, progress):
     from dataclasses import replace
 
     from .mapreduce import summarize
-    from .report import report
+    from .reporting import report
 
     results = {}
     for r in table:
@@ -328,7 +328,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
     from .fitting import fit_marginal
     from .mapreduce import fit_marginal_sums, map_reduce, merge_all, summarize
     from .registry import expand_spec, iter_load
-    from .report import prepare_dir, report
+    from .reporting import prepare_dir, report
 
     prepare_dir(out)
     paths = expand_spec(list(specs))
@@ -487,7 +487,7 @@ def _demo(a):
 
         scene = Scene.from_toml(a.scene)
     if a.out:
-        from .report import prepare_dir
+        from .reporting import prepare_dir
         prepare_dir(a.out)  # before the simulation
     scene_demo(scene, a.out or None, progress=not a.no_progress,
                runs=a.runs or (DEMO_RUNS_QUICK if a.quick else DEMO_RUNS))

@@ -11,7 +11,7 @@ import pytest
 
 import maxforce
 from maxforce.contacts import Provenance
-from maxforce.report import ReportError, prepare_dir
+from maxforce.reporting import ReportError, prepare_dir
 
 EVIL = "<img src=x onerror=alert(1)>.dump"
 

@@ -3,7 +3,7 @@ million contacts draw as fast as a hundred; line styles differ as well as colour
 curves stay distinct in grey scale.
 
 Equation numbers in titles are those of Akella, Bandi, Hentschel, Procaccia and Roy, "Force
-Distributions in Frictional Granular Media" (the source paper; see :mod:`maxforce.report`).
+Distributions in Frictional Granular Media" (the source paper; see :mod:`maxforce.reporting`).
 """
 from __future__ import annotations
 
