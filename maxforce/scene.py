@@ -27,8 +27,10 @@ TOML layout (every key optional; defaults are the fields' defaults)::
     measure = ["forces", "stress", "walls", "slips"]
     [packing]   # n, diameters, fractions, density
     [box]       # aspect, phi0, moving
-    [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity
-    [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed
+    [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity,
+                # damping_model, restitution, wall_damping, rotational_damping, inertia, coulomb
+    [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed,
+                # control, servo_crossings, ramp_crossings, slip_log
     [accuracy]  # dt, dt_factor, iterations, ke_tol, force_tol, pressure_tol, check_every, max_steps, skin
 """
 from __future__ import annotations
@@ -44,12 +46,20 @@ from typing import Any, Mapping
 from .errors import SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
-           "MEASUREMENTS", "CONTACT_MODELS", "EFFECTS"]
+           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "EFFECTS"]
 
 #: What a scene can ask to measure.
 MEASUREMENTS = ("forces", "stress", "walls", "slips")
 #: The contact models.
 CONTACT_MODELS = ("hertz-mindlin", "rigid")
+#: Contact damping forms (``Physics.damping_model``).
+DAMPING_MODELS = ("paper", "restitution")
+#: What the servo controls (``Protocol.control``).
+CONTROLS = ("mean", "top")
+#: Default servo time constant and target ramp, in elastic crossing times of the box
+#: (``Protocol.servo_crossings``, ``Protocol.ramp_crossings``; measured effect in docs/driver.md).
+SERVO_CROSSINGS = 15.0
+RAMP_CROSSINGS = 0.0
 #: Every effect a scene can call for (see ``Scene.effects``).
 EFFECTS = (
     "translation",          # always: the disks move
@@ -83,6 +93,13 @@ def _num(fld, v, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=Fals
     if hi is not None and (v >= hi if hi_open else v > hi):
         raise _err(fld, v, f"must be {'<' if hi_open else '<='} {hi}")
     return int(v) if integer else float(v)
+
+
+def _choice(fld, v, choices):
+    if v not in choices:
+        close = difflib.get_close_matches(str(v), choices, 1)
+        raise _err(fld, v, f"must be one of {choices}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return v
 
 
 def _tuple(fld, v, *, item=float):
@@ -149,7 +166,22 @@ class Physics:
     """Contact model and constants (``kn, kt, gamma_n, gamma_t`` are the paper's primed
     constants; ``kt=None`` means ``2/7 kn``, ``gamma_t=None`` means ``gamma_n/2``,
     ``wall_mu=None`` means ``mu``). ``damping`` is the global viscous damping rate
-    (force ``-damping m v``, torque ``-damping I omega``)."""
+    (force ``-damping m v``; torque ``-damping I omega`` unless ``rotational_damping`` is
+    false, LIGGGHTS' ``fix viscous``).
+
+    The choices that matter for a cross-check with LIGGGHTS (``docs/driver.md``):
+
+    * ``damping_model``: ``"paper"`` (default; contact damping ``(gamma'/2) sqrt(delta R) v``,
+      whose restitution depends on the impact speed) or ``"restitution"`` (LIGGGHTS'
+      ``hertz``: damping ``2 sqrt(5/6) beta sqrt(S m*)`` with ``S_n = 3/2 kn' sqrt(delta R)``,
+      ``S_t = kt' sqrt(delta R)``, ``beta = -ln e / sqrt(ln^2 e + pi^2)``: the constant
+      restitution coefficient ``restitution = e``, required with this model and only there).
+    * ``wall_damping``: damp wall contacts too (default) or leave them undamped.
+    * ``inertia``: ``"disk"`` (``I = m r^2/2``, default) or ``"sphere"`` (``2/5 m r^2``, LIGGGHTS).
+    * ``coulomb``: the Coulomb test ``|Ft| > mu Fn`` on ``"total"`` (spring + damping,
+      default, the paper's reading) or on the ``"spring"`` force alone (LIGGGHTS: the damping
+      term is added only to a sticking contact).
+    """
 
     contact: str = "hertz-mindlin"
     mu: float = 0.1
@@ -161,6 +193,12 @@ class Physics:
     slip_reset: float = 0.8
     damping: float = 1.0
     gravity: tuple[float, float] = (0.0, 0.0)
+    damping_model: str = "paper"
+    restitution: float | None = None
+    wall_damping: bool = True
+    rotational_damping: bool = True
+    inertia: str = "disk"
+    coulomb: str = "total"
 
     def __post_init__(self):
         s = object.__setattr__
@@ -184,6 +222,29 @@ class Physics:
         if len(g) != 2:
             raise _err("physics.gravity", self.gravity, "must be a 2-vector [gx, gy]")
         s(self, "gravity", tuple(_num("physics.gravity", x) for x in g))
+        _choice("physics.damping_model", self.damping_model, DAMPING_MODELS)
+        _choice("physics.inertia", self.inertia, ("disk", "sphere"))
+        _choice("physics.coulomb", self.coulomb, ("total", "spring"))
+        for k in ("wall_damping", "rotational_damping"):
+            if not isinstance(getattr(self, k), bool):
+                raise _err(f"physics.{k}", getattr(self, k), "must be true or false")
+        if self.damping_model == "restitution":
+            if self.restitution is None:
+                raise _err("physics.restitution", None, "damping_model = 'restitution' needs the restitution "
+                           "coefficient e (0 < e <= 1), e.g. restitution = 0.5")
+            s(self, "restitution", _num("physics.restitution", self.restitution, lo=0, lo_open=True, hi=1))
+        elif self.restitution is not None:
+            raise _err("physics.restitution", self.restitution,
+                       "applies to damping_model = 'restitution' only (the paper's damping is set by gamma_n)")
+
+    @property
+    def damping_coefficient(self) -> float:
+        """With ``damping_model = "restitution"``: ``2 sqrt(5/6) beta``, ``beta = -ln e /
+        sqrt(ln^2 e + pi^2)`` (LIGGGHTS' hertz), the factor of ``sqrt(S m*)``; else NaN."""
+        if self.damping_model != "restitution":
+            return math.nan
+        le = -math.log(self.restitution)
+        return 2.0 * math.sqrt(5.0 / 6.0) * le / math.sqrt(le * le + math.pi ** 2)
 
     @property
     def kt_(self) -> float:
@@ -204,7 +265,19 @@ class Protocol:
     descending pressures ``decompress`` or, if that is empty, in ``decompress_steps``
     geometric steps from the last compression pressure down to ``p_min``. Each stage is
     relaxed to static. ``snapshot_at``: the target pressures whose contacts are read out
-    (``None``: every stage). ``wall_speed`` caps the servo walls' speed (lengths per time)."""
+    (``None``: every stage). ``wall_speed`` caps the servo walls' speed (lengths per time).
+
+    The servo (``docs/driver.md``, "The servo"): ``control`` is the pressure it holds,
+    ``"mean"`` (default: the mean stress ``(s_xx + s_yy)/2`` of the boundary stress) or
+    ``"top"`` (the top wall's normal stress ``s_yy = F_top / W``, what LIGGGHTS and most
+    experiments control; needs ``box.moving = ["top"]``). The wall speed is
+    ``(P - P_target(t)) / (K tau)`` with ``K`` the packing's elastic stiffness seen by the wall
+    and ``tau = servo_crossings`` elastic crossing times of the box; the target moves
+    geometrically from the previous stage's pressure to the new one over ``ramp_crossings``
+    crossing times (0: a step). In a decompression stage the walls only move outward: no
+    re-compression. ``slip_log``: at most this many slip onsets are logged as
+    ``(step, i, j)`` (0: none; the counts per stage are always kept).
+    """
 
     compress: tuple[float, ...] = (10.0,)
     decompress: tuple[float, ...] = ()
@@ -212,6 +285,10 @@ class Protocol:
     p_min: float | None = None
     snapshot_at: tuple[float, ...] | None = None
     wall_speed: float = 2.0
+    control: str = "mean"
+    servo_crossings: float = SERVO_CROSSINGS
+    ramp_crossings: float = RAMP_CROSSINGS
+    slip_log: int = 1_000_000
 
     def __post_init__(self):
         s = object.__setattr__
@@ -241,6 +318,10 @@ class Protocol:
                        for p in _tuple("protocol.snapshot_at", self.snapshot_at))
             s(self, "snapshot_at", sa)
         s(self, "wall_speed", _num("protocol.wall_speed", self.wall_speed, lo=0, lo_open=True))
+        _choice("protocol.control", self.control, CONTROLS)
+        s(self, "servo_crossings", _num("protocol.servo_crossings", self.servo_crossings, lo=0, lo_open=True))
+        s(self, "ramp_crossings", _num("protocol.ramp_crossings", self.ramp_crossings, lo=0))
+        s(self, "slip_log", _num("protocol.slip_log", self.slip_log, lo=0, integer=True))
 
     @property
     def decompression_pressures(self) -> tuple[float, ...]:
@@ -376,6 +457,15 @@ class Scene:
             if ph.mu == 0 and ph.wall_mu_ > 0:
                 raise _err("physics.wall_mu", ph.wall_mu, "contact='rigid' combines friction as a product "
                            "(pymunk), so frictional walls need physics.mu > 0")
+        if pr.control == "top" and self.box.moving != ("top",):
+            raise _err("protocol.control", pr.control, f"'top' controls the top wall's normal stress; it needs "
+                       f"box.moving = ['top'] (got {list(self.box.moving)}); use control = 'mean'")
+        if ph.contact == "rigid":
+            for k, default in (("damping_model", "paper"), ("inertia", "disk"), ("coulomb", "total"),
+                               ("wall_damping", True), ("rotational_damping", True)):
+                if getattr(ph, k) != default:
+                    raise _err(f"physics.{k}", getattr(ph, k), "applies to contact = 'hertz-mindlin' only "
+                               "(pymunk's impulse solver has its own contact law)")
         if "slips" in self.measure:
             if ph.mu == 0:
                 raise _err("measure", self.measure, "slips with physics.mu = 0: frictionless contacts cannot slip")

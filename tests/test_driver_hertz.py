@@ -127,8 +127,7 @@ def test_static_state_force_balance_and_pressures(small_run):
 def test_coulomb_never_exceeded_during_compression():
     sc = SMALL.replace(protocol={"compress": [5.0], "decompress": []})
     e = HertzEngine(sc, 1)
-    e.target, e._approach, e._decompressing = 5.0, True, False
-    e._gain = e._servo_gain(5.0)
+    e.start_servo(5.0, approach=True, decompressing=False)
     worst = 0.0
     for _ in range(60):
         e.step(50)
@@ -268,17 +267,18 @@ def _law_numpy(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt, slip_rese
     fn = np.maximum(s * (kn * d - 0.5 * gn * vn), 0.0)
     if not friction:
         z = np.zeros_like(fn)
-        return fn, z, z, np.zeros(fn.shape, bool)
+        return fn, z, z, np.zeros(fn.shape, bool), z
     h = np.where(touching, hist + vt * dt, 0.0)
     kts = kt * s
     ft = -kts * h - 0.5 * gt * s * vt
     cap = mu * fn
-    slipped = np.abs(ft) > cap
+    tested = np.abs(ft)
+    slipped = tested > cap
     ftr = np.copysign(slip_reset * cap, ft)
     ft = np.where(slipped, ftr, ft)
     with np.errstate(divide="ignore", invalid="ignore"):
         h = np.where(slipped, np.where(kts > 0, -ftr / kts, 0.0), h)
-    return fn, ft, h, slipped
+    return fn, ft, h, slipped, tested
 
 
 def _step_numpy(e):
@@ -295,7 +295,13 @@ def _step_numpy(e):
     vt = dv[:, 0] * tx + dv[:, 1] * ty
     if e.rotation:
         vt -= e.w[pi] * r[pi] + e.w[pj] * r[pj]
-    fn, ft, hist, slipped = _law_numpy(e.rsum - dist, e.reff, vn, vt, e.hist, e.mu, friction=e.friction, **law)
+    overlap = e.rsum - dist
+    fn, ft, hist, slipped, tested = _law_numpy(overlap, e.reff, vn, vt, e.hist, e.mu, friction=e.friction, **law)
+    # slip onsets: a contact that was sticking and is capped now; it slides until its tested
+    # force falls below slip_reset mu Fn or it opens
+    was = e.slide != 0
+    onset = slipped & ~was
+    slide = (overlap > 0) & (slipped | (was & (tested >= e.reset * e.mu * fn)))
     fx, fy = fn * nrm[:, 0] + ft * tx, fn * nrm[:, 1] + ft * ty
     Fx = np.bincount(pi, fx, n) - np.bincount(pj, fx, n)
     Fy = np.bincount(pi, fy, n) - np.bincount(pj, fy, n)
@@ -306,7 +312,7 @@ def _step_numpy(e):
     vt_w = np.where(ax == 1, -sg * v[wi, 0], sg * v[wi, 1])
     if e.rotation:
         vt_w = vt_w - e.w[wi] * r[wi]
-    fn_w, ft_w, whist, wslipped = _law_numpy(overlap_w, r[wi], vn_w, vt_w, e.whist, e.wall_mu,
+    fn_w, ft_w, whist, wslipped, _ = _law_numpy(overlap_w, r[wi], vn_w, vt_w, e.whist, e.wall_mu,
                                              friction=e.friction and e.wall_mu > 0, **law)
     on_y = ax == 1
     fwx = np.where(on_y, -sg * ft_w, sg * fn_w)
@@ -322,9 +328,9 @@ def _step_numpy(e):
     v += e.dt * (force * e.inv_m[:, None])
     v *= e.damp
     x += e.dt * v
-    out = dict(x=x, v=v, force=force, hist=hist, whist=whist, fn=fn, ft=ft, slipped=slipped,
-               wall_force=np.bincount(wk, fn_w, 4), wall_shear=np.bincount(wk, ft_w, 4), trace=trace,
-               slips=int(slipped.sum()), wall_slips=int(wslipped.sum()))
+    out = dict(x=x, v=v, force=force, hist=hist, whist=whist, fn=fn, ft=ft, slipped=slipped, onset=onset,
+               slide=slide.astype(np.uint8), wall_force=np.bincount(wk, fn_w, 4), wall_shear=np.bincount(wk, ft_w, 4),
+               trace=trace, slips=int(onset.sum()))
     if e.rotation:
         w = e.w + e.dt * tq / e.inertia
         w *= e.damp
@@ -359,7 +365,7 @@ def _loaded_random_state(seed, *, mu=0.1, wall_mu=None):
         e.w += rng.normal(0, 0.1, e.n)
         e.hist = rng.normal(0, 3e-3, e.pi.size)
         e.whist = rng.normal(0, 3e-3, e.wi.size)
-    e.target, e._approach, e._decompressing, e._gain = 5.0, False, False, e._servo_gain(5.0)
+    e.start_servo(5.0, approach=False, decompressing=False)
     return e
 
 
@@ -392,7 +398,8 @@ def test_compiled_step_equals_the_numpy_formulation(seed, mu, wall_mu):
         assert ref["slips"] > 0                   # the state exercises the cap
         assert e.slips - slips0 == ref["slips"]
         ev = e.events[-1]
-        assert np.array_equal(ev[:, 1:], np.column_stack((e.pi, e.pj))[ref["slipped"]])
+        assert np.array_equal(ev[:, 1:], np.column_stack((e.pi, e.pj))[ref["onset"]])
+        np.testing.assert_array_equal(e.slide, ref["slide"])
         assert np.all(ev[:, 0] == e.step_count - 1)
 
 
@@ -401,7 +408,7 @@ def test_compiled_run_equals_the_numpy_formulation_through_rebuilds():
     # rebuilds; 600 compiled steps (one call per rebuild) against 600 numpy steps
     import copy
     e = HertzEngine(SMALL, 4)
-    e.target, e._approach, e._decompressing, e._gain = 5.0, True, False, e._servo_gain(5.0)
+    e.start_servo(5.0, approach=True, decompressing=False)
     e.step(1500)                       # into contact
     ref = copy.deepcopy(e)
     slips0, rebuilds0 = e.slips, e.cost["rebuilds"]
@@ -409,7 +416,7 @@ def test_compiled_run_equals_the_numpy_formulation_through_rebuilds():
     nslip = 0
     for _ in range(600):
         out = _step_numpy(ref)
-        for k in ("x", "v", "hist", "whist", "w", "theta", "walls", "wall_v"):
+        for k in ("x", "v", "hist", "whist", "w", "theta", "walls", "wall_v", "slide"):
             setattr(ref, k, out[k])
         ref._approach = out["approach"]
         nslip += out["slips"]

@@ -18,10 +18,19 @@ the same code as Python (slowly).
 
 Parameter vectors (built by :class:`~.hertz.HertzEngine`):
 
-* ``prm`` (float): kn, kt, gamma_n, gamma_t, dt, mu, wall_mu, slip_reset, damp, skin, g_x, g_y
-* ``flags`` (int): friction, rotation, wall friction, count slips, gravity
-* ``sv`` (float, servo): active, target, approach, decompressing, gain, v_max, top, right;
-  ``sv[2]`` (the approach flag) is updated in place.
+* ``prm`` (float): kn, kt, gamma_n, gamma_t, dt, mu, wall_mu, slip_reset, damp, skin, g_x, g_y,
+  the wall contacts' gamma_n, gamma_t (0 for undamped walls), the rotational damping factor
+* ``flags`` (int): friction, rotation, wall friction, count slips, gravity, damping model
+  (0 the paper's ``gamma' sqrt(delta R)``, 1 constant restitution, where ``gamma_n, gamma_t``
+  hold ``2 sqrt(5/6) (-ln e)/sqrt(ln^2 e + pi^2)``), Coulomb test on the spring alone
+* ``sv`` (float, servo): active, final target, approach, decompressing, gain, v_max, top,
+  right, ramp start pressure, ramp duration, stage clock, controlled pressure (0 mean,
+  1 top wall), and the extremes of the wall speed and of ``P / target`` over the stage;
+  the approach flag, the clock and the extremes are updated in place.
+
+Slips are counted as *onsets* (a contact that goes from sticking to sliding; one event until
+it sticks again, i.e. until its tested tangential force falls below ``slip_reset mu Fn`` or it
+opens), with a per-contact state ``slide`` carried like the tangential history.
 """
 from __future__ import annotations
 
@@ -29,66 +38,105 @@ import math
 
 import numba
 
-__all__ = ["contact_force", "force_law", "forces", "advance"]
+__all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 # prm / flags / sv slots
-KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY = range(12)
-FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY = range(5)
-S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT = range(8)
+KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY, WGN, WGT, DAMPW = range(15)
+NPRM = 15
+FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY, MODEL, SPRING = range(7)
+NFLAGS = 7
+(S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT, S_P0, S_RAMP, S_CLOCK,
+ S_CONTROL, S_UMIN, S_UMAX, S_PMIN, S_PMAX) = range(16)
+NSV = 16
 # scratch columns: i-side force (2), j-side force (2), wall force (2), i/j/wall torque
 _FA, _FB, _FW, _TA, _TB, _TW = 0, 2, 4, 6, 7, 8
 SCRATCH = 9
 
 
 @_jit
-def contact_force(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction):
-    """One contact of the paper's law: ``(fn, ft, new history, slipped)``; see
-    :func:`~.hertz.hertz_mindlin_forces`."""
+def contact_force(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction, meff, model, spring):
+    """One contact: ``(fn, ft, new history, slipped, |tested tangential force|)``; see
+    :func:`~.hertz.hertz_mindlin_forces`. ``model`` 0: the paper's damping
+    ``(gamma'/2) sqrt(delta R)``; 1: LIGGGHTS' constant restitution, damping
+    ``gn sqrt(S_n m*)`` and ``gt sqrt(S_t m*)`` with ``S_n = 3/2 kn' sqrt(delta R)``,
+    ``S_t = kt' sqrt(delta R)``. ``spring``: the Coulomb test on the spring force alone
+    (damping added only while sticking), else on spring + damping."""
     touching = overlap > 0
     d = overlap if touching else 0.0
     s = math.sqrt(d * reff)
-    fn = s * (kn * d - 0.5 * gn * vn)
+    if model == 0:
+        fn = s * (kn * d - 0.5 * gn * vn)
+        eta_t = 0.5 * gt * s
+    else:
+        fn = kn * s * d - gn * math.sqrt(1.5 * kn * s * meff) * vn
+        eta_t = gt * math.sqrt(kt * s * meff)
     if fn < 0.0:                # np.maximum(fn, 0) (a NaN stays NaN)
         fn = 0.0
     if not friction:
-        return fn, 0.0, 0.0, False
+        return fn, 0.0, 0.0, False, 0.0
     h = hist + vt * dt if touching else 0.0
     kts = kt * s
-    ft = -kts * h - 0.5 * gt * s * vt
+    if spring:
+        tested = -kts * h
+        ft = tested
+    else:
+        ft = -kts * h - eta_t * vt
+        tested = ft
     cap = mu * fn
-    slipped = abs(ft) > cap
+    slipped = abs(tested) > cap
     if slipped:
-        ft = math.copysign(reset * cap, ft)
+        ft = math.copysign(reset * cap, tested)
         h = -ft / kts if kts > 0 else 0.0
-    return fn, ft, h, slipped
+    elif spring:
+        ft = tested - eta_t * vt
+    return fn, ft, h, slipped, abs(tested)
 
 
 @_jit
-def force_law(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction, fn, ft, h, slipped):
-    """:func:`contact_force` over 1-d arrays (``mu`` an array too), into ``fn, ft, h, slipped``."""
+def force_law(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, friction, meff, model, spring,
+              fn, ft, h, slipped):
+    """:func:`contact_force` over 1-d arrays (``mu``, ``meff`` arrays too), into ``fn, ft, h, slipped``."""
     for c in range(overlap.shape[0]):
-        fn[c], ft[c], h[c], slipped[c] = contact_force(overlap[c], reff[c], vn[c], vt[c], hist[c], mu[c],
-                                                       kn, kt, gn, gt, dt, reset, friction)
+        fn[c], ft[c], h[c], slipped[c], _ = contact_force(overlap[c], reff[c], vn[c], vt[c], hist[c], mu[c],
+                                                          kn, kt, gn, gt, dt, reset, friction, meff[c],
+                                                          model, spring)
 
 
 @_jit
-def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
-           wi, wk, whist, whist_out, fn_w, ft_w, sl_w, walls, wall_v, prm, flags,
-           F, T, S, wall_force, wall_shear, ev, nev, step):
-    """Contact forces at the state ``x, v, w``: per-pair ``fn_p, ft_p, sl_p`` and new
-    history ``hist_out`` (may be ``hist``), the same per wall candidate, net force ``F``
+def _slide(sl, prev, tested, cap, reset):
+    """The slide state after this evaluation and whether it is an onset."""
+    if sl:
+        return True, not prev
+    if prev and tested >= reset * cap:
+        return True, False
+    return False, False
+
+
+@_jit
+def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
+           wi, wk, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
+           F, T, S, wall_force, wall_shear, ev, nev, room, step, acc):
+    """Contact forces at the state ``x, v, w``: per-pair ``fn_p, ft_p, sl_p`` (cap events) and
+    new history ``hist_out`` (may be ``hist``), the same per wall candidate, net force ``F``
     and torque ``T`` per disk (``S`` is scratch), normal and shear force per wall. With
-    ``flags[COUNT]`` slipping pairs are logged as ``(step, i, j)`` rows of ``ev`` from row
-    ``nev``. Returns ``(boundary-stress trace, pair slips, wall slips, nev)``."""
+    ``flags[COUNT]`` the slide states go to ``slide_out``/``wslide_out`` (may alias), slip
+    onsets of pairs are logged as ``(step, i, j)`` rows of ``ev`` from row ``nev`` while
+    ``nev < room``, and ``acc`` (3 floats) accumulates the plastic slip distance, the
+    energy the cap removes from the springs, and the number of capped contact-steps.
+    Returns ``(boundary-stress trace, pair onsets, wall onsets, nev)``."""
     kn, kt, gn, gt, dt = prm[KN], prm[KT], prm[GN], prm[GT], prm[DT]
     mu, wmu, reset = prm[MU], prm[WMU], prm[RESET]
+    wgn, wgt = prm[WGN], prm[WGT]
     friction = flags[FRICTION] != 0
     rotation = flags[ROTATION] != 0
     wfriction = flags[WALL_FRICTION] != 0
     count = flags[COUNT] != 0
+    model = flags[MODEL]
+    spring = flags[SPRING] != 0
     n = x.shape[0]
+    lim = min(room, ev.shape[0])
     for a in range(n):
         for b in range(SCRATCH):
             S[a, b] = 0.0
@@ -104,6 +152,8 @@ def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
             ft_p[c] = 0.0
             hist_out[c] = 0.0
             sl_p[c] = False
+            if count:
+                slide_out[c] = 0
             continue
         nx = dx / dist
         ny = dy / dist
@@ -116,7 +166,10 @@ def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
             vt = dvx * tx + dvy * ty
             if rotation:
                 vt -= w[i] * r[i] + w[j] * r[j]
-        fn, ft, h, sl = contact_force(overlap, reff[c], vn, vt, hist[c], mu, kn, kt, gn, gt, dt, reset, friction)
+        meff = 1.0 / (inv_m[i] + inv_m[j]) if model != 0 else 0.0
+        h0 = hist[c]
+        fn, ft, h, sl, tested = contact_force(overlap, reff[c], vn, vt, h0, mu, kn, kt, gn, gt, dt, reset,
+                                              friction, meff, model, spring)
         fn_p[c] = fn
         ft_p[c] = ft
         hist_out[c] = h
@@ -130,13 +183,21 @@ def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
         if rotation:
             S[i, _TA] += r[i] * ft
             S[j, _TB] += r[j] * ft
-        if sl:
-            nslip += 1
-            if count:
-                ev[nev, 0] = step
-                ev[nev, 1] = i
-                ev[nev, 2] = j
-                nev += 1
+        if count:
+            now, onset = _slide(sl, slide[c] != 0, tested, mu * fn, reset)
+            slide_out[c] = 1 if now else 0
+            if sl:
+                ht = h0 + vt * dt
+                acc[0] += abs(ht - h)
+                acc[1] += 0.5 * kt * math.sqrt(overlap * reff[c]) * (ht * ht - h * h)
+                acc[2] += 1.0
+            if onset:
+                nslip += 1
+                if nev < lim:
+                    ev[nev, 0] = step
+                    ev[nev, 1] = i
+                    ev[nev, 2] = j
+                    nev += 1
     # walls: 0 bottom (y = 0), 1 top, 2 left (x = 0), 3 right; normal = sg e_ax into the box
     for k in range(4):
         wall_force[k] = 0.0
@@ -158,13 +219,18 @@ def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
             vt = -sg * v[i, 0] if on_y else sg * v[i, 1]     # that = z x n
             if rotation:
                 vt = vt - w[i] * r[i]
-        fn, ft, h, sl = contact_force(overlap, r[i], vn, vt, whist[c], wmu, kn, kt, gn, gt, dt, reset, wfriction)
+        meff = 1.0 / inv_m[i] if model != 0 else 0.0
+        fn, ft, h, sl, tested = contact_force(overlap, r[i], vn, vt, whist[c], wmu, kn, kt, wgn, wgt, dt, reset,
+                                              wfriction, meff, model, spring)
         fn_w[c] = fn
         ft_w[c] = ft
         whist_out[c] = h
         sl_w[c] = sl
-        if sl:
-            nwslip += 1
+        if count:
+            now, onset = _slide(sl, wslide[c] != 0, tested, wmu * fn, reset)
+            wslide_out[c] = 1 if now and overlap > 0 else 0
+            if onset:
+                nwslip += 1
         if on_y:
             fwx = -sg * ft
             fwy = sg * fn
@@ -191,16 +257,33 @@ def forces(x, v, w, r, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p,
 
 
 @_jit
+def ramp_target(sv):
+    """The servo's target now: geometric from ``sv[S_P0]`` to ``sv[S_TARGET]`` over
+    ``sv[S_RAMP]`` time units of the stage clock (the final target without a ramp)."""
+    tgt = sv[S_TARGET]
+    p0, ramp, clock = sv[S_P0], sv[S_RAMP], sv[S_CLOCK]
+    if ramp > 0.0 and p0 > 0.0 and clock < ramp:
+        return p0 * (tgt / p0) ** (clock / ramp)
+    return tgt
+
+
+@_jit
 def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff, rsum, hist, fn_p, ft_p, sl_p,
-            wi, wk, whist, fn_w, ft_w, sl_w, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
-            F, T, S, wall_force, wall_shear, ev):
+            slide, wi, wk, whist, fn_w, ft_w, sl_w, wslide, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
+            F, T, S, wall_force, wall_shear, ev, room, acc):
     """Up to ``nsteps`` semi-implicit Euler steps (forces, kick, drift, servo, walls),
     stopping after a step that moved a disk or wall far enough for a neighbour-list
-    rebuild, or before one whose slips might overflow ``ev``.
+    rebuild, or before one whose slip onsets might overflow ``ev`` while the log has room.
 
-    Returns ``(steps done, time, trace, pair slips, wall slips, logged events, rebuild)``.
+    The servo: walls at ``v_max`` inward while the pressure is below half the target (the
+    loose approach), then ``v = -(P_target(t) - P) gain`` capped at ``v_max``, with the
+    ramped target of :func:`ramp_target`; in a decompression stage the walls only move
+    outward (``v >= 0``: no re-compression).
+
+    Returns ``(steps done, time, trace, pair onsets, wall onsets, logged events, rebuild)``.
     """
     dt, damp, skin = prm[DT], prm[DAMP], prm[SKIN]
+    dampw = prm[DAMPW]
     gx, gy = prm[GX], prm[GY]
     gravity = flags[GRAVITY] != 0
     rotation = flags[ROTATION] != 0
@@ -214,11 +297,11 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
     done = 0
     rebuild = False
     while done < nsteps:
-        if count and nev + m > ev.shape[0]:
+        if count and room > ev.shape[0] and nev + m > ev.shape[0]:
             break
-        trace, a, b, nev = forces(x, v, w, r, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p,
-                                  wi, wk, whist, whist, fn_w, ft_w, sl_w, walls, wall_v, prm, flags,
-                                  F, T, S, wall_force, wall_shear, ev, nev, step0 + done)
+        trace, a, b, nev = forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p, slide, slide,
+                                  wi, wk, whist, whist, fn_w, ft_w, sl_w, wslide, wslide, walls, wall_v, prm, flags,
+                                  F, T, S, wall_force, wall_shear, ev, nev, room, step0 + done, acc)
         nslip += a
         nwslip += b
         dmax2 = 0.0
@@ -236,7 +319,7 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
             x[i, 1] += dt * v[i, 1]
             if rotation:
                 w[i] += dt * T[i] / inertia[i]
-                w[i] *= damp
+                w[i] *= dampw
                 theta[i] += dt * w[i]
             ddx = x[i, 0] - x_ref[i, 0]
             ddy = x[i, 1] - x_ref[i, 1]
@@ -244,10 +327,13 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
             if d2 > dmax2:
                 dmax2 = d2
         if sv[S_ACTIVE] != 0:
-            # servo on the wall pressure of this step's forces (HertzEngine._servo_gain)
+            # servo on the controlled pressure of this step's forces (HertzEngine._servo_gain)
             target = sv[S_TARGET]
-            area = (walls[1] - walls[0]) * (walls[3] - walls[2])
-            p = 0.5 * trace / area
+            if sv[S_CONTROL] != 0:
+                p = wall_force[1] / (walls[3] - walls[2])
+            else:
+                area = (walls[1] - walls[0]) * (walls[3] - walls[2])
+                p = 0.5 * trace / area
             vmax = sv[S_VMAX]
             approach = sv[S_APPROACH] != 0
             if approach and p >= 0.5 * target:
@@ -257,8 +343,20 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
             if approach:
                 u = -vmax
             else:
-                u = max(-vmax, min(vmax, -(target - p) * sv[S_GAIN]))
+                u = max(-vmax, min(vmax, -(ramp_target(sv) - p) * sv[S_GAIN]))
+                if sv[S_DECOMP] != 0 and u < 0.0:
+                    u = 0.0         # decompression: the walls never move inward
             sv[S_APPROACH] = 1.0 if approach else 0.0
+            sv[S_CLOCK] += dt
+            if u < sv[S_UMIN]:
+                sv[S_UMIN] = u
+            if u > sv[S_UMAX]:
+                sv[S_UMAX] = u
+            q = p / target
+            if q < sv[S_PMIN]:
+                sv[S_PMIN] = q
+            if q > sv[S_PMAX]:
+                sv[S_PMAX] = q
             if sv[S_TOP] != 0:
                 wall_v[1] = u
             if sv[S_RIGHT] != 0:

@@ -22,7 +22,11 @@ Force law (source paper, "Numerical Simulations"): for overlap ``delta > 0`` and
 point; in 2D the tangential history is a scalar along ``that = z x n`` and so stays in
 the tangent line as the pair rolls. If ``|Ft| > mu Fn`` (a *slip*, counted), the spring
 is reset so that ``Ft = slip_reset mu Fn`` along the trial direction (damping dropped
-for that step), hence ``|Ft| <= mu Fn`` always.
+for that step), hence ``|Ft| <= mu Fn`` always. A *slip event* is an onset: the contact
+goes from sticking to sliding; it slides (one event) until its tested force falls below
+``slip_reset mu Fn`` or it opens. Options of the scene (``Physics``): LIGGGHTS' constant-
+restitution damping, undamped walls, no rotational global damping, sphere inertia, the
+Coulomb test on the spring force alone.
 """
 from __future__ import annotations
 
@@ -43,8 +47,8 @@ _WALL_SIGN = np.array([1.0, -1.0, 1.0, -1.0])  # inward normal along the axis
 
 
 def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
-                         slip_reset=0.8, friction=True):
-    """The paper's Hertz-Mindlin force law on arrays of contacts (non-contacts: overlap <= 0).
+                         slip_reset=0.8, friction=True, damping_model="paper", meff=None, coulomb="total"):
+    """The contact force law on arrays of contacts (non-contacts: overlap <= 0).
 
     Each contact goes through :func:`._hertz_kernel.contact_force`, the compiled function
     the engine's step calls per contact.
@@ -57,9 +61,13 @@ def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
     mu : float or ndarray
         Friction coefficient(s).
     kn, kt, gn, gt : float
-        The primed constants ``kn', kt', gamma_n', gamma_t'``.
+        The primed constants ``kn', kt'`` and, with ``damping_model="paper"``, the paper's
+        ``gamma_n', gamma_t'``; with ``"restitution"`` both ``gn`` and ``gt`` are LIGGGHTS'
+        ``2 sqrt(5/6) beta`` (``Physics.damping_coefficient``) and ``meff`` the reduced masses.
     dt : float
         Time step (the spring integrates ``v_t dt``).
+    coulomb : {"total", "spring"}
+        The force the Coulomb test caps: spring + damping, or the spring alone.
 
     Returns
     -------
@@ -69,14 +77,15 @@ def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
     """
     overlap, reff, vn = (np.asarray(a, float) for a in (overlap, reff, vn))
     shape = np.broadcast_shapes(overlap.shape, reff.shape, vn.shape,
-                                *(np.shape(a) for a in (vt, hist, mu) if a is not None))
+                                *(np.shape(a) for a in (vt, hist, mu, meff) if a is not None))
     z = np.zeros(shape)
     cols = [np.ascontiguousarray(np.broadcast_to(z if a is None else np.asarray(a, float), shape)).ravel()
-            for a in (overlap, reff, vn, vt, hist, mu)]
+            for a in (overlap, reff, vn, vt, hist, mu, meff)]
     fn, ft, h = (np.empty(z.size) for _ in range(3))
     slipped = np.empty(z.size, bool)
-    _k.force_law(*cols, float(kn), float(kt), float(gn), float(gt), float(dt), float(slip_reset), bool(friction),
-                 fn, ft, h, slipped)
+    model = {"paper": 0, "restitution": 1}[damping_model]
+    _k.force_law(*cols[:6], float(kn), float(kt), float(gn), float(gt), float(dt), float(slip_reset), bool(friction),
+                 cols[6], model, coulomb == "spring", fn, ft, h, slipped)
     return fn.reshape(shape), ft.reshape(shape), h.reshape(shape), slipped.reshape(shape)
 
 
@@ -109,25 +118,31 @@ class HertzEngine:
         self.m = np.ones(n) if scene.packing.density is None else scene.packing.density * np.pi * r ** 2
         self.inv_m = 1.0 / self.m
         if self.rotation:
-            self.inertia = 0.5 * self.m * r ** 2
+            self.inertia = (0.5 if ph.inertia == "disk" else 0.4) * self.m * r ** 2
             self.w = np.zeros(n)
             self.theta = np.zeros(n)
         self.walls = np.array([0.0, h, 0.0, w])     # positions of the 4 walls along their axes
         self.wall_v = np.zeros(4)
         self.dt = scene.time_step()
         self.kn, self.kt = ph.kn, ph.kt_
-        self.gn, self.gt = ph.gamma_n, ph.gamma_t_
+        self.model = 0 if ph.damping_model == "paper" else 1
+        # the damping constants the kernel takes: gamma', or LIGGGHTS' 2 sqrt(5/6) beta
+        self.gn, self.gt = (ph.gamma_n, ph.gamma_t_) if self.model == 0 else (ph.damping_coefficient,) * 2
         self.mu, self.wall_mu = ph.mu, ph.wall_mu_
         self.reset = ph.slip_reset
         self.damp = 1.0 / (1.0 + ph.damping * self.dt)
+        self.damp_w = self.damp if ph.rotational_damping else 1.0
         self.g = np.asarray(ph.gravity, float) if "gravity" in eff else None
         self.skin = acc.skin
-        self.servo_crossings = 4.0
+        self.servo_crossings = scene.protocol.servo_crossings
         self.step_count = 0
         self.time = 0.0
-        self.slips = 0          # particle-particle cap events (only with slip_accounting)
-        self.wall_slips = 0
-        self.events: list[np.ndarray] = []   # (step, i, j) rows of slip events
+        self.slips = 0          # particle-particle slip onsets (only with slip_accounting)
+        self.wall_slips = 0     # wall slip onsets
+        self.slip_acc = np.zeros(3)          # plastic slip distance, spring energy removed, capped contact-steps
+        self.events: list[np.ndarray] = []   # (step, i, j) rows of slip onsets, at most protocol.slip_log
+        self.events_logged = 0
+        self._sv = np.zeros(_k.NSV)
         self.cost = {"steps": 0, "pair_evaluations": 0, "slip_checks": 0, "readouts": 0, "rebuilds": 0}
         self.target = None
         self._events = np.zeros((0, 3), np.int64)
@@ -139,10 +154,13 @@ class HertzEngine:
         self.wall_shear = np.zeros(4)
         self._wall_trace = 0.0
         g = (0.0, 0.0) if self.g is None else self.g
+        wd = ph.wall_damping
         self._prm = np.array([self.kn, self.kt, self.gn, self.gt, self.dt, self.mu, self.wall_mu, self.reset,
-                              self.damp, self.skin, g[0], g[1]], float)
+                              self.damp, self.skin, g[0], g[1], self.gn if wd else 0.0, self.gt if wd else 0.0,
+                              self.damp_w], float)
         self._flags = np.array([self.friction, self.rotation, self.friction and self.wall_mu > 0,
-                                self.count_slips and self.friction, self.g is not None], np.int64)
+                                self.count_slips and self.friction, self.g is not None, self.model,
+                                ph.coulomb == "spring"], np.int64)
 
     # ------------------------------------------------------------------ neighbour lists
     def _pair_keys(self, i, j):
@@ -172,11 +190,18 @@ class HertzEngine:
         old = getattr(self, "pi", None)
         hist = np.zeros(pi.size)
         whist = np.zeros(wi.size)
+        slide = np.zeros(pi.size, np.uint8)
+        wslide = np.zeros(wi.size, np.uint8)
         if old is not None and self.friction:
-            hist = _carry(self._pair_keys(self.pi, self.pj), self.hist, self._pair_keys(pi, pj))
-            whist = _carry(self.wi * 4 + self.wk, self.whist, wi * 4 + wk)
-        self.pi, self.pj, self.hist = pi, pj, hist
-        self.wi, self.wk, self.whist = wi, wk, whist
+            keys, wkeys = self._pair_keys(pi, pj), wi * 4 + wk
+            okeys, owkeys = self._pair_keys(self.pi, self.pj), self.wi * 4 + self.wk
+            hist = _carry(okeys, self.hist, keys)
+            whist = _carry(owkeys, self.whist, wkeys)
+            if self.count_slips:
+                slide = _carry(okeys, self.slide, keys).astype(np.uint8)
+                wslide = _carry(owkeys, self.wslide, wkeys).astype(np.uint8)
+        self.pi, self.pj, self.hist, self.slide = pi, pj, hist, slide
+        self.wi, self.wk, self.whist, self.wslide = wi, wk, whist, wslide
         self.reff = self.r[pi] * self.r[pj] / (self.r[pi] + self.r[pj])
         self.rsum = self.r[pi] + self.r[pj]
         self.wax = _WALL_AXIS[wk]
@@ -189,19 +214,18 @@ class HertzEngine:
         self.cost["rebuilds"] += 1
 
     # ------------------------------------------------------------------ forces
-    def _kernel_forces(self, hist, whist, force, torque, wall_force, wall_shear, log):
+    def _kernel_forces(self, hist, whist, slide, wslide, force, torque, wall_force, wall_shear, log, acc):
         """One compiled force evaluation into the given output arrays; returns
-        ``(trace, pair slips, wall slips)`` and logs cap events if ``log``."""
+        ``(trace, pair onsets, wall onsets)`` and logs onsets if ``log``."""
         flags = self._flags.copy()
         flags[_k.COUNT] = log
         ev = self._event_buffer() if log else self._events[:0]
         trace, ns, nws, nev = _k.forces(
-            self.x, self.v, self._w(), self.r, self.pi, self.pj, self.reff, self.rsum, self.hist, hist,
-            self._fn, self._ft, self._slipped, self.wi, self.wk, self.whist, whist,
-            self._fn_w, self._ft_w, self._wslipped, self.walls, self.wall_v, self._prm, flags,
-            force, torque, self._scratch, wall_force, wall_shear, ev, 0, self.step_count)
-        if nev:
-            self.events.append(ev[:nev].copy())
+            self.x, self.v, self._w(), self.r, self.inv_m, self.pi, self.pj, self.reff, self.rsum, self.hist, hist,
+            self._fn, self._ft, self._slipped, self.slide, slide, self.wi, self.wk, self.whist, whist,
+            self._fn_w, self._ft_w, self._wslipped, self.wslide, wslide, self.walls, self.wall_v, self._prm, flags,
+            force, torque, self._scratch, wall_force, wall_shear, ev, 0, self._room(), self.step_count, acc)
+        self._keep_events(ev, nev)
         return trace, ns, nws
 
     def compute_forces(self, *, readout=False):
@@ -215,11 +239,13 @@ class HertzEngine:
             self.cost["readouts"] += 1
             force = np.zeros((self.n, 2))
             wall_force = np.zeros(4)
-            self._kernel_forces(np.empty_like(self.hist), np.empty_like(self.whist), force,
-                                np.zeros(self.n), wall_force, np.zeros(4), False)
+            self._kernel_forces(np.empty_like(self.hist), np.empty_like(self.whist), np.empty_like(self.slide),
+                                np.empty_like(self.wslide), force, np.zeros(self.n), wall_force, np.zeros(4),
+                                False, np.zeros(3))
             return self._table(force, wall_force)
-        trace, ns, nws = self._kernel_forces(self.hist, self.whist, self.force, self.torque,
-                                             self.wall_force, self.wall_shear, bool(self._flags[_k.COUNT]))
+        trace, ns, nws = self._kernel_forces(self.hist, self.whist, self.slide, self.wslide, self.force, self.torque,
+                                             self.wall_force, self.wall_shear, bool(self._flags[_k.COUNT]),
+                                             self.slip_acc)
         self._wall_trace = trace
         self._count(1, ns, nws)
         return None
@@ -229,12 +255,21 @@ class HertzEngine:
 
     def _event_buffer(self):
         if self._events.shape[0] < self.pi.size + 1:
-            self._events = np.zeros((max(1 << 16, 2 * self.pi.size), 3), np.int64)
+            self._events = np.zeros((max(1 << 14, 2 * self.pi.size), 3), np.int64)
         return self._events
+
+    def _room(self) -> int:
+        """How many more slip onsets the log takes (``protocol.slip_log`` in all)."""
+        return max(0, self.scene.protocol.slip_log - self.events_logged)
+
+    def _keep_events(self, ev, nev):
+        if nev:
+            self.events.append(ev[:nev].copy())
+            self.events_logged += nev
 
     def _count(self, steps, ns, nws):
         if self._flags[_k.COUNT]:
-            self.cost["slip_checks"] += steps * self.pi.size
+            self.cost["slip_checks"] += steps * (self.pi.size + self.wi.size)
             self.slips += ns
             self.wall_slips += nws
 
@@ -278,15 +313,27 @@ class HertzEngine:
         return table
 
     # ------------------------------------------------------------------ stepping
+    def start_servo(self, target, *, approach=None, decompressing=None, p0=0.0, ramp=0.0):
+        """Hand the servo walls a new target (see :func:`._hertz_kernel.advance`): walls at
+        ``wall_speed`` while the pressure is below half its target (the loose approach;
+        re-entered if an impact spike ended it early while compressing), then proportional
+        control ``v = -(P_target(t) - P)/(K tau)`` with the gain of :meth:`_servo_gain`, capped
+        at ``wall_speed``, the target ramped from ``p0`` over ``ramp`` time units; while
+        ``decompressing`` the walls move only outward."""
+        p = self.control_pressure()
+        self.target = float(target)
+        self._decompressing = p > self.target if decompressing is None else bool(decompressing)
+        self._approach = p < 0.5 * self.target if approach is None else bool(approach)
+        self._gain = self._servo_gain(self.target)
+        pr = self.scene.protocol
+        self._sv = np.array([1.0, self.target, self._approach, self._decompressing, self._gain, pr.wall_speed,
+                             "top" in self.servo, "right" in self.servo, p0, ramp, 0.0, pr.control == "top",
+                             math.inf, -math.inf, math.inf, -math.inf], float)
+
     def _servo_vector(self):
-        """The servo state for the kernel: walls at ``wall_speed`` while the pressure is
-        below half its target (the loose approach; re-entered if an impact spike ended it
-        early while compressing), then proportional control ``v = -(P_target - P)/(K tau)``
-        with the gain of :meth:`_servo_gain`, capped at ``wall_speed``."""
         if self.target is None:
-            return np.zeros(8)
-        return np.array([1.0, self.target, self._approach, self._decompressing, self._gain,
-                         self.scene.protocol.wall_speed, "top" in self.servo, "right" in self.servo], float)
+            return np.zeros(_k.NSV)
+        return self._sv
 
     def step(self, nsteps: int = 1):
         """``nsteps`` semi-implicit Euler steps, compiled; the neighbour list is rebuilt
@@ -301,18 +348,18 @@ class HertzEngine:
                 nsteps - done, self.step_count, self.time, self.x, self.v, self._w(),
                 self.theta if self.rotation else empty, self.r, self.inv_m,
                 self.inertia if self.rotation else empty,
-                self.pi, self.pj, self.reff, self.rsum, self.hist, self._fn, self._ft, self._slipped,
-                self.wi, self.wk, self.whist, self._fn_w, self._ft_w, self._wslipped,
+                self.pi, self.pj, self.reff, self.rsum, self.hist, self._fn, self._ft, self._slipped, self.slide,
+                self.wi, self.wk, self.whist, self._fn_w, self._ft_w, self._wslipped, self.wslide,
                 self.walls, self.wall_v, self.x_ref, self.walls_ref, self._prm, self._flags, sv,
-                self.force, self.torque, self._scratch, self.wall_force, self.wall_shear, ev)
+                self.force, self.torque, self._scratch, self.wall_force, self.wall_shear, ev, self._room(),
+                self.slip_acc)
             done += k
             self.step_count += k
             self.cost["pair_evaluations"] += k * self.pi.size
             if k:
                 self._wall_trace = trace
             self._count(k, ns, nws)
-            if nev:
-                self.events.append(ev[:nev].copy())
+            self._keep_events(ev, nev)
             if rebuild:
                 self._build()
         if self.target is not None:
@@ -330,15 +377,28 @@ class HertzEngine:
         ``(F_top/W + F_right/H)/2``."""
         return 0.5 * self._wall_trace / self.area()
 
-    def _servo_gain(self, target):
+    def top_pressure(self) -> float:
+        """The top wall's normal stress ``s_yy = F_top / W``."""
+        return float(self.wall_force[1] / (self.walls[3] - self.walls[2]))
+
+    def control_pressure(self) -> float:
+        """The pressure the servo holds (``protocol.control``): :meth:`wall_pressure` or :meth:`top_pressure`."""
+        return self.top_pressure() if self.scene.protocol.control == "top" else self.wall_pressure()
+
+    def _servo_scales(self, target):
+        """``(K, t_c)``: the stiffness the packing opposes to a wall, ``kc / (4 height)``
+        with ``kc`` the Hertz stiffness of a contact carrying ``target d_max``, and the
+        elastic crossing time of the box, ``(height / d_max) sqrt(m / kc)``."""
         dmax = float(2 * self.r.max())
         reff = float(self.r.mean() / 2)
         f = target * dmax
         delta = (f / (self.kn * math.sqrt(reff))) ** (2 / 3)
         kc = 1.5 * self.kn * math.sqrt(reff * delta)
         height = max(self.walls[1] - self.walls[0], self.walls[3] - self.walls[2])
-        stiff = kc / (4 * height)
-        cross = height / dmax * math.sqrt(float(self.m.mean()) / kc)
+        return kc / (4 * height), height / dmax * math.sqrt(float(self.m.mean()) / kc)
+
+    def _servo_gain(self, target):
+        stiff, cross = self._servo_scales(target)
         tau = self.servo_crossings * cross
         return 1.0 / (stiff * tau)
 
@@ -372,63 +432,104 @@ class HertzEngine:
     def relax(self, target: float, *, max_steps=None, callback=None) -> dict:
         """Drive the servo walls to ``target`` pressure and relax to static.
 
+        The target is ramped from the previous stage's pressure over ``protocol.ramp_crossings``
+        crossing times; in a decompression the walls move only outward, and a stage whose
+        pressure fell below ``target (1 - pressure_tol)`` at a static state ends there,
+        flagged ``undershoot`` (the walls cannot re-compress it; raise ``servo_crossings``).
+
         Returns the stage record: steps taken, static flag, residual, kinetic energy,
-        pressures and slips counted during the stage.
+        pressures, slip onsets counted during the stage, the plastic slip distance and the
+        energy the Coulomb cap removed from the springs, and the extremes of the servo
+        walls' speed and of ``P / target`` over the stage's steps.
         """
         acc = self.scene.accuracy
-        self.target = float(target)
-        self._decompressing = self.wall_pressure() > self.target
-        self._approach = self.wall_pressure() < 0.5 * self.target
-        self._gain = self._servo_gain(self.target)
+        p_prev = self.control_pressure() if self.target is not None else 0.0
+        ramp = self.scene.protocol.ramp_crossings * self._servo_scales(float(target))[1]
+        self.start_servo(target, p0=max(p_prev, 0.0), ramp=ramp)
         max_steps = acc.max_steps if max_steps is None else max_steps
         slips0, wslips0 = self.slips, self.wall_slips
+        sacc0 = self.slip_acc.copy()
         steps0 = self.step_count
         dmin = float(self.r.min() * 2)
-        static = False
+        static = undershoot = False
         res = ke = math.inf
         while self.step_count - steps0 < max_steps:
             self.step(acc.check_every)
             fbar = self.mean_fn()
             res = self.residual(fbar)
             ke = self.kinetic_energy() / self.n / max(fbar * dmin, 1e-300)
-            perr = abs(self.wall_pressure() - self.target) / self.target
+            rel = self.control_pressure() / self.target - 1
             if callback is not None:
                 callback(self)
-            if res < acc.force_tol and ke < acc.ke_tol and perr < acc.pressure_tol:
-                static = True
-                break
+            if res < acc.force_tol and ke < acc.ke_tol and self._sv[_k.S_CLOCK] >= ramp:
+                if abs(rel) < acc.pressure_tol:
+                    static = True
+                    break
+                if self._decompressing and rel < 0:
+                    undershoot = True
+                    break
         self.wall_v[:] = 0.0
+        sv = self._sv
+        dacc = self.slip_acc - sacc0
         return {
             "steps": self.step_count - steps0,
             "static": static,
+            "undershoot": undershoot,
             "residual": res,
             "ke": ke,
             "pressure_walls": self.wall_pressure(),
+            "pressure_top": self.top_pressure(),
             "phi": self.packing_fraction(),
             "slips": self.slips - slips0,
             "wall_slips": self.wall_slips - wslips0,
+            "slip_distance": float(dacc[0]),
+            "slip_work": float(dacc[1]),
+            "servo_v_min": float(sv[_k.S_UMIN]),
+            "servo_v_max": float(sv[_k.S_UMAX]),
+            "p_min": float(sv[_k.S_PMIN]),
+            "p_max": float(sv[_k.S_PMAX]),
         }
 
     # ------------------------------------------------------------------ checkpoint
     def state(self) -> dict:
-        keys = ["x", "v", "walls", "wall_v", "step_count", "time", "slips", "wall_slips",
-                "pi", "pj", "hist", "wi", "wk", "whist"]
+        """The engine's state as arrays and numbers only (a checkpoint stores it as data)."""
+        keys = ["x", "v", "walls", "wall_v", "step_count", "time", "slips", "wall_slips", "events_logged",
+                "pi", "pj", "hist", "wi", "wk", "whist", "slide", "wslide", "slip_acc"]
         if self.rotation:
             keys += ["w", "theta"]
         st = {k: getattr(self, k) for k in keys}
-        st["events"] = list(self.events)
+        st["target"] = math.nan if self.target is None else self.target
+        st["events"] = np.concatenate(self.events) if self.events else np.zeros((0, 3), np.int64)
         st["cost"] = dict(self.cost)
         return st
 
     def set_state(self, st: dict):
+        carried = ("pi", "pj", "hist", "wi", "wk", "whist", "slide", "wslide")
         for k, v in st.items():
-            if k not in ("pi", "pj", "hist", "wi", "wk", "whist"):
-                setattr(self, k, v)
+            if k in carried:
+                continue
+            if k == "events":
+                self.events = [np.array(v, np.int64).reshape(-1, 3)] if len(v) else []
+            elif k == "target":
+                self.target = None if math.isnan(v) else float(v)
+            elif k in ("step_count", "slips", "wall_slips", "events_logged"):
+                setattr(self, k, int(v))
+            elif k == "time":
+                self.time = float(v)
+            elif k == "cost":
+                self.cost = {c: int(n) for c, n in v.items()}
+            else:
+                getattr(self, k)[...] = v
         self._build()
         if self.friction:
-            self.hist = _carry(self._pair_keys(st["pi"], st["pj"]), st["hist"], self._pair_keys(self.pi, self.pj))
-            self.whist = _carry(st["wi"] * 4 + st["wk"], st["whist"], self.wi * 4 + self.wk)
-        self.cost = dict(st["cost"])
+            keys, wkeys = self._pair_keys(self.pi, self.pj), self.wi * 4 + self.wk
+            okeys, owkeys = self._pair_keys(st["pi"], st["pj"]), st["wi"] * 4 + st["wk"]
+            self.hist = _carry(okeys, st["hist"], keys)
+            self.whist = _carry(owkeys, st["whist"], wkeys)
+            if self.count_slips:
+                self.slide = _carry(okeys, st["slide"], keys).astype(np.uint8)
+                self.wslide = _carry(owkeys, st["wslide"], wkeys).astype(np.uint8)
+        self.cost = {c: int(n) for c, n in st["cost"].items()}
 
 
 def _carry(old_keys, old_vals, new_keys):

@@ -2,14 +2,13 @@
 
 Engine-agnostic: an engine has ``relax(target) -> record``, ``compute_forces(readout=True)
 -> table``, ``area()``, ``wall_pressure()``, ``state()``/``set_state()`` and ``cost``.
-Checkpoints (``checkpoint=path``) are written after every stage (atomically) and a run
-given an existing checkpoint resumes after its last completed stage.
+Checkpoints (``checkpoint=path``, :mod:`.checkpoint`: data only, no pickles) are written
+after every stage (atomically) and a run given an existing checkpoint of the same scene
+and seed resumes after its last completed stage.
 """
 from __future__ import annotations
 
 import math
-import os
-import pickle
 import warnings
 from pathlib import Path
 
@@ -17,9 +16,16 @@ import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
 from maxforce.ensemble import Run
-from maxforce.errors import MaxforceError, NotStaticWarning
+from maxforce.errors import NotStaticWarning
 
-__all__ = ["make_engine", "simulate", "iter_stages", "to_contacts"]
+from . import checkpoint as _ckpt
+
+__all__ = ["make_engine", "simulate", "iter_stages", "to_contacts", "SlipLogFullWarning"]
+
+
+class SlipLogFullWarning(UserWarning):
+    """The slip-onset log reached ``protocol.slip_log`` rows; the per-stage counts are
+    complete, the ``(step, i, j)`` log is not (raise ``protocol.slip_log``)."""
 
 
 def make_engine(scene, seed=None):
@@ -74,18 +80,12 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
     stages = scene.stages()
     done = 0
     ck = Path(checkpoint) if checkpoint is not None else None
+    out = []
     if ck is not None and ck.exists():
-        with open(ck, "rb") as f:
-            saved = pickle.load(f)
-        if saved["scene"] != scene.to_dict():
-            raise MaxforceError(f"checkpoint {ck} belongs to another scene; delete it or use another path")
-        done = saved["done"]
-        if done < len(stages):
-            engine.set_state(saved["engine"])
-        for k, rec, snap in saved["out"]:
+        done, state, out = _ckpt.read(ck, scene)
+        engine.set_state(state)     # also when every stage is done: the slip log, the costs
+        for k, rec, snap in out:
             yield k, rec, snap
-    else:
-        saved = {"scene": scene.to_dict(), "out": [], "done": 0}
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -95,7 +95,12 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
             phase, target = stages[k]
             rec = engine.relax(target)
             rec.update(phase=phase, target=target)
-            if not rec["static"]:
+            if rec.get("undershoot"):
+                warnings.warn(NotStaticWarning(
+                    f"stage {k} ({phase} to P = {target:g}): the pressure fell to {rec['pressure_walls']:.4g} "
+                    f"below the target (tol {scene.accuracy.pressure_tol:g}) and the walls do not re-compress "
+                    f"while decompressing; raise protocol.servo_crossings or protocol.ramp_crossings"), stacklevel=3)
+            elif not rec["static"]:
                 warnings.warn(NotStaticWarning(
                     f"stage {k} ({phase} to P = {target:g}) not static after {rec['steps']} steps: "
                     f"residual {rec['residual']:.3g} (tol {scene.accuracy.force_tol:g}), kinetic energy "
@@ -109,14 +114,10 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
                 snap = to_contacts(table, engine, scene, k, phase, target, rec)
             if "slips" not in scene.measure:
                 rec["slips"] = rec["wall_slips"] = -1
+                rec["slip_distance"] = rec["slip_work"] = math.nan
             if ck is not None:
-                saved["out"].append((k, rec, snap))
-                saved["done"] = k + 1
-                saved["engine"] = engine.state()
-                tmp = ck.with_suffix(ck.suffix + ".tmp")
-                with open(tmp, "wb") as f:
-                    pickle.dump(saved, f, protocol=pickle.HIGHEST_PROTOCOL)
-                os.replace(tmp, ck)
+                out.append((k, rec, snap))
+                _ckpt.write(ck, scene, k + 1, engine.state(), out)
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(P=f"{rec['pressure_walls']:.3g}", phi=f"{rec['phi']:.3f}")
@@ -127,7 +128,11 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
 
 
 _FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips", "wall_slips",
-           "steps", "static", "residual", "ke")
+           "steps", "static", "residual", "ke",
+           # servo and slip diagnostics (hertz-mindlin; NaN / False for the rigid model)
+           "pressure_top", "undershoot", "servo_v_min", "servo_v_max", "p_min", "p_max",
+           "slip_distance", "slip_work")
+_DEFAULTS = {"undershoot": False}
 
 
 def simulate(scene, *, progress=False, checkpoint=None) -> Run:
@@ -139,9 +144,18 @@ def simulate(scene, *, progress=False, checkpoint=None) -> Run:
         if snap is not None:
             snaps.append(snap)
             where.append(k)
-    stages = {f: np.array([r[f] for r in recs]) for f in _FIELDS}
+    stages = {f: np.array([r.get(f, _DEFAULTS.get(f, math.nan)) for r in recs]) for f in _FIELDS}
     events = None
     if "slips" in scene.measure and hasattr(engine, "events"):
         events = np.concatenate(engine.events) if engine.events else np.zeros((0, 3), np.int64)
+        total = int(stages["slips"].sum())
+        if events.shape[0] < total:
+            warnings.warn(SlipLogFullWarning(
+                f"slip log full: {events.shape[0]} of {total} slip onsets logged (protocol.slip_log = "
+                f"{scene.protocol.slip_log}); the counts per stage are complete; raise protocol.slip_log "
+                "for the full log"), stacklevel=2)
+    cost = dict(engine.cost)
+    if events is not None:
+        cost["slip_log_dropped"] = int(stages["slips"].sum()) - events.shape[0]
     return Run(scene=scene, stages=stages, snapshots=snaps, snapshot_stage=tuple(where),
-               events=events, cost=dict(engine.cost))
+               events=events, cost=cost)
