@@ -404,8 +404,13 @@ class HertzEngine:
 
     # ------------------------------------------------------------------ diagnostics
     def kinetic_energy(self) -> float:
+        """Kinetic energy, translation and rotation. Without rotational global damping
+        (``physics.rotational_damping = false``, LIGGGHTS' ``fix viscous``) only translation
+        counts: nothing damps the spin of a rattler, of a disk against frictionless walls, or
+        of a chain of disks rolling on each other like gears (measured: spins of 0.3 with
+        tangential forces ~1e-8 at an otherwise static state), and spinning in place moves nothing."""
         ke = 0.5 * float(np.sum(self.m * np.einsum("ij,ij->i", self.v, self.v)))
-        if self.rotation:
+        if self.rotation and self.damp_w != 1.0:
             ke += 0.5 * float(np.sum(self.inertia * self.w ** 2))
         return ke
 

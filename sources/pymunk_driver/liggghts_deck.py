@@ -13,12 +13,15 @@ What is equivalent and what cannot be (checked against LIGGGHTS 3.8's models):
 * Tangential stiffness: ``kt = 8 G* sqrt(R delta)``, which ties ``kt'/kn' = 3(1-nu)/(2-nu)``,
   between 1 (nu = 1/2) and 3/2 (nu = 0): the scene's ``kt`` must lie there (the paper's
   default ``2/7 kn'`` cannot be expressed; a ``SceneError`` says so). ``nu`` is solved from it.
-* Damping: LIGGGHTS' goes as ``sqrt(m k) ~ delta^(1/4)`` (a restitution coefficient), the
-  paper's as ``delta^(1/2)``; they are matched at the overlap of a contact carrying
-  ``P_max d`` (static forces do not depend on damping).
+* Damping: with ``physics.damping_model = "restitution"`` the scene's restitution
+  coefficient is LIGGGHTS' (exact). With the paper's damping (``delta^(1/2)``; LIGGGHTS'
+  goes as ``sqrt(m k) ~ delta^(1/4)``) the two are matched at the overlap of a contact
+  carrying ``P_max d`` (static forces do not depend on damping).
 * Coulomb: LIGGGHTS resets a slipping spring to ``mu Fn`` exactly, so the scene's
-  ``slip_reset`` must be 1 (else ``SceneError``).
-* Global damping: ``fix viscous`` (translation only; the driver damps rotation too).
+  ``slip_reset`` must be 1 (else ``SceneError``); it tests the spring force alone
+  (``physics.coulomb = "spring"`` is the exact match).
+* Global damping: ``fix viscous`` (translation only: ``physics.rotational_damping = false``
+  is the exact match). Inertia: spheres (``physics.inertia = "sphere"``).
 * Control: with ``height=`` (strain control, what the cross-check uses) the top wall moves at
   constant speed to the height a driver run ended at, then holds while the packing relaxes;
   the two codes are then compared at the same packing fraction. Without it the deck uses
@@ -61,6 +64,8 @@ def material(scene) -> dict:
     nu = (3 - 2 * q) / (3 - q)
     ystar = 0.75 * ph.kn
     young = 2 * (1 - nu ** 2) * ystar
+    if ph.damping_model == "restitution":
+        return {"young": young, "nu": nu, "restitution": ph.restitution, "ystar": ystar}
     # damping matched at the overlap of a contact carrying P_max d (mean pair)
     dbar = float(np.dot(pk.diameters, pk.fractions))
     reff = dbar / 4
@@ -86,8 +91,8 @@ def _stl(path: Path, name: str, corners):
         f.write(f"endsolid {name}\n")
 
 
-def write_deck(scene, directory, *, height: float | None = None, steps: int = 50_000,
-               speed: float | None = None, kp: float = 5.0) -> Path:
+def write_deck(scene, directory, *, height: float | None = None, heights=None, steps: int = 50_000,
+               speed: float | None = None, kp: float = 5.0, segments: int = 1) -> Path:
     """Write ``in.maxforce``, ``data.maxforce`` and four wall meshes into ``directory``.
 
     Parameters
@@ -98,14 +103,25 @@ def write_deck(scene, directory, *, height: float | None = None, steps: int = 50
         run ended at, to compare both codes at the same packing fraction. ``None``: force
         control with ``fix mesh/surface/stress/servo`` to ``P W`` (see the module notes:
         LIGGGHTS 3.8's servo did not settle at its target in our tests).
+    heights : sequence of float, optional
+        Strain control through several stages (loading and unloading): move the top wall
+        to each height in turn at ``speed``, relax ``steps`` steps there, and dump the
+        contacts of stage ``k`` to ``pair_<k>.txt`` and ``wall_<k>.txt``. Use the heights
+        of a driver run's stages to compare both codes stage by stage at equal packing fraction.
     steps : int
-        Relaxation steps (after the compression, with ``height``).
+        Relaxation steps (after the compression, with ``height``; per stage with ``heights``).
+    segments : int
+        With ``heights``: approach each height in this many moves of equal duration, each
+        covering half of the remaining distance (the last one all of it), so the wall slows
+        down geometrically as the driver's servo does (1: constant speed, then an abrupt stop).
 
     Running ``liggghts -in in.maxforce`` there leaves ``pair.txt`` and ``wall.txt`` (``dump
     local`` with :data:`KEYWORDS`) and ``atoms.txt`` (``id type x y z radius``) at the
     start and at the end. Returns the input script's path.
     """
-    if height is None and len(scene.stage_pressures()) != 1:
+    if height is not None and heights is not None:
+        raise SceneError("heights", heights, "give height (one stage) or heights (several), not both")
+    if height is None and heights is None and len(scene.stage_pressures()) != 1:
         raise SceneError("protocol", scene.stage_pressures(),
                          "under force control the LIGGGHTS deck runs one compression stage (its servo target "
                          "is fixed per fix); give height= for strain control")
@@ -136,16 +152,40 @@ def write_deck(scene, directory, *, height: float | None = None, steps: int = 50
         top_fix = (f"fix top all mesh/surface/stress/servo file top.stl type 2 com {w / 2:.12g} {h:.12g} 0. "
                    f"ctrlPV force axis 0. -1. 0. target_val {target:.12g} vel_max {scene.protocol.wall_speed:.12g} kp {kp:.12g}")
         runs, total = f"run {steps}", steps
-    else:
-        if not 0 < height < h:
-            raise SceneError("height", height, f"the top wall starts at {h:.6g}; give a height between 0 and that")
-        v = min(scene.protocol.wall_speed, 0.5) if speed is None else float(speed)
-        nmove = int(math.ceil((h - height) / v / dt))
-        v = (h - height) / (nmove * dt)     # land exactly on the height
-        top_fix = f"fix top all mesh/surface/stress file top.stl type 2\nfix movetop all move/mesh mesh top linear 0. {-v:.15g} 0."
-        runs, total = f"run {nmove}\nunfix movetop\nrun {steps}", nmove + steps
     cols = " ".join(f"c_pg[{k}]" for k in range(1, ncol + 1))
     wcols = " ".join(f"c_wg[{k}]" for k in range(1, ncol + 1))
+    dumps = ""
+    if height is not None or heights is not None:
+        hs = [height] if heights is None else [float(x) for x in heights]
+        if not hs:
+            raise SceneError("heights", heights, "needs at least one height")
+        for x in hs:
+            if not 0 < x < h:
+                raise SceneError("height" if heights is None else "heights", height if heights is None else heights,
+                                 f"the top wall starts at {h:.6g}; give heights between 0 and that")
+        v0 = min(scene.protocol.wall_speed, 0.5) if speed is None else float(speed)
+        top_fix = "fix top all mesh/surface/stress file top.stl type 2"
+        parts, total, at = [], 0, h
+        nseg = 1 if heights is None else int(segments)
+        if nseg < 1:
+            raise SceneError("segments", segments, "must be a whole number >= 1")
+        for k, x in enumerate(hs):
+            first = abs(at - x) / (2 if nseg > 1 else 1)
+            nmove = max(1, int(math.ceil(first / v0 / dt)))
+            for m in range(nseg):
+                frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
+                v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
+                parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
+            parts.append(f"run {steps}")
+            nmove *= nseg
+            if heights is not None:
+                parts.append(f"dump dp{k} all local 1 pair_{k}.txt {cols}\ndump dw{k} all local 1 wall_{k}.txt {wcols}\n"
+                             f"run 0\nundump dp{k}\nundump dw{k}")
+            total += nmove + steps
+            at = x
+        runs = "\n".join(parts)
+        if heights is not None:
+            dumps = "#"     # per-stage dumps above
     script = f"""# maxforce scene -> LIGGGHTS 3.8 (written by sources.pymunk_driver.liggghts_deck)
 # N = {n}, mu = {mu}, wall_mu = {muw}, kn' = {ph.kn}, kt' = {ph.kt_}, target P = {max(scene.stage_pressures())}
 # Y = {mat['young']:.10g}, nu = {mat['nu']:.10g} (kt/kn = {ph.kt_ / ph.kn:.6g}), e = {e:.10g}; W = {w:.10g}
@@ -178,8 +218,8 @@ compute pg all pair/gran/local {KEYWORDS}
 compute wg all wall/gran/local {KEYWORDS}
 thermo_style custom step atoms ke f_top[2]
 thermo {max(1, steps // 10)}
-dump dp all local {total} pair.txt {cols}
-dump dw all local {total} wall.txt {wcols}
+{dumps}dump dp all local {total} pair.txt {cols}
+{dumps}dump dw all local {total} wall.txt {wcols}
 dump da all custom {total} atoms.txt id type x y z radius
 {runs}
 """
