@@ -6,8 +6,11 @@ Both codes start from the same loose packing per seed. The driver runs the LIGGG
 scene (:func:`equivalent_scene`: constant restitution 0.5, Coulomb test on the spring force,
 sphere inertia, global damping on translation only, frictionless walls, ``slip_reset = 1``,
 ``kt = 1.2 kn``) through the stages of :data:`STAGES` under its servo; LIGGGHTS moves its top wall
-to the height the driver reached at each stage (strain control), relaxes there and dumps the
-contacts, so the codes are compared stage by stage at equal packing fraction.
+to the height the driver reached at each stage (strain control: 8 moves, each over half the
+remaining distance), relaxes there and dumps the contacts, so the codes are compared stage by
+stage at equal packing fraction. The driver also runs LIGGGHTS' strain protocol itself
+(``drive_like_deck``): "driver (strain)" compares the codes under one protocol, "driver (servo)"
+compares the driver's servo with LIGGGHTS' strain control.
 
 Per stage it prints, for each quantity, the driver-vs-LIGGGHTS value (median over seeds) beside
 the LIGGGHTS seed-to-seed scatter (range over seed pairs or seeds): KS distance of
@@ -46,7 +49,7 @@ def equivalent_scene(n=300, seed=0, stages=STAGES):
         seed=seed, packing={"n": n},
         physics={"mu": MU, "wall_mu": 0.0, "kt": 1.2 * 2e5, "slip_reset": 1.0, "damping_model": "restitution",
                  "restitution": 0.5, "coulomb": "spring", "inertia": "sphere", "rotational_damping": False},
-        protocol={"compress": stages["compress"], "decompress": stages["decompress"]},
+        protocol={"compress": stages["compress"], "decompress": stages["decompress"], "servo_crossings": 30.0},
         measure=["forces", "stress", "walls", "slips"])
 
 
@@ -79,12 +82,23 @@ def liggghts_stages(scene, heights, workdir, exe, steps=30000, segments=8):
     return out
 
 
+def strain_stages(scene, heights, steps=30000, segments=8):
+    from sources.pymunk_driver.liggghts_deck import drive_like_deck
+    out = []
+    for snap in drive_like_deck(scene, heights, steps=steps, segments=segments):
+        o = snap.select(walls=False)
+        keep = o.fn > 0
+        out.append(_stats(o.fn[keep], o.ft[keep], scene.packing.n, snap.provenance.options["phi"]))
+    return out
+
+
 def compare(n=300, seeds=(0, 1, 2, 3), steps=30000, stages=STAGES):
-    """Per seed: the driver's and LIGGGHTS' per-stage statistics; returns (labels, drv, lig)."""
+    """Per seed: the driver's (servo, strain) and LIGGGHTS' per-stage statistics;
+    returns (labels, servo, strain, lig)."""
     exe = shutil.which("liggghts")
     if exe is None:
         raise SystemExit("liggghts not installed (apt-get install liggghts)")
-    drv, lig = [], []
+    drv, strain, lig = [], [], []
     for seed in seeds:
         sc = equivalent_scene(n, seed, stages)
         run, d = driver_stages(sc)
@@ -94,9 +108,10 @@ def compare(n=300, seeds=(0, 1, 2, 3), steps=30000, stages=STAGES):
         with tempfile.TemporaryDirectory() as tmp:
             lg = liggghts_stages(sc, heights, tmp, exe, steps)
         drv.append(d)
+        strain.append(strain_stages(sc, heights, steps))
         lig.append(lg)
     labels = [f"{ph} {p:g}" for ph, p in equivalent_scene(n, 0, stages).stages()]
-    return labels, drv, lig
+    return labels, drv, strain, lig
 
 
 def table(labels, drv, lig):
@@ -117,28 +132,29 @@ def table(labels, drv, lig):
     return rows
 
 
-def print_table(rows, n, nseeds, wall):
+def print_table(tables, n, nseeds, wall):
     load = os.getloadavg()[0]
     print(f"N = {n}, {nseeds} seeds, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"load {load:.1f}, {wall:.0f} s")
-    print("| stage | KS xn: driver-LIGGGHTS (LIGGGHTS seeds) | KS xt | var(xn): driver (LIGGGHTS) | "
+    print("| driver | stage | KS xn: driver-LIGGGHTS (LIGGGHTS seeds) | KS xt | var(xn): driver (LIGGGHTS) | "
           "Coulomb-limit fraction | coordination | packing fraction |")
-    print("|---|---|---|---|---|---|---|")
-    for r in rows:
-        ks = [f"{r[f'ks_{q}'][0]:.3f} ({r[f'ks_{q}'][1]:.3f}-{r[f'ks_{q}'][2]:.3f})" for q in ("xn", "xt")]
-        fmt = {"var": ".3f", "limit": ".3f", "z": ".2f", "phi": ".4f"}
-        vals = [f"{r[q][0]:{f}} ({r[q][1]:{f}}-{r[q][2]:{f}})" for q, f in fmt.items()]
-        print("| " + " | ".join([r["stage"]] + ks + vals) + " |")
+    print("|---|---|---|---|---|---|---|---|")
+    for name, rows in tables.items():
+        for r in rows:
+            ks = [f"{r[f'ks_{q}'][0]:.3f} ({r[f'ks_{q}'][1]:.3f}-{r[f'ks_{q}'][2]:.3f})" for q in ("xn", "xt")]
+            fmt = {"var": ".3f", "limit": ".3f", "z": ".2f", "phi": ".4f"}
+            vals = [f"{r[q][0]:{f}} ({r[q][1]:{f}}-{r[q][2]:{f}})" for q, f in fmt.items()]
+            print("| " + " | ".join([name, r["stage"]] + ks + vals) + " |")
 
 
-def figure(labels, drv, lig, path):
+def figure(labels, drv, strain, lig, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, ax = plt.subplots(1, 3, figsize=(12, 3.6))
     x = np.arange(len(labels))
     for q, a, name in (("limit", ax[0], "fraction at the Coulomb limit"), ("var", ax[1], "var(xn)")):
-        for data, c, lab in ((drv, "C0", "driver"), (lig, "C3", "LIGGGHTS")):
+        for data, c, lab in ((drv, "C0", "driver (servo)"), (strain, "C2", "driver (strain)"), (lig, "C3", "LIGGGHTS")):
             v = np.array([[s[k][q] for k in range(len(labels))] for s in data])
             a.plot(x, v.T, color=c, alpha=0.35, lw=1)
             a.plot(x, np.median(v, axis=0), color=c, lw=2, label=lab)
@@ -147,7 +163,7 @@ def figure(labels, drv, lig, path):
     ax[0].legend()
     k = len(labels) - 1
     grid = np.linspace(0, 4, 200)
-    for data, c, lab in ((drv, "C0", "driver"), (lig, "C3", "LIGGGHTS")):
+    for data, c, lab in ((drv, "C0", "driver (servo)"), (strain, "C2", "driver (strain)"), (lig, "C3", "LIGGGHTS")):
         xn = np.concatenate([s[k]["xn"] for s in data])
         ax[2].plot(grid, np.searchsorted(np.sort(xn), grid) / xn.size, color=c, label=lab)
     ax[2].set_title(f"CDF of xn at the last stage ({labels[k]})")
@@ -158,11 +174,11 @@ def figure(labels, drv, lig, path):
 
 def main(n=300, nseeds=4):
     t0 = time.perf_counter()
-    labels, drv, lig = compare(n, tuple(range(nseeds)))
-    rows = table(labels, drv, lig)
+    labels, drv, strain, lig = compare(n, tuple(range(nseeds)))
+    rows = {"servo": table(labels, drv, lig), "strain": table(labels, strain, lig)}
     print_table(rows, n, nseeds, time.perf_counter() - t0)
     out = Path(__file__).resolve().parent.parent / "docs" / "figures" / "driver_liggghts.png"
-    figure(labels, drv, lig, out)
+    figure(labels, drv, strain, lig, out)
     print(f"figure: {out}")
     return rows
 

@@ -34,15 +34,21 @@ class Run:
     stages : dict of ndarray
         One entry per stage, in protocol order: ``phase`` ("compress"/"decompress"),
         ``target`` (pressure), ``pressure_walls``, ``pressure_stress`` (NaN when ``stress``
-        is not measured), ``phi`` (packing fraction), ``slips`` and ``wall_slips`` (cap
-        events during the stage; -1 when ``slips`` is not measured), ``steps``,
-        ``static``, ``residual`` (RMS net force / <Fn>), ``ke`` (kinetic energy per disk
-        / (<Fn> d)).
+        is not measured), ``phi`` (packing fraction), ``slips`` and ``wall_slips`` (slip
+        onsets during the stage: contacts going from sticking to sliding; -1 when ``slips``
+        is not measured), ``steps``, ``static``, ``residual`` (RMS net force / <Fn>), ``ke``
+        (kinetic energy per disk / (<Fn> d)); for hertz-mindlin also ``pressure_top`` (top
+        wall ``s_yy``), ``undershoot`` (a decompression that ended below its target),
+        ``servo_v_min/max`` and ``p_min/max`` (extremes of the servo speed and of
+        ``P/target`` over the stage's steps), ``slip_distance``, ``slip_work`` (plastic
+        tangential displacement and spring energy removed by the Coulomb cap) and ``capped``
+        (capped contact-steps: grows as 1/dt, unlike the onsets).
     snapshots : list of Contacts
         The contacts read out at the stages the scene asked for (``Scene.snapshot_stage``);
         ``snapshot_stage[k]`` is the stage index of ``snapshots[k]``.
     events : ndarray, shape (m, 3) or None
-        Every particle-particle slip event as ``(step, i, j)`` (``slips`` measured only).
+        Particle-particle slip onsets as ``(step, i, j)`` (``slips`` measured only), at most
+        ``protocol.slip_log`` of them (``cost["slip_log_dropped"]`` counts the rest).
     cost : dict
         Work done per effect (steps, pair evaluations, slip checks, read-outs, ...).
     """

@@ -19,6 +19,8 @@ _KNOWN = tuple(k for k, _ in BLOCKS)
 UNIT_STYLES = {
     "si": {"force": "N", "length": "m", "time": "s"},
     "cgs": {"force": "dyne", "length": "cm", "time": "s"},
+    # LAMMPS/LIGGGHTS reduced units: lengths in sigma, energies in epsilon, masses in m
+    "lj": {"force": "epsilon/sigma", "length": "sigma", "time": "tau"},
 }
 
 

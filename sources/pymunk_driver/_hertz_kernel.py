@@ -19,7 +19,8 @@ the same code as Python (slowly).
 Parameter vectors (built by :class:`~.hertz.HertzEngine`):
 
 * ``prm`` (float): kn, kt, gamma_n, gamma_t, dt, mu, wall_mu, slip_reset, damp, skin, g_x, g_y,
-  the wall contacts' gamma_n, gamma_t (0 for undamped walls), the rotational damping factor
+  the wall contacts' gamma_n, gamma_t (0 for undamped walls), the rotational damping factor,
+  the stick ratio (a sliding contact sticks again below ``stick mu Fn``)
 * ``flags`` (int): friction, rotation, wall friction, count slips, gravity, damping model
   (0 the paper's ``gamma' sqrt(delta R)``, 1 constant restitution, where ``gamma_n, gamma_t``
   hold ``2 sqrt(5/6) (-ln e)/sqrt(ln^2 e + pi^2)``), Coulomb test on the spring alone
@@ -29,8 +30,9 @@ Parameter vectors (built by :class:`~.hertz.HertzEngine`):
   the approach flag, the clock and the extremes are updated in place.
 
 Slips are counted as *onsets* (a contact that goes from sticking to sliding; one event until
-it sticks again, i.e. until its tested tangential force falls below ``slip_reset mu Fn`` or it
-opens), with a per-contact state ``slide`` carried like the tangential history.
+it sticks again, i.e. until its tested tangential force falls below ``stick mu Fn`` or it
+opens; ``stick = min(slip_reset, STICK_RATIO)``, so that a contact reset to ``mu Fn`` exactly
+does not "stick" on every fluctuation of a step), with a per-contact state ``slide`` carried like the tangential history.
 """
 from __future__ import annotations
 
@@ -43,8 +45,8 @@ __all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance"]
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 # prm / flags / sv slots
-KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY, WGN, WGT, DAMPW = range(15)
-NPRM = 15
+KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY, WGN, WGT, DAMPW, STICK = range(16)
+NPRM = 16
 FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY, MODEL, SPRING = range(7)
 NFLAGS = 7
 (S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT, S_P0, S_RAMP, S_CLOCK,
@@ -53,6 +55,8 @@ NSV = 16
 # scratch columns: i-side force (2), j-side force (2), wall force (2), i/j/wall torque
 _FA, _FB, _FW, _TA, _TB, _TW = 0, 2, 4, 6, 7, 8
 SCRATCH = 9
+#: a sliding contact sticks again when its tested force falls below min(slip_reset, STICK_RATIO) mu Fn
+STICK_RATIO = 0.9
 
 
 @_jit
@@ -105,11 +109,11 @@ def force_law(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, fricti
 
 
 @_jit
-def _slide(sl, prev, tested, cap, reset):
+def _slide(sl, prev, tested, cap, stick):
     """The slide state after this evaluation and whether it is an onset."""
     if sl:
         return True, not prev
-    if prev and tested >= reset * cap:
+    if prev and tested >= stick * cap:
         return True, False
     return False, False
 
@@ -129,6 +133,7 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
     kn, kt, gn, gt, dt = prm[KN], prm[KT], prm[GN], prm[GT], prm[DT]
     mu, wmu, reset = prm[MU], prm[WMU], prm[RESET]
     wgn, wgt = prm[WGN], prm[WGT]
+    stick = prm[STICK]
     friction = flags[FRICTION] != 0
     rotation = flags[ROTATION] != 0
     wfriction = flags[WALL_FRICTION] != 0
@@ -184,7 +189,7 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
             S[i, _TA] += r[i] * ft
             S[j, _TB] += r[j] * ft
         if count:
-            now, onset = _slide(sl, slide[c] != 0, tested, mu * fn, reset)
+            now, onset = _slide(sl, slide[c] != 0, tested, mu * fn, stick)
             slide_out[c] = 1 if now else 0
             if sl:
                 ht = h0 + vt * dt
@@ -220,15 +225,21 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
             if rotation:
                 vt = vt - w[i] * r[i]
         meff = 1.0 / inv_m[i] if model != 0 else 0.0
-        fn, ft, h, sl, tested = contact_force(overlap, r[i], vn, vt, whist[c], wmu, kn, kt, wgn, wgt, dt, reset,
+        wh0 = whist[c]
+        fn, ft, h, sl, tested = contact_force(overlap, r[i], vn, vt, wh0, wmu, kn, kt, wgn, wgt, dt, reset,
                                               wfriction, meff, model, spring)
         fn_w[c] = fn
         ft_w[c] = ft
         whist_out[c] = h
         sl_w[c] = sl
         if count:
-            now, onset = _slide(sl, wslide[c] != 0, tested, wmu * fn, reset)
+            now, onset = _slide(sl, wslide[c] != 0, tested, wmu * fn, stick)
             wslide_out[c] = 1 if now and overlap > 0 else 0
+            if sl:
+                ht = wh0 + vt * dt
+                acc[0] += abs(ht - h)
+                acc[1] += 0.5 * kt * math.sqrt(overlap * r[i]) * (ht * ht - h * h)
+                acc[2] += 1.0
             if onset:
                 nwslip += 1
         if on_y:

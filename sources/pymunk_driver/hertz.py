@@ -157,7 +157,7 @@ class HertzEngine:
         wd = ph.wall_damping
         self._prm = np.array([self.kn, self.kt, self.gn, self.gt, self.dt, self.mu, self.wall_mu, self.reset,
                               self.damp, self.skin, g[0], g[1], self.gn if wd else 0.0, self.gt if wd else 0.0,
-                              self.damp_w], float)
+                              self.damp_w, min(self.reset, _k.STICK_RATIO)], float)
         self._flags = np.array([self.friction, self.rotation, self.friction and self.wall_mu > 0,
                                 self.count_slips and self.friction, self.g is not None, self.model,
                                 ph.coulomb == "spring"], np.int64)
@@ -489,6 +489,7 @@ class HertzEngine:
             "wall_slips": self.wall_slips - wslips0,
             "slip_distance": float(dacc[0]),
             "slip_work": float(dacc[1]),
+            "capped": int(dacc[2]),
             "servo_v_min": float(sv[_k.S_UMIN]),
             "servo_v_max": float(sv[_k.S_UMAX]),
             "p_min": float(sv[_k.S_PMIN]),

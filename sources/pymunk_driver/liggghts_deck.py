@@ -226,3 +226,37 @@ dump da all custom {total} atoms.txt id type x y z radius
     p = d / "in.maxforce"
     p.write_text(script)
     return p
+
+
+def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1):
+    """Run the driver through exactly the strain protocol :func:`write_deck` gives LIGGGHTS
+    with ``heights``: the same start, the top wall moved through the same segments at the
+    same speeds, held ``steps`` steps at each height; returns one ``Contacts`` per height.
+
+    With both codes under one protocol the comparison tests the contact law, damping and
+    integration alone; under the servo (``maxforce.simulate``) it also tests the protocol
+    (the fraction of contacts at the Coulomb limit depends on it: docs/driver.md)."""
+    from .hertz import HertzEngine
+    from .protocol import _stress_pressure, to_contacts
+    e = HertzEngine(scene, scene.seed)
+    dt = e.dt
+    v0 = min(scene.protocol.wall_speed, 0.5) if speed is None else float(speed)
+    out, at = [], float(e.walls[1])
+    for k, x in enumerate(float(h) for h in heights):
+        first = abs(at - x) / (2 if segments > 1 else 1)
+        nmove = max(1, int(math.ceil(first / v0 / dt)))
+        for m in range(segments):
+            frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
+            e.wall_v[1] = frac * (x - at) / (nmove * dt)
+            e.step(nmove)
+        e.wall_v[1] = 0.0
+        e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
+        e.step(steps)
+        table = e.compute_forces(readout=True)
+        fbar = e.mean_fn()
+        rec = {"static": False, "residual": e.residual(fbar), "ke": e.kinetic_energy(),
+               "phi": e.packing_fraction(), "pressure_walls": e.wall_pressure(),
+               "pressure_stress": _stress_pressure(table, e.area())}
+        out.append(to_contacts(table, e, scene, k, "strain", math.nan, rec))
+        at = x
+    return out

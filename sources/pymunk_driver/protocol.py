@@ -115,6 +115,7 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
             if "slips" not in scene.measure:
                 rec["slips"] = rec["wall_slips"] = -1
                 rec["slip_distance"] = rec["slip_work"] = math.nan
+                rec["capped"] = -1
             if ck is not None:
                 out.append((k, rec, snap))
                 _ckpt.write(ck, scene, k + 1, engine.state(), out)
@@ -131,7 +132,7 @@ _FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips
            "steps", "static", "residual", "ke",
            # servo and slip diagnostics (hertz-mindlin; NaN / False for the rigid model)
            "pressure_top", "undershoot", "servo_v_min", "servo_v_max", "p_min", "p_max",
-           "slip_distance", "slip_work")
+           "slip_distance", "slip_work", "capped")
 _DEFAULTS = {"undershoot": False}
 
 
