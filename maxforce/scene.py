@@ -466,6 +466,8 @@ class Scene:
                 if getattr(ph, k) != default:
                     raise _err(f"physics.{k}", getattr(ph, k), "applies to contact = 'hertz-mindlin' only "
                                "(pymunk's impulse solver has its own contact law)")
+            if pr.control != "mean":
+                raise _err("protocol.control", pr.control, "contact='rigid' holds the mean wall pressure only")
         if "slips" in self.measure:
             if ph.mu == 0:
                 raise _err("measure", self.measure, "slips with physics.mu = 0: frictionless contacts cannot slip")

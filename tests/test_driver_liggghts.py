@@ -1,19 +1,23 @@
-"""The LIGGGHTS deck writer and a cross-check of the hertz-mindlin driver against LIGGGHTS 3.8.
+"""The LIGGGHTS deck writer and a cross-check of the hertz-mindlin driver against LIGGGHTS 3.8
+through loading *and* unloading.
 
-Both codes start from the same loose packing. The driver compresses to P = 50 then 100
-(servo on the mean wall pressure); LIGGGHTS moves its top wall to the height the driver
-ended at and relaxes there, so the two are compared at the same packing fraction.
-Tolerances come from the seed-to-seed scatter of the driver itself, measured in the test:
-  * KS distance of xn = Fn/<Fn> (particle contacts): the cross-code distance for a seed
-    must be within twice the distance between two seeds of the driver (a packing's
-    contacts are correlated, so the iid KS critical value would be too strict);
-  * pressure at equal phi: |ln(P_lig/P_driver)| within 3 times the driver's seed scatter
-    of ln P at fixed phi, |phi_0 - phi_1| dlnP/dphi, with dlnP/dphi from the driver's own
-    50 -> 100 stages;
-  * fraction of contacts at the Coulomb limit (Ft >= 0.999 mu Fn): within twice the driver's
-    seed-to-seed difference plus three binomial standard errors;
-  * and, exactly, the contact law: LIGGGHTS' static Fn equals the driver's kn' sqrt(R delta) delta
-    for every contact to its printed 6 digits (this is what proves the constants map).
+Both codes start from the same loose packing (the LIGGGHTS-equivalent scene of
+``benchmarks/liggghts_unloading.py``: restitution 0.5, Coulomb test on the spring force,
+sphere inertia, translation-only global damping, frictionless walls). The driver's servo runs
+P = 50, 100 (loading), 50, 20 (unloading); LIGGGHTS moves its top wall to the height the driver
+reached at each stage (a geometric approach: moves over half the remaining distance), relaxes
+and dumps; the driver also runs that same strain protocol (``drive_like_deck``). At every stage,
+with tolerances from LIGGGHTS' own seed-to-seed scatter (two seeds, measured in the test):
+  * the contact law maps exactly: LIGGGHTS' static Fn equals kn' sqrt(R delta) delta for every
+    contact to its printed 6 digits, and no contact is beyond Coulomb;
+  * KS distance of xn = Fn/<Fn> and of xt = Ft/<Fn> (particle contacts), driver (same protocol)
+    against LIGGGHTS of the same seed: within twice the distance between the two LIGGGHTS
+    seeds (a packing's contacts are correlated, so the iid KS critical value is too strict;
+    with one pair of seeds it is floored at that value), and the servo-driven driver's xn too;
+  * the fraction of contacts at the Coulomb limit (Ft >= 0.999 mu Fn), same protocol: within
+    twice LIGGGHTS' seed-to-seed difference plus three binomial standard errors. (It depends on
+    the protocol, not on the code: under the servo ~0.3 of the contacts sit at the limit, under
+    strain control and relaxation at fixed height ~0 in both codes; docs/driver.md.)
 """
 from __future__ import annotations
 
@@ -31,6 +35,11 @@ from maxforce.errors import SceneError
 SCENE = scenes.default(packing={"n": 300}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0},
                        protocol={"compress": [50.0, 100.0], "decompress": []},
                        measure=["forces", "stress", "walls"])
+# the LIGGGHTS-equivalent scene, loaded then unloaded (benchmarks/liggghts_unloading.py)
+STAGED = SCENE.replace(physics={"wall_mu": 0.0, "damping_model": "restitution", "restitution": 0.5,
+                                "coulomb": "spring", "inertia": "sphere", "rotational_damping": False},
+                       protocol={"compress": [50.0, 100.0], "decompress": [50.0, 20.0], "servo_crossings": 30.0})
+LIMIT = 0.999
 
 
 def test_deck_maps_the_constants(tmp_path):
@@ -64,57 +73,79 @@ def test_deck_refuses_what_liggghts_cannot_do(tmp_path):
         SCENE.to_liggghts(tmp_path)
 
 
-def _driver(seed):
-    run = maxforce.simulate(SCENE.with_seed(seed))
-    assert run.stages["static"].all()
-    return run, run.snapshot(100.0)
+def _particles(snap):
+    o = snap.select(walls=False)
+    keep = o.fn > 0
+    return o.fn[keep], o.ft[keep], o
 
 
-def _liggghts(liggghts_bin, scene, height, width, d):
-    scene.to_liggghts(d, height=height, steps=30000)
-    subprocess.run([liggghts_bin, "-in", "in.maxforce"], cwd=d, check=True, capture_output=True, timeout=600)
-    pp = maxforce.load("liggghts", d / "pair.txt", input_script=d / "in.maxforce")[-1]
-    ww = maxforce.load("liggghts", d / "wall.txt", input_script=d / "in.maxforce", wall=True)[-1]
-    s = (np.einsum("ca,cb->ab", pp.branch, pp.force) + np.einsum("ca,cb->ab", ww.branch, ww.force)) / (width * height)
-    return pp, 0.5 * (s[0, 0] + s[1, 1])
+def test_staged_deck_writes_one_dump_per_height(tmp_path):
+    p = STAGED.to_liggghts(tmp_path, heights=[20.0, 19.9, 20.1], steps=100, segments=4)
+    text = p.read_text()
+    assert all(f"pair_{k}.txt" in text for k in range(3)) and text.count("move/mesh") == 12
+    assert "coefficientRestitution peratomtypepair 2 0.5 0.5 0.5 0.5" in text     # exact with the restitution model
+    with pytest.raises(SceneError, match="not both"):
+        STAGED.to_liggghts(tmp_path, height=20.0, heights=[20.0])
+
+
+def test_reads_units_lj(tmp_path, shared_data):
+    # a real LIGGGHTS dump read with an input script in LJ (reduced) units
+    from conftest import shared_dataset
+    from sources.liggghts.script import UNIT_STYLES
+    fcf = shared_dataset(shared_data, "liggghts_forcechainfinder_compression2d")
+    script = tmp_path / "in.lj"
+    script.write_text("units lj\ncompute 3 all pair/gran/local id pos delta force\ntimestep 0.001\n")
+    snap = maxforce.load("liggghts", fcf / "pair500.txt", input_script=script, mu=0.5)[-1]
+    assert snap.units == UNIT_STYLES["lj"] == {"force": "epsilon/sigma", "length": "sigma", "time": "tau"}
+    ref = maxforce.load("liggghts", fcf / "pair500.txt", keywords="id pos delta force", mu=0.5)[-1]
+    assert np.array_equal(snap.fn, ref.fn) and snap.time == pytest.approx(500 * 0.001)
 
 
 @pytest.mark.liggghts
-def test_cross_check_with_liggghts(liggghts_bin, tmp_path):
+def test_cross_check_with_liggghts_through_unloading(liggghts_bin, tmp_path):
+    from sources.pymunk_driver.liggghts_deck import drive_like_deck
     from sources.pymunk_driver.packing import initial_packing
+    steps, segments, speed, seeds = 15000, 6, 2.0, (0, 1)
     out = []
-    for seed in (0, 1):
-        run, snap = _driver(seed)
-        sc = SCENE.with_seed(seed)
-        _, _r, (width, _h) = initial_packing(sc, seed)
-        height = snap.volume / width
-        pp, p_lig = _liggghts(liggghts_bin, sc, height, width, tmp_path / f"s{seed}")
-        o = snap.select(walls=False)
-        out.append(dict(run=run, pp=pp, xo=o.fn / o.fn.mean(), xl=pp.fn / pp.fn.mean(), p_drv=snap.pressure,
-                        p_lig=p_lig, co=np.mean(o.ft >= 0.999 * 0.1 * o.fn), cl=np.mean(pp.ft >= 0.999 * 0.1 * pp.fn)))
-    # 1. the contact law maps exactly: LIGGGHTS' static Fn is the driver's kn' sqrt(R delta) delta
-    #    (to its 6 printed digits); R from the branch length + overlap (r = 0.5 or 0.7)
-    for o in out:
-        pp = o["pp"]
-        d = pp.extra["delta"]
-        rsum = np.round(np.linalg.norm(pp.branch[:, :2], axis=1) + d, 1)
-        reff = np.select([rsum == 1.0, rsum == 1.2, rsum == 1.4], [0.25, 0.35 / 1.2, 0.35], np.nan)
-        assert np.allclose(pp.fn, SCENE.physics.kn * np.sqrt(reff * d) * d, rtol=1e-4)
-        assert np.all(pp.ft <= 0.1 * pp.fn * (1 + 1e-4))
-    # 2. distributions of xn: cross-code distance within twice the driver's seed-to-seed distance
-    ks_seed = ks_2samp(out[0]["xo"], out[1]["xo"]).statistic
-    # 3. contacts at the Coulomb limit: within twice the driver's seed-to-seed difference plus
-    #    three binomial standard errors (the fraction is protocol-sensitive: servo vs fixed height)
-    pool = np.mean([o["co"] for o in out] + [o["cl"] for o in out])
-    tol_c = 2 * abs(out[0]["co"] - out[1]["co"]) + 3 * math.sqrt(pool * (1 - pool) / out[0]["xo"].size) + 1e-12
-    for o in out:
-        assert ks_2samp(o["xo"], o["xl"]).statistic <= 2 * ks_seed
-        assert abs(o["co"] - o["cl"]) <= tol_c
-    # 4. pressure at equal packing fraction: the mean log-ratio within 3 standard errors of the
-    #    seed scatter (LIGGGHTS relaxes at fixed height, so its pressure scatters more than the
-    #    driver's servoed one; the driver's own scatter at fixed phi is added)
-    phi = [np.asarray(o["run"].stages["phi"]) for o in out]
-    dlnp_dphi = np.mean([math.log(2.0) / (f[1] - f[0]) for f in phi])
-    lr = np.array([math.log(o["p_lig"] / o["p_drv"]) for o in out])
-    se = lr.std(ddof=1) / math.sqrt(lr.size) + abs(phi[0][1] - phi[1][1]) * dlnp_dphi
-    assert abs(lr.mean()) <= 3 * se
+    for seed in seeds:
+        sc = STAGED.with_seed(seed)
+        run = maxforce.simulate(sc)
+        assert run.stages["static"].all() and np.all(run.stages["servo_v_min"][2:] >= 0)
+        _, r, (width, _h) = initial_packing(sc, seed)
+        heights = [snap.volume / width for snap in run.snapshots]
+        d = tmp_path / f"s{seed}"
+        p = sc.to_liggghts(d, heights=heights, steps=steps, segments=segments, speed=speed)
+        subprocess.run([liggghts_bin, "-in", p.name], cwd=d, check=True, capture_output=True, timeout=900)
+        lig = [maxforce.load("liggghts", d / f"pair_{k}.txt", input_script=p)[-1] for k in range(len(heights))]
+        strain = drive_like_deck(sc, heights, steps=steps, segments=segments, speed=speed)
+        out.append(dict(servo=[_particles(s) for s in run.snapshots], strain=[_particles(s) for s in strain],
+                        lig=[_particles(s) for s in lig]))
+    mu = STAGED.physics.mu
+    for k in range(len(STAGED.stages())):
+        # 1. the contact law, exactly (R from the branch length + overlap: r = 0.5 or 0.7)
+        for o in out:
+            fn, ft, pp = o["lig"][k]
+            d = pp.extra["delta"][pp.fn > 0]
+            rsum = np.round(np.linalg.norm(pp.branch[pp.fn > 0, :2], axis=1) + d, 1)
+            reff = np.select([rsum == 1.0, rsum == 1.2, rsum == 1.4], [0.25, 0.35 / 1.2, 0.35], np.nan)
+            assert np.allclose(fn, STAGED.physics.kn * np.sqrt(reff * d) * d, rtol=1e-4)
+            assert np.all(ft <= mu * fn * (1 + 1e-4))
+        x = {c: [(fn / fn.mean(), ft / fn.mean(), np.mean(ft >= LIMIT * mu * fn)) for fn, ft, _ in
+                 (o[c][k] for o in out)] for c in ("servo", "strain", "lig")}
+        # 2. KS of xn and xt within twice LIGGGHTS' seed-to-seed distance; one pair of seeds is
+        #    one draw of that distance, so it is floored at the iid KS critical value (5 %)
+        for q in (0, 1):
+            scatter = ks_2samp(x["lig"][0][q], x["lig"][1][q]).statistic
+            for s in range(len(seeds)):
+                n1, n2 = x["strain"][s][q].size, x["lig"][s][q].size
+                tol = max(2 * scatter, 1.358 * math.sqrt((n1 + n2) / (n1 * n2)))
+                assert ks_2samp(x["strain"][s][q], x["lig"][s][q]).statistic <= tol, (k, q, s)
+                if q == 0:
+                    assert ks_2samp(x["servo"][s][q], x["lig"][s][q]).statistic <= tol, (k, s)
+        # 3. the Coulomb-limit fraction under one protocol
+        f_lig = [v[2] for v in x["lig"]]
+        pool = np.mean(f_lig + [v[2] for v in x["strain"]])
+        nmin = min(v[0].size for v in x["lig"])
+        tol = 2 * abs(f_lig[0] - f_lig[1]) + 3 * math.sqrt(max(pool * (1 - pool), 1 / nmin) / nmin)
+        for s in range(len(seeds)):
+            assert abs(x["strain"][s][2] - f_lig[s]) <= tol, (k, s)

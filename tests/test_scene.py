@@ -122,3 +122,37 @@ def test_named_scenes():
     assert p.packing.n == 4000 and p.physics.mu == 0.1 and math.isclose(p.box.aspect, 102 / 57)
     assert p.physics.slip_reset == 0.8 and p.packing.diameters == (1.0, 1.4)
     assert scenes.rigid().physics.contact == "rigid"
+
+
+@pytest.mark.parametrize("section, field, value, reason", [
+    ("physics", "damping_model", "liggghts", "must be one of"),
+    ("physics", "coulomb", "sprng", "did you mean 'spring'"),
+    ("physics", "inertia", "ball", "must be one of"),
+    ("physics", "wall_damping", 1, "true or false"),
+    ("physics", "restitution", 0.5, "damping_model = 'restitution' only"),
+    ("protocol", "control", "bottom", "must be one of"),
+    ("protocol", "servo_crossings", 0.0, "must be > 0"),
+    ("protocol", "ramp_crossings", -1.0, "must be >= 0"),
+    ("protocol", "slip_log", 2.5, "whole number"),
+])
+def test_servo_and_contact_law_fields_are_validated(section, field, value, reason):
+    with pytest.raises(SceneError, match=reason) as ei:
+        scenes.default(**{section: {field: value}})
+    assert ei.value.field == f"{section}.{field}"
+
+
+def test_servo_and_contact_law_fields_round_trip_and_are_consistent():
+    s = scenes.default(physics={"damping_model": "restitution", "restitution": 0.5, "coulomb": "spring",
+                                "inertia": "sphere", "wall_damping": False, "rotational_damping": False},
+                       protocol={"control": "top", "servo_crossings": 20.0, "ramp_crossings": 2.0, "slip_log": 10})
+    assert Scene.from_toml(s.to_toml()) == s
+    with pytest.raises(SceneError, match="needs the restitution"):
+        scenes.default(physics={"damping_model": "restitution"})
+    with pytest.raises(SceneError, match="box.moving"):
+        scenes.default(protocol={"control": "top"}, box={"moving": ["top", "right"]})
+    with pytest.raises(SceneError, match="'hertz-mindlin' only"):
+        scenes.rigid(physics={"coulomb": "spring"})
+    # documented defaults
+    d = scenes.default()
+    assert (d.physics.damping_model, d.physics.coulomb, d.physics.inertia) == ("paper", "total", "disk")
+    assert d.protocol.control == "mean" and d.protocol.servo_crossings == 15.0 and d.protocol.ramp_crossings == 0.0
