@@ -7,6 +7,7 @@
     python benchmarks/bench_driver.py effects            # time saved by dropping measurements
     python benchmarks/bench_driver.py default            # wall time of the default scene (maxforce demo)
     python benchmarks/bench_driver.py compile            # first-call cost of the compiled kernel, cold and cached
+    python benchmarks/bench_driver.py servo              # servo_crossings / ramp_crossings -> steps, undershoot
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -103,6 +104,27 @@ def default(repeats=3):
     return times
 
 
+def servo(seeds=(0, 1)):
+    """The servo's time constant and ramp against the cost and the quality of the
+    decompression (default scene): total steps, static, undershoot, min P/target while
+    unloading, min wall speed while unloading (>= 0: never re-compressed)."""
+    import warnings
+    for crossings, ramp in ((4, 0), (4, 2), (8, 0), (15, 0), (15, 2), (15, 5), (30, 0)):
+        for seed in seeds:
+            sc = scenes.default(seed=seed, protocol={"servo_crossings": crossings, "ramp_crossings": ramp})
+            t0 = time.perf_counter()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                run = maxforce.simulate(sc)
+            wall = time.perf_counter() - t0
+            st = run.stages
+            dec = st["phase"] == "decompress"
+            print(f"servo_crossings {crossings:4g} ramp {ramp:g} seed {seed}: {int(st['steps'].sum()):6d} steps "
+                  f"({wall:.2f} s), static {bool(st['static'].all())}, undershoot {bool(st['undershoot'].any())}, "
+                  f"min P/target unloading {st['p_min'][dec].min():.5f}, min wall speed unloading "
+                  f"{st['servo_v_min'][dec].min():.2g}")
+
+
 def compile_cost():
     """Time to the first step in a fresh process: with an empty numba cache (compilation)
     and with the cache written by the first (loading), against the import alone."""
@@ -183,6 +205,8 @@ if __name__ == "__main__":
         default(arg or 3)
     elif what == "compile":
         compile_cost()
+    elif what == "servo":
+        servo()
     else:
         raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
-                         "default, compile")
+                         "default, compile, servo")

@@ -105,7 +105,7 @@ def test_reads_units_lj(tmp_path, shared_data):
 def test_cross_check_with_liggghts_through_unloading(liggghts_bin, tmp_path):
     from sources.pymunk_driver.liggghts_deck import drive_like_deck
     from sources.pymunk_driver.packing import initial_packing
-    steps, segments, speed, seeds = 15000, 6, 2.0, (0, 1)
+    steps, segments, speed, seeds = 20000, 4, 1.0, (0, 1)
     out = []
     for seed in seeds:
         sc = STAGED.with_seed(seed)
