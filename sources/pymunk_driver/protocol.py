@@ -83,7 +83,8 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
     out = []
     if ck is not None and ck.exists():
         done, state, out = _ckpt.read(ck, scene)
-        engine.set_state(state)     # also when every stage is done: the slip log, the costs
+        if state:                   # also when every stage is done: the slip log, the costs
+            engine.set_state(state)
         for k, rec, snap in out:
             yield k, rec, snap
     bar = None
@@ -150,7 +151,7 @@ def simulate(scene, *, progress=False, checkpoint=None) -> Run:
     if "slips" in scene.measure and hasattr(engine, "events"):
         events = np.concatenate(engine.events) if engine.events else np.zeros((0, 3), np.int64)
         total = int(stages["slips"].sum())
-        if events.shape[0] < total:
+        if events.shape[0] < total and scene.protocol.slip_log > 0:
             warnings.warn(SlipLogFullWarning(
                 f"slip log full: {events.shape[0]} of {total} slip onsets logged (protocol.slip_log = "
                 f"{scene.protocol.slip_log}); the counts per stage are complete; raise protocol.slip_log "
