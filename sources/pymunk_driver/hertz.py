@@ -24,7 +24,7 @@ the tangent line as the pair rolls. If ``|Ft| > mu Fn`` (a *slip*, counted), the
 is reset so that ``Ft = slip_reset mu Fn`` along the trial direction (damping dropped
 for that step), hence ``|Ft| <= mu Fn`` always. A *slip event* is an onset: the contact
 goes from sticking to sliding; it slides (one event) until its tested force falls below
-``slip_reset mu Fn`` or it opens. Options of the scene (``Physics``): LIGGGHTS' constant-
+``min(slip_reset, 0.9) mu Fn`` or it opens (:data:`._hertz_kernel.STICK_RATIO`). Options of the scene (``Physics``): LIGGGHTS' constant-
 restitution damping, undamped walls, no rotational global damping, sphere inertia, the
 Coulomb test on the spring force alone.
 """
