@@ -277,7 +277,7 @@ def test_sphere_inertia_and_the_coulomb_test_on_the_spring_alone():
     assert np.all(np.abs(ft[sl]) <= 0.1 * fn[sl] * (1 + 1e-12))
 
 
-def test_liggghts_style_scene_runs_static_and_resumes(tmp_path):
+def test_liggghts_style_scene_runs_static_under_the_outward_only_servo():
     sc = SMALL.replace(physics={"damping_model": "restitution", "restitution": 0.5, "coulomb": "spring",
                                 "inertia": "sphere", "rotational_damping": False, "wall_mu": 0.0,
                                 "slip_reset": 1.0, "kt": 2.4e5}, protocol={"servo_crossings": 30.0})
