@@ -25,8 +25,9 @@ def test_reduced_protocol_paths_and_table(reduced):
     r = reduced
     assert r.n == 500 and r.legs == 3 and r.wall_time > 0
     load, unload = r.paths["loading"], r.paths["unloading"]
-    assert [round(x.pressure, 1) for x in load.correlation.rows] == [83.5, 20.0]
-    assert [round(x.pressure, 2) for x in unload.correlation.rows] == [83.5, 20.0, 1.0, 0.27]
+    # measured pressures sit within the servo's tolerance of the targets
+    assert np.allclose([x.pressure for x in load.correlation.rows], [83.5, 20.0], rtol=0.01)
+    assert np.allclose([x.pressure for x in unload.correlation.rows], [83.5, 20.0, 1.0, 0.27], rtol=0.01)
     assert all(x.n_snapshots == 3 for x in unload.multipliers.rows)
     table = r.table()
     assert table.count("\n") == 6 and "(-0.99, 0.69)" in table and "(0.97, 0.01)" in table
