@@ -17,6 +17,9 @@ from . import registry as sources  # maxforce.sources.available()
 from .scene import Scene
 from . import scenes
 from .ensemble import simulate, simulate_ensemble
+from . import families
+from .forms import qmodel, radjai_roux, blair, exponential
+from . import bayes
 
 __all__ = [
     "__version__",
@@ -40,4 +43,10 @@ __all__ = [
     "scenes",
     "simulate",
     "simulate_ensemble",
+    "families",
+    "qmodel",
+    "radjai_roux",
+    "blair",
+    "exponential",
+    "bayes",
 ]

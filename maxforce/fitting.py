@@ -22,11 +22,13 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from ._special import log1mexp, radial_moment_ratios
 from .errors import FitError
+from .families import FitResult, force_natural, normalized_multipliers
 from .marginal import _cumulants, _logsf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
@@ -69,9 +71,10 @@ def marginal_loglike(a, b, stats: MarginalStats):
     return np.where(ok, ll, -np.inf)
 
 
-@dataclass
-class MarginalFit:
-    """The result of :func:`fit_marginal`.
+@dataclass(frozen=True)
+class MarginalFit(FitResult):
+    """The result of :func:`fit_marginal` (the fields shared with every fit are those of
+    :class:`~maxforce.families.FitResult`; ``names`` are ``("la", "lb", "scale")``).
 
     Attributes
     ----------
@@ -103,23 +106,12 @@ class MarginalFit:
         ``(a, b)`` in units of ``stats``: the parameters ``marginal_loglike`` takes.
     """
 
-    dist: object
     la: float
     lb: float
     scale: float
-    cov: np.ndarray
-    stderr: np.ndarray
-    loglike: float
-    aic: float
-    bic: float
-    n: int
-    n_excluded: int
-    threshold: float | None
     upper: float | None
-    converged: bool
-    message: str
-    stats: MarginalStats
     natural: tuple = field(default=())
+    names: ClassVar[tuple] = ("la", "lb", "scale")
 
     @functools.cached_property
     def self_consistency(self) -> dict:
@@ -248,11 +240,10 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     else:
         a, b, converged, message = _newton_window(stats, rtol, maxiter)
     # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
-    A = a / unit - 2.0 * b * t / unit**2
-    B = b / unit**2
+    A, B = force_natural(a, b, unit, t)
     cum_mean, cum = _cumulants(A, B, 2)
     scale = float(cum_mean)
-    la, lb = A * scale, B * scale * scale
+    la, lb = normalized_multipliers(A, B, scale)
     dist = maxent_marginal(la, lb, scale=scale)
     # observed information = n Cov(T) of the window model, T = (G, G^2) in G units
     cov_t = _window_cov(a, b, stats)

@@ -32,6 +32,7 @@ from ._jointcore import (PARAM_NAMES, _check_order, log_z_many, log_z_rows_check
                          suff_mean_cov)
 from ._jointsolve import active_face, face_text
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
+from .families import FitResult, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
 
 __all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike"]
@@ -83,8 +84,9 @@ def joint_loglike(lam, stats: JointStats, *, rtol=1e-10, order=None):
 
 
 @dataclass(frozen=True)
-class JointFit:
-    """The result of :func:`fit_joint`.
+class JointFit(FitResult):
+    """The result of :func:`fit_joint` (the fields shared with every fit are those of
+    :class:`~maxforce.families.FitResult`).
 
     Attributes
     ----------
@@ -125,31 +127,23 @@ class JointFit:
         For :func:`joint_loglike` (with ``natural``, the multipliers in its units).
     """
 
-    dist: CoulombJoint
     multipliers: dict
     slope: float
     mean_fn: float
     mean_ft: float
-    cov: np.ndarray
-    stderr: np.ndarray
-    loglike: float
-    aic: float
-    bic: float
-    n: int
-    n_excluded: int
-    threshold: float | None
     repairs: dict
-    converged: bool
-    message: str
-    stats: JointStats
     natural: np.ndarray = field(default=None)
     on_boundary: bool = False
     direction: float | None = None
     reached: np.ndarray | None = None
     names: tuple = ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
 
+    @property
+    def values(self):
+        return (*self.multipliers.values(), self.slope, self.mean_fn, self.mean_ft)
+
     def __str__(self):
-        vals = [*self.multipliers.values(), self.slope, self.mean_fn, self.mean_ft]
+        vals = self.values
         rows = [f"  {k:8s} = {v: .6g} +- {e:.2g}" for k, v, e in zip(self.names, vals, self.stderr)]
         rep = ", ".join(f"{k}={v}" for k, v in self.repairs.items() if v)
         return (f"JointFit(n={self.n}, loglike={self.loglike:.6g}, aic={self.aic:.6g}"
@@ -313,8 +307,7 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
         ct * dmt,
     ])
     cov = J @ cov_lam @ J.T
-    norm = np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt])
-    slope = s_c * mn / mt
+    norm, slope = joint_normalized(lam, s_c, mn, mt)
     dist = CoulombJoint(*norm, slope, rtol=rtol, order=nodes)
     stats = JointStats(n=n, means=tuple(means), unit_n=cn, unit_t=ct, slope=s_c, tau=tau)
     ll = float(joint_loglike(lam, stats, rtol=rtol, order=nodes))
@@ -323,7 +316,9 @@ def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rto
         dist=dist, multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=slope,
         mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
         loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n, n_excluded=n_excl,
-        threshold=threshold, repairs=repairs, converged=True,
+        threshold=threshold, repairs=repairs,
+        converged=(bool(info["boundary"]) if on_b else
+                   bool(info["converged"]) and float(info["gradient"]) <= 1e-8),
         message=(f"constrained maximum on the domain boundary (log barrier), moments "
                  f"{info['gradient']:.2g} away (relative)" if on_b else
                  f"moment matching by Newton ({info['newton_solves']} solve(s)), relative "

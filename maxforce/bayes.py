@@ -1,0 +1,500 @@
+r"""Bayesian fits with emcee, returned as arviz ``InferenceData``, and their calibration.
+
+:func:`sample` runs emcee's affine-invariant ensemble sampler (Foreman-Mackey et al. 2013)
+on any :class:`~maxforce.families.Family` — the maxent marginal and the Coulomb-masked joint
+of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force
+Distributions in Frictional Granular Media* (Eqs. P and P2,a), and the literature's forms
+of :mod:`maxforce.forms` — with the windowed likelihood of the family (O(1) per step after
+one pass over the data where the family has sufficient statistics). The chain length is
+set by the integrated autocorrelation time ``tau`` (``steps="auto"``: at least ``n_tau = 50``
+``tau`` long, checked as it runs); burn-in ``2 max(tau)`` and thinning ``max(1, min(tau)/2)``
+follow from it and are recorded.
+
+Walkers of one ensemble are not independent chains: the ``InferenceData`` has one "chain"
+per independent ensemble (``chains=k``), its draws the kept steps of all walkers, and the
+effective sample size from ``tau`` in ``attrs["ess_tau"]``; :func:`loo` passes the matching
+relative efficiency ``reff`` to :func:`arviz.loo`. ``r_hat`` is meaningful with
+``chains >= 2``.
+
+:func:`calibrate` is simulation-based calibration (Talts et al. 2018): draw parameters from
+the prior, data from the model, sample the posterior, and test that the ranks of the true
+values among posterior draws are uniform (chi-square at the 1% level, the ECDF-difference
+with simultaneous bands of Säilynoja et al. 2022) and that central credible intervals cover
+the truth at their nominal rate.
+"""
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import stats
+
+from . import families as _fam
+from .errors import MaxforceError
+from .families import PriorError, Window, _observed_cov
+
+__all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "PriorError",
+           "plot_sbc"]
+
+
+class ConvergenceWarning(UserWarning):
+    """``steps="auto"`` reached the step cap before the chain was ``n_tau`` autocorrelation
+    times long. Raise ``max_steps`` (or accept fewer ``tau``).
+
+    Attributes
+    ----------
+    tau : ndarray
+        The integrated autocorrelation times (steps) per parameter at the cap.
+    steps : int
+        The length reached.
+    needed : int
+        ``n_tau * max(tau)``.
+    """
+
+    def __init__(self, message, *, tau=None, steps=None, needed=None):
+        super().__init__(message)
+        self.tau = tau
+        self.steps = steps
+        self.needed = needed
+
+
+# --------------------------------------------------------------------------- priors
+def _is_frozen(p):
+    return hasattr(p, "logpdf") and hasattr(p, "support")
+
+
+def _priors(fam, prior, win):
+    """One log-density per parameter, the defaults replaced by ``prior`` entries."""
+    pri = dict(fam.default_prior(win))
+    if prior is not None:
+        if not isinstance(prior, dict):
+            raise PriorError(f"prior must be a dict {{name: frozen distribution or callable}} "
+                             f"over {fam.param_names}; got {type(prior).__name__}",
+                             name="<all>")
+        unknown = set(prior) - set(fam.param_names)
+        if unknown:
+            raise PriorError(f"prior names {sorted(unknown)} are not parameters of "
+                             f"{fam.name!r} ({', '.join(fam.param_names)})",
+                             name=sorted(unknown)[0])
+        pri.update(prior)
+    out = []
+    for i, name in enumerate(fam.param_names):
+        p = pri[name]
+        lo, hi = fam.bounds[i]
+        if _is_frozen(p):
+            slo, shi = (float(v) for v in p.support())
+            if slo < lo or shi > hi:
+                raise PriorError(
+                    f"the prior of {name!r} ({p.dist.name}) has support [{slo:g}, {shi:g}], "
+                    f"which leaves the domain ({lo:g}, {hi:g}) of {fam.name!r}; truncate it "
+                    f"(e.g. scipy.stats.truncnorm) or pick a distribution on the domain",
+                    name=name, support=(slo, shi), domain=(lo, hi))
+            out.append(p.logpdf)
+        elif callable(p):
+            out.append(p)
+        else:
+            raise PriorError(f"the prior of {name!r} must be a scipy frozen distribution or a "
+                             f"callable log-density; got {p!r}", name=name)
+    return out, pri
+
+
+def _log_prob(fam, win, logps):
+    def f(theta):
+        theta = np.atleast_2d(theta)
+        lp = np.zeros(theta.shape[0])
+        for i, g in enumerate(logps):
+            lp = lp + np.asarray(g(theta[:, i]), dtype=float)
+        ok = np.isfinite(lp)
+        out = np.full(theta.shape[0], -np.inf)
+        if ok.any():
+            ll = np.asarray(fam.loglike(theta[ok], win), dtype=float)
+            out[ok] = np.where(np.isnan(ll), -np.inf, ll + lp[ok])
+        return out
+    return f
+
+
+# --------------------------------------------------------------------------- sampling
+def _ball(theta0, sd, nw, rng, logp, name):
+    k = theta0.size
+    out = np.empty((nw, k))
+    need = np.arange(nw)
+    scale = 0.1
+    for _ in range(200):
+        cand = theta0 + scale * sd * rng.standard_normal((need.size, k))
+        good = np.isfinite(logp(cand))
+        out[need[good]] = cand[good]
+        need = need[~good]
+        if need.size == 0:
+            return out
+        scale *= 0.7
+    raise MaxforceError(f"sample({name!r}): could not start the walkers inside the domain "
+                        f"and the prior's support around the MLE {theta0.tolist()} (is the MLE "
+                        "outside the prior's support?)")
+
+
+def _tau(chain):
+    import emcee
+    return np.asarray(emcee.autocorr.integrated_time(chain, tol=0, quiet=True))
+
+
+def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progress):
+    import emcee
+    sampler = emcee.EnsembleSampler(nw, theta0.size, logp, vectorize=True)
+    sampler.random_state = np.random.RandomState(int(rng.integers(2**31 - 1))).get_state()
+    state = _ball(theta0, sd, nw, rng, logp, fam.name)
+    t0 = time.perf_counter()
+    capped = False
+    if steps == "auto":
+        chunk = 100 * max(1, theta0.size // 2)
+        while True:
+            state = sampler.run_mcmc(state, chunk, progress=progress)
+            N = sampler.iteration
+            tau = _tau(sampler.get_chain())
+            if N >= n_tau * float(np.max(tau)):
+                break
+            if N >= max_steps:
+                capped = True
+                break
+            want = int(math.ceil(n_tau * float(np.max(tau)) * 1.1)) - N
+            chunk = int(min(max(want, 100), max_steps - N))
+    else:
+        steps = int(steps)
+        if steps < 10:
+            raise MaxforceError(f"sample: steps must be 'auto' or an integer >= 10; got {steps}")
+        sampler.run_mcmc(state, steps, progress=progress)
+        tau = _tau(sampler.get_chain())
+    return sampler, tau, time.perf_counter() - t0, capped
+
+
+def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto", seed=None,
+           progress=True, chains=1, upper=None, unit=None, max_steps=20_000, n_tau=50,
+           log_likelihood="auto", predictive=True):
+    """Sample the posterior of a family's parameters given force data.
+
+    Parameters
+    ----------
+    model : Family or str
+        ``"maxent"``, ``"exponential"``, ``"q-model"``, ``"radjai-roux"``, ``"blair"``,
+        ``"joint"`` or a :class:`~maxforce.families.Family` (e.g.
+        ``families.JointFamily(mu=0.5)`` for raw ``(fn, ft)`` rows).
+    data : array_like, Contacts or list of them
+        Raw force magnitudes (marginal forms: the normal forces ``fn`` of ``Contacts``); the
+        joint takes ``Contacts`` (with ``mu``) or ``(n, 2)`` rows.
+    threshold, upper : float, optional
+        The detection window ``[threshold, upper)``: the likelihood is renormalized there.
+    prior : dict, optional
+        ``{name: scipy frozen distribution or callable log-density}`` replacing the family's
+        defaults (:meth:`~maxforce.families.Family.default_prior`, documented there and in
+        docs/bayes.md). A frozen prior whose support leaves the parameter's domain raises
+        :class:`PriorError` here.
+    walkers : int, optional
+        Walkers per ensemble (default ``max(16, 4 k)``, even).
+    steps : "auto" or int
+        ``"auto"``: run until the chain is ``n_tau`` integrated autocorrelation times long
+        (checked as it goes), at most ``max_steps`` (then a :class:`ConvergenceWarning`
+        with ``tau`` and the length reached, and ``attrs["converged"] = 0``).
+    seed : int or Generator, optional
+    progress : bool
+        emcee's progress bar (tqdm).
+    chains : int
+        Independent ensembles (for ``r_hat``); each is run to ``steps``.
+    unit : float or (float, float), optional
+        The fixed force unit of unit-relative parameters (default: the mean in the window).
+    log_likelihood : "auto" or bool
+        Store the pointwise log-likelihood (``draws x n`` numbers; ``"auto"``: when that is
+        at most 5e7, else a warning says how to get it).
+    predictive : bool
+        Store ``posterior_predictive``: for up to 200 draws per chain, a data set of the
+        observed size drawn on the window.
+
+    Returns
+    -------
+    arviz.InferenceData
+        ``posterior``: the reported parameters (names as the fits name them) and the sampled
+        ones; ``log_likelihood["obs"]`` (per observation, computed once from the kept draws);
+        ``posterior_predictive``, ``observed_data``, ``sample_stats`` (``lp``,
+        ``acceptance_fraction`` of each draw's walker) and ``attrs`` (``tau``, ``n_tau``,
+        ``burn``, ``thin``, ``steps``, ``ess_tau``, ``converged``, ``sampling_time``, ...).
+    """
+    import arviz as az
+    fam = _fam.get(model)
+    win = data if isinstance(data, Window) else fam.window(data, threshold, upper, unit)
+    logps, pri = _priors(fam, prior, win)
+    logp = _log_prob(fam, win, logps)
+    fit = fam.fit(win)
+    theta0 = np.asarray(fam.theta_of(fit, win), dtype=float)
+    k = theta0.size
+    if not np.isfinite(logp(theta0[None])[0]):
+        # a fit on the boundary (e.g. Blair's c -> 0): start just inside the prior
+        inside = np.array([float(pri[n].median()) if _is_frozen(pri[n]) else theta0[i]
+                           for i, n in enumerate(fam.param_names)])
+        theta0 = np.where(np.isfinite(logp(theta0[None])[0]), theta0, inside)
+    cov, ok = _observed_cov(lambda th: float(logp(th[None])[0]), theta0,
+                            lambda th: bool(np.isfinite(logp(th[None])[0])))
+    sd = np.sqrt(np.diag(cov)) if ok else 1e-2 * np.maximum(np.abs(theta0), 1e-2)
+    nw = int(walkers) if walkers is not None else max(16, 4 * k)
+    nw += nw % 2
+    if nw < 2 * k:
+        raise MaxforceError(f"sample: need at least {2 * k} walkers for {k} parameters; got {nw}")
+    chains = int(chains)
+    ss = np.random.SeedSequence(seed if not isinstance(seed, np.random.Generator)
+                                else int(seed.integers(2**63)))
+    rngs = [np.random.default_rng(s) for s in ss.spawn(chains + 1)]
+    runs = [_run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rngs[c], progress)
+            for c in range(chains)]
+    taus = np.array([r[1] for r in runs])
+    tau_max = float(taus.max())
+    burn = int(math.ceil(2.0 * tau_max))
+    thin = max(1, int(0.5 * float(taus.min())))
+    lengths = [r[0].iteration for r in runs]
+    if any(r[3] for r in runs):
+        L = min(lengths)
+        warnings.warn(ConvergenceWarning(
+            f"sample({fam.name!r}): the step cap max_steps={max_steps} was reached with the "
+            f"chain {L} steps long, {L / tau_max:.1f} autocorrelation times (tau = "
+            f"{np.round(taus.max(axis=0), 1).tolist()} steps); n_tau={n_tau} needs "
+            f"{int(n_tau * tau_max)}: raise max_steps", tau=taus.max(axis=0), steps=L,
+            needed=int(n_tau * tau_max)), stacklevel=2)
+    if burn >= min(lengths) - 2:
+        burn = min(lengths) // 2
+    ch = [r[0].get_chain(discard=burn, thin=thin) for r in runs]
+    lpk = [r[0].get_log_prob(discard=burn, thin=thin) for r in runs]
+    D = min(c.shape[0] for c in ch)
+    # (chain, draw = step * walkers + walker, k)
+    theta = np.stack([c[:D].reshape(D * nw, k) for c in ch])
+    lp = np.stack([v[:D].reshape(D * nw) for v in lpk])
+    acc = np.stack([np.tile(r[0].acceptance_fraction, D) for r in runs])
+    post = {f"{n}": theta[..., i] for i, n in enumerate(fam.param_names)}
+    rep = fam.reported(theta, win)
+    post.update({n: np.asarray(v) for n, v in rep.items() if n not in post})
+    kept_steps = np.array([min(lengths) - burn] * chains)
+    ess = {n: float(np.sum(kept_steps * nw / taus[:, i])) for i, n in enumerate(fam.param_names)}
+    M = theta.shape[0] * theta.shape[1]
+    groups = {}
+    n = win.n
+    obs = win.x
+    dims = {"obs": ["obs_id"] + (["component"] if obs.ndim == 2 else [])}
+    coords = {"obs_id": np.arange(n)}
+    if obs.ndim == 2:
+        coords["component"] = ["fn", "ft"]
+    want_ll = (M * n <= 5e7) if log_likelihood == "auto" else bool(log_likelihood)
+    if log_likelihood == "auto" and not want_ll:
+        warnings.warn(f"sample: the pointwise log-likelihood would hold {M} draws x {n} "
+                      f"observations ({M * n * 8 / 1e9:.1f} GB); not stored. Pass "
+                      "log_likelihood=True to store it, or fewer steps / more thinning",
+                      stacklevel=2)
+    if want_ll:
+        flat = theta.reshape(M, k)
+        block = max(1, int(2e6 // n))
+        pw = np.concatenate([fam.pointwise(flat[i:i + block], win) for i in range(0, M, block)])
+        groups["log_likelihood"] = {"obs": pw.reshape(chains, D * nw, n)}
+    pred_attrs = {}
+    if predictive:
+        npd = min(D * nw, 200)
+        idx = np.unique(np.linspace(0, D * nw - 1, npd).astype(int))
+        rng = rngs[-1]
+        pp = np.stack([np.stack([fam.rvs(theta[c, j], n, rng, win) for j in idx])
+                       for c in range(chains)])
+        groups["posterior_predictive"] = {"obs": pp}
+        pred_attrs["predictive_draws"] = idx.tolist()
+        coords_pp = {"draw": idx}
+    attrs = dict(
+        family=fam.name, parameters=list(fam.param_names), reported=list(fam.reported_names),
+        tau=taus.tolist(), tau_max=tau_max, n_tau=float(min(lengths) / tau_max),
+        n_tau_target=float(n_tau), burn=burn, thin=thin, steps=min(lengths), walkers=nw,
+        chains=chains, ess_tau=[ess[p] for p in fam.param_names],
+        converged=int(not any(r[3] for r in runs)),
+        sampling_time=float(sum(r[2] for r in runs)),
+        acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
+        threshold=float(win.threshold), upper=float(win.upper),
+        unit=list(np.atleast_1d(win.unit).astype(float)), n=n, n_excluded=win.n_excluded,
+        mle=theta0.tolist(), **pred_attrs)
+    idata = az.from_dict(posterior=post, sample_stats={"lp": lp, "acceptance_fraction": acc},
+                         observed_data={"obs": obs}, dims=dims, coords=coords, attrs=attrs,
+                         log_likelihood=groups.get("log_likelihood"))
+    if predictive:
+        pp_idata = az.from_dict(posterior_predictive=groups["posterior_predictive"],
+                                dims=dims, coords={**coords, **coords_pp})
+        idata.extend(pp_idata)
+    return idata
+
+
+def loo(idata, **kwargs):
+    """PSIS-LOO (:func:`arviz.loo`) with ``reff`` from the autocorrelation times.
+
+    ``reff = mean ESS(tau) / draws``: emcee's walkers are correlated, so arviz's own
+    estimate from the draws (which treats the flattened walkers as one chain) is not used.
+    """
+    import arviz as az
+    ess = np.asarray(idata.attrs["ess_tau"], dtype=float)
+    post = idata.posterior
+    S = post.sizes["chain"] * post.sizes["draw"]
+    reff = float(min(1.0, max(float(np.mean(ess)) / S, 1e-3)))
+    kwargs.setdefault("pointwise", True)
+    return az.loo(idata, reff=reff, **kwargs)
+
+
+# --------------------------------------------------------------------------- SBC
+@dataclass
+class SBCResult:
+    """Simulation-based calibration of one family (:func:`calibrate`).
+
+    Attributes
+    ----------
+    names : tuple
+        The parameters.
+    ranks : ndarray, shape (simulations, k)
+        Rank of each true value among ``draws`` posterior draws (0 .. draws).
+    draws : int
+    covered : ndarray of bool, shape (simulations, k)
+        Whether the central ``level`` credible interval held the truth.
+    level : float
+    chi2_p : ndarray
+        Chi-square p-value of the rank histogram (``bins`` bins) per parameter.
+    bins : int
+    band_ok : ndarray of bool
+        The ECDF of the fractional ranks lies inside the 99% simultaneous band.
+    wall_time : float
+        Seconds for the whole run.
+    truths : ndarray
+    """
+
+    names: tuple
+    ranks: np.ndarray
+    draws: int
+    covered: np.ndarray
+    level: float
+    chi2_p: np.ndarray
+    bins: int
+    band_ok: np.ndarray
+    wall_time: float
+    truths: np.ndarray
+    tau_max: np.ndarray = field(default=None)
+
+    @property
+    def coverage(self):
+        return self.covered.mean(axis=0)
+
+    def flagged(self, alpha=0.01):
+        """Miscalibrated: a chi-square p below ``alpha`` or the ECDF outside its band, for
+        any parameter."""
+        return bool(np.any(self.chi2_p < alpha) or not np.all(self.band_ok))
+
+    def __str__(self):
+        rows = [f"  {n:8s} chi2 p = {p:.3g}, band {'ok' if b else 'OUT'}, "
+                f"{100 * self.level:.0f}% coverage {c:.3f}"
+                for n, p, b, c in zip(self.names, self.chi2_p, self.band_ok, self.coverage)]
+        return (f"SBC: {self.ranks.shape[0]} simulations, {self.draws} draws, "
+                f"{self.wall_time:.1f} s\n" + "\n".join(rows))
+
+
+def _draw_prior(fam, prior, rng, win):
+    for _ in range(10_000):
+        th = np.array([float(prior[n].rvs(random_state=rng)) for n in fam.param_names])
+        if np.isfinite(fam.loglike(th[None], win)[0] if isinstance(fam, _fam.JointFamily)
+                       else (0.0 if fam.in_domain(th) else -np.inf)):
+            return th
+    raise MaxforceError("calibrate: 10000 prior draws and none in the domain")
+
+
+def _template(fam, threshold, unit, mu):
+    if isinstance(fam, _fam.JointFamily):
+        rng = np.random.default_rng(0)
+        fn = rng.exponential(1.0, 100) + 0.1
+        ft = rng.uniform(0, 1, 100) * mu * fn
+        w = fam.window(np.column_stack([fn, ft]), threshold, None, unit)
+        return w
+    return Window(x=np.empty(0), threshold=0.0 if threshold is None else float(threshold),
+                  upper=math.inf, unit=float(unit), n_excluded=0)
+
+
+def calibrate(model, prior, *, simulations=200, n=500, threshold=None, fit_threshold="same",
+              draws=99, steps="auto", walkers=None, level=0.9, bins=None, unit=1.0, seed=None,
+              max_steps=20_000, progress=False):
+    """Simulation-based calibration (Talts et al. 2018) of :func:`sample` for one family.
+
+    Each of ``simulations`` runs draws true parameters from ``prior`` (a dict of frozen
+    distributions over ``param_names``, in the fixed ``unit``), ``n`` observations from the
+    model on ``[threshold, inf)``, samples the posterior with that prior (``fit_threshold``:
+    the threshold the likelihood is told — ``"same"``, or e.g. ``None`` to ignore it, a
+    deliberately wrong likelihood) and ranks the truth among ``draws`` evenly spaced
+    posterior draws. For the joint pass ``families.JointFamily(mu)``.
+
+    Returns
+    -------
+    SBCResult
+        Rank statistics, chi-square p-values (``bins`` bins, default ``min(10, S // 10)``
+        with ``draws + 1`` divisible by it), the 99% simultaneous ECDF band check
+        (:func:`arviz.stats.ecdf_utils.ecdf_confidence_band`) and interval coverage.
+    """
+    from arviz.stats.ecdf_utils import ecdf_confidence_band
+    fam = _fam.get(model)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    mu = getattr(fam, "mu", None)
+    tmpl = _template(fam, threshold, unit, mu)
+    ft = threshold if fit_threshold == "same" else fit_threshold
+    k = len(fam.param_names)
+    ranks = np.zeros((simulations, k), dtype=int)
+    covered = np.zeros((simulations, k), dtype=bool)
+    truths = np.zeros((simulations, k))
+    taus = np.zeros(simulations)
+    lo_q, hi_q = (1 - level) / 2, 1 - (1 - level) / 2
+    for s in range(simulations):
+        th = _draw_prior(fam, prior, rng, tmpl)
+        x = fam.rvs(th, n, rng, tmpl)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            idata = sample(fam, x, threshold=ft, prior=prior, walkers=walkers, steps=steps,
+                           seed=rng, progress=progress, unit=unit, max_steps=max_steps,
+                           log_likelihood=False, predictive=False)
+        post = np.stack([idata.posterior[p].values.ravel() for p in fam.param_names], axis=-1)
+        sel = post[np.linspace(0, post.shape[0] - 1, draws).astype(int)]
+        ranks[s] = (sel < th).sum(axis=0)
+        q = np.quantile(post, [lo_q, hi_q], axis=0)
+        covered[s] = (q[0] <= th) & (th <= q[1])
+        truths[s] = th
+        taus[s] = idata.attrs["tau_max"]
+    if bins is None:
+        bins = max(2, min(10, simulations // 10))
+        while (draws + 1) % bins:
+            bins -= 1
+    per = (draws + 1) // bins
+    chi2_p = np.empty(k)
+    band_ok = np.empty(k, dtype=bool)
+    ev = np.linspace(0, 1, min(draws + 1, 50) + 1)[1:-1]
+    lower, upper = ecdf_confidence_band(simulations, ev, ev, prob=0.99, method="optimized",
+                                        rvs=lambda size, random_state=None:
+                                        stats.uniform.rvs(size=size, random_state=random_state),
+                                        random_state=np.random.default_rng(1))
+    for i in range(k):
+        hist = np.bincount(ranks[:, i] // per, minlength=bins)[:bins]
+        chi2_p[i] = stats.chisquare(hist).pvalue
+        u = (ranks[:, i] + 0.5) / (draws + 1)
+        ecdf = (u[:, None] <= ev[None, :]).mean(axis=0)
+        band_ok[i] = bool(np.all((ecdf >= lower - 1e-12) & (ecdf <= upper + 1e-12)))
+    return SBCResult(names=fam.param_names, ranks=ranks, draws=draws, covered=covered,
+                     level=level, chi2_p=chi2_p, bins=bins, band_ok=band_ok,
+                     wall_time=time.perf_counter() - t0, truths=truths, tau_max=taus)
+
+
+def plot_sbc(result: SBCResult, axes=None, prob=0.99):
+    """ECDF-difference plots of the fractional ranks with simultaneous bands
+    (:func:`arviz.plot_ecdf`), one panel per parameter; returns the axes."""
+    import arviz as az
+    import matplotlib.pyplot as plt
+    k = len(result.names)
+    if axes is None:
+        _, axes = plt.subplots(1, k, figsize=(3.2 * k, 2.8), squeeze=False)
+        axes = axes[0]
+    for i, ax in enumerate(axes):
+        u = (result.ranks[:, i] + 0.5) / (result.draws + 1)
+        az.plot_ecdf(u, cdf=stats.uniform(0, 1).cdf, difference=True, confidence_bands=True,
+                     ci_prob=prob, ax=ax, rvs=lambda size, random_state=None:
+                     stats.uniform.rvs(size=size, random_state=random_state),
+                     random_state=np.random.default_rng(1))
+        ax.set_title(f"{result.names[i]}: chi2 p = {result.chi2_p[i]:.2g}", fontsize=9)
+    return axes

@@ -1,0 +1,545 @@
+r"""The literature's competing forms of the contact-force distribution.
+
+The introduction of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and
+S. Roy, *Force Distributions in Frictional Granular Media* (the paper this package
+implements) lists the forms a measured force distribution is compared against. Each
+is here a scipy-style distribution of the mean-normalized force ``x`` on
+``[0, inf)`` (``scale=`` gives force units), and a family object following
+:class:`maxforce.families.Family` (windowed likelihood, fit, Bayesian sampling):
+
+* the exponential, ``exp(-x)`` (the maxent marginal with the mean alone):
+  :data:`scipy.stats.expon`;
+* the q-model (the paper's Eq. 3), ``k^k x^(k-1) exp(-k x) / Gamma(k)``: the gamma
+  distribution with mean 1 (:data:`qmodel`); ``k = 1`` is the exponential;
+* Radjai–Roux (the paper's Eqs. 1-2), ``x^alpha`` below 1 and ``exp(beta (1 - x))``
+  above, continuous at 1 (:data:`radjai_roux`, ``alpha > -1``, ``beta > 0``); its mean
+  is 1 exactly when ``beta = sqrt((alpha + 1)(alpha + 2))``;
+* Blair et al. (the paper's Eq. 4), ``a (1 - b exp(-c x^2)) exp(-d x)`` with ``a`` the
+  normalizer (:data:`blair`, ``b <= 1``, ``c, d > 0``); ``b = 1, c -> 0`` tends to
+  ``c x^2 exp(-d x)``, the gamma with ``k = 3``, and every method stays exact there.
+
+Closed forms (all in log space where they can cancel):
+
+* Radjai–Roux: ``Z = 1/(alpha+1) + 1/beta``; the weights below and above 1 are
+  ``w_lo = beta/(alpha+1+beta)``, ``w_hi = (alpha+1)/(alpha+1+beta)``, so
+  ``cdf(x<1) = w_lo x^(alpha+1)``, ``sf(x>=1) = w_hi exp(beta(1-x))`` and
+  ``<x^n> = w_lo (alpha+1)/(alpha+n+1) + w_hi sum_j n!/(n-j)! beta^-j``.
+* Blair: with ``y = d/(2 sqrt c)``, ``J = sqrt(pi) erfcx(y)/(2 sqrt c) =
+  int exp(-c x^2 - d x)`` and ``K = 1/d - J = g(y)/(2 sqrt c)``, ``g(y) = 1/y - sqrt(pi)
+  erfcx(y)`` (an asymptotic series for ``y >= 7``, where the difference cancels),
+  ``Z = (1-b)/d + b K`` for ``b >= 0`` (a sum of positive terms) and ``1/d - b J`` for
+  ``b < 0``. The survival function is ``exp(-d x) [1/d - b exp(-c x^2) J(y')] / Z`` with
+  ``y' = y + sqrt(c) x``, rearranged into positive terms the same way.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special as sc
+from scipy import stats
+
+from .marginal import maxent_marginal
+
+__all__ = ["qmodel", "qmodel_gen", "radjai_roux", "radjai_roux_gen", "blair", "blair_gen",
+           "exponential"]
+
+#: The exponential form: scipy's own (mean 1 at ``scale=1``).
+exponential = stats.expon
+
+_SQRT_PI = math.sqrt(math.pi)
+_Y_SERIES = 7.0     # from here on g(y) and the Blair moments come from their asymptotic series
+_N_SERIES = 40
+
+
+# --------------------------------------------------------------------------- q-model
+class qmodel_gen(stats.rv_continuous):
+    r"""The q-model force distribution (the paper's Eq. 3): a gamma law with mean 1.
+
+    ``p(x) = k^k x^(k-1) exp(-k x) / Gamma(k)``, ``k > 0``; variance ``1/k``. ``k = 1`` is
+    the exponential; large ``k`` approaches a narrow Gaussian at 1. Sufficient statistics
+    of a sample: ``sum x`` and ``sum log x``.
+    """
+
+    def _argcheck(self, k):
+        return (k > 0) & np.isfinite(k)
+
+    def _shape_info(self):
+        return [stats._distn_infrastructure._ShapeInfo("k", False, (0, np.inf), (False, False))]
+
+    def _logpdf(self, x, k):
+        return k * np.log(k) - sc.gammaln(k) + sc.xlogy(k - 1.0, x) - k * x
+
+    def _pdf(self, x, k):
+        return np.exp(self._logpdf(x, k))
+
+    def _cdf(self, x, k):
+        return sc.gammainc(k, k * x)
+
+    def _sf(self, x, k):
+        return sc.gammaincc(k, k * x)
+
+    def _logsf(self, x, k):
+        return np.log(sc.gammaincc(k, k * x))
+
+    def _logcdf(self, x, k):
+        return np.log(sc.gammainc(k, k * x))
+
+    def _ppf(self, q, k):
+        return sc.gammaincinv(k, q) / k
+
+    def _isf(self, q, k):
+        return sc.gammainccinv(k, q) / k
+
+    def _stats(self, k):
+        return 1.0, 1.0 / k, 2.0 / np.sqrt(k), 6.0 / k
+
+    def _munp(self, n, k):
+        return np.exp(sc.gammaln(k + n) - sc.gammaln(k) - n * np.log(k))
+
+    def _entropy(self, k):
+        return k + sc.gammaln(k) + (1.0 - k) * sc.digamma(k) - np.log(k)
+
+    def _rvs(self, k, size=None, random_state=None):
+        return random_state.standard_gamma(k, size) / k
+
+
+qmodel = qmodel_gen(a=0.0, name="qmodel", shapes="k")
+
+
+# --------------------------------------------------------------------------- Radjai-Roux
+class radjai_roux_gen(stats.rv_continuous):
+    r"""Radjai and Roux's form (the paper's Eqs. 1-2), normalized on ``[0, inf)``.
+
+    ``p(x) = x^alpha / Z`` for ``x < 1`` and ``exp(beta (1 - x)) / Z`` for ``x >= 1``,
+    ``Z = 1/(alpha + 1) + 1/beta``; ``alpha > -1`` (integrable at 0, ``alpha < 0`` is a
+    divergent but integrable density), ``beta > 0``. Continuous at 1 by construction.
+    """
+
+    def _argcheck(self, alpha, beta):
+        return (alpha > -1) & (beta > 0) & np.isfinite(alpha) & np.isfinite(beta)
+
+    def _shape_info(self):
+        I = stats._distn_infrastructure._ShapeInfo
+        return [I("alpha", False, (-1, np.inf), (False, False)),
+                I("beta", False, (0, np.inf), (False, False))]
+
+    @staticmethod
+    def _logw(alpha, beta):
+        a1 = alpha + 1.0
+        lse = np.logaddexp(np.log(a1), np.log(beta))
+        return np.log(beta) - lse, np.log(a1) - lse, np.log(a1) + np.log(beta) - lse
+
+    def _logpdf(self, x, alpha, beta):
+        _, _, mlogz = self._logw(alpha, beta)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lo = sc.xlogy(alpha, x)
+        return np.where(x < 1, lo, beta * (1.0 - x)) + mlogz
+
+    def _pdf(self, x, alpha, beta):
+        return np.exp(self._logpdf(x, alpha, beta))
+
+    def _logcdf(self, x, alpha, beta):
+        lw_lo, lw_hi, _ = self._logw(alpha, beta)
+        with np.errstate(divide="ignore"):
+            lo = lw_lo + (alpha + 1.0) * np.log(x)
+            hi = np.log1p(-np.exp(lw_hi + beta * (1.0 - np.maximum(x, 1.0))))
+        return np.where(x < 1, lo, hi)
+
+    def _logsf(self, x, alpha, beta):
+        lw_lo, lw_hi, _ = self._logw(alpha, beta)
+        with np.errstate(divide="ignore"):
+            lo = np.log1p(-np.exp(lw_lo + (alpha + 1.0) * np.log(np.minimum(x, 1.0))))
+        return np.where(x < 1, lo, lw_hi + beta * (1.0 - x))
+
+    def _cdf(self, x, alpha, beta):
+        return np.exp(self._logcdf(x, alpha, beta))
+
+    def _sf(self, x, alpha, beta):
+        return np.exp(self._logsf(x, alpha, beta))
+
+    def _ppf(self, q, alpha, beta):
+        lw_lo, lw_hi, _ = self._logw(alpha, beta)
+        w_lo = np.exp(lw_lo)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lo = np.exp((np.log(q) - lw_lo) / (alpha + 1.0))
+            hi = 1.0 - (np.log1p(-q) - lw_hi) / beta
+        return np.where(q < w_lo, lo, hi)
+
+    def _isf(self, q, alpha, beta):
+        lw_lo, lw_hi, _ = self._logw(alpha, beta)
+        w_hi = np.exp(lw_hi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            hi = 1.0 - (np.log(q) - lw_hi) / beta
+            lo = np.exp((np.log1p(-q) - lw_lo) / (alpha + 1.0))
+        return np.where(q <= w_hi, hi, lo)
+
+    def _munp(self, n, alpha, beta):
+        lw_lo, lw_hi, _ = self._logw(alpha, beta)
+        n = int(n)
+        tail = sum(math.factorial(n) / math.factorial(n - j) * beta ** (-float(j))
+                   for j in range(n + 1))
+        return np.exp(lw_lo) * (alpha + 1.0) / (alpha + n + 1.0) + np.exp(lw_hi) * tail
+
+    def _entropy(self, alpha, beta):
+        # -<log p> = log Z - alpha <log x; x<1> - beta <1 - x; x>=1>
+        lw_lo, lw_hi, mlogz = self._logw(alpha, beta)
+        # int_0^1 x^a log x dx = -1/(a+1)^2 ; int_1^inf (1-x) e^{b(1-x)} dx = -1/b^2
+        e_log = -np.exp(-mlogz) / (alpha + 1.0) ** 2
+        e_lin = -np.exp(-mlogz) / beta**2
+        return -mlogz - alpha * e_log - beta * e_lin
+
+    def _rvs(self, alpha, beta, size=None, random_state=None):
+        return self._ppf(random_state.uniform(size=size), alpha, beta)
+
+
+radjai_roux = radjai_roux_gen(a=0.0, name="radjai_roux", shapes="alpha, beta")
+
+
+# --------------------------------------------------------------------------- Blair et al.
+def _g(y):
+    """``1/y - sqrt(pi) erfcx(y)`` for ``y > 0`` (= ``2 sqrt(c) int (1 - e^{-c x^2}) e^{-d x}``)."""
+    y = np.asarray(y, dtype=float)
+    out = np.empty_like(y)
+    big = y >= _Y_SERIES
+    sm = ~big
+    out[sm] = 1.0 / y[sm] - _SQRT_PI * sc.erfcx(y[sm])
+    if big.any():
+        yb = y[big]
+        z = 1.0 / (2.0 * yb * yb)
+        term = 1.0 / yb * z            # k = 1: 1/(2 y^3)
+        acc = term.copy()
+        for k in range(2, _N_SERIES + 1):
+            term = -term * (2 * k - 1) * z
+            acc += term
+        out[big] = acc
+    return out
+
+
+def _blair_logz(b, c, d):
+    b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (b, c, d)))
+    sq = np.sqrt(c)
+    y = d / (2.0 * sq)
+    pos = b >= 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zp = (1.0 - b) / d + b * _g(y) / (2.0 * sq)
+        zn = 1.0 / d - b * _SQRT_PI * sc.erfcx(y) / (2.0 * sq)
+    return np.log(np.where(pos, zp, zn))
+
+
+def _blair_h(x, b, c):
+    """``1 - b exp(-c x^2)``, written as a sum of terms of one sign for ``0 <= b <= 1``."""
+    return (1.0 - b) - b * np.expm1(-c * x * x)
+
+
+class blair_gen(stats.rv_continuous):
+    r"""The form of Blair et al. (the paper's Eq. 4), normalized on ``[0, inf)``.
+
+    ``p(x) = (1 - b exp(-c x^2)) exp(-d x) / Z``, ``b <= 1`` (so the density is >= 0 at
+    0), ``c > 0``, ``d > 0``; ``Z`` is the module docstring's. ``b = 1`` vanishes
+    quadratically at 0; ``b = 1, c -> 0`` tends to the gamma with ``k = 3`` and rate ``d``.
+    """
+
+    def _argcheck(self, b, c, d):
+        return (b <= 1) & (c > 0) & (d > 0) & np.isfinite(b) & np.isfinite(c) & np.isfinite(d)
+
+    def _shape_info(self):
+        I = stats._distn_infrastructure._ShapeInfo
+        return [I("b", False, (-np.inf, 1), (False, True)),
+                I("c", False, (0, np.inf), (False, False)),
+                I("d", False, (0, np.inf), (False, False))]
+
+    def _logpdf(self, x, b, c, d):
+        with np.errstate(divide="ignore"):
+            return np.log(_blair_h(x, b, c)) - d * x - _blair_logz(b, c, d)
+
+    def _pdf(self, x, b, c, d):
+        return np.exp(self._logpdf(x, b, c, d))
+
+    def _logsf(self, x, b, c, d):
+        x, b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c, d)))
+        sq = np.sqrt(c)
+        y1 = d / (2.0 * sq) + sq * x
+        J1 = _SQRT_PI * sc.erfcx(y1) / (2.0 * sq)
+        pos = b >= 0
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inner_p = ((1.0 - b) / d
+                       + b * (2.0 * c * x / (d * (d + 2.0 * c * x)) + _g(y1) / (2.0 * sq)
+                              - J1 * np.expm1(-c * x * x)))
+            inner_n = 1.0 / d - b * np.exp(-c * x * x) * J1
+            out = -d * x + np.log(np.where(pos, inner_p, inner_n)) - _blair_logz(b, c, d)
+        return np.minimum(out, 0.0)
+
+    def _sf(self, x, b, c, d):
+        return np.exp(self._logsf(x, b, c, d))
+
+    def _cdf(self, x, b, c, d):
+        return -np.expm1(self._logsf(x, b, c, d))
+
+    def _logcdf(self, x, b, c, d):
+        with np.errstate(divide="ignore"):
+            return np.log(self._cdf(x, b, c, d))
+
+    def _munp(self, n, b, c, d):
+        n = int(n)
+        b, c, d = (np.asarray(v, dtype=float) for v in (b, c, d))
+        y = d / (2.0 * np.sqrt(c))
+        logz = _blair_logz(b, c, d)
+        expo = math.factorial(n) / d ** (n + 1)
+        # I_n = int x^n e^{-c x^2 - d x} = J <x^n>_maxent(d, c)
+        J = _SQRT_PI * sc.erfcx(y) / (2.0 * np.sqrt(c))
+        In = J * maxent_marginal.moment(n, d, c)
+        # M_n = int x^n (1 - e^{-c x^2}) e^{-d x}: the series where n!/d^(n+1) - I_n cancels
+        j = np.arange(1, _N_SERIES + 1)
+        cc, dd = np.broadcast_arrays(c, d)
+        lt = (j * np.log(cc[..., None]) + sc.gammaln(n + 2 * j + 1) - sc.gammaln(j + 1)
+              - (n + 2 * j + 1) * np.log(dd[..., None]))
+        series = np.sum(np.where(j % 2 == 1, 1.0, -1.0) * np.exp(lt), axis=-1)
+        Mn = np.where(y >= _Y_SERIES, series, expo - In)
+        num = np.where(b >= 0, (1.0 - b) * expo + b * Mn, expo - b * In)
+        return num * np.exp(-logz)
+
+    def _rvs(self, b, c, d, size=None, random_state=None):
+        b, c, d = (float(np.ravel(v)[0]) for v in (b, c, d))
+        return _blair_sample(b, c, d, int(np.prod(size)) if size is not None else 1,
+                             random_state).reshape(size if size is not None else ())
+
+
+def _blair_sample(b, c, d, n, rng):
+    """Exact draws: a mixture of ``Exp(d)`` and the dip component, the latter by rejection."""
+    sq = math.sqrt(c)
+    y = d / (2.0 * sq)
+    logz = float(_blair_logz(b, c, d))
+    if b < 0:  # (e^{-dx} + |b| e^{-cx^2 - dx}) / Z: exponential and maxent(d, c) parts
+        w_exp = math.exp(-math.log(d) - logz)
+        k = rng.binomial(n, min(w_exp, 1.0))
+        parts = [rng.exponential(1.0 / d, k), maxent_marginal(d, c).rvs(n - k, random_state=rng)]
+        out = np.concatenate(parts)
+        rng.shuffle(out)
+        return out
+    w_exp = math.exp(math.log1p(-b) - math.log(d) - logz) if b < 1 else 0.0
+    k = rng.binomial(n, min(w_exp, 1.0))
+    out = [rng.exponential(1.0 / d, k)]
+    need = n - k
+    gamma_prop = 2.0 * y * y >= 1.0
+    while need > 0:
+        m = max(16, int(need * 1.5) + 16)
+        if gamma_prop:   # (1 - e^{-cx^2}) <= c x^2: propose Gamma(3, 1/d)
+            x = rng.gamma(3.0, 1.0 / d, m)
+            with np.errstate(invalid="ignore", divide="ignore"):
+                acc = np.where(x > 0, -np.expm1(-c * x * x) / (c * x * x), 1.0)
+        else:            # (1 - e^{-cx^2}) <= 1: propose Exp(d)
+            x = rng.exponential(1.0 / d, m)
+            acc = -np.expm1(-c * x * x)
+        keep = x[rng.uniform(size=m) < acc][:need]
+        out.append(keep)
+        need -= keep.size
+    res = np.concatenate(out)
+    rng.shuffle(res)
+    return res
+
+
+blair = blair_gen(a=0.0, name="blair", shapes="b, c, d")
+
+
+# =========================================================================== families
+from .errors import FitError  # noqa: E402
+from .families import Family, log1mexp  # noqa: E402
+
+
+def _lognorm(median, s):
+    return stats.lognorm(s=s, scale=median)
+
+
+class _ScaleForm(Family):
+    """A form in ``x = F/scale`` with shape parameters (``scaled=False``: the scale is the
+    window's fixed ``unit`` and not a parameter)."""
+
+    gen = None
+    shape_names: tuple = ()
+    scaled = True
+    zero_ok = True
+
+    @property
+    def param_names(self):
+        return self.shape_names + (("scale",) if self.scaled else ())
+
+    def _split(self, theta, win_unit):
+        theta = np.asarray(theta, dtype=float)
+        m = len(self.shape_names)
+        shapes = [theta[..., i] for i in range(m)]
+        scale = theta[..., m] if self.scaled else np.full(theta.shape[:-1], float(win_unit))
+        return shapes, scale
+
+    def _logpdf_full(self, x, theta, unit):
+        shapes, s = self._split(theta, unit)
+        return self.gen._logpdf(x / s, *shapes) - np.log(s)
+
+    def _logsf_full(self, x, theta, unit):
+        shapes, s = self._split(theta, unit)
+        return self.gen._logsf(x / s, *shapes)
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = super().window(data, threshold, upper, unit)
+        if not self.zero_ok and win.threshold == 0 and (win.x == 0).any():
+            raise FitError(f"{self.name}: {int((win.x == 0).sum())} force(s) are exactly 0, "
+                           "where this form's density is 0 or infinite; drop them or set a "
+                           "threshold > 0", reason="zeros", count=int((win.x == 0).sum()))
+        return win
+
+    def dist(self, theta, win):
+        shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
+        return self.gen(*(float(v) for v in shapes), scale=float(s))
+
+    def _scale_prior(self, win):
+        return _lognorm(win.unit, 1.0)
+
+
+class ExponentialFamily(_ScaleForm):
+    """The exponential ``exp(-F/scale)/scale``: the maxent law with the mean alone.
+    Sufficient statistic ``sum F``; on a window the likelihood is O(1)."""
+
+    name = "exponential"
+    gen = stats.expon
+    bounds = ((0.0, math.inf),)
+
+    def _logpdf_full(self, x, theta, unit):
+        s = np.asarray(theta, dtype=float)[..., 0]
+        return -x / s - np.log(s)
+
+    def _logsf_full(self, x, theta, unit):
+        return -x / np.asarray(theta, dtype=float)[..., 0]
+
+    def _prepare(self, win):
+        win.cache["sum"] = float(win.x.sum())
+
+    def loglike(self, theta, win):
+        s = np.asarray(theta, dtype=float)[..., 0]
+        ok = self.in_domain(theta)
+        s = np.where(ok, s, 1.0)
+        ll = -win.cache["sum"] / s - win.n * np.log(s) - win.n * self.log_mass(
+            s[..., None], win.threshold, win.upper, win.unit)
+        return np.where(ok, ll, -np.inf)
+
+    def _starts(self, win):
+        return [np.array([win.unit - win.threshold if win.threshold < win.unit else win.unit])]
+
+    def default_prior(self, win):
+        """``scale ~ LogNormal(median = unit, sigma = 1)``: the mean force is positive and
+        known to a factor of a few from the data's own mean (95% within a factor 7)."""
+        return {"scale": self._scale_prior(win)}
+
+
+class QModelFamily(_ScaleForm):
+    """The q-model (the paper's Eq. 3), ``k`` and ``scale`` (its mean force). Sufficient
+    statistics ``sum F``, ``sum log F``; the window's mass is a regularized incomplete gamma
+    function, so the likelihood is O(1)."""
+
+    name = "q-model"
+    gen = qmodel
+    shape_names = ("k",)
+    bounds = ((0.0, math.inf), (0.0, math.inf))
+    zero_ok = False
+
+    def _prepare(self, win):
+        with np.errstate(divide="ignore"):
+            win.cache["sumlog"] = float(np.log(win.x).sum())
+        win.cache["sum"] = float(win.x.sum())
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        th = np.where(ok[..., None], theta, 1.0)
+        k, s = th[..., 0], th[..., 1]
+        n = win.n
+        with np.errstate(all="ignore"):
+            ll = (n * (k * np.log(k) - sc.gammaln(k) - k * np.log(s)) + (k - 1) * win.cache["sumlog"]
+                  - k * win.cache["sum"] / s
+                  - n * self.log_mass(th, win.threshold, win.upper, win.unit))
+        return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def _starts(self, win):
+        m, v = float(win.x.mean()), float(win.x.var())
+        return [np.array([max(m * m / v, 0.05), m])]
+
+    def default_prior(self, win):
+        """``k ~ LogNormal(median 2, sigma 1)`` (Thornton's range k = 1 to 12 inside 95%),
+        ``scale ~ LogNormal(median = unit, sigma = 1)``."""
+        return {"k": _lognorm(2.0, 1.0), "scale": self._scale_prior(win)}
+
+
+class RadjaiRouxFamily(_ScaleForm):
+    """Radjai–Roux (the paper's Eqs. 1-2): ``alpha``, ``beta`` and ``scale``, the force
+    where the power law meets the exponential (the paper's mean force). The statistics
+    ``sum log F`` below and ``sum F`` above any break come from one sort and two cumulative
+    sums, so the likelihood costs O(log n) per parameter set."""
+
+    name = "radjai-roux"
+    gen = radjai_roux
+    shape_names = ("alpha", "beta")
+    bounds = ((-1.0, math.inf), (0.0, math.inf), (0.0, math.inf))
+    zero_ok = False
+
+    def _prepare(self, win):
+        xs = np.sort(win.x)
+        with np.errstate(divide="ignore"):
+            win.cache["xs"] = xs
+            win.cache["cumlog"] = np.concatenate([[0.0], np.cumsum(np.log(xs))])
+        win.cache["cumx"] = np.concatenate([[0.0], np.cumsum(xs)])
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        th = np.where(ok[..., None], theta, np.array([0.0, 1.0, win.unit]))
+        al, be, s = th[..., 0], th[..., 1], th[..., 2]
+        n = win.n
+        m = np.searchsorted(win.cache["xs"], s, side="left")   # points below the break
+        slog = win.cache["cumlog"][m]
+        shi = win.cache["cumx"][-1] - win.cache["cumx"][m]
+        _, _, mlogz = radjai_roux_gen._logw(al, be)
+        with np.errstate(all="ignore"):
+            ll = (al * (slog - m * np.log(s)) + be * ((n - m) - shi / s)
+                  + n * (mlogz - np.log(s))
+                  - n * self.log_mass(th, win.threshold, win.upper, win.unit))
+        return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def _starts(self, win):
+        u = win.unit
+        return [np.array([0.5, 2.0, u]), np.array([0.0, 1.5, u]), np.array([1.5, 3.0, u])]
+
+    def default_prior(self, win):
+        """``alpha ~ Normal(0, 2)`` truncated to ``alpha > -1`` (the integrable range; the
+        published fits have alpha of order 1), ``beta ~ LogNormal(median 2, sigma 1)``,
+        ``scale ~ LogNormal(median = unit, sigma = 1)``."""
+        return {"alpha": stats.truncnorm(-0.5, np.inf, loc=0.0, scale=2.0),
+                "beta": _lognorm(2.0, 1.0), "scale": self._scale_prior(win)}
+
+
+class BlairFamily(_ScaleForm):
+    """Blair et al. (the paper's Eq. 4) in ``x = F/unit`` (``unit`` fixed, by default the
+    window's mean force: the paper's mean-normalized forces), parameters ``b, c, d``;
+    ``a`` is the normalizer. No sufficient statistics: the likelihood is a sum over the
+    data (O(n) per parameter set)."""
+
+    name = "blair"
+    gen = blair
+    shape_names = ("b", "c", "d")
+    scaled = False
+    bounds = ((-math.inf, 1.0), (0.0, math.inf), (0.0, math.inf))
+
+    def in_domain(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        b, c, d = theta[..., 0], theta[..., 1], theta[..., 2]
+        return np.isfinite(b) & (b <= 1) & (c > 0) & (d > 0) & np.isfinite(c) & np.isfinite(d)
+
+    def _starts(self, win):
+        return [np.array([0.5, 1.0, 1.0]), np.array([0.9, 3.0, 1.5]), np.array([-0.3, 1.0, 1.0])]
+
+    def default_prior(self, win):
+        """``b ~ Uniform(-1, 1)`` (the dip at 0 from none, ``b = 0``, to a zero, ``b = 1``,
+        and a bump of the same size), ``c ~ LogNormal(1, 1.5)``, ``d ~ LogNormal(1, 1)`` in
+        units of the mean force, where the published fits have ``c, d`` of order 1."""
+        return {"b": stats.uniform(-1.0, 2.0), "c": _lognorm(1.0, 1.5), "d": _lognorm(1.0, 1.0)}
+
+
+__all__ += ["ExponentialFamily", "QModelFamily", "RadjaiRouxFamily", "BlairFamily"]
