@@ -501,6 +501,16 @@ class MaxentFamily(Family):
                                                 upper=L)
         win.cache["g"] = gg
 
+    def _logpdf_full(self, x, theta, unit):
+        from .marginal import maxent_marginal
+        theta = np.asarray(theta, dtype=float)
+        return maxent_marginal.logpdf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+
+    def _logsf_full(self, x, theta, unit):
+        from .marginal import maxent_marginal
+        theta = np.asarray(theta, dtype=float)
+        return maxent_marginal.logsf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+
     def _ab(self, theta, win):
         theta = np.asarray(theta, dtype=float)
         A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2

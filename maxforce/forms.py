@@ -185,8 +185,8 @@ class radjai_roux_gen(stats.rv_continuous):
         # -<log p> = log Z - alpha <log x; x<1> - beta <1 - x; x>=1>
         lw_lo, lw_hi, mlogz = self._logw(alpha, beta)
         # int_0^1 x^a log x dx = -1/(a+1)^2 ; int_1^inf (1-x) e^{b(1-x)} dx = -1/b^2
-        e_log = -np.exp(-mlogz) / (alpha + 1.0) ** 2
-        e_lin = -np.exp(-mlogz) / beta**2
+        e_log = -np.exp(mlogz) / (alpha + 1.0) ** 2
+        e_lin = -np.exp(mlogz) / beta**2
         return -mlogz - alpha * e_log - beta * e_lin
 
     def _rvs(self, alpha, beta, size=None, random_state=None):

@@ -1,0 +1,137 @@
+"""The family protocol (maxforce.families) and the forms' families: windowed normalization,
+the O(1) likelihoods against the per-point sums, the fits, and the shared result base."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import integrate
+
+import maxforce
+from maxforce import families as F
+from maxforce.errors import FitError, MaxforceError
+from maxforce.forms import blair, qmodel, radjai_roux
+
+# (family, true parameters, a generator of data with those parameters in force units)
+CASES = {
+    "maxent": (None, lambda rng, n: maxforce.maxent_marginal(-0.65, 0.58, scale=2.0).rvs(n, random_state=rng)),
+    "exponential": (np.array([2.0]), lambda rng, n: rng.exponential(2.0, n)),
+    "q-model": (np.array([2.5, 2.0]), lambda rng, n: qmodel(2.5, scale=2.0).rvs(n, random_state=rng)),
+    "radjai-roux": (np.array([0.6, 1.8, 2.0]), lambda rng, n: radjai_roux(0.6, 1.8, scale=2.0).rvs(n, random_state=rng)),
+    "blair": (np.array([0.8, 2.0, 1.3]), lambda rng, n: blair(0.8, 2.0, 1.3, scale=2.0).rvs(n, random_state=rng)),
+}
+
+
+def _theta(fam, win):
+    f = fam.fit(win)
+    return fam.theta_of(f, win)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("window", [(None, None), (0.4, None), (0.4, 5.0)])
+def test_windowed_density_integrates_to_one(name, window):
+    fam = F.get(name)
+    rng = np.random.default_rng(1)
+    x = CASES[name][1](rng, 3000)
+    t, u = window
+    win = fam.window(x, t, u, unit=2.0)
+    th = _theta(fam, win)
+    lo, hi = (t or 0.0), (u or np.inf)
+    f = lambda v: float(np.exp(fam.logpdf(np.array([v]), th, threshold=lo, upper=hi, unit=2.0))[0])  # noqa: E731
+    pts = [p for p in (1.0, 2.0, 4.0) if lo < p < hi]
+    total = sum(integrate.quad(f, a, b, limit=200, epsabs=1e-13, epsrel=1e-12)[0]
+                for a, b in zip([lo] + pts, pts + [hi]))
+    assert total == pytest.approx(1.0, abs=1e-9)
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_fast_likelihood_equals_the_sum_over_points(name):
+    """Sufficient statistics (O(1)) or sorted cumulative sums against per-point sums."""
+    fam = F.get(name)
+    rng = np.random.default_rng(2)
+    x = CASES[name][1](rng, 2000)
+    win = fam.window(x, 0.3, 6.0)
+    th = _theta(fam, win)
+    rows = th * (1 + 0.05 * rng.standard_normal((7, th.size)))
+    ll = fam.loglike(rows, win)
+    base = F.Family.pointwise(fam, rows, win).sum(axis=-1) if name != "maxent" else None
+    pw = fam.pointwise(rows, win).sum(axis=-1)
+    assert np.allclose(ll, pw, rtol=1e-12)
+    if base is not None:
+        assert np.allclose(ll, base, rtol=1e-12)
+
+
+def test_maxent_family_is_fit_marginal():
+    rng = np.random.default_rng(3)
+    x = maxforce.maxent_marginal(-0.65, 0.58, scale=2.0).rvs(4000, random_state=rng)
+    fam = F.get("maxent")
+    for t, u in ((None, None), (0.5, None), (0.5, 6.0)):
+        win = fam.window(x, t, u)
+        fit = fam.fit(win)
+        ref = maxforce.fit_marginal(x, threshold=t, upper=u)
+        assert fit.loglike == ref.loglike and fit.la == ref.la
+        th = fam.theta_of(fit, win)
+        assert float(fam.loglike(th, win)) == pytest.approx(ref.loglike, rel=1e-13)
+        rep = fam.reported(th, win)
+        assert [float(rep[k]) for k in ("la", "lb", "scale")] == pytest.approx(
+            [ref.la, ref.lb, ref.scale], rel=1e-11)
+        # the per-point density is the frozen maxent marginal renormalized on the window
+        d = ref.dist
+        lo, hi = (t or 0.0), (u or np.inf)
+        lm = np.log(d.sf(lo) - (d.sf(hi) if np.isfinite(hi) else 0.0))
+        assert np.allclose(fam.pointwise(th, win), d.logpdf(win.x) - lm, rtol=1e-11)
+
+
+@pytest.mark.parametrize("name", ["exponential", "q-model", "radjai-roux", "blair"])
+def test_fit_recovers_the_parameters(name):
+    fam = F.get(name)
+    truth, gen = CASES[name]
+    x = gen(np.random.default_rng(4), 6000)
+    fit = fam.fit(x, threshold=0.3, unit=2.0)
+    assert isinstance(fit, F.FitResult) and fit.names == fam.param_names
+    z = (fit.theta - truth) / fit.stderr
+    assert np.all(np.abs(z) < 4.5), (fit.theta, fit.stderr)
+    assert fit.loglike == pytest.approx(float(fam.loglike(fit.theta, fam.window(x, 0.3, unit=2.0))))
+    assert fit.aic == pytest.approx(2 * fam.k - 2 * fit.loglike)
+
+
+def test_results_share_the_base():
+    rng = np.random.default_rng(5)
+    x = maxforce.maxent_marginal(-0.65, 0.58).rvs(500, random_state=rng)
+    m = maxforce.fit_marginal(x)
+    assert isinstance(m, F.FitResult)
+    assert m.params == {"la": m.la, "lb": m.lb, "scale": m.scale}
+    d = maxforce.coulomb_joint(0.8, 0.6, 0.5, 0.4, 0.3, 2.0)
+    xy = d.rvs(800, random_state=1)
+    j = maxforce.fit_joint(xy[:, 0], xy[:, 1], 2.0)
+    assert isinstance(j, F.FitResult) and j.converged
+    assert list(j.params) == list(j.names) and j.params["slope"] == j.slope
+    with pytest.raises(Exception):
+        m.la = 1.0   # results are immutable
+
+
+def test_joint_family_matches_fit_joint():
+    d = maxforce.coulomb_joint(0.8, 0.6, 0.5, 0.4, 0.3, 2.0)
+    xy = d.rvs(1500, random_state=2) * [3.0, 1.5]
+    fam = F.JointFamily(mu=1.0)
+    win = fam.window(xy)
+    fit = fam.fit(win)
+    th = fam.theta_of(fit, win)
+    assert float(fam.loglike(th, win)) == pytest.approx(fit.loglike, rel=1e-10)
+    assert float(fam.pointwise(th, win).sum()) == pytest.approx(fit.loglike, rel=1e-10)
+    rep = fam.reported(th, win)
+    assert [float(rep[k]) for k in fit.names] == pytest.approx(list(fit.values), rel=1e-8)
+
+
+def test_registry_and_errors():
+    assert set(F.available()) >= {"maxent", "exponential", "q-model", "radjai-roux", "blair", "joint"}
+    assert F.get("qmodel").name == "q-model"
+    with pytest.raises(MaxforceError, match="unknown family"):
+        F.get("weibull")
+    with pytest.raises(FitError, match="exactly 0"):
+        F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]))
+    assert F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]), threshold=0.5).n == 3
+    with pytest.raises(FitError, match="raw"):
+        F.JointFamily().window(np.ones((5, 2)))
+    assert math.isinf(F.get("maxent").window(np.arange(1.0, 6.0)).upper)
