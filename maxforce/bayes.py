@@ -66,6 +66,31 @@ def _is_frozen(p):
     return hasattr(p, "logpdf") and hasattr(p, "support")
 
 
+def _fast_logpdf(p):
+    """``p.logpdf`` of a frozen scipy distribution without the per-call argument checks
+    (a sampler calls it every step): the standardized ``_logpdf`` on the support."""
+    try:
+        shapes, loc, scale = p.dist._parse_args(*p.args, **p.kwds)
+        lo, hi = (float(v) for v in p.support())
+        std = p.dist._logpdf
+        x0 = float(p.median())
+        if not np.isclose(std((x0 - loc) / scale, *shapes) - np.log(scale), p.logpdf(x0)):
+            return p.logpdf
+    except Exception:   # not an rv_continuous: its own method
+        return p.logpdf
+    log_scale = math.log(scale)
+
+    def logpdf(v):
+        v = np.asarray(v, dtype=float)
+        inside = (v >= lo) & (v <= hi)
+        if inside.all():
+            return std((v - loc) / scale, *shapes) - log_scale
+        out = np.full(v.shape, -np.inf)
+        out[inside] = std((v[inside] - loc) / scale, *shapes) - log_scale
+        return out
+    return logpdf
+
+
 def _priors(fam, prior, win):
     """One log-density per parameter, the defaults replaced by ``prior`` entries."""
     pri = dict(fam.default_prior(win))
@@ -92,7 +117,7 @@ def _priors(fam, prior, win):
                     f"which leaves the domain ({lo:g}, {hi:g}) of {fam.name!r}; truncate it "
                     f"(e.g. scipy.stats.truncnorm) or pick a distribution on the domain",
                     name=name, support=(slo, shi), domain=(lo, hi))
-            out.append(p.logpdf)
+            out.append(_fast_logpdf(p))
         elif callable(p):
             out.append(p)
         else:
@@ -232,6 +257,14 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         inside = np.array([float(pri[n].median()) if _is_frozen(pri[n]) else theta0[i]
                            for i, n in enumerate(fam.param_names)])
         theta0 = np.where(np.isfinite(logp(theta0[None])[0]), theta0, inside)
+    # an informative prior can move the mode far from the MLE: polish to the posterior mode
+    from scipy import optimize
+    neg = lambda th: -float(logp(np.asarray(th)[None])[0])  # noqa: E731
+    f0 = neg(theta0)
+    r = optimize.minimize(lambda th: min(neg(th), 1e300), theta0, method="Nelder-Mead",
+                          options=dict(maxiter=100 * k, xatol=1e-7, fatol=1e-7))
+    if np.isfinite(r.fun) and r.fun < f0:
+        theta0 = np.asarray(r.x, dtype=float)
     cov, ok = _observed_cov(lambda th: float(logp(th[None])[0]), theta0,
                             lambda th: bool(np.isfinite(logp(th[None])[0])))
     sd = np.sqrt(np.diag(cov)) if ok else 1e-2 * np.maximum(np.abs(theta0), 1e-2)

@@ -649,7 +649,7 @@ class JointFamily(Family):
                            "threshold", reason="negative", count=int((fn <= 0).sum()))
         if unit is None:
             unit = (float(fn.mean()), float(ft.mean()))
-        un, ut = (float(v) for v in unit)
+        un, ut = (float(v) for v in np.broadcast_to(np.asarray(unit, dtype=float), (2,)))
         x = np.column_stack([fn, ft])
         win = Window(x=x, threshold=0.0 if threshold is None else float(threshold),
                      upper=math.inf, unit=(un, ut), n_excluded=int(n0 - fn.size))
