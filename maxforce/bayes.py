@@ -37,7 +37,19 @@ from .errors import MaxforceError
 from .families import PriorError, Window, _observed_cov
 
 __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "PriorError",
-           "plot_sbc"]
+           "plot_sbc", "SBC_PRIORS"]
+
+#: The priors of the calibration study (docs/bayes.md, benchmarks/sbc.py, tests/test_sbc.py):
+#: data-independent (``unit = 1``), every draw a sensible force distribution, broad against
+#: the posterior of a few hundred forces. The joint's are on the multipliers of the
+#: mean-normalized forces, with ``mu = 1`` (``families.JointFamily(mu=1.0)``).
+SBC_PRIORS = {
+    "maxent": {"la_s": stats.norm(0.0, 0.7), "lb_s": stats.lognorm(s=0.5, scale=0.5)},
+    "q-model": {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)},
+    "joint": {"ln_s": stats.norm(0.8, 0.2), "lnn_s": stats.norm(0.6, 0.15),
+              "lt_s": stats.norm(0.5, 0.2), "ltt_s": stats.norm(0.4, 0.15),
+              "lc_s": stats.norm(0.3, 0.15)},
+}
 
 
 class ConvergenceWarning(UserWarning):
@@ -525,7 +537,8 @@ def plot_sbc(result: SBCResult, axes=None, prob=0.99):
         axes = axes[0]
     for i, ax in enumerate(axes):
         u = (result.ranks[:, i] + 0.5) / (result.draws + 1)
-        az.plot_ecdf(u, cdf=stats.uniform(0, 1).cdf, difference=True, confidence_bands=True,
+        az.plot_ecdf(u, eval_points=np.linspace(0.0, 1.0, 101), cdf=stats.uniform(0, 1).cdf,
+                     difference=True, confidence_bands=True,
                      ci_prob=prob, ax=ax, rvs=lambda size, random_state=None:
                      stats.uniform.rvs(size=size, random_state=random_state),
                      random_state=np.random.default_rng(1))

@@ -14,15 +14,7 @@ from scipy import stats
 from maxforce import bayes
 from maxforce import families as F
 
-# SBC priors (data-independent, unit = 1): informative enough that every draw is a
-# physically sensible packing, broad against the posterior of a few hundred forces
-PRIORS = {
-    "maxent": {"la_s": stats.norm(0.0, 0.7), "lb_s": stats.lognorm(s=0.5, scale=0.5)},
-    "q-model": {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)},
-    "joint": {"ln_s": stats.norm(0.8, 0.2), "lnn_s": stats.norm(0.6, 0.15),
-              "lt_s": stats.norm(0.5, 0.2), "ltt_s": stats.norm(0.4, 0.15),
-              "lc_s": stats.norm(0.3, 0.15)},
-}
+PRIORS = bayes.SBC_PRIORS
 
 
 def _model(name):
