@@ -5,7 +5,9 @@ on any :class:`~maxforce.families.Family` — the maxent marginal and the Coulom
 of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force
 Distributions in Frictional Granular Media* (Eqs. P and P2,a), and the literature's forms
 of :mod:`maxforce.forms` — with the windowed likelihood of the family (O(1) per step after
-one pass over the data where the family has sufficient statistics). The chain length is
+one pass over the data where the family has sufficient statistics). The walkers start in a
+small ball (0.1 posterior sd) around the MLE, moved to the posterior mode by a few
+Nelder–Mead steps (the same point unless the prior is informative). The chain length is
 set by the integrated autocorrelation time ``tau`` (``steps="auto"``: at least ``n_tau = 50``
 ``tau`` long, checked as it runs); burn-in ``2 max(tau)`` and thinning ``max(1, min(tau)/2)``
 follow from it and are recorded.

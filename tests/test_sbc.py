@@ -53,3 +53,25 @@ def test_sbc_full(name, n):
                         draws=99, steps="auto", seed=5)
     assert not r.flagged(), str(r)
     assert np.all((r.coverage >= 0.85) & (r.coverage <= 0.95)), str(r)
+
+
+def test_sbc_result_and_plot():
+    """Uniform ranks pass, ranks piled at one end fail; the figure has one panel each."""
+    import matplotlib
+    matplotlib.use("Agg")
+    rng = np.random.default_rng(0)
+    S, L = 200, 99
+
+    def result(ranks):
+        hist_p = np.array([stats.chisquare(np.bincount(r // 10, minlength=10)).pvalue for r in ranks.T])
+        return bayes.SBCResult(names=("a", "b"), ranks=ranks, draws=L, covered=np.ones((S, 2), bool),
+                               level=0.9, chi2_p=hist_p, bins=10, band_ok=np.ones(2, bool),
+                               wall_time=0.0, truths=np.zeros((S, 2)))
+
+    good = result(rng.integers(0, L + 1, (S, 2)))
+    assert not good.flagged()
+    bad = result(np.minimum(rng.integers(0, L + 1, (S, 2)), rng.integers(0, L + 1, (S, 2))))
+    assert bad.flagged()
+    axes = bayes.plot_sbc(good)
+    assert len(axes) == 2
+    matplotlib.pyplot.close("all")
