@@ -30,6 +30,7 @@ ones :func:`~maxforce.fit_marginal` and :func:`~maxforce.fit_joint` use.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 
@@ -559,8 +560,9 @@ class MaxentFamily(Family):
         """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window)."""
         from .fitting import fit_marginal
         if isinstance(data, Window):
-            return fit_marginal(data.x, threshold=data.threshold or None,
-                                upper=data.upper if math.isfinite(data.upper) else None)
+            f = fit_marginal(data.x, threshold=data.threshold or None,
+                             upper=data.upper if math.isfinite(data.upper) else None)
+            return dataclasses.replace(f, n_excluded=data.n_excluded)
         return fit_marginal(_as_forces(data, self.which), threshold=threshold, upper=upper)
 
     def theta_of(self, fit, win):
@@ -718,8 +720,9 @@ class JointFamily(Family):
         from .jointfit import fit_joint
         if isinstance(data, Window):
             fn, ft = data.x.T
-            return fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
-                             boundary=boundary, on_violation="clip")
+            f = fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
+                          boundary=boundary, on_violation="clip")
+            return dataclasses.replace(f, n_excluded=data.n_excluded)
         fn, ft, mu = self._pairs(data)
         return fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
                          on_violation="clip" if self.on_violation == "clip" else "raise")

@@ -70,7 +70,7 @@ def test_maxent_family_is_fit_marginal():
         win = fam.window(x, t, u)
         fit = fam.fit(win)
         ref = maxforce.fit_marginal(x, threshold=t, upper=u)
-        assert fit.loglike == ref.loglike and fit.la == ref.la
+        assert fit.loglike == ref.loglike and fit.la == ref.la and fit.n_excluded == ref.n_excluded
         th = fam.theta_of(fit, win)
         assert float(fam.loglike(th, win)) == pytest.approx(ref.loglike, rel=1e-13)
         rep = fam.reported(th, win)

@@ -118,6 +118,14 @@ def test_qmodel_against_mpmath(k):
     assert float(d.entropy()) == pytest.approx(float(stats.gamma(k, scale=1 / k).entropy()), rel=1e-12)
 
 
+def test_support_and_domain():
+    assert qmodel.support(2.0) == (0.0, np.inf) and radjai_roux.support(0.5, 1.0) == (0.0, np.inf)
+    assert blair.support(1.0, 1.0, 1.0) == (0.0, np.inf)
+    assert np.isnan(blair.pdf(1.0, 1.5, 1.0, 1.0)) and np.isnan(radjai_roux.pdf(0.5, -1.0, 1.0))
+    assert np.isnan(qmodel.pdf(1.0, 0.0))
+    assert blair.pdf(0.0, 1.0, 2.0, 1.0) == 0.0   # b = 1: the density vanishes at 0
+
+
 def test_qmodel_k1_is_the_exponential():
     x = np.linspace(0.1, 20.0, 11)
     assert np.allclose(qmodel(1.0).logpdf(x), stats.expon.logpdf(x), rtol=0, atol=1e-15)
