@@ -2,7 +2,8 @@
 
 For the maxent marginal (threshold 0.3, n = 300), the q-model (threshold 0.3, n = 300) and the
 Coulomb-masked joint (mu = 1, n = 200): 200 data sets drawn from ``bayes.SBC_PRIORS``, each
-posterior sampled to 50 autocorrelation times (``steps="auto"``), ranks of the truth among
+posterior sampled to 50 autocorrelation times (``steps="auto"``; the joint 1000 steps, about
+16 tau), ranks of the truth among
 99 draws. Prints the table of docs/bayes.md and writes docs/figures/sbc_<family>.png (the
 ECDF difference of the fractional ranks with 99% simultaneous bands). Usage::
 
@@ -27,14 +28,16 @@ from maxforce import families as F  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 FIG = HERE.parent / "docs" / "figures"
-SETUPS = {"maxent": (300, 0.3), "q-model": (300, 0.3), "joint": (200, None)}
+# (n, threshold, steps): the joint's chains are a fixed 1000 steps (~16 tau; its tau is ~60
+# steps) so that 200 posteriors fit in the time of this machine; the others run to 50 tau
+SETUPS = {"maxent": (300, 0.3, "auto"), "q-model": (300, 0.3, "auto"), "joint": (200, None, 1000)}
 
 
 def run(name, sims):
-    n, t = SETUPS[name]
+    n, t, steps = SETUPS[name]
     model = F.JointFamily(mu=1.0) if name == "joint" else name
     return bayes.calibrate(model, bayes.SBC_PRIORS[name], simulations=sims, n=n, threshold=t,
-                           draws=99, steps="auto", seed=5)
+                           draws=99, steps=steps, seed=5)
 
 
 def main():
@@ -43,16 +46,16 @@ def main():
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, {platform.python_version()}"
     print(f"machine: {machine}; load average at start {os.getloadavg()[0]:.1f}")
     print("\n| family | n | threshold | simulations | parameter | chi2 p (10 bins) | ECDF in 99% band "
-          "| 90% interval coverage | median tau (steps) | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|")
+          "| 90% interval coverage | steps | median tau (steps) | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|")
     out = {}
     for name in names:
         t0 = time.perf_counter()
         r = run(name, sims)
         wall = time.perf_counter() - t0
-        n, t = SETUPS[name]
+        n, t, steps = SETUPS[name]
         for i, p in enumerate(r.names):
             print(f"| {name} | {n} | {t} | {sims} | {p} | {r.chi2_p[i]:.3f} | "
-                  f"{'yes' if r.band_ok[i] else 'NO'} | {r.coverage[i]:.3f} | "
+                  f"{'yes' if r.band_ok[i] else 'NO'} | {r.coverage[i]:.3f} | {steps} | "
                   f"{float(__import__('numpy').median(r.tau_max)):.0f} | {wall:.0f} |")
         import warnings
         with warnings.catch_warnings():
