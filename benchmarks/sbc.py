@@ -30,7 +30,7 @@ HERE = Path(__file__).resolve().parent
 FIG = HERE.parent / "docs" / "figures"
 # (n, threshold, steps): the joint's chains are a fixed 1000 steps (~16 tau; its tau is ~60
 # steps) so that 200 posteriors fit in the time of this machine; the others run to 50 tau
-SETUPS = {"maxent": (300, 0.3, "auto"), "q-model": (300, 0.3, "auto"), "joint": (200, None, 1000)}
+SETUPS = {"maxent": (300, 0.3, "auto"), "q-model": (300, 0.3, "auto"), "joint": (200, None, "auto")}
 
 
 def run(name, sims):

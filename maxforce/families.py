@@ -41,7 +41,7 @@ from .errors import FitError, MaxforceError
 
 __all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "get", "available",
            "force_natural", "window_natural", "normalized_multipliers", "joint_normalized",
-           "MaxentFamily", "JointFamily", "log1mexp"]
+           "MaxentFamily", "JointFamily"]
 
 
 class PriorError(MaxforceError):

@@ -344,7 +344,7 @@ blair = blair_gen(a=0.0, name="blair", shapes="b, c, d")
 
 # =========================================================================== families
 from .errors import FitError  # noqa: E402
-from .families import Family, log1mexp  # noqa: E402
+from .families import Family  # noqa: E402
 
 
 def _lognorm(median, s):

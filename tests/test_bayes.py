@@ -3,7 +3,6 @@ agreement of the posterior with the maximum-likelihood fit."""
 from __future__ import annotations
 
 import math
-import warnings
 
 import arviz as az
 import matplotlib

@@ -1,7 +1,6 @@
 """The literature's forms (maxforce.forms) against mpmath quadrature, closed forms and sampling."""
 from __future__ import annotations
 
-import math
 
 import mpmath as mp
 import numpy as np
