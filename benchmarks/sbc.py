@@ -2,8 +2,7 @@
 
 For the maxent marginal (threshold 0.3, n = 300), the q-model (threshold 0.3, n = 300) and the
 Coulomb-masked joint (mu = 1, n = 200): 200 data sets drawn from ``bayes.SBC_PRIORS``, each
-posterior sampled to 50 autocorrelation times (``steps="auto"``; the joint 1000 steps, about
-16 tau), ranks of the truth among
+posterior sampled to 50 autocorrelation times (``steps="auto"``), ranks of the truth among
 99 draws. Prints the table of docs/bayes.md and writes docs/figures/sbc_<family>.png (the
 ECDF difference of the fractional ranks with 99% simultaneous bands). Usage::
 
@@ -28,8 +27,8 @@ from maxforce import families as F  # noqa: E402
 
 HERE = Path(__file__).resolve().parent
 FIG = HERE.parent / "docs" / "figures"
-# (n, threshold, steps): the joint's chains are a fixed 1000 steps (~16 tau; its tau is ~60
-# steps) so that 200 posteriors fit in the time of this machine; the others run to 50 tau
+# (n, threshold, steps); the joint without a threshold (its truncated likelihood is adaptive
+# quadrature, ~3x slower); steps=1000 (~16 tau) for the joint halves its time
 SETUPS = {"maxent": (300, 0.3, "auto"), "q-model": (300, 0.3, "auto"), "joint": (200, None, "auto")}
 
 

@@ -2,8 +2,8 @@
 
 The default suite runs a reduced version (fewer simulations and draws, fixed chain length)
 that can still fail: the same check flags a deliberately wrong likelihood (the detection
-threshold ignored). The full version (200 simulations, 99 draws, chains to 50 tau, the joint's
-1000 steps; benchmarks/sbc.py makes the figures of docs/bayes.md) is marked slow.
+threshold ignored). The full version (200 simulations, 99 draws, chains to 50 tau; benchmarks/sbc.py
+makes the figures of docs/bayes.md) is marked slow.
 """
 from __future__ import annotations
 
@@ -50,7 +50,7 @@ def test_sbc_flags_a_wrong_likelihood():
 def test_sbc_full(name, n):
     r = bayes.calibrate(_model(name), PRIORS[name], simulations=200, n=n,
                         threshold=None if name == "joint" else 0.3,
-                        draws=99, steps=1000 if name == "joint" else "auto", seed=5)
+                        draws=99, steps="auto", seed=5)
     assert not r.flagged(), str(r)
     assert np.all((r.coverage >= 0.85) & (r.coverage <= 0.95)), str(r)
 
