@@ -58,16 +58,6 @@ html_theme = "alabaster"
 html_title = f"maxforce {release}"
 html_static_path = []
 
-# Pages written in parallel by other work; they join the toctree when they exist.
-OPTIONAL_PAGES = ["bayes", "reliability"]
-
-
-def _optional_pages(app, docname, source):
-    if docname == "index":
-        have = [p for p in OPTIONAL_PAGES if (HERE / f"{p}.md").is_file()]
-        source[0] = source[0].replace("%optional-pages%", "\n".join(have))
-
-
 def _api(app, docname, source):
     if docname != "api":
         return
@@ -99,5 +89,4 @@ def _api(app, docname, source):
 
 
 def setup(app):
-    app.connect("source-read", _optional_pages)
     app.connect("source-read", _api)

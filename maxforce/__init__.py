@@ -19,6 +19,9 @@ from . import scenes
 from .ensemble import simulate, simulate_ensemble
 from . import paper  # the source paper's claims as functions
 from .reporting import report  # the function; its package is maxforce.reporting
+from . import families
+from .forms import qmodel, radjai_roux, blair, exponential
+from . import bayes
 
 __all__ = [
     "__version__",
@@ -44,4 +47,10 @@ __all__ = [
     "simulate_ensemble",
     "paper",
     "report",
+    "families",
+    "qmodel",
+    "radjai_roux",
+    "blair",
+    "exponential",
+    "bayes",
 ]
