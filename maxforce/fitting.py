@@ -38,7 +38,7 @@ from .errors import FitError
 from .families import FitResult, force_natural, normalized_multipliers
 from .marginal import cumulants, log_sf, maxent_marginal
 
-__all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
+__all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike", "fit_window_moments"]
 
 
 @dataclass(frozen=True)
@@ -280,22 +280,35 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
         var = float(np.dot(d, d)) / n
         if float(np.ptp(g)) <= 8.0 * np.finfo(float).eps * abs(gmean):
             var = 0.0                          # equal to rounding: a spread of round-off
+    return fit_window_moments(n, gmean, var, int(x.size - n), t, u, threshold=threshold,
+                              upper=upper, rtol=rtol, maxiter=maxiter, c=c)
+
+
+def fit_window_moments(n, gmean, var, n_excluded, t, u, *, threshold=None, upper=None,
+                       rtol=1e-13, maxiter=100, c=1.0, who="fit_marginal",
+                       how="moment matching (exact MLE)"):
+    """The maxent marginal's MLE from its sufficient statistics: ``n`` forces in the window
+    ``[t, u)`` with mean ``gmean`` and (population) variance ``var`` of ``G = F - t``, all in
+    units of ``c``; ``n_excluded`` forces outside. What :func:`fit_marginal` does after its
+    one pass over the data, and what a merge of statistics from many files
+    (:mod:`maxforce.mapreduce`) fits. ``threshold`` and ``upper`` are recorded as given.
+    """
     if gmean <= 0 or var <= 0:
         raise FitError(
-            f"fit_marginal: all {n} forces in the window are equal ({(g[0] + t) * c:g}); a "
-            "maxent marginal needs a spread", reason="constant", value=float(g[0] + t) * c,
+            f"{who}: all {n} forces in the window are equal ({(gmean + t) * c:g}); a "
+            "maxent marginal needs a spread", reason="constant", value=float(gmean + t) * c,
             n=n)
     unit = gmean
     var_g = var / (gmean * gmean)  # normalized variance of G (mean 1)
     m2 = var_g + 1.0
     stats = MarginalStats(n=n, m1=1.0, m2=m2, unit=unit, threshold=t, upper=u)
-    converged, message = True, "moment matching (exact MLE)"
+    converged, message = True, how
     if not math.isfinite(u):
         if var_g >= 1.0:
             where = "" if t == 0 else f" above the threshold {t * c:g}"
             need = "variance < mean**2" if t == 0 else f"variance < (mean - {t * c:g})**2"
             raise FitError(
-                f"fit_marginal: the data{where} have coefficient of variation "
+                f"{who}: the data{where} have coefficient of variation "
                 f"{math.sqrt(var_g):.4g} >= 1 (variance {var_g * unit**2 * c * c:.6g} vs "
                 f"{unit**2 * c * c:.6g}); no maxent marginal has that spread: every member is "
                 f"log-concave and needs {need}. The exponential (lb = 0) is the widest "
@@ -317,7 +330,7 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
         cov_ab = np.linalg.inv(cov_t) / n
     except np.linalg.LinAlgError:
         raise FitError(
-            f"fit_marginal: the {n} forces in the window are too narrowly spread (coefficient "
+            f"{who}: the {n} forces in the window are too narrowly spread (coefficient "
             f"of variation {math.sqrt(var_g):.3g}): the covariance of (F, F^2), whose inverse "
             "gives the standard errors, is singular to working precision; a maxent marginal "
             "fit needs a wider spread", reason="constant", n=n, cv=math.sqrt(var_g)) from None
@@ -339,7 +352,7 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     return MarginalFit(
         dist=dist, la=float(la), lb=float(lb), scale=scale, cov=cov, stderr=stderr,
         loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
-        n_excluded=int(x.size - n), threshold=threshold, upper=upper, converged=converged,
+        n_excluded=int(n_excluded), threshold=threshold, upper=upper, converged=converged,
         message=message, stats=stats, natural=(float(a), float(b)))
 
 

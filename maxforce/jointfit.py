@@ -42,7 +42,7 @@ from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
 from .families import FitResult, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
 
-__all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike"]
+__all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike", "fit_joint_moments"]
 
 _MIN_N = 10
 
@@ -324,6 +324,23 @@ def _fit_unit(fn, ft, mu, threshold, on_violation, tol, rtol, nodes, boundary, c
     xn, xt = fn / cn, ft / ct
     means = np.array([1.0, float(np.dot(xn, xn)) / n, 1.0, float(np.dot(xt, xt)) / n,
                       float(np.dot(xn, xt)) / n])
+    return fit_joint_moments(means, n, cn, ct, mu, threshold=threshold, n_excluded=n_excl,
+                             repairs=repairs, rtol=rtol, nodes=nodes, boundary=boundary,
+                             stacklevel=4)
+
+
+def fit_joint_moments(means, n, cn, ct, mu, *, threshold=None, n_excluded=0, repairs=None,
+                      rtol=1e-12, nodes=None, boundary="warn", who="fit_joint", stacklevel=2):
+    """The Coulomb-masked joint's MLE from its sufficient statistics: ``n`` contacts with
+    mean forces ``cn``, ``ct`` and normalized moments ``means`` of ``(xn, xn^2, xt, xt^2,
+    xn xt)`` (``xn = fn/cn``, ``xt = ft/ct``), on the wedge ``ft <= mu fn`` above
+    ``threshold`` (same units as the forces). What :func:`fit_joint` does after its pass over
+    the data, and what a merge of statistics from many files (:mod:`maxforce.mapreduce`)
+    fits. ``repairs`` and ``n_excluded`` are recorded as given.
+    """
+    if repairs is None:
+        repairs = {"clipped": 0, "dropped": 0, "edge_rounded": 0}
+    n_excl = n_excluded
     s_c = mu * cn / ct
     tau = 0.0 if threshold is None else float(threshold) / cn
     cut = None if tau == 0.0 else (tau, 1.0, 0.0)
@@ -331,7 +348,7 @@ def _fit_unit(fn, ft, mu, threshold, on_violation, tol, rtol, nodes, boundary, c
         lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes,
                                       allow_boundary=True)
     except NoMaxentSolution as e:
-        raise FitError(f"fit_joint: the likelihood maximum was not found: {e}",
+        raise FitError(f"{who}: the likelihood maximum was not found: {e}",
                        reason="no_solution", means=means, reached=e.reached,
                        slope=s_c) from e
     on_b = bool(info["boundary"])
@@ -340,7 +357,7 @@ def _fit_unit(fn, ft, mu, threshold, on_violation, tol, rtol, nodes, boundary, c
                          zip(("<xn^2>", "<xt^2>", "<xn xt>"), means[[1, 3, 4]],
                              info["reached"][[1, 3, 4]]))
         u = float(info["direction"])
-        text = (f"fit_joint: the maximum-likelihood member lies on the boundary of the domain "
+        text = (f"{who}: the maximum-likelihood member lies on the boundary of the domain "
                 f"({face_text(lam, s_c)}, in units of the sample means): the data are broader "
                 f"than the family, which cannot match their moments ({gaps}). See "
                 f"docs/joint.md, 'Moments the family cannot attain'.")
@@ -350,7 +367,7 @@ def _fit_unit(fn, ft, mu, threshold, on_violation, tol, rtol, nodes, boundary, c
                            direction=u, slope=s_c)
         if boundary == "warn":
             warnings.warn(BoundaryFitWarning(text, direction=u, moments=means,
-                                             reached=info["reached"]), stacklevel=3)
+                                             reached=info["reached"]), stacklevel=stacklevel)
     _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
     cov_lam = _restricted_inverse(cov_t, lam, s_c) / n if on_b else np.linalg.inv(cov_t) / n
     # normalize by the (untruncated) model means

@@ -156,52 +156,20 @@ def fit_marginal_sums(s: MarginalSums, *, rtol=1e-13, maxiter=100):
     """Fit the maxent marginal (Eq. (21)) from merged statistics: the
     :class:`~maxforce.MarginalFit` that :func:`maxforce.fit_marginal` gives on the pooled
     forces (equal to it within rounding, ~1e-15 relative: the variance is accumulated in
-    another order).
+    another order). The fit itself is :func:`maxforce.fitting.fit_window_moments`, the one
+    ``fit_marginal`` uses.
     """
-    from .fitting import MarginalFit, MarginalStats, _newton_window, _window_cov, marginal_loglike
-    from ._special import radial_moment_ratios
-    from .marginal import _cumulants, maxent_marginal
+    from .fitting import fit_window_moments
 
     n, t, u = s.n, s.threshold, s.upper
     if n < 3:
         raise FitError(f"fit_marginal_sums: {n} force(s) in the window [{t:g}, {u:g}); need at "
                        "least 3", reason="too_few", n=n)
-    gmean, var = s.mean, s.m2 / n
-    if gmean <= 0 or var <= 0:
-        raise FitError(f"fit_marginal_sums: all {n} forces in the window are equal "
-                       f"({gmean + t:g}); a maxent marginal needs a spread", reason="constant",
-                       value=gmean + t, n=n)
-    unit = gmean
-    var_g = var / (gmean * gmean)
-    stats = MarginalStats(n=n, m1=1.0, m2=var_g + 1.0, unit=unit, threshold=t, upper=u)
-    converged, message = True, "moment matching (exact MLE) on merged statistics"
-    if not math.isfinite(u):
-        if var_g >= 1.0:
-            raise FitError(f"fit_marginal_sums: the data have coefficient of variation "
-                           f"{math.sqrt(var_g):.4g} >= 1; no maxent marginal has that spread "
-                           "(every member is log-concave)", reason="cv_too_large",
-                           cv=math.sqrt(var_g), mean=unit + t, variance=var, threshold=t)
-        a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
-    else:
-        a, b, converged, message = _newton_window(stats, rtol, maxiter)
-    A = a / unit - 2.0 * b * t / unit**2
-    B = b / unit**2
-    scale = float(_cumulants(A, B, 2)[0])
-    la, lb = A * scale, B * scale * scale
-    cov_ab = np.linalg.inv(_window_cov(a, b, stats)) / n
-    J_AB = np.array([[1.0 / unit, -2.0 * t / unit**2], [0.0, 1.0 / unit**2]])
-    _, mraw = radial_moment_ratios(A, B, 3)
-    ds = np.array([-float(mraw[2] - mraw[1] ** 2), -float(mraw[3] - mraw[1] * mraw[2])])
-    J = np.array([[scale + A * ds[0], A * ds[1]],
-                  [2 * B * scale * ds[0], scale**2 + 2 * B * scale * ds[1]], ds]) @ J_AB
-    cov = J @ cov_ab @ J.T
-    ll = float(marginal_loglike(a, b, stats))
-    return MarginalFit(
-        dist=maxent_marginal(la, lb, scale=scale), la=float(la), lb=float(lb), scale=scale,
-        cov=cov, stderr=np.sqrt(np.clip(np.diag(cov), 0, None)), loglike=ll, aic=4 - 2 * ll,
-        bic=2 * math.log(n) - 2 * ll, n=n, n_excluded=s.n_excluded,
-        threshold=None if t == 0 else t, upper=None if math.isinf(u) else u,
-        converged=converged, message=message, stats=stats, natural=(float(a), float(b)))
+    return fit_window_moments(n, s.mean, s.m2 / n, s.n_excluded, t, u,
+                              threshold=None if t == 0 else t,
+                              upper=None if math.isinf(u) else u, rtol=rtol, maxiter=maxiter,
+                              who="fit_marginal_sums",
+                              how="moment matching (exact MLE) on merged statistics")
 
 
 @dataclass(frozen=True, eq=False)
@@ -273,11 +241,10 @@ def fit_joint_sums(s: JointSums, *, rtol=1e-12, order=None):
     """Fit the Coulomb-masked joint (Eq. (28)) from merged :class:`JointSums`: the
     :class:`~maxforce.JointFit` that ``fit_joint(fn, ft, mu, threshold=...,
     on_violation="clip", boundary="allow")`` gives on the pooled contacts, equal to it within
-    rounding (the moments are accumulated in another order)."""
-    from ._jointcore import PARAM_NAMES, _check_order, raw_moments, suff_mean_cov
-    from .joint import CoulombJoint, solve_multipliers
-    from .jointfit import JointFit, JointStats, _restricted_inverse, joint_loglike
-    from .errors import NoMaxentSolution
+    rounding (the moments are accumulated in another order). The fit itself is
+    :func:`maxforce.jointfit.fit_joint_moments`, the one ``fit_joint`` uses."""
+    from ._checks import check_order
+    from .jointfit import fit_joint_moments
 
     n = s.n
     if n < 10:
@@ -285,51 +252,13 @@ def fit_joint_sums(s: JointSums, *, rtol=1e-12, order=None):
     if not s.mt > 0:
         raise FitError("fit_joint_sums: every tangential force is zero (frictionless data?)",
                        reason="constant", n=n)
-    nodes = _check_order(order)
-    cn, ct, mu = s.mn, s.mt, s.mu
+    cn, ct = s.mn, s.mt
     means = np.array([1.0, 1.0 + s.snn / (n * cn * cn), 1.0, 1.0 + s.stt / (n * ct * ct),
                       1.0 + s.snt / (n * cn * ct)])
-    s_c = mu * cn / ct
-    tau = s.threshold / cn
-    cut = None if tau == 0.0 else (tau, 1.0, 0.0)
-    try:
-        lam, info = solve_multipliers(means, s_c, cut=cut, rtol=rtol, nodes=nodes,
-                                      allow_boundary=True)
-    except NoMaxentSolution as e:
-        raise FitError(f"fit_joint_sums: the likelihood maximum was not found: {e}",
-                       reason="no_solution", means=means, slope=s_c) from e
-    on_b = bool(info["boundary"])
-    _, cov_t = suff_mean_cov((*lam, s_c), rtol, cut, nodes)
-    cov_lam = _restricted_inverse(cov_t, lam, s_c) / n if on_b else np.linalg.inv(cov_t) / n
-    if cut is None:
-        mn = mt = 1.0
-        cov_f = cov_t
-    else:
-        mom = raw_moments((*lam, s_c), 1, rtol, None, nodes)
-        mn, mt = mom[(1, 0)], mom[(0, 1)]
-        cov_f = suff_mean_cov((*lam, s_c), rtol, None, nodes)[1]
-    dmn, dmt = -cov_f[0], -cov_f[2]
-    ln, lnn, lt, ltt, lc = lam
-    e = np.eye(5)
-    J = np.array([mn * e[0] + ln * dmn, mn * mn * e[1] + 2.0 * lnn * mn * dmn,
-                  mt * e[2] + lt * dmt, mt * mt * e[3] + 2.0 * ltt * mt * dmt,
-                  mn * mt * e[4] + lc * (mt * dmn + mn * dmt),
-                  s_c * (dmn / mt - mn * dmt / mt**2), cn * dmn, ct * dmt])
-    cov = J @ cov_lam @ J.T
-    norm = np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt])
-    stats = JointStats(n=n, means=tuple(means), unit_n=cn, unit_t=ct, slope=s_c, tau=tau)
-    ll = float(joint_loglike(lam, stats, rtol=rtol, order=nodes))
-    return JointFit(
-        dist=CoulombJoint(*norm, s_c * mn / mt, rtol=rtol, order=nodes),
-        multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=s_c * mn / mt,
-        mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
-        loglike=ll, aic=10 - 2 * ll, bic=5 * math.log(n) - 2 * ll, n=n, n_excluded=s.n_excluded,
-        threshold=s.threshold or None,
+    return fit_joint_moments(
+        means, n, cn, ct, s.mu, threshold=s.threshold or None, n_excluded=s.n_excluded,
         repairs={"clipped": s.repairs[0], "dropped": 0, "edge_rounded": s.repairs[1]},
-        converged=True, message="fit from merged statistics"
-        + (" (on the domain boundary)" if on_b else ""), stats=stats, natural=lam,
-        on_boundary=on_b, direction=(float(info["direction"]) * mn / mt if on_b else None),
-        reached=(info["reached"] if on_b else None))
+        rtol=rtol, nodes=check_order(order, "fit_joint_sums"), boundary="allow", who="fit_joint_sums")
 
 
 @dataclass(frozen=True, eq=False)

@@ -178,7 +178,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
         (["fit", table, "--threshold-frac", "1.5"], "--threshold-frac"),
         (["fit", table, "--out", tmp_path / "afile"], "is a file"),
         (["fit", table], "pass --source NAME"),
-        (["fit", table, "--bayes"], "not available in this version"),
+        (["fit", table, "--bayes", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
         (["fit", table, "--source", "table", "--option", "fn"], "KEY=VALUE"),
         (["fit", table, "--source", "nosuch"], "no force source named 'nosuch'"),
         (["demo", "--synthetic", "-n", "-5"], "-n -5"),

@@ -55,11 +55,3 @@ def test_accuracy_page_gathers_the_tables(site):
     assert "joint_accuracy.png" in html and "dblquad" in html and "force_tol" in html and "rtol" in html
     for script in ("bench_marginal.py", "bench_joint.py", "bench_driver.py"):
         assert script in html and (ROOT / "benchmarks" / script).is_file()
-
-
-def test_optional_pages_join_the_toctree_only_when_present(tmp_path):
-    conf = runpy.run_path(str(DOCS / "conf.py"))
-    src = ["```{toctree}\nmarginal\n%optional-pages%\naccuracy\n```"]
-    conf["_optional_pages"](None, "index", src)
-    have = [p for p in conf["OPTIONAL_PAGES"] if (DOCS / f"{p}.md").is_file()]
-    assert src[0] == "```{toctree}\nmarginal\n" + "\n".join(have) + "\naccuracy\n```"

@@ -7,7 +7,6 @@ import gzip
 import shutil
 import subprocess
 import tracemalloc
-import warnings
 from pathlib import Path
 
 import numpy as np

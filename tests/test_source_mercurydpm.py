@@ -1,7 +1,6 @@
 """The MercuryDPM .fstat source on the shared self-test output; bad input; fuzzing."""
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 import pytest

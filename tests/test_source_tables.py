@@ -1,7 +1,6 @@
 """The table and pegs sources on the shared experimental data, bad input, and fuzzing."""
 from __future__ import annotations
 
-import warnings
 
 import numpy as np
 import pytest

@@ -383,10 +383,20 @@ def _bayes_section(page, out, entries):
         key = f"bayes/{k}"
         summary = az.summary(idata, hdi_prob=0.94)
         tau = idata.attrs.get("tau")
-        tau = None if tau is None else np.atleast_1d(np.asarray(tau, float))
+        if tau is not None:
+            # per sampled parameter; maxforce.bayes stores one row per independent ensemble
+            tau = np.asarray(tau, float)
+            tau = tau.max(axis=0) if tau.ndim == 2 else np.atleast_1d(tau)
+        sampled = list(idata.attrs.get("parameters", ()))
         rows = []
         for i, (pname, r) in enumerate(summary.iterrows()):
-            t = tau[i] if tau is not None and i < tau.size else None
+            if tau is None:
+                t = None
+            elif sampled:   # tau belongs to the sampled coordinates, not to derived ones
+                t = tau[sampled.index(pname)] if pname in sampled and sampled.index(pname) < tau.size \
+                    else None
+            else:
+                t = tau[i] if i < tau.size else None
             rows.append([pname, page.num(f"{key}/{pname}/mean", r["mean"]),
                          page.num(f"{key}/{pname}/sd", r["sd"], 3),
                          page.num(f"{key}/{pname}/hdi_3", r["hdi_3%"]),
@@ -395,6 +405,13 @@ def _bayes_section(page, out, entries):
                          page.num(f"{key}/{pname}/tau", t, 3)])
         page.table(["parameter", "mean", "sd", "94% HDI low", "94% HDI high", "ESS (bulk)",
                     "tau (steps)"], rows)
+        if tau is not None and sampled and not any(p in sampled for p in summary.index):
+            # the sampler's coordinates are not the reported parameters (e.g. maxent's scaled
+            # multipliers): tau is shown per sampled coordinate
+            page.para("Integrated autocorrelation time (steps) of the sampled coordinates: "
+                      + ", ".join(f"{p} {page.num(f'{key}/tau/{p}', t, 3)}"
+                                  for p, t in zip(sampled, tau))
+                      + ".", "tau")
         indep = bool(idata.attrs.get("independent_chains", False))
         page.para(_verdict(summary, idata.attrs, indep), "verdict")
         if not indep:
