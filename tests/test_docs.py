@@ -5,7 +5,6 @@ Skips with the reason when the docs tools are absent (they are in the ``test`` e
 has them)."""
 from __future__ import annotations
 
-import runpy
 import subprocess
 import sys
 from pathlib import Path
