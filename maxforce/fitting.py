@@ -27,6 +27,7 @@ import functools
 import math
 import dataclasses
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -34,6 +35,7 @@ from ._radial import radial_moments
 from ._special import log1mexp
 from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import FitError
+from .families import FitResult, force_natural, normalized_multipliers
 from .marginal import cumulants, log_sf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike"]
@@ -76,9 +78,10 @@ def marginal_loglike(a, b, stats: MarginalStats):
     return np.where(ok, ll, -np.inf)
 
 
-@dataclass
-class MarginalFit:
-    """The result of :func:`fit_marginal`.
+@dataclass(frozen=True)
+class MarginalFit(FitResult):
+    """The result of :func:`fit_marginal` (the fields shared with every fit are those of
+    :class:`~maxforce.families.FitResult`; ``names`` are ``("la", "lb", "scale")``).
 
     Attributes
     ----------
@@ -110,23 +113,12 @@ class MarginalFit:
         ``(a, b)`` in units of ``stats``: the parameters ``marginal_loglike`` takes.
     """
 
-    dist: object
     la: float
     lb: float
     scale: float
-    cov: np.ndarray
-    stderr: np.ndarray
-    loglike: float
-    aic: float
-    bic: float
-    n: int
-    n_excluded: int
-    threshold: float | None
     upper: float | None
-    converged: bool
-    message: str
-    stats: MarginalStats
     natural: tuple = field(default=())
+    names: ClassVar[tuple] = ("la", "lb", "scale")
 
     @functools.cached_property
     def self_consistency(self) -> dict:
@@ -307,11 +299,10 @@ def _fit_unit(forces, threshold, upper, rtol, maxiter, c):
     else:
         a, b, converged, message = _newton_window(stats, rtol, maxiter)
     # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
-    A = a / unit - 2.0 * b * t / unit**2
-    B = b / unit**2
+    A, B = force_natural(a, b, unit, t)
     cum_mean, cum = cumulants(A, B, 2)
     scale = float(cum_mean)
-    la, lb = A * scale, B * scale * scale
+    la, lb = normalized_multipliers(A, B, scale)
     dist = maxent_marginal(la, lb, scale=scale)
     # observed information = n Cov(T) of the window model, T = (G, G^2) in G units
     cov_t = _window_cov(a, b, stats)
