@@ -555,11 +555,18 @@ class MaxentFamily(Family):
         su = float(d.sf(win.upper - win.threshold))
         return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
 
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = super().window(data, threshold, upper, unit)
+        # the raw forces: fit_marginal works in a power-of-two unit of the largest of them,
+        # so the fit from a window takes the identical path (to the bit) as on the raw data
+        win.cache["raw"] = _as_forces(data, self.which)
+        return win
+
     def fit(self, data, threshold=None, upper=None, *, unit=None):
         """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window)."""
         from .fitting import fit_marginal
         if isinstance(data, Window):
-            return fit_marginal(data.x, threshold=data.threshold or None,
+            return fit_marginal(data.cache.get("raw", data.x), threshold=data.threshold or None,
                                 upper=data.upper if math.isfinite(data.upper) else None)
         return fit_marginal(_as_forces(data, self.which), threshold=threshold, upper=upper)
 
