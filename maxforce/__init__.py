@@ -20,6 +20,7 @@ from .ensemble import simulate, simulate_ensemble
 from . import families
 from .forms import qmodel, radjai_roux, blair, exponential
 from . import bayes
+from .compare import compare, Comparison  # noqa: E402  (the function shadows the module name)
 
 __all__ = [
     "__version__",
@@ -49,4 +50,6 @@ __all__ = [
     "blair",
     "exponential",
     "bayes",
+    "compare",
+    "Comparison",
 ]
