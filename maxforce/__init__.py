@@ -21,6 +21,8 @@ from . import families
 from .forms import qmodel, radjai_roux, blair, exponential
 from . import bayes
 from .compare import compare, Comparison  # noqa: E402  (the function shadows the module name)
+from . import jointext
+from .jointext import edge_mixture
 
 __all__ = [
     "__version__",
@@ -52,4 +54,6 @@ __all__ = [
     "bayes",
     "compare",
     "Comparison",
+    "jointext",
+    "edge_mixture",
 ]

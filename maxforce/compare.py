@@ -165,7 +165,7 @@ def _fit_one(fam, data, threshold, upper):
     fit = fam.fit(win)
     theta = np.asarray(fam.theta_of(fit, win), dtype=float)
     pw = np.asarray(fam.pointwise(theta, win), dtype=float)
-    ll = float(fit.loglike)
+    ll = float(fam.loglike(theta, win))   # the family's own (e.g. banded) likelihood
     conv = bool(getattr(fit, "converged", True))
     return _Model(name=fam.name, fam=fam, win=win, fit=fit, theta=theta, pointwise=pw,
                   loglike=ll, k=fam.k, converged=conv)

@@ -1,0 +1,369 @@
+r"""The edge-atom extension of the Coulomb-masked joint: contacts *on* the Coulomb limit.
+
+In sliding-capable packings a finite fraction of contacts sits exactly at ``Ft = mu Fn``
+(22-31% in LIGGGHTS runs at mu = 0.1, 27-29% in the shared 2D DEM snapshots). A smooth
+density on the wedge ``0 <= xt <= s xn`` gives that line zero mass, so the paper's Eq. 28
+cannot carry them: every fit lands on the domain's boundary. Maximum entropy with one more
+constraint — the fraction of contacts at the limit — on the base measure "wedge area plus
+length along its edge" gives the mixture
+
+.. math::
+
+    p(x_n, x_t) = (1 - w)\, p_2(x_n, x_t) + w\, q(x_n)\, \delta(x_t - s x_n),
+    \qquad q(x_n) = e^{-a x_n - b x_n^2} / Z_1(a, b),
+
+``p_2`` the paper's Eq. 28 (:func:`maxforce.coulomb_joint`) and ``q`` the 1-D maxent law of
+the normal force along the edge (Eqs. 21-22 of the maxent marginal: with its own ``<xn>``,
+``<xn^2>`` along the edge it has its own multipliers ``a, b``). The edge fraction ``w`` is a
+parameter. The density is with respect to that mixed base measure; the Coulomb gap
+``Y = xt - s xn`` has an atom ``w`` at 0 on top of ``(1 - w)`` times Eq. 34.
+
+The likelihood factorizes: ``n_e log w + n_i log(1 - w)`` + the joint's on the interior
+contacts + the 1-D law's on the edge contacts' ``fn``, so the MLE is ``w = n_e / n`` with the
+two existing fits (:func:`maxforce.fit_joint`, :func:`maxforce.fit_marginal`), each O(1) in
+the data after one pass (their sufficient statistics). Edge contacts are those with
+``Ft >= mu Fn (1 - tol)``, ``tol`` stated (:data:`EDGE_TOL`).
+
+Comparing with the paper's family needs one base measure for both: :class:`BandedJointFamily`
+scores an edge contact by the paper's density's probability of the band it was classified in,
+``p_2(fn, mu fn) * tol * mu fn`` (the band ``[mu fn (1 - tol), mu fn]`` of ``ft``), so both
+families give, for every contact, a probability density of the same observation. The
+mixture's interior density is not renormalized off that band (its mass is ``O(tol)``).
+
+Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force
+Distributions in Frictional Granular Media* (the source text carries no arXiv id).
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from . import families as _fam
+from .errors import FitError
+
+__all__ = ["EDGE_TOL", "edge_contacts", "edge_mixture", "EdgeMixture", "EdgeGap",
+           "EdgeMixtureFamily", "BandedJointFamily", "EdgeMixtureFit"]
+
+#: Default relative tolerance of "on the Coulomb edge": ``Ft >= mu Fn (1 - tol)``. On the
+#: shared DEM snapshots the edge fraction is the same for every tol from 1e-12 to 1e-6
+#: (exact sliding contacts); data printed to 6 digits (LIGGGHTS dumps) need ~1e-4.
+EDGE_TOL = 1e-6
+
+
+def edge_contacts(fn, ft, mu, tol=EDGE_TOL):
+    """Boolean mask of the contacts on the Coulomb edge, ``ft >= mu fn (1 - tol)``."""
+    fn = np.asarray(fn, dtype=float)
+    ft = np.asarray(ft, dtype=float)
+    if not 0 <= tol < 1:
+        raise FitError(f"edge_contacts: tol must be in [0, 1); got {tol!r}", reason="bad_tol",
+                       tol=tol)
+    return ft >= mu * fn * (1.0 - tol)
+
+
+# --------------------------------------------------------------------------- distribution
+class EdgeGap:
+    """The Coulomb gap ``y = xt - slope xn`` of the edge mixture: an atom ``w`` at ``y = 0``
+    and ``(1 - w)`` times the paper's continuous law (Eq. 34) on ``y < 0``.
+
+    ``pdf``/``logpdf`` are the continuous part's density (with weight ``1 - w``); ``cdf``
+    includes the atom (``cdf(0) = 1``, ``cdf(0-) = 1 - w``)."""
+
+    def __init__(self, w, continuous):
+        self.atom = float(w)
+        self.continuous = continuous
+
+    def pdf(self, y):
+        y = np.asarray(y, dtype=float)
+        return (1.0 - self.atom) * np.where(y < 0, self.continuous.pdf(np.minimum(y, 0)), 0.0)
+
+    def logpdf(self, y):
+        with np.errstate(divide="ignore"):
+            return np.log(self.pdf(y))
+
+    def cdf(self, y):
+        y = np.asarray(y, dtype=float)
+        c = (1.0 - self.atom) * self.continuous.cdf(np.minimum(y, 0.0))
+        return np.where(y >= 0, 1.0, c)
+
+    def mean(self):
+        return (1.0 - self.atom) * float(self.continuous.mean())
+
+    def moment(self, k):
+        return (1.0 - self.atom) * float(self.continuous.moment(k)) + (self.atom if k == 0
+                                                                        else 0.0)
+
+    def rvs(self, size, random_state=None):
+        rng = np.random.default_rng(random_state)
+        edge = rng.uniform(size=size) < self.atom
+        out = np.zeros(size)
+        m = int((~edge).sum())
+        if m:
+            out[~edge] = self.continuous.rvs(m, random_state=rng)
+        return out
+
+
+class EdgeMixture:
+    """The frozen edge-atom mixture in the joint's units ``(xn, xt)`` (slope ``s``).
+
+    Parameters
+    ----------
+    w : float
+        Fraction of contacts on the edge, ``0 <= w <= 1``.
+    ln, lnn, lt, ltt, lc, slope : float
+        The interior density, :func:`maxforce.coulomb_joint` (Eq. 28).
+    a, b : float
+        The edge law ``exp(-a xn - b xn^2)`` (the maxent marginal's natural parameters,
+        :data:`maxforce.maxent_marginal` at ``scale = 1``).
+    """
+
+    def __init__(self, w, ln, lnn, lt, ltt, lc, slope, a, b, *, rtol=1e-12):
+        from .joint import coulomb_joint
+        from .marginal import maxent_marginal
+        if not 0 <= w <= 1:
+            raise FitError(f"edge_mixture: the edge fraction w must be in [0, 1]; got {w!r}",
+                           reason="bad_fraction", w=w)
+        self.w = float(w)
+        self.slope = float(slope)
+        self.joint = coulomb_joint(ln, lnn, lt, ltt, lc, slope, rtol=rtol)
+        self.edge = maxent_marginal(a, b)
+        self.a, self.b = float(a), float(b)
+
+    @property
+    def params(self):
+        return (self.w, *self.joint.params[:5], self.slope, self.a, self.b)
+
+    def logpdf(self, xn, xt, *, tol=EDGE_TOL):
+        """Log density on the mixed base measure: ``log((1 - w) p_2)`` inside the wedge,
+        ``log(w q(xn))`` for points on the edge (within ``tol``), ``-inf`` outside."""
+        xn = np.asarray(xn, dtype=float)
+        xt = np.asarray(xt, dtype=float)
+        on = edge_contacts(xn, xt, self.slope, tol) & (xt <= self.slope * xn * (1 + tol))
+        with np.errstate(divide="ignore"):
+            lw, l1w = math.log(self.w) if self.w > 0 else -math.inf, math.log1p(-self.w) \
+                if self.w < 1 else -math.inf
+            inner = l1w + self.joint.logpdf(xn, np.minimum(xt, self.slope * xn))
+            edge = lw + self.edge.logpdf(xn)
+        return np.where(on, edge, inner)
+
+    def moments(self):
+        """Raw moments ``{"xn", "xt", "xn2", "xt2", "xnxt"}``: ``(1 - w)`` the joint's plus
+        ``w`` the edge law's (``xt = s xn`` there)."""
+        m = self.joint.moments()
+        e1, e2 = float(self.edge.moment(1)), float(self.edge.moment(2))
+        s, w = self.slope, self.w
+        edge = {"xn": e1, "xt": s * e1, "xn2": e2, "xt2": s * s * e2, "xnxt": s * e2}
+        return {k: (1 - w) * m[k] + w * edge[k] for k in edge}
+
+    def coulomb_gap(self):
+        """:class:`EdgeGap`: the atom ``w`` at 0 and ``(1 - w)`` times Eq. 34."""
+        return EdgeGap(self.w, self.joint.coulomb_gap())
+
+    def rvs(self, size=1, random_state=None):
+        """Exact draws ``(size, 2)``: a binomial split, the joint's exact sampler inside and
+        the 1-D law's along the edge (``xt = slope xn`` exactly)."""
+        rng = np.random.default_rng(random_state)
+        size = int(size)
+        ne = int(rng.binomial(size, self.w))
+        out = np.empty((size, 2))
+        if size - ne:
+            out[: size - ne] = self.joint.rvs(size - ne, random_state=rng)
+        if ne:
+            xe = np.asarray(self.edge.rvs(ne, random_state=rng), dtype=float)
+            out[size - ne:, 0] = xe
+            out[size - ne:, 1] = self.slope * xe
+        return out[rng.permutation(size)]
+
+
+def edge_mixture(w, ln, lnn, lt, ltt, lc, slope, a, b, *, rtol=1e-12):
+    """The frozen :class:`EdgeMixture` (scipy-style constructor)."""
+    return EdgeMixture(w, ln, lnn, lt, ltt, lc, slope, a, b, rtol=rtol)
+
+
+# --------------------------------------------------------------------------- families
+@dataclass(frozen=True)
+class EdgeMixtureFit:
+    """The MLE of the edge mixture: ``w = n_e/n`` and the two component fits.
+
+    ``theta`` in :class:`EdgeMixtureFamily`'s ``param_names``; ``w_stderr`` the binomial
+    standard error; ``joint`` and ``edge`` the component fits (``edge`` None without edge
+    contacts)."""
+
+    theta: np.ndarray
+    loglike: float
+    aic: float
+    bic: float
+    n: int
+    n_edge: int
+    w: float
+    w_stderr: float
+    joint: object
+    edge: object
+    converged: bool
+    dist: object
+
+
+class _Banded:
+    """Shared window logic: the full window of the joint family plus the edge mask."""
+
+    def _edge_window(self, win, tol):
+        fn, ft = win.x.T
+        mu = win.cache["mu"]
+        on = edge_contacts(fn, ft, mu, tol)
+        win.cache["edge"] = on
+        win.cache["tol"] = tol
+        return on
+
+
+class BandedJointFamily(_Banded, _fam.JointFamily):
+    """The paper's joint (Eq. 28) scored on the edge mixture's base measure.
+
+    Identical to :class:`~maxforce.families.JointFamily` (same fit, same posterior) except
+    that an edge contact (``ft >= mu fn (1 - tol)``) is scored by the probability density of
+    ``fn`` times the probability of its ``ft`` band: ``log p_2(fn, mu fn) + log(tol mu fn)``
+    (the band's width), so that its likelihood is comparable with the mixture's."""
+
+    name = "joint"
+
+    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
+        super().__init__(mu, on_violation=on_violation)
+        self.edge_tol = float(tol)
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = super().window(data, threshold, upper, unit)
+        on = self._edge_window(win, self.edge_tol)
+        fn = win.x[:, 0]
+        band = np.where(on, np.log(self.edge_tol * win.cache["mu"] * fn), 0.0)
+        win.cache["band"] = band
+        win.cache["band_sum"] = float(band.sum())
+        return win
+
+    def loglike(self, theta, win):
+        return super().loglike(theta, win) + win.cache["band_sum"]
+
+    def pointwise(self, theta, win):
+        return super().pointwise(theta, win) + win.cache["band"]
+
+
+class EdgeMixtureFamily(_Banded, _fam.Family):
+    """The edge-atom mixture as a family (fits, :mod:`maxforce.bayes`, :func:`maxforce.compare`).
+
+    Parameters ``w`` (edge fraction), ``ln_s, lnn_s, lt_s, ltt_s, lc_s`` (the interior joint
+    in the window's units ``Fn/unit_n, Ft/unit_t``, as :class:`~maxforce.families.JointFamily`)
+    and ``ea_s, eb_s`` (the edge law ``exp(-ea_s Fn/unit_n - eb_s (Fn/unit_n)^2)``). The
+    likelihood is O(1) in the data (both components' sufficient statistics).
+    """
+
+    name = "joint-edge"
+    param_names = ("w", "ln_s", "lnn_s", "lt_s", "ltt_s", "lc_s", "ea_s", "eb_s")
+    bounds = ((0.0, 1.0),) + ((-math.inf, math.inf),) * 6 + ((0.0, math.inf),)
+    which = "fn"
+
+    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
+        self.mu = mu
+        self.edge_tol = float(tol)
+        self.on_violation = on_violation
+        self._joint = _fam.JointFamily(mu, on_violation=on_violation)
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = self._joint.window(data, threshold, upper, unit)
+        on = self._edge_window(win, self.edge_tol)
+        mu = win.cache["mu"]
+        ne = int(on.sum())
+        if ne < 3 or win.n - ne < 10:
+            raise FitError(f"joint-edge: {ne} of {win.n} contacts on the Coulomb edge (tol "
+                           f"{self.edge_tol:g}); the mixture needs at least 3 on it and 10 "
+                           "inside (with none on it, it is the paper's joint at w = 0)",
+                           reason="too_few_edge", n_edge=ne, n=win.n)
+        J = _fam.JointFamily(mu, on_violation="clip")
+        wi = J.window(win.x[~on], threshold, None, unit=win.unit)
+        from .compare import _MaxentClosed
+        M = _MaxentClosed()
+        we = M.window(win.x[on, 0], threshold, None, unit=win.unit[0])
+        win.cache.update(J=J, M=M, wi=wi, we=we, n_edge=ne)
+        return win
+
+    def in_domain(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        w = theta[..., 0]
+        ok = np.all(np.isfinite(theta), axis=-1) & (w > 0) & (w < 1)
+        return ok & ((theta[..., 7] > 0) | ((theta[..., 7] == 0) & (theta[..., 6] > 0)))
+
+    def _parts(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        return theta[..., 0], theta[..., 1:6], theta[..., 6:8]
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        safe = np.where(ok[..., None], theta, self._safe(win))
+        w, lam, e = self._parts(safe)
+        c = win.cache
+        ne, ni = c["n_edge"], win.n - c["n_edge"]
+        ll = (ne * np.log(w) + ni * np.log1p(-w) + c["J"].loglike(lam, c["wi"])
+              + c["M"].loglike(e, c["we"]))
+        return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def pointwise(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        safe = np.where(ok[..., None], theta, self._safe(win))
+        w, lam, e = self._parts(safe)
+        c = win.cache
+        on = c["edge"]
+        out = np.empty(theta.shape[:-1] + (win.n,))
+        with np.errstate(all="ignore"):
+            out[..., ~on] = np.log1p(-w)[..., None] + c["J"].pointwise(lam, c["wi"])
+            out[..., on] = np.log(w)[..., None] + c["M"].pointwise(e, c["we"])
+        return np.where(ok[..., None], out, -np.inf)
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        """MLE: ``w = n_e/n``, :func:`~maxforce.fit_joint` on the interior contacts and
+        :func:`~maxforce.fit_marginal` on the edge contacts' ``fn`` (the face ``b = 0``
+        where their spread exceeds every interior member)."""
+        win = data if isinstance(data, _fam.Window) else self.window(data, threshold, upper,
+                                                                     unit)
+        c = win.cache
+        n, ne = win.n, c["n_edge"]
+        w = ne / n
+        fj = c["J"].fit(c["wi"])
+        fe = c["M"].fit(c["we"])
+        theta = np.concatenate([[w], c["J"].theta_of(fj, c["wi"]), c["M"].theta_of(fe, c["we"])])
+        ll = float(self.loglike(theta, win))
+        k = self.k
+        return EdgeMixtureFit(theta=theta, loglike=ll, aic=2 * k - 2 * ll,
+                              bic=k * math.log(n) - 2 * ll, n=n, n_edge=ne, w=w,
+                              w_stderr=math.sqrt(w * (1 - w) / n), joint=fj, edge=fe,
+                              converged=bool(getattr(fj, "converged", True)),
+                              dist=self.dist(theta, win))
+
+    def theta_of(self, fit, win):
+        return np.asarray(fit.theta, dtype=float)
+
+    def dist(self, theta, win):
+        """The frozen :class:`EdgeMixture` in the window's units ``(Fn/unit_n, Ft/unit_t)``."""
+        w, lam, e = self._parts(np.asarray(theta, dtype=float))
+        return EdgeMixture(float(w), *(float(v) for v in lam), win.cache["slope"],
+                           float(e[0]), float(e[1]))
+
+    def rvs(self, theta, size, rng, win):
+        x = self.dist(theta, win).rvs(size, random_state=rng)
+        un, ut = win.unit
+        return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
+
+    def _starts(self, win):
+        return [np.array([0.5, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.5])]
+
+    def _safe(self, win):
+        return np.array([0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 1.0])
+
+    def default_prior(self, win):
+        """``w ~ Uniform(0, 1)``; the interior multipliers as
+        :meth:`~maxforce.families.JointFamily.default_prior` (``Normal(0, 10)``); the edge law
+        as the maxent marginal's (``Normal(0, 5)``, ``HalfNormal(5)``)."""
+        p = {"w": stats.uniform(0.0, 1.0)}
+        p.update({k: stats.norm(0.0, 10.0) for k in self.param_names[1:6]})
+        p.update(ea_s=stats.norm(0.0, 5.0), eb_s=stats.halfnorm(scale=5.0))
+        return p

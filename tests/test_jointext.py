@@ -1,0 +1,183 @@
+"""The edge-atom mixture (maxforce.jointext): normalizer and moments against mpmath, sampling,
+the Coulomb gap's atom, fits and the comparable (banded) score of the paper's joint."""
+import math
+
+import mpmath as mp
+import numpy as np
+import pytest
+from scipy import stats
+
+import maxforce
+from maxforce import bayes
+from maxforce.errors import FitError
+from maxforce.jointext import (BandedJointFamily, EdgeMixtureFamily, edge_contacts,
+                               edge_mixture)
+
+# (w, ln, lnn, lt, ltt, lc, slope, a, b): the paper's multipliers with a typical edge law;
+# a peaked edge law (a < 0) with an indefinite interior form; the exponential face of the
+# edge law (b = 0) with w near 0 and near 1
+CASES = [
+    (0.28, -0.65, 0.58, 0.64, 0.11, 0.3, 1.2, 0.5, 0.35),
+    (0.5, -1.32, 0.87, -2.81, 1.54, -0.4, 2.0, -1.0, 0.8),
+    (1e-9, 0.7, 0.1, 0.2, 0.05, 0.0, 0.8, 1.3, 0.0),
+    (1 - 1e-9, 0.7, 0.1, 0.2, 0.05, 0.0, 0.8, 1.3, 0.0),
+]
+
+
+def _radial_mp(k, A, B):
+    """int_0^inf x^k exp(-A x - B x^2) dx (parabolic cylinder function; B = 0: Gamma)."""
+    if B == 0:
+        return mp.gamma(k + 1) / A ** (k + 1)
+    z = A / mp.sqrt(2 * B)
+    return mp.gamma(k + 1) * (2 * B) ** (-(k + 1) / mp.mpf(2)) * mp.exp(z * z / 4) * mp.pcfd(-k - 1, z)
+
+
+def _reference(case):
+    """Mass and raw moments of the mixture: wedge integrals in xt = u xn (inner radial
+    integral in closed form, outer by quadrature), the edge law's in closed form."""
+    w, ln, lnn, lt, ltt, lc, s, a, b = (mp.mpf(v) for v in case)
+    A = lambda u: ln + lt * u            # noqa: E731
+    B = lambda u: lnn + ltt * u * u + lc * u   # noqa: E731
+    # monomial xn^i xt^j = xn^(i+j) u^j; Jacobian xn
+    J = {(i, j): mp.quad(lambda u: u ** j * _radial_mp(i + j + 1, A(u), B(u)), [0, s])
+         for i, j in ((0, 0), (1, 0), (0, 1), (2, 0), (0, 2), (1, 1))}
+    E = [_radial_mp(k, a, b) for k in range(3)]
+    Z2 = J[0, 0]
+    e1, e2 = E[1] / E[0], E[2] / E[0]
+    mom = {"xn": J[1, 0] / Z2, "xt": J[0, 1] / Z2, "xn2": J[2, 0] / Z2, "xt2": J[0, 2] / Z2,
+           "xnxt": J[1, 1] / Z2}
+    edge = {"xn": e1, "xt": s * e1, "xn2": e2, "xt2": s * s * e2, "xnxt": s * e2}
+    return mp.log(Z2), mp.log(E[0]), {k: (1 - w) * mom[k] + w * edge[k] for k in mom}
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_normalizer_and_moments_against_mpmath(case):
+    mp.mp.dps = 30
+    logz2, logz1, ref = _reference(case)
+    d = edge_mixture(*case)
+    assert d.joint.logZ == pytest.approx(float(logz2), abs=1e-9)
+    # the edge law is normalized: its log density at x is -a x - b x^2 - log Z1
+    x = np.array([0.3, 1.7])
+    a, b = case[7], case[8]
+    assert np.allclose(d.edge.logpdf(x), -a * x - b * x * x - float(logz1), atol=1e-12, rtol=1e-12)
+    m = d.moments()
+    for k, v in ref.items():
+        assert m[k] == pytest.approx(float(v), rel=1e-9), k
+
+
+def test_density_on_the_mixed_base_measure_integrates_to_one():
+    d = edge_mixture(*CASES[0])
+    s = d.slope
+    # wedge part by 2-D quadrature in xt = u xn, plus the edge line integral
+    from scipy import integrate
+    inner = integrate.dblquad(lambda x, u: x * math.exp(float(d.logpdf(x, u * x))), 0, s * (1 - 1e-5),
+                              0, 60, epsabs=1e-12, epsrel=1e-10)[0]
+    # (the band within tol of the edge is the edge's: a sliver of relative width 1e-5 of u)
+    sliver = integrate.dblquad(lambda x, u: x * (1 - d.w) * math.exp(float(d.joint.logpdf(x, u * x))),
+                               s * (1 - 1e-5), s, 0, 60, epsabs=1e-14)[0]
+    line = integrate.quad(lambda x: math.exp(float(d.logpdf(x, s * x))), 0, 60, epsabs=1e-13)[0]
+    assert inner + sliver + line == pytest.approx(1.0, abs=1e-8)
+
+
+def test_sampling_matches_the_components():
+    d = edge_mixture(*CASES[0])
+    n = 20000
+    x = d.rvs(n, random_state=np.random.default_rng(1))
+    on = x[:, 1] == d.slope * x[:, 0]
+    # the edge fraction is binomial(n, w): within 4 standard errors
+    assert abs(on.mean() - d.w) < 4 * math.sqrt(d.w * (1 - d.w) / n)
+    assert np.all(x[~on, 1] < d.slope * x[~on, 0]) and np.all(x >= 0)
+    # edge xn follows the 1-D law, interior xn the joint's normal marginal (KS at 1%)
+    assert stats.kstest(x[on, 0], d.edge.cdf).pvalue > 0.01
+    assert stats.kstest(x[~on, 0], d.joint.marginal("n").cdf).pvalue > 0.01
+
+
+def test_coulomb_gap_has_an_atom_of_mass_w():
+    d = edge_mixture(*CASES[0])
+    g = d.coulomb_gap()
+    assert g.atom == d.w
+    assert float(g.cdf(0.0)) == 1.0
+    assert float(g.cdf(-1e-300)) == pytest.approx(1 - d.w, rel=1e-9)
+    m = d.moments()
+    # mean gap: the atom contributes 0; equals <xt> - s <xn> of the mixture
+    assert g.mean() == pytest.approx(m["xt"] - d.slope * m["xn"], rel=1e-9)
+    y = g.rvs(20000, random_state=2)
+    assert abs(np.mean(y == 0) - d.w) < 4 * math.sqrt(d.w * (1 - d.w) / y.size)
+    assert stats.kstest(y[y < 0], d.joint.coulomb_gap().cdf).pvalue > 0.01
+
+
+def _contacts(case, n, seed, mu=0.1, un=2.0):
+    """Force rows from the mixture: xn = fn/un, slope = mu un/ut fixes ut."""
+    d = edge_mixture(*case)
+    ut = mu * un / d.slope
+    x = d.rvs(n, random_state=np.random.default_rng(seed))
+    return np.column_stack([x[:, 0] * un, x[:, 1] * ut]), d
+
+
+def test_fit_is_the_component_fits_and_recovers_the_truth():
+    X, d = _contacts(CASES[0], 6000, 3)
+    fam = EdgeMixtureFamily(0.1)
+    win = fam.window(X)
+    f = fam.fit(win)
+    on = edge_contacts(X[:, 0], X[:, 1], 0.1)
+    assert f.n_edge == on.sum() and f.w == on.mean()
+    ref = maxforce.fit_joint(X[~on, 0], X[~on, 1], 0.1, on_violation="clip")
+    assert f.joint.loglike == ref.loglike
+    assert f.edge.loglike == maxforce.fit_marginal(X[on, 0]).loglike
+    # the likelihood sums its pointwise terms and is maximal at the fit
+    th = f.theta
+    assert fam.pointwise(th, win).sum() == pytest.approx(f.loglike, rel=1e-12)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        assert fam.loglike(th + 1e-3 * rng.normal(size=th.size), win) < f.loglike
+    # truth recovered: w within 4 s.e.; edge multipliers (xn in the same unit) within 4 s.e.
+    assert abs(f.w - d.w) < 4 * f.w_stderr
+    m = float(d.edge.mean())          # the fit reports the multipliers of fn / <fn>
+    assert abs(f.edge.la - d.a * m) < 4 * f.edge.stderr[0]
+    assert abs(f.edge.lb - d.b * m * m) < 4 * f.edge.stderr[1]
+    assert fam.in_domain(th) and not fam.in_domain(np.r_[1.0, th[1:]])
+
+
+def test_banded_joint_scores_edge_contacts_by_their_band():
+    X, _ = _contacts(CASES[0], 3000, 4)
+    J = maxforce.families.JointFamily(0.1, on_violation="clip")
+    B = BandedJointFamily(0.1, tol=1e-6)
+    wj, wb = J.window(X), B.window(X)
+    th = J.theta_of(J.fit(wj), wj)
+    on = edge_contacts(X[:, 0], X[:, 1], 0.1, 1e-6)
+    band = np.where(on, np.log(1e-6 * 0.1 * X[:, 0]), 0.0)
+    assert np.allclose(B.pointwise(th, wb), J.pointwise(th, wj) + band, rtol=1e-13)
+    assert float(B.loglike(th, wb)) == pytest.approx(float(J.loglike(th, wj)) + band.sum(), rel=1e-13)
+
+
+def test_compare_prefers_the_mixture_on_mixture_data_and_not_on_joint_data():
+    X, d = _contacts(CASES[0], 3000, 5)
+    c = maxforce.compare(X, [BandedJointFamily(0.1), EdgeMixtureFamily(0.1)], loo=False)
+    assert c.best == "joint-edge" and c.pair("joint", "joint-edge")["winner"] == "joint-edge"
+    # data from the paper's joint have no contact on the edge: the mixture is not identified
+    Y = d.joint.rvs(2000, random_state=np.random.default_rng(6))
+    with pytest.raises(FitError, match="on the Coulomb edge") as e:
+        EdgeMixtureFamily(0.1).window(np.column_stack([Y[:, 0], Y[:, 1] * 0.1 / d.slope]))
+    assert e.value.reason == "too_few_edge" and e.value.values["n_edge"] == 0
+
+
+def test_posterior_of_the_edge_fraction_is_beta():
+    """The likelihood factorizes, so under w ~ Uniform(0, 1) the posterior of w is exactly
+    Beta(n_e + 1, n_i + 1): posterior mean and sd within Monte Carlo error."""
+    X, _ = _contacts(CASES[0], 800, 7)
+    fam = EdgeMixtureFamily(0.1)
+    idata = bayes.sample(fam, X, seed=1, steps=1500, progress=False, predictive=False,
+                         log_likelihood=False)
+    w = idata.posterior["w"].values.ravel()
+    ne = int(edge_contacts(X[:, 0], X[:, 1], 0.1).sum())
+    ref = stats.beta(ne + 1, X.shape[0] - ne + 1)
+    ess = float(np.asarray(idata.attrs["ess_tau"])[0])
+    assert abs(w.mean() - ref.mean()) < 4 * ref.std() / math.sqrt(ess)
+    assert w.std() == pytest.approx(ref.std(), rel=0.15)
+
+
+def test_bad_inputs():
+    with pytest.raises(FitError, match="tol"):
+        edge_contacts([1.0], [0.1], 0.1, tol=1.5)
+    with pytest.raises(FitError, match="edge fraction"):
+        edge_mixture(1.5, *CASES[0][1:])
