@@ -518,3 +518,8 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
                             first=first / repetitions, contained_pairs=len(both),
                             false_winners=false_w))
     return out
+
+
+# the joint extensions of maxforce.jointext: the paper's joint is the <log xn> extension at
+# kappa = 0 (an interior point: Wilks' chi-square with one degree of freedom applies)
+NESTED[("joint", "joint-log")] = 1

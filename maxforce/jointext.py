@@ -254,18 +254,28 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
     in the window's units ``Fn/unit_n, Ft/unit_t``, as :class:`~maxforce.families.JointFamily`)
     and ``ea_s, eb_s`` (the edge law ``exp(-ea_s Fn/unit_n - eb_s (Fn/unit_n)^2)``). The
     likelihood is O(1) in the data (both components' sufficient statistics).
+    ``interior="joint-log"``: the combination, the ``<log xn>`` extension
+    (:class:`LogJointFamily`, one more parameter ``kappa`` after ``w``) inside, named
+    ``"joint-log-edge"``.
     """
 
-    name = "joint-edge"
-    param_names = ("w", "ln_s", "lnn_s", "lt_s", "ltt_s", "lc_s", "ea_s", "eb_s")
-    bounds = ((0.0, 1.0),) + ((-math.inf, math.inf),) * 6 + ((0.0, math.inf),)
     which = "fn"
 
-    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
+    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip", interior="joint"):
         self.mu = mu
         self.edge_tol = float(tol)
         self.on_violation = on_violation
         self._joint = _fam.JointFamily(mu, on_violation=on_violation)
+        if interior not in ("joint", "joint-log"):
+            raise FitError(f"joint-edge: interior must be 'joint' or 'joint-log'; got "
+                           f"{interior!r}", reason="bad_interior", interior=interior)
+        self.interior = interior
+        ip = _fam.JointFamily.param_names if interior == "joint" else LogJointFamily.param_names
+        self.name = "joint-edge" if interior == "joint" else "joint-log-edge"
+        self.param_names = ("w",) + ip + ("ea_s", "eb_s")
+        self.bounds = (((0.0, 1.0),) + ((-math.inf, 2.0),) * (interior != "joint")
+                       + ((-math.inf, math.inf),) * 6 + ((0.0, math.inf),))
+        self._ki = len(ip)
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = self._joint.window(data, threshold, upper, unit)
@@ -277,7 +287,8 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
                            f"{self.edge_tol:g}); the mixture needs at least 3 on it and 10 "
                            "inside (with none on it, it is the paper's joint at w = 0)",
                            reason="too_few_edge", n_edge=ne, n=win.n)
-        J = _fam.JointFamily(mu, on_violation="clip")
+        J = (_fam.JointFamily(mu, on_violation="clip") if self.interior == "joint"
+             else LogJointFamily(mu, tol=None))
         wi = J.window(win.x[~on], threshold, None, unit=win.unit)
         from .compare import _MaxentClosed
         M = _MaxentClosed()
@@ -289,11 +300,14 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
         theta = np.asarray(theta, dtype=float)
         w = theta[..., 0]
         ok = np.all(np.isfinite(theta), axis=-1) & (w > 0) & (w < 1)
-        return ok & ((theta[..., 7] > 0) | ((theta[..., 7] == 0) & (theta[..., 6] > 0)))
+        if self.interior != "joint":
+            ok &= theta[..., 1] < 2.0
+        return ok & ((theta[..., -1] > 0) | ((theta[..., -1] == 0) & (theta[..., -2] > 0)))
 
     def _parts(self, theta):
         theta = np.asarray(theta, dtype=float)
-        return theta[..., 0], theta[..., 1:6], theta[..., 6:8]
+        k = self._ki
+        return theta[..., 0], theta[..., 1:1 + k], theta[..., 1 + k:3 + k]
 
     def loglike(self, theta, win):
         theta = np.asarray(theta, dtype=float)
@@ -343,8 +357,11 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
         return np.asarray(fit.theta, dtype=float)
 
     def dist(self, theta, win):
-        """The frozen :class:`EdgeMixture` in the window's units ``(Fn/unit_n, Ft/unit_t)``."""
+        """The frozen :class:`EdgeMixture` in the window's units ``(Fn/unit_n, Ft/unit_t)``
+        (``interior="joint"``; with the ``<log xn>`` interior: ``None``, not implemented)."""
         w, lam, e = self._parts(np.asarray(theta, dtype=float))
+        if self.interior != "joint":
+            return None
         return EdgeMixture(float(w), *(float(v) for v in lam), win.cache["slope"],
                            float(e[0]), float(e[1]))
 
@@ -354,16 +371,187 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
         return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
 
     def _starts(self, win):
-        return [np.array([0.5, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.5])]
+        return [np.r_[0.5, [0.0] * (self._ki - 5), 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.5]]
 
     def _safe(self, win):
-        return np.array([0.5, 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 1.0])
+        return np.r_[0.5, [0.0] * (self._ki - 5), 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 1.0]
 
     def default_prior(self, win):
         """``w ~ Uniform(0, 1)``; the interior multipliers as
         :meth:`~maxforce.families.JointFamily.default_prior` (``Normal(0, 10)``); the edge law
         as the maxent marginal's (``Normal(0, 5)``, ``HalfNormal(5)``)."""
         p = {"w": stats.uniform(0.0, 1.0)}
-        p.update({k: stats.norm(0.0, 10.0) for k in self.param_names[1:6]})
+        p.update({k: stats.norm(0.0, 10.0) for k in _fam.JointFamily.param_names})
+        if self.interior != "joint":
+            p["kappa"] = stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0)
         p.update(ea_s=stats.norm(0.0, 5.0), eb_s=stats.halfnorm(scale=5.0))
         return p
+
+
+# --------------------------------------------------------------------------- <log xn>
+class LogJoint:
+    r"""The ``<log xn>`` extension of the joint, frozen: one more maxent constraint, the mean
+    of ``log xn``, gives the prefactor ``xn^(-kappa)``:
+
+    .. math::
+
+        p(x_n, x_t) = x_n^{-\kappa} e^{-\lambda_n x_n - \lambda_{nn} x_n^2 - \lambda_t x_t
+            - \lambda_{tt} x_t^2 - \lambda_c x_n x_t} / Z_\kappa, \qquad 0 \le x_t \le s x_n,
+
+    normalizable for ``kappa < 2`` (in ``xt = u xn`` the radial weight is ``xn^(1-kappa)``);
+    ``kappa = 0`` is the paper's Eq. 28, ``kappa > 0`` lets the normal marginal stay finite
+    (``kappa = 1``) or diverge integrably at ``xn = 0``. ``Z`` and the moments are ray
+    integrals of fractional radial integrals (:mod:`maxforce._fracradial`).
+
+    Not yet here: sampling and the Coulomb-gap law ``P(Y)`` of this family.
+    """
+
+    def __init__(self, kappa, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-11):
+        from ._fracradial import log_wedge
+        from .errors import NotNormalizable
+        if not kappa < 2:
+            raise FitError(f"log-joint: kappa must be < 2 (xn^-kappa is not integrable at 0 "
+                           f"otherwise); got {kappa!r}", reason="bad_kappa", kappa=kappa)
+        self.kappa = float(kappa)
+        self.lam = np.array([ln, lnn, lt, ltt, lc], dtype=float)
+        self.slope = float(slope)
+        self.rtol = rtol
+        self.logZ = log_wedge(self.lam, self.slope, 1.0 - self.kappa, 0, rtol)
+        if not math.isfinite(self.logZ):
+            raise NotNormalizable(f"log-joint: ({kappa}, {ln}, {lnn}, {lt}, {ltt}, {lc}) with "
+                                  f"slope {slope} is not normalizable on the wedge")
+
+    def logpdf(self, xn, xt):
+        xn = np.asarray(xn, dtype=float)
+        xt = np.asarray(xt, dtype=float)
+        ln, lnn, lt, ltt, lc = self.lam
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = (-self.kappa * np.log(xn) - ln * xn - lnn * xn * xn - lt * xt - ltt * xt * xt
+                 - lc * xn * xt - self.logZ)
+        return np.where((xn > 0) & (xt >= 0) & (xt <= self.slope * xn), v, -np.inf)
+
+    def moment(self, i, j):
+        """``<xn^i xt^j>`` (``i + j - kappa > -2``)."""
+        from ._fracradial import log_wedge
+        return math.exp(log_wedge(self.lam, self.slope, 1.0 - self.kappa + i + j, j, self.rtol)
+                        - self.logZ)
+
+    def moments(self):
+        """``{"xn", "xt", "xn2", "xt2", "xnxt"}``."""
+        return {"xn": self.moment(1, 0), "xt": self.moment(0, 1), "xn2": self.moment(2, 0),
+                "xt2": self.moment(0, 2), "xnxt": self.moment(1, 1)}
+
+
+def log_joint(kappa, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-11):
+    """The frozen :class:`LogJoint` (scipy-style constructor)."""
+    return LogJoint(kappa, ln, lnn, lt, ltt, lc, slope, rtol=rtol)
+
+
+class LogJointFamily(_fam.JointFamily):
+    """The ``<log xn>`` extension as a family: parameters ``kappa`` and the joint's
+    ``ln_s, lnn_s, lt_s, ltt_s, lc_s`` (units as :class:`~maxforce.families.JointFamily`).
+    Sufficient statistics: the joint's five means and ``<log(Fn/unit_n)>``; the likelihood is
+    O(1) in the data. ``kappa = 0`` is the paper's joint (:data:`maxforce.compare.NESTED`).
+    ``tol``: score edge contacts by their band, as :class:`BandedJointFamily` (``None``: not)."""
+
+    name = "joint-log"
+    param_names = ("kappa",) + _fam.JointFamily.param_names
+    bounds = ((-math.inf, 2.0),) + ((-math.inf, math.inf),) * 5
+
+    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
+        super().__init__(mu, on_violation=on_violation)
+        self.edge_tol = tol
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        if threshold is not None:
+            raise FitError("joint-log: a detection threshold is not supported yet",
+                           reason="bad_threshold", threshold=threshold)
+        win = super().window(data, None, upper, unit)
+        xn = win.x[:, 0] / win.unit[0]
+        win.cache["logxn"] = np.log(xn)
+        win.cache["mean_logxn"] = float(np.mean(np.log(xn)))
+        band = np.zeros(win.n)
+        if self.edge_tol is not None:
+            on = edge_contacts(win.x[:, 0], win.x[:, 1], win.cache["mu"], self.edge_tol)
+            band = np.where(on, np.log(self.edge_tol * win.cache["mu"] * win.x[:, 0]), 0.0)
+        win.cache["band"] = band
+        win.cache["band_sum"] = float(band.sum())
+        return win
+
+    def in_domain(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        return np.all(np.isfinite(theta), axis=-1) & (theta[..., 0] < 2.0)
+
+    def _logz(self, theta, win):
+        from ._fracradial import log_wedge
+        theta = np.asarray(theta, dtype=float)
+        rows = theta.reshape(-1, 6)
+        s = win.cache["slope"]
+        out = np.array([log_wedge(r[1:], s, 1.0 - r[0]) if r[0] < 2 and np.all(np.isfinite(r))
+                        else math.nan for r in rows])
+        return out.reshape(theta.shape[:-1])
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        st = win.cache["stats"]
+        un, ut = win.unit
+        lz = self._logz(theta, win)
+        ll = (-win.n * (lz + theta[..., 1:] @ np.asarray(st.means)
+                        + theta[..., 0] * win.cache["mean_logxn"])
+              - win.n * (math.log(un) + math.log(ut)) + win.cache["band_sum"])
+        return np.where(np.isnan(ll), -np.inf, ll)
+
+    def pointwise(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        un, ut = win.unit
+        lz = self._logz(theta, win)
+        return (-(theta[..., 1:] @ win.cache["T"].T)
+                - theta[..., 0, None] * win.cache["logxn"] - lz[..., None]
+                - math.log(un * ut) + win.cache["band"])
+
+    def reported(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        return {k: theta[..., i] for i, k in enumerate(self.param_names)}
+
+    @property
+    def reported_names(self):
+        return self.param_names
+
+    def dist(self, theta, win):
+        th = np.asarray(theta, dtype=float)
+        return LogJoint(*(float(v) for v in th), win.cache["slope"])
+
+    def rvs(self, theta, size, rng, win):
+        raise NotImplementedError("joint-log: sampling is not implemented yet (pass "
+                                  "predictive=False to maxforce.bayes.sample)")
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        """Maximum likelihood (the generic :meth:`Family.fit`) started at the paper's joint
+        fit (``kappa = 0``) and at ``kappa = +-0.5`` from it."""
+        win = data if isinstance(data, _fam.Window) else self.window(data, threshold, upper,
+                                                                     unit)
+        return _fam.Family.fit(self, win)
+
+    def _starts(self, win):
+        J = _fam.JointFamily(win.cache["mu"], on_violation="clip")
+        try:
+            lam = J.theta_of(J.fit(win), win)
+        except Exception:   # noqa: BLE001 - any failure of the start: use a generic one
+            lam = np.array([0.5, 0.5, 0.5, 0.5, 0.0])
+        return [np.r_[0.0, lam], np.r_[0.5, lam], np.r_[-0.5, lam]]
+
+    def _safe(self, win):
+        return np.array([0.0, 0.5, 0.5, 0.5, 0.5, 0.0])
+
+    def theta_of(self, fit, win):
+        return np.asarray(fit.theta, dtype=float)
+
+    def default_prior(self, win):
+        """``kappa ~ Normal(0, 1)`` truncated to ``kappa < 2`` (the normalizable range); the
+        joint's multipliers as :meth:`~maxforce.families.JointFamily.default_prior`."""
+        p = {"kappa": stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0)}
+        p.update({k: stats.norm(0.0, 10.0) for k in _fam.JointFamily.param_names})
+        return p
+
+
+__all__ += ["LogJoint", "log_joint", "LogJointFamily"]

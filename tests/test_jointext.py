@@ -181,3 +181,83 @@ def test_bad_inputs():
         edge_contacts([1.0], [0.1], 0.1, tol=1.5)
     with pytest.raises(FitError, match="edge fraction"):
         edge_mixture(1.5, *CASES[0][1:])
+
+
+# --------------------------------------------------------------------------- <log xn>
+from maxforce._fracradial import log_frac_radial  # noqa: E402
+from maxforce.jointext import LogJointFamily, log_joint  # noqa: E402
+
+
+def _frac_mp(nu, A, B):
+    """int_0^inf x^nu exp(-A x - B x^2) dx by mpmath in y = x^(nu+1) (no singularity at 0)."""
+    A, B, nu = mp.mpf(A), mp.mpf(B), mp.mpf(nu)
+    q = 1 / (nu + 1)
+    return mp.quad(lambda y: mp.exp(-A * y ** q - B * y ** (2 * q)), [0, 1, 5, 50, mp.inf]) / (nu + 1)
+
+
+@pytest.mark.parametrize("nu", [-0.95, -0.4, 0.0, 0.7, 2.5])
+def test_fractional_radial_kernel_against_mpmath(nu):
+    mp.mp.dps = 30
+    # both branches (z = A/sqrt(2B) below and above the switch), B = 0, a peaked case
+    for A, B in ((3.0, 0.0), (3.0, 0.2), (10.0, 1.0), (-0.65, 0.58), (-3.0, 0.5), (2.0, 0.32),
+                 (0.1, 1e-4), (40.0, 0.5)):
+        assert float(log_frac_radial(nu, A, B)) == pytest.approx(
+            float(mp.log(_frac_mp(nu, A, B))), abs=1e-12), (A, B)
+    assert np.isnan(log_frac_radial(nu, -1.0, 0.0)) and np.isnan(log_frac_radial(nu, 1.0, -0.1))
+
+
+def _logjoint_mp(kappa, lam, s, i, j):
+    ln, lnn, lt, ltt, lc = (mp.mpf(v) for v in lam)
+    nu = 1 - mp.mpf(kappa) + i + j
+    # the inner radial integral by mpmath's parabolic cylinder function (the kernel itself is
+    # checked against direct quadrature above)
+    return mp.quad(lambda u: u ** j * _radial_mp(nu, ln + lt * u, lnn + lc * u + ltt * u * u),
+                   [0, s])
+
+
+@pytest.mark.parametrize("kappa,lam,s", [
+    (0.8, (0.9, 0.01, -0.36, 0.001, 0.2), 1.5),        # the default scene's fit at P = 0.5
+    (1.9, (-0.65, 0.58, 0.64, 0.11, 0.3), 1.2),        # near the integrability limit
+    (-1.5, (-1.32, 0.87, -2.81, 1.54, -0.4), 2.0),     # a zero of the normal marginal at 0
+])
+def test_log_joint_normalizer_and_moments_against_mpmath(kappa, lam, s):
+    mp.mp.dps = 20
+    d = log_joint(kappa, *lam, s)
+    Z = _logjoint_mp(kappa, lam, s, 0, 0)
+    assert d.logZ == pytest.approx(float(mp.log(Z)), abs=1e-9)
+    for (i, j), key in (((1, 0), "xn"), ((0, 1), "xt"), ((2, 0), "xn2")):
+        assert d.moments()[key] == pytest.approx(float(_logjoint_mp(kappa, lam, s, i, j) / Z),
+                                                 rel=1e-9), key
+
+
+def test_log_joint_at_kappa_zero_is_the_papers_joint():
+    lam, s = (-0.65, 0.58, 0.64, 0.11, 0.3), 1.2
+    d, j = log_joint(0.0, *lam, s), maxforce.coulomb_joint(*lam, s)
+    assert d.logZ == pytest.approx(j.logZ, abs=1e-13)
+    m, mj = d.moments(), j.moments()
+    assert all(m[k] == pytest.approx(mj[k], rel=1e-12) for k in m)
+    x = np.array([[0.5, 0.1], [1.3, 1.0], [2.0, 2.5]])
+    assert np.allclose(d.logpdf(*x.T)[:2], j.logpdf(*x.T)[:2], rtol=1e-12)
+    assert d.logpdf(*x.T)[2] == -np.inf
+    with pytest.raises(FitError, match="kappa must be < 2"):
+        log_joint(2.0, *lam, s)
+
+
+def test_log_joint_family_nests_the_joint_and_its_mle():
+    rng = np.random.default_rng(8)
+    j = maxforce.coulomb_joint(0.9, 0.3, 0.5, 0.5, 0.1, 1.5)
+    x = j.rvs(1500, random_state=rng)
+    X = np.column_stack([x[:, 0] * 2.0, x[:, 1] * 2.0 * 0.1 / 1.5])   # mu = 0.1, un = 2
+    L, J = LogJointFamily(0.1), maxforce.families.JointFamily(0.1, on_violation="clip")
+    wl, wj = L.window(X), J.window(X)
+    th = J.theta_of(J.fit(wj), wj)
+    assert float(L.loglike(np.r_[0.0, th], wl)) == pytest.approx(float(J.loglike(th, wj)),
+                                                                 rel=1e-12)
+    f = L.fit(wl)
+    assert f.loglike >= float(J.loglike(th, wj)) - 1e-6          # the larger model's MLE
+    assert L.pointwise(f.theta, wl).sum() == pytest.approx(f.loglike, rel=1e-12)
+    # data from the paper's joint: kappa = 0 within 3 standard errors, and no winner
+    assert abs(f.theta[0]) < 3 * f.stderr[0]
+    c = maxforce.compare(X, [J, L], loo=False)
+    p = c.pair("joint", "joint-log")
+    assert p["test"] == "nested" and (p["winner"] is None or p["p_value"] > 1e-3)

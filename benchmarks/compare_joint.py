@@ -1,0 +1,122 @@
+"""The tables of docs/compare.md, "Is the paper's joint family the right one?".
+
+    python benchmarks/compare_joint.py [--no-loo] [--skip-liggghts]
+
+For each data set and pressure: the paper's Coulomb-masked joint (scored on the edge
+mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against the edge-atom
+mixture (:class:`maxforce.jointext.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
+unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings pooled per
+pressure; the shared 2D DEM snapshots; one LIGGGHTS 3.8 run (300 disks, P = 100, the deck of
+``scene.to_liggghts``). Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
+output at full precision) and 1e-4 for LIGGGHTS' 6 printed digits.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+
+import numpy as np
+
+import maxforce as mf
+from maxforce.jointext import (BandedJointFamily, EdgeMixtureFamily, LogJointFamily,
+                               edge_contacts)
+
+SHARED = next((p / "shared" / "data" for p in Path(__file__).resolve().parents
+               if (p / "shared" / "data").is_dir()), Path("/work/shared/data"))
+HEAD = ("| {label} | contacts | on edge | model | kappa | w | loglike | d_AIC | d_BIC | d_loo (se) | "
+        "max Pareto k | Vuong vs joint: test, z or 2LR, p, winner |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|")
+
+
+def _row(label, fn, ft, mu, tol, loo):
+    pos = fn > 0
+    X = np.column_stack([fn[pos], np.minimum(ft[pos], mu * fn[pos])])
+    ne = int(edge_contacts(X[:, 0], X[:, 1], mu, tol).sum())
+    models = [BandedJointFamily(mu, tol=tol), LogJointFamily(mu, tol=tol)]
+    if ne >= 3:
+        models += [EdgeMixtureFamily(mu, tol=tol),
+                   EdgeMixtureFamily(mu, tol=tol, interior="joint-log")]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        c = mf.compare(X, models, loo=loo, seed=1,
+                       sample_kwargs=dict(steps=1500, walkers=32))
+    out = []
+    for r in c.rows:
+        m = c.models[r["model"]]
+        names = list(m.fam.param_names)
+        kap = f"{m.theta[names.index('kappa')]:.3f}" if "kappa" in names else "0"
+        w = f"{m.theta[0]:.3f}" if names[0] == "w" else "0"
+        if r["model"] == "joint":
+            v = "-"
+        else:
+            p = c.pair("joint", r["model"])
+            stat = f"2LR = {-2 * p['lr']:.1f}" if p["test"] == "nested" else f"z = {-p['z']:.1f}"
+            v = f"{p['test']}, {stat}, p = {p['p_value']:.2g}, {p['winner'] or '-'}"
+        dl = f"{r['d_loo']:.1f} ({r['dse']:.1f})" if loo else "-"
+        k = f"{r['pareto_k_max']:.2f}" if loo else "-"
+        out.append(f"| {label} | {len(X)} | {ne} ({ne / len(X):.1%}) | {r['model']} | {kap} | "
+                   f"{w} | {r['loglike']:.1f} | {r['d_aic']:.1f} | {r['d_bic']:.1f} | {dl} | {k} "
+                   f"| {v} |")
+    return "\n".join(out)
+
+
+def _liggghts(workdir):
+    scene = mf.scenes.default(packing={"n": 300}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0},
+                              protocol={"compress": [50.0, 100.0], "decompress": []},
+                              measure=["forces", "stress", "walls"])
+    from sources.pymunk_driver.packing import initial_packing
+    run = mf.simulate(scene)
+    snap = run.snapshot(100.0)
+    _, _r, (width, _h) = initial_packing(scene, scene.seed)
+    height = snap.volume / width
+    scene.to_liggghts(workdir, height=height, steps=30000)
+    subprocess.run(["/usr/bin/liggghts", "-in", "in.maxforce"], cwd=workdir, check=True,
+                   capture_output=True, timeout=1200)
+    return mf.load("liggghts", Path(workdir) / "pair.txt",
+                   input_script=Path(workdir) / "in.maxforce")[-1]
+
+
+def main(argv):
+    loo = "--no-loo" not in argv
+    t0 = time.perf_counter()
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+          f"(shared), Python {platform.python_version()}; LOO: {'on' if loo else 'off'}\n")
+    scene = mf.scenes.default()
+    with ProcessPoolExecutor(2) as ex:
+        runs = list(mf.simulate_ensemble(scene, 16, ex))
+    print("default scene, 16 packings pooled per pressure (tol = 1e-6)\n"
+          + HEAD.format(label="P"))
+    for k in range(len(runs[0].snapshots)):
+        snaps = [r.snapshots[k].drop_walls() for r in runs]
+        print(_row(f"{snaps[0].pressure:.3g}", np.concatenate([c.fn for c in snaps]),
+                   np.concatenate([c.ft for c in snaps]), snaps[0].mu, 1e-6, loo))
+    d = SHARED / "rigidlibrary_sim_frictional_disks_2d"
+    if d.is_dir():
+        print("\nshared 2D DEM snapshots (1024 disks, mu = 0.1; tol = 1e-6)\n"
+              + HEAD.format(label="snapshot"))
+        for p in sorted(d.glob("Contact*.dat")):
+            (c,) = mf.load("table", p, names="I J nx ny fullmobi fn fts fte".split(), fn="fn",
+                           ft="fts", sliding="fullmobi", mu=0.1)
+            print(_row(p.stem, c.fn, c.ft, 0.1, 1e-6, loo))
+    else:
+        print(f"\n(no {d}: DEM table skipped)")
+    if "--skip-liggghts" not in argv and shutil.which("/usr/bin/liggghts"):
+        with tempfile.TemporaryDirectory() as w:
+            pp = _liggghts(w)
+        print("\nLIGGGHTS 3.8, 300 disks, mu = 0.1, P = 100 (tol = 1e-4: 6 printed digits)\n"
+              + HEAD.format(label="run"))
+        print(_row("P = 100", pp.fn, pp.ft, 0.1, 1e-4, loo))
+    print(f"\n{time.perf_counter() - t0:.0f} s in all")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
