@@ -52,13 +52,15 @@ DEFAULT_MODELS = ("exponential", "q-model", "radjai-roux", "blair", "maxent")
 
 #: ``{(smaller, larger): extra free parameters}``: ``smaller`` is ``larger`` at a point of
 #: its parameter space (the exponential is the maxent marginal at ``lb = 0``, the q-model at
-#: ``k = 1``, Blair's form at ``b = 0`` — where ``c`` is not identified, so the
-#: chi-square's two degrees of freedom are the conservative count). Extend it for new
-#: families (the joint extensions of :mod:`maxforce.jointext` add theirs).
+#: ``k = 1``, Blair's form at ``b = 0`` — where ``c`` is not identified — and Radjai–Roux in
+#: the limit of its break ``scale -> 0`` at fixed ``beta/scale``; for these two the chi-square
+#: with the full difference in parameters is the count used, and its measured size is in
+#: docs/compare.md). Extend it for new families (the joint extensions add theirs, below).
 NESTED = {
     ("exponential", "maxent"): 1,
     ("exponential", "q-model"): 1,
     ("exponential", "blair"): 2,
+    ("exponential", "radjai-roux"): 2,
 }
 
 
