@@ -47,7 +47,7 @@ def _row(label, fn, ft, mu, tol, loo):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         c = mf.compare(X, models, loo=loo, seed=1,
-                       sample_kwargs=dict(steps=1500, walkers=32))
+                       sample_kwargs=dict(steps=1000, walkers=24))
     out = []
     for r in c.rows:
         m = c.models[r["model"]]
@@ -60,6 +60,10 @@ def _row(label, fn, ft, mu, tol, loo):
             p = c.pair("joint", r["model"])
             stat = f"2LR = {-2 * p['lr']:.1f}" if p["test"] == "nested" else f"z = {-p['z']:.1f}"
             v = f"{p['test']}, {stat}, p = {p['p_value']:.2g}, {p['winner'] or '-'}"
+            if r["model"] == "joint-log-edge":
+                q = c.pair("joint-edge", "joint-log-edge")
+                v += (f"; vs joint-edge: nested, 2LR = {-2 * q['lr']:.1f}, p = "
+                      f"{q['p_value']:.2g}, {q['winner'] or '-'}")
         dl = f"{r['d_loo']:.1f} ({r['dse']:.1f})" if loo else "-"
         k = f"{r['pareto_k_max']:.2f}" if loo else "-"
         out.append(f"| {label} | {len(X)} | {ne} ({ne / len(X):.1%}) | {r['model']} | {kap} | "

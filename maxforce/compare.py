@@ -525,3 +525,5 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
 # the joint extensions of maxforce.jointext: the paper's joint is the <log xn> extension at
 # kappa = 0 (an interior point: Wilks' chi-square with one degree of freedom applies)
 NESTED[("joint", "joint-log")] = 1
+# the edge mixture with the paper's interior is the combination's at kappa = 0
+NESTED[("joint-edge", "joint-log-edge")] = 1
