@@ -35,6 +35,7 @@ Distributions in Frictional Granular Media* (the source text carries no arXiv id
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -403,7 +404,9 @@ class LogJoint:
     (``kappa = 1``) or diverge integrably at ``xn = 0``. ``Z`` and the moments are ray
     integrals of fractional radial integrals (:mod:`maxforce._fracradial`).
 
-    Not yet here: sampling and the Coulomb-gap law ``P(Y)`` of this family.
+    ``rvs`` draws ``u = xt/xn`` by inverse transform (a tabulated CDF refined by Newton steps
+    on the exact density) and ``xn`` given ``u`` by exact rejection; ``coulomb_gap()`` is the
+    law of ``Y`` (:class:`LogJointGap`).
     """
 
     def __init__(self, kappa, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-11):
@@ -429,6 +432,19 @@ class LogJoint:
             v = (-self.kappa * np.log(xn) - ln * xn - lnn * xn * xn - lt * xt - ltt * xt * xt
                  - lc * xn * xt - self.logZ)
         return np.where((xn > 0) & (xt >= 0) & (xt <= self.slope * xn), v, -np.inf)
+
+    @functools.cached_property
+    def u_table(self):
+        """The tabulated CDF of ``u = xt/xn`` (:func:`_log_joint_u_table`)."""
+        return _log_joint_u_table(self)
+
+    def rvs(self, size=1, random_state=None):
+        """Draws ``(size, 2)`` of ``(xn, xt)`` (:func:`_log_joint_rvs`)."""
+        return _log_joint_rvs(self, size, random_state)
+
+    def coulomb_gap(self):
+        """:class:`LogJointGap`: the law of ``y = xt - slope xn`` (Eq. 34 for this family)."""
+        return LogJointGap(self)
 
     def moment(self, i, j):
         """``<xn^i xt^j>`` (``i + j - kappa > -2``)."""
@@ -522,8 +538,9 @@ class LogJointFamily(_fam.JointFamily):
         return LogJoint(*(float(v) for v in th), win.cache["slope"])
 
     def rvs(self, theta, size, rng, win):
-        raise NotImplementedError("joint-log: sampling is not implemented yet (pass "
-                                  "predictive=False to maxforce.bayes.sample)")
+        x = self.dist(theta, win).rvs(size, random_state=rng)
+        un, ut = win.unit
+        return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
 
     def fit(self, data, threshold=None, upper=None, *, unit=None):
         """Maximum likelihood (the generic :meth:`Family.fit`) started at the paper's joint
@@ -555,3 +572,128 @@ class LogJointFamily(_fam.JointFamily):
 
 
 __all__ += ["LogJoint", "log_joint", "LogJointFamily"]
+
+
+# --------------------------------------------------------------------------- <log xn>: draws, P(Y)
+def _log_joint_u_table(d, panels=128, nodes=8):
+    """The ray variable ``u = xt/xn`` of a :class:`LogJoint`: its cumulative distribution on
+    a table (Gauss-Legendre panels, cumulative in log space), for inverse-transform draws."""
+    from ._fracradial import log_frac_radial
+    x, w = np.polynomial.legendre.leggauss(nodes)
+    edges = np.linspace(0.0, d.slope, panels + 1)
+    h = 0.5 * np.diff(edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    u = (mid[:, None] + h[:, None] * x[None, :])
+    ln, lnn, lt, ltt, lc = d.lam
+    lg = log_frac_radial(1.0 - d.kappa, ln + lt * u, lnn + lc * u + ltt * u * u)
+    from scipy.special import logsumexp
+    lp = logsumexp(lg + np.log(w)[None, :], axis=1) + np.log(h)
+    cum = np.concatenate([[0.0], np.cumsum(np.exp(lp - lp.max()))])
+    return edges, cum / cum[-1]
+
+
+def _log_joint_u_pdf(d, u):
+    from ._fracradial import log_frac_radial
+    ln, lnn, lt, ltt, lc = d.lam
+    return np.exp(log_frac_radial(1.0 - d.kappa, ln + lt * u, lnn + lc * u + ltt * u * u)
+                  - d.logZ)
+
+
+def _draw_u(d, n, rng):
+    """``u`` by inverting the tabulated CDF, refined by Newton steps on the exact density
+    (each panel's CDF from the table, the density from the kernel): error ~1e-12 in u."""
+    edges, cum = d.u_table
+    q = rng.uniform(size=n)
+    k = np.clip(np.searchsorted(cum, q, side="right") - 1, 0, len(edges) - 2)
+    lo, hi = edges[k], edges[k + 1]
+    mass = cum[k + 1] - cum[k]
+    # inside a panel: linear start, then Newton on G(u) = cum[k] + int_lo^u g (GL on [lo, u])
+    u = lo + (q - cum[k]) / np.where(mass > 0, mass, 1.0) * (hi - lo)
+    x, w = np.polynomial.legendre.leggauss(8)
+    for _ in range(3):
+        a = 0.5 * (u - lo)
+        m = 0.5 * (u + lo)
+        pts = m[:, None] + a[:, None] * x[None, :]
+        G = cum[k] + a * (_log_joint_u_pdf(d, pts) @ w)
+        g = _log_joint_u_pdf(d, u)
+        u = np.clip(u - (G - q) / np.where(g > 0, g, 1.0), lo, hi)
+    return u
+
+
+def _draw_radial(nu, A, B, rng):
+    """``x`` from ``x^nu exp(-A x - B x^2)`` on ``x > 0`` (arrays ``A, B``, ``B > 0`` or
+    ``A > 0``): exact rejection from the gamma law of shape ``nu + 1`` and the target's mean;
+    the bound of the ratio is exact (``exp((r - A)^2 / (4 B))`` where ``r > A``)."""
+    from ._fracradial import log_frac_radial
+    out = np.empty(A.shape)
+    todo = np.arange(A.size)
+    mean = np.exp(log_frac_radial(nu + 1.0, A, B) - log_frac_radial(nu, A, B))
+    r = (nu + 1.0) / mean
+    with np.errstate(divide="ignore", invalid="ignore"):
+        logM = np.where(r > A, np.where(B > 0, (r - A) ** 2 / (4.0 * np.where(B > 0, B, 1.0)),
+                                        0.0), 0.0)
+    for _ in range(10_000):
+        if todo.size == 0:
+            return out
+        x = rng.gamma(nu + 1.0, 1.0 / r[todo])
+        la = (r[todo] - A[todo]) * x - B[todo] * x * x - logM[todo]
+        ok = np.log(rng.uniform(size=todo.size)) < la
+        out[todo[ok]] = x[ok]
+        todo = todo[~ok]
+    raise RuntimeError("log-joint rvs: rejection did not terminate")   # pragma: no cover
+
+
+def _log_joint_rvs(self, size=1, random_state=None):
+    """Draws ``(size, 2)`` of ``(xn, xt)``: ``u = xt/xn`` by inverse transform of its
+    density ``I_{1-kappa}(A(u), B(u)) / Z`` (tabulated CDF refined by Newton steps on the
+    exact density), then ``xn`` given ``u`` by exact rejection (:func:`_draw_radial`) from the
+    radial law ``xn^(1-kappa) exp(-A xn - B xn^2)``; ``xt = u xn``."""
+    rng = np.random.default_rng(random_state)
+    n = int(size)
+    u = _draw_u(self, n, rng)
+    ln, lnn, lt, ltt, lc = self.lam
+    xn = _draw_radial(1.0 - self.kappa, ln + lt * u, lnn + lc * u + ltt * u * u, rng)
+    return np.column_stack([xn, u * xn])
+
+
+class LogJointGap(stats.rv_continuous):
+    """The Coulomb gap ``y = xt - slope xn <= 0`` of a :class:`LogJoint`:
+    ``p_Y(y) = int_{max(0, -y/s)}^inf p(xn, s xn + y) dxn`` (adaptive quadrature per point);
+    ``p_Y(0) = I_{-kappa}(A_e, B_e) / Z`` along the edge (``A_e = ln + lt s``,
+    ``B_e = lnn + lc s + ltt s^2``), finite only for ``kappa < 1``."""
+
+    def __init__(self, d):
+        super().__init__(a=-np.inf, b=0.0, name="log_joint_gap")
+        self._d = d
+
+    def _pdf1(self, y):
+        from scipy import integrate
+        d = self._d
+        s = d.slope
+        if y >= 0:
+            return self.pdf_at_zero()
+        lo = -y / s
+        # in v = log xn: the power law xn^-kappa near the lower end is smooth there
+        f = lambda v: math.exp(float(d.logpdf(math.exp(v), s * math.exp(v) + y)) + v)  # noqa: E731
+        top = math.log(lo + 80.0)
+        pts = [v for v in (math.log(lo + 0.1), math.log(lo + 1.0)) if v < top]
+        val, _ = integrate.quad(f, math.log(lo), top, epsabs=0.0, epsrel=1e-12, limit=400,
+                                points=pts)
+        return val
+
+    def _pdf(self, y):
+        return np.vectorize(self._pdf1, otypes=[float])(y)
+
+    def pdf_at_zero(self):
+        """``p_Y(0)``: ``inf`` for ``kappa >= 1``."""
+        from ._fracradial import log_frac_radial
+        d = self._d
+        if d.kappa >= 1:
+            return math.inf
+        ln, lnn, lt, ltt, lc = d.lam
+        s = d.slope
+        return math.exp(float(log_frac_radial(-d.kappa, ln + lt * s, lnn + lc * s + ltt * s * s))
+                        - d.logZ)
+
+
+__all__ += ["LogJointGap"]

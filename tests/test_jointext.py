@@ -261,3 +261,36 @@ def test_log_joint_family_nests_the_joint_and_its_mle():
     c = maxforce.compare(X, [J, L], loo=False)
     p = c.pair("joint", "joint-log")
     assert p["test"] == "nested" and (p["winner"] is None or p["p_value"] > 1e-3)
+
+
+@pytest.mark.parametrize("kappa,lam,s", [
+    (0.8, (0.9, 0.01, -0.36, 0.001, 0.2), 1.5),
+    (1.9, (-0.65, 0.58, 0.64, 0.11, 0.3), 1.2),
+    (-1.5, (-1.32, 0.87, -2.81, 1.54, -0.4), 2.0),
+])
+def test_log_joint_sampling_and_coulomb_gap(kappa, lam, s):
+    d = log_joint(kappa, *lam, s)
+    x = d.rvs(20000, random_state=np.random.default_rng(3))
+    assert np.all(x[:, 0] > 0) and np.all((x[:, 1] >= 0) & (x[:, 1] <= s * x[:, 0]))
+    m = d.moments()
+    # sample means against the exact moments: within 4 standard errors
+    for v, key in ((x[:, 0], "xn"), (x[:, 1], "xt"), (x[:, 0] ** 2, "xn2")):
+        assert abs(v.mean() - m[key]) < 4 * v.std() / math.sqrt(v.size), key
+    # the gap law: normalized, its mean is <xt> - s <xn>, and the draws' y fall in its bins
+    from scipy import integrate
+    g = d.coulomb_gap()
+    y = x[:, 1] - s * x[:, 0]
+    q = np.quantile(y, [0.2, 0.5, 0.8])
+    cuts = [-np.inf, *q, 0.0]
+    probs = [integrate.quad(lambda v: float(g.pdf(v)), a, b, limit=200, epsabs=1e-11)[0]
+             for a, b in zip(cuts[:-1], cuts[1:])]
+    assert sum(probs) == pytest.approx(1.0, abs=1e-7)
+    counts = np.histogram(y, bins=cuts)[0]
+    assert stats.chisquare(counts, np.array(probs) / sum(probs) * y.size).pvalue > 1e-3
+    if kappa < 1:
+        mean = integrate.quad(lambda v: v * float(g.pdf(v)), -np.inf, 0, epsabs=1e-12)[0]
+        assert mean == pytest.approx(m["xt"] - s * m["xn"], rel=1e-8)
+        # p_Y(y) - p_Y(0) ~ |y|^(1 - kappa): at |y| = 1e-40 a relative 1e-7 at most
+        assert float(g.pdf(-1e-40)) == pytest.approx(g.pdf_at_zero(), rel=1e-6)
+    else:
+        assert g.pdf_at_zero() == math.inf
