@@ -25,7 +25,7 @@ families of :mod:`maxforce.families` and :mod:`maxforce.forms`) — and reports
   - overlapping pairs (both contain a common form ``S``, e.g. the maxent marginal and the
     q-model both contain the exponential): Vuong's sequential procedure: unless at least one
     of them beats ``S`` in the nested test, the two may coincide (at ``S``), ``z`` is then
-    not normal, and no winner is declared.
+    not normal, and no winner is declared; a winner named by ``z`` must itself beat ``S``.
 
 The forms compared are those of the introduction of V. S. Akella, M. M. Bandi,
 H. G. E. Hentschel, I. Procaccia and S. Roy, *Force Distributions in Frictional Granular
@@ -392,17 +392,20 @@ def _pairs(names, fitted, alpha):
                     winner = b if nest == "a" else a
             else:
                 common = [s for s in _common_sub(a, b) if s in fitted]
-                gate = []
+                beats = {a: 1.0, b: 1.0}    # smallest p of each beating a common sub-form
                 for s in common:
                     S = fitted[s]
-                    pa = vuong(S.pointwise, A.pointwise, k_a=S.k, k_b=A.k, nested="a")["p_value"]
-                    pb = vuong(S.pointwise, B.pointwise, k_a=S.k, k_b=B.k, nested="a")["p_value"]
-                    gate.append(min(pa, pb))
-                if gate and min(gate) >= alpha:
+                    for name, M in ((a, A), (b, B)):
+                        p = vuong(S.pointwise, M.pointwise, k_a=S.k, k_b=M.k,
+                                  nested="a")["p_value"]
+                        beats[name] = min(beats[name], p)
+                named = a if r["z"] > 0 else b
+                if common and min(beats.values()) >= alpha:
                     r["test"] = "overlapping"
-                    r["p_value"] = max(r["p_value"], min(gate))
-                elif r["p_value"] < alpha:
-                    winner = a if r["z"] > 0 else b
+                    r["p_value"] = max(r["p_value"], min(beats.values()))
+                elif r["p_value"] < alpha and (not common or beats[named] < alpha):
+                    # with a common sub-form the winner must itself beat it
+                    winner = named
             out.append(dict(a=a, b=b, **r, winner=winner))
     return out
 

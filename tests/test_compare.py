@@ -134,7 +134,9 @@ def _check_recovery(rows, alpha):
             assert r["true_ahead"] >= 0.9, r
             assert r["vuong_right"] >= 0.9, r
         if r["contained_pairs"]:
-            assert r["false_winners"] == 0, r
+            # pairs of forms that both contain the truth: a significant winner at most at
+            # 1% of the pair-repetitions (the full study: 0 or 1 of 600)
+            assert r["false_winners"] <= 0.01 * r["contained_pairs"] * r["reps"], r
             # a nested pair called distinct from data of the smaller form: the test's size
             assert r["distinguishable"] <= stats.binom.ppf(0.999, r["reps"], alpha), r
 
