@@ -7,7 +7,9 @@ mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against th
 mixture (:class:`maxforce.jointext.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
 unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings pooled per
 pressure; the shared 2D DEM snapshots; one LIGGGHTS 3.8 run (300 disks, P = 100, the deck of
-``scene.to_liggghts``). Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
+``scene.to_liggghts``). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
+and a fixed 1000 steps (burn-in and thinning from tau; enough for the elpd differences here,
+which are many standard errors; not the 50-tau default, which would take hours). Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
 output at full precision) and 1e-4 for LIGGGHTS' 6 printed digits.
 """
 from __future__ import annotations
