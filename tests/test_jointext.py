@@ -294,3 +294,26 @@ def test_log_joint_sampling_and_coulomb_gap(kappa, lam, s):
         assert float(g.pdf(-1e-40)) == pytest.approx(g.pdf_at_zero(), rel=1e-6)
     else:
         assert g.pdf_at_zero() == math.inf
+
+
+def test_combination_nests_the_edge_mixture_and_bands_like_the_joint():
+    X, _ = _contacts(CASES[0], 1500, 10)
+    E = EdgeMixtureFamily(0.1)
+    C = EdgeMixtureFamily(0.1, interior="joint-log")
+    assert C.name == "joint-log-edge" and C.param_names[:2] == ("w", "kappa") and C.k == E.k + 1
+    we, wc = E.window(X), C.window(X)
+    fe = E.fit(we)
+    th0 = np.r_[fe.theta[0], 0.0, fe.theta[1:]]          # kappa = 0: the edge mixture
+    assert float(C.loglike(th0, wc)) == pytest.approx(fe.loglike, rel=1e-12)
+    fc = C.fit(wc)
+    assert fc.loglike >= fe.loglike - 1e-6
+    assert C.pointwise(fc.theta, wc).sum() == pytest.approx(fc.loglike, rel=1e-12)
+    # the <log xn> family scores edge contacts by their band as the banded joint does
+    L, B = LogJointFamily(0.1), BandedJointFamily(0.1)
+    wl, wb = L.window(X), B.window(X)
+    J = maxforce.families.JointFamily(0.1, on_violation="clip")
+    th = J.theta_of(J.fit(wb), wb)
+    assert np.allclose(L.pointwise(np.r_[0.0, th], wl), B.pointwise(th, wb), rtol=1e-12)
+    c = maxforce.compare(X, [B, L, E, C], loo=False)
+    assert c.pair("joint-edge", "joint-log-edge")["test"] == "nested"
+    assert c.best in ("joint-edge", "joint-log-edge")
