@@ -23,9 +23,9 @@ families of :mod:`maxforce.families` and :mod:`maxforce.forms`) — and reports
     larger domain this is conservative); a significant result names the larger model,
     otherwise the smaller one suffices and no winner is declared;
   - overlapping pairs (both contain a common form ``S``, e.g. the maxent marginal and the
-    q-model both contain the exponential): Vuong's sequential procedure: unless at least one
-    of them beats ``S`` in the nested test, the two may coincide (at ``S``), ``z`` is then
-    not normal, and no winner is declared; a winner named by ``z`` must itself beat ``S``.
+    q-model both contain the exponential): Vuong's sequential procedure: unless both beat
+    ``S`` in their nested tests, the two may coincide (at ``S``), where ``z`` is not normal:
+    no winner is declared (test ``"overlapping"``; the nested tests against ``S`` decide).
 
 The forms compared are those of the introduction of V. S. Akella, M. M. Bandi,
 H. G. E. Hentschel, I. Procaccia and S. Roy, *Force Distributions in Frictional Granular
@@ -399,13 +399,14 @@ def _pairs(names, fitted, alpha):
                         p = vuong(S.pointwise, M.pointwise, k_a=S.k, k_b=M.k,
                                   nested="a")["p_value"]
                         beats[name] = min(beats[name], p)
-                named = a if r["z"] > 0 else b
-                if common and min(beats.values()) >= alpha:
+                if common and max(beats.values()) >= alpha:
+                    # one of them (at least) is not distinguishable from the common sub-form:
+                    # the pair may coincide there, z is not normal; the nested tests against
+                    # the sub-form carry the decision
                     r["test"] = "overlapping"
-                    r["p_value"] = max(r["p_value"], min(beats.values()))
-                elif r["p_value"] < alpha and (not common or beats[named] < alpha):
-                    # with a common sub-form the winner must itself beat it
-                    winner = named
+                    r["p_value"] = max(r["p_value"], max(beats.values()))
+                elif r["p_value"] < alpha:
+                    winner = a if r["z"] > 0 else b
             out.append(dict(a=a, b=b, **r, winner=winner))
     return out
 

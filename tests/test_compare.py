@@ -128,15 +128,16 @@ def test_loo_ranking_and_pareto_k_flag():
     assert len(ours) == 1 and set(ours[0].models) == {r["model"] for r in bad}
 
 
-def _check_recovery(rows, alpha):
+def _check_recovery(rows, alpha, false_rate=0.0):
     for r in rows:
         if r["distinguishable"] >= r["reps"] / 2:      # the Vuong test calls them distinct
             assert r["true_ahead"] >= 0.9, r
             assert r["vuong_right"] >= 0.9, r
         if r["contained_pairs"]:
-            # pairs of forms that both contain the truth: a significant winner at most at
-            # 1% of the pair-repetitions (the full study: 0 or 1 of 600)
-            assert r["false_winners"] <= 0.01 * r["contained_pairs"] * r["reps"], r
+            # pairs of forms that both contain the truth: never a significant winner in the
+            # reduced study; in the full one at most 0.5% of the 600 pair-repetitions (both
+            # forms must beat the truth spuriously first: measured 1 of 600 at two seeds)
+            assert r["false_winners"] <= false_rate * r["contained_pairs"] * r["reps"], r
             # a nested pair called distinct from data of the smaller form: the test's size
             assert r["distinguishable"] <= stats.binom.ppf(0.999, r["reps"], alpha), r
 
@@ -155,7 +156,7 @@ def test_recovery_reduced():
 @pytest.mark.slow
 def test_recovery_full():
     rows = recovery(paper_truths(), n=2000, repetitions=100, seed=5)
-    _check_recovery(rows, 0.05)
+    _check_recovery(rows, 0.05, false_rate=0.005)
 
 
 def test_no_warning_on_clean_mle_path(qdata):
