@@ -22,6 +22,9 @@ from .reporting import report  # the function; its package is maxforce.reporting
 from . import families
 from .forms import qmodel, radjai_roux, blair, exponential
 from . import bayes
+from .compare import compare, Comparison  # noqa: E402  (the function shadows the module name)
+from . import jointext
+from .jointext import edge_mixture
 
 __all__ = [
     "__version__",
@@ -53,4 +56,8 @@ __all__ = [
     "blair",
     "exponential",
     "bayes",
+    "compare",
+    "Comparison",
+    "jointext",
+    "edge_mixture",
 ]
