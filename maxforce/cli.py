@@ -212,11 +212,14 @@ def _scene_report(scene, ens, table, out, progress):
                                        "pressure": r["pressure"]}
     sample = _optional("bayes", "sample")
     if sample is not None:  # Bayesian fits where this version has them
-        for r in table:
-            if not isinstance(r["normal"], Exception):
-                idata = sample("maxent", r["contacts"].fn, progress=progress)
-                results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
-                results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
+        rows = [r for r in table if not isinstance(r["normal"], Exception)]
+        if progress:   # one bar over the pressures, not one per posterior
+            from tqdm.auto import tqdm
+            rows = tqdm(rows, desc="posteriors", unit="pressure")
+        for r in rows:
+            idata = sample("maxent", r["contacts"].fn, progress=False)
+            results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
+            results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
     compare = _optional("", "compare")
     if compare is not None:
         for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:

@@ -381,7 +381,13 @@ def _bayes_section(page, out, entries):
         name = lab or str(idata.attrs.get("model", f"posterior {k + 1}"))
         page.sub(name)
         key = f"bayes/{k}"
-        summary = az.summary(idata, hdi_prob=0.94)
+        # r_hat needs independent chains: one emcee ensemble gets the statistics and ESS only
+        one = int(idata.posterior.sizes.get("chain", 1)) < 2
+        summary = az.summary(idata, hdi_prob=0.94, kind="all" if not one else "stats")
+        if one:
+            ess = az.ess(idata, method="bulk")
+            summary["ess_bulk"] = [float(ess[v].values) if ess[v].ndim == 0 else float("nan")
+                                   for v in summary.index]
         tau = idata.attrs.get("tau")
         if tau is not None:
             # per sampled parameter; maxforce.bayes stores one row per independent ensemble
