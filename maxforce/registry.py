@@ -38,17 +38,20 @@ core, never the other way round.
 """
 from __future__ import annotations
 
+import difflib
 import glob
+import inspect
 import gzip
 import io
 import importlib.metadata as _md
 import re
+import zlib
 import warnings
 from pathlib import Path
 from typing import Any, Iterator, Protocol, runtime_checkable
 
 from .contacts import Contacts
-from .errors import MaxforceError, NotADriverError, SourceError, UnknownSourceError
+from .errors import ArgumentError, MaxforceError, NotADriverError, SourceError, UnknownSourceError
 
 __all__ = [
     "GROUP",
@@ -64,6 +67,7 @@ __all__ = [
     "format_available",
     "expand_spec",
     "open_binary",
+    "read_line",
 ]
 
 GROUP = "maxforce.sources"
@@ -236,10 +240,34 @@ def iter_load(source, spec, **options) -> Iterator[Contacts]:
     """
     src = get(source) if isinstance(source, str) else _resolve(source, repr(source))
     name = source if isinstance(source, str) else type(source).__name__
+    _check_options(src, name, options)
     for snap in src.iter_load(spec, **options):
         if not isinstance(snap, Contacts):
             raise MaxforceError(f"source {name!r} yielded {type(snap).__name__}, not Contacts")
         yield snap
+
+
+def _check_options(src, name, options):
+    """Options the source's ``iter_load`` does not take are named before any file is opened
+    (instead of Python's ``TypeError`` about a keyword argument)."""
+    try:
+        sig = inspect.signature(src.iter_load)
+    except (TypeError, ValueError):   # a builtin or C callable: nothing to check against
+        return
+    params = list(sig.parameters.values())
+    if any(p.kind is p.VAR_KEYWORD for p in params):
+        return
+    named = [p for p in params if p.kind in (p.KEYWORD_ONLY, p.POSITIONAL_OR_KEYWORD)]
+    if named and named[0].kind is named[0].POSITIONAL_OR_KEYWORD:
+        named = named[1:]                                  # the spec
+    known = [p.name for p in named if not p.name.startswith("_")]
+    unknown = sorted(k for k in options if k not in known)
+    if unknown:
+        close = {k: difflib.get_close_matches(k, known, n=1) for k in unknown}
+        hints = "; ".join(f"{k!r} (did you mean {c[0]!r}?)" if c else repr(k)
+                          for k, c in close.items())
+        raise ArgumentError(f"load({name!r})", f"option {hints}", unknown,
+                            f"one of the {name!r} source's options: {', '.join(known)}")
 
 
 def load(source, spec, **options) -> list[Contacts]:
@@ -282,6 +310,22 @@ def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
             raise SourceError("no such file (or the pattern/directory matches no file)", file=str(it), reason="not_found")
         out.extend(found)
     return out
+
+
+#: what reading a damaged ``.gz`` raises (BadGzipFile is an OSError)
+DAMAGED_GZIP = (OSError, EOFError, zlib.error)
+
+
+def read_line(f, name, lineno: int) -> bytes:
+    """``f.readline()`` of a file from :func:`open_binary`; a damaged or cut ``.gz`` raises
+    :class:`~maxforce.errors.SourceError` naming the file and the last line read, instead of
+    gzip's ``EOFError``/``BadGzipFile``/``zlib.error``."""
+    try:
+        return f.readline()
+    except DAMAGED_GZIP as e:
+        raise SourceError(f"damaged or cut compressed file after line {lineno} "
+                          f"({type(e).__name__}: {e})", file=str(name), line=lineno or None,
+                          reason="format") from e
 
 
 def open_binary(path):

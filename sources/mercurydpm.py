@@ -24,7 +24,7 @@ import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
-from maxforce.registry import expand_spec, open_binary
+from maxforce.registry import expand_spec, open_binary, read_line
 
 from ._checks import choice, friction
 
@@ -111,7 +111,7 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
             return snap
 
         while True:
-            raw = f.readline()
+            raw = read_line(f, name, lineno)
             if not raw:
                 break
             lineno += 1

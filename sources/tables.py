@@ -30,7 +30,7 @@ import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import MaxforceError, SourceError, SourceWarning
-from maxforce.registry import expand_spec, open_binary
+from maxforce.registry import expand_spec, open_binary, read_line
 
 from ._checks import choice, count, friction, isnum, positive
 
@@ -55,7 +55,7 @@ class _Lines:
         while True:
             lines, nums = [], []
             for _ in range(n):
-                raw = f.readline()
+                raw = read_line(f, self.name, self.lineno)
                 if not raw:
                     break
                 self.lineno += 1

@@ -238,3 +238,36 @@ def test_liggghts_option_types_and_an_empty_file_list(tmp_path):
     with pytest.raises(SourceError) as ei:
         maxforce.load("liggghts", [])
     assert ei.value.reason == "not_found" and "empty" in str(ei.value)
+
+
+@pytest.mark.parametrize("damage", ["magic_only", "cut"])
+@pytest.mark.parametrize("source, text, opts", [
+    ("table", "fn,ft\n" + "1,0.1\n2,0.3\n3,0.2\n" * 50, {"fn": "fn", "ft": "ft"}),
+    ("pegs", None, {}),
+], ids=["table", "pegs"])
+def test_damaged_gzip_is_a_source_error(tmp_path, source, text, opts, damage):
+    """A file that starts with gzip's magic bytes but is not a whole gzip stream (a flipped
+    header, a cut download) raises SourceError naming the file, never gzip's EOFError,
+    BadGzipFile or zlib.error (found by the fuzzer on the PeGS reader)."""
+    import gzip
+    if text is None:
+        text = "".join(f"{i} {i + 1} 1.0 0.1 0.0 0.5 0.5\n" for i in range(1, 200))
+    path = tmp_path / ("forces.csv" if source == "table" else "Adjacency_list.txt")
+    raw = gzip.compress(text.encode())
+    path.write_bytes(b"\x1f\x8b" + text.encode() if damage == "magic_only" else raw[: len(raw) // 2])
+    try:
+        maxforce.load(source, path, **opts)
+    except maxforce.errors.SourceError as e:
+        assert str(path) in str(e) and e.reason == "format"
+    except Exception as e:  # noqa: BLE001 - the point of the test
+        pytest.fail(f"{type(e).__name__} instead of SourceError: {e}")
+
+
+def test_unknown_option_is_named_before_reading(tmp_path):
+    """A misspelled option is an ArgumentError naming it and the close match, raised before
+    any file is opened (the file here does not exist), not Python's TypeError."""
+    with pytest.raises(maxforce.errors.ArgumentError, match="symmetrize") as e:
+        maxforce.load("pegs", tmp_path / "missing.txt", symetrize="both")
+    assert e.value.value == ["symetrize"]
+    with pytest.raises(maxforce.errors.ArgumentError, match="input_script"):
+        maxforce.load("liggghts", tmp_path / "missing.txt", input_scrpt="in.deck")
