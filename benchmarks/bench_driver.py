@@ -8,7 +8,7 @@
     python benchmarks/bench_driver.py default            # wall time of the default scene (maxforce demo)
     python benchmarks/bench_driver.py compile            # first-call cost of the compiled kernel, cold and cached
     python benchmarks/bench_driver.py servo              # servo_crossings / ramp_crossings -> steps, undershoot
-    python benchmarks/bench_driver.py two_phase [seeds]  # a fast far gain beyond a band: steps, undershoots, 8 seeds
+    python benchmarks/bench_driver.py servo_seeds [n]    # the default servo over n seeds: steps, undershoots
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -126,32 +126,29 @@ def servo(seeds=(0, 1)):
                   f"{st['servo_v_min'][dec].min():.2g}")
 
 
-def two_phase(nseeds=8):
-    """The two-phase servo (``servo_far_crossings`` beyond ``servo_band`` of the target, the
-    default gain within) against the plain one, over ``nseeds`` seeds of the default scene and
-    of the N = 120 test scene (P = 5 -> 2 -> 0.8): total steps, decompression stages that
-    ended below the target (``undershoot``) or whose pressure crossed it beyond the tolerance
-    at any step (``p_min < 1 - pressure_tol``), and the lowest ``p_min``."""
+def servo_seeds(nseeds=8):
+    """The default servo over ``nseeds`` seeds of the default scene and of the N = 120 test
+    scene (P = 5 -> 2 -> 0.8): total steps, decompression stages that ended below the target
+    (``undershoot``), stages whose pressure crossed the target beyond the tolerance at any step
+    (``p_min < 1 - pressure_tol``), and the lowest ``p_min``."""
     import warnings
     small = {"packing": {"n": 120}, "protocol": {"compress": [5.0], "decompress": [2.0, 0.8]}}
     for name, base in (("default", {}), ("N=120", small)):
-        for far, band in ((None, 0.1), (10, 0.1), (8, 0.1), (4, 0.1), (8, 0.02)):
-            steps, under, cross, pmin = [], 0, 0, np.inf
-            for seed in range(nseeds):
-                pr = dict(base.get("protocol", {}), servo_far_crossings=far, servo_band=band)
-                sc = scenes.default(seed=seed, **dict(base, protocol=pr))
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore")
-                    st = maxforce.simulate(sc).stages
-                dec = st["phase"] == "decompress"
-                steps.append(int(st["steps"].sum()))
-                under += int(st["undershoot"][dec].sum())
-                cross += int(np.sum(st["p_min"][dec] < 1 - sc.accuracy.pressure_tol))
-                pmin = min(pmin, float(st["p_min"][dec].min()))
-            label = "plain (servo_crossings 15)" if far is None else f"far {far:g} beyond band {band:g}"
-            print(f"{name:7s} {label:28s} steps mean {np.mean(steps):8.0f} (range {min(steps)}-{max(steps)}), "
-                  f"undershoot stages {under}, crossed beyond tol {cross} of {nseeds * int(dec.sum())}, "
-                  f"lowest p_min {pmin:.4f}")
+        steps, under, cross, pmin, where = [], 0, 0, np.inf, []
+        for seed in range(nseeds):
+            sc = scenes.default(seed=seed, **base)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                st = maxforce.simulate(sc).stages
+            dec = st["phase"] == "decompress"
+            steps.append(int(st["steps"].sum()))
+            bad = st["p_min"][dec] < 1 - sc.accuracy.pressure_tol
+            under += int(st["undershoot"][dec].sum())
+            cross += int(bad.sum())
+            where += [f"seed {seed} P = {p:.3g}: p_min {q:.4f}" for p, q in zip(st["target"][dec][bad], st["p_min"][dec][bad])]
+            pmin = min(pmin, float(st["p_min"][dec].min()))
+        print(f"{name:7s} steps mean {np.mean(steps):8.0f} (range {min(steps)}-{max(steps)}), undershoot stages {under}, "
+              f"crossed beyond tol {cross} of {nseeds * int(dec.sum())}, lowest p_min {pmin:.4f}; {'; '.join(where)}")
 
 
 def compile_cost():
@@ -236,8 +233,8 @@ if __name__ == "__main__":
         compile_cost()
     elif what == "servo":
         servo()
-    elif what == "two_phase":
-        two_phase(arg or 8)
+    elif what == "servo_seeds":
+        servo_seeds(arg or 8)
     else:
         raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
-                         "default, compile, servo, two_phase")
+                         "default, compile, servo, servo_seeds")

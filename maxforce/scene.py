@@ -59,7 +59,6 @@ CONTROLS = ("mean", "top")
 #: Default servo time constant and target ramp, in elastic crossing times of the box
 #: (``Protocol.servo_crossings``, ``Protocol.ramp_crossings``; measured effect in docs/driver.md).
 SERVO_CROSSINGS = 15.0
-SERVO_BAND = 0.1
 RAMP_CROSSINGS = 0.0
 #: Every effect a scene can call for (see ``Scene.effects``).
 EFFECTS = (
@@ -288,8 +287,6 @@ class Protocol:
     wall_speed: float = 2.0
     control: str = "mean"
     servo_crossings: float = SERVO_CROSSINGS
-    servo_far_crossings: float | None = None
-    servo_band: float = SERVO_BAND
     ramp_crossings: float = RAMP_CROSSINGS
     slip_log: int = 1_000_000
 
@@ -323,10 +320,6 @@ class Protocol:
         s(self, "wall_speed", _num("protocol.wall_speed", self.wall_speed, lo=0, lo_open=True))
         _choice("protocol.control", self.control, CONTROLS)
         s(self, "servo_crossings", _num("protocol.servo_crossings", self.servo_crossings, lo=0, lo_open=True))
-        if self.servo_far_crossings is not None:
-            s(self, "servo_far_crossings",
-              _num("protocol.servo_far_crossings", self.servo_far_crossings, lo=0, lo_open=True))
-        s(self, "servo_band", _num("protocol.servo_band", self.servo_band, lo=0))
         s(self, "ramp_crossings", _num("protocol.ramp_crossings", self.ramp_crossings, lo=0))
         s(self, "slip_log", _num("protocol.slip_log", self.slip_log, lo=0, integer=True))
 

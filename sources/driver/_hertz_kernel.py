@@ -40,7 +40,7 @@ import math
 
 import numba
 
-__all__ = ["contact_force", "force_law", "forces", "ramp_target", "servo_speed", "advance"]
+__all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -50,8 +50,8 @@ NPRM = 16
 FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY, MODEL, SPRING = range(7)
 NFLAGS = 7
 (S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT, S_P0, S_RAMP, S_CLOCK,
- S_CONTROL, S_UMIN, S_UMAX, S_PMIN, S_PMAX, S_FAR, S_BAND) = range(18)
-NSV = 18
+ S_CONTROL, S_UMIN, S_UMAX, S_PMIN, S_PMAX) = range(16)
+NSV = 16
 # scratch columns: i-side force (2), j-side force (2), wall force (2), i/j/wall torque
 _FA, _FB, _FW, _TA, _TB, _TW = 0, 2, 4, 6, 7, 8
 SCRATCH = 9
@@ -279,19 +279,6 @@ def ramp_target(sv):
 
 
 @_jit
-def servo_speed(err, gain, far, band):
-    """The servo walls' speed (positive outward) for the pressure error ``err = P - P_target``:
-    ``err gain`` within ``band`` of the target, and beyond it the far gain ``far`` on the part
-    of the error outside the band, ``sign(err) (band gain + (|err| - band) far)`` (continuous
-    at the band's edge; ``far = gain`` or ``band = inf`` is the plain proportional law)."""
-    a = abs(err)
-    if a <= band:
-        return err * gain
-    u = band * gain + (a - band) * far
-    return u if err > 0.0 else -u
-
-
-@_jit
 def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff, rsum, hist, fn_p, ft_p, sl_p,
             slide, wi, wk, whist, fn_w, ft_w, sl_w, wslide, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
             F, T, S, wall_force, wall_shear, ev, room, acc):
@@ -367,7 +354,7 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
             if approach:
                 u = -vmax
             else:
-                u = max(-vmax, min(vmax, servo_speed(p - ramp_target(sv), sv[S_GAIN], sv[S_FAR], sv[S_BAND] * target)))
+                u = max(-vmax, min(vmax, -(ramp_target(sv) - p) * sv[S_GAIN]))
                 if sv[S_DECOMP] != 0 and u < 0.0:
                     u = 0.0         # decompression: the walls never move inward
             sv[S_APPROACH] = 1.0 if approach else 0.0

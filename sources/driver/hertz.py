@@ -135,8 +135,6 @@ class HertzEngine:
         self.g = np.asarray(ph.gravity, float) if "gravity" in eff else None
         self.skin = acc.skin
         self.servo_crossings = scene.protocol.servo_crossings
-        self.servo_far_crossings = scene.protocol.servo_far_crossings
-        self.servo_band = scene.protocol.servo_band
         self.step_count = 0
         self.time = 0.0
         self.slips = 0          # particle-particle slip onsets (only with slip_accounting)
@@ -327,12 +325,10 @@ class HertzEngine:
         self._decompressing = p > self.target if decompressing is None else bool(decompressing)
         self._approach = p < 0.5 * self.target if approach is None else bool(approach)
         self._gain = self._servo_gain(self.target)
-        far = self.servo_far_crossings
-        self._far_gain = self._gain if far is None else self._servo_gain(self.target, far)
         pr = self.scene.protocol
         self._sv = np.array([1.0, self.target, self._approach, self._decompressing, self._gain, pr.wall_speed,
                              "top" in self.servo, "right" in self.servo, p0, ramp, 0.0, pr.control == "top",
-                             math.inf, -math.inf, math.inf, -math.inf, self._far_gain, math.inf if far is None else self.servo_band], float)
+                             math.inf, -math.inf, math.inf, -math.inf], float)
 
     def _servo_vector(self):
         if self.target is None:
@@ -401,9 +397,9 @@ class HertzEngine:
         height = max(self.walls[1] - self.walls[0], self.walls[3] - self.walls[2])
         return kc / (4 * height), height / dmax * math.sqrt(float(self.m.mean()) / kc)
 
-    def _servo_gain(self, target, crossings=None):
+    def _servo_gain(self, target):
         stiff, cross = self._servo_scales(target)
-        tau = (self.servo_crossings if crossings is None else crossings) * cross
+        tau = self.servo_crossings * cross
         return 1.0 / (stiff * tau)
 
     # ------------------------------------------------------------------ diagnostics
