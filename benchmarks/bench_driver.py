@@ -9,6 +9,7 @@
     python benchmarks/bench_driver.py compile            # first-call cost of the compiled kernel, cold and cached
     python benchmarks/bench_driver.py servo              # servo_crossings / ramp_crossings -> steps, undershoot
     python benchmarks/bench_driver.py servo_seeds [n]    # the default servo over n seeds: steps, undershoots
+    python benchmarks/bench_driver.py stop_and_measure [n]  # a prototype move-wait-secant unloading, n seeds
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -151,6 +152,74 @@ def servo_seeds(nseeds=8):
               f"crossed beyond tol {cross} of {nseeds * int(dec.sum())}, lowest p_min {pmin:.4f}; {'; '.join(where)}")
 
 
+def _stop_and_measure(seed, keep):
+    """One default-scene run whose decompression stages are driven by moves, not the servo:
+    move the servo walls (in two crossing times, at most ``wall_speed``) by the displacement
+    that the current secant stiffness says leaves ``keep`` of the excess pressure, wait until
+    the residual and kinetic energy are within 10x the static tolerances, measure the secant
+    stiffness ``-dP/dh`` of that move, repeat until static within the pressure tolerance.
+    Returns (total steps, decompression stages not static in tolerance or crossing the target
+    beyond it, lowest P/target at the checks)."""
+    from maxforce_sources.driver import _hertz_kernel as _k
+    from maxforce_sources.driver.protocol import make_engine
+    sc = scenes.default(seed=seed)
+    acc, tol = sc.accuracy, sc.accuracy.pressure_tol
+    e = make_engine(sc)
+    stages = sc.stages()
+    total, bad, lowest = e.relax(stages[0][1])["steps"], 0, np.inf
+    dmin = float(e.r.min() * 2)
+
+    def relaxed(loose):
+        fbar = e.mean_fn()
+        ke = e.kinetic_energy() / e.n / max(fbar * dmin, 1e-300)
+        return e.residual(fbar) < acc.force_tol * loose and ke < acc.ke_tol * loose
+
+    for _, pt in stages[1:]:
+        e.relax(pt, max_steps=0)                # the stage's target, no servo steps
+        e._sv[_k.S_ACTIVE] = 0.0
+        s0, ok, pmin = e.step_count, False, np.inf
+        stiff, cross = e._servo_scales(pt)
+        while e.step_count - s0 < acc.max_steps:
+            p = e.control_pressure()
+            if relaxed(1) and p < pt * (1 + tol):
+                ok = p > pt * (1 - tol)
+                break
+            aim = pt * (1 + max(0.3 * tol, keep * (p / pt - 1)))
+            dh = (p - aim) / stiff
+            if dh > 0:
+                nmove = max(1, round(max(2 * cross, dh / sc.protocol.wall_speed) / e.dt))
+                for w in e.servo:
+                    e.wall_v[{"top": 1, "right": 3}[w]] = dh / (nmove * e.dt)
+                e.step(nmove)
+                e.wall_v[:] = 0.0
+            while e.step_count - s0 < acc.max_steps:
+                e.step(acc.check_every)
+                pmin = min(pmin, e.control_pressure() / pt)
+                if relaxed(10):
+                    break
+            if dh > 0 and e.control_pressure() < p:
+                stiff = (p - e.control_pressure()) / dh
+        total += e.step_count - s0
+        bad += (not ok) or pmin < 1 - tol
+        lowest = min(lowest, pmin)
+    return total, bad, lowest
+
+
+def stop_and_measure(nseeds=8):
+    """The move-wait-secant prototype of :func:`_stop_and_measure` over ``nseeds`` seeds of
+    the default scene, for two fractions of the excess pressure left per move."""
+    import warnings
+    ndec = len(scenes.default().stages()) - 1
+    for keep in (0.5, 0.8):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = [_stop_and_measure(seed, keep) for seed in range(nseeds)]
+        steps = [r[0] for r in res]
+        print(f"stop-and-measure keep {keep:g}: steps mean {np.mean(steps):8.0f} (range {min(steps)}-{max(steps)}), "
+              f"stages not static in tol or crossing beyond it {sum(r[1] for r in res)} of {nseeds * ndec}, "
+              f"lowest P/target {min(r[2] for r in res):.4f}")
+
+
 def compile_cost():
     """Time to the first step in a fresh process: with an empty numba cache (compilation)
     and with the cache written by the first (loading), against the import alone."""
@@ -235,6 +304,8 @@ if __name__ == "__main__":
         servo()
     elif what == "servo_seeds":
         servo_seeds(arg or 8)
+    elif what == "stop_and_measure":
+        stop_and_measure(arg or 8)
     else:
         raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
-                         "default, compile, servo, servo_seeds")
+                         "default, compile, servo, servo_seeds, stop_and_measure")
