@@ -35,7 +35,7 @@ import numpy as np
 from scipy import stats
 
 from . import families as _fam
-from .errors import MaxforceError
+from .errors import ArgumentError, ConvergenceError
 from .families import PriorError, Window, _observed_cov
 
 __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "PriorError",
@@ -169,9 +169,9 @@ def _ball(theta0, sd, nw, rng, logp, name):
         if need.size == 0:
             return out
         scale *= 0.7
-    raise MaxforceError(f"sample({name!r}): could not start the walkers inside the domain "
+    raise ConvergenceError(f"sample({name!r}): could not start the walkers inside the domain "
                         f"and the prior's support around the MLE {theta0.tolist()} (is the MLE "
-                        "outside the prior's support?)")
+                        "outside the prior's support?)", what="walker start", mle=theta0.tolist())
 
 
 def _tau(chain):
@@ -202,7 +202,7 @@ def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progr
     else:
         steps = int(steps)
         if steps < 10:
-            raise MaxforceError(f"sample: steps must be 'auto' or an integer >= 10; got {steps}")
+            raise ArgumentError('sample', 'steps', steps, "'auto' or an integer >= 10", message=f"sample: steps must be 'auto' or an integer >= 10; got {steps}")
         sampler.run_mcmc(state, steps, progress=progress)
         tau = _tau(sampler.get_chain())
     return sampler, tau, time.perf_counter() - t0, capped
@@ -285,7 +285,7 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     nw = int(walkers) if walkers is not None else max(16, 4 * k)
     nw += nw % 2
     if nw < 2 * k:
-        raise MaxforceError(f"sample: need at least {2 * k} walkers for {k} parameters; got {nw}")
+        raise ArgumentError('sample', 'walkers', nw, 'at least twice the number of parameters', message=f"sample: need at least {2 * k} walkers for {k} parameters; got {nw}")
     chains = int(chains)
     ss = np.random.SeedSequence(seed if not isinstance(seed, np.random.Generator)
                                 else int(seed.integers(2**63)))
@@ -444,7 +444,7 @@ def _draw_prior(fam, prior, rng, win):
         if np.isfinite(fam.loglike(th[None], win)[0] if isinstance(fam, _fam.JointFamily)
                        else (0.0 if fam.in_domain(th) else -np.inf)):
             return th
-    raise MaxforceError("calibrate: 10000 prior draws and none in the domain")
+    raise PriorError("calibrate: 10000 prior draws and none in the domain", name=tuple(fam.param_names))
 
 
 def _template(fam, threshold, unit, mu):

@@ -35,7 +35,7 @@ DEMO_RUNS = 64
 DEMO_RUNS_QUICK = 4
 
 
-class UsageError(MaxforceError):
+class UsageError(MaxforceError, ValueError):
     """A command-line argument is invalid; ``option`` and ``value`` name it."""
 
     def __init__(self, message, *, option=None, value=None):
@@ -359,7 +359,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         it = iter_load(src, files, **opts)
         contacts = list(tqdm(it, desc="reading", unit="snapshot", disable=None if progress is None else not progress))
         if not contacts:
-            raise MaxforceError(f"no snapshots in {', '.join(files)}")
+            raise UsageError(f"no snapshots in {', '.join(files)}", option="files", value=list(files))
         if threshold_frac:
             kept = np.concatenate([_kept(c)[0] for c in contacts])
             threshold = threshold_frac * float(kept.mean()) if kept.size else 0.0

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .contacts import Contacts
-from .errors import MaxforceError
+from .errors import ArgumentError, DataError, SourceError
 from .scene import Scene
 
 __all__ = ["Run", "Ensemble", "simulate", "simulate_ensemble", "ensemble_seeds"]
@@ -71,14 +71,14 @@ class Run:
 
     def _need_slips(self):
         if "slips" not in self.scene.measure:
-            raise MaxforceError("this run did not measure slips; add 'slips' to scene.measure")
+            raise DataError("this run did not measure slips; add 'slips' to scene.measure", reason='not_measured', missing=('slips',))
 
     def decompression(self) -> np.ndarray:
         """Indices of the stages of the decompression leg, preceded by the last compression stage."""
         ph = np.asarray(self.stages["phase"])
         dec = np.flatnonzero(ph == "decompress")
         if dec.size == 0:
-            raise MaxforceError("this scene has no decompression leg (protocol.decompress / decompress_steps)")
+            raise DataError("this scene has no decompression leg (protocol.decompress / decompress_steps)", reason='missing', missing=('decompression',))
         return np.concatenate(([dec[0] - 1], dec))
 
     def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray]:
@@ -106,7 +106,7 @@ class Run:
             if math.isclose(tg[k], pressure, rel_tol=1e-9):
                 return snap
         have = ", ".join(f"{tg[k]:g}" for k in self.snapshot_stage)
-        raise MaxforceError(f"no snapshot at pressure {pressure:g}; snapshots were taken at {have or '(none)'}")
+        raise ArgumentError('Run.snapshot_at', 'pressure', pressure, 'a pressure at which a snapshot was taken', message=f"no snapshot at pressure {pressure:g}; snapshots were taken at {have or '(none)'}")
 
     def __repr__(self):
         n = len(self.stages["target"])
@@ -163,11 +163,11 @@ def simulate(scene: Scene, *, source: str = "driver", **options) -> Run:
     the driver returns something other than a ``Run``.
     """
     if not isinstance(scene, Scene):
-        raise MaxforceError(f"simulate needs a Scene; got {type(scene).__name__}")
+        raise ArgumentError('simulate', 'scene', type(scene).__name__, 'a Scene', message=f"simulate needs a Scene; got {type(scene).__name__}")
     run = _driver(source).simulate(scene, **options)
     if not isinstance(run, Run):
-        raise MaxforceError(f"driver {source!r} returned {type(run).__name__} from simulate(scene); "
-                            "a driver returns a maxforce.ensemble.Run")
+        raise SourceError(f"driver {source!r} returned {type(run).__name__} from simulate(scene); "
+                            "a driver returns a maxforce.ensemble.Run", reason='driver_result', source=source, returned=type(run).__name__)
     return run
 
 
@@ -203,9 +203,9 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
         Runs in seed order, whatever order they finished in.
     """
     if not isinstance(scene, Scene):
-        raise MaxforceError(f"simulate_ensemble needs a Scene; got {type(scene).__name__}")
+        raise ArgumentError('simulate_ensemble', 'scene', type(scene).__name__, 'a Scene', message=f"simulate_ensemble needs a Scene; got {type(scene).__name__}")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise MaxforceError(f"n must be a positive integer number of runs; got {n!r}")
+        raise ArgumentError('simulate_ensemble', 'n', n, 'a positive integer number of runs', message=f"n must be a positive integer number of runs; got {n!r}")
     _driver(source)  # fail early, in this process, if the driver is missing
     seeds = ensemble_seeds(scene, n)
     own = executor is None

@@ -4,11 +4,17 @@ from __future__ import annotations
 __all__ = ["MaxforceError", "NoMaxentSolution", "FitError", "SourceError", "UnknownSourceError", "SourceWarning"]
 
 
-class MaxforceError(ValueError):
-    """Base class: bad input or an impossible request (a ``ValueError``)."""
+class MaxforceError(Exception):
+    """Base class of everything maxforce raises: ``except MaxforceError`` catches it all.
+
+    Each subclass also says what kind of error it is: the bad-input ones are ``ValueError``
+    (the lookups ``LookupError``), :class:`ConvergenceError` is a ``RuntimeError``. Code raises
+    the subclass it means, never this class itself (see ``docs/reliability.md``, "Which error
+    means what").
+    """
 
 
-class NoMaxentSolution(MaxforceError):
+class NoMaxentSolution(MaxforceError, ValueError):
     """No maximum-entropy density on the support has the requested moments.
 
     One class for both families; which fields are set says which raised it:
@@ -50,7 +56,7 @@ class NoMaxentSolution(MaxforceError):
         self.boundary = boundary
 
 
-class FitError(MaxforceError):
+class FitError(MaxforceError, ValueError):
     """The data cannot be fitted as asked.
 
     Attributes
@@ -68,7 +74,7 @@ class FitError(MaxforceError):
         self.values = values
 
 
-class SourceError(MaxforceError):
+class SourceError(MaxforceError, ValueError):
     """A force source could not read its input: names the file, the line and the problem.
 
     Attributes
@@ -119,7 +125,7 @@ class SourceWarning(UserWarning):
     """A lenient source skipped or flagged rows; the message says how many, where and why."""
 
 
-class SceneError(MaxforceError):
+class SceneError(MaxforceError, ValueError):
     """A scene field has an invalid value, or the scene asks for what its physics cannot give.
 
     Attributes
@@ -149,7 +155,7 @@ class NotStaticWarning(UserWarning):
 __all__ += ["SceneError", "NotStaticWarning"]
 
 
-class NotNormalizable(MaxforceError):
+class NotNormalizable(MaxforceError, ValueError):
     """Multipliers whose density has infinite mass on its support (or are not finite): the
     joint's on the Coulomb wedge, the marginal's on ``[0, inf)``.
 
@@ -218,12 +224,18 @@ __all__ += ["NotADriverError"]
 
 
 
-class ArgumentError(MaxforceError):
-    """An argument of a distribution or a fit (a tolerance, an option, a shape, a seed) has
-    a value it cannot take; raised before any work is done.
+class ArgumentError(MaxforceError, ValueError):
+    """An argument (of a distribution, a fit, a source, ``Contacts``, a run: a tolerance, an
+    option, a column, a shape, a seed) has a value it cannot take; raised before any work is
+    done.
+
+    ``message`` replaces the default one (``"{who}: {name} must be {expected}; got {value!r}"``)
+    where a sentence says it better; the attributes are set either way.
 
     Attributes
     ----------
+    who : str
+        The function or class that was called.
     name : str
         The argument's name (``"rtol"``, ``"on_violation"``, ``"scale"``, ...).
     value : object
@@ -232,8 +244,9 @@ class ArgumentError(MaxforceError):
         What it must be (also in the message).
     """
 
-    def __init__(self, who: str, name: str, value, expected: str):
-        super().__init__(f"{who}: {name} must be {expected}; got {value!r}")
+    def __init__(self, who: str, name: str, value, expected: str, *, message: str | None = None):
+        super().__init__(message if message is not None else f"{who}: {name} must be {expected}; got {value!r}")
+        self.who = who
         self.name = name
         self.value = value
         self.expected = expected
@@ -242,9 +255,9 @@ class ArgumentError(MaxforceError):
 class ConvergenceError(MaxforceError, RuntimeError):
     """An iteration of the numerics hit its bound without meeting its tolerance.
 
-    Not bad input: a ``RuntimeError`` (it is a ``ValueError`` only through
+    Not bad input: a ``RuntimeError`` only (not a ``ValueError``), and still a
     :class:`MaxforceError`, so that one ``except MaxforceError`` catches everything the
-    library raises). Report it with the numbers below.
+    library raises. Report it with the numbers below.
 
     Attributes
     ----------
@@ -264,3 +277,26 @@ class ConvergenceError(MaxforceError, RuntimeError):
 
 
 __all__ += ["ArgumentError", "ConvergenceError"]
+
+
+class DataError(MaxforceError, ValueError):
+    """The data given (a snapshot, a run, statistics to merge) lack what the operation needs,
+    or the parts of a pooled or merged whole disagree: the input is well-formed but cannot
+    serve this request.
+
+    Attributes
+    ----------
+    reason : str
+        A short machine-readable tag (``"empty"``, ``"missing"``, ``"mismatch"``,
+        ``"not_measured"``, ...).
+    values : dict
+        The numbers involved (the missing columns, the disagreeing values, ...).
+    """
+
+    def __init__(self, message: str, *, reason: str, **values):
+        super().__init__(message)
+        self.reason = reason
+        self.values = values
+
+
+__all__ += ["DataError"]

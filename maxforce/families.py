@@ -37,14 +37,14 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
-from .errors import FitError, MaxforceError
+from .errors import ArgumentError, FitError, MaxforceError
 
 __all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "get", "available",
            "force_natural", "window_natural", "normalized_multipliers", "joint_normalized",
            "MaxentFamily", "JointFamily"]
 
 
-class PriorError(MaxforceError):
+class PriorError(MaxforceError, ValueError):
     """A prior is not a proper density inside the parameter's domain.
 
     Attributes
@@ -765,7 +765,7 @@ def get(model) -> Family:
         return model()
     key = _ALIASES.get(str(model).lower(), str(model).lower())
     if key not in _NAMES:
-        raise MaxforceError(f"unknown family {model!r}; available: {', '.join(_NAMES)} (or a "
+        raise ArgumentError('family', 'model', model, 'a family name or a Family object', message=f"unknown family {model!r}; available: {', '.join(_NAMES)} (or a "
                             "Family object)")
     from . import forms
     cls = globals().get(_NAMES[key]) or getattr(forms, _NAMES[key])

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .errors import FitError, MaxforceError
+from .errors import ArgumentError, DataError, FitError
 
 __all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
            "summarize_file", "map_reduce", "merge_all", "fit_marginal_sums", "fit_joint_sums"]
@@ -70,8 +70,8 @@ class ForceHistogram:
         if not isinstance(other, ForceHistogram):
             return NotImplemented
         if other.per_octave != self.per_octave:
-            raise MaxforceError(f"cannot merge histograms with {self.per_octave} and "
-                                f"{other.per_octave} bins per octave")
+            raise DataError(f"cannot merge histograms with {self.per_octave} and "
+                                f"{other.per_octave} bins per octave", reason='mismatch', per_octave=(self.per_octave, other.per_octave))
         if not other.counts.size:
             return ForceHistogram(self.offset, self.counts, self.zeros + other.zeros,
                                   self.per_octave)
@@ -138,8 +138,8 @@ class MarginalSums:
         if not isinstance(other, MarginalSums):
             return NotImplemented
         if (other.threshold, other.upper) != (self.threshold, self.upper):
-            raise MaxforceError(f"cannot merge statistics of windows [{self.threshold}, "
-                                f"{self.upper}) and [{other.threshold}, {other.upper})")
+            raise DataError(f"cannot merge statistics of windows [{self.threshold}, "
+                                f"{self.upper}) and [{other.threshold}, {other.upper})", reason='mismatch', windows=((self.threshold, self.upper), (other.threshold, other.upper)))
         n = self.n + other.n
         if other.n == 0 or self.n == 0:
             a = self if other.n == 0 else other
@@ -222,8 +222,8 @@ class JointSums:
         if not isinstance(o, JointSums):
             return NotImplemented
         if (o.mu, o.threshold) != (self.mu, self.threshold):
-            raise MaxforceError(f"cannot merge joint statistics with mu/threshold {self.mu}/"
-                                f"{self.threshold} and {o.mu}/{o.threshold}")
+            raise DataError(f"cannot merge joint statistics with mu/threshold {self.mu}/"
+                                f"{self.threshold} and {o.mu}/{o.threshold}", reason='mismatch', mu=(self.mu, o.mu), threshold=(self.threshold, o.threshold))
         rep = (self.repairs[0] + o.repairs[0], self.repairs[1] + o.repairs[1])
         exc = self.n_excluded + o.n_excluded
         if o.n == 0 or self.n == 0:
@@ -322,16 +322,16 @@ def merge_all(summaries, *, joint=False):
     joint's) merged in the given order."""
     summaries = list(summaries)
     if not summaries:
-        raise MaxforceError("merge_all: no snapshots to merge")
+        raise ArgumentError('merge_all', 'summaries', 0, 'at least one summary', message="merge_all: no snapshots to merge")
     n, t, j = summaries[0].normal, summaries[0].tangential, summaries[0].joint
     for s in summaries[1:]:
         n, t = n + s.normal, t + s.tangential
         if joint:
             if j is None or s.joint is None:
-                raise MaxforceError("merge_all: the joint needs mu for every snapshot (pass mu)")
+                raise DataError("merge_all: the joint needs mu for every snapshot (pass mu)", reason='missing', missing=('mu',))
             j = j + s.joint
     if joint and j is None:
-        raise MaxforceError("merge_all: the joint needs mu (pass mu)")
+        raise DataError("merge_all: the joint needs mu (pass mu)", reason='missing', missing=('mu',))
     return (n, t, j) if joint else (n, t)
 
 

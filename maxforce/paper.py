@@ -91,7 +91,7 @@ PAPER_TABLE = {
 _Z95 = float(special.ndtri(0.975))
 
 
-class ClaimError(MaxforceError):
+class ClaimError(MaxforceError, ValueError):
     """A claim cannot be evaluated on the data given (too few pressures, legs, contacts...).
 
     Attributes

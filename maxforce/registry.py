@@ -48,7 +48,7 @@ from pathlib import Path
 from typing import Any, Iterator, Protocol, runtime_checkable
 
 from .contacts import Contacts
-from .errors import MaxforceError, NotADriverError, SourceError, UnknownSourceError
+from .errors import ArgumentError, MaxforceError, NotADriverError, SourceError, UnknownSourceError
 
 __all__ = [
     "GROUP",
@@ -115,7 +115,7 @@ def _resolve(obj, name: str):
     if isinstance(obj, type):
         obj = obj()
     if not callable(getattr(obj, "iter_load", None)):
-        raise MaxforceError(f"source {name!r} ({obj!r}) has no iter_load(spec, **options); "
+        raise ArgumentError('register', 'obj', obj, 'a source with description and iter_load(spec, **options)', message=f"source {name!r} ({obj!r}) has no iter_load(spec, **options); "
                             "a source needs description and iter_load")
     return obj
 
@@ -127,7 +127,7 @@ def register(name: str, source, *, replace: bool = False) -> None:
     unless ``replace=True``.
     """
     if not replace and name in _names():
-        raise MaxforceError(f"a source named {name!r} is already registered; pass replace=True to override it")
+        raise ArgumentError('register', 'name', name, 'a name not yet registered (or replace=True)', message=f"a source named {name!r} is already registered; pass replace=True to override it")
     _runtime[name] = _resolve(source, name)
     _cache.pop(name, None)
 
@@ -157,8 +157,8 @@ def get(name: str):
     except MaxforceError:
         raise
     except Exception as e:
-        raise MaxforceError(f"force source {name!r} ({eps[name].value}) failed to import: "
-                            f"{type(e).__name__}: {e}") from e
+        raise SourceError(f"force source {name!r} ({eps[name].value}) failed to import: "
+                            f"{type(e).__name__}: {e}", reason='import', source=name) from e
     _cache[name] = obj
     return obj
 
@@ -238,7 +238,7 @@ def iter_load(source, spec, **options) -> Iterator[Contacts]:
     name = source if isinstance(source, str) else type(source).__name__
     for snap in src.iter_load(spec, **options):
         if not isinstance(snap, Contacts):
-            raise MaxforceError(f"source {name!r} yielded {type(snap).__name__}, not Contacts")
+            raise SourceError(f"source {name!r} yielded {type(snap).__name__}, not Contacts", reason='not_contacts', source=name, yielded=type(snap).__name__)
         yield snap
 
 
@@ -268,7 +268,7 @@ def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
     out: list[Path] = []
     for it in items:
         if not isinstance(it, (str, Path)):
-            raise MaxforceError(f"a file spec must be a path, a glob pattern or a list of them; got {type(it).__name__}")
+            raise ArgumentError('load', 'spec', type(it).__name__, 'a path, a glob pattern or a list of them', message=f"a file spec must be a path, a glob pattern or a list of them; got {type(it).__name__}")
         p = Path(it)
         if p.is_dir():
             found = sorted((q for q in p.glob(pattern) if q.is_file()), key=_natural_key)

@@ -43,7 +43,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
-from .errors import SceneError
+from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
            "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "EFFECTS"]
@@ -652,4 +652,4 @@ def _toml_value(v) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise TypeError(f"cannot write {v!r} to TOML")
+    raise ArgumentError('Scene.to_toml', 'value', v, 'a bool, int, float, str or a list of them', message=f"cannot write {v!r} to TOML")

@@ -23,7 +23,7 @@ import warnings
 import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
-from maxforce.errors import MaxforceError, SourceError, SourceWarning
+from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary
 
 from ._checks import choice, friction
@@ -60,7 +60,7 @@ def iter_load(spec, *, pairs="once", mu=None, units=None, errors="raise", duplic
         choice(opt, val, allowed)
     mu = friction(mu)
     if units is not None and not isinstance(units, dict):
-        raise MaxforceError(f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
+        raise ArgumentError("load('mercurydpm')", 'units', units, "a dict such as {'force': 'N'}", message=f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
     for path in expand_spec(spec, pattern="*.fstat"):
         yield from _read(path, pairs, mu, units or {}, errors, duplicates, empty)
 

@@ -6,7 +6,7 @@ described in :mod:`maxforce.contacts`.
 from __future__ import annotations
 
 from maxforce.contacts import Contacts
-from maxforce.errors import MaxforceError
+from maxforce.errors import ArgumentError
 from maxforce.registry import expand_spec
 
 __all__ = ["NpzSource", "npz"]
@@ -20,7 +20,7 @@ class NpzSource:
     def iter_load(self, spec, **options):
         """Yield ``Contacts.read(path)`` for each file of ``spec`` (a path, glob, directory or list)."""
         if options:
-            raise MaxforceError(f"the npz source takes no options; got {sorted(options)}")
+            raise ArgumentError("load('npz')", 'options', sorted(options), 'no options', message=f"the npz source takes no options; got {sorted(options)}")
         for p in expand_spec(spec, pattern="*.npz"):
             yield Contacts.read(p)
 

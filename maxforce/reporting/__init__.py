@@ -29,7 +29,7 @@ from ._page import Page
 __all__ = ["report", "ReportError"]
 
 
-class ReportError(MaxforceError):
+class ReportError(MaxforceError, ValueError):
     """The report cannot be written as asked (``path`` holds something else, or an input is
     not something the report knows). ``path`` and ``what`` carry the offending values."""
 

@@ -21,7 +21,7 @@ The registry name ``"pymunk"`` is an alias of ``"driver"`` (with a ``Deprecation
 """
 from __future__ import annotations
 
-from maxforce.errors import MaxforceError
+from maxforce.errors import ArgumentError
 
 __all__ = ["description", "iter_load", "simulate", "write_deck"]
 
@@ -37,13 +37,13 @@ def _scene(spec):
         return Scene.from_dict(spec)
     if isinstance(spec, str) or hasattr(spec, "__fspath__"):
         return Scene.from_toml(spec)
-    raise MaxforceError(f"the driver source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
+    raise ArgumentError('load', 'spec', type(spec).__name__, 'a Scene, a scene mapping or a TOML path', message=f"the driver source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
 
 
 def iter_load(spec, *, progress: bool = False, checkpoint=None, **options):
     """Run the scene ``spec`` and yield one ``Contacts`` per read-out stage, as each becomes static."""
     if options:
-        raise MaxforceError(f"unknown option(s) for the driver source: {', '.join(sorted(options))}; "
+        raise ArgumentError('load', 'options', sorted(options), "no options besides the driver's own", message=f"unknown option(s) for the driver source: {', '.join(sorted(options))}; "
                             "set physics and accuracy in the Scene")
     from .protocol import iter_stages
     for _k, _rec, snap in iter_stages(_scene(spec), progress=progress, checkpoint=checkpoint):

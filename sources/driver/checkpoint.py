@@ -30,7 +30,7 @@ FORMAT = "maxforce-checkpoint"
 VERSION = 1
 
 
-class CheckpointError(MaxforceError):
+class CheckpointError(MaxforceError, ValueError):
     """A checkpoint cannot be resumed.
 
     Attributes
@@ -109,7 +109,7 @@ def read(path, scene) -> tuple[int, dict, list]:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["__meta__"]))
             if not isinstance(meta, dict):
-                raise ValueError("the header is not a JSON object")
+                raise CheckpointError(f"checkpoint {path} is damaged: the header is not a JSON object; delete it to start the run afresh", path=path, reason="damaged")
             if meta.get("format") != FORMAT or not isinstance(meta.get("version"), int) or meta["version"] > VERSION:
                 raise CheckpointError(
                     f"checkpoint {path}: format {meta.get('format')!r} version {meta.get('version')!r}; this "

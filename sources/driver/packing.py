@@ -9,6 +9,8 @@ import math
 
 import numpy as np
 
+from maxforce.errors import SceneError
+
 __all__ = ["initial_packing", "box_size"]
 
 
@@ -73,5 +75,5 @@ def initial_packing(scene, seed: int):
                 grid.setdefault((ci, cj), []).append(k)
                 break
         else:
-            raise RuntimeError(f"could not place disk {k} of {n} at random (phi0 = {scene.box.phi0}); lower box.phi0")
+            raise SceneError("box.phi0", scene.box.phi0, f"could not place disk {k} of {n} at random; lower box.phi0")
     return x, r, (w, h)

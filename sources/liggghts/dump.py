@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
-from maxforce.errors import MaxforceError, SourceError, SourceWarning
+from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import open_binary
 
 from .decompose import branch_vectors, particle_ids, total_force
@@ -185,7 +185,7 @@ def _read_snapshot(r: _Reader, opts, warned):
     notes = []
     if isinstance(vol, str):
         if vol != "box":
-            raise MaxforceError(f"volume must be a number or 'box'; got {vol!r}")
+            raise ArgumentError("load('liggghts')", 'volume', vol, "a number or 'box'", message=f"volume must be a number or 'box'; got {vol!r}")
         vol = box.volume if box is not None else None
     elif vol is None and box is not None and box.all_periodic and not is_wall:
         vol = box.volume
@@ -346,7 +346,7 @@ class _Accumulator:
             jai = np.where(known, ids[:, 1], 0).astype(np.int64) if not self.is_wall else None
             xi = np.where(known[:, None], pos_by_id[iai], np.nan)
             if not np.all(np.isfinite(xi)) or (jai is not None and not np.all(np.isfinite(pos_by_id[jai][known]))):
-                raise MaxforceError("the atoms= dump lacks some particle ids of the local dump at this step")
+                raise SourceError("the atoms= dump lacks some particle ids of the local dump at this step", reason='atoms_missing')
             if rad_by_id is not None:
                 self._col("extra.radius_i", 0)[lo:hi] = rad_by_id[iai]
                 if jai is not None:
@@ -413,8 +413,8 @@ class _Accumulator:
             np.negative(fn, out=fn)
             self._note("fn from the total force on the centre line")
         else:
-            raise MaxforceError("cannot get normal forces: the dump needs force_normal, or force together with pos "
-                                "(add them to the compute pair/gran/local keywords)")
+            raise SourceError("cannot get normal forces: the dump needs force_normal, or force together with pos "
+                                "(add them to the compute pair/gran/local keywords)", reason='columns', missing=('force_normal',))
         if ftv is not None:
             np.sqrt(np.einsum("ij,ij->i", ftv, ftv), out=ft)
         elif F is not None and fnv is not None:
@@ -425,7 +425,7 @@ class _Accumulator:
             np.divide(np.sqrt(np.einsum("ij,ij->i", cr, cr)), norm, out=ft)
             self._note("ft = |F x n| from the total force (6-digit positions: Coulomb ratio good to ~1e-3)")
         else:
-            raise MaxforceError("cannot get tangential forces: the dump needs force_tangential or force")
+            raise SourceError("cannot get tangential forces: the dump needs force_tangential or force", reason='columns', missing=('force_tangential',))
         if F is not None:
             np.negative(F, out=self._col("force", 3)[lo:hi])
         elif fnv is not None and ftv is not None:
