@@ -157,7 +157,7 @@ def loglike_rows():
     rng = np.random.default_rng(0)
     out = []
     for R in (1, 64, 1024):
-        L = J.multipliers * (1 + 0.01 * rng.standard_normal((R, 5)))
+        L = np.array(J.params[:5]) * (1 + 0.01 * rng.standard_normal((R, 5)))
         out.append((R, best(lambda: mf.joint_loglike(L, st), 20) / R))
     return out
 

@@ -108,11 +108,11 @@ def multipliers_cost():
         la = np.empty_like(s2)
         lb = np.empty_like(s2)
         for i, v in enumerate(s2):
-            la[i], lb[i] = maxent_marginal.multipliers(float(v), rtol=rtol)
+            la[i], lb[i] = maxent_marginal.solve_multipliers(float(v), rtol=rtol)
         err = float(max(np.max(np.abs(la / la_ref - 1)),
                         np.max(np.abs(lb / lb_ref - 1)[lb_ref > 0])))
-        t_scalar = best(lambda: maxent_marginal.multipliers(0.5, rtol=rtol))
-        t_vec = best(lambda: maxent_marginal.multipliers(grid, rtol=rtol), repeat=3)
+        t_scalar = best(lambda: maxent_marginal.solve_multipliers(0.5, rtol=rtol))
+        t_vec = best(lambda: maxent_marginal.solve_multipliers(grid, rtol=rtol), repeat=3)
         out.append((rtol, err, t_scalar, t_vec))
     return out
 

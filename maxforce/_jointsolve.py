@@ -34,7 +34,8 @@ import math
 import numpy as np
 
 from ._angular import log_moments, suff_mean_cov
-from ._jointdomain import domain_margin, in_domain
+from ._jointdomain import PARAM_NAMES, domain_margin, in_domain
+from ._multipliers import Multipliers
 from .errors import NoMaxentSolution
 
 __all__ = ["solve_multipliers", "check_attainable", "active_face", "face_text", "kkt_residual"]
@@ -81,7 +82,7 @@ def _independent_start(m):
     for k, (i1, i2) in enumerate([(0, 1), (2, 3)]):
         mean, sq = m[i1], m[i2]
         s2 = min(max(sq / mean**2 - 1.0, 1e-3), 0.98)
-        la, lb = maxent_marginal.multipliers(s2)
+        la, lb = maxent_marginal.solve_multipliers(s2)
         lam[2 * k], lam[2 * k + 1] = float(la) / mean, float(lb) / mean**2
     return lam
 
@@ -388,6 +389,7 @@ def solve_multipliers(m, slope, *, cut=None, rtol=1e-12, start=None, gtol=1e-11,
     err = NoMaxentSolution(
         f"coulomb_joint.from_moments: no normalizable multipliers reach <T> = {m.tolist()} on "
         f"the wedge with slope={s:.6g}. " + where + " See docs/joint.md, 'Moments the "
-        "family cannot attain'.", moments=m, reached=reached, multipliers=lamb,
+        "family cannot attain'.", moments=m, reached=reached,
+        multipliers=Multipliers(PARAM_NAMES[:5], lamb, who="NoMaxentSolution.multipliers"),
         direction=u if boundary else None, boundary=boundary)
     raise err

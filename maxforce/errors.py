@@ -19,7 +19,7 @@ class NoMaxentSolution(MaxforceError, ValueError):
 
     One class for both families; which fields are set says which raised it:
 
-    * the marginal (:meth:`maxforce.maxent_marginal.multipliers`, ``from_moments``) sets
+    * the marginal (:meth:`maxforce.maxent_marginal.solve_multipliers`, ``from_moments``) sets
       ``sigma2`` only (``moments``, ``reached``, ``multipliers``, ``direction`` are
       ``None``, ``boundary`` is ``False``);
     * the joint (:meth:`maxforce.coulomb_joint.from_moments`) sets ``moments`` and, when
@@ -36,9 +36,9 @@ class NoMaxentSolution(MaxforceError, ValueError):
     reached : ndarray or None
         Joint: the moments of the closest member the solver found (the minimum of the
         convex dual).
-    multipliers : ndarray or None
-        Joint: that member's ``(ln, lnn, lt, ltt, lc)`` (an array: the same name means an
-        array of the five multipliers everywhere in maxforce's numerics).
+    multipliers : Multipliers or None
+        Joint: that member's ``ln, lnn, lt, ltt, lc``, a read-only name -> value mapping
+        (``multipliers`` means the values of the multipliers everywhere in maxforce's API).
     direction : float or None
         Joint, on the domain boundary: ``u* = xt/xn`` where the quadratic form vanishes.
     boundary : bool

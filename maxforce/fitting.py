@@ -31,6 +31,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ._multipliers import Multipliers
 from ._radial import radial_moments
 from ._special import log1mexp
 from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
@@ -125,10 +126,15 @@ class MarginalFit(FitResult):
     natural: tuple = field(default=())
     names: ClassVar[tuple] = ("la", "lb", "scale")
 
+    @property
+    def multipliers(self) -> Multipliers:
+        """``la, lb`` (Eq. 26) as a read-only name -> value mapping (``dist.multipliers``)."""
+        return Multipliers(("la", "lb"), (self.la, self.lb), who="MarginalFit.multipliers")
+
     @functools.cached_property
     def self_consistency(self) -> dict:
         mean, var = float(self.dist.mean()), float(self.dist.var())
-        la1, lb1 = maxent_marginal.multipliers(var / mean**2)
+        la1, lb1 = maxent_marginal.solve_multipliers(var / mean**2)
         diff = max(abs(la1 - self.la) / max(abs(self.la), 1e-300),
                    abs(lb1 - self.lb) / max(abs(self.lb), 1e-300) if self.lb else abs(lb1))
         return dict(la_eq1=la1, lb_eq1=lb1, max_rel_diff=diff)
@@ -315,7 +321,7 @@ def fit_window_moments(n, gmean, var, n_excluded, t, u, *, threshold=None, upper
                 "member; such data need a heavier-tailed form",
                 reason="cv_too_large", cv=math.sqrt(var_g), mean=(unit + t) * c,
                 variance=var_g * unit**2 * c * c, threshold=t * c)
-        a, b = maxent_marginal.multipliers(var_g, rtol=max(rtol, 1e-16))
+        a, b = maxent_marginal.solve_multipliers(var_g, rtol=max(rtol, 1e-16))
     else:
         a, b, converged, message = _newton_window(stats, rtol, maxiter)
     # natural parameters in G units -> force units: exponent -(a g + b g^2), g = (F - t)/unit
@@ -383,7 +389,7 @@ def _newton_window(stats, rtol, maxiter):
     target = np.array([stats.m1, stats.m2])
     var = stats.m2 - stats.m1**2
     if var < 1.0:
-        a, b = maxent_marginal.multipliers(var)
+        a, b = maxent_marginal.solve_multipliers(var)
     else:
         a, b = 1.0, 0.05
     b = max(b, 1e-6)

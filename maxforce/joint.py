@@ -42,6 +42,7 @@ from ._jointdomain import PARAM_NAMES, check_domain
 from ._slices import log_integrate_1d, log_seg0, logpdf_n
 from ._jointrvs import WedgeSampler
 from ._jointsolve import check_attainable, solve_multipliers
+from ._multipliers import Multipliers
 from .errors import ArgumentError, NotNormalizable
 
 __all__ = ["coulomb_joint", "coulomb_joint_gen", "CoulombJoint", "solve_multipliers"]
@@ -101,8 +102,11 @@ class CoulombJoint:
 
     @property
     def multipliers(self):
-        """The five multipliers as an array, in the order of :attr:`suffstat_names`."""
-        return np.array(self.params[:5])
+        """The five multipliers of Eq. 28, a read-only mapping ``ln, lnn, lt, ltt, lc ->
+        value`` (``.values()`` in the order of :attr:`suffstat_names`). Using it as an array
+        (its meaning until this release) still works, with a ``DeprecationWarning``, for
+        one release."""
+        return Multipliers(PARAM_NAMES[:5], self.params[:5], who="CoulombJoint.multipliers")
 
     suffstat_names = ("xn", "xn2", "xt", "xt2", "xnxt")
 
@@ -196,7 +200,7 @@ class CoulombJoint:
     def entropy(self):
         """Differential entropy ``log Z + lambda . <T>`` (nats)."""
         mean, _ = self.suffstats_mean_cov()
-        return self.logZ + float(self.multipliers @ mean)
+        return self.logZ + float(np.array(self.params[:5]) @ mean)
 
     # -- derived distributions -------------------------------------------------------
     def marginal(self, which):

@@ -41,6 +41,7 @@ from ._jointsolve import active_face, face_text
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
 from .families import FitResult, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
+from ._multipliers import Multipliers
 
 __all__ = ["fit_joint", "JointFit", "JointStats", "joint_loglike", "fit_joint_moments"]
 
@@ -104,8 +105,9 @@ class JointFit(FitResult):
     ----------
     dist : CoulombJoint
         The fitted joint of the mean-normalized forces (``<xn> = <xt> = 1`` in the model).
-    multipliers : dict
-        ``ln, lnn, lt, ltt, lc`` (Eq. 28) of ``dist``.
+    multipliers : Multipliers
+        ``ln, lnn, lt, ltt, lc`` (Eq. 28) of ``dist``: a read-only name -> value mapping,
+        ``.values()`` in that order (``dist.multipliers``).
     slope : float
         ``mu <Fn>/<Ft>`` with the model's mean forces.
     mean_fn, mean_ft : float
@@ -139,7 +141,7 @@ class JointFit(FitResult):
         For :func:`joint_loglike` (with ``natural``, the multipliers in its units).
     """
 
-    multipliers: dict
+    multipliers: Multipliers
     slope: float
     mean_fn: float
     mean_ft: float
@@ -398,7 +400,7 @@ def fit_joint_moments(means, n, cn, ct, mu, *, threshold=None, n_excluded=0, rep
     ll = float(joint_loglike(lam, stats, rtol=rtol, order=nodes))
     k = 5
     return JointFit(
-        dist=dist, multipliers=dict(zip(PARAM_NAMES[:5], norm.tolist())), slope=slope,
+        dist=dist, multipliers=Multipliers(PARAM_NAMES[:5], norm.tolist(), who="JointFit.multipliers"), slope=slope,
         mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
         loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n, n_excluded=n_excl,
         threshold=threshold, repairs=repairs,

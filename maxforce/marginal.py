@@ -27,6 +27,7 @@ numbers are the paper's.
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy import special as sc
@@ -37,6 +38,7 @@ from scipy.stats._distn_infrastructure import _ShapeInfo, rv_continuous_frozen  
 #   tests/test_scipy_private_api.py
 
 from ._marginal_rvs import sample, sample_vec
+from ._multipliers import Multipliers
 from ._radial import ALPHA_SWITCH, eps_ratios, radial_moments
 from ._special import log1mexp, log_mills, log_mills_scalar
 from ._checks import (MaskAware, apply_masked, check_positive_int, check_random_state,
@@ -291,7 +293,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
     >>> d = maxforce.maxent_marginal(-0.65, 0.58)    # paper, Fig. comexp1
     >>> round(float(d.mean()), 6) != 1.0              # multipliers fitted, not normalized
     True
-    >>> la, lb = maxforce.maxent_marginal.multipliers(0.5)
+    >>> la, lb = maxforce.maxent_marginal.solve_multipliers(0.5)
     >>> float(maxforce.maxent_marginal(la, lb).mean())  # doctest: +ELLIPSIS
     1.0...
     """
@@ -476,6 +478,16 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
                                    rtol=rtol, maxiter=maxiter)
 
     def multipliers(self, sigma2, *, rtol=1e-15):
+        """Deprecated spelling of :meth:`solve_multipliers` (for one release); warns.
+
+        ``multipliers`` now always means the values of a member's multipliers (the frozen
+        distribution's ``.multipliers``)."""
+        warnings.warn("maxent_marginal.multipliers(sigma2) is deprecated and goes in the next release: "
+                      "use maxent_marginal.solve_multipliers(sigma2) (same arguments, same numbers)",
+                      DeprecationWarning, stacklevel=2)
+        return self.solve_multipliers(sigma2, rtol=rtol)
+
+    def solve_multipliers(self, sigma2, *, rtol=1e-15):
         r"""The multipliers ``(la, lb)`` of the unit-mean maxent marginal with variance ``sigma2``.
 
         Solves the paper's Eq. 24 for ``y = la/(2 sqrt lb)`` and returns Eq. 25,
@@ -499,7 +511,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
             maxent density on ``[0, inf)`` has those moments. ``.sigma2`` holds the
             offending values.
         """
-        rtol = check_real(rtol, "maxent_marginal.multipliers", "rtol", lo=0.0, hi=1.0,
+        rtol = check_real(rtol, "maxent_marginal.solve_multipliers", "rtol", lo=0.0, hi=1.0,
                           lo_open=True, hi_open=True)
         s2 = np.asarray(sigma2, dtype=float)
         bad = ~np.isfinite(s2) | (s2 <= 0) | (s2 > 1)
@@ -564,7 +576,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
                                 "finite and > 0 (a mean force)")
         # var / mean / mean, not var / mean**2: mean**2 overflows (underflows) for forces
         # beyond 1e154 (below 1e-154) where var / mean is still representable
-        la, lb = self.multipliers(var / mean / mean, rtol=rtol)
+        la, lb = self.solve_multipliers(var / mean / mean, rtol=rtol)
         return self(la, lb, scale=mean)
 
 
@@ -596,6 +608,12 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
             self._C = self.log_z + math.log(s)
         else:
             self.log_z = radial_moments(self.la, self.lb, 0)[0]
+
+    @property
+    def multipliers(self):
+        """``la, lb`` of Eq. 21 (the normalized variable ``x = (F - loc)/scale``): a
+        read-only mapping name -> value, ``.values()`` in that order."""
+        return Multipliers(("la", "lb"), (self.la, self.lb), who="maxent_marginal(...).multipliers")
 
     def logpdf(self, x):
         if not self._scalar:

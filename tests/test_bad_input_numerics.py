@@ -183,7 +183,7 @@ def test_fit_marginal_options(kw, err):
     lambda: maxent_marginal(1.0, 1.0, scale=-1.0),
     lambda: maxent_marginal(1.0, 1.0, scale=np.nan),
     lambda: maxent_marginal(1.0, 1.0).rvs(3, random_state=1.5),
-    lambda: maxent_marginal.multipliers(0.5, rtol=np.nan),
+    lambda: maxent_marginal.solve_multipliers(0.5, rtol=np.nan),
     lambda: maxent_marginal.with_tolerance(np.nan),
     lambda: maxent_marginal.from_moments(-1.0, 1.0),
     lambda: coulomb_joint(*JOINT.params, rtol=0.0),
@@ -281,7 +281,7 @@ def test_error_classes():
     assert issubclass(ConvergenceError, RuntimeError) and issubclass(ConvergenceError,
                                                                      MaxforceError)
     with pytest.raises(NoMaxentSolution) as e:
-        maxent_marginal.multipliers(1.5)
+        maxent_marginal.solve_multipliers(1.5)
     assert e.value.sigma2 == 1.5 and e.value.moments is None and e.value.multipliers is None
     with pytest.raises(NoMaxentSolution) as e:
         coulomb_joint.from_moments(1.2, 1.5, 1.1, 0.5)

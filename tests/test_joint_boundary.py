@@ -104,7 +104,7 @@ def test_fit_joint_returns_the_boundary_maximum_and_warns():
         worse += np.isfinite(ll)
     assert worse >= 10                       # enough of the perturbations stay in the domain
     # the covariance has no spread across the active face (the normal is pinned)
-    ua, _ = active_face(F.dist.multipliers, F.dist.slope)
+    ua, _ = active_face(np.array(F.dist.params[:5]), F.dist.slope)
     nrm = _normal(float(np.median(ua)))
     C = F.cov[:5, :5]
     assert nrm @ C @ nrm <= 1e-9 * np.trace(C)

@@ -76,7 +76,7 @@ def test_log_partition():
 
 @pytest.mark.parametrize("row", REF["multipliers"], ids=[str(r["sigma2"]) for r in REF["multipliers"]])
 def test_multipliers(row):
-    la, lb = maxent_marginal.multipliers(row["sigma2"])
+    la, lb = maxent_marginal.solve_multipliers(row["sigma2"])
     la_ref, lb_ref = f(row["la"]), f(row["lb"])
     np.testing.assert_allclose(la, la_ref, rtol=RTOL)
     np.testing.assert_allclose(lb, lb_ref, rtol=RTOL)

@@ -66,18 +66,18 @@ def test_normalized(p):
 @SETTINGS
 @given(st.one_of(st.floats(1e-8, 0.999), st.floats(0.999, 1 - 1e-9)))
 def test_multipliers_give_the_moments(s2):
-    la, lb = maxent_marginal.multipliers(s2)
+    la, lb = maxent_marginal.solve_multipliers(s2)
     d = maxent_marginal(la, lb)
     assert float(d.mean()) == pytest.approx(1.0, rel=1e-12)
     assert float(d.var()) == pytest.approx(s2, rel=1e-10)
 
 
 def test_multipliers_vectorized_and_limits():
-    la, lb = maxent_marginal.multipliers(np.array([0.2, 0.5, 1.0]))
+    la, lb = maxent_marginal.solve_multipliers(np.array([0.2, 0.5, 1.0]))
     assert la.shape == (3,) and (la[2], lb[2]) == (1.0, 0.0)
     for bad in (0.0, -0.1, 1.0 + 1e-12, 2.0, np.nan):
         with pytest.raises(ValueError, match="no maxent density") as e:
-            maxent_marginal.multipliers(bad)
+            maxent_marginal.solve_multipliers(bad)
         assert e.value.sigma2 is not None
 
 
