@@ -202,7 +202,8 @@ def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progr
     else:
         steps = int(steps)
         if steps < 10:
-            raise ArgumentError('sample', 'steps', steps, "'auto' or an integer >= 10", message=f"sample: steps must be 'auto' or an integer >= 10; got {steps}")
+            raise ArgumentError("sample", "steps", steps, "'auto' or an integer >= 10",
+                                message=f"sample: steps must be 'auto' or an integer >= 10; got {steps}")
         sampler.run_mcmc(state, steps, progress=progress)
         tau = _tau(sampler.get_chain())
     return sampler, tau, time.perf_counter() - t0, capped
@@ -285,7 +286,8 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     nw = int(walkers) if walkers is not None else max(16, 4 * k)
     nw += nw % 2
     if nw < 2 * k:
-        raise ArgumentError('sample', 'walkers', nw, 'at least twice the number of parameters', message=f"sample: need at least {2 * k} walkers for {k} parameters; got {nw}")
+        raise ArgumentError("sample", "walkers", nw, "at least twice the number of parameters",
+                            message=f"sample: need at least {2 * k} walkers for {k} parameters; got {nw}")
     chains = int(chains)
     ss = np.random.SeedSequence(seed if not isinstance(seed, np.random.Generator)
                                 else int(seed.integers(2**63)))

@@ -244,7 +244,8 @@ class Contacts:
     def __post_init__(self):
         set_ = object.__setattr__
         if self.fn is None or self.ft is None:
-            raise ArgumentError('Contacts', 'ft', None, 'an array (zeros when the source has none)', message="Contacts needs both fn and ft (use zeros for ft when the source has none)")
+            raise ArgumentError("Contacts", "ft", None, "an array (zeros when the source has none)",
+                                message="Contacts needs both fn and ft (use zeros for ft when the source has none)")
         fn = _as_col("fn", self.fn, np.float64, 0)
         n = fn.shape[0]
         set_(self, "fn", fn)
@@ -258,25 +259,30 @@ class Contacts:
             set_(self, "wall", _readonly(np.zeros(n, dtype=bool)))
         dims = {getattr(self, k).shape[1] for k in ("branch", "point", "force") if getattr(self, k) is not None}
         if len(dims) > 1:
-            raise ArgumentError('Contacts', 'branch', sorted(dims), 'vectors of one dimension shared with point and force', message=f"branch, point and force must share one dimension; got dimensions {sorted(dims)}")
+            raise ArgumentError("Contacts", "branch", sorted(dims), "vectors of one dimension shared with point and force",
+                                message=f"branch, point and force must share one dimension; got dimensions {sorted(dims)}")
         extra = {}
         for k, v in dict(self.extra).items():
             if np.ma.isMaskedArray(v) and np.ma.is_masked(v):
-                raise ArgumentError('Contacts', 'extra', k, 'unmasked arrays', message=f"extra column {k!r} is a masked array; Contacts keeps no masks (use NaN, or "
-                                    "a bool column of its own)")
+                raise ArgumentError("Contacts", "extra", k, "unmasked arrays",
+                                    message=f"extra column {k!r} is a masked array; Contacts keeps no masks (use NaN, or "
+                                            "a bool column of its own)")
             a = np.asarray(v)
             if a.dtype == object:
-                raise ArgumentError('Contacts', 'extra', k, 'numeric, bool or string arrays', message=f"extra column {k!r} holds Python objects; extra columns are numeric, bool or "
-                                    "string arrays (save() writes them without pickling)")
+                raise ArgumentError("Contacts", "extra", k, "numeric, bool or string arrays",
+                                    message=f"extra column {k!r} holds Python objects; extra columns are numeric, bool or "
+                                            "string arrays (save() writes them without pickling)")
             if a.ndim == 0 or a.shape[0] != n:
-                raise ArgumentError('Contacts', 'extra', a.shape, 'arrays whose first dimension is the number of contacts', message=f"extra column {k!r} has shape {a.shape}; its first dimension must be the {n} contacts")
+                raise ArgumentError("Contacts", "extra", a.shape, "arrays whose first dimension is the number of contacts",
+                                    message=f"extra column {k!r} has shape {a.shape}; its first dimension must be the {n} contacts")
             extra[str(k)] = _readonly(a)
         set_(self, "extra", extra)
         if self.step is not None:
             st = self.step
             if isinstance(st, bool) or not isinstance(st, (int, np.integer)) and not (
                     isinstance(st, (float, np.floating)) and float(st).is_integer()):
-                raise ArgumentError('Contacts', 'step', st, 'an integer time-step number', message=f"step must be an integer time-step number; got {st!r}")
+                raise ArgumentError("Contacts", "step", st, "an integer time-step number",
+                                    message=f"step must be an integer time-step number; got {st!r}")
             set_(self, "step", int(st))
         for k in ("time", "pressure", "volume", "mu"):
             v = getattr(self, k)
@@ -284,14 +290,16 @@ class Contacts:
                 try:
                     set_(self, k, float(v))
                 except (TypeError, ValueError) as e:
-                    raise ArgumentError('Contacts', k, v, 'a number', message=f"{k} must be a number; got {v!r}") from e
+                    raise ArgumentError("Contacts", k, v, "a number", message=f"{k} must be a number; got {v!r}") from e
         if self.volume is not None and not self.volume > 0:
-            raise ArgumentError('Contacts', 'volume', self.volume, 'a positive number', message=f"volume must be positive; got {self.volume}")
+            raise ArgumentError("Contacts", "volume", self.volume, "a positive number",
+                                message=f"volume must be positive; got {self.volume}")
         if self.mu is not None and not self.mu >= 0:
-            raise ArgumentError('Contacts', 'mu', self.mu, 'a number >= 0', message=f"mu must be >= 0; got {self.mu}")
+            raise ArgumentError("Contacts", "mu", self.mu, "a number >= 0", message=f"mu must be >= 0; got {self.mu}")
         if n and np.any(self.ft < 0):
             k = int(np.flatnonzero(self.ft < 0)[0])
-            raise ArgumentError('Contacts', 'ft', float(self.ft[k]), 'magnitudes >= 0', message=f"ft is a magnitude and must be >= 0; ft[{k}] = {self.ft[k]!r}")
+            raise ArgumentError("Contacts", "ft", float(self.ft[k]), "magnitudes >= 0",
+                                message=f"ft is a magnitude and must be >= 0; ft[{k}] = {self.ft[k]!r}")
         set_(self, "units", dict(self.units))
         set_(self, "meta", _meta_dict(self.meta))
         if self.pressure is None and self.branch is not None and self.volume is not None:
@@ -413,11 +421,13 @@ class Contacts:
                 m = np.asarray(mask)
                 if m.dtype == bool:
                     if m.shape != (n,):
-                        raise ArgumentError('Contacts.select', 'mask', m.shape, 'a boolean mask of shape (n,)', message=f"boolean mask has shape {m.shape}; expected ({n},)")
+                        raise ArgumentError("Contacts.select", "mask", m.shape, "a boolean mask of shape (n,)",
+                                            message=f"boolean mask has shape {m.shape}; expected ({n},)")
                 elif np.issubdtype(m.dtype, np.integer):
                     return self._take(m, {"indexed": n - np.unique(m).size})
                 else:
-                    raise ArgumentError('Contacts.select', 'mask', m.dtype, 'a boolean mask, an integer index array or a slice', message=f"select() takes a boolean mask, an integer index array or a slice; got dtype {m.dtype}")
+                    raise ArgumentError("Contacts.select", "mask", m.dtype, "a boolean mask, an integer index array or a slice",
+                                        message=f"select() takes a boolean mask, an integer index array or a slice; got dtype {m.dtype}")
             keep &= m
         for name, flag in (("walls", walls), ("negative", negative), ("sliding", sliding)):
             if flag is None:
@@ -563,14 +573,16 @@ def _meta_dict(m) -> dict:
     if m is None:
         return {}
     if not isinstance(m, Mapping):
-        raise ArgumentError('Contacts', 'meta', type(m).__name__, 'a mapping of name -> scalar', message=f"meta must be a mapping of name -> scalar; got {type(m).__name__}")
+        raise ArgumentError("Contacts", "meta", type(m).__name__, "a mapping of name -> scalar",
+                            message=f"meta must be a mapping of name -> scalar; got {type(m).__name__}")
     out = {}
     for k, v in m.items():
         if isinstance(v, np.generic):
             v = v.item()
         if not (v is None or isinstance(v, (bool, int, float, str))):
-            raise ArgumentError('Contacts', 'meta', v, 'None, bool, int, float or str values', message=f"meta[{k!r}] = {v!r} ({type(v).__name__}): meta values are None, bool, int, "
-                                "float or str; put arrays in extra or columns")
+            raise ArgumentError("Contacts", "meta", v, "None, bool, int, float or str values",
+                                message=f"meta[{k!r}] = {v!r} ({type(v).__name__}): meta values are None, bool, int, "
+                                        "float or str; put arrays in extra or columns")
         out[str(k)] = v
     return out
 
@@ -585,19 +597,23 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 def _as_col(name, v, dtype, rank, n=None):
     if np.ma.isMaskedArray(v) and np.ma.is_masked(v):
-        raise ArgumentError('Contacts', name, int(np.ma.count_masked(v)), 'an unmasked array', message=f"column {name!r} is a masked array with {int(np.ma.count_masked(v))} masked entries; "
-                            "Contacts keeps no masks: build it from the rows you mean (or select() afterwards)")
+        raise ArgumentError("Contacts", name, int(np.ma.count_masked(v)), "an unmasked array",
+                            message=f"column {name!r} is a masked array with {int(np.ma.count_masked(v))} masked entries; "
+                                    "Contacts keeps no masks: build it from the rows you mean (or select() afterwards)")
     a = np.asarray(v)
     if np.iscomplexobj(a):
-        raise ArgumentError('Contacts', name, a.dtype, 'a real array', message=f"column {name!r} has complex dtype {a.dtype}; forces, ids and vectors are real")
+        raise ArgumentError("Contacts", name, a.dtype, "a real array",
+                            message=f"column {name!r} has complex dtype {a.dtype}; forces, ids and vectors are real")
     if dtype is np.int64:
         if a.size and not (np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.bool_)):
             try:
                 af = np.asarray(a, dtype=float)
             except (TypeError, ValueError) as e:
-                raise ArgumentError('Contacts', name, a.dtype, 'integer ids', message=f"column {name!r} holds ids and must be integers; got dtype {a.dtype}") from e
+                raise ArgumentError("Contacts", name, a.dtype, "integer ids",
+                                    message=f"column {name!r} holds ids and must be integers; got dtype {a.dtype}") from e
             if not np.all(np.isfinite(af)) or np.any(af != np.round(af)):
-                raise ArgumentError('Contacts', name, a.dtype, 'integer ids', message=f"column {name!r} holds ids and must be integers")
+                raise ArgumentError("Contacts", name, a.dtype, "integer ids",
+                                    message=f"column {name!r} holds ids and must be integers")
         a = a.astype(np.int64, copy=False)
     elif dtype is np.bool_:
         a = a.astype(bool, copy=False)
@@ -605,12 +621,15 @@ def _as_col(name, v, dtype, rank, n=None):
         try:
             a = np.asarray(a, dtype=dtype)
         except (TypeError, ValueError) as e:
-            raise ArgumentError('Contacts', name, a.dtype, 'an array of numbers', message=f"column {name!r} must hold numbers; got dtype {a.dtype}") from e
+            raise ArgumentError("Contacts", name, a.dtype, "an array of numbers",
+                                message=f"column {name!r} must hold numbers; got dtype {a.dtype}") from e
     if a.ndim != 1 + rank:
         want = "(n,)" if rank == 0 else "(n, d)"
-        raise ArgumentError('Contacts', name, a.shape, 'an array of shape (n,) or (n, d)', message=f"column {name!r} has shape {a.shape}; expected {want}")
+        raise ArgumentError("Contacts", name, a.shape, "an array of shape (n,) or (n, d)",
+                            message=f"column {name!r} has shape {a.shape}; expected {want}")
     if n is not None and a.shape[0] != n:
-        raise ArgumentError('Contacts', name, a.shape[0], 'as many entries as fn', message=f"column {name!r} has {a.shape[0]} entries but fn has {n}")
+        raise ArgumentError("Contacts", name, a.shape[0], "as many entries as fn",
+                            message=f"column {name!r} has {a.shape[0]} entries but fn has {n}")
     return _readonly(a)
 
 
@@ -638,10 +657,12 @@ def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts], *, same_pack
     """
     snaps = list(snapshots)
     if not snaps:
-        raise ArgumentError('concatenate', 'snapshots', 0, 'at least one snapshot', message="concatenate() needs at least one snapshot")
+        raise ArgumentError("concatenate", "snapshots", 0, "at least one snapshot",
+                            message="concatenate() needs at least one snapshot")
     bad = [type(s).__name__ for s in snaps if not isinstance(s, Contacts)]
     if bad:
-        raise ArgumentError('concatenate', 'snapshots', bad[0], 'Contacts', message=f"concatenate() pools Contacts; got {bad[0]}")
+        raise ArgumentError("concatenate", "snapshots", bad[0], "Contacts",
+                            message=f"concatenate() pools Contacts; got {bad[0]}")
     kw = {}
     for k in ("fn", "ft") + _OPTIONAL:
         cols = [getattr(s, k) for s in snaps]

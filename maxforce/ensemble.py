@@ -106,7 +106,8 @@ class Run:
             if math.isclose(tg[k], pressure, rel_tol=1e-9):
                 return snap
         have = ", ".join(f"{tg[k]:g}" for k in self.snapshot_stage)
-        raise ArgumentError('Run.snapshot_at', 'pressure', pressure, 'a pressure at which a snapshot was taken', message=f"no snapshot at pressure {pressure:g}; snapshots were taken at {have or '(none)'}")
+        raise ArgumentError("Run.snapshot_at", "pressure", pressure, "a pressure at which a snapshot was taken",
+                            message=f"no snapshot at pressure {pressure:g}; snapshots were taken at {have or '(none)'}")
 
     def __repr__(self):
         n = len(self.stages["target"])
@@ -163,7 +164,8 @@ def simulate(scene: Scene, *, source: str = "driver", **options) -> Run:
     the driver returns something other than a ``Run``.
     """
     if not isinstance(scene, Scene):
-        raise ArgumentError('simulate', 'scene', type(scene).__name__, 'a Scene', message=f"simulate needs a Scene; got {type(scene).__name__}")
+        raise ArgumentError("simulate", "scene", type(scene).__name__, "a Scene",
+                            message=f"simulate needs a Scene; got {type(scene).__name__}")
     run = _driver(source).simulate(scene, **options)
     if not isinstance(run, Run):
         raise SourceError(f"driver {source!r} returned {type(run).__name__} from simulate(scene); "
@@ -203,9 +205,11 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
         Runs in seed order, whatever order they finished in.
     """
     if not isinstance(scene, Scene):
-        raise ArgumentError('simulate_ensemble', 'scene', type(scene).__name__, 'a Scene', message=f"simulate_ensemble needs a Scene; got {type(scene).__name__}")
+        raise ArgumentError("simulate_ensemble", "scene", type(scene).__name__, "a Scene",
+                            message=f"simulate_ensemble needs a Scene; got {type(scene).__name__}")
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ArgumentError('simulate_ensemble', 'n', n, 'a positive integer number of runs', message=f"n must be a positive integer number of runs; got {n!r}")
+        raise ArgumentError("simulate_ensemble", "n", n, "a positive integer number of runs",
+                            message=f"n must be a positive integer number of runs; got {n!r}")
     _driver(source)  # fail early, in this process, if the driver is missing
     seeds = ensemble_seeds(scene, n)
     own = executor is None

@@ -765,8 +765,9 @@ def get(model) -> Family:
         return model()
     key = _ALIASES.get(str(model).lower(), str(model).lower())
     if key not in _NAMES:
-        raise ArgumentError('family', 'model', model, 'a family name or a Family object', message=f"unknown family {model!r}; available: {', '.join(_NAMES)} (or a "
-                            "Family object)")
+        raise ArgumentError("family", "model", model, "a family name or a Family object",
+                            message=f"unknown family {model!r}; available: {', '.join(_NAMES)} (or a "
+                                    "Family object)")
     from . import forms
     cls = globals().get(_NAMES[key]) or getattr(forms, _NAMES[key])
     return cls()

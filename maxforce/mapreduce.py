@@ -322,7 +322,8 @@ def merge_all(summaries, *, joint=False):
     joint's) merged in the given order."""
     summaries = list(summaries)
     if not summaries:
-        raise ArgumentError('merge_all', 'summaries', 0, 'at least one summary', message="merge_all: no snapshots to merge")
+        raise ArgumentError("merge_all", "summaries", 0, "at least one summary",
+                            message="merge_all: no snapshots to merge")
     n, t, j = summaries[0].normal, summaries[0].tangential, summaries[0].joint
     for s in summaries[1:]:
         n, t = n + s.normal, t + s.tangential

@@ -115,8 +115,9 @@ def _resolve(obj, name: str):
     if isinstance(obj, type):
         obj = obj()
     if not callable(getattr(obj, "iter_load", None)):
-        raise ArgumentError('register', 'obj', obj, 'a source with description and iter_load(spec, **options)', message=f"source {name!r} ({obj!r}) has no iter_load(spec, **options); "
-                            "a source needs description and iter_load")
+        raise ArgumentError("register", "obj", obj, "a source with description and iter_load(spec, **options)",
+                            message=f"source {name!r} ({obj!r}) has no iter_load(spec, **options); "
+                                    "a source needs description and iter_load")
     return obj
 
 
@@ -127,7 +128,8 @@ def register(name: str, source, *, replace: bool = False) -> None:
     unless ``replace=True``.
     """
     if not replace and name in _names():
-        raise ArgumentError('register', 'name', name, 'a name not yet registered (or replace=True)', message=f"a source named {name!r} is already registered; pass replace=True to override it")
+        raise ArgumentError("register", "name", name, "a name not yet registered (or replace=True)",
+                            message=f"a source named {name!r} is already registered; pass replace=True to override it")
     _runtime[name] = _resolve(source, name)
     _cache.pop(name, None)
 
@@ -268,7 +270,8 @@ def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
     out: list[Path] = []
     for it in items:
         if not isinstance(it, (str, Path)):
-            raise ArgumentError('load', 'spec', type(it).__name__, 'a path, a glob pattern or a list of them', message=f"a file spec must be a path, a glob pattern or a list of them; got {type(it).__name__}")
+            raise ArgumentError("load", "spec", type(it).__name__, "a path, a glob pattern or a list of them",
+                                message=f"a file spec must be a path, a glob pattern or a list of them; got {type(it).__name__}")
         p = Path(it)
         if p.is_dir():
             found = sorted((q for q in p.glob(pattern) if q.is_file()), key=_natural_key)

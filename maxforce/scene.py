@@ -652,4 +652,5 @@ def _toml_value(v) -> str:
         return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(v, (list, tuple)):
         return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    raise ArgumentError('Scene.to_toml', 'value', v, 'a bool, int, float, str or a list of them', message=f"cannot write {v!r} to TOML")
+    raise ArgumentError("Scene.to_toml", "value", v, "a bool, int, float, str or a list of them",
+                        message=f"cannot write {v!r} to TOML")

@@ -60,7 +60,8 @@ def iter_load(spec, *, pairs="once", mu=None, units=None, errors="raise", duplic
         choice(opt, val, allowed)
     mu = friction(mu)
     if units is not None and not isinstance(units, dict):
-        raise ArgumentError("load('mercurydpm')", 'units', units, "a dict such as {'force': 'N'}", message=f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
+        raise ArgumentError("load('mercurydpm')", "units", units, "a dict such as {'force': 'N'}",
+                            message=f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
     for path in expand_spec(spec, pattern="*.fstat"):
         yield from _read(path, pairs, mu, units or {}, errors, duplicates, empty)
 

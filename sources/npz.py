@@ -20,7 +20,8 @@ class NpzSource:
     def iter_load(self, spec, **options):
         """Yield ``Contacts.read(path)`` for each file of ``spec`` (a path, glob, directory or list)."""
         if options:
-            raise ArgumentError("load('npz')", 'options', sorted(options), 'no options', message=f"the npz source takes no options; got {sorted(options)}")
+            raise ArgumentError("load('npz')", "options", sorted(options), "no options",
+                                message=f"the npz source takes no options; got {sorted(options)}")
         for p in expand_spec(spec, pattern="*.npz"):
             yield Contacts.read(p)
 

@@ -336,11 +336,14 @@ class TableSource:
             A file with no data rows.
         """
         if (fn is None) == (force is None):
-            raise ArgumentError("load('table')", 'columns', None, 'fn= and ft=, or force= and angle=', message="give either fn= and ft= columns, or force= and angle= columns")
+            raise ArgumentError("load('table')", "columns", None, "fn= and ft=, or force= and angle=",
+                                message="give either fn= and ft= columns, or force= and angle= columns")
         if fn is not None and ft is None:
-            raise ArgumentError("load('table')", 'ft', None, 'a column when fn= is given', message="fn= needs ft= too (pass a column of zeros if the table has none)")
+            raise ArgumentError("load('table')", "ft", None, "a column when fn= is given",
+                                message="fn= needs ft= too (pass a column of zeros if the table has none)")
         if force is not None and angle is None:
-            raise ArgumentError("load('table')", 'angle', None, 'a column when force= is given', message="force= needs angle= (the angle between the force and the contact normal)")
+            raise ArgumentError("load('table')", "angle", None, "a column when force= is given",
+                                message="force= needs angle= (the angle between the force and the contact normal)")
         choice("angle_unit", angle_unit, ("rad", "deg"))
         for opt, val, allowed in (("errors", errors, ("raise", "warn")), ("duplicates", duplicates, ("raise", "keep", "first")),
                                   ("empty", empty, ("keep", "skip", "raise"))):
@@ -348,20 +351,26 @@ class TableSource:
         mu = friction(mu)
         scale = positive("scale", scale)
         if not (sep in ("auto", None) or (isinstance(sep, str) and sep)):
-            raise ArgumentError("load('table')", 'sep', sep, "'auto', None or a non-empty string", message=f"sep must be 'auto', None (whitespace) or a non-empty string; got {sep!r}")
+            raise ArgumentError("load('table')", "sep", sep, "'auto', None or a non-empty string",
+                                message=f"sep must be 'auto', None (whitespace) or a non-empty string; got {sep!r}")
         if not (comment is None or (isinstance(comment, str) and comment)):
-            raise ArgumentError("load('table')", 'comment', comment, 'None or a non-empty string', message=f"comment must be None or a non-empty string; got {comment!r}")
+            raise ArgumentError("load('table')", "comment", comment, "None or a non-empty string",
+                                message=f"comment must be None or a non-empty string; got {comment!r}")
         if header is not None and not isinstance(header, bool):
-            raise ArgumentError("load('table')", 'header', header, 'True, False or None', message=f"header must be True, False or None (detect); got {header!r}")
+            raise ArgumentError("load('table')", "header", header, "True, False or None",
+                                message=f"header must be True, False or None (detect); got {header!r}")
         if wall_id is not None and (isinstance(wall_id, bool) or not isinstance(wall_id, (int, np.integer))):
-            raise ArgumentError("load('table')", 'wall_id', wall_id, 'an integer', message=f"wall_id must be the integer j value that marks a wall (PeGS: -1); got {wall_id!r}")
+            raise ArgumentError("load('table')", "wall_id", wall_id, "an integer",
+                                message=f"wall_id must be the integer j value that marks a wall (PeGS: -1); got {wall_id!r}")
         chunk_lines = count("chunk_lines", chunk_lines)
         if units is not None and not isinstance(units, dict):
-            raise ArgumentError("load('table')", 'units', units, "a dict such as {'force': 'N'}", message=f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
+            raise ArgumentError("load('table')", "units", units, "a dict such as {'force': 'N'}",
+                                message=f"units must be a dict such as {{'force': 'N'}}; got {units!r}")
         extra = [extra] if isinstance(extra, (str, int)) else list(extra)
         bad = [e for e in extra if isinstance(e, bool) or not isinstance(e, (str, int, np.integer))]
         if bad:
-            raise ArgumentError("load('table')", 'extra', bad[0], 'header names or 0-based indices', message=f"extra= lists columns by header name or 0-based index; got {bad[0]!r}")
+            raise ArgumentError("load('table')", "extra", bad[0], "header names or 0-based indices",
+                                message=f"extra= lists columns by header name or 0-based index; got {bad[0]!r}")
         cols = {"fn": fn, "ft": ft, "force": force, "angle": angle, "frame": frame, "i": i, "j": j,
                 "mu_contact": mu_contact, "sliding": sliding}
         for e in extra:
@@ -500,7 +509,8 @@ def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="rais
     ``"duplicate_row"``. Returns the new column dict, provenance notes and dropped counts.
     """
     if mode not in ("average", "both"):
-        raise ArgumentError("load('table')", 'symmetrize', mode, "'average' or 'both'", message=f"symmetrize must be 'average' or 'both'; got {mode!r}")
+        raise ArgumentError("load('table')", "symmetrize", mode, "'average' or 'both'",
+                            message=f"symmetrize must be 'average' or 'both'; got {mode!r}")
     i, j = kw["i"], kw["j"]
     wall = kw["wall"] if kw.get("wall") is not None else np.zeros(i.size, bool)
     pp = ~wall
@@ -661,7 +671,8 @@ class PegsSource:
             elif fmt == "matrix":
                 yield self._matrix(path, tangential, symmetrize, mu, units, errors)
             else:
-                raise ArgumentError("load('table')", 'format', fmt, "'auto', 'adjacency', 'matrix' or 'bonds'", message=f"format must be 'auto', 'adjacency', 'matrix' or 'bonds'; got {fmt!r}")
+                raise ArgumentError("load('table')", "format", fmt, "'auto', 'adjacency', 'matrix' or 'bonds'",
+                                    message=f"format must be 'auto', 'adjacency', 'matrix' or 'bonds'; got {fmt!r}")
 
     def _matrix(self, path, tangential, symmetrize, mu, units, errors):
         path = Path(path)

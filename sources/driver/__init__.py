@@ -37,14 +37,16 @@ def _scene(spec):
         return Scene.from_dict(spec)
     if isinstance(spec, str) or hasattr(spec, "__fspath__"):
         return Scene.from_toml(spec)
-    raise ArgumentError('load', 'spec', type(spec).__name__, 'a Scene, a scene mapping or a TOML path', message=f"the driver source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
+    raise ArgumentError("load", "spec", type(spec).__name__, "a Scene, a scene mapping or a TOML path",
+                        message=f"the driver source needs a Scene, a scene mapping or a TOML path; got {type(spec).__name__}")
 
 
 def iter_load(spec, *, progress: bool = False, checkpoint=None, **options):
     """Run the scene ``spec`` and yield one ``Contacts`` per read-out stage, as each becomes static."""
     if options:
-        raise ArgumentError('load', 'options', sorted(options), "no options besides the driver's own", message=f"unknown option(s) for the driver source: {', '.join(sorted(options))}; "
-                            "set physics and accuracy in the Scene")
+        raise ArgumentError("load", "options", sorted(options), "no options besides the driver's own",
+                            message=f"unknown option(s) for the driver source: {', '.join(sorted(options))}; "
+                                    "set physics and accuracy in the Scene")
     from .protocol import iter_stages
     for _k, _rec, snap in iter_stages(_scene(spec), progress=progress, checkpoint=checkpoint):
         if snap is not None:

@@ -110,10 +110,12 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     timestep = None if timestep is None else positive("timestep", timestep)
     units = "si" if units is None else units
     if not isinstance(units, (str, dict)):
-        raise ArgumentError("load('liggghts')", 'units', units, 'a LAMMPS unit style or a dict', message=f"units must be a LAMMPS unit style ({', '.join(UNIT_STYLES)}) or a dict; got {units!r}")
+        raise ArgumentError("load('liggghts')", "units", units, "a LAMMPS unit style or a dict",
+                            message=f"units must be a LAMMPS unit style ({', '.join(UNIT_STYLES)}) or a dict; got {units!r}")
     if isinstance(units, str):
         if units not in UNIT_STYLES:
-            raise ArgumentError("load('liggghts')", 'units', units, 'a unit style known to the reader, or a dict', message=f"unit style {units!r} not known to the reader ({', '.join(UNIT_STYLES)}); pass units= as a dict")
+            raise ArgumentError("load('liggghts')", "units", units, "a unit style known to the reader, or a dict",
+                                message=f"unit style {units!r} not known to the reader ({', '.join(UNIT_STYLES)}); pass units= as a dict")
         units = UNIT_STYLES[units]
     opts = dict(keywords=keywords, script=script, wall=wall, mu=mu, volume=volume, units=units,
                 timestep=timestep, history_size=history_size, errors=errors, empty=empty,

@@ -185,7 +185,8 @@ def _read_snapshot(r: _Reader, opts, warned):
     notes = []
     if isinstance(vol, str):
         if vol != "box":
-            raise ArgumentError("load('liggghts')", 'volume', vol, "a number or 'box'", message=f"volume must be a number or 'box'; got {vol!r}")
+            raise ArgumentError("load('liggghts')", "volume", vol, "a number or 'box'",
+                                message=f"volume must be a number or 'box'; got {vol!r}")
         vol = box.volume if box is not None else None
     elif vol is None and box is not None and box.all_periodic and not is_wall:
         vol = box.volume

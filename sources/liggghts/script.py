@@ -36,12 +36,14 @@ def columns(keywords=None, *, history_size: int = 3) -> tuple[dict[str, slice], 
     else:
         if not isinstance(keywords, str) and not (isinstance(keywords, (list, tuple))
                                                   and all(isinstance(k, str) for k in keywords)):
-            raise ArgumentError('pair_gran_local', 'keywords', keywords, 'a string or a list of strings', message=f"keywords must be a string or a list of strings as typed in the compute command "
-                                f"(e.g. 'pos id force'); got {keywords!r}")
+            raise ArgumentError("pair_gran_local", "keywords", keywords, "a string or a list of strings",
+                                message=f"keywords must be a string or a list of strings as typed in the compute command "
+                                        f"(e.g. 'pos id force'); got {keywords!r}")
         toks = keywords.split() if isinstance(keywords, str) else list(keywords)
         bad = [t for t in toks if t not in _KNOWN]
         if bad:
-            raise ArgumentError('pair_gran_local', 'keywords', bad, 'keywords LIGGGHTS 3.8 knows', message=f"unknown pair/gran/local keyword(s) {bad}; LIGGGHTS 3.8 knows {' '.join(_KNOWN)}")
+            raise ArgumentError("pair_gran_local", "keywords", bad, "keywords LIGGGHTS 3.8 knows",
+                                message=f"unknown pair/gran/local keyword(s) {bad}; LIGGGHTS 3.8 knows {' '.join(_KNOWN)}")
         kws = set(toks) if toks else set(DEFAULT_KEYWORDS)
     out, n = {}, 0
     for name, width in BLOCKS:
