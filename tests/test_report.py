@@ -153,3 +153,41 @@ def test_refuses_what_it_cannot_write(tmp_path):
     assert e.value.path == str(other)
     with pytest.raises(ReportError, match="cannot show a str"):
         maxforce.report("forces.txt", tmp_path / "new")
+
+
+def test_log_tick_labels_are_matplotlibs_in_plain_text():
+    # every label matplotlib's own log formatter gives on a drawn axis, rewritten with
+    # superscripts; the reference spells each tick's value from its mantissa and exponent,
+    # the exponent digit by digit by the Unicode names of the superscripts
+    import unicodedata
+
+    from maxforce.reporting._figures import _plt, plain_power
+
+    plt = _plt()
+    fig, ax = plt.subplots()
+    checked = 0
+    for lo, hi in ((1e-13, 1e17), (2e-4, 3e-3), (0.5, 40)):
+        ax.set_yscale("log")
+        ax.set_ylim(lo, hi)
+        fig.canvas.draw()
+        for locs, labels in ((ax.yaxis.get_majorticklocs(), ax.get_yticklabels()),
+                             (ax.yaxis.get_minorticklocs(), ax.get_yticklabels(minor=True))):
+            for v, t in zip(locs, labels):
+                if not t.get_text():
+                    continue
+                exp = int(np.floor(np.log10(v) + 1e-9))
+                mant = round(v / 10.0 ** exp)
+                sup = "".join(unicodedata.lookup("SUPERSCRIPT " + (
+                    "MINUS" if ch == "-" else unicodedata.name(ch).split()[-1])) for ch in str(exp))
+                assert plain_power(t.get_text()) == (f"{mant}\u00d7" if mant != 1 else "") + \
+                    "10" + sup, (v, t.get_text())
+                checked += 1
+    plt.close(fig)
+    assert checked > 20
+    assert plain_power("0.5") == "0.5" and plain_power("$x$") == "$x$"
+
+
+def test_log_axes_carry_no_mathtext(written):
+    d, _, _ = written
+    svg = (d / "marginal-0.svg").read_text()
+    assert "\\mathdefault" not in svg and "10\u207b" in svg   # e.g. 10⁻² on the log axis

@@ -7,7 +7,9 @@ Distributions in Frictional Granular Media" (the source paper; see :mod:`maxforc
 """
 from __future__ import annotations
 
+import functools
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,15 +20,55 @@ STYLES = [("#000000", "-"), ("#d55e00", "--"), ("#0072b2", ":"), ("#009e73", "-.
 DATA_GREY = "0.72"
 
 
+_SUP = str.maketrans("0123456789-+", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078"
+                     "\u2079\u207b\u207a")
+_MATH_POWER = re.compile(r"^\$\\mathdefault\{(?:([^{}]*?)\\times)?10\^\{([-+]?\d+)\}\}\$$")
+
+
+def plain_power(label: str) -> str:
+    """``$\\mathdefault{2\\times10^{-3}}$`` (matplotlib's log tick label) as plain text with
+    superscripts, ``2\u00d710\u207b\u00b3``: the same label without a mathtext parse, which was
+    a third of a figure's drawing time. Other labels are returned unchanged."""
+    m = _MATH_POWER.match(label)
+    if m is None:
+        return label
+    mant, exp = m.groups()
+    return (f"{mant}\u00d7" if mant else "") + "10" + exp.translate(_SUP)
+
+
+@functools.cache
+def _plain_log_formatter():
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        """matplotlib's log-axis labels (same ticks, same minor-label rule) in plain text."""
+
+        def __call__(self, x, pos=None):
+            return plain_power(super().__call__(x, pos))
+
+    return PlainLogFormatter
+
+
 def _plt():
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    # axes.titley fixed: the title sits at the top of the axes (there are no ticks above
+    # them) and matplotlib does not measure every tick label to place it at each draw
     plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
-                         "legend.fontsize": 8.5, "svg.fonttype": "none"})
+                         "legend.fontsize": 8.5, "svg.fonttype": "none", "axes.titley": 1.0})
     return plt
+
+
+def log_axis(ax, which="y"):
+    """Logarithmic ``which`` axis whose tick labels are plain text (:func:`plain_power`)."""
+    (ax.set_yscale if which == "y" else ax.set_xscale)("log")
+    axis = ax.yaxis if which == "y" else ax.xaxis
+    cls = _plain_log_formatter()
+    axis.set_major_formatter(cls())
+    axis.set_minor_formatter(cls(labelOnlyBase=False))
 
 
 def save(fig, out: Path, name: str):
@@ -86,7 +128,7 @@ def marginal(fit, hist, xlabel, band=None):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("probability density (per unit x)")
         if logy:
-            ax.set_yscale("log")
+            log_axis(ax)
             pos = dens[dens > 0]
             if pos.size:
                 ax.set_ylim(0.3 * pos.min(), 3 * max(pos.max(), pdf.max()))
@@ -155,7 +197,7 @@ def joint(fit, xn, xt, mu_label):
     g = np.linspace(lo, -1e-9, 200)
     ax.plot(g, d.coulomb_gap().pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
             label="fitted joint")
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set_xlabel("$y = x_t - s\\, x_n$ (units of $\\langle F_t\\rangle$)")
     ax.set_ylabel("probability density")
     ax.set_title("coulomb gap (Eq. (34))")
@@ -189,12 +231,13 @@ def simulation(stages, slips):
                  label="target")
     axes[0].plot(k, stages["pressure_walls"], color=STYLES[0][0], marker="o", ls="-",
                  label="measured (walls)")
-    axes[0].set_yscale("log")
+    log_axis(axes[0])
     axes[0].set_xlabel("stage")
     axes[0].set_ylabel("pressure P (simulation units)")
     axes[0].set_title("pressure per stage")
     axes[0].legend()
-    axes[1].semilogy(k, stages["residual"], color=STYLES[0][0], marker="o")
+    axes[1].plot(k, stages["residual"], color=STYLES[0][0], marker="o")
+    log_axis(axes[1])
     axes[1].set_xlabel("stage")
     axes[1].set_ylabel("RMS net force / <Fn>")
     axes[1].set_title("residual at the static state")
@@ -211,7 +254,7 @@ def simulation(stages, slips):
             ax.legend()
         else:
             ax.plot(P, ns, color=STYLES[0][0], marker="o")
-        ax.set_xscale("log")
+        log_axis(ax, "x")
         ax.invert_xaxis()
         ax.set_xlabel("pressure P (decompressing)")
         ax.set_ylabel("$N_s(P)$: slips since $P_{max}$")
@@ -231,7 +274,7 @@ def pressures(series):
         for (name, v), (c, ls) in zip(series.items(), STYLES):
             ax.errorbar(v[0], v[col], yerr=v[col + 1], color=c, ls=ls, marker="os^v"[len(ax.lines) % 4],
                         capsize=3, label=name)
-        ax.set_xscale("log")
+        log_axis(ax, "x")
         ax.set_xlabel("pressure P (source units)")
         ax.set_ylabel(f"{sym} (dimensionless)")
         ax.set_title(f"{sym} against pressure")
@@ -252,7 +295,7 @@ def comparison(forms, hist, scale, xlabel):
     g = np.linspace(1e-4, xmax, 400)
     for (name, dist), (c, ls) in zip(forms, STYLES * 2):
         ax.plot(g, dist.pdf(g), color=c, ls=ls, lw=1.5, label=name)
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("probability density")
     ax.set_title("compared forms")
