@@ -1,9 +1,12 @@
 """``maxforce fit`` speed, map-reduce scaling, and the demo's ensemble size.
 
-    python benchmarks/bench_fit.py speed [--rows 1000000] [--rounds 3]
+    python benchmarks/bench_fit.py speed [--rows 1000000] [--rounds 5] [--baseline REV]
         a --rows LIGGGHTS dump local (the shared Force Chain Finder rows of pair4000.txt
         repeated): reading it alone (maxforce.load) against ``maxforce fit`` on it (read,
         marginal MLE, report with figures), median of interleaved rounds; target ratio <= 3.
+        With --baseline, every round also runs ``maxforce fit`` with the report's figure
+        module (maxforce/reporting/_figures.py) of git revision REV swapped in, in the same
+        process, so before and after see the same load.
     python benchmarks/bench_fit.py scaling [--files 16] [--rows 100000]
         map-reduce of --files dumps on a dask LocalCluster of 1 and of 2 worker processes:
         contacts per second (the cluster's start-up not counted).
@@ -17,9 +20,11 @@ Every run prints the machine it ran on.
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import os
 import platform
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -52,29 +57,66 @@ def build(path: Path, rows: int, step: int = 0):
     return path
 
 
+def figures_at(rev):
+    """maxforce/reporting/_figures.py as it was at git revision ``rev``, as a module."""
+    src = subprocess.run(["git", "show", f"{rev}:maxforce/reporting/_figures.py"], cwd=HERE,
+                         check=True, capture_output=True, text=True).stdout
+    spec = importlib.util.spec_from_loader("maxforce.reporting._figures_baseline", loader=None)
+    mod = importlib.util.module_from_spec(spec)
+    mod.__package__ = "maxforce.reporting"
+    exec(compile(src, f"{rev}:maxforce/reporting/_figures.py", "exec"), mod.__dict__)
+    return mod
+
+
 def speed(a):
+    import matplotlib
+
+    import maxforce.reporting as rep
     from maxforce.cli import fit_files
 
+    rc = matplotlib.rcParams.copy()   # each figure module sets its own on top of these
+    variants = {"after": rep.figs}
+    if a.baseline:
+        variants = {"before": figures_at(a.baseline), **variants}
     with tempfile.TemporaryDirectory() as tmp:
         dump = build(Path(tmp) / "dump.txt", a.rows)
         maxforce.load("liggghts", dump, **OPTS, mu=0.5)  # compile and cache first
-        reads, fits, reps = [], [], []
+
+        def fit(name, out):
+            matplotlib.rcParams.update(rc)
+            rep.figs = variants[name]
+            try:
+                t0 = time.perf_counter()
+                res, _ = fit_files([str(dump)], options=OPTS, mu=0.5, out=out, progress=False,
+                                   quiet=True)
+                t1 = time.perf_counter()
+                maxforce.report(res, Path(str(out) + "-again"))
+                return t1 - t0, time.perf_counter() - t1
+            finally:
+                rep.figs = variants["after"]
+
+        for name in variants:   # warm up: imports, font cache
+            fit(name, Path(tmp) / f"warm-{name}")
+        reads, fits, reps = [], {v: [] for v in variants}, {v: [] for v in variants}
         for k in range(a.rounds):
             t0 = time.perf_counter()
             maxforce.load("liggghts", dump, **OPTS, mu=0.5)
             reads.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            res, _ = fit_files([str(dump)], options=OPTS, mu=0.5, out=Path(tmp) / f"r{k}",
-                               progress=False, quiet=True)
-            fits.append(time.perf_counter() - t0)
-            t0 = time.perf_counter()
-            maxforce.report(res, Path(tmp) / f"again{k}")
-            reps.append(time.perf_counter() - t0)
-        r, f, p = (statistics.median(x) for x in (reads, fits, reps))
+            for name in (variants if k % 2 == 0 else list(variants)[::-1]):
+                f, p = fit(name, Path(tmp) / f"{name}{k}")
+                fits[name].append(f)
+                reps[name].append(p)
         print(machine())
-        print(f"{a.rows} rows: read {r:.2f} s, maxforce fit {f:.2f} s (report alone {p:.2f} s); "
-              f"fit / read = {f / r:.2f} (median of {a.rounds} rounds; ratios per round "
-              f"{', '.join(f'{y / x:.2f}' for x, y in zip(reads, fits))})")
+        r = statistics.median(reads)
+        print(f"{a.rows} rows, {a.rounds} interleaved rounds: read {r:.2f} s (median; "
+              f"{min(reads):.2f}-{max(reads):.2f})")
+        for name in variants:
+            f, p = statistics.median(fits[name]), statistics.median(reps[name])
+            ratios = [y / x for x, y in zip(reads, fits[name])]
+            label = f"{name} ({a.baseline})" if name == "before" else name
+            print(f"  {label}: maxforce fit {f:.2f} s (report alone {p:.2f} s); fit / read = "
+                  f"{statistics.median(ratios):.2f} median (per round "
+                  f"{', '.join(f'{x:.2f}' for x in ratios)})")
 
 
 def scaling(a):
@@ -124,7 +166,9 @@ def main(argv=None):
     sub = ap.add_subparsers(dest="mode", required=True)
     s = sub.add_parser("speed")
     s.add_argument("--rows", type=int, default=1_000_000)
-    s.add_argument("--rounds", type=int, default=3)
+    s.add_argument("--rounds", type=int, default=5)
+    s.add_argument("--baseline", metavar="REV",
+                   help="also time the report's figures of git revision REV (e.g. bf00e49)")
     s.set_defaults(func=speed)
     c = sub.add_parser("scaling")
     c.add_argument("--files", type=int, default=16)

@@ -164,7 +164,7 @@ def test_log_tick_labels_are_matplotlibs_in_plain_text():
     from maxforce.reporting._figures import _plt, plain_power
 
     plt = _plt()
-    fig, ax = plt.subplots()
+    fig, ax = plt.subplots(figsize=(2, 3), dpi=50)
     checked = 0
     for lo, hi in ((1e-13, 1e17), (2e-4, 3e-3), (0.5, 40)):
         ax.set_yscale("log")
@@ -191,3 +191,28 @@ def test_log_axes_carry_no_mathtext(written):
     d, _, _ = written
     svg = (d / "marginal-0.svg").read_text()
     assert "\\mathdefault" not in svg and "10\u207b" in svg   # e.g. 10⁻² on the log axis
+
+
+@pytest.mark.parametrize("which,lims,replaced", [("y", (1e-7, 3.0), True),
+                                                 ("x", (0.02, 400.0), True),
+                                                 ("y", (0.2, 1.5), False)])  # labelled minors
+def test_one_artist_minor_marks_draw_matplotlibs_ticks(which, lims, replaced):
+    # the reference is matplotlib drawing its own Tick objects: the same pixels
+    from maxforce.reporting._figures import _plt, log_axis, unlabelled_minor_marks
+
+    plt = _plt()
+    pngs = []
+    for light in (False, True):
+        fig, ax = plt.subplots(figsize=(4, 4), dpi=50)
+        ax.plot([1, 2], [1, 2])
+        log_axis(ax, which)
+        (ax.set_ylim if which == "y" else ax.set_xlim)(*lims)
+        assert len((ax.yaxis if which == "y" else ax.xaxis).get_minor_locator()()) > 8
+        if light:
+            unlabelled_minor_marks(fig)
+            minor = (ax.yaxis if which == "y" else ax.xaxis).get_minor_locator()
+            assert (type(minor).__name__ == "NullLocator") == replaced
+        fig.canvas.draw()
+        pngs.append(np.asarray(fig.canvas.buffer_rgba()).copy())
+        plt.close(fig)
+    assert np.array_equal(pngs[0], pngs[1])

@@ -71,8 +71,52 @@ def log_axis(ax, which="y"):
     axis.set_minor_formatter(cls(labelOnlyBase=False))
 
 
+def unlabelled_minor_marks(fig):
+    """Draw each unlabelled set of minor ticks on the log axes of :func:`log_axis` as one
+    marker line instead of one matplotlib ``Tick`` (two lines, two texts) per tick.
+
+    The marks are matplotlib's own: positions from the axis's minor locator within the view,
+    marker, size, width, colour, side and transform copied from one real minor tick. An axis
+    whose minor ticks carry labels (a view of about a decade or less), or a minor grid, keeps
+    its ``Tick`` objects. The minor ticks of a log axis spanning six decades were half the
+    drawing time of the marginal figure."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
+    cls = _plain_log_formatter()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if not isinstance(axis.get_major_formatter(), cls) or \
+                    isinstance(axis.get_minor_locator(), NullLocator):
+                continue
+            lo, hi = sorted(axis.get_view_interval())
+            locs = np.asarray(axis.get_minor_locator()(), float)
+            tr = axis.get_transform()
+            a, b = tr.transform([lo, hi])
+            t = tr.transform(locs)
+            locs = locs[(t >= a - 1e-10 * abs(b - a)) & (t <= b + 1e-10 * abs(b - a))]
+            if any(axis.get_minor_formatter().format_ticks(locs)):
+                continue
+            tick = axis.get_minor_ticks(1)[0]
+            if tick.gridline.get_visible():
+                continue
+            for line in (tick.tick1line, tick.tick2line):
+                if not line.get_visible():
+                    continue
+                x0, y0 = line.get_data()
+                xy = (locs, np.full(locs.size, y0[0])) if axis is ax.xaxis else \
+                    (np.full(locs.size, x0[0]), locs)
+                ax.add_artist(Line2D(*xy, transform=line.get_transform(), ls="none",
+                                     marker=line.get_marker(), ms=line.get_markersize(),
+                                     mew=line.get_markeredgewidth(),
+                                     mec=line.get_markeredgecolor(), clip_on=False,
+                                     zorder=axis.get_zorder()))
+            axis.set_minor_locator(NullLocator())
+
+
 def save(fig, out: Path, name: str):
     """Write ``name``.png and ``name``.svg and close the figure."""
+    unlabelled_minor_marks(fig)
     fig.savefig(out / f"{name}.png", dpi=100)
     fig.set_layout_engine("none")  # the layout is done: do not solve it again for the SVG
     fig.savefig(out / f"{name}.svg")
