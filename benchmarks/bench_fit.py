@@ -7,6 +7,9 @@
         With --baseline, every round also runs ``maxforce fit`` with the report's figure
         module (maxforce/reporting/_figures.py) of git revision REV swapped in, in the same
         process, so before and after see the same load.
+    python benchmarks/bench_fit.py cli [--rows 1000000] [--rounds 5]
+        the same as commands, each a new Python process (its imports inside the time):
+        ``python -c "import maxforce; maxforce.load(...)"`` against ``maxforce fit``.
     python benchmarks/bench_fit.py scaling [--files 16] [--rows 100000]
         map-reduce of --files dumps on a dask LocalCluster of 1 and of 2 worker processes:
         contacts per second (the cluster's start-up not counted).
@@ -119,6 +122,38 @@ def speed(a):
                   f"{', '.join(f'{x:.2f}' for x in ratios)})")
 
 
+def cli(a):
+    exe = Path(sys.executable)
+    with tempfile.TemporaryDirectory() as tmp:
+        dump = build(Path(tmp) / "dump.txt", a.rows)
+        read = [str(exe), "-c", "import maxforce; maxforce.load('liggghts', "
+                f"{str(dump)!r}, keywords={OPTS['keywords']!r}, mu=0.5)"]
+        imp = [str(exe), "-c", "import maxforce"]
+        fit = [str(exe.parent / "maxforce"), "fit", str(dump), "--mu", "0.5", "--option",
+               f"keywords={OPTS['keywords']}"]
+        times = {"import maxforce": [], "read": [], "maxforce fit": []}
+
+        def run(name, cmd):
+            t0 = time.perf_counter()
+            subprocess.run(cmd, check=True, capture_output=True, cwd=tmp)
+            times[name].append(time.perf_counter() - t0)
+
+        run("read", read)   # numba's cache and the font cache written
+        run("maxforce fit", fit + ["--out", str(Path(tmp) / "warm")])
+        times = {k: [] for k in times}
+        for k in range(a.rounds):
+            run("import maxforce", imp)
+            run("read", read)
+            run("maxforce fit", fit + ["--out", str(Path(tmp) / f"r{k}")])
+        print(machine())
+        med = {k: statistics.median(v) for k, v in times.items()}
+        ratios = [f / r for r, f in zip(times["read"], times["maxforce fit"])]
+        print(f"{a.rows} rows, new process each, {a.rounds} interleaved rounds (median): "
+              f"python -c 'import maxforce' {med['import maxforce']:.2f} s, read "
+              f"{med['read']:.2f} s, maxforce fit {med['maxforce fit']:.2f} s; fit / read = "
+              f"{statistics.median(ratios):.2f} (per round {', '.join(f'{x:.2f}' for x in ratios)})")
+
+
 def scaling(a):
     from distributed import Client, LocalCluster
 
@@ -170,6 +205,10 @@ def main(argv=None):
     s.add_argument("--baseline", metavar="REV",
                    help="also time the report's figures of git revision REV (e.g. bf00e49)")
     s.set_defaults(func=speed)
+    m = sub.add_parser("cli")
+    m.add_argument("--rows", type=int, default=1_000_000)
+    m.add_argument("--rounds", type=int, default=5)
+    m.set_defaults(func=cli)
     c = sub.add_parser("scaling")
     c.add_argument("--files", type=int, default=16)
     c.add_argument("--rows", type=int, default=100_000)
