@@ -28,7 +28,7 @@ _MATH_POWER = re.compile(r"^\$\\mathdefault\{(?:([^{}]*?)\\times)?10\^\{([-+]?\d
 def plain_power(label: str) -> str:
     """``$\\mathdefault{2\\times10^{-3}}$`` (matplotlib's log tick label) as plain text with
     superscripts, ``2\u00d710\u207b\u00b3``: the same label without a mathtext parse, which was
-    a third of a figure's drawing time. Other labels are returned unchanged."""
+    about a quarter of a figure's drawing time. Other labels are returned unchanged."""
     m = _MATH_POWER.match(label)
     if m is None:
         return label
