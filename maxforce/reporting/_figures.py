@@ -7,7 +7,9 @@ Distributions in Frictional Granular Media" (the source paper; see :mod:`maxforc
 """
 from __future__ import annotations
 
+import functools
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -18,19 +20,103 @@ STYLES = [("#000000", "-"), ("#d55e00", "--"), ("#0072b2", ":"), ("#009e73", "-.
 DATA_GREY = "0.72"
 
 
+_SUP = str.maketrans("0123456789-+", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078"
+                     "\u2079\u207b\u207a")
+_MATH_POWER = re.compile(r"^\$\\mathdefault\{(?:([^{}]*?)\\times)?10\^\{([-+]?\d+)\}\}\$$")
+
+
+def plain_power(label: str) -> str:
+    """``$\\mathdefault{2\\times10^{-3}}$`` (matplotlib's log tick label) as plain text with
+    superscripts, ``2\u00d710\u207b\u00b3``: the same label without a mathtext parse, which was
+    about a quarter of a figure's drawing time. Other labels are returned unchanged."""
+    m = _MATH_POWER.match(label)
+    if m is None:
+        return label
+    mant, exp = m.groups()
+    return (f"{mant}\u00d7" if mant else "") + "10" + exp.translate(_SUP)
+
+
+@functools.cache
+def _plain_log_formatter():
+    from matplotlib.ticker import LogFormatterSciNotation
+
+    class PlainLogFormatter(LogFormatterSciNotation):
+        """matplotlib's log-axis labels (same ticks, same minor-label rule) in plain text."""
+
+        def __call__(self, x, pos=None):
+            return plain_power(super().__call__(x, pos))
+
+    return PlainLogFormatter
+
+
 def _plt():
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    # axes.titley fixed: the title sits at the top of the axes (there are no ticks above
+    # them) and matplotlib does not measure every tick label to place it at each draw
     plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
-                         "legend.fontsize": 8.5, "svg.fonttype": "none"})
+                         "legend.fontsize": 8.5, "svg.fonttype": "none", "axes.titley": 1.0})
     return plt
+
+
+def log_axis(ax, which="y"):
+    """Logarithmic ``which`` axis whose tick labels are plain text (:func:`plain_power`)."""
+    (ax.set_yscale if which == "y" else ax.set_xscale)("log")
+    axis = ax.yaxis if which == "y" else ax.xaxis
+    cls = _plain_log_formatter()
+    axis.set_major_formatter(cls())
+    axis.set_minor_formatter(cls(labelOnlyBase=False))
+
+
+def unlabelled_minor_marks(fig):
+    """Draw each unlabelled set of minor ticks on the log axes of :func:`log_axis` as one
+    marker line instead of one matplotlib ``Tick`` (two lines, two texts) per tick.
+
+    The marks are matplotlib's own: positions from the axis's minor locator within the view,
+    marker, size, width, colour, side and transform copied from one real minor tick. An axis
+    whose minor ticks carry labels (a view of about a decade or less), or a minor grid, keeps
+    its ``Tick`` objects. The minor ticks of a log axis spanning six decades were half the
+    drawing time of the marginal figure."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
+    cls = _plain_log_formatter()
+    for ax in fig.axes:
+        for axis in (ax.xaxis, ax.yaxis):
+            if not isinstance(axis.get_major_formatter(), cls) or \
+                    isinstance(axis.get_minor_locator(), NullLocator):
+                continue
+            lo, hi = sorted(axis.get_view_interval())
+            locs = np.asarray(axis.get_minor_locator()(), float)
+            tr = axis.get_transform()
+            a, b = tr.transform([lo, hi])
+            t = tr.transform(locs)
+            locs = locs[(t >= a - 1e-10 * abs(b - a)) & (t <= b + 1e-10 * abs(b - a))]
+            if any(axis.get_minor_formatter().format_ticks(locs)):
+                continue
+            tick = axis.get_minor_ticks(1)[0]
+            if tick.gridline.get_visible():
+                continue
+            for line in (tick.tick1line, tick.tick2line):
+                if not line.get_visible():
+                    continue
+                x0, y0 = line.get_data()
+                xy = (locs, np.full(locs.size, y0[0])) if axis is ax.xaxis else \
+                    (np.full(locs.size, x0[0]), locs)
+                ax.add_artist(Line2D(*xy, transform=line.get_transform(), ls="none",
+                                     marker=line.get_marker(), ms=line.get_markersize(),
+                                     mew=line.get_markeredgewidth(),
+                                     mec=line.get_markeredgecolor(), clip_on=False,
+                                     zorder=axis.get_zorder()))
+            axis.set_minor_locator(NullLocator())
 
 
 def save(fig, out: Path, name: str):
     """Write ``name``.png and ``name``.svg and close the figure."""
+    unlabelled_minor_marks(fig)
     fig.savefig(out / f"{name}.png", dpi=100)
     fig.set_layout_engine("none")  # the layout is done: do not solve it again for the SVG
     fig.savefig(out / f"{name}.svg")
@@ -86,7 +172,7 @@ def marginal(fit, hist, xlabel, band=None):
         ax.set_xlabel(xlabel)
         ax.set_ylabel("probability density (per unit x)")
         if logy:
-            ax.set_yscale("log")
+            log_axis(ax)
             pos = dens[dens > 0]
             if pos.size:
                 ax.set_ylim(0.3 * pos.min(), 3 * max(pos.max(), pdf.max()))
@@ -155,7 +241,7 @@ def joint(fit, xn, xt, mu_label):
     g = np.linspace(lo, -1e-9, 200)
     ax.plot(g, d.coulomb_gap().pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
             label="fitted joint")
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set_xlabel("$y = x_t - s\\, x_n$ (units of $\\langle F_t\\rangle$)")
     ax.set_ylabel("probability density")
     ax.set_title("coulomb gap (Eq. (34))")
@@ -189,12 +275,13 @@ def simulation(stages, slips):
                  label="target")
     axes[0].plot(k, stages["pressure_walls"], color=STYLES[0][0], marker="o", ls="-",
                  label="measured (walls)")
-    axes[0].set_yscale("log")
+    log_axis(axes[0])
     axes[0].set_xlabel("stage")
     axes[0].set_ylabel("pressure P (simulation units)")
     axes[0].set_title("pressure per stage")
     axes[0].legend()
-    axes[1].semilogy(k, stages["residual"], color=STYLES[0][0], marker="o")
+    axes[1].plot(k, stages["residual"], color=STYLES[0][0], marker="o")
+    log_axis(axes[1])
     axes[1].set_xlabel("stage")
     axes[1].set_ylabel("RMS net force / <Fn>")
     axes[1].set_title("residual at the static state")
@@ -211,7 +298,7 @@ def simulation(stages, slips):
             ax.legend()
         else:
             ax.plot(P, ns, color=STYLES[0][0], marker="o")
-        ax.set_xscale("log")
+        log_axis(ax, "x")
         ax.invert_xaxis()
         ax.set_xlabel("pressure P (decompressing)")
         ax.set_ylabel("$N_s(P)$: slips since $P_{max}$")
@@ -231,7 +318,7 @@ def pressures(series):
         for (name, v), (c, ls) in zip(series.items(), STYLES):
             ax.errorbar(v[0], v[col], yerr=v[col + 1], color=c, ls=ls, marker="os^v"[len(ax.lines) % 4],
                         capsize=3, label=name)
-        ax.set_xscale("log")
+        log_axis(ax, "x")
         ax.set_xlabel("pressure P (source units)")
         ax.set_ylabel(f"{sym} (dimensionless)")
         ax.set_title(f"{sym} against pressure")
@@ -252,7 +339,7 @@ def comparison(forms, hist, scale, xlabel):
     g = np.linspace(1e-4, xmax, 400)
     for (name, dist), (c, ls) in zip(forms, STYLES * 2):
         ax.plot(g, dist.pdf(g), color=c, ls=ls, lw=1.5, label=name)
-    ax.set_yscale("log")
+    log_axis(ax)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("probability density")
     ax.set_title("compared forms")
