@@ -73,7 +73,7 @@ class ParetoKWarning(UserWarning):
         self.models = list(models)
 
 
-class CompareError(MaxforceError):
+class CompareError(MaxforceError, ValueError):
     """The models cannot be compared on these data.
 
     Attributes
@@ -254,7 +254,8 @@ class Comparison:
         for p in self.pairs:
             if {p["a"], p["b"]} == {a, b}:
                 return p
-        raise KeyError(f"no pair ({a!r}, {b!r}); models: {', '.join(self.ranking)}")
+        raise CompareError(f"no pair ({a!r}, {b!r}) in this comparison; models: "
+                           f"{', '.join(self.ranking)}", model=f"{a}, {b}")
 
     def to_dict(self) -> dict:
         return dict(rows=[dict(r) for r in self.rows], pairs=[dict(p) for p in self.pairs],

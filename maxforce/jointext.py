@@ -43,7 +43,7 @@ import numpy as np
 from scipy import stats
 
 from . import families as _fam
-from .errors import FitError
+from .errors import ConvergenceError, FitError
 
 __all__ = ["EDGE_TOL", "edge_contacts", "edge_mixture", "EdgeMixture", "EdgeGap",
            "EdgeMixtureFamily", "BandedJointFamily", "EdgeMixtureFit"]
@@ -640,7 +640,9 @@ def _draw_radial(nu, A, B, rng):
         ok = np.log(rng.uniform(size=todo.size)) < la
         out[todo[ok]] = x[ok]
         todo = todo[~ok]
-    raise RuntimeError("log-joint rvs: rejection did not terminate")   # pragma: no cover
+    raise ConvergenceError("log-joint rvs: the rejection sampler left "  # pragma: no cover
+                           f"{todo.size} draws after 10000 rounds", what="log-joint rvs",
+                           iterations=10_000, remaining=int(todo.size))
 
 
 def _log_joint_rvs(self, size=1, random_state=None):

@@ -91,7 +91,7 @@ def test_table_object(qdata):
     df = c.to_dataframe()
     assert list(df.index) == c.ranking and df.loc["q-model", "k"] == 2
     assert c.pair("maxent", "exponential") is c.pair("exponential", "maxent")
-    with pytest.raises(KeyError):
+    with pytest.raises(CompareError, match="no pair"):
         c.pair("q-model", "blair")
 
 
