@@ -211,7 +211,7 @@ def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progr
 
 def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto", seed=None,
            progress=True, chains=1, upper=None, unit=None, max_steps=20_000, n_tau=50,
-           log_likelihood="auto", predictive=True):
+           log_likelihood="auto", predictive=True, draws=None):
     """Sample the posterior of a family's parameters given force data.
 
     Parameters
@@ -249,6 +249,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     predictive : bool
         Store ``posterior_predictive``: for up to 200 draws per chain, a data set of the
         observed size drawn on the window.
+    draws : int, optional
+        Keep at most this many draws per chain (walkers x steps), thinning further than
+        ``tau / 2``; tau and the ESS still come from the whole chain. The knob for the size of
+        the pointwise log-likelihood (``draws x n`` numbers), e.g. for LOO on many contacts.
 
     Returns
     -------
@@ -309,6 +313,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
             needed=int(n_tau * tau_max)), stacklevel=2)
     if burn >= min(lengths) - 2:
         burn = min(lengths) // 2
+    if draws is not None:
+        if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
+            raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
+        thin = max(thin, int(math.ceil((min(lengths) - burn) * nw / int(draws))))
     ch = [r[0].get_chain(discard=burn, thin=thin) for r in runs]
     lpk = [r[0].get_log_prob(discard=burn, thin=thin) for r in runs]
     D = min(c.shape[0] for c in ch)

@@ -107,7 +107,7 @@ def _optional(module, name):
 
 
 def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = False,
-               progress=False, runs: int = 1, executor=None):
+               progress=False, runs: int = 1, executor=None, quick: bool = False):
     """Run ``runs`` packings of a scene (default :func:`maxforce.scenes.default`), pool their
     contacts at each pressure, fit the maxent marginals of normal and tangential forces and
     the Coulomb-masked joint there, count the slips of the decompression (the paper's
@@ -159,7 +159,7 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
     if not quiet:
         _print_scene_table(scene, ens, table)
     if out:
-        page = _scene_report(scene, ens, table, out, progress)
+        page = _scene_report(scene, ens, table, out, progress, quick)
         if not quiet:
             print(f"\nwrote {page}")
     return ens, table
@@ -195,7 +195,9 @@ def _print_scene_table(scene, ens, table):
         print("  " + "  ".join(f"P={p:.3g}: {k:.3g}" for p, k in zip(P, ns)))
 
 
-def _scene_report(scene, ens, table, out, progress):
+def _scene_report(scene, ens, table, out, progress, quick=False):
+    """The demo's report; ``quick``: posteriors at the highest and lowest pressure only, and
+    the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling."""
     from dataclasses import replace
 
     from .mapreduce import summarize
@@ -213,6 +215,8 @@ def _scene_report(scene, ens, table, out, progress):
     sample = _optional("bayes", "sample")
     if sample is not None:  # Bayesian fits where this version has them
         rows = [r for r in table if not isinstance(r["normal"], Exception)]
+        if quick and len(rows) > 2:
+            rows = [rows[0], rows[-1]]
         if progress:   # one bar over the pressures, not one per posterior
             from tqdm.auto import tqdm
             rows = tqdm(rows, desc="posteriors", unit="pressure")
@@ -223,7 +227,8 @@ def _scene_report(scene, ens, table, out, progress):
     compare = _optional("", "compare")
     if compare is not None:
         for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
-            results[f"P = {r['pressure']:.3g}: forms compared"] = compare(r["contacts"].fn)
+            results[f"P = {r['pressure']:.3g}: forms compared"] = (
+                compare(r["contacts"].fn, loo=False) if quick else compare(r["contacts"].fn))
     for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]
@@ -493,7 +498,7 @@ def _demo(a):
         from .reporting import prepare_dir
         prepare_dir(a.out)  # before the simulation
     scene_demo(scene, a.out or None, progress=not a.no_progress,
-               runs=a.runs or (DEMO_RUNS_QUICK if a.quick else DEMO_RUNS))
+               runs=a.runs or (DEMO_RUNS_QUICK if a.quick else DEMO_RUNS), quick=a.quick)
     return 0
 
 
@@ -522,7 +527,8 @@ def _parser():
     p.add_argument("--out", default="maxforce-demo", metavar="DIR",
                    help="report directory to write (default ./maxforce-demo; '' for none)")
     p.add_argument("--quick", action="store_true",
-                   help=f"{DEMO_RUNS_QUICK} packings instead of {DEMO_RUNS}: a first look")
+                   help=f"{DEMO_RUNS_QUICK} packings instead of {DEMO_RUNS}, posteriors at the highest "
+                        "and lowest pressure only, forms compared without LOO: a first look")
     p.add_argument("--runs", type=int, help=argparse.SUPPRESS)
     p.add_argument("--scene", metavar="FILE", help="a scene TOML file instead of the built-in default")
     p.add_argument("--synthetic", action="store_true",

@@ -418,6 +418,10 @@ def _add_loo(fitted, rows, seed, kw):
     kw = dict(kw)
     kw.setdefault("progress", False)
     kw.setdefault("predictive", False)
+    # PSIS-LOO needs the pointwise log-likelihood (draws x n numbers): 2000 draws keep it at
+    # 16 kB per contact whatever the chain's length
+    kw.setdefault("draws", 2000)
+    kw.setdefault("log_likelihood", True)
     ss = np.random.SeedSequence(seed)
     elpd = {}
     for (name, m), s in zip(fitted.items(), ss.spawn(len(fitted))):

@@ -144,3 +144,17 @@ def test_contacts_and_the_joint():
     # the marginal forms read the normal forces of the same Contacts
     i2 = bayes.sample("exponential", c, steps=300, seed=1, progress=False, predictive=False)
     assert np.array_equal(i2.observed_data["obs"].values, c.fn)
+
+
+def test_draws_caps_the_kept_draws_not_the_chain():
+    """``draws=`` thins the kept draws (the size of the pointwise log-likelihood) while tau,
+    and so the ESS, still come from the whole chain."""
+    rng = np.random.default_rng(11)
+    x = maxforce.maxent_marginal(-0.65, 0.58).rvs(1500, random_state=rng)
+    full = maxforce.bayes.sample("maxent", x, progress=False, seed=3, predictive=False)
+    few = maxforce.bayes.sample("maxent", x, progress=False, seed=3, predictive=False, draws=300)
+    assert few.posterior.sizes["draw"] <= 300 < full.posterior.sizes["draw"]
+    assert few.attrs["tau"] == full.attrs["tau"] and few.attrs["ess_tau"] == full.attrs["ess_tau"]
+    assert few.log_likelihood["obs"].shape[-1] == x.size
+    with pytest.raises(maxforce.errors.ArgumentError, match="draws"):
+        maxforce.bayes.sample("maxent", x, progress=False, seed=3, draws=0)
