@@ -221,7 +221,7 @@ def _scene_report(scene, ens, table, out, progress, quick=False):
             from tqdm.auto import tqdm
             rows = tqdm(rows, desc="posteriors", unit="pressure")
         for r in rows:
-            idata = sample("maxent", r["contacts"].fn, progress=False)
+            idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
             results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
             results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
     compare = _optional("", "compare")
@@ -422,7 +422,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         for key, f in (("normal", arr[0]), ("tangential", arr[1])):
             label = f"{'pooled' if len(summ) > 1 else 'all contacts'} {key}"
             idata = sample("maxent", f, threshold=threshold if key == "normal" else None,
-                           progress=progress is not False)
+                           progress=progress is not False, log_likelihood=False)
             results[label]["posterior"] = idata
             results[f"{key}: posterior"] = idata
     if compare:

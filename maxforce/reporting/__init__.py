@@ -471,9 +471,11 @@ def _comparison_section(page, out, entries):
             cells.append(line)
         page.table(cols, cells)
         forms = [(str(r.get(cols[0])), r["dist"]) for r in rows if hasattr(r.get("dist"), "pdf")]
+        hist = getattr(table, "hist", None)
+        scale = getattr(table, "scale", 1.0)
+        if not forms:
+            forms, hist, scale = _compared_forms(table, rows, hist, scale)
         if forms:
-            hist = getattr(table, "hist", None)
-            scale = getattr(table, "scale", 1.0)
             figs.save(figs.comparison(forms, hist, scale, "$x = F/\\langle F\\rangle$"), out,
                       f"comparison-{k}")
             page.figure(f"comparison-{k}", "Every compared form's pdf on one plot")
@@ -573,3 +575,34 @@ def _simulation_section(page, out, entries):
         figs.save(figs.simulation(cols, slips), out, f"simulation-{k}")
         page.figure(f"simulation-{k}", f"{name}: pressure, residual and packing fraction per "
                     "stage, and the slips N_s(P) on decompression")
+
+
+class _InUnitsOf:
+    """A frozen distribution of forces shown as the density of ``x = F / scale``."""
+
+    def __init__(self, dist, scale):
+        self.dist, self.scale = dist, float(scale)
+
+    def pdf(self, x):
+        return self.dist.pdf(np.asarray(x) * self.scale) * self.scale
+
+
+def _compared_forms(table, rows, hist, scale):
+    """The fitted forms of a :class:`maxforce.compare.Comparison` (its ``models``), in units of
+    the data's mean force, with the histogram of the compared observations."""
+    from ..mapreduce import ForceHistogram
+
+    models = getattr(table, "models", None) or {}
+    forms, x = [], None
+    for r in rows:
+        m = models.get(r.get("model"))
+        dist = getattr(getattr(m, "fit", None), "dist", None)
+        if dist is None or not hasattr(dist, "pdf"):
+            continue
+        if x is None:
+            x = np.asarray(getattr(m.win, "x", ()), dtype=float)
+        forms.append((str(r["model"]), dist))
+    if not forms or x is None or x.ndim != 1 or not x.size:
+        return [], hist, scale
+    mean = float(np.mean(x))
+    return [(n, _InUnitsOf(d, mean)) for n, d in forms], ForceHistogram.of(x), mean
