@@ -16,10 +16,11 @@ import argparse
 import json
 import math
 import sys
+import warnings
 
 __all__ = ["main", "demo", "scene_demo", "fit_files", "guess_source", "UsageError"]
 
-from .errors import MaxforceError
+from .errors import MaxforceError, NotStaticWarning
 
 # The paper's fitted multipliers for its simulations at the higher pressure
 # (Figs. comsim1 and comsim2, upper panels).
@@ -129,10 +130,21 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
         from .reporting import prepare_dir
         prepare_dir(out)
     scene = scenes.default() if scene is None else scene
-    if runs == 1:
-        ens = Ensemble((simulate(scene, progress=progress),))
-    else:
-        ens = simulate_ensemble(scene, runs, executor, progress=progress)
+    # a stage that ends below its target (a rearrangement at a fixed wall while unloading) is
+    # flagged in run.stages["undershoot"]: counted once below instead of one warning each
+    # (worker processes inherit the filter)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NotStaticWarning)
+        if runs == 1:
+            ens = Ensemble((simulate(scene, progress=progress),))
+        else:
+            ens = simulate_ensemble(scene, runs, executor, progress=progress)
+    n_under = sum(int(np.count_nonzero(r.stages.get("undershoot", ()))) for r in ens)
+    if n_under and not quiet:
+        n_st = sum(len(r.stages["target"]) for r in ens)
+        print(f"note: {n_under} of {n_st} stages ended below their target pressure (the packing "
+              "rearranged at a fixed wall while unloading; flagged in run.stages['undershoot']); "
+              "their contacts are pooled at the measured pressure")
     first = ens[0]
     table = []
     for k, stage in enumerate(first.snapshot_stage):
