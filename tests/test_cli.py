@@ -212,7 +212,7 @@ def test_fit_wires_bayes_and_compare_when_they_exist(tmp_path, monkeypatch):
 
     calls = []
 
-    def sample(model, data, *, threshold=None, progress=True):
+    def sample(model, data, *, threshold=None, progress=True, log_likelihood="auto"):
         calls.append((model, len(data), threshold))
         f = maxforce.fit_marginal(data, threshold=threshold)
         rng = np.random.default_rng(0)
