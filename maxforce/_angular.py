@@ -189,7 +189,7 @@ def wedge_rows(P, degree, x, W):
                 if not rel <= worst:             # nan or larger
                     worst = rel if rel == rel else math.inf
         if two:
-            est[r] = worst if worst < math.inf else math.inf
+            est[r] = worst
         else:
             est[r] = math.nan
     return logj, est

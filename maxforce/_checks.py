@@ -163,29 +163,15 @@ class MaskAware:
     ``logcdf``, ``sf``, ``logsf``, ``ppf`` or ``isf`` gives a masked result with the same
     mask (:func:`apply_masked`)."""
 
-    def _masked_call(self, name, x, *args, **kwds):
-        return apply_masked(getattr(super(), name), x, *args, **kwds)
 
-    def pdf(self, x, *args, **kwds):
-        return self._masked_call("pdf", x, *args, **kwds)
+def _mask_aware(name):
+    def method(self, x, *args, **kwds):
+        return apply_masked(getattr(super(MaskAware, self), name), x, *args, **kwds)
+    method.__name__ = method.__qualname__ = name
+    method.__doc__ = f"``{name}`` of the distribution; a masked argument keeps its mask."
+    return method
 
-    def logpdf(self, x, *args, **kwds):
-        return self._masked_call("logpdf", x, *args, **kwds)
 
-    def cdf(self, x, *args, **kwds):
-        return self._masked_call("cdf", x, *args, **kwds)
-
-    def logcdf(self, x, *args, **kwds):
-        return self._masked_call("logcdf", x, *args, **kwds)
-
-    def sf(self, x, *args, **kwds):
-        return self._masked_call("sf", x, *args, **kwds)
-
-    def logsf(self, x, *args, **kwds):
-        return self._masked_call("logsf", x, *args, **kwds)
-
-    def ppf(self, q, *args, **kwds):
-        return self._masked_call("ppf", q, *args, **kwds)
-
-    def isf(self, q, *args, **kwds):
-        return self._masked_call("isf", q, *args, **kwds)
+for _name in ("pdf", "logpdf", "cdf", "logcdf", "sf", "logsf", "ppf", "isf"):
+    setattr(MaskAware, _name, _mask_aware(_name))
+del _name

@@ -9,8 +9,8 @@ Two representations, switched (as the integer kernel :mod:`maxforce._radial`) at
 ``z = A / sqrt(2 B) = ALPHA_SWITCH``:
 
 * ``z < ALPHA_SWITCH``: ``I_nu = Gamma(nu+1) (2B)^(-(nu+1)/2) exp(z^2/4) D_{-nu-1}(z)``
-  with the parabolic cylinder function ``D`` (:func:`scipy.special.pbdv`; relative error
-  <= 2e-12 against mpmath for -15 <= z <= 8, -0.9 <= nu <= 4);
+  with the parabolic cylinder function ``D`` (:func:`scipy.special.pbdv`; ``log I_nu`` within 1e-12 of mpmath at the
+  points of tests/test_jointext.py, -0.95 <= nu <= 2.5, both branches);
 * ``z >= ALPHA_SWITCH`` (near-exponential, ``B = 0`` included): in ``u = A x``,
   ``I_nu = A^(-nu-1) integral u^nu e^-u exp(-eps u^2) du``, ``eps = B/A^2 <= 0.08``, by the
   generalized Gauss-Laguerre rule of weight ``u^nu e^-u`` (the smooth factor is entire;

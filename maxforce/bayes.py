@@ -267,6 +267,9 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     fam = _fam.get(model)
     win = data if isinstance(data, Window) else fam.window(data, threshold, upper, unit)
     logps, pri = _priors(fam, prior, win)
+    if draws is not None and (isinstance(draws, bool) or not isinstance(draws, (int, np.integer))
+                              or draws < 1):
+        raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
     logp = _log_prob(fam, win, logps)
     fit = fam.fit(win)
     theta0 = np.asarray(fam.theta_of(fit, win), dtype=float)
@@ -275,7 +278,7 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         # a fit on the boundary (e.g. Blair's c -> 0): start just inside the prior
         inside = np.array([float(pri[n].median()) if _is_frozen(pri[n]) else theta0[i]
                            for i, n in enumerate(fam.param_names)])
-        theta0 = np.where(np.isfinite(logp(theta0[None])[0]), theta0, inside)
+        theta0 = inside
     # an informative prior can move the mode far from the MLE: polish to the posterior mode
     from scipy import optimize
     neg = lambda th: -float(logp(np.asarray(th)[None])[0])  # noqa: E731
@@ -314,8 +317,6 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     if burn >= min(lengths) - 2:
         burn = min(lengths) // 2
     if draws is not None:
-        if isinstance(draws, bool) or not isinstance(draws, (int, np.integer)) or draws < 1:
-            raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
         thin = max(thin, int(math.ceil((min(lengths) - burn) * nw / int(draws))))
     ch = [r[0].get_chain(discard=burn, thin=thin) for r in runs]
     lpk = [r[0].get_log_prob(discard=burn, thin=thin) for r in runs]

@@ -30,8 +30,8 @@ PAPER_TANGENTIAL = (0.65, 0.10)
 # Packings in the demo's ensemble. Measured (benchmarks/bench_fit.py demo-size, docs/report.md):
 # the pooled fit's standard error of la_n at the highest pressure is 0.22 for one packing,
 # 0.095 for 4 and 0.045 for 16 (1/sqrt(packings)), and one packing's la_n (-0.88) is 14 of
-# 16-packing errors from the ensemble's (-0.23): noise-dominated. 64 packings give ~0.022 in
-# about a minute on 2 cores; --quick's 4 packings (~0.1) take seconds.
+# 16-packing errors from the ensemble's (-0.23): noise-dominated. 64 packings give 0.024
+# (measured; the full demo's time and --quick's are in docs/report.md).
 DEMO_RUNS = 64
 DEMO_RUNS_QUICK = 4
 
@@ -506,9 +506,6 @@ def _demo(a):
         from .scene import Scene
 
         scene = Scene.from_toml(a.scene)
-    if a.out:
-        from .reporting import prepare_dir
-        prepare_dir(a.out)  # before the simulation
     scene_demo(scene, a.out or None, progress=not a.no_progress,
                runs=a.runs or (DEMO_RUNS_QUICK if a.quick else DEMO_RUNS), quick=a.quick)
     return 0
@@ -548,7 +545,7 @@ def _parser():
     p.add_argument("-n", type=int, default=None, help="--synthetic: samples per component (5000)")
     p.add_argument("--seed", type=int, default=2024, help="--synthetic: random seed")
     p.add_argument("--no-progress", action="store_true", help="no progress bars")
-    p.add_argument("--debug", action="store_true", help="show tracebacks")
+    p.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")
     p.set_defaults(func=_demo)
     f = sub.add_parser("fit", help="fit force files and write a report")
     f.add_argument("spec", nargs="+", metavar="SPEC", help="files, globs or directories")
@@ -572,7 +569,7 @@ def _parser():
     f.add_argument("--out", default="maxforce-fit", metavar="DIR", help="report directory (default ./maxforce-fit)")
     f.add_argument("--title", help="the report's title")
     f.add_argument("--no-progress", action="store_true", help="no progress bars")
-    f.add_argument("--debug", action="store_true", help="show tracebacks")
+    f.add_argument("--debug", action="store_true", default=argparse.SUPPRESS, help="show tracebacks")
     f.set_defaults(func=_fit)
     s = sub.add_parser("sources", help="list the registered force sources")
     s.set_defaults(func=_sources)
@@ -581,7 +578,7 @@ def _parser():
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    debug = bool(getattr(args, "debug", False)) or "--debug" in (argv if argv is not None else sys.argv)
+    debug = bool(getattr(args, "debug", False))   # top level or subcommand: one flag
     try:
         return int(args.func(args) or 0)
     except (MaxforceError, OSError) as e:

@@ -491,7 +491,7 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         repetitions where the pair's Vuong test named a winner), ``true_ahead`` (of those,
         the fraction with the true form ranked above the other), ``vuong_right`` (of those,
         the fraction naming the true form), ``first`` (fraction of all repetitions with the
-        true form ranked first), ``contained`` (the true form is nested in both ``truth``'s
+        true form ranked first), ``contained_pairs`` (the true form is nested in both ``truth``'s
         competitor and ``other``: rows with ``truth`` the sub-form carry, in
         ``false_winners``, the count of significant winners among pairs of forms that both
         contain it).

@@ -702,14 +702,14 @@ def concatenate(snapshots: Sequence[Contacts] | Iterable[Contacts], *, same_pack
                             f"{next(u for u in units if u != units[0])}", reason='mismatch', units=units)
     kw["units"] = units[0]
     keys = set(snaps[0].meta).intersection(*(s.meta for s in snaps[1:]))
-    kw["meta"] = {k: v for k in sorted(keys) if (v := _agreed([s.meta[k] for s in snaps], none=False)) is not None}
+    kw["meta"] = {k: v for k in sorted(keys) if (v := _agreed([s.meta[k] for s in snaps])) is not None}
     srcs = {s.provenance.source for s in snaps}
     kw["provenance"] = Provenance(source=srcs.pop() if len(srcs) == 1 else "mixed",
                                   parts=tuple(s.provenance for s in snaps))
     return Contacts(**kw)
 
 
-def _agreed(vals, none=True):
+def _agreed(vals):
     """The common value of ``vals`` (``None`` if they differ, or if any is ``None``)."""
     first = vals[0]
     if first is None:

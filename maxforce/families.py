@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, stats
 
+from ._special import log1mexp
 from .errors import ArgumentError, FitError, MaxforceError
 
 __all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "get", "available",
@@ -89,13 +90,6 @@ def joint_normalized(lam, s, mn, mt):
     slope there: ``(ln mn, lnn mn^2, lt mt, ltt mt^2, lc mn mt)``, ``s mn/mt``."""
     ln, lnn, lt, ltt, lc = lam
     return np.array([ln * mn, lnn * mn**2, lt * mt, ltt * mt**2, lc * mn * mt]), s * mn / mt
-
-
-def log1mexp(z):
-    """``log(1 - exp(z))`` for ``z <= 0`` (Maechler's two branches)."""
-    z = np.asarray(z, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(z > -math.log(2.0), np.log(-np.expm1(z)), np.log1p(-np.exp(z)))
 
 
 # --------------------------------------------------------------------------- results

@@ -155,7 +155,7 @@ class MarginalSums:
 def fit_marginal_sums(s: MarginalSums, *, rtol=1e-13, maxiter=100):
     """Fit the maxent marginal (Eq. (21)) from merged statistics: the
     :class:`~maxforce.MarginalFit` that :func:`maxforce.fit_marginal` gives on the pooled
-    forces (equal to it within rounding, ~1e-15 relative: the variance is accumulated in
+    forces (equal to it within rounding, tested to 1e-12 relative: the variance is accumulated in
     another order). The fit itself is :func:`maxforce.fitting.fit_window_moments`, the one
     ``fit_marginal`` uses.
     """

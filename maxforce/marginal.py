@@ -59,12 +59,14 @@ def _check_params(la, lb):
     la = np.asarray(la, dtype=float)
     lb = np.asarray(lb, dtype=float)
 
+    la_b, lb_b = np.broadcast_arrays(la, lb)
+
     def fail(text, mask):
-        vals = {"la": la[mask] if la.ndim else la, "lb": lb[mask] if lb.ndim else lb}
+        # the mask is over the broadcast shape: index the broadcast arrays
+        vals = {"la": la_b[mask] if la_b.ndim else la, "lb": lb_b[mask] if lb_b.ndim else lb}
         vals = {k: (v if np.ndim(v) else float(v)) for k, v in vals.items()}
         raise NotNormalizable(f"maxent_marginal: {text}; got la={vals['la']}, lb={vals['lb']}",
                               params=vals)
-    la_b, lb_b = np.broadcast_arrays(la, lb)
     bad = ~(np.isfinite(la_b) & np.isfinite(lb_b))
     if bad.any():
         fail("la and lb must be finite", bad)

@@ -565,8 +565,8 @@ def symmetrize_sides(kw: dict, *, mode: str, name=None, lines=None, errors="rais
     wft[:, 0] = ft[wall]
     extra = {"fn_sides": np.r_[fn_sides, wfn], "ft_sides": np.r_[ft_sides, wft],
              "sides": np.r_[np.minimum(counts, 2), np.ones(nw, np.int64)].astype(np.int64)}
-    if "ft_signed" in kw.get("extra", {}):
-        pass  # per-side signs are not comparable between the two fits; magnitudes are in ft_sides
+    # a signed ft ("ft_signed" extra) is not carried per side: the two sides' signs are not
+    # comparable between the two fits; their magnitudes are in ft_sides
     out["extra"] = extra
     notes = [f"symmetrize='average': {n2} contacts averaged over their two sides (fn mean, |ft| mean), "
              f"{n1} seen from one side kept as is, {nw} wall rows; {i.size} rows -> {ngroups + nw} contacts"]
@@ -668,11 +668,8 @@ class PegsSource:
                                             _fixed_options={"format": "bonds", "symmetrize": "n/a (one side per contact)"}):
                     yield _with_note(snap, "bonds file: one row per contact (lower-triangle entry, i > j), "
                                            "from one side's fit only; nothing to symmetrize")
-            elif fmt == "matrix":
+            else:   # "matrix": format was checked above and _detect returns only the three
                 yield self._matrix(path, tangential, symmetrize, mu, units, errors)
-            else:
-                raise ArgumentError("load('table')", "format", fmt, "'auto', 'adjacency', 'matrix' or 'bonds'",
-                                    message=f"format must be 'auto', 'adjacency', 'matrix' or 'bonds'; got {fmt!r}")
 
     def _matrix(self, path, tangential, symmetrize, mu, units, errors):
         path = Path(path)

@@ -321,3 +321,10 @@ def test_one_generator_shared_by_threads_gives_distinct_exact_draws():
     x = np.concatenate(out)
     assert np.unique(x).size == x.size                 # no state reused across threads
     assert stats.kstest(x, d.cdf).pvalue > 1e-4        # fails with probability 1e-4
+
+
+def test_broadcast_shape_parameters_name_the_bad_value():
+    """A bad ``lb`` broadcast against a shorter ``la`` is a NotNormalizable naming it (the
+    mask is over the broadcast shape), not an IndexError."""
+    with pytest.raises(mf.errors.NotNormalizable, match="-1"):
+        mf.maxent_marginal(np.array([1.0]), np.array([0.1, -1.0, 0.2]))

@@ -109,6 +109,15 @@ def force_law(overlap, reff, vn, vt, hist, mu, kn, kt, gn, gt, dt, reset, fricti
 
 
 @_jit
+def _slip_sums(acc, ht, h, kt, overlap, radius):
+    """A sliding contact's slip distance ``|ht - h|`` (trial spring ``ht`` capped to ``h``),
+    the elastic energy the cap released and the count, added to ``acc``."""
+    acc[0] += abs(ht - h)
+    acc[1] += 0.5 * kt * math.sqrt(overlap * radius) * (ht * ht - h * h)
+    acc[2] += 1.0
+
+
+@_jit
 def _slide(sl, prev, tested, cap, stick):
     """The slide state after this evaluation and whether it is an onset."""
     if sl:
@@ -192,10 +201,7 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
             now, onset = _slide(sl, slide[c] != 0, tested, mu * fn, stick)
             slide_out[c] = 1 if now else 0
             if sl:
-                ht = h0 + vt * dt
-                acc[0] += abs(ht - h)
-                acc[1] += 0.5 * kt * math.sqrt(overlap * reff[c]) * (ht * ht - h * h)
-                acc[2] += 1.0
+                _slip_sums(acc, h0 + vt * dt, h, kt, overlap, reff[c])
             if onset:
                 nslip += 1
                 if nev < lim:
@@ -236,10 +242,7 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
             now, onset = _slide(sl, wslide[c] != 0, tested, wmu * fn, stick)
             wslide_out[c] = 1 if now and overlap > 0 else 0
             if sl:
-                ht = wh0 + vt * dt
-                acc[0] += abs(ht - h)
-                acc[1] += 0.5 * kt * math.sqrt(overlap * r[i]) * (ht * ht - h * h)
-                acc[2] += 1.0
+                _slip_sums(acc, wh0 + vt * dt, h, kt, overlap, r[i])
             if onset:
                 nwslip += 1
         if on_y:
