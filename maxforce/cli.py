@@ -96,15 +96,18 @@ def _unit_mean_multipliers(la, lb):
 
 
 # ------------------------------------------------------------------------------ scene demo
-def _optional(module, name):
-    """``maxforce.<module>.<name>`` when this version has it, else ``None``."""
+def _sampler():
+    """``maxforce.bayes.sample``, imported when first needed (emcee and arviz load only then)."""
     import importlib
 
-    try:
-        mod = importlib.import_module(f"maxforce.{module}") if module else importlib.import_module("maxforce")
-    except ImportError:
-        return None
-    return getattr(mod, name, None)
+    return importlib.import_module("maxforce.bayes").sample
+
+
+def _comparer():
+    """``maxforce.compare`` (the function), looked up when needed."""
+    import maxforce
+
+    return maxforce.compare
 
 
 def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = False,
@@ -224,23 +227,22 @@ def _scene_report(scene, ens, table, out, progress, quick=False):
             f = r["contacts"].fn if key == "normal" else r["contacts"].ft
             results[f"{lab} {key}"] = {"fit": r[key], "forces": f, "component": key,
                                        "pressure": r["pressure"]}
-    sample = _optional("bayes", "sample")
-    if sample is not None:  # Bayesian fits where this version has them
-        rows = [r for r in table if not isinstance(r["normal"], Exception)]
-        if quick and len(rows) > 2:
-            rows = [rows[0], rows[-1]]
-        if progress:   # one bar over the pressures, not one per posterior
-            from tqdm.auto import tqdm
-            rows = tqdm(rows, desc="posteriors", unit="pressure")
-        for r in rows:
-            idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
-            results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
-            results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
-    compare = _optional("", "compare")
-    if compare is not None:
-        for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
-            results[f"P = {r['pressure']:.3g}: forms compared"] = (
-                compare(r["contacts"].fn, loo=False) if quick else compare(r["contacts"].fn))
+    sample = _sampler()
+    # the normal forces' posteriors
+    rows = [r for r in table if not isinstance(r["normal"], Exception)]
+    if quick and len(rows) > 2:
+        rows = [rows[0], rows[-1]]
+    if progress:   # one bar over the pressures, not one per posterior
+        from tqdm.auto import tqdm
+        rows = tqdm(rows, desc="posteriors", unit="pressure")
+    for r in rows:
+        idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
+        results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
+        results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
+    compare = _comparer()
+    for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
+        results[f"P = {r['pressure']:.3g}: forms compared"] = (
+            compare(r["contacts"].fn, loo=False) if quick else compare(r["contacts"].fn))
     for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]
@@ -326,12 +328,6 @@ def _check_fit_args(a):
     finite("--mu", a.mu)
     finite("--threshold", a.threshold)
     finite("--threshold-frac", a.threshold_frac, 0.0, 1.0)
-    if a.bayes and _optional("bayes", "sample") is None:
-        raise UsageError("--bayes: Bayesian fits (maxforce.bayes) are not available in this "
-                         "version of maxforce", option="--bayes")
-    if a.compare and _optional("", "compare") is None:
-        raise UsageError("--compare: the comparison of forms (maxforce.compare) is not "
-                         "available in this version of maxforce", option="--compare")
     if a.scheduler and (a.bayes or a.compare):
         raise UsageError("--scheduler brings back only sufficient statistics: --bayes and "
                          "--compare need the contacts and are not available with --scheduler "
@@ -430,7 +426,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
         except MaxforceError as e:
             results["joint (failed)"] = {"fit": e, "component": "joint"}
     if bayes:
-        sample = _optional("bayes", "sample")
+        sample = _sampler()
         for key, f in (("normal", arr[0]), ("tangential", arr[1])):
             label = f"{'pooled' if len(summ) > 1 else 'all contacts'} {key}"
             idata = sample("maxent", f, threshold=threshold if key == "normal" else None,
@@ -438,7 +434,7 @@ def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, thre
             results[label]["posterior"] = idata
             results[f"{key}: posterior"] = idata
     if compare:
-        results["comparison"] = _optional("", "compare")(arr[0])
+        results["comparison"] = _comparer()(arr[0])
     page = report(results, out, title=title or f"maxforce fit: {', '.join(_short(f) for f in files[:3])}"
                   + (f" and {len(files) - 3} more" if len(files) > 3 else ""))
     if not quiet:

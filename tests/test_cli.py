@@ -203,9 +203,10 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     assert not (tmp_path / "maxforce-fit").exists() or not any((tmp_path / "maxforce-fit").iterdir())
 
 
-def test_fit_wires_bayes_and_compare_when_they_exist(tmp_path, monkeypatch):
-    """--bayes and --compare call maxforce.bayes.sample / maxforce.compare when this version
-    has them (stand-ins here, in the shapes issues 9 and 11 specify)."""
+def test_fit_wires_bayes_and_compare(tmp_path, monkeypatch):
+    """--bayes and --compare call maxforce.bayes.sample / maxforce.compare with the data and
+    threshold given (fast stand-ins here with the real functions' signatures; the real ones
+    run through scene_demo in tests/test_browser.py)."""
     import types
 
     import arviz as az
