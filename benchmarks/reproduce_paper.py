@@ -11,7 +11,13 @@ local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). With
 ``--checkpoints DIR`` every leg writes a checkpoint after each stage and an interrupted
 run resumes. Prints the multipliers beside the paper's table for both paths, then every
 claim (maxforce.paper.evaluate), the wall time and the machine; ``--json FILE`` writes every
-number (``Reproduction.to_dict()``), ``--report DIR`` a report through ``maxforce.report``.
+number (``Reproduction.to_dict()``), ``--report DIR`` a report through ``maxforce.report``,
+``--figure PNG`` the figure of docs/science.md (N_s(P) with its band and both fitted laws, the
+coulomb-gap density near 0 measured and predicted, the normal multipliers on both paths beside
+the paper's, the pile-up against P). ``--from-json FILE --figure PNG`` redraws the figure from
+a saved ``--json`` without running anything:
+
+    python benchmarks/reproduce_paper.py --from-json docs/figures/paper_full.json --figure docs/figures/paper_full.png
 """
 from __future__ import annotations
 
@@ -25,6 +31,7 @@ import time
 
 import maxforce
 from maxforce import paper
+from maxforce.reporting import reproduction_figure
 
 
 def machine() -> str:
@@ -37,6 +44,16 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
+def figure(d: dict, path: str) -> str:
+    """The reproduction's figure (``maxforce.reporting.reproduction_figure``) as a PNG."""
+    import matplotlib.pyplot as plt
+
+    fig = reproduction_figure(d)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--full", action="store_true", help="the paper's scale: N = 4000, 10 legs")
@@ -47,14 +64,19 @@ def main(argv=None) -> int:
     ap.add_argument("--checkpoints", default=None, help="directory for per-leg checkpoints (resume)")
     ap.add_argument("--json", default=None, help="also write every number to this JSON file")
     ap.add_argument("--progress", action="store_true", help="a progress bar over finished legs")
-    ap.add_argument("--report", default=None, help="write a report directory with maxforce.report "
-                    "(when this version has it)")
+    ap.add_argument("--report", default=None, help="write a report directory with maxforce.report")
+    ap.add_argument("--figure", default=None, help="write the figure of docs/science.md (PNG)")
+    ap.add_argument("--from-json", default=None, help="redraw --figure from a saved --json; run nothing")
     a = ap.parse_args(argv)
+    if a.from_json:
+        if not a.figure:
+            print("--from-json needs --figure PNG", file=sys.stderr)
+            return 2
+        with open(a.from_json) as f:
+            print(f"figure: {figure(json.load(f), a.figure)}")
+        return 0
     n = a.n or (4000 if a.full else 500)
     legs = a.legs or (10 if a.full else 3)
-    if a.report and not callable(getattr(maxforce, "report", None)):
-        print("--report: this version of maxforce has no maxforce.report; use --json", file=sys.stderr)
-        return 2
     scene = paper.protocol_scene(n=n)
     client = None
     if a.scheduler:
@@ -75,14 +97,20 @@ def main(argv=None) -> int:
     print(rep)
     print(f"\nmachine: {machine()}; {legs} legs of N = {n} in {rep.wall_time:.1f} s wall "
           f"({rep.wall_time / legs:.1f} s per leg; {time.strftime('%Y-%m-%d')})")
+    # the numbers first: a failure further on must not lose a long run (its checkpoints
+    # would make a rerun cheap, but its wall time would then be the resume's)
+    out = rep.to_dict()
+    out["machine"] = machine()
+    out["date"] = time.strftime("%Y-%m-%d")
+    out["verdicts"] = [v.to_dict() for v in rep.verdicts()]
+    if a.json:
+        with open(a.json, "w") as f:
+            json.dump(out, f, indent=1)
+    if a.figure:
+        print(f"figure: {figure(out, a.figure)}")
     if a.report:
         path = maxforce.report(rep, a.report, title=f"The paper's protocol, N = {n}, {legs} legs")
         print(f"report: {path}")
-    if a.json:
-        out = rep.to_dict()
-        out["machine"] = machine()
-        with open(a.json, "w") as f:
-            json.dump(out, f, indent=1)
     return 0
 
 

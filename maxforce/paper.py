@@ -76,6 +76,8 @@ __all__ = [
     "protocol_scene",
     "split_paths",
     "PathClaims",
+    "Verdict",
+    "verdicts",
     "Reproduction",
     "evaluate",
     "reproduce",
@@ -448,7 +450,9 @@ class OriginDensity(_Result):
     ``k_se`` is the weighted least-squares error, inflated by ``sqrt(chi2/dof)`` when that
     exceeds 1 (``chi2``, ``dof`` given); ``minus_two_inside``: ``-2`` lies in ``k ± 1.96 k_se``.
     ``normalized`` is ``p2(0, 0)`` of the mean-normalized joint (the part not fixed by
-    the mean forces scaling with P)."""
+    the mean forces scaling with P). ``used`` marks the pressures in the line: a fit whose
+    covariance is undefined (NaN s.e.) is left out; with fewer than 2 left ``k`` is NaN
+    and ``minus_two_inside`` None (no statement)."""
 
     pressures: np.ndarray
     log_p2: np.ndarray
@@ -459,15 +463,21 @@ class OriginDensity(_Result):
     log_c: float
     chi2: float
     dof: int
-    minus_two_inside: bool
+    minus_two_inside: bool | None
+    used: np.ndarray | None = None
 
     def __str__(self):
         out = ["P2(0,0;P) of the fitted joint (force units); the paper: ~ 1/P^2",
                f"{'P':>8} {'log P2(0,0)':>18} {'p2(0,0) normalized':>20}"]
         for p, v, e, q in zip(self.pressures, self.log_p2, self.log_p2_se, self.normalized):
             out.append(f"{p:8.4g} {_pm(v, e):>18} {q:20.4g}")
-        out.append(f"exponent k = {self.k:.3f} ± {self.k_se:.2g} (chi2 = {self.chi2:.3g}, dof = {self.dof}); "
-                   f"-2 {'inside' if self.minus_two_inside else 'outside'} the 95% interval")
+        left = "" if self.used is None or self.used.all() else \
+            f"; left out (no s.e.): P = {', '.join(f'{p:.3g}' for p in self.pressures[~self.used])}"
+        if self.minus_two_inside is None:
+            out.append("exponent k: fewer than 2 pressures with a standard error" + left)
+        else:
+            out.append(f"exponent k = {self.k:.3f} ± {self.k_se:.2g} (chi2 = {self.chi2:.3g}, dof = {self.dof}); "
+                       f"-2 {'inside' if self.minus_two_inside else 'outside'} the 95% interval" + left)
         return "\n".join(out)
 
 
@@ -488,15 +498,20 @@ def origin_density_exponent(snapshots, *, mu=None, pressures=None, rtol: float =
     P = np.array([g.pressure for g in groups])
     v, e = np.array([_log_p2_origin(f) for f in fits]).T
     q = np.array([math.exp(-f.dist.logZ) for f in fits])
-    X = np.column_stack([np.ones_like(P), np.log(P)])
-    w = 1.0 / np.maximum(e, 1e-300) ** 2
+    # a fit whose covariance is undefined (e.g. on a face of the domain) has no s.e.: it
+    # cannot be weighted, so it is left out of the line (and listed in ``used``)
+    used = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    if np.count_nonzero(used) < 2:
+        return OriginDensity(P, v, e, q, math.nan, math.nan, math.nan, math.nan, 0, None, used)
+    X = np.column_stack([np.ones_like(P), np.log(P)])[used]
+    w = 1.0 / e[used] ** 2
     cov = np.linalg.inv(X.T @ (w[:, None] * X))
-    beta = cov @ (X.T @ (w * v))
-    dof = len(P) - 2
-    chi2 = float(np.sum(w * (v - X @ beta) ** 2))
+    beta = cov @ (X.T @ (w * v[used]))
+    dof = int(np.count_nonzero(used)) - 2
+    chi2 = float(np.sum(w * (v[used] - X @ beta) ** 2))
     inflate = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
     k, kse = float(beta[1]), float(math.sqrt(cov[1, 1]) * inflate)
-    return OriginDensity(P, v, e, q, k, kse, float(beta[0]), chi2, dof, bool(abs(k + 2) <= _Z95 * kse))
+    return OriginDensity(P, v, e, q, k, kse, float(beta[0]), chi2, dof, bool(abs(k + 2) <= _Z95 * kse), used)
 
 
 # --------------------------------------------------------------------------- 4. coulomb gap
@@ -791,7 +806,10 @@ def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[floa
 
     Compression through ``loading`` (ascending) to ``top`` (the loading path), then
     decompression through ``unloading`` (descending: the paper's decompression leg).
-    Snapshots at every stage; ``changes`` go to ``Scene.replace`` (e.g. ``seed=3``).
+    Snapshots at every stage; ``changes`` go to ``Scene.replace`` (e.g. ``seed=3``). The
+    claims need the slip-onset counts per stage, not the event log, so none is kept
+    (``protocol.slip_log = 0``; an N = 4000 leg has ~2.5 million onsets, mostly in the first
+    compression).
     The loading path starts at 20: from the initial gas, compressing to P = 1 takes
     ~280,000 steps at N = 500 and to 0.27 is not static after 400,000; at N = 4000 even
     P = 5 is not static after 400,000 (measured; see docs/science.md). Low pressures are
@@ -802,7 +820,8 @@ def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[floa
     if not un:
         raise ClaimError("protocol_scene needs at least one unloading pressure", claim="protocol_scene",
                          unloading=un)
-    sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un})
+    sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un,
+                                                                 "slip_log": 0})
     return sc.replace(**changes) if changes else sc
 
 
@@ -850,6 +869,164 @@ def _path_claims(path, snaps, band):
 
 
 @dataclass(frozen=True)
+class Verdict(_Result):
+    """One claim of the paper beside what was measured.
+
+    ``holds``: ``True``/``False`` where the measurement decides at the stated criterion,
+    ``None`` where it cannot (no maxent marginal, a fit on the domain boundary, too few
+    stages); ``criterion`` says how it was decided."""
+
+    claim: str
+    paper: str
+    measured: str
+    holds: bool | None
+    criterion: str
+
+
+def _f(v, e=None, d=3):
+    if v is None or not math.isfinite(v):
+        return "n/a"
+    return f"{v:.{d}f}" + (f" ± {e:.2g}" if e is not None and math.isfinite(e) else "")
+
+
+def _printed(v: float) -> float:
+    """Half a unit of the last digit the paper printed ``v`` with (0.69 -> 0.005, 0.1 -> 0.05)."""
+    txt = repr(float(v))
+    return 0.5 * 10.0 ** -(len(txt.split(".")[1]) if "." in txt else 0)
+
+
+def _agrees(x, e, v) -> bool:
+    """``x ± e`` agrees with the paper's printed ``v``: within 2 e plus ``v``'s rounding."""
+    return abs(x - v) <= 2 * e + _printed(v)
+
+
+def _errors(r) -> tuple[float, float]:
+    """The larger of the pooled and the snapshot-to-snapshot s.e. of ``la``, ``lb``."""
+    def big(e, ens):
+        return max(e, ens if math.isfinite(ens) else 0.0)
+    return big(r.la_se, r.la_ens_se), big(r.lb_se, r.lb_ens_se)
+
+
+def _table_verdicts(paths) -> list:
+    out = []
+    for P, comps in PAPER_TABLE.items():
+        for comp, (la, lb) in comps.items():
+            cells, agree = [], []
+            for name, pc in paths.items():
+                t = pc.multipliers
+                if not any(x.component == comp for x in t.rows):
+                    continue
+                r = t.get(P, comp)
+                if abs(r.pressure / P - 1) > 0.05:
+                    continue
+                if r.reason:
+                    cells.append(f"{name}: no maxent marginal (CV {r.cv:.3f})")
+                    continue
+                ea, eb = _errors(r)
+                ok = _agrees(r.la, ea, la) and _agrees(r.lb, eb, lb)
+                cells.append(f"{name}: ({_f(r.la, ea, 2)}, {_f(r.lb, eb, 2)})")
+                if ok:
+                    agree.append(name)
+            if not cells:
+                continue
+            if not agree:
+                meas = "; ".join(cells) + " — agrees with neither path"
+            else:
+                meas = "; ".join(cells) + f" — consistent with {' and '.join(agree)}"
+            out.append(Verdict(f"fit at P = {P:g}, {comp}", f"(la, lb) = ({la}, {lb})", meas,
+                               bool(agree) if any("no maxent" not in c for c in cells) else None,
+                               "both multipliers within 2 s.e. (the larger of pooled and snapshot-to-snapshot) "
+                               "plus half the last digit the paper printed"))
+    return out
+
+
+def verdicts(rep) -> list:
+    """Every claim of the paper beside the measurement of a :class:`Reproduction`.
+
+    The claims are decided on the unloading path (the paper's decompression leg), the
+    paper's own table on each path; returns a list of :class:`Verdict`."""
+    paths = rep.paths
+    pc = paths.get("unloading") or next(iter(paths.values()))
+    out = []
+    rows_n = sorted((r for r in pc.multipliers.rows if r.component == "normal"), key=lambda r: r.pressure)
+    rows_t = sorted((r for r in pc.multipliers.rows if r.component == "tangential"), key=lambda r: r.pressure)
+    if rows_n:
+        lo, hi = rows_n[0], rows_n[-1]
+        hm = [f"{r.pressure:.3g}: {'yes' if r.has_maximum else 'no' if r.has_maximum is not None else 'n/a'}"
+              for r in rows_n]
+        ok = None if lo.has_maximum is None or hi.has_maximum is None else bool(hi.has_maximum and not lo.has_maximum)
+        out.append(Verdict("the normal pdf loses its maximum at low P", "maximum at high P, none at low P",
+                           "interior maximum (la < 0): " + ", ".join(hm), ok,
+                           "a maximum at the highest pressure and none at the lowest"))
+    if rows_t:
+        r = rows_t[0]
+        if r.reason:
+            out.append(Verdict("the tangential multipliers go to (0.97, 0.01)", "(0.97, 0.01) at P = 0.27",
+                               f"P = {r.pressure:.3g}: no maxent marginal exists (CV = {r.cv:.3f} >= 1)", None,
+                               "a maxent marginal needs CV < 1"))
+        else:
+            ea, eb = _errors(r)
+            ok = _agrees(r.la, ea, 0.97) and _agrees(r.lb, eb, 0.01)
+            out.append(Verdict("the tangential multipliers go to (0.97, 0.01)", "(0.97, 0.01) at P = 0.27",
+                               f"P = {r.pressure:.3g}: ({_f(r.la, ea)}, {_f(r.lb, eb)}), CV = {r.cv:.3f}",
+                               bool(ok), "both within 2 s.e. (the larger of pooled and snapshot-to-snapshot) "
+                               "plus half the last digit the paper printed"))
+    cr = pc.correlation.rows
+    if cr:
+        zs = [abs(r.xnxt - 1) / r.xnxt_se for r in cr if r.xnxt_se > 0]
+        out.append(Verdict("<xn xt> is never 1", "never 1",
+                           f"{min(r.xnxt for r in cr):.3f} to {max(r.xnxt for r in cr):.3f}; 1 is "
+                           f"{min(zs):.0f} s.e. away or more" if zs else "no s.e.",
+                           bool(all(r.one_excluded for r in cr)), "1 outside every 95% interval"))
+        inner = [r for r in cr if not r.on_boundary]
+        lcs = ", ".join(f"{r.pressure:.3g}: {_f(r.lc, r.lc_se)}{' (boundary)' if r.on_boundary else ''}" for r in cr)
+        out.append(Verdict("lc is weak in P but clearly nonzero", "nonzero at every P",
+                           f"lc: {lcs}", bool(all(r.lc_nonzero for r in inner)) if inner else None,
+                           "0 outside the 95% interval of lc where the joint fit is interior "
+                           "(no statement at a fit on the domain boundary)"))
+    o = pc.origin
+    if o is not None:
+        out.append(Verdict("P2(0, 0; P) grows like 1/P^2", "exponent -2",
+                           f"exponent {_f(o.k, o.k_se)} (chi2 {o.chi2:.3g}, dof {o.dof}); normalized p2(0,0) "
+                           f"{min(o.normalized):.3g} to {max(o.normalized):.3g}",
+                           o.minus_two_inside, "-2 inside k ± 1.96 s.e. (Birge-inflated), over the "
+                           "pressures whose fit has a standard error"))
+    g = sorted(pc.gap.rows, key=lambda r: r.pressure)
+    if len(g) >= 2:
+        lo, hi = g[0], g[-1]
+        d = lo.mass - hi.mass
+        se = math.hypot(lo.mass_se, hi.mass_se)
+        by = ", ".join(f"{r.pressure:.3g}: {r.mass:.4f}" for r in reversed(g))
+        out.append(Verdict("P(Y) piles up at Y = 0 as P falls", "a growing peak at 0 (Figs. singplot, probslip)",
+                           f"mass within {lo.band:g} <Ft> of the limit by P: {by} (± {hi.mass_se:.1g}); "
+                           f"the fitted smooth joint: {hi.mass_pred:.4f} at {hi.pressure:.3g}, "
+                           f"{lo.mass_pred:.4f} at {lo.pressure:.3g}", bool(d > 2 * se),
+                           "the mass at the lowest P exceeds the highest P's by > 2 s.e."))
+    sl = rep.slips
+    if sl is not None:
+        pw, lg = sl.power, sl.log
+        if math.isfinite(pw.b):
+            best = pw if sl.preferred == "power law" else lg
+            p_fit = float(stats.chi2.sf(best.chi2, best.dof)) if best.dof > 0 else math.nan
+            meas = (f"N_s({sl.pressure[-1]:.3g}) = {sl.mean[-1]:.4g} ± {sl.se[-1]:.2g} over {sl.legs} legs; "
+                    f"power law b = {_f(pw.b, pw.b_se)} (chi2 {pw.chi2:.3g}, dof {pw.dof}) vs logarithm "
+                    f"(chi2 {lg.chi2:.3g}, dof {lg.dof}): p = {sl.p_log:.2g}, preferred {sl.preferred}")
+            if math.isfinite(p_fit) and p_fit < 1e-3:
+                meas += f"; neither law fits the increments (the preferred one's chi2 p = {p_fit:.1g})"
+                ok = None
+            else:
+                ok = bool(sl.grows and sl.preferred == "power law" and pw.b > 2 * pw.b_se)
+        else:
+            meas, ok = f"N_s grows at every step: {sl.grows}; {sl.note}", None
+        out.append(Verdict("N_s(P) diverges (apparently) as P -> 0", "divergence (Fig. result)", meas, ok,
+                           "N_s grows at every step and a power law P^-b with b > 2 s.e. beats the "
+                           "logarithm (AIC); no statement when the preferred law fails its chi2 test "
+                           "(p < 0.001)"))
+    out += _table_verdicts(paths)
+    return out
+
+
+@dataclass(frozen=True)
 class Reproduction(_Result):
     """Every claim of the paper evaluated on an ensemble of runs of its protocol.
 
@@ -865,6 +1042,10 @@ class Reproduction(_Result):
     wall_time: float | None = None
     note: str = ""
 
+    def verdicts(self) -> list:
+        """Every claim beside the measurement: :func:`verdicts`."""
+        return verdicts(self)
+
     def table(self) -> str:
         """The paper's multipliers (``PAPER_TABLE``) beside the measured ones on each path."""
         return paper_comparison({k: pc.multipliers for k, pc in self.paths.items()})
@@ -872,7 +1053,10 @@ class Reproduction(_Result):
     def __str__(self):
         head = (f"the paper's protocol: N = {self.n}, {self.legs} independent legs"
                 + (f", {self.wall_time:.0f} s wall" if self.wall_time else ""))
-        parts = [head, "marginal multipliers beside the paper's (Figs. comsim1, comsim2, low):", self.table()]
+        parts = [head, "the paper's claims beside the measurement (unloading path):",
+                 "\n".join(f"  [{ {True: 'holds', False: 'fails', None: 'n/a'}[v.holds]:>5}] {v.claim}: {v.measured}"
+                           for v in self.verdicts()),
+                 "marginal multipliers beside the paper's (Figs. comsim1, comsim2, low):", self.table()]
         parts += [str(pc) for pc in self.paths.values()]
         parts.append(str(self.slips) if self.slips is not None else f"N_s(P): {self.note}")
         return "\n\n".join(parts)

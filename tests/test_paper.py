@@ -6,6 +6,7 @@ exponent, gap mass or slip law within a stated number of its own standard errors
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 
@@ -116,6 +117,18 @@ def test_origin_exponent_minus_two_and_not():
     with pytest.raises(pp.ClaimError, match="at least 2 pressures") as e:
         pp.origin_density_exponent(_joint_snapshots({1.0: J}, copies=1))
     assert e.value.values["n_pressures"] == 1
+    # a fit without a covariance (NaN s.e., as on a face of the domain) is left out of the
+    # line, not allowed to turn the exponent into NaN and the verdict into "outside"
+    snaps = _joint_snapshots(joints, copies=1)
+    fits = list(pp.correlation_vs_pressure(snaps).joint_fits)
+    fits[1] = dataclasses.replace(fits[1], cov=np.full_like(np.asarray(fits[1].cov), np.nan))
+    o3 = pp.origin_density_exponent(snaps, fits=fits)
+    assert o3.used.tolist() == [True, False, True, True] and o3.dof == 1
+    assert abs(o3.k + 2.0) < Z * o3.k_se and o3.minus_two_inside
+    assert "left out (no s.e.): P = 20" in str(o3)
+    fits[0] = fits[2] = dataclasses.replace(fits[1])
+    o4 = pp.origin_density_exponent(snaps, fits=fits)
+    assert o4.minus_two_inside is None and math.isnan(o4.k) and "fewer than 2" in str(o4)
 
 
 def test_coulomb_gap_mass_and_pile_up():

@@ -57,6 +57,43 @@ def test_reduced_protocol_claims(reduced):
     assert un.origin.k < -1 and un.origin.k_se < 0.2
 
 
+def test_reduced_protocol_verdicts_follow_the_claims(reduced, tmp_path):
+    """Each verdict says what its table says, by its stated criterion; the report shows them."""
+    import maxforce
+
+    v = {x.claim: x for x in reduced.verdicts()}
+    un = reduced.paths["unloading"]
+    assert v["<xn xt> is never 1"].holds is all(r.one_excluded for r in un.correlation.rows)
+    g = sorted(un.gap.rows, key=lambda r: r.pressure)
+    piles = g[0].mass - g[-1].mass > 2 * math.hypot(g[0].mass_se, g[-1].mass_se)
+    assert v["P(Y) piles up at Y = 0 as P falls"].holds is piles is True
+    o = un.origin
+    assert v["P2(0, 0; P) grows like 1/P^2"].holds is o.minus_two_inside
+    inner = [r for r in un.correlation.rows if not r.on_boundary]
+    lc = v["lc is weak in P but clearly nonzero"].holds
+    assert lc is (all(r.lc_nonzero for r in inner) if inner else None)
+    n = sorted((r for r in un.multipliers.rows if r.component == "normal"), key=lambda r: r.pressure)
+    assert v["the normal pdf loses its maximum at low P"].holds is bool(n[-1].has_maximum and not n[0].has_maximum)
+    top = reduced.paths["loading"].multipliers.get(83.5, "normal")
+    ea, eb = max(top.la_se, top.la_ens_se), max(top.lb_se, top.lb_ens_se)
+    agree = abs(top.la + 0.99) <= 2 * ea + 0.005 and abs(top.lb - 0.69) <= 2 * eb + 0.005
+    assert v["fit at P = 83.5, normal"].holds is agree
+    assert all(x.holds in (True, False, None) and x.criterion for x in v.values())
+    assert "[holds]" in str(reduced) or "[fails]" in str(reduced)
+    page = maxforce.report(reduced, tmp_path / "rep")
+    doc = json.loads((tmp_path / "rep" / "results.json").read_text())
+    assert "paper" in doc["sections"] and "paper-0" in doc["figures"]
+    assert doc["numbers"]["paper/0/legs"] == 3
+    assert [doc["numbers"][f"paper/0/verdict/{i}/holds"] for i in range(len(v))] == [x.holds for x in v.values()]
+    assert "the paper" in page.read_text()
+
+
+def test_printed_rounding():
+    assert pp._printed(0.69) == pytest.approx(0.005) and pp._printed(0.1) == pytest.approx(0.05)
+    assert pp._printed(-0.99) == pytest.approx(0.005) and pp._printed(0.01) == pytest.approx(0.005)
+    assert pp._agrees(0.948, 0.01, 0.97) and not pp._agrees(0.94, 0.01, 0.97)
+
+
 @pytest.mark.slow
 def test_paper_protocol_at_n_1000():
     """What docs/science.md finds at N = 500 and N = 4000, on N = 1000 x 4 legs: the top

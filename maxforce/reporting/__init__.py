@@ -25,8 +25,9 @@ import numpy as np
 from ..errors import MaxforceError
 from . import _figures as figs
 from ._page import Page
+from ._paper import paper_section, reproduction_figure
 
-__all__ = ["report", "ReportError"]
+__all__ = ["report", "ReportError", "reproduction_figure"]
 
 
 class ReportError(MaxforceError, ValueError):
@@ -68,7 +69,10 @@ def _kind(obj):
     from ..fitting import MarginalFit
     from ..jointfit import JointFit
     from ..mapreduce import SnapshotSummary
+    from ..paper import Reproduction
 
+    if isinstance(obj, Reproduction):
+        return "paper"
     if isinstance(obj, (Contacts, SnapshotSummary)):
         return "data"
     if isinstance(obj, MarginalFit):
@@ -104,7 +108,8 @@ def _flatten(results, label=None, out=None):
     if kind is None:
         raise ReportError(f"report: cannot show a {type(results).__name__}; it takes "
                           "MarginalFit, JointFit, Contacts, a Run or Ensemble, an arviz "
-                          "InferenceData, a comparison table, or lists/mappings of those",
+                          "InferenceData, a comparison table, a paper Reproduction, or "
+                          "lists/mappings of those",
                           what=type(results).__name__)
     out.append((kind, label, results))
     return out
@@ -137,7 +142,8 @@ def report(results, path, *, title=None) -> Path:
         :class:`~maxforce.Contacts` (or :class:`~maxforce.mapreduce.SnapshotSummary`), a
         simulation :class:`~maxforce.ensemble.Run` or ``Ensemble``, an ``arviz.InferenceData``
         (from ``maxforce.bayes.sample``), a comparison table (an object with
-        ``to_markdown()`` and ``rows`` or ``to_dict()``); or a list of them, or a mapping
+        ``to_markdown()`` and ``rows`` or ``to_dict()``), a :class:`maxforce.paper.Reproduction`
+        (every claim of the paper beside the measurement); or a list of them, or a mapping
         ``label -> object``. A marginal fit finds its data among the ``Contacts`` given
         (the snapshot, or all of them pooled, whose window statistics are the fit's); to
         pair explicitly pass ``{"fit": fit, "hist": ForceHistogram or "forces": array,
@@ -160,7 +166,7 @@ def report(results, path, *, title=None) -> Path:
     items = _flatten(results)
     page = Page(str(title) if title is not None else "maxforce fit report")
     by = {k: [(lab, it) for kind, lab, it in items if kind == k]
-          for k in ("data", "marginal", "bayes", "comparison", "joint", "simulation")}
+          for k in ("data", "marginal", "bayes", "comparison", "joint", "simulation", "paper")}
     summ = _summaries(by["data"])
     if summ:
         _data_section(page, out, summ)
@@ -174,6 +180,8 @@ def report(results, path, *, title=None) -> Path:
         _joint_section(page, out, by["joint"], by["data"])
     if by["simulation"]:
         _simulation_section(page, out, by["simulation"])
+    if by["paper"]:
+        paper_section(page, out, by["paper"])
     made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
