@@ -1,223 +1,33 @@
-"""Experiment tables: generic CSV/TSV/whitespace tables (``table``) and PeGS output (``pegs``).
+"""Experiment tables: any CSV/TSV/whitespace table with a column mapping (the ``table`` source).
 
 ``table``
     Any delimited text table with a column mapping: ``fn=`` and ``ft=``, or a force
     magnitude and angle (``force=``, ``angle=``; ``fn = |F| cos a``, ``ft = |F sin a|``, as
     PeGS defines its ``alpha``), optional ids, wall marker, friction, per-frame splitting,
-    comment lines, header detection and units.
+    comment lines, header detection and units. The text itself is read in chunks by
+    :func:`._text.read_table`.
 
-``pegs``
-    PeGS2 ``Adjacency_list.txt`` / ``*_Adjacency.txt`` (``frame, id1, id2, f_tangential,
-    f_normal``; ``id2 = -1`` is a wall) and PeGS1-style post-processed outputs: the dense
-    ``*_NormWeightedAdjacencyMatrix.dlm`` + ``*_TanWeightedAdjacencyMatrix.dlm`` pair and the
-    sparse ``*_bonds.txt`` (``i, j, 0, f_tangential, f_normal``). PeGS fits each particle's
-    image on its own, so a contact has two independent estimates, one per side.
-    ``symmetrize="average"`` (default) gives one row per contact with ``fn`` the mean of the
-    sides and ``ft`` the mean of their magnitudes (the per-side values are kept in
-    ``extra["fn_sides"]`` / ``extra["ft_sides"]``, NaN where a side is missing);
-    ``symmetrize="both"`` keeps every row. The provenance says which was done and how many
-    contacts had one or two sides.
-
+Contacts measured once per side (PeGS, :mod:`.pegs`) are merged here too
+(:func:`symmetrize_sides`), with self-contacts and repeated rows left out and counted.
 Signed tangential values are kept in ``extra["ft_signed"]`` (``ft`` itself is the magnitude).
 Negative normal forces (bad photoelastic fits) are kept and flagged (``Contacts.negative``).
 """
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
 from maxforce.errors import ArgumentError, SourceError, SourceWarning
-from maxforce.registry import expand_spec, open_binary, read_line
+from maxforce.registry import expand_spec
 
-from ._checks import choice, count, friction, isnum, positive
+from ._checks import choice, count, friction, positive
+from ._text import CHUNK_LINES, read_table
 
-__all__ = ["table", "pegs", "TableSource", "PegsSource", "read_table", "symmetrize_sides"]
-
-CHUNK_LINES = 65536
-
-
-# ---------------------------------------------------------------------- low-level table reading
-class _Lines:
-    """Decoded, numbered, non-comment, non-blank lines of a file, in chunks."""
-
-    def __init__(self, path, comment):
-        self.path = Path(path)
-        self.name = str(path)
-        self.comment = comment
-        self.f = open_binary(self.path)
-        self.lineno = 0
-
-    def chunks(self, n=CHUNK_LINES):
-        f = self.f
-        while True:
-            lines, nums = [], []
-            for _ in range(n):
-                raw = read_line(f, self.name, self.lineno)
-                if not raw:
-                    break
-                self.lineno += 1
-                try:
-                    s = raw.decode("utf-8-sig" if self.lineno == 1 else "utf-8")  # Excel's BOM
-                except UnicodeDecodeError as e:
-                    raise SourceError(f"not UTF-8 text ({e.reason} at byte {e.start})", file=self.name,
-                                      line=self.lineno, reason="format") from e
-                st = s.strip()
-                if not st or (self.comment and st.startswith(self.comment)):
-                    continue
-                if self.comment and self.comment in st:
-                    st = st.split(self.comment, 1)[0].strip()
-                    if not st:
-                        continue
-                lines.append(st)
-                nums.append(self.lineno)
-            if not lines:
-                if not raw:
-                    return
-                continue
-            yield lines, np.asarray(nums, dtype=np.int64)
-            if not raw:
-                return
-
-    def close(self):
-        self.f.close()
+__all__ = ["table", "TableSource", "read_table", "symmetrize_sides"]
 
 
-def _split(line, sep):
-    return line.split() if sep is None else [t.strip() for t in line.split(sep)]
-
-
-def _guess_sep(line):
-    if "," in line:
-        return ","
-    if "\t" in line:
-        return "\t"
-    if ";" in line:
-        return ";"
-    return None
-
-
-def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
-    """Float array (m, len(usecols)) of the chunk, plus kept and malformed line numbers."""
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            a = np.loadtxt(lines, dtype=np.float64, delimiter=sep, comments=None, usecols=usecols, ndmin=2)
-        if a.shape[0] == len(lines):
-            # loadtxt ignores surplus columns outside usecols; check the field count per line cheaply
-            if ncols_file is None or _fields_ok(lines, sep, ncols_file):
-                return a, nums, nums[:0]
-    except ValueError:
-        pass
-    rows, keep, bad = [], [], []
-    for ln, no in zip(lines, nums):
-        toks = _split(ln, sep)
-        if ncols_file is not None and len(toks) != ncols_file:
-            problem, reason = f"{len(toks)} fields where {ncols_file} were expected", "columns"
-        elif max(usecols) >= len(toks):
-            problem, reason = f"{len(toks)} fields; column {max(usecols)} (0-based) is needed", "columns"
-        else:
-            try:
-                rows.append([float(toks[c]) for c in usecols])
-                keep.append(no)
-                continue
-            except ValueError:
-                badtok = next(toks[c] for c in usecols if not isnum(toks[c]))
-                problem, reason = f"non-numeric field {badtok[:30]!r}", "non_numeric"
-        if errors == "raise":
-            raise SourceError(problem, file=name, line=int(no), reason=reason)
-        bad.append(no)
-    return (np.array(rows, dtype=np.float64).reshape(-1, len(usecols)), np.asarray(keep, dtype=np.int64),
-            np.asarray(bad, dtype=np.int64))
-
-
-def _fields_ok(lines, sep, n):
-    if sep is None:
-        return all(len(ln.split()) == n for ln in lines)
-    cnt = n - 1
-    return all(ln.count(sep) == cnt for ln in lines)
-
-
-def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, names=None, errors="raise",
-               chunk_lines=CHUNK_LINES):
-    """Stream ``(data, line_numbers)`` chunks of the mapped columns of a delimited text table.
-
-    ``columns`` maps our names to a column name (header or ``names``) or a 0-based index.
-    ``data`` is a dict of float arrays by our names. Yields ``("meta", info)`` first, where
-    ``info`` has the resolved column indices; the line numbers of malformed rows skipped
-    (``errors="warn"``) accumulate in ``info["bad_lines"]`` (a list of arrays), their count in
-    ``info["bad"]``.
-    """
-    chunk_lines = count("chunk_lines", chunk_lines)
-    L = _Lines(path, comment)
-    info = {"bad": 0, "bad_lines": [], "header_line": None, "sep": None, "columns": None}
-    try:
-        it = L.chunks(chunk_lines)
-        first = next(it, None)
-        if first is None:
-            yield "meta", info
-            return
-        lines, nums = first
-        if sep == "auto":
-            sep = _guess_sep(lines[0])
-        info["sep"] = sep
-        toks = _split(lines[0], sep)
-        numeric = all(isnum(t) for t in toks)
-        is_header = header if header is not None else not numeric
-        if is_header and numeric and names is None:
-            raise SourceError(f"header=True but the first line {lines[0][:60]!r} is all numbers (a data row); "
-                              "pass header=False (or leave header unset to detect it)", file=L.name,
-                              line=int(nums[0]), reason="header")
-        colnames = None
-        if is_header:
-            colnames = toks
-            info["header_line"] = int(nums[0])
-            lines, nums = lines[1:], nums[1:]
-        if names is not None:
-            if colnames is not None and len(names) != len(colnames):
-                raise SourceError(f"names= gives {len(names)} columns but the header has {len(colnames)}",
-                                  file=L.name, line=info["header_line"], reason="columns")
-            colnames = list(names)
-        ncols_file = len(colnames) if colnames is not None else (len(toks) if not is_header else None)
-        idx = {}
-        for ours, theirs in columns.items():
-            if theirs is None:
-                continue
-            if isinstance(theirs, (int, np.integer)) and not isinstance(theirs, bool):
-                k = int(theirs)
-                if ncols_file is not None and not -ncols_file <= k < ncols_file:
-                    raise SourceError(f"column index {k} for {ours}= is out of range: the table has {ncols_file} columns",
-                                      file=L.name, reason="unknown_column", column=k)
-                idx[ours] = k % ncols_file if ncols_file else k
-            else:
-                if colnames is None:
-                    raise SourceError(f"{ours}={theirs!r} names a column but the table has no header; "
-                                      "use a 0-based index or pass names=", file=L.name, reason="unknown_column")
-                if theirs not in colnames:
-                    raise SourceError(f"no column {theirs!r} (for {ours}=); the columns are {colnames}",
-                                      file=L.name, line=info["header_line"], reason="unknown_column", column=theirs)
-                idx[ours] = colnames.index(theirs)
-        info["columns"] = idx
-        yield "meta", info
-        order = list(idx)
-        usecols = [idx[k] for k in order]
-        chunk = (lines, nums)
-        while chunk is not None:
-            lines, nums = chunk
-            if lines:
-                a, kept, bad = _parse_chunk(lines, nums, sep, usecols, ncols_file, L.name, errors)
-                if bad.size:
-                    info["bad"] += int(bad.size)
-                    info["bad_lines"].append(bad)
-                yield {k: a[:, c] for c, k in enumerate(order)}, kept
-            chunk = next(it, None)
-    finally:
-        L.close()
-
-
-# ---------------------------------------------------------------------- frames and snapshots
 def _frames(stream, has_frame, name, duplicates):
     """Group streamed chunks into frames (contiguous runs of equal frame value).
 
@@ -622,142 +432,4 @@ def _drop_repeated_pairs(kw, lines, name, errors, dropped, notes):
     return _take_rows(kw, ~rep_), lines[~rep_]
 
 
-class PegsSource:
-    """The ``pegs`` source (PeGS2 adjacency lists, PeGS1 matrices and bonds files)."""
-
-    description = "PeGS2 Adjacency_list.txt and PeGS1 contact matrices / bonds files (photoelastic experiments)"
-    name = "pegs"
-
-    def iter_load(self, spec, *, format="auto", symmetrize="average", mu=None, units=None, errors="raise",
-                  duplicates="raise", empty="keep", tangential=None):
-        """Stream PeGS snapshots.
-
-        Parameters
-        ----------
-        spec : path, glob, directory or list
-            ``Adjacency_list.txt`` / ``*_Adjacency.txt`` (frames inside), or
-            ``*_NormWeightedAdjacencyMatrix.dlm`` (its ``Tan`` partner is found by name, or give
-            ``tangential=``), or ``*_bonds.txt``; one snapshot per frame or per file.
-        format : {"auto", "adjacency", "matrix", "bonds"}
-            Auto-detected from the file name (``.dlm`` matrices, ``bonds``, else adjacency list).
-        symmetrize : {"average", "both"}
-            See the module docstring. Bonds files hold one side only (nothing to average).
-        mu : float, optional
-        units : dict, optional
-            Default ``{"force": "N"}`` (PeGS' nominal calibration).
-        errors, duplicates, empty :
-            As for ``table``.
-        """
-        choice("symmetrize", symmetrize, ("average", "both"))
-        choice("format", format, ("auto", "adjacency", "matrix", "bonds"))
-        choice("errors", errors, ("raise", "warn"))
-        mu = friction(mu)
-        units = {"force": "N"} if units is None else units
-        for path in expand_spec(spec):
-            fmt = format if format != "auto" else _detect(path)
-            if fmt == "adjacency":
-                yield from table.iter_load(path, names=["frame", "id1", "id2", "f_tangential", "f_normal"], header=False,
-                                           sep=",", fn="f_normal", ft="f_tangential", i="id1", j="id2", frame="frame",
-                                           wall_id=-1, mu=mu, units=units, errors=errors, duplicates=duplicates,
-                                           empty=empty, _symmetrize=symmetrize, _source="pegs",
-                                           _fixed_options={"format": "adjacency", "symmetrize": symmetrize})
-            elif fmt == "bonds":
-                for snap in table.iter_load(path, names=["i", "j", "zero", "f_tangential", "f_normal"], header=False,
-                                            sep=None, fn="f_normal", ft="f_tangential", i="i", j="j", mu=mu,
-                                            units=units, errors=errors, empty=empty, _source="pegs", _unique_pairs=True,
-                                            _fixed_options={"format": "bonds", "symmetrize": "n/a (one side per contact)"}):
-                    yield _with_note(snap, "bonds file: one row per contact (lower-triangle entry, i > j), "
-                                           "from one side's fit only; nothing to symmetrize")
-            else:   # "matrix": format was checked above and _detect returns only the three
-                yield self._matrix(path, tangential, symmetrize, mu, units, errors)
-
-    def _matrix(self, path, tangential, symmetrize, mu, units, errors):
-        path = Path(path)
-        if tangential is None:
-            if "Norm" not in path.name:
-                raise SourceError("cannot find the tangential matrix: the file name has no 'Norm' to replace "
-                                  "by 'Tan'; pass tangential=", file=str(path), reason="not_found")
-            tpath = path.with_name(path.name.replace("Norm", "Tan"))
-        else:
-            tpath = Path(tangential)
-        N = _dense(path, errors)
-        T = _dense(tpath, errors)
-        if N.shape != T.shape:
-            raise SourceError(f"normal matrix is {N.shape[0]}x{N.shape[1]} but tangential {tpath.name} is "
-                              f"{T.shape[0]}x{T.shape[1]}", file=str(path), reason="columns")
-        nz = (N != 0) | (T != 0)
-        r, c = np.nonzero(nz)
-        notes, dropped = [], {}
-        bad = ~(np.isfinite(N[r, c]) & np.isfinite(T[r, c]))
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            if errors == "raise":
-                raise SourceError(f"non-finite force at matrix entry ({r[k]}, {c[k]}): normal {float(N[r[k], c[k]])!r}, "
-                                  f"tangential {float(T[r[k], c[k]])!r}; pass errors='warn' to leave such entries out (counted)",
-                                  file=str(path), line=int(r[k]) + 1, reason="non_finite")
-            dropped["non_finite"] = int(bad.sum())
-            notes.append(f"{int(bad.sum())} non-finite matrix entrie(s) left out")
-        rows_in = int(r.size)
-        r, c = r[~bad], c[~bad]
-        kw = dict(fn=N[r, c], ft=np.abs(T[r, c]), i=r.astype(np.int64), j=c.astype(np.int64),
-                  wall=np.zeros(r.size, bool), extra={"ft_signed": T[r, c]} if np.any(T[r, c] < 0) else {})
-        kw, _ = _drop_self_contacts(kw, r + 1, str(path), errors, dropped, notes)
-        kw, snotes, sdrop = symmetrize_sides(kw, mode=symmetrize, name=str(path), errors=errors)
-        notes = snotes + notes
-        for k2, v in sdrop.items():
-            dropped[k2] = dropped.get(k2, 0) + v
-        nneg = int((kw["fn"] < 0).sum())
-        if nneg:
-            notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
-        if dropped:
-            warnings.warn(f"{path}: skipped {_counts(dropped)} (errors='warn')", SourceWarning, stacklevel=4)
-        prov = Provenance("pegs", file=str(path), lines=(1, N.shape[0]), rows_in=rows_in, dropped=dropped,
-                          notes=tuple(notes + [f"tangential matrix: {tpath}", "ids are 0-based matrix indices"]),
-                          options={"format": "matrix", "symmetrize": symmetrize})
-        return Contacts(**kw, mu=mu, units=units, provenance=prov)
-
-
-def _dense(path, errors):
-    rows = []
-    for data, lines in _dense_rows(path):
-        rows.append(data)
-    if not rows:
-        raise SourceError("empty matrix file", file=str(path), reason="empty")
-    M = np.concatenate(rows)
-    if M.shape[0] != M.shape[1]:
-        raise SourceError(f"contact matrix must be square; it is {M.shape[0]}x{M.shape[1]}", file=str(path),
-                          reason="columns", rows=M.shape[0], cols=M.shape[1])
-    return M
-
-
-def _dense_rows(path):
-    L = _Lines(path, None)
-    try:
-        ncols = None
-        for lines, nums in L.chunks(4096):
-            sep = _guess_sep(lines[0])
-            if ncols is None:
-                ncols = len(_split(lines[0], sep))
-            a, kept, bad = _parse_chunk(lines, nums, sep, list(range(ncols)), ncols, L.name, "raise")
-            yield a, kept
-    finally:
-        L.close()
-
-
-def _with_note(snap, note):
-    from dataclasses import replace
-
-    return replace(snap, provenance=snap.provenance.with_note(note))
-
-
-def _detect(path: Path) -> str:
-    n = path.name.lower()
-    if n.endswith(".dlm") and "adjacencymatrix" in n:
-        return "matrix"
-    if "bonds" in n:
-        return "bonds"
-    return "adjacency"
-
-
 table = TableSource()
-pegs = PegsSource()
