@@ -50,7 +50,18 @@ import numpy as np
 
 from .errors import ArgumentError, DataError, MaxforceError, SourceError
 
-__all__ = ["Contacts", "Provenance", "concatenate"]
+__all__ = ["Contacts", "Provenance", "concatenate", "COULOMB_RTOL", "beyond_coulomb"]
+
+#: Relative overrun of the Coulomb limit beyond which a contact is *counted* as over it
+#: (``ft > mu fn (1 + COULOMB_RTOL)``): above the rounding of forces printed with 7
+#: significant digits. The readers' notes, :meth:`Contacts.over_coulomb` and the report's
+#: counts use it; the fits have their own ``tol`` (how they treat such contacts).
+COULOMB_RTOL = 1e-6
+
+
+def beyond_coulomb(fn, ft, mu, rtol: float = COULOMB_RTOL) -> np.ndarray:
+    """Mask of ``ft > mu fn (1 + rtol)`` (``mu`` a scalar or one value per contact)."""
+    return np.asarray(ft) > np.asarray(mu) * np.asarray(fn) * (1 + rtol) + 0.0
 
 _FORMAT = "maxforce.contacts"
 _VERSION = 1
@@ -345,10 +356,9 @@ class Contacts:
         """Mask of contacts with ``fn < 0`` (attractive, or a bad fit): kept, flagged."""
         return self.fn < 0
 
-    def over_coulomb(self, rtol: float = 1e-6) -> np.ndarray:
+    def over_coulomb(self, rtol: float = COULOMB_RTOL) -> np.ndarray:
         """Mask of contacts with ``ft > mu fn (1 + rtol)`` (beyond the Coulomb limit)."""
-        mu = self._mu_array()
-        return self.ft > mu * self.fn * (1 + rtol) + 0.0
+        return beyond_coulomb(self.fn, self.ft, self._mu_array(), rtol)
 
     # ------------------------------------------------------------------ physics
     def normalized(self) -> tuple[np.ndarray, np.ndarray]:

@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .contacts import beyond_coulomb
 from .errors import ArgumentError, DataError, FitError
 
 __all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
@@ -297,7 +298,7 @@ def summarize(c, *, threshold=None, mu=None, joint=False) -> SnapshotSummary:
     keep &= ~neg
     fn, ft = fn[keep], ft[keep]
     mu = c.mu if mu is None else mu
-    over = None if mu is None else int(np.count_nonzero(ft > mu * fn * (1 + 1e-6)))
+    over = None if mu is None else int(np.count_nonzero(beyond_coulomb(fn, ft, mu)))
     where = c.provenance.file or c.provenance.source
     return SnapshotSummary(
         file=c.provenance.file, step=c.step, pressure=c.pressure, mu=mu, rows=rows, walls=walls,

@@ -22,7 +22,7 @@ import warnings
 
 import numpy as np
 
-from maxforce.contacts import Contacts, Provenance
+from maxforce.contacts import Contacts, Provenance, beyond_coulomb
 from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary, read_line
 
@@ -246,7 +246,7 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
         raise SourceError(f"tangential force magnitude is negative ({ft[k]!r})", file=name,
                           line=int(keep_lines[sel[k]]), reason="format")
     if mu is not None:
-        nover = int((ft > mu * fn * (1 + 1e-9)).sum())
+        nover = int(beyond_coulomb(fn, ft, mu).sum())
         if nover:
             notes.append(f"{nover} contact(s) with ft > mu fn kept (Contacts.over_coulomb())")
     last = int(keep_lines[-1]) if keep_lines.size else header_line + 2

@@ -18,7 +18,7 @@ import warnings
 
 import numpy as np
 
-from maxforce.contacts import Contacts, Provenance
+from maxforce.contacts import Contacts, Provenance, beyond_coulomb
 from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec
 
@@ -296,7 +296,7 @@ class TableSource:
             notes.append(f"{nneg} contact(s) with fn < 0 kept (flagged: Contacts.negative)")
         if o["mu"] is not None:
             mu = o["mu"] if kw.get("mu_contact") is None else kw["mu_contact"]
-            nover = int((kw["ft"] > mu * kw["fn"] * (1 + 1e-9)).sum())
+            nover = int(beyond_coulomb(kw["fn"], kw["ft"], mu).sum())
             if nover:
                 notes.append(f"{nover} contact(s) with ft > mu fn kept (Contacts.over_coulomb())")
         step = None

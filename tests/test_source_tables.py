@@ -234,6 +234,12 @@ def test_table_negative_and_over_coulomb_are_flagged_not_dropped(tmp_path):
     assert s.over_coulomb().tolist() == [False, True, True]
     notes = " ".join(s.provenance.notes)
     assert "1 contact(s) with fn < 0 kept" in notes and "2 contact(s) with ft > mu fn kept" in notes
+    # the note counts what Contacts.over_coulomb() flags, at one tolerance: an overrun of
+    # 1e-7 (printed-digit rounding) is neither, 1e-5 is both
+    p = _csv(tmp_path, "fn ft\n1 0.50000005\n1 0.500005\n1 0.5\n")
+    (s,) = maxforce.load("table", p, fn="fn", ft="ft", mu=0.5)
+    assert s.over_coulomb().tolist() == [False, True, False]
+    assert "1 contact(s) with ft > mu fn kept" in " ".join(s.provenance.notes)
 
 
 # ---------------------------------------------------------------------- fuzzing
