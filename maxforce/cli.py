@@ -451,11 +451,8 @@ def _short(path):
 
 def _kept(c):
     """Normal and tangential forces of the particle-particle contacts with fn >= 0."""
-    import numpy as np
-
-    fn, ft = np.asarray(c.fn), np.asarray(c.ft)
-    keep = (fn >= 0) if c.wall is None else (~c.wall & (fn >= 0))
-    return fn[keep], ft[keep]
+    keep = c.statistics_mask()
+    return c.fn[keep], c.ft[keep]
 
 
 def _print_fit_table(results):

@@ -449,6 +449,15 @@ class Contacts:
         idx = np.flatnonzero(keep)
         return self._take(idx, {"selected": n - idx.size})
 
+    def statistics_mask(self, strict: bool = False) -> np.ndarray:
+        """Mask of the contacts the force statistics use: particle-particle (walls out) without
+        ``fn < 0`` (``strict``: without ``fn <= 0``, as the joint's wedge ``0 <= xt <= s xn``
+        needs). A NaN force is *kept*, so that the fit it reaches says so instead of the
+        contact vanishing uncounted. The CLI's fits, the map-reduce sums and the paper's
+        claims all select with it."""
+        keep = ~(self.fn <= 0) if strict else ~(self.fn < 0)
+        return keep if self.wall is None else keep & ~self.wall
+
     def drop_walls(self) -> "Contacts":
         """The particle-particle contacts only."""
         if self.wall is None:

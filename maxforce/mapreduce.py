@@ -292,17 +292,15 @@ def summarize(c, *, threshold=None, mu=None, joint=False) -> SnapshotSummary:
     ``joint=True`` (and ``mu`` known) the joint's statistics too."""
     rows = len(c)
     walls = int(c.wall.sum()) if c.wall is not None else 0
-    fn, ft = np.asarray(c.fn), np.asarray(c.ft)
-    keep = ~c.wall if c.wall is not None else np.ones(rows, bool)
-    neg = keep & (fn < 0)
-    keep &= ~neg
-    fn, ft = fn[keep], ft[keep]
+    keep = c.statistics_mask()
+    neg = int(np.count_nonzero(c.fn < 0 if c.wall is None else (c.fn < 0) & ~c.wall))
+    fn, ft = np.asarray(c.fn)[keep], np.asarray(c.ft)[keep]
     mu = c.mu if mu is None else mu
     over = None if mu is None else int(np.count_nonzero(beyond_coulomb(fn, ft, mu)))
     where = c.provenance.file or c.provenance.source
     return SnapshotSummary(
         file=c.provenance.file, step=c.step, pressure=c.pressure, mu=mu, rows=rows, walls=walls,
-        negative=int(neg.sum()), over_coulomb=over,
+        negative=neg, over_coulomb=over,
         normal=MarginalSums.of(fn, threshold=threshold, what=f"{where}: normal forces"),
         tangential=MarginalSums.of(ft, what=f"{where}: tangential forces"),
         provenance=c.provenance.to_dict(),

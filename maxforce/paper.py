@@ -216,10 +216,7 @@ def group_by_pressure(snapshots, *, pressures: Sequence[float] | None = None, mu
         parts, dropped, mus = [], 0, set()
         for k in ks:
             c = snaps[k]
-            if getattr(c, "wall", None) is not None:
-                dropped += int(np.count_nonzero(c.wall))
-                c = c.drop_walls()
-            keep = c.fn > 0
+            keep = c.statistics_mask(strict=True)  # walls out, fn > 0 (the joint's wedge)
             dropped += int(keep.size - np.count_nonzero(keep))
             f = pg / pressures[k]
             parts.append((c.fn[keep] * f, c.ft[keep] * f))

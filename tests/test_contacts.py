@@ -357,3 +357,11 @@ def test_contacts_from_arbitrary_arrays(data, dtype, n, masked):
     np.testing.assert_array_equal(c.fn, np.asarray(fn, dtype=np.float64))
     np.testing.assert_array_equal(c.ft, np.asarray(ft, dtype=np.float64))
     assert c.fn.dtype == np.float64 and not c.fn.flags.writeable and len(c) == n
+
+
+def test_statistics_mask_keeps_nan_for_the_fit_to_refuse():
+    c = Contacts(fn=np.array([1.0, 0.0, -1.0, np.nan, 2.0]), ft=np.zeros(5),
+                 wall=np.array([False, False, False, False, True]))
+    assert c.statistics_mask().tolist() == [True, True, False, True, False]
+    assert c.statistics_mask(strict=True).tolist() == [True, False, False, True, False]
+    assert Contacts(fn=np.array([1.0, -1.0]), ft=np.zeros(2)).statistics_mask().tolist() == [True, False]
