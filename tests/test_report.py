@@ -227,3 +227,14 @@ def test_a_real_comparison_draws_every_form(tmp_path):
     assert (tmp_path / "r" / "comparison-0.svg").stat().st_size > 0
     shown = json.loads((tmp_path / "r" / "results.json").read_text())
     assert "comparison" in json.dumps(shown)
+
+
+def test_report_leaves_the_callers_matplotlib_settings(tmp_path):
+    import matplotlib
+
+    before = dict(matplotlib.rcParams)
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs(500, random_state=1)
+    maxforce.report(maxforce.fit_marginal(x), tmp_path / "r")
+    after = dict(matplotlib.rcParams)
+    assert {k for k in before if before[k] != after[k]} <= {"backend"}
+    assert (tmp_path / "r" / "index.html").exists()

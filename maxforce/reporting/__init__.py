@@ -159,7 +159,15 @@ def report(results, path, *, title=None) -> Path:
     -------
     pathlib.Path
         ``path/index.html``.
+
+    The figures are drawn in the report's own matplotlib style (``_figures.STYLE``) inside a
+    ``rc_context``: the caller's ``matplotlib.rcParams`` are not changed.
     """
+    with figs.style():
+        return _write(results, path, title)
+
+
+def _write(results, path, title):
     from .. import __version__
 
     out = prepare_dir(path)

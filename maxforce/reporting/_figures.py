@@ -49,17 +49,26 @@ def _plain_log_formatter():
     return PlainLogFormatter
 
 
+#: The report's matplotlib style, applied only while a report is drawn (:func:`style`).
+#: axes.titley fixed: the title sits at the top of the axes (there are no ticks above
+#: them) and matplotlib does not measure every tick label to place it at each draw.
+STYLE = {"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
+         "legend.fontsize": 8.5, "svg.fonttype": "none", "axes.titley": 1.0}
+
+
 def _plt():
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    # axes.titley fixed: the title sits at the top of the axes (there are no ticks above
-    # them) and matplotlib does not measure every tick label to place it at each draw
-    plt.rcParams.update({"font.size": 10, "axes.titlesize": 10, "axes.labelsize": 10,
-                         "legend.fontsize": 8.5, "svg.fonttype": "none", "axes.titley": 1.0})
     return plt
+
+
+def style():
+    """A context in which figures are drawn and saved in the report's :data:`STYLE`; the
+    caller's matplotlib settings are left as they were."""
+    return _plt().rc_context(STYLE)
 
 
 def log_axis(ax, which="y"):

@@ -36,7 +36,11 @@ def reproduction_figure(d: dict):
     against P, measured and predicted. Returns the matplotlib figure."""
     from ..paper import PAPER_TABLE
 
-    plt = figs._plt()
+    with figs.style():
+        return _reproduction_figure(d, figs._plt(), PAPER_TABLE)
+
+
+def _reproduction_figure(d, plt, PAPER_TABLE):
     fig, ax = plt.subplots(2, 2, figsize=(10, 7.6))
     a = ax[0, 0]
     sl = d.get("slips")
