@@ -32,11 +32,15 @@ def _frames(stream, has_frame, name, duplicates):
     """Group streamed chunks into frames (contiguous runs of equal frame value).
 
     Yields ``(frame value, data, line numbers, first line of the next frame or None)``.
+    With ``duplicates="first"`` the rows of a frame's later blocks are left out, and counted
+    in one :class:`SourceWarning` at the end of the file (the snapshot of that frame has
+    already been yielded, so its provenance cannot carry them).
     """
     buf: list = []
     cur = None
     seen = set()
     skip = False
+    skipped: dict = {}
 
     def flush(next_first=None):
         if not buf:
@@ -74,9 +78,17 @@ def _frames(stream, has_frame, name, duplicates):
                 cur = v
             if not skip:
                 buf.append(({k: d[s:e] for k, d in data.items()}, lines[s:e]))
+            else:
+                skipped[float(v)] = skipped.get(float(v), 0) + int(e - s)
     out = flush()
     if out is not None:
         yield out
+    if skipped:
+        fr = sorted(skipped)
+        warnings.warn(f"{name}: {sum(skipped.values())} row(s) of {len(fr)} repeated frame(s) left out "
+                      f"(duplicates='first' keeps each frame's first block): frame(s) "
+                      f"{', '.join(f'{v:g}' for v in fr[:10])}{' ...' if len(fr) > 10 else ''}",
+                      SourceWarning, stacklevel=3)
 
 
 def _counts(d) -> str:
@@ -141,7 +153,8 @@ class TableSource:
             counted per snapshot in ``provenance.dropped`` (and in ``rows_in``), with one
             counted ``SourceWarning`` per file.
         duplicates : {"raise", "keep", "first"}
-            A frame value that reappears after other frames.
+            A frame value that reappears after other frames: an error, a snapshot per block,
+            or the first block only (the rows left out are counted in a ``SourceWarning``).
         empty : {"keep", "skip", "raise"}
             A file with no data rows.
         """

@@ -90,7 +90,8 @@ def test_pegs2_annulus_and_duplicated_frame(shared_data, tmp_path):
     with pytest.raises(SourceError) as ei:
         maxforce.load("pegs", cat)
     assert ei.value.reason == "duplicate_frame" and ei.value.line == 2057 + 1965 + 1
-    assert [s.step for s in maxforce.load("pegs", cat, duplicates="first")] == [5, 6]
+    with pytest.warns(SourceWarning, match=r"2057 row\(s\) of 1 repeated frame\(s\) left out .*frame\(s\) 5$"):
+        assert [s.step for s in maxforce.load("pegs", cat, duplicates="first")] == [5, 6]
     assert [s.step for s in maxforce.load("pegs", cat, duplicates="keep")] == [5, 6, 5]
 
 
