@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import warnings
 
 from maxforce.errors import ArgumentError
 
@@ -51,3 +52,26 @@ def positive(option: str, value) -> float:
         raise ArgumentError("load", option, value, "a finite number > 0",
                             message=f"{option} must be a finite number > 0; got {value!r}")
     return float(value)
+
+
+class Repeats:
+    """What ``duplicates="first"`` leaves out of one reading: rows per repeated frame (time
+    step, output time), said once at the end in a :class:`~maxforce.errors.SourceWarning`
+    (the frame's first snapshot has already been yielded, so its provenance cannot say it)."""
+
+    def __init__(self, name: str, what: str = "frame"):
+        self.name, self.what, self.rows = name, what, {}
+
+    def add(self, key, rows: int):
+        self.rows[key] = self.rows.get(key, 0) + int(rows)
+
+    def warn(self, stacklevel: int = 3):
+        if not self.rows:
+            return
+        from maxforce.errors import SourceWarning
+
+        keys = sorted(self.rows)
+        shown = ", ".join(f"{k:g}" if isinstance(k, float) else str(k) for k in keys[:10])
+        warnings.warn(f"{self.name}: {sum(self.rows.values())} row(s) of {len(keys)} repeated {self.what}(s) "
+                      f"left out (duplicates='first' keeps the first): {self.what}(s) {shown}"
+                      + (" ..." if len(keys) > 10 else ""), SourceWarning, stacklevel=stacklevel + 1)

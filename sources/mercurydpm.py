@@ -26,7 +26,7 @@ from maxforce.contacts import Contacts, Provenance, beyond_coulomb
 from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec, open_binary, read_line
 
-from ._checks import choice, friction
+from ._checks import Repeats, choice, friction
 
 __all__ = ["description", "iter_load", "NCOLS"]
 
@@ -72,6 +72,7 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
     bad_total = 0
     mism_total = 0
     produced = 0
+    repeats = Repeats(name, "output time")
     with open_binary(path) as f:
         lineno = 0
         header: list = []
@@ -101,6 +102,7 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
                     raise SourceError(f"output time {t!r} appears twice; pass duplicates='keep' or 'first'", file=name,
                                       line=snap.provenance.lines[0], reason="duplicate_frame", time=t)
                 if duplicates == "first":
+                    repeats.add(t, len(snap))
                     return None
             seen.add(t)
             if len(snap) == 0:
@@ -152,6 +154,7 @@ def _read(path, pairs, mu, units, errors, duplicates, empty):
             yield Contacts(fn=np.empty(0), ft=np.empty(0), mu=mu, units=units,
                            provenance=Provenance("mercurydpm", file=name, rows_in=0,
                                                  notes=("empty file: no output time",)))
+    repeats.warn()
     if mism_total:
         warnings.warn(f"{name}: {mism_total} particle pair(s) whose two rows disagree in fn or ft; the i < j row "
                       "was kept (errors='warn')", SourceWarning, stacklevel=3)

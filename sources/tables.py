@@ -22,7 +22,7 @@ from maxforce.contacts import Contacts, Provenance, beyond_coulomb
 from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec
 
-from ._checks import choice, count, friction, positive
+from ._checks import Repeats, choice, count, friction, positive
 from ._text import CHUNK_LINES, read_table
 
 __all__ = ["table", "TableSource", "read_table", "symmetrize_sides"]
@@ -40,7 +40,7 @@ def _frames(stream, has_frame, name, duplicates):
     cur = None
     seen = set()
     skip = False
-    skipped: dict = {}
+    skipped = Repeats(name)
 
     def flush(next_first=None):
         if not buf:
@@ -79,16 +79,11 @@ def _frames(stream, has_frame, name, duplicates):
             if not skip:
                 buf.append(({k: d[s:e] for k, d in data.items()}, lines[s:e]))
             else:
-                skipped[float(v)] = skipped.get(float(v), 0) + int(e - s)
+                skipped.add(float(v), e - s)
     out = flush()
     if out is not None:
         yield out
-    if skipped:
-        fr = sorted(skipped)
-        warnings.warn(f"{name}: {sum(skipped.values())} row(s) of {len(fr)} repeated frame(s) left out "
-                      f"(duplicates='first' keeps each frame's first block): frame(s) "
-                      f"{', '.join(f'{v:g}' for v in fr[:10])}{' ...' if len(fr) > 10 else ''}",
-                      SourceWarning, stacklevel=3)
+    skipped.warn()
 
 
 def _counts(d) -> str:

@@ -301,7 +301,8 @@ def test_duplicate_and_empty_steps(real_text, fcf, tmp_path):
     with pytest.raises(SourceError) as ei:
         maxforce.load("liggghts", p, keywords=KW)
     assert ei.value.reason == "duplicate_frame" and ei.value.line == 9 + 109 + 1
-    assert len(maxforce.load("liggghts", p, keywords=KW, duplicates="first")) == 1
+    with pytest.warns(SourceWarning, match=r"109 row\(s\) of 1 repeated time step\(s\) left out"):
+        assert len(maxforce.load("liggghts", p, keywords=KW, duplicates="first")) == 1
     assert len(maxforce.load("liggghts", p, keywords=KW, duplicates="keep")) == 2
     # across files as well
     with pytest.raises(SourceError, match="appears twice"):

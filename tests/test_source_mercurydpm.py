@@ -72,7 +72,8 @@ def test_fstat_bad_input(fstat, tmp_path):
     with pytest.raises(SourceError) as ei:
         maxforce.load("mercurydpm", p)
     assert ei.value.reason == "duplicate_frame"
-    assert len(maxforce.load("mercurydpm", p, duplicates="first")) == 2
+    with pytest.warns(SourceWarning, match=r"repeated output time\(s\) left out"):
+        assert len(maxforce.load("mercurydpm", p, duplicates="first")) == 2
     p.write_text(lines[6])
     with pytest.raises(SourceError, match="before any '#' header"):
         maxforce.load("mercurydpm", p)

@@ -36,7 +36,7 @@ from maxforce.contacts import Contacts, Provenance, concatenate
 from maxforce.errors import ArgumentError, SourceError
 from maxforce.registry import expand_spec
 
-from .._checks import choice, count, friction, positive
+from .._checks import Repeats, choice, count, friction, positive
 
 
 from .atoms import _AtomsIndex, iter_atoms
@@ -121,6 +121,8 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
                 timestep=timestep, history_size=history_size, errors=errors, empty=empty,
                 chunk_rows=chunk_rows, atoms=None if atoms is None else _AtomsIndex(iter_atoms(atoms)))
     seen: set[int] = set()
+    repeats = Repeats(str(spec) if isinstance(spec, (str, bytes)) or hasattr(spec, "__fspath__") else "liggghts dumps",
+                      "time step")
     wall_iter = None
     if walls is not None:
         wopts = dict(opts, wall=True, empty="keep")
@@ -133,6 +135,7 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
                                   file=p.file, line=p.lines[0] if p.lines else None, reason="duplicate_frame",
                                   step=snap.step)
             if duplicates == "first":
+                repeats.add(snap.step, len(snap))
                 continue
         seen.add(snap.step)
         if wall_iter is not None:
@@ -144,6 +147,7 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
             raise SourceError(f"snapshot at step {snap.step} has no contacts (pass empty='keep' or 'skip')",
                               file=p.file, line=p.lines[0] if p.lines else None, reason="empty", step=snap.step)
         yield snap
+    repeats.warn()
 
 
 def _merge_walls(snap: Contacts, walls: _Lookahead) -> Contacts:
