@@ -41,7 +41,7 @@ class Run:
         ``target`` (pressure), ``pressure_walls``, ``pressure_stress`` (NaN when ``stress``
         is not measured), ``phi`` (packing fraction), ``slips`` and ``wall_slips`` (slip
         onsets during the stage: contacts going from sticking to sliding; -1 when ``slips``
-        is not measured), ``steps``, ``static``, ``residual`` (RMS net force / <Fn>), ``ke``
+        is not measured), ``steps``, ``dt`` (the stage's time step, ``Scene.time_step``), ``static``, ``residual`` (RMS net force / <Fn>), ``ke``
         (kinetic energy per disk / (<Fn> d)); for hertz-mindlin also ``pressure_top`` (top
         wall ``s_yy``), ``undershoot`` (a decompression that ended below its target),
         ``servo_v_min/max`` and ``p_min/max`` (extremes of the servo speed and of

@@ -31,7 +31,7 @@ TOML layout (every key optional; defaults are the fields' defaults)::
                 # damping_model, restitution, wall_damping, rotational_damping, inertia, coulomb
     [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed,
                 # control, servo_crossings, ramp_crossings, slip_log
-    [accuracy]  # dt, dt_factor, iterations, ke_tol, force_tol, pressure_tol, check_every, max_steps, skin
+    [accuracy]  # dt, dt_factor, dt_rule, iterations, ke_tol, force_tol, pressure_tol, check_every, max_steps, skin
 """
 from __future__ import annotations
 
@@ -46,7 +46,7 @@ from typing import Any, Mapping
 from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
-           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "EFFECTS"]
+           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DT_RULES", "EFFECTS"]
 
 #: What a scene can ask to measure.
 MEASUREMENTS = ("forces", "stress", "walls", "slips")
@@ -56,6 +56,8 @@ CONTACT_MODELS = ("hertz-mindlin", "rigid")
 DAMPING_MODELS = ("paper", "restitution")
 #: What the servo controls (``Protocol.control``).
 CONTROLS = ("mean", "top")
+#: How the time step follows the stages when ``accuracy.dt`` is unset (``Accuracy.dt_rule``).
+DT_RULES = ("stage", "run")
 #: Default servo time constant and target ramp, in elastic crossing times of the box
 #: (``Protocol.servo_crossings``, ``Protocol.ramp_crossings``; measured effect in docs/driver.md).
 SERVO_CROSSINGS = 15.0
@@ -337,8 +339,11 @@ class Protocol:
 class Accuracy:
     """Accuracy knobs (each costs time: see ``docs/driver.md``).
 
-    ``dt``: time step (``None``: ``dt_factor`` times the Hertz contact period of the
-    stiffest expected contact). ``iterations``: impulse-solver iterations (``rigid``).
+    ``dt``: time step, fixed for the whole run (``None``: ``dt_factor`` times the Hertz
+    contact period of the stiffest expected contact, per ``dt_rule``: ``"stage"``, the
+    default, each stage's own from the higher of its start and target pressures;
+    ``"run"``, one step for the run from the highest stage pressure; see
+    :meth:`Scene.time_step`). ``iterations``: impulse-solver iterations (``rigid``).
     A stage is static when, checked every ``check_every`` steps, the kinetic energy per
     disk is below ``ke_tol * <Fn> d``, the RMS net force on the disks below
     ``force_tol * <Fn>``, and the wall pressure within ``pressure_tol`` of its target;
@@ -348,6 +353,7 @@ class Accuracy:
 
     dt: float | None = None
     dt_factor: float = 0.03
+    dt_rule: str = "stage"
     iterations: int = 30
     ke_tol: float = 1e-8
     force_tol: float = 1e-3
@@ -361,6 +367,7 @@ class Accuracy:
         if self.dt is not None:
             s(self, "dt", _num("accuracy.dt", self.dt, lo=0, lo_open=True))
         s(self, "dt_factor", _num("accuracy.dt_factor", self.dt_factor, lo=0, lo_open=True, hi=0.2))
+        _choice("accuracy.dt_rule", self.dt_rule, DT_RULES)
         s(self, "iterations", _num("accuracy.iterations", self.iterations, lo=1, integer=True))
         for k in ("ke_tol", "force_tol", "pressure_tol"):
             s(self, k, _num(f"accuracy.{k}", getattr(self, k), lo=0, lo_open=True))
@@ -528,23 +535,41 @@ class Scene:
             e.add("gravity")
         return frozenset(e)
 
-    def time_step(self) -> float:
-        """The integration time step: ``accuracy.dt``, or ``dt_factor`` times the period of
-        the stiffest expected Hertz contact (two small disks carrying ``5 P_max d_max``)."""
-        if self.accuracy.dt is not None:
-            return self.accuracy.dt
+    def time_step(self, pressure: float | None = None) -> float:
+        """The integration time step: ``accuracy.dt`` if set, else ``dt_factor`` times the
+        period of the stiffest expected Hertz contact.
+
+        That contact joins two small disks (``R = d_min/4``, reduced mass ``m/2``) and carries
+        ``F = 5 P d_max``; its stiffness is ``k = dF/ddelta = 3/2 kn' sqrt(R delta)`` at the
+        Hertz overlap ``delta = (F / (kn' sqrt(R)))^(2/3)``, and the period ``2 pi sqrt(m / (2 k))``,
+        so ``dt`` goes as ``P^(-1/6)``.
+
+        Parameters
+        ----------
+        pressure : float, optional
+            The pressure of the stage being integrated: the higher of its start (the previous
+            stage's target; 0 before the first) and its target. Used with
+            ``accuracy.dt_rule = "stage"``; ignored with ``"run"`` or an explicit
+            ``accuracy.dt``. ``None``: the run's highest stage pressure ``P_max`` (the ``"run"``
+            rule, which the LIGGGHTS deck uses).
+        """
+        acc = self.accuracy
+        if acc.dt is not None:
+            return acc.dt
         pk, ph = self.packing, self.physics
         dmin, dmax = min(pk.diameters), max(pk.diameters)
         m = 1.0 if pk.density is None else pk.density * math.pi * dmin ** 2 / 4
-        pmax = max(self.stage_pressures())
+        p = max(self.stage_pressures()) if pressure is None or acc.dt_rule == "run" else float(pressure)
+        if not p > 0:
+            raise ArgumentError("Scene.time_step", "pressure", pressure, "a positive pressure (or None for P_max)")
         if ph.contact == "rigid":
-            return 1.0 / 60.0 * dmin * math.sqrt(m / (pmax * dmax))  # rigid: a step per 1/60 of the crossing time
+            return 1.0 / 60.0 * dmin * math.sqrt(m / (p * dmax))  # rigid: a step per 1/60 of the crossing time
         reff = dmin / 4
-        fmax = max(5 * pmax * dmax, 1e-12)
+        fmax = max(5 * p * dmax, 1e-12)
         delta = (fmax / (ph.kn * math.sqrt(reff))) ** (2 / 3)
         k = 1.5 * ph.kn * math.sqrt(reff * delta)
         period = 2 * math.pi * math.sqrt((m / 2) / k)
-        return self.accuracy.dt_factor * period
+        return acc.dt_factor * period
 
     # ---------------------------------------------------------------- construction
     def replace(self, **changes) -> "Scene":

@@ -123,15 +123,12 @@ class HertzEngine:
             self.theta = np.zeros(n)
         self.walls = np.array([0.0, h, 0.0, w])     # positions of the 4 walls along their axes
         self.wall_v = np.zeros(4)
-        self.dt = scene.time_step()
         self.kn, self.kt = ph.kn, ph.kt_
         self.model = 0 if ph.damping_model == "paper" else 1
         # the damping constants the kernel takes: gamma', or LIGGGHTS' 2 sqrt(5/6) beta
         self.gn, self.gt = (ph.gamma_n, ph.gamma_t_) if self.model == 0 else (ph.damping_coefficient,) * 2
         self.mu, self.wall_mu = ph.mu, ph.wall_mu_
         self.reset = ph.slip_reset
-        self.damp = 1.0 / (1.0 + ph.damping * self.dt)
-        self.damp_w = self.damp if ph.rotational_damping else 1.0
         self.g = np.asarray(ph.gravity, float) if "gravity" in eff else None
         self.skin = acc.skin
         self.servo_crossings = scene.protocol.servo_crossings
@@ -155,12 +152,25 @@ class HertzEngine:
         self._wall_trace = 0.0
         g = (0.0, 0.0) if self.g is None else self.g
         wd = ph.wall_damping
-        self._prm = np.array([self.kn, self.kt, self.gn, self.gt, self.dt, self.mu, self.wall_mu, self.reset,
-                              self.damp, self.skin, g[0], g[1], self.gn if wd else 0.0, self.gt if wd else 0.0,
-                              self.damp_w, min(self.reset, _k.STICK_RATIO)], float)
+        self._prm = np.array([self.kn, self.kt, self.gn, self.gt, math.nan, self.mu, self.wall_mu, self.reset,
+                              math.nan, self.skin, g[0], g[1], self.gn if wd else 0.0, self.gt if wd else 0.0,
+                              math.nan, min(self.reset, _k.STICK_RATIO)], float)
+        # the run's step (P_max) until a stage sets its own (relax); also the LIGGGHTS deck's
+        self.set_time_step(scene.time_step())
         self._flags = np.array([self.friction, self.rotation, self.friction and self.wall_mu > 0,
                                 self.count_slips and self.friction, self.g is not None, self.model,
                                 ph.coulomb == "spring"], np.int64)
+
+    def set_time_step(self, dt: float):
+        """Integrate with the step ``dt`` from now on: the step itself, the global damping
+        factors ``1/(1 + damping dt)`` of translation and rotation, and the kernel's copies.
+        Nothing else depends on it: the tangential history is an elongation (it integrates
+        ``v_t dt``), the servo's law is a speed and its clock a time."""
+        damping = self.scene.physics.damping
+        self.dt = float(dt)
+        self.damp = 1.0 / (1.0 + damping * self.dt)
+        self.damp_w = self.damp if self.scene.physics.rotational_damping else 1.0
+        self._prm[_k.DT], self._prm[_k.DAMP], self._prm[_k.DAMPW] = self.dt, self.damp, self.damp_w
 
     # ------------------------------------------------------------------ neighbour lists
     def _pair_keys(self, i, j):
@@ -441,14 +451,18 @@ class HertzEngine:
         crossing times; in a decompression the walls move only outward, and a stage whose
         pressure fell below ``target (1 - pressure_tol)`` at a static state ends there,
         flagged ``undershoot`` (the walls cannot re-compress it; raise ``servo_crossings``).
+        The stage integrates with ``scene.time_step(max(target, previous target))`` (the
+        previous target is 0 before the first stage), :meth:`set_time_step`.
 
-        Returns the stage record: steps taken, static flag, residual, kinetic energy,
+        Returns the stage record: steps taken, the time step, static flag, residual, kinetic energy,
         pressures, slip onsets counted during the stage, the plastic slip distance and the
         energy the Coulomb cap removed from the springs, and the extremes of the servo
         walls' speed and of ``P / target`` over the stage's steps.
         """
         acc = self.scene.accuracy
         p_prev = self.control_pressure() if self.target is not None else 0.0
+        # the stage's step (Scene.time_step): its contacts start at the previous target's forces
+        self.set_time_step(self.scene.time_step(max(float(target), self.target or 0.0)))
         ramp = self.scene.protocol.ramp_crossings * self._servo_scales(float(target))[1]
         self.start_servo(target, p0=max(p_prev, 0.0), ramp=ramp)
         max_steps = acc.max_steps if max_steps is None else max_steps
@@ -478,6 +492,7 @@ class HertzEngine:
         dacc = self.slip_acc - sacc0
         return {
             "steps": self.step_count - steps0,
+            "dt": self.dt,
             "static": static,
             "undershoot": undershoot,
             "residual": res,
@@ -505,6 +520,8 @@ class HertzEngine:
             keys += ["w", "theta"]
         st = {k: getattr(self, k) for k in keys}
         st["target"] = math.nan if self.target is None else self.target
+        # the step, and the last forces' wall readings the next stage's servo starts from
+        st["dt"], st["wall_trace"], st["wall_force"] = self.dt, self._wall_trace, self.wall_force
         st["events"] = np.concatenate(self.events) if self.events else np.zeros((0, 3), np.int64)
         st["cost"] = dict(self.cost)
         return st
@@ -522,6 +539,10 @@ class HertzEngine:
                 setattr(self, k, int(v))
             elif k == "time":
                 self.time = float(v)
+            elif k == "dt":
+                self.set_time_step(float(v))
+            elif k == "wall_trace":
+                self._wall_trace = float(v)
             elif k == "cost":
                 self.cost = {c: int(n) for c, n in v.items()}
             else:

@@ -130,7 +130,7 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
 
 
 _FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips", "wall_slips",
-           "steps", "static", "residual", "ke",
+           "steps", "dt", "static", "residual", "ke",
            # servo and slip diagnostics (hertz-mindlin; NaN / False for the rigid model)
            "pressure_top", "undershoot", "servo_v_min", "servo_v_max", "p_min", "p_max",
            "slip_distance", "slip_work", "capped")

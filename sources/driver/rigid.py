@@ -202,7 +202,7 @@ class RigidEngine:
             if res < acc.force_tol and ke < acc.ke_tol and abs(p / target - 1) < acc.pressure_tol:
                 static = True
                 break
-        return {"steps": self.step_count - steps0, "static": static, "residual": res, "ke": ke,
+        return {"steps": self.step_count - steps0, "dt": self.dt, "static": static, "residual": res, "ke": ke,
                 "pressure_walls": self.wall_pressure(), "phi": self.packing_fraction(),
                 "slips": -1, "wall_slips": -1}
 
