@@ -10,6 +10,9 @@
     python benchmarks/bench_driver.py servo              # servo_crossings / ramp_crossings -> steps, undershoot
     python benchmarks/bench_driver.py servo_seeds [n]    # the default servo over n seeds: steps, undershoots
     python benchmarks/bench_driver.py stop_and_measure [n]  # a prototype move-wait-secant unloading, n seeds
+    python benchmarks/bench_driver.py servo_seeds_rules [n] # servo_seeds under accuracy.dt_rule "run" and "stage"
+    python benchmarks/bench_driver.py dt_rule [n]        # static states under the two dt rules vs seed scatter
+    python benchmarks/bench_driver.py default_vs BASE [k]  # default scene, this tree vs the tree at BASE, interleaved
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -127,29 +130,160 @@ def servo(seeds=(0, 1)):
                   f"{st['servo_v_min'][dec].min():.2g}")
 
 
-def servo_seeds(nseeds=8):
+SMALL = {"packing": {"n": 120}, "protocol": {"compress": [5.0], "decompress": [2.0, 0.8]}}
+
+
+def servo_seeds(nseeds=8, accuracy=None):
     """The default servo over ``nseeds`` seeds of the default scene and of the N = 120 test
     scene (P = 5 -> 2 -> 0.8): total steps, decompression stages that ended below the target
     (``undershoot``), stages whose pressure crossed the target beyond the tolerance at any step
-    (``p_min < 1 - pressure_tol``), and the lowest ``p_min``."""
+    (``p_min < 1 - pressure_tol``), the lowest ``p_min``, and whether every decompression
+    stage's wall moved outward only (``servo_v_min >= 0``). ``accuracy``: a mapping merged
+    into the scenes' ``accuracy`` (e.g. the ``dt_rule``). Returns the steps per stage, by scene."""
     import warnings
-    small = {"packing": {"n": 120}, "protocol": {"compress": [5.0], "decompress": [2.0, 0.8]}}
-    for name, base in (("default", {}), ("N=120", small)):
-        steps, under, cross, pmin, where = [], 0, 0, np.inf, []
+    out = {}
+    for name, base in (("default", {}), ("N=120", SMALL)):
+        steps, under, cross, pmin, where, outward = [], 0, 0, np.inf, [], True
         for seed in range(nseeds):
-            sc = scenes.default(seed=seed, **base)
+            sc = scenes.default(seed=seed, **base, **({"accuracy": accuracy} if accuracy else {}))
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 st = maxforce.simulate(sc).stages
             dec = st["phase"] == "decompress"
-            steps.append(int(st["steps"].sum()))
+            steps.append(st["steps"].astype(int))
             bad = st["p_min"][dec] < 1 - sc.accuracy.pressure_tol
             under += int(st["undershoot"][dec].sum())
             cross += int(bad.sum())
             where += [f"seed {seed} P = {p:.3g}: p_min {q:.4f}" for p, q in zip(st["target"][dec][bad], st["p_min"][dec][bad])]
             pmin = min(pmin, float(st["p_min"][dec].min()))
-        print(f"{name:7s} steps mean {np.mean(steps):8.0f} (range {min(steps)}-{max(steps)}), undershoot stages {under}, "
-              f"crossed beyond tol {cross} of {nseeds * int(dec.sum())}, lowest p_min {pmin:.4f}; {'; '.join(where)}")
+            outward &= bool(np.all(st["servo_v_min"][dec] >= 0))
+        tot = [int(s.sum()) for s in steps]
+        per = np.mean(steps, axis=0)
+        print(f"{name:7s} steps mean {np.mean(tot):8.0f} (range {min(tot)}-{max(tot)}; per stage {' '.join(f'{x:.0f}' for x in per)}), "
+              f"undershoot stages {under}, crossed beyond tol {cross} of {nseeds * int(dec.sum())}, lowest p_min {pmin:.4f}, "
+              f"servo_v_min >= 0 in every decompression stage: {outward}; {'; '.join(where)}")
+        out[name] = np.array(steps)
+    return out
+
+
+def servo_seeds_rules(nseeds=8):
+    """:func:`servo_seeds` under the old rule (one step for the run, from P_max) and the
+    per-stage rule (each stage's own step), same code, same seeds."""
+    for rule in ("run", "stage"):
+        print(f"accuracy.dt_rule = {rule!r}:")
+        servo_seeds(nseeds, {"dt_rule": rule})
+
+
+def _stage_statistics(run, mu, reset):
+    """Per stage: ``(xn, var(xn), Coulomb-limit fraction, fraction at or above the slip
+    reset level, phi)`` of the particle contacts."""
+    out = []
+    for snap, phi in zip(run.snapshots, run.stages["phi"]):
+        c = snap.select(walls=False)
+        keep = c.fn > 0
+        fn, ft = c.fn[keep], c.ft[keep]
+        xn = fn / fn.mean()
+        out.append((xn, float(np.var(xn)), float(np.mean(ft >= 0.999 * mu * fn)),
+                    float(np.mean(ft >= 0.999 * reset * mu * fn)), float(phi)))
+    return out
+
+
+def dt_rule(nseeds=4):
+    """Do the static states move with the time-step rule? For each scene (the default, the
+    N = 120 test scene, the LIGGGHTS-equivalent one of tests/test_driver_liggghts.py) and stage, over
+    ``nseeds`` seeds: KS of ``xn`` between the two rules at the same seed (median, max) against
+    the KS between seeds under the old rule (range over the seed pairs), and the means of
+    ``var(xn)``, the Coulomb-limit fraction (``ft >= 0.999 mu fn``), the fraction at the slip reset
+    level or above (``ft >= 0.999 slip_reset mu fn``: slipped and held there) and ``phi`` under each rule
+    with the old rule's seed range beside them, and the paired difference (new - old, same seed:
+    mean +- its standard error)."""
+    import itertools
+    import warnings
+    from scipy.stats import ks_2samp
+    warnings.filterwarnings("ignore", "ks_2samp: Exact calculation unsuccessful")
+    lig = {"physics": {"kt": 2.4e5, "slip_reset": 1.0, "wall_mu": 0.0, "damping_model": "restitution",
+                       "restitution": 0.5, "coulomb": "spring", "inertia": "sphere", "rotational_damping": False},
+           "protocol": {"compress": [50.0, 100.0], "decompress": [50.0, 20.0], "servo_crossings": 30.0},
+           "measure": ["forces", "stress", "walls"]}
+    for name, base in (("default", {}), ("N=120", SMALL), ("LIGGGHTS-equivalent", lig)):
+        stats = {}
+        for rule in ("run", "stage"):
+            for seed in range(nseeds):
+                sc = scenes.default(seed=seed, **base).replace(accuracy={"dt_rule": rule})
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    run = maxforce.simulate(sc)
+                stats[rule, seed] = _stage_statistics(run, sc.physics.mu, sc.physics.slip_reset)
+        stages = sc.stages()
+        print(f"{name} ({nseeds} seeds): stage | KS xn run vs stage, same seed: median max | KS xn between seeds "
+              f"(run rule) | var(xn) run / stage [seed range] | Coulomb-limit fraction run / stage [range] | "
+              f"fraction at >= slip_reset mu fn run / stage [range] | phi run / stage [range]")
+        for k, (phase, p) in enumerate(stages):
+            same = [ks_2samp(stats["run", s][k][0], stats["stage", s][k][0]).statistic for s in range(nseeds)]
+            between = [ks_2samp(stats["run", a][k][0], stats["run", b][k][0]).statistic
+                       for a, b in itertools.combinations(range(nseeds), 2)]
+            cols = []
+            for q in (1, 2, 3, 4):
+                r = [stats["run", s][k][q] for s in range(nseeds)]
+                g = [stats["stage", s][k][q] for s in range(nseeds)]
+                fmt = ".4f" if q == 4 else ".3f"
+                d = np.subtract(g, r)
+                cols.append(f"{np.mean(r):{fmt}} / {np.mean(g):{fmt}} [{min(r):{fmt}}-{max(r):{fmt}}] "
+                            f"(paired {np.mean(d):+{fmt}} +- {np.std(d, ddof=1) / np.sqrt(nseeds):{fmt}})")
+            print(f"  {phase} {p:.3g} | {np.median(same):.3f} {max(same):.3f} | {min(between):.3f}-{max(between):.3f} | "
+                  + " | ".join(cols))
+
+
+def default_vs(base, rounds=5):
+    """The default scene (seed 0) with this tree's code and with the tree at ``base`` (a
+    checkout of another commit: its ``maxforce`` and ``sources`` directories), ``rounds``
+    interleaved runs of each in one process: each tree's modules are imported under their
+    own names (``sys.modules`` swapped around the import), so both stay loaded side by side."""
+    import importlib
+    import os
+    here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    saved = {k: v for k, v in sys.modules.items() if k.split(".")[0] in ("maxforce", "maxforce_sources")}
+
+    def load(root):
+        for k in list(sys.modules):
+            if k.split(".")[0] in ("maxforce", "maxforce_sources"):
+                del sys.modules[k]
+        spec = importlib.machinery.PathFinder.find_spec("maxforce", [root])
+        mod = importlib.util.module_from_spec(spec)
+        sys.modules["maxforce"] = mod
+        spec.loader.exec_module(mod)
+        src = importlib.machinery.PathFinder.find_spec("sources", [root])
+        smod = importlib.util.spec_from_file_location("maxforce_sources", src.origin,
+                                                      submodule_search_locations=src.submodule_search_locations)
+        m2 = importlib.util.module_from_spec(smod)
+        sys.modules["maxforce_sources"] = m2
+        smod.loader.exec_module(m2)
+        from maxforce_sources.driver import protocol as proto
+        from maxforce import scenes as sc
+        mods = {k: v for k, v in sys.modules.items() if k.split(".")[0] in ("maxforce", "maxforce_sources")}
+        return mods, proto.simulate, sc.default()
+
+    trees = {"this tree": load(here), f"base {base}": load(os.path.abspath(base))}
+    sys.modules.update(saved)
+    times = {k: [] for k in trees}
+    steps = {}
+    for name, (mods, simulate, sc) in trees.items():     # warm: load each kernel from numba's cache
+        sys.modules.update(mods)
+        simulate(sc.replace(packing={"n": 20}, protocol={"compress": [1.0], "decompress_steps": 0, "p_min": None}))
+    for _ in range(rounds):
+        for name, (mods, simulate, sc) in trees.items():
+            sys.modules.update(mods)
+            t0 = time.perf_counter()
+            run = simulate(sc)
+            times[name].append(time.perf_counter() - t0)
+            steps[name] = (int(run.stages["steps"].sum()), bool(run.stages["static"].all()))
+    sys.modules.update(saved)
+    for name in trees:
+        t = np.array(times[name])
+        print(f"{name:28s} default scene: median {np.median(t):.2f} s (range {t.min():.2f}-{t.max():.2f}, {rounds} runs), "
+              f"{steps[name][0]} steps, static everywhere {steps[name][1]}, {np.median(t) / steps[name][0] * 1e6:.1f} us/step")
+    r = np.array(times[f"base {base}"]) / np.array(times["this tree"])
+    print(f"base / this tree, per round: median {np.median(r):.2f} (range {r.min():.2f}-{r.max():.2f})")
 
 
 def _stop_and_measure(seed, keep):
@@ -285,7 +419,7 @@ def accuracy():
 
 if __name__ == "__main__":
     what = sys.argv[1] if len(sys.argv) > 1 else "throughput"
-    arg = int(sys.argv[2]) if len(sys.argv) > 2 else None
+    arg = int(sys.argv[2]) if len(sys.argv) > 2 and what != "default_vs" else None
     if what == "throughput":
         throughput(arg or 4000)
     elif what == "rigid":
@@ -306,6 +440,13 @@ if __name__ == "__main__":
         servo_seeds(arg or 8)
     elif what == "stop_and_measure":
         stop_and_measure(arg or 8)
+    elif what == "servo_seeds_rules":
+        servo_seeds_rules(arg or 8)
+    elif what == "dt_rule":
+        dt_rule(arg or 4)
+    elif what == "default_vs":
+        default_vs(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 5)
     else:
         raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
-                         "default, compile, servo, servo_seeds, stop_and_measure")
+                         "default, compile, servo, servo_seeds, stop_and_measure, servo_seeds_rules, dt_rule, "
+                         "default_vs")

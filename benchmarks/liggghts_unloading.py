@@ -44,13 +44,14 @@ LIMIT = 0.999
 
 
 def equivalent_scene(n=300, seed=0, stages=STAGES):
-    """The hertz-mindlin scene LIGGGHTS' ``hertz`` + ``tangential history`` model reproduces."""
+    """The hertz-mindlin scene LIGGGHTS' ``hertz`` + ``tangential history`` model reproduces
+    (one time step for the run, P_max's, as the deck gives LIGGGHTS)."""
     return scenes.default(
         seed=seed, packing={"n": n},
         physics={"mu": MU, "wall_mu": 0.0, "kt": 1.2 * 2e5, "slip_reset": 1.0, "damping_model": "restitution",
                  "restitution": 0.5, "coulomb": "spring", "inertia": "sphere", "rotational_damping": False},
         protocol={"compress": stages["compress"], "decompress": stages["decompress"], "servo_crossings": 30.0},
-        measure=["forces", "stress", "walls", "slips"])
+        measure=["forces", "stress", "walls", "slips"], accuracy={"dt_rule": "run"})
 
 
 def _stats(fn, ft, n_disks, phi):

@@ -225,9 +225,17 @@ def test_checkpoint_resume_gives_the_uninterrupted_run(tmp_path, small_run):
     next(it), next(it)           # two stages done, then "interrupted"
     it.close()
     resumed = maxforce.simulate(SMALL, checkpoint=ck)
-    for k in ("pressure_walls", "slips", "steps", "phi"):
-        assert np.array_equal(resumed.stages[k], small_run.stages[k])
-    assert np.array_equal(resumed.snapshots[-1].fn, small_run.snapshots[-1].fn)
+    # bit-identical, across the boundary where the step changes (stage 2 takes P = 2's, not 5's)
+    st = small_run.stages
+    assert st["dt"][2] > st["dt"][1]
+    assert resumed.stages.keys() == st.keys()
+    for k in st:
+        assert np.array_equal(resumed.stages[k], st[k], equal_nan=st[k].dtype.kind == "f"), k
+    for a, b in zip(resumed.snapshots, small_run.snapshots, strict=True):
+        for col in ("fn", "ft", "branch", "force", "sliding"):
+            assert np.array_equal(getattr(a, col), getattr(b, col)), col
+        assert (a.step, a.time) == (b.step, b.time)
+    assert np.array_equal(resumed.events, small_run.events)
     with pytest.raises(maxforce.MaxforceError, match="another scene"):
         maxforce.simulate(SMALL.with_seed(5), checkpoint=ck)
 

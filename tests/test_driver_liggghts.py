@@ -35,10 +35,12 @@ from maxforce.errors import SceneError
 SCENE = scenes.default(packing={"n": 300}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0},
                        protocol={"compress": [50.0, 100.0], "decompress": []},
                        measure=["forces", "stress", "walls"])
-# the LIGGGHTS-equivalent scene, loaded then unloaded (benchmarks/liggghts_unloading.py)
+# the LIGGGHTS-equivalent scene, loaded then unloaded (benchmarks/liggghts_unloading.py); one
+# time step for the run (P_max's), as the deck gives LIGGGHTS: the two codes integrate alike
 STAGED = SCENE.replace(physics={"wall_mu": 0.0, "damping_model": "restitution", "restitution": 0.5,
                                 "coulomb": "spring", "inertia": "sphere", "rotational_damping": False},
-                       protocol={"compress": [50.0, 100.0], "decompress": [50.0, 20.0], "servo_crossings": 30.0})
+                       protocol={"compress": [50.0, 100.0], "decompress": [50.0, 20.0], "servo_crossings": 30.0},
+                       accuracy={"dt_rule": "run"})
 LIMIT = 0.999
 
 

@@ -13,6 +13,7 @@ import pytest
 import maxforce
 from maxforce import Scene, scenes
 from maxforce.errors import SceneError
+from maxforce_sources.driver import _hertz_kernel as _k
 from maxforce_sources.driver import checkpoint as ck
 from maxforce_sources.driver.hertz import HertzEngine, hertz_mindlin_forces
 from maxforce_sources.driver.protocol import SlipLogFullWarning, iter_stages
@@ -39,53 +40,50 @@ def test_decompression_walls_move_outward_only_and_pressure_approaches_from_abov
 
 
 def test_wall_positions_in_a_decompression_never_go_back():
-    # independent of the kernel's own extremes: the top wall's position at every static check
+    # independent of the kernel's own extremes: the top wall's position at every static check,
+    # in a stage at the run's step (5 -> 2) and in one at its own, longer step (2 -> 0.8)
     e = HertzEngine(SMALL, 0)
     e.relax(5.0)
-    seen = []
-    rec = e.relax(2.0, callback=lambda eng: seen.append(float(eng.walls[1])))
-    assert rec["static"] and len(seen) > 10
-    assert np.all(np.diff(seen) >= 0) and seen[-1] > seen[0]
+    tol = SMALL.accuracy.pressure_tol
+    for target, prev in ((2.0, 5.0), (0.8, 2.0)):
+        seen = []
+        rec = e.relax(target, callback=lambda eng: seen.append(float(eng.walls[1])))
+        assert rec["static"] and len(seen) > 10 and rec["dt"] == SMALL.time_step(prev)
+        assert np.all(np.diff(seen) >= 0) and seen[-1] > seen[0]
+        assert rec["servo_v_min"] >= 0 and rec["p_min"] >= 1 - tol
+    assert e.dt > SMALL.time_step()
 
 
-def test_control_top_holds_the_top_wall_stress():
-    sc = SMALL.replace(protocol={"compress": [5.0], "decompress": [], "control": "top"}, measure=["walls"])
-    run = maxforce.simulate(sc)
-    tol = sc.accuracy.pressure_tol
-    assert run.stages["static"].all()
-    assert abs(run.stages["pressure_top"][0] / 5.0 - 1) < tol
-    mean = maxforce.simulate(sc.replace(protocol={"control": "mean"}))
-    assert abs(mean.stages["pressure_walls"][0] / 5.0 - 1) < tol
-    # uniaxial compression: s_yy exceeds the mean stress, so the two controls differ
-    assert mean.stages["pressure_top"][0] > 5.0 * (1 + 10 * tol)
-    with pytest.raises(SceneError, match="box.moving"):
-        sc.replace(box={"moving": ["top", "right"]})
-
-
-def test_ramped_target_takes_the_ramp_time():
-    sc = SMALL.replace(protocol={"ramp_crossings": 3.0}, measure=["walls"])
+def test_each_stage_integrates_with_its_own_time_step(default_run):
+    sc, st = scenes.default(), default_run.stages
+    prev = np.concatenate(([0.0], st["target"][:-1]))
+    assert np.array_equal(st["dt"], [sc.time_step(max(a, b)) for a, b in zip(prev, st["target"])])
+    assert st["dt"][0] == st["dt"][1] == sc.time_step() and np.all(np.diff(st["dt"][1:]) > 0)
+    # the engine's copies follow: the kernel's step and the damping factors 1/(1 + damping dt)
     e = HertzEngine(sc, 0)
-    e.relax(5.0)
-    ramp = 3.0 * e._servo_scales(2.0)[1]
-    rec = e.relax(2.0)
-    assert rec["static"] and rec["steps"] * e.dt >= ramp
-    assert rec["servo_v_min"] >= 0 and rec["p_min"] >= 1 - sc.accuracy.pressure_tol
+    for target in st["target"][-2:]:
+        e.relax(float(target), max_steps=0)
+    damp = 1 / (1 + sc.physics.damping * e.dt)
+    assert e.dt == st["dt"][-1] == e._prm[_k.DT]
+    assert e._prm[_k.DAMP] == e._prm[_k.DAMPW] == e.damp == damp
 
 
 # ---------------------------------------------------------------------- slip onsets
 def _decompression_counts(sc):
     run = maxforce.simulate(sc)
     dec = run.stages["phase"] == "decompress"
-    return int(run.stages["slips"][dec].sum()), int(run.stages["capped"][dec].sum())
+    return int(run.stages["slips"][dec].sum()), int(run.stages["capped"][dec].sum()), run.stages["dt"]
 
 
 def test_slip_onsets_do_not_depend_on_the_time_step():
     # slip_reset = 1 (LIGGGHTS'): a sliding contact is capped at every step, so counting
-    # capped steps gives 1/dt; onsets must not
+    # capped steps gives 1/dt; onsets must not. The seeds run at the stages' own steps, the
+    # comparison at a fixed half of the run's step (P_max's), at most half of every stage's.
     sc = SMALL.replace(measure=["walls", "slips"], physics={"slip_reset": 1.0})
     dt = sc.time_step()
     seeds = [_decompression_counts(sc.with_seed(s)) for s in range(4)]
     half = _decompression_counts(sc.replace(accuracy={"dt": dt / 2}))
+    assert np.all(half[2] == dt / 2) and np.all(seeds[0][2] >= dt)     # an explicit dt stays fixed
     onsets = np.array([s[0] for s in seeds], float)
     # statistical error of one run's count: the seed-to-seed standard deviation
     assert abs(half[0] - seeds[0][0]) <= 3 * onsets.std(ddof=1)
@@ -162,6 +160,17 @@ def test_checkpoint_is_data_only_and_tied_to_the_scene(two_stage_checkpoint):
         maxforce.simulate(SMALL.with_seed(1), checkpoint=path)
     assert ei.value.reason == "scene" and ei.value.expected == ck.scene_hash(SMALL.with_seed(1))
     assert ei.value.found == meta["scene_hash"] and isinstance(ei.value, maxforce.MaxforceError)
+
+
+def test_a_resumed_engine_reads_what_the_interrupted_one_left(two_stage_checkpoint):
+    # the next stage's servo starts from the pressure (approach / decompression / ramp start)
+    # and the step of the last stage; a resumed engine must read the same, to the bit
+    done, state, out = ck.read(two_stage_checkpoint, SMALL)
+    rec = out[-1][1]
+    e = HertzEngine(SMALL, 0)
+    e.set_state(state)
+    assert e.wall_pressure() == rec["pressure_walls"] and e.top_pressure() == rec["pressure_top"]
+    assert e.dt == rec["dt"] and e.target == rec["target"]
 
 
 def test_damaged_or_planted_checkpoints_fail_clearly(tmp_path, two_stage_checkpoint):

@@ -29,6 +29,7 @@ from maxforce.errors import MaxforceError, SceneError
     ({"protocol": {"compress": [5.0], "snapshot_at": [4.0]}}, "protocol.snapshot_at", "not a stage pressure"),
     ({"measure": ["forces", "torques"]}, "measure", "unknown measurement 'torques'"),
     ({"accuracy": {"dt": 0.0}}, "accuracy.dt", "> 0"),
+    ({"accuracy": {"dt_rule": "stages"}}, "accuracy.dt_rule", "did you mean 'stage'"),
     ({"seed": -1}, "seed", ">= 0"),
 ])
 def test_validation_names_field_and_reason(kwargs, field, words):
@@ -114,6 +115,42 @@ def test_protocol_stages_and_time_step():
     # stiffer contacts need smaller steps; dt scales as kn^(-1/3) at fixed pressure
     s2 = s.replace(physics={"kn": 8 * s.physics.kn})
     assert math.isclose(s2.time_step() / s.time_step(), 8 ** (-1 / 3), rel_tol=1e-12)
+
+
+def _hertz_dt(scene, pressure):
+    """dt_factor x the period of two small disks carrying F = 5 P d_max, in closed form:
+    F = kn sqrt(R) delta^(3/2), so k = dF/ddelta = 3/2 kn^(2/3) R^(1/3) F^(1/3); period
+    2 pi sqrt(m_red / k), m_red = m/2 (m = 1, or density pi d_min^2/4)."""
+    pk, kn = scene.packing, scene.physics.kn
+    dmin, dmax = min(pk.diameters), max(pk.diameters)
+    m = 1.0 if pk.density is None else pk.density * math.pi * dmin ** 2 / 4
+    k = 1.5 * kn ** (2 / 3) * (dmin / 4) ** (1 / 3) * (5 * pressure * dmax) ** (1 / 3)
+    return scene.accuracy.dt_factor * 2 * math.pi * math.sqrt(m / 2 / k)
+
+
+@pytest.mark.parametrize("scene", [scenes.default(), scenes.paper(),
+                                   scenes.default(packing={"density": 2.5, "diameters": [0.8, 1.1]},
+                                                  physics={"kn": 3e4}, accuracy={"dt_factor": 0.05},
+                                                  protocol={"compress": [2.0, 7.0], "decompress": [3.0]})])
+def test_time_step_per_stage_is_the_hertz_period_at_the_stage_pressure(scene):
+    prev = 0.0
+    for _, p in scene.stages():
+        # a stage's contacts start at the previous target's forces: the higher of the two
+        assert math.isclose(scene.time_step(max(prev, p)), _hertz_dt(scene, max(prev, p)), rel_tol=1e-12)
+        prev = p
+    pmax = max(scene.stage_pressures())
+    assert math.isclose(scene.time_step(), _hertz_dt(scene, pmax), rel_tol=1e-12)
+    # dt ~ P^(-1/6) (the paper's last stage, at P = 1, may take a 2.1x longer step than at 83.5)
+    lo = min(scene.stage_pressures())
+    assert math.isclose(scene.time_step(lo) / scene.time_step(), (pmax / lo) ** (1 / 6), rel_tol=1e-12)
+    # the run rule and an explicit dt ignore the stage's pressure
+    run = scene.replace(accuracy={"dt_rule": "run"})
+    assert run.time_step(lo) == run.time_step() == scene.time_step()
+    fixed = scene.replace(accuracy={"dt": 1.25e-4})
+    assert fixed.time_step(lo) == fixed.time_step() == 1.25e-4
+    with pytest.raises(maxforce.errors.ArgumentError, match="positive pressure") as ei:
+        scene.time_step(0.0)
+    assert ei.value.value == 0.0
 
 
 def test_named_scenes():
