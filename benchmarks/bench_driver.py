@@ -12,7 +12,7 @@
     python benchmarks/bench_driver.py stop_and_measure [n]  # a prototype move-wait-secant unloading, n seeds
     python benchmarks/bench_driver.py servo_seeds_rules [n] # servo_seeds under accuracy.dt_rule "run" and "stage"
     python benchmarks/bench_driver.py dt_rule [n]        # static states under the two dt rules vs seed scatter
-    python benchmarks/bench_driver.py default_vs BASE [k]  # default scene, this tree vs the tree at BASE, interleaved
+    python benchmarks/bench_driver.py default_vs DIR[,DIR..] [k]  # default scene, this tree vs other checkouts, interleaved
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -234,56 +234,60 @@ def dt_rule(nseeds=4):
                   + " | ".join(cols))
 
 
-def default_vs(base, rounds=5):
-    """The default scene (seed 0) with this tree's code and with the tree at ``base`` (a
-    checkout of another commit: its ``maxforce`` and ``sources`` directories), ``rounds``
-    interleaved runs of each in one process: each tree's modules are imported under their
-    own names (``sys.modules`` swapped around the import), so both stay loaded side by side."""
-    import importlib
+_TREE_RUN = """
+import importlib.util, json, os, sys, time
+root = sys.argv[1]
+for name, d in (("maxforce", "maxforce"), ("maxforce_sources", "sources")):
+    spec = importlib.util.spec_from_file_location(name, os.path.join(root, d, "__init__.py"),
+                                                  submodule_search_locations=[os.path.join(root, d)])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+from maxforce import scenes
+# the driver's package (sources/driver; sources/pymunk_driver before it was renamed)
+pkg = "driver" if os.path.isdir(os.path.join(root, "sources", "driver")) else "pymunk_driver"
+protocol = importlib.import_module(f"maxforce_sources.{pkg}.protocol")
+assert protocol.__file__.startswith(root), protocol.__file__
+protocol.simulate(scenes.default(packing={"n": 20}, protocol={"compress": [1.0], "decompress_steps": 0, "p_min": None}))
+sc = scenes.default()
+t0, c0 = time.perf_counter(), time.process_time()
+run = protocol.simulate(sc)
+t, c = time.perf_counter() - t0, time.process_time() - c0
+print(json.dumps({"time": t, "cpu": c, "steps": int(run.stages["steps"].sum()),
+                  "static": bool(run.stages["static"].all())}))
+"""
+
+
+def default_vs(bases, rounds=5):
+    """The default scene (seed 0) with this tree's code and with the trees at ``bases`` (checkouts
+    of other commits), ``rounds`` interleaved runs of each, all launched from this
+    process: every run is a fresh interpreter that imports the tree's ``maxforce`` and
+    ``sources`` (as ``maxforce_sources``) from its directory, loads the compiled kernel from
+    that tree's numba cache with a warm-up run, then times one ``simulate`` of the default
+    scene (two trees' numba modules of the same name cannot share one interpreter)."""
+    import json
     import os
+    import subprocess
     here = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    saved = {k: v for k, v in sys.modules.items() if k.split(".")[0] in ("maxforce", "maxforce_sources")}
-
-    def load(root):
-        for k in list(sys.modules):
-            if k.split(".")[0] in ("maxforce", "maxforce_sources"):
-                del sys.modules[k]
-        spec = importlib.machinery.PathFinder.find_spec("maxforce", [root])
-        mod = importlib.util.module_from_spec(spec)
-        sys.modules["maxforce"] = mod
-        spec.loader.exec_module(mod)
-        src = importlib.machinery.PathFinder.find_spec("sources", [root])
-        smod = importlib.util.spec_from_file_location("maxforce_sources", src.origin,
-                                                      submodule_search_locations=src.submodule_search_locations)
-        m2 = importlib.util.module_from_spec(smod)
-        sys.modules["maxforce_sources"] = m2
-        smod.loader.exec_module(m2)
-        from maxforce_sources.driver import protocol as proto
-        from maxforce import scenes as sc
-        mods = {k: v for k, v in sys.modules.items() if k.split(".")[0] in ("maxforce", "maxforce_sources")}
-        return mods, proto.simulate, sc.default()
-
-    trees = {"this tree": load(here), f"base {base}": load(os.path.abspath(base))}
-    sys.modules.update(saved)
-    times = {k: [] for k in trees}
-    steps = {}
-    for name, (mods, simulate, sc) in trees.items():     # warm: load each kernel from numba's cache
-        sys.modules.update(mods)
-        simulate(sc.replace(packing={"n": 20}, protocol={"compress": [1.0], "decompress_steps": 0, "p_min": None}))
+    trees = {"this tree": here, **{f"base {b}": os.path.abspath(b) for b in bases}}
+    res = {k: [] for k in trees}
     for _ in range(rounds):
-        for name, (mods, simulate, sc) in trees.items():
-            sys.modules.update(mods)
-            t0 = time.perf_counter()
-            run = simulate(sc)
-            times[name].append(time.perf_counter() - t0)
-            steps[name] = (int(run.stages["steps"].sum()), bool(run.stages["static"].all()))
-    sys.modules.update(saved)
+        for name, root in trees.items():
+            out = subprocess.run([sys.executable, "-c", _TREE_RUN, root], cwd="/", capture_output=True,
+                                 text=True, check=True).stdout
+            res[name].append(json.loads(out.strip().splitlines()[-1]))
     for name in trees:
-        t = np.array(times[name])
-        print(f"{name:28s} default scene: median {np.median(t):.2f} s (range {t.min():.2f}-{t.max():.2f}, {rounds} runs), "
-              f"{steps[name][0]} steps, static everywhere {steps[name][1]}, {np.median(t) / steps[name][0] * 1e6:.1f} us/step")
-    r = np.array(times[f"base {base}"]) / np.array(times["this tree"])
-    print(f"base / this tree, per round: median {np.median(r):.2f} (range {r.min():.2f}-{r.max():.2f})")
+        t, c = (np.array([r[k] for r in res[name]]) for k in ("time", "cpu"))
+        st = res[name][-1]
+        print(f"{name:28s} default scene: wall median {np.median(t):.2f} s (range {t.min():.2f}-{t.max():.2f}), CPU median "
+              f"{np.median(c):.2f} s (range {c.min():.2f}-{c.max():.2f}), {rounds} runs; {st['steps']} steps, static "
+              f"everywhere {st['static']}, {np.median(c) / st['steps'] * 1e6:.1f} CPU us/step")
+    for k in ("time", "cpu"):
+        ours = np.array([x[k] for x in res["this tree"]])
+        for b in bases:
+            r = np.array([x[k] for x in res[f"base {b}"]]) / ours
+            print(f"{'wall' if k == 'time' else 'CPU'} base {b} / this tree, per round: median {np.median(r):.2f} "
+                  f"(range {r.min():.2f}-{r.max():.2f})")
 
 
 def _stop_and_measure(seed, keep):
@@ -406,15 +410,20 @@ def rigid(n=1000):
 
 
 def accuracy():
-    print("force_tol  wall_s  steps   max_residual  max|P_stress/P_walls-1|")
-    for tol in (1e-2, 3e-3, 1e-3, 3e-4, 1e-4):
-        sc = scenes.default(accuracy={"force_tol": tol, "pressure_tol": tol, "ke_tol": 1e-8 * tol / 1e-3})
-        t0 = time.perf_counter()
-        run = maxforce.simulate(sc)
-        wall = time.perf_counter() - t0
-        s = run.stages
-        dev = np.max(np.abs(s["pressure_stress"] / s["pressure_walls"] - 1))
-        print(f"{tol:8.0e}  {wall:6.1f}  {int(s['steps'].sum()):6d}  {s['residual'].max():.2e}      {dev:.2e}")
+    """force_tol (with pressure_tol = force_tol, ke_tol scaled alike) against the cost and the
+    accuracy reached on the default scene, under both time-step rules (``accuracy.dt_rule``)."""
+    print("dt_rule  force_tol  wall_s  steps   max_residual  max|P_stress/P_walls-1|  static")
+    for rule in ("run", "stage"):
+        for tol in (1e-2, 3e-3, 1e-3, 3e-4, 1e-4):
+            sc = scenes.default(accuracy={"force_tol": tol, "pressure_tol": tol, "ke_tol": 1e-8 * tol / 1e-3,
+                                          "dt_rule": rule})
+            t0 = time.perf_counter()
+            run = maxforce.simulate(sc)
+            wall = time.perf_counter() - t0
+            s = run.stages
+            dev = np.max(np.abs(s["pressure_stress"] / s["pressure_walls"] - 1))
+            print(f"{rule:7s}  {tol:8.0e}  {wall:6.1f}  {int(s['steps'].sum()):6d}  {s['residual'].max():.2e}      "
+                  f"{dev:.2e}                 {bool(s['static'].all())}")
 
 
 if __name__ == "__main__":
@@ -445,7 +454,7 @@ if __name__ == "__main__":
     elif what == "dt_rule":
         dt_rule(arg or 4)
     elif what == "default_vs":
-        default_vs(sys.argv[2], int(sys.argv[3]) if len(sys.argv) > 3 else 5)
+        default_vs(sys.argv[2].split(","), int(sys.argv[3]) if len(sys.argv) > 3 else 5)
     else:
         raise SystemExit(f"unknown benchmark {what!r}; choose throughput, rigid, accuracy, liggghts, effects, "
                          "default, compile, servo, servo_seeds, stop_and_measure, servo_seeds_rules, dt_rule, "
