@@ -12,7 +12,7 @@
     python benchmarks/bench_driver.py stop_and_measure [n]  # a prototype move-wait-secant unloading, n seeds
     python benchmarks/bench_driver.py servo_seeds_rules [n] # servo_seeds under accuracy.dt_rule "run" and "stage"
     python benchmarks/bench_driver.py dt_rule [n]        # static states under the two dt rules vs seed scatter
-    python benchmarks/bench_driver.py default_vs DIR[,DIR..] [k]  # default scene, this tree vs other checkouts, interleaved
+    python benchmarks/bench_driver.py default_vs DIR[,DIR..] [k]  # default scene vs other checkouts, interleaved
 
 Throughput is measured in the dense state (after compression), where each disk has ~4
 contacts; the loose approach is cheaper per step. Ratios against a baseline belong in
@@ -159,8 +159,10 @@ def servo_seeds(nseeds=8, accuracy=None):
             outward &= bool(np.all(st["servo_v_min"][dec] >= 0))
         tot = [int(s.sum()) for s in steps]
         per = np.mean(steps, axis=0)
-        print(f"{name:7s} steps mean {np.mean(tot):8.0f} (range {min(tot)}-{max(tot)}; per stage {' '.join(f'{x:.0f}' for x in per)}), "
-              f"undershoot stages {under}, crossed beyond tol {cross} of {nseeds * int(dec.sum())}, lowest p_min {pmin:.4f}, "
+        per = " ".join(f"{x:.0f}" for x in per)
+        print(f"{name:7s} steps mean {np.mean(tot):8.0f} (range {min(tot)}-{max(tot)}; per stage {per}), "
+              f"undershoot stages {under}, crossed beyond tol {cross} of {nseeds * int(dec.sum())}, "
+              f"lowest p_min {pmin:.4f}, "
               f"servo_v_min >= 0 in every decompression stage: {outward}; {'; '.join(where)}")
         out[name] = np.array(steps)
     return out
@@ -230,7 +232,8 @@ def dt_rule(nseeds=4):
                 d = np.subtract(g, r)
                 cols.append(f"{np.mean(r):{fmt}} / {np.mean(g):{fmt}} [{min(r):{fmt}}-{max(r):{fmt}}] "
                             f"(paired {np.mean(d):+{fmt}} +- {np.std(d, ddof=1) / np.sqrt(nseeds):{fmt}})")
-            print(f"  {phase} {p:.3g} | {np.median(same):.3f} {max(same):.3f} | {min(between):.3f}-{max(between):.3f} | "
+            print(f"  {phase} {p:.3g} | {np.median(same):.3f} {max(same):.3f} | "
+                  f"{min(between):.3f}-{max(between):.3f} | "
                   + " | ".join(cols))
 
 
@@ -279,9 +282,10 @@ def default_vs(bases, rounds=5):
     for name in trees:
         t, c = (np.array([r[k] for r in res[name]]) for k in ("time", "cpu"))
         st = res[name][-1]
-        print(f"{name:28s} default scene: wall median {np.median(t):.2f} s (range {t.min():.2f}-{t.max():.2f}), CPU median "
-              f"{np.median(c):.2f} s (range {c.min():.2f}-{c.max():.2f}), {rounds} runs; {st['steps']} steps, static "
-              f"everywhere {st['static']}, {np.median(c) / st['steps'] * 1e6:.1f} CPU us/step")
+        print(f"{name:28s} default scene: wall median {np.median(t):.2f} s (range {t.min():.2f}-{t.max():.2f}), "
+              f"CPU median {np.median(c):.2f} s (range {c.min():.2f}-{c.max():.2f}), {rounds} runs; "
+              f"{st['steps']} steps, static everywhere {st['static']}, "
+              f"{np.median(c) / st['steps'] * 1e6:.1f} CPU us/step")
     for k in ("time", "cpu"):
         ours = np.array([x[k] for x in res["this tree"]])
         for b in bases:

@@ -41,9 +41,9 @@ class Run:
         ``target`` (pressure), ``pressure_walls``, ``pressure_stress`` (NaN when ``stress``
         is not measured), ``phi`` (packing fraction), ``slips`` and ``wall_slips`` (slip
         onsets during the stage: contacts going from sticking to sliding; -1 when ``slips``
-        is not measured), ``steps``, ``dt`` (the stage's time step, ``Scene.time_step``), ``static``, ``residual`` (RMS net force / <Fn>), ``ke``
-        (kinetic energy per disk / (<Fn> d)); for hertz-mindlin also ``pressure_top`` (top
-        wall ``s_yy``), ``undershoot`` (a decompression that ended below its target),
+        is not measured), ``steps``, ``dt`` (the stage's time step, ``Scene.time_step``),
+        ``static``, ``residual`` (RMS net force / <Fn>), ``ke`` (kinetic energy per disk /
+        (<Fn> d)); for hertz-mindlin also ``pressure_top`` (top wall ``s_yy``), ``undershoot`` (a decompression that ended below its target),
         ``servo_v_min/max`` and ``p_min/max`` (extremes of the servo speed and of
         ``P/target`` over the stage's steps), ``slip_distance``, ``slip_work`` (plastic
         tangential displacement and spring energy removed by the Coulomb cap) and ``capped``

@@ -454,8 +454,8 @@ class HertzEngine:
         The stage integrates with ``scene.time_step(max(target, previous target))`` (the
         previous target is 0 before the first stage), :meth:`set_time_step`.
 
-        Returns the stage record: steps taken, the time step, static flag, residual, kinetic energy,
-        pressures, slip onsets counted during the stage, the plastic slip distance and the
+        Returns the stage record: steps taken, the time step, static flag, residual, kinetic
+        energy, pressures, slip onsets counted during the stage, the plastic slip distance and the
         energy the Coulomb cap removed from the springs, and the extremes of the servo
         walls' speed and of ``P / target`` over the stage's steps.
         """
