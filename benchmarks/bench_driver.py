@@ -131,18 +131,22 @@ def servo(seeds=(0, 1)):
 
 
 SMALL = {"packing": {"n": 120}, "protocol": {"compress": [5.0], "decompress": [2.0, 0.8]}}
+#: the paper's protocol (83.5 -> 0.27) on the default scene's 300 disks
+PAPER_300 = {"protocol": {"compress": [83.5], "decompress": [35.4, 20.0, 5.0, 1.0, 0.27], "decompress_steps": 0,
+                          "p_min": None}}
 
 
-def servo_seeds(nseeds=8, accuracy=None):
+def servo_seeds(nseeds=8, accuracy=None, which=(("default", {}), ("N=120", SMALL))):
     """The default servo over ``nseeds`` seeds of the default scene and of the N = 120 test
     scene (P = 5 -> 2 -> 0.8): total steps, decompression stages that ended below the target
     (``undershoot``), stages whose pressure crossed the target beyond the tolerance at any step
     (``p_min < 1 - pressure_tol``), the lowest ``p_min``, and whether every decompression
     stage's wall moved outward only (``servo_v_min >= 0``). ``accuracy``: a mapping merged
-    into the scenes' ``accuracy`` (e.g. the ``dt_rule``). Returns the steps per stage, by scene."""
+    into the scenes' ``accuracy`` (e.g. the ``dt_rule``); ``which``: ``(name, changes to the
+    default scene)`` pairs. Returns the steps per stage, by scene."""
     import warnings
     out = {}
-    for name, base in (("default", {}), ("N=120", SMALL)):
+    for name, base in which:
         steps, under, cross, pmin, where, outward = [], 0, 0, np.inf, [], True
         for seed in range(nseeds):
             sc = scenes.default(seed=seed, **base, **({"accuracy": accuracy} if accuracy else {}))
@@ -170,10 +174,12 @@ def servo_seeds(nseeds=8, accuracy=None):
 
 def servo_seeds_rules(nseeds=8):
     """:func:`servo_seeds` under the old rule (one step for the run, from P_max) and the
-    per-stage rule (each stage's own step), same code, same seeds."""
+    per-stage rule (each stage's own step), same code, same seeds; also the paper's protocol
+    (83.5 -> 0.27, where the last stage's step grows most) on 300 disks."""
+    which = (("default", {}), ("N=120", SMALL), ("paper protocol N=300", PAPER_300))
     for rule in ("run", "stage"):
         print(f"accuracy.dt_rule = {rule!r}:")
-        servo_seeds(nseeds, {"dt_rule": rule})
+        servo_seeds(nseeds, {"dt_rule": rule}, which)
 
 
 def _stage_statistics(run, mu, reset):
