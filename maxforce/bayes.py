@@ -211,7 +211,7 @@ def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progr
 
 def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto", seed=None,
            progress=True, chains=1, upper=None, unit=None, max_steps=20_000, n_tau=50,
-           log_likelihood="auto", predictive=True, draws=None):
+           log_likelihood="auto", predictive=True, draws=None, mle=None):
     """Sample the posterior of a family's parameters given force data.
 
     Parameters
@@ -253,6 +253,9 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         Keep at most this many draws per chain (walkers x steps), thinning further than
         ``tau / 2``; tau and the ESS still come from the whole chain. The knob for the size of
         the pointwise log-likelihood (``draws x n`` numbers), e.g. for LOO on many contacts.
+    mle : array_like, optional
+        The maximum-likelihood ``theta`` (``param_names``) already fitted on these data: the
+        walkers start from it instead of a refit (e.g. :func:`maxforce.compare`).
 
     Returns
     -------
@@ -271,9 +274,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
                               or draws < 1):
         raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
     logp = _log_prob(fam, win, logps)
-    fit = fam.fit(win)
-    theta0 = np.asarray(fam.theta_of(fit, win), dtype=float)
+    theta0 = np.asarray(fam.theta_of(fam.fit(win), win) if mle is None else mle, dtype=float)
     k = theta0.size
+    if theta0.shape != (fam.k,):
+        raise ArgumentError("sample", "mle", mle, f"{fam.k} values ({', '.join(fam.param_names)})")
     if not np.isfinite(logp(theta0[None])[0]):
         # a fit on the boundary (e.g. Blair's c -> 0): start just inside the prior
         inside = np.array([float(pri[n].median()) if _is_frozen(pri[n]) else theta0[i]

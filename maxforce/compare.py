@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy import stats
@@ -44,24 +45,52 @@ from scipy import stats
 from . import families as _fam
 from .errors import FitError, MaxforceError
 
-__all__ = ["compare", "Comparison", "vuong", "recovery", "paper_truths", "NESTED", "DEFAULT_MODELS",
-           "CompareError", "ParetoKWarning"]
+__all__ = ["compare", "Comparison", "vuong", "recovery", "paper_truths", "NESTED", "Nesting",
+           "NullDraws", "BOOTSTRAP", "DEFAULT_MODELS", "CompareError", "ParetoKWarning"]
 
 #: The marginal forms :func:`compare` ranks by default.
 DEFAULT_MODELS = ("exponential", "q-model", "radjai-roux", "blair", "maxent")
 
-#: ``{(smaller, larger): extra free parameters}``: ``smaller`` is ``larger`` at a point of
-#: its parameter space (the exponential is the maxent marginal at ``lb = 0``, the q-model at
-#: ``k = 1``, Blair's form at ``b = 0`` — where ``c`` is not identified — and Radjai–Roux in
-#: the limit of its break ``scale -> 0`` at fixed ``beta/scale``; for these two the chi-square
-#: with the full difference in parameters is the count used, and its measured size is in
-#: docs/compare.md). Extend it for new families (the joint extensions add theirs, below).
+class Nesting(NamedTuple):
+    """How ``smaller`` sits inside ``larger`` (the values of :data:`NESTED`).
+
+    ``df``: the extra free parameters of the larger model. ``point``: the nesting point in the
+    larger model's parameter space, which sets the reference law of ``2 LR`` under the smaller:
+
+    * ``"regular"``: an interior point where every parameter is identified (Wilks:
+      chi-square with ``df`` degrees of freedom);
+    * ``"boundary"``: one parameter on the boundary of its domain, the others interior (Self and
+      Liang 1987: the chi-bar-square ``chi2_0 / 2 + chi2_df / 2``; ``df = 1`` only);
+    * ``"non-regular"``: a parameter not identified there (Davies 1977) or the smaller model
+      reached only in a limit: no chi-square law; a parametric bootstrap of ``2 LR`` under
+      the fitted smaller model (``compare(bootstrap=...)``).
+    """
+
+    df: int
+    point: str = "regular"
+
+
+#: ``{(smaller, larger): Nesting(df, point)}``: ``smaller`` is ``larger`` at a point of its
+#: parameter space: the exponential is the maxent marginal at ``lb = 0`` (the boundary of its
+#: domain), the q-model at ``k = 1`` (interior), Blair's form at ``b = 0`` (where ``c`` is not
+#: identified) and Radjai–Roux in the limit of its break ``scale -> 0`` at fixed
+#: ``beta/scale`` (both non-regular). Extend it for new families (the joint extensions add
+#: theirs, below); a plain ``int`` value means ``Nesting(df, "regular")``.
 NESTED = {
-    ("exponential", "maxent"): 1,
-    ("exponential", "q-model"): 1,
-    ("exponential", "blair"): 2,
-    ("exponential", "radjai-roux"): 2,
+    ("exponential", "maxent"): Nesting(1, "boundary"),
+    ("exponential", "q-model"): Nesting(1, "regular"),
+    ("exponential", "blair"): Nesting(2, "non-regular"),
+    ("exponential", "radjai-roux"): Nesting(2, "non-regular"),
 }
+
+#: The parametric bootstrap's default number of replicates (``alpha (B + 1)`` whole at the
+#: usual levels; p-values resolve ``1/(B + 1) = 0.01``).
+BOOTSTRAP = 99
+
+
+def _nest(a, b):
+    v = NESTED[(a, b)]
+    return v if isinstance(v, Nesting) else Nesting(int(v), "regular")
 
 
 class ParetoKWarning(UserWarning):
@@ -174,7 +203,7 @@ def _fit_one(fam, data, threshold, upper):
 
 
 # --------------------------------------------------------------------------- Vuong
-def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None):
+def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None, point="regular", null=None):
     """Vuong's likelihood-ratio test of two models from their pointwise log-likelihoods.
 
     Parameters
@@ -185,26 +214,56 @@ def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None):
         Free parameters (needed when ``nested``).
     nested : {None, "a", "b"}
         ``"a"``: model A is a special case of B (``"b"`` the reverse).
+    point : {"regular", "boundary", "non-regular"}
+        Where the smaller sits in the larger (:class:`Nesting`): the reference law of the
+        nested test.
+    null : array_like, optional
+        Draws of the statistic under the null (a parametric bootstrap): nested, of ``2 LR``
+        (larger over smaller) under the fitted smaller model — the reference of a
+        ``"non-regular"`` nesting; not nested, of ``n omega^2`` under the models' common
+        sub-form — the variance test of ``omega^2 = 0``. The p-value is
+        ``(1 + #{draws >= observed}) / (1 + #draws)``.
 
     Returns
     -------
     dict
-        ``lr`` (``sum l_a - l_b``), ``omega`` (sd of the pointwise difference), ``z``
-        (``lr / (sqrt(n) omega)``), ``p_value`` and ``test`` (``"vuong"``: two-sided normal;
-        ``"nested"``: ``chi2.sf(2 |lr|, |k_b - k_a|)``, the larger model against the smaller).
+        ``lr`` (``sum l_a - l_b``), ``omega`` (sd of the pointwise difference), ``omega2``
+        (``n omega^2``), ``z`` (``lr / (sqrt(n) omega)``), ``p_value``, ``test``
+        (``"vuong"``: two-sided normal p of ``z``; ``"nested"``: the larger model against the
+        smaller) and ``reference`` (``"normal"``, ``"chi2"``, ``"chi-bar-square"``,
+        ``"bootstrap"``); not nested, ``omega2_p``, the variance test's p-value (``None``
+        without ``null``).
     """
     d = np.asarray(l_a, dtype=float) - np.asarray(l_b, dtype=float)
     n = d.size
     lr = float(d.sum())
     omega = float(np.std(d))
     z = lr / (math.sqrt(n) * omega) if omega > 0 else 0.0
+    out = dict(lr=lr, omega=omega, omega2=n * omega ** 2, z=z)
     if nested is None:
         p = float(2.0 * stats.norm.sf(abs(z)))
-        return dict(lr=lr, omega=omega, z=z, p_value=p, test="vuong")
+        w2p = None if null is None else _boot_p(n * omega ** 2, null)
+        return dict(out, p_value=p, test="vuong", reference="normal", omega2_p=w2p)
     df = abs(int(k_b) - int(k_a))
     gain = -lr if nested == "a" else lr      # log-likelihood gained by the larger model
-    p = float(stats.chi2.sf(2.0 * max(gain, 0.0), max(df, 1)))
-    return dict(lr=lr, omega=omega, z=z, p_value=p, test="nested", df=df)
+    t = 2.0 * max(gain, 0.0)
+    if null is not None:
+        p, ref = _boot_p(t, null), "bootstrap"
+    elif point == "boundary":      # chi2_(df-1)/2 + chi2_df/2 (chi2_0: the atom at 0)
+        low = stats.chi2.sf(t, df - 1) if df > 1 else float(t <= 0)
+        p, ref = float(0.5 * (low + stats.chi2.sf(t, df))), "chi-bar-square"
+    else:
+        p, ref = float(stats.chi2.sf(t, max(df, 1))), "chi2"
+    return dict(out, p_value=p, test="nested", reference=ref, df=df)
+
+
+def _boot_p(t, draws):
+    """The bootstrap p-value ``(1 + #{T* >= t}) / (1 + B)`` over the finite draws (ties to
+    rounding count as reached)."""
+    draws = np.asarray(draws, dtype=float)
+    draws = draws[np.isfinite(draws)]
+    tol = 1e-9 * (1.0 + abs(t))
+    return float((1 + np.count_nonzero(draws >= t - tol)) / (1 + draws.size))
 
 
 def _nesting(a, b):
@@ -219,16 +278,140 @@ def _common_sub(a, b):
     return sorted({s for (s, big) in NESTED if big == a} & {s for (s, big) in NESTED if big == b})
 
 
+# --------------------------------------------------------------------------- bootstrap
+@dataclass
+class NullDraws:
+    """The parametric bootstrap under a fitted sub-form ``sub``: data sets of the observed size
+    drawn on the window from ``sub`` at its MLE, every model containing it refitted.
+
+    ``lr2[big]``: ``2 (log L_big - log L_sub)`` per replicate (the null law of the nested
+    test); ``omega2[(a, b)]``: ``n omega^2`` of the pair per replicate (the null law of the
+    variance test); ``nan`` where a fit failed (``failed`` counts them). ``window``: the window
+    in units of the sub-form's scale (a one-parameter scale family: draws and statistics are
+    then the same for every data set with this ``n`` and standardized window, and a
+    :class:`Comparison`'s ``null`` can be passed on as ``compare(bootstrap=...)``);
+    ``seconds``: the time the replicates took.
+    """
+
+    sub: str
+    models: tuple
+    n: int
+    count: int
+    seed: int
+    window: tuple
+    lr2: dict
+    omega2: dict
+    failed: int
+    seconds: float
+
+
+#: Sub-forms that are one-parameter scale families (their bootstrap is pivotal in the scale).
+_SCALE_SUBS = ("exponential",)
+
+
+def _std_window(S):
+    if S.name not in _SCALE_SUBS:
+        return None
+    s = float(S.theta[0])
+    return (S.win.threshold / s, S.win.upper / s)
+
+
+def _refit(fam, x, t, u):
+    """The maximized log-likelihood and pointwise values of ``fam`` on ``x`` (a bootstrap
+    replicate): the family's own fit where it has one, else its generic search (Nelder–Mead
+    from every start in the unconstrained coordinates) without the BFGS polish and the
+    observed information of :meth:`Family.fit` (same optimum to 1e-6 in log L, half the
+    time)."""
+    from scipy import optimize
+    if type(fam).fit is not _fam.Family.fit:
+        m = _fit_one(fam, x, t, u)
+        return m.loglike, m.pointwise
+    win = fam.window(x, t, u)
+    n = win.n
+
+    def nll(z):
+        v = float(fam.loglike(fam._from_z(z), win))
+        return -v / n if math.isfinite(v) else 1e300
+
+    best = min((optimize.minimize(nll, fam._to_z(np.asarray(s0, dtype=float)),
+                                  method="Nelder-Mead",
+                                  options=dict(xatol=1e-6, fatol=1e-10, maxiter=4000))
+                for s0 in fam._starts(win)), key=lambda r: r.fun)
+    theta = fam._from_z(best.x)
+    return float(fam.loglike(theta, win)), np.asarray(fam.pointwise(theta, win), dtype=float)
+
+
+def _bootstrap(S, bigs, count, seed):
+    """Draw ``count`` data sets from the fitted sub-form ``S`` and refit it and ``bigs``."""
+    import time
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(np.random.SeedSequence([seed, 0xB007]))
+    win, theta = S.win, S.theta
+    w = _std_window(S)
+    if w is not None:   # a scale family: the statistics are scale-free; run the standardized
+        # problem (unit scale, window in its units), the same for every data set sharing n
+        # and w whatever the optimizers' paths
+        s = float(S.theta[0])
+        win = S.fam.window(S.win.x / s, w[0], w[1] if math.isfinite(w[1]) else None)
+        theta = np.ones(1)
+    names = [B.name for B in bigs]
+    ll = np.full((count, len(bigs) + 1), np.nan)
+    pw = np.full((len(bigs), win.n), np.nan)
+    w2 = {(a, b): np.full(count, np.nan) for i, a in enumerate(names) for b in names[i + 1:]}
+    failed = 0
+    for r in range(count):
+        x = S.fam.rvs(theta, win.n, rng, win)
+        for j, M in enumerate([S] + bigs):
+            try:
+                ll[r, j], p = _refit(M.fam, x, win.threshold,
+                                     win.upper if math.isfinite(win.upper) else None)
+            except MaxforceError:
+                failed += 1
+                p = np.nan
+            if j:
+                pw[j - 1] = p
+        for i, a in enumerate(names):
+            for k, b in enumerate(names[i + 1:], i + 1):
+                w2[(a, b)][r] = win.n * float(np.var(pw[i] - pw[k]))
+    lr2 = {b: 2.0 * (ll[:, j + 1] - ll[:, 0]) for j, b in enumerate(names)}
+    return NullDraws(sub=S.name, models=tuple(names), n=win.n, count=count, seed=seed,
+                     window=w, lr2=lr2, omega2=w2, failed=failed,
+                     seconds=time.perf_counter() - t0)
+
+
+def _reuse(given, S, bigs):
+    """``given`` (a :class:`NullDraws`) if it holds for ``S`` and ``bigs`` on these data."""
+    w = _std_window(S)
+    names = tuple(B.name for B in bigs)
+    ok = (given.sub == S.name and set(names) <= set(given.models) and given.n == S.win.n
+          and w is not None and given.window is not None
+          and all(math.isclose(u, v, rel_tol=1e-12, abs_tol=1e-12) or u == v
+                  for u, v in zip(w, given.window)))
+    if not ok:
+        raise CompareError(
+            f"compare: the bootstrap draws given (under {given.sub!r}, n = {given.n}, models "
+            f"{list(given.models)}, window {given.window} in units of its scale) do not hold for "
+            f"these data (under {S.name!r}, n = {S.win.n}, models {list(names)}, window {w}): "
+            "they carry over only for a one-parameter scale sub-form with the same n and "
+            "standardized window; pass a replicate count instead", model=S.name,
+            n={"given": given.n, "data": S.win.n})
+    return given
+
+
 # --------------------------------------------------------------------------- table
 @dataclass
 class Comparison:
     """The result of :func:`compare`: one row per model (``rows``), one per pair (``pairs``).
 
     ``rows`` (best first): ``model, rank, k, n, loglike, aic, bic, d_aic, d_bic`` and with LOO
-    ``elpd_loo, se, p_loo, d_loo, dse, weight, pareto_k_max, n_bad_k, good_k, flag``;
-    ``converged``, ``note``. ``pairs``: ``a, b, test`` (``"vuong"``, ``"nested"``,
-    ``"overlapping"``), ``z, lr, omega, p_value, winner`` (``None`` when not
-    distinguishable at ``alpha``). ``ranked_by`` is ``"loo"`` or ``"aic"``.
+    ``elpd_loo, se, p_loo, d_loo, dse, weight, pareto_k_max, n_bad_k, good_k, flag`` and the
+    chain's ``n_tau`` (its length in autocorrelation times), ``steps``, ``loo_converged``
+    (``False``: stopped at the step cap); ``converged`` (the MLE), ``note``. ``pairs``: ``a, b, test`` (``"vuong"``, ``"nested"``,
+    ``"overlapping"``), ``reference`` (the null law of the decisive statistic), ``z, lr, omega,
+    omega2`` (``n omega^2``), ``omega2_p`` (the variance test of overlapping pairs), ``p_value``,
+    ``winner`` (``None`` when not distinguishable at ``alpha``); nested pairs ``df`` and
+    ``point``. ``ranked_by`` is ``"loo"`` or ``"aic"``; ``null``: the bootstrap draws
+    (:class:`NullDraws`) by sub-form.
     """
 
     rows: list
@@ -239,6 +422,7 @@ class Comparison:
     alpha: float
     ranked_by: str
     models: dict = field(default_factory=dict, repr=False)
+    null: dict = field(default_factory=dict, repr=False)
 
     @property
     def best(self) -> str:
@@ -286,10 +470,14 @@ class Comparison:
         for r in self.rows:
             out.append("| " + " | ".join(_fmt(r.get(c), f) for c, f in cols) + " |")
         out += ["", f"Vuong tests (alpha = {self.alpha:g}):", "",
-                "| A | B | test | z | 2 LR | p | winner |", "|---|---|---|---|---|---|---|"]
+                "| A | B | test | reference | z | 2 LR | n omega^2 | omega2_p | p | winner |",
+                "|---|---|---|---|---|---|---|---|---|---|"]
         for p in self.pairs:
-            out.append(f"| {p['a']} | {p['b']} | {p['test']} | {p['z']:.2f} | "
-                       f"{2 * p['lr']:.2f} | {p['p_value']:.3g} | {p['winner'] or '-'} |")
+            w2p = p.get("omega2_p")
+            out.append(f"| {p['a']} | {p['b']} | {p['test']} | {p['reference']} | "
+                       f"{p['z']:.2f} | {2 * p['lr']:.2f} | {p['omega2']:.3g} | "
+                       f"{'-' if w2p is None else format(w2p, '.3g')} | {p['p_value']:.3g} | "
+                       f"{p['winner'] or '-'} |")
         return "\n".join(out)
 
     def __str__(self):
@@ -306,7 +494,7 @@ def _fmt(v, f):
 
 # --------------------------------------------------------------------------- compare
 def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True, alpha=0.05,
-            seed=None, sample_kwargs=None):
+            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP):
     """Rank force-distribution forms on the same observations and test every pair.
 
     Parameters
@@ -326,9 +514,20 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     alpha : float
         Level of the Vuong tests.
     seed : int, optional
-        Seed of the samplers.
+        Seed of the samplers and of the bootstrap (``None``: the bootstrap is seeded by 0, so
+        the decisions are reproducible).
     sample_kwargs : dict, optional
-        Passed to :func:`maxforce.bayes.sample` (e.g. ``steps``, ``walkers``, ``prior``).
+        Passed to :func:`maxforce.bayes.sample` (e.g. ``max_steps``, ``n_tau``, ``walkers``,
+        ``prior``; the chains run to ``n_tau = 50`` autocorrelation times by default).
+    bootstrap : int or dict
+        Replicates of the parametric bootstrap under a fitted sub-form (default
+        :data:`BOOTSTRAP` = 99; about 0.25 s each at n = 2000 with the five default forms,
+        all refitted), the reference law of ``2 LR`` for non-regular nestings (Blair,
+        Radjai–Roux inside the exponential) and of ``n omega^2`` for the variance test of
+        overlapping pairs. Run only when such pairs are compared. ``0``: chi-square for every
+        nesting and no decision on overlapping pairs. A previous :class:`Comparison`'s
+        ``null`` is reused when it holds (same ``n``, models, and window in units of the
+        exponential's scale: the bootstrap is then pivotal), else :class:`CompareError`.
 
     Returns
     -------
@@ -375,38 +574,87 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         rows.sort(key=lambda r: r["aic"])
     for i, r in enumerate(rows):
         r["rank"] = i
-    pairs = _pairs(names, {**fitted, **extra}, alpha)
+    every = {**fitted, **extra}
+    null = _nulls(names, every, bootstrap, seed)
+    pairs = _pairs(names, every, alpha, null)
     return Comparison(rows=rows, pairs=pairs, n=n, threshold=threshold, upper=upper,
-                      alpha=alpha, ranked_by=ranked_by, models=fitted)
+                      alpha=alpha, ranked_by=ranked_by, models=fitted, null=null)
 
 
-def _pairs(names, fitted, alpha):
+def _nulls(names, fitted, bootstrap, seed):
+    """The bootstrap draws the pairs need, by sub-form: under ``S`` for a non-regular nested
+    pair ``(S, B)`` and for an overlapping pair whose common sub-form is ``S``."""
+    if isinstance(bootstrap, NullDraws):
+        bootstrap = {bootstrap.sub: bootstrap}
+    reuse = isinstance(bootstrap, dict)
+    given = bootstrap if reuse else {}
+    count = 0
+    if not reuse:
+        if (isinstance(bootstrap, bool) or not isinstance(bootstrap, (int, np.integer))
+                or bootstrap < 0 or 0 < bootstrap < 19):
+            raise CompareError(f"compare: bootstrap must be 0 (asymptotic references only), a "
+                               f"replicate count >= 19, or a Comparison's null; got {bootstrap!r}")
+        count = int(bootstrap)
+    need = {}
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            nest = _nesting(a, b)
+            if nest is not None:
+                sub, big = (a, b) if nest == "a" else (b, a)
+                if _nest(sub, big).point == "non-regular":
+                    need.setdefault(sub, set()).add(big)
+            else:
+                for sub in _common_sub(a, b):
+                    need.setdefault(sub, set()).update((a, b))
+    out = {}
+    for sub, bigs in need.items():
+        bigs = [fitted[m] for m in names if m in bigs]
+        if reuse:
+            if sub not in given:
+                raise CompareError(f"compare: the bootstrap draws given have no sub-form "
+                                   f"{sub!r} (they have {sorted(given)}); pass a replicate "
+                                   "count instead", model=sub)
+            out[sub] = _reuse(given[sub], fitted[sub], bigs)
+        elif count:
+            out[sub] = _bootstrap(fitted[sub], bigs, count, 0 if seed is None else int(seed))
+    return out
+
+
+def _pairs(names, fitted, alpha, null):
     out = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
             A, B = fitted[a], fitted[b]
             nest = _nesting(a, b)
-            r = vuong(A.pointwise, B.pointwise, k_a=A.k, k_b=B.k, nested=nest)
             winner = None
             if nest is not None:
+                sub, big = (a, b) if nest == "a" else (b, a)
+                nz = _nest(sub, big)
+                draws = null[sub].lr2[big] if nz.point == "non-regular" and sub in null else None
+                r = vuong(A.pointwise, B.pointwise, k_a=A.k, k_b=B.k, nested=nest,
+                          point=nz.point, null=draws)
+                r["point"] = nz.point
                 if r["p_value"] < alpha:
-                    winner = b if nest == "a" else a
+                    winner = big
             else:
-                common = [s for s in _common_sub(a, b) if s in fitted]
-                beats = {a: 1.0, b: 1.0}    # smallest p of each beating a common sub-form
-                for s in common:
-                    S = fitted[s]
-                    for name, M in ((a, A), (b, B)):
-                        p = vuong(S.pointwise, M.pointwise, k_a=S.k, k_b=M.k,
-                                  nested="a")["p_value"]
-                        beats[name] = min(beats[name], p)
-                if common and max(beats.values()) >= alpha:
-                    # one of them (at least) is not distinguishable from the common sub-form:
-                    # the pair may coincide there, z is not normal; the nested tests against
-                    # the sub-form carry the decision
+                r = vuong(A.pointwise, B.pointwise)
+                common = _common_sub(a, b)
+                if common:
+                    # Vuong's two-step for overlapping models: both contain S, where they may
+                    # coincide (omega^2 = 0: z is then not normal); first the variance test of
+                    # omega^2 = 0 against its bootstrap law under the fitted S, and only if it
+                    # rejects the z test. p: the larger of the two (both must reject).
                     r["test"] = "overlapping"
-                    r["p_value"] = max(r["p_value"], max(beats.values()))
-                elif r["p_value"] < alpha:
+                    if all(s in null for s in common):
+                        w2p = max(_boot_p(r["omega2"], null[s].omega2.get(
+                            (a, b), null[s].omega2.get((b, a)))) for s in common)
+                        r["omega2_p"] = w2p
+                        r["reference"] = "bootstrap variance test, normal"
+                        r["p_value"] = max(r["p_value"], w2p)
+                    else:      # bootstrap=0: no reference for the variance test
+                        r["reference"] = "none (bootstrap=0): no decision"
+                        r["p_value"] = math.nan
+                if r["p_value"] < alpha:
                     winner = a if r["z"] > 0 else b
             out.append(dict(a=a, b=b, **r, winner=winner))
     return out
@@ -418,6 +666,11 @@ def _add_loo(fitted, rows, seed, kw):
     kw = dict(kw)
     kw.setdefault("progress", False)
     kw.setdefault("predictive", False)
+    # each chain runs until it is n_tau = 50 autocorrelation times long (bayes.sample's
+    # steps="auto"), at most max_steps; the walkers start from compare's own MLE (no refit)
+    kw.setdefault("steps", "auto")
+    kw.setdefault("n_tau", 50)
+    kw.setdefault("max_steps", 20_000)
     # PSIS-LOO needs the pointwise log-likelihood (draws x n numbers): 2000 draws keep it at
     # 16 kB per contact whatever the chain's length
     kw.setdefault("draws", 2000)
@@ -425,7 +678,22 @@ def _add_loo(fitted, rows, seed, kw):
     ss = np.random.SeedSequence(seed)
     elpd = {}
     for (name, m), s in zip(fitted.items(), ss.spawn(len(fitted))):
-        m.idata = bayes.sample(m.fam, m.win, seed=int(s.generate_state(1)[0]), **kw)
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", bayes.ConvergenceWarning)
+            m.idata = bayes.sample(m.fam, m.win, seed=int(s.generate_state(1)[0]),
+                                   mle=m.theta, **kw)
+        for w in caught:
+            if not issubclass(w.category, bayes.ConvergenceWarning):
+                warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+        capped = [w.message for w in caught if issubclass(w.category, bayes.ConvergenceWarning)]
+        if capped:
+            c = capped[0]
+            warnings.warn(bayes.ConvergenceWarning(
+                f"compare: the LOO posterior of {name!r} stopped at the step cap max_steps="
+                f"{kw['max_steps']} with its chain {m.idata.attrs['n_tau']:.1f} autocorrelation "
+                f"times long (n_tau = {kw['n_tau']} wanted, {c.needed} steps): its elpd_loo "
+                "rests on fewer effective draws; pass sample_kwargs=dict(max_steps=...) to "
+                "run longer", tau=c.tau, steps=c.steps, needed=c.needed), stacklevel=3)
         with warnings.catch_warnings():   # arviz's high-k warning: ours below names the model
             warnings.filterwarnings("ignore", message="Estimated shape parameter of Pareto")
             m.loo = bayes.loo(m.idata)
@@ -439,6 +707,9 @@ def _add_loo(fitted, rows, seed, kw):
         k = np.asarray(lo.pareto_k, dtype=float)
         good = float(getattr(lo, "good_k", 0.7))
         nbad = int(np.sum(k > good))
+        at = fitted[r["model"]].idata.attrs
+        r.update(n_tau=float(at["n_tau"]), steps=int(at["steps"]),
+                 loo_converged=bool(at["converged"]))
         r.update(elpd_loo=float(lo.elpd_loo), se=float(lo.se), p_loo=float(lo.p_loo),
                  d_loo=float(t["elpd_diff"]), dse=float(t["dse"]), weight=float(t["weight"]),
                  pareto_k_max=float(np.max(k)), n_bad_k=nbad, good_k=good,
@@ -474,7 +745,7 @@ def paper_truths(n=50_000, seed=0, forms=("exponential", "q-model", "radjai-roux
 
 
 def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alpha=0.05,
-             threshold=None, seed=None):
+             threshold=None, seed=None, bootstrap=BOOTSTRAP):
     """The recovery study: data from each true form, ranked by :func:`compare` (MLE path).
 
     Parameters
@@ -483,6 +754,10 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         ``{form name: frozen distribution}`` (default :func:`paper_truths`).
     models, n, repetitions, alpha, threshold, seed
         The candidates, sample size, repetitions per true form, Vuong level, window, seed.
+    bootstrap : int
+        Replicates of :func:`compare`'s bootstrap. Without a threshold it is pivotal (the
+        sub-form is the exponential, a scale family): drawn once, on the first data set, and
+        reused for every other (the same draws :func:`compare` would make on each).
 
     Returns
     -------
@@ -500,6 +775,7 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
     rng = np.random.default_rng(seed)
     models = list(models)
     out = []
+    boot = bootstrap
     for tname, dist in truths.items():
         others = [m for m in models if m != tname]
         dist_ = {o: 0 for o in others}
@@ -511,7 +787,9 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         false_w = 0
         for _ in range(repetitions):
             x = np.asarray(dist.rvs(n, random_state=rng))
-            c = compare(x, models, threshold, loo=False, alpha=alpha)
+            c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot)
+            if threshold is None:
+                boot = c.null
             rank = {r["model"]: r["rank"] for r in c.rows}
             first += c.best == tname
             for o in others:
@@ -523,7 +801,9 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
             false_w += sum(c.pair(a, b)["winner"] is not None for a, b in both)
         for o in others:
             d = dist_[o]
-            out.append(dict(truth=tname, other=o, reps=repetitions, distinguishable=d,
+            p = c.pair(tname, o)
+            out.append(dict(truth=tname, other=o, test=p["test"], reference=p["reference"],
+                            reps=repetitions, distinguishable=d,
                             true_ahead=ahead[o] / d if d else math.nan,
                             vuong_right=right[o] / d if d else math.nan,
                             first=first / repetitions, contained_pairs=len(both),
