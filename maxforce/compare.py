@@ -19,13 +19,20 @@ families of :mod:`maxforce.families` and :mod:`maxforce.forms`) — and reports
     p-value); a significant ``z`` names the closer model;
   - nested pairs (``A`` a special case of ``B``, :data:`NESTED`, e.g. the exponential inside
     the maxent marginal at ``lb = 0`` and inside the q-model at ``k = 1``): ``2 sum d_i``
-    against chi-square with the difference in free parameters (Wilks; on a boundary of the
-    larger domain this is conservative); a significant result names the larger model,
-    otherwise the smaller one suffices and no winner is declared;
+    against the law of its nesting point (:class:`Nesting`): chi-square with the difference
+    in free parameters where it is regular (Wilks), the chi-bar-square on a boundary (Self
+    and Liang 1987), and where a parameter is not identified under the smaller model
+    (Blair's ``c`` at ``b = 0``: Davies 1977) or the smaller is only a limit (Radjai–Roux) a
+    parametric bootstrap of ``2 LR`` under the fitted smaller model; a significant result
+    names the larger model, otherwise the smaller one suffices and no winner is declared;
   - overlapping pairs (both contain a common form ``S``, e.g. the maxent marginal and the
-    q-model both contain the exponential): Vuong's sequential procedure: unless both beat
-    ``S`` in their nested tests, the two may coincide (at ``S``), where ``z`` is not normal:
-    no winner is declared (test ``"overlapping"``; the nested tests against ``S`` decide).
+    q-model both contain the exponential): Vuong's two-step procedure for overlapping models: the
+    two may coincide (at ``S``), where ``omega^2 = 0``, ``n omega^2`` and ``2 LR`` have
+    weighted chi-square laws (his Theorem 3.3) and ``z`` is not normal; so first the
+    variance test of ``omega^2 = 0``, ``n omega^2`` against its law under the fitted ``S``
+    (the same parametric bootstrap: the weights of Theorem 3.3 need regular nestings, which
+    Blair's and Radjai–Roux's are not), and only if it rejects the ``z`` test (test
+    ``"overlapping"``, ``omega2_p``; ``p_value`` the larger of the two).
 
 The forms compared are those of the introduction of V. S. Akella, M. M. Bandi,
 H. G. E. Hentschel, I. Procaccia and S. Roy, *Force Distributions in Frictional Granular
@@ -287,10 +294,10 @@ class NullDraws:
     ``lr2[big]``: ``2 (log L_big - log L_sub)`` per replicate (the null law of the nested
     test); ``omega2[(a, b)]``: ``n omega^2`` of the pair per replicate (the null law of the
     variance test); ``nan`` where a fit failed (``failed`` counts them). ``window``: the window
-    in units of the sub-form's scale (a one-parameter scale family: draws and statistics are
-    then the same for every data set with this ``n`` and standardized window, and a
-    :class:`Comparison`'s ``null`` can be passed on as ``compare(bootstrap=...)``);
-    ``seconds``: the time the replicates took.
+    in units of the sub-form's scale (``None`` unless the sub-form is a one-parameter scale
+    family, the exponential: draws and statistics are then the same for every data set with
+    this ``n`` and standardized window, and a :class:`Comparison`'s ``null`` can be passed on
+    as ``compare(bootstrap=...)``); ``seconds``: the time the replicates took.
     """
 
     sub: str
@@ -406,8 +413,8 @@ class Comparison:
     ``rows`` (best first): ``model, rank, k, n, loglike, aic, bic, d_aic, d_bic`` and with LOO
     ``elpd_loo, se, p_loo, d_loo, dse, weight, pareto_k_max, n_bad_k, good_k, flag`` and the
     chain's ``n_tau`` (its length in autocorrelation times), ``steps``, ``loo_converged``
-    (``False``: stopped at the step cap); ``converged`` (the MLE), ``note``. ``pairs``: ``a, b, test`` (``"vuong"``, ``"nested"``,
-    ``"overlapping"``), ``reference`` (the null law of the decisive statistic), ``z, lr, omega,
+    (``False``: stopped at the step cap); ``converged`` (the MLE), ``note``. ``pairs``:
+    ``a, b, test`` (``"vuong"``, ``"nested"``, ``"overlapping"``), ``reference`` (the null law of the decisive statistic), ``z, lr, omega,
     omega2`` (``n omega^2``), ``omega2_p`` (the variance test of overlapping pairs), ``p_value``,
     ``winner`` (``None`` when not distinguishable at ``alpha``); nested pairs ``df`` and
     ``point``. ``ranked_by`` is ``"loo"`` or ``"aic"``; ``null``: the bootstrap draws
@@ -536,7 +543,8 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     Raises
     ------
     CompareError
-        Fewer than two models, or models that scored different observations.
+        Fewer than two models, models that scored different observations, a ``bootstrap``
+        that is neither 0, a count >= 19 nor draws that hold for these data.
     """
     models = list(models)
     if len(models) < 2:
@@ -769,7 +777,8 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         true form ranked first), ``contained_pairs`` (the true form is nested in both ``truth``'s
         competitor and ``other``: rows with ``truth`` the sub-form carry, in
         ``false_winners``, the count of significant winners among pairs of forms that both
-        contain it).
+        contain it, and in ``omega2_rejections`` how often their variance test rejected:
+        its size); ``test`` and ``reference`` of the pair (in the last repetition).
     """
     truths = paper_truths() if truths is None else truths
     rng = np.random.default_rng(seed)
@@ -784,7 +793,7 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         first = 0
         both = [(a, b) for i, a in enumerate(models) for b in models[i + 1:]
                 if (tname, a) in NESTED and (tname, b) in NESTED]
-        false_w = 0
+        false_w = var_rej = 0
         for _ in range(repetitions):
             x = np.asarray(dist.rvs(n, random_state=rng))
             c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot)
@@ -799,6 +808,7 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
                     ahead[o] += rank[tname] < rank[o]
                     right[o] += p["winner"] == tname
             false_w += sum(c.pair(a, b)["winner"] is not None for a, b in both)
+            var_rej += sum((c.pair(a, b).get("omega2_p") or 1.0) < alpha for a, b in both)
         for o in others:
             d = dist_[o]
             p = c.pair(tname, o)
@@ -807,7 +817,7 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
                             true_ahead=ahead[o] / d if d else math.nan,
                             vuong_right=right[o] / d if d else math.nan,
                             first=first / repetitions, contained_pairs=len(both),
-                            false_winners=false_w))
+                            false_winners=false_w, omega2_rejections=var_rej))
     return out
 
 
