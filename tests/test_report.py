@@ -221,7 +221,7 @@ def test_a_real_comparison_draws_every_form(tmp_path):
     """A maxforce.compare table (no LOO) is shown with all its forms on one plot, over the
     compared observations' histogram."""
     x = maxforce.maxent_marginal(-0.65, 0.58, scale=3.0).rvs(1500, random_state=np.random.default_rng(4))
-    c = maxforce.compare(x, loo=False)
+    c = maxforce.compare(x, loo=False, bootstrap=0)   # the plot needs no test references
     maxforce.report({"comparison": c}, tmp_path / "r")
     assert (tmp_path / "r" / "comparison-0.png").stat().st_size > 0
     assert (tmp_path / "r" / "comparison-0.svg").stat().st_size > 0
