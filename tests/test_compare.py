@@ -259,3 +259,13 @@ def test_no_warning_on_clean_mle_path(qdata):
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         maxforce.compare(qdata, ["exponential", "q-model"], loo=False)
+
+
+def test_sampler_start_from_a_given_mle_is_checked():
+    """bayes.sample(mle=...) (compare's LOO start): a vector of the wrong length is refused
+    before any sampling."""
+    from maxforce import bayes
+    from maxforce.errors import ArgumentError
+    x = np.random.default_rng(0).exponential(1.0, 50)
+    with pytest.raises(ArgumentError, match="mle"):
+        bayes.sample("q-model", x, mle=[1.0], steps=10, progress=False)
