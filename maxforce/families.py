@@ -383,8 +383,13 @@ class Family:
         best = None
         for s in self._starts(win):
             z0 = self._to_z(np.asarray(s, dtype=float))
+            # the first simplex a fixed step around the start in every coordinate (scipy's
+            # default is 5 % of each |z|, which makes the search depend on the data's units
+            # through log(scale), so that a rescaled data set could stop at another optimum)
+            simplex = z0 + np.vstack([np.zeros(z0.size), _SIMPLEX_STEP * np.eye(z0.size)])
             r = optimize.minimize(nll, z0, method="Nelder-Mead",
-                                  options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000))
+                                  options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000,
+                                               initial_simplex=simplex))
             r2 = optimize.minimize(nll, r.x, method="BFGS", options=dict(gtol=1e-10))
             if r2.fun <= r.fun:
                 r = r2
@@ -413,6 +418,10 @@ class Family:
 
     def __repr__(self):
         return f"<family {self.name!r}: {', '.join(self.param_names)}>"
+
+
+#: The first Nelder–Mead simplex's step in the unconstrained coordinates of ``Family.fit``.
+_SIMPLEX_STEP = 0.1
 
 
 def _steps(theta, in_domain):

@@ -135,3 +135,19 @@ def test_registry_and_errors():
     with pytest.raises(FitError, match="raw"):
         F.JointFamily().window(np.ones((5, 2)))
     assert math.isinf(F.get("maxent").window(np.arange(1.0, 6.0)).upper)
+
+
+@pytest.mark.parametrize("name", ["radjai-roux", "blair", "q-model", "maxent"])
+def test_form_fits_do_not_depend_on_the_force_unit(name):
+    """A form's maximum likelihood is the same optimum in any force unit: the gain over the
+    exponential agrees for x, 3.7 x and 0.013 x (non-power-of-two factors, where rounding
+    differs). Radjai-Roux's break makes its likelihood piecewise in the scale: with scipy's
+    relative first simplex (5 % of each coordinate, hence of log scale) 16 of 40 exponential
+    data sets stopped at another optimum after rescaling, by up to 4.6 log-likelihood units."""
+    fam, expo = F.get(name), F.get("exponential")
+    rng = np.random.default_rng(11)
+    for _ in range(8):
+        # exponential data (where the old search failed); maxent needs CV < 1: gamma(1.5)
+        x = rng.gamma(1.5, 1 / 1.5, 1500) if name == "maxent" else rng.exponential(1.0, 1500)
+        gains = [fam.fit(x * c).loglike - expo.fit(x * c).loglike for c in (1.0, 3.7, 0.013)]
+        assert max(gains) - min(gains) < 1e-6, gains
