@@ -242,7 +242,8 @@ def _scene_report(scene, ens, table, out, progress, quick=False):
     compare = _comparer()
     for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
         results[f"P = {r['pressure']:.3g}: forms compared"] = (
-            compare(r["contacts"].fn, loo=False) if quick else compare(r["contacts"].fn))
+            # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO
+            compare(r["contacts"].fn, loo=False, bootstrap=19) if quick else compare(r["contacts"].fn))
     for r in (table[0], table[-1]) if len(table) > 1 else table[:1]:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]
