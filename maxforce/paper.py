@@ -516,7 +516,9 @@ def origin_density_exponent(snapshots, *, mu=None, pressures=None, rtol: float =
 class GapRow(_Result):
     """The coulomb gap ``y = (Ft - mu Fn)/<Ft>`` near 0 at one pressure.
 
-    ``mass`` is the fraction of contacts with ``-band < y <= 0`` (binomial ``mass_se``),
+    ``mass`` is the fraction of contacts with ``-band < y <= 0`` (binomial ``mass_se``, which
+    treats contacts as independent; ``mass_ens_se``, the snapshot-to-snapshot s.e. with two or
+    more snapshots, also carries the correlations within a packing),
     ``density0 = mass / band`` the measured density at ``0^-``; ``mass_pred``,
     ``density0_pred`` the fitted joint's (``coulomb_gap().cdf``, ``.pdf(0)``);
     ``at_limit`` the fraction within rounding of the Coulomb limit; ``edges``,
@@ -535,6 +537,7 @@ class GapRow(_Result):
     edges: np.ndarray
     hist: np.ndarray
     pdf_pred: np.ndarray
+    mass_ens_se: float = math.nan
 
 
 @dataclass(frozen=True)
@@ -545,11 +548,13 @@ class GapTable(_Result):
 
     def __str__(self):
         b = self.rows[0].band if self.rows else math.nan
-        out = [f"coulomb gap y = (Ft - mu Fn)/<Ft> near 0: mass in (-{b:g}, 0] measured vs fitted joint",
+        out = [f"coulomb gap y = (Ft - mu Fn)/<Ft> near 0: mass in (-{b:g}, 0] measured (± binomial s.e. "
+               "[snapshot s.e.]) vs fitted joint",
                f"{'P':>8} {'mass':>16} {'joint':>7} {'dens(0-)':>9} {'joint p(0)':>10} {'at limit':>8}"]
         for r in self.rows:
+            ens = "" if math.isnan(r.mass_ens_se) else f"  [{r.mass_ens_se:.2g}]"
             out.append(f"{r.pressure:8.4g} {_pm(r.mass, r.mass_se, '{:.4f}'):>16} {r.mass_pred:7.4f} "
-                       f"{r.density0:9.3f} {r.density0_pred:10.3f} {r.at_limit:8.4f}")
+                       f"{r.density0:9.3f} {r.density0_pred:10.3f} {r.at_limit:8.4f}{ens}")
         return "\n".join(out)
 
 
@@ -582,6 +587,9 @@ def coulomb_gap_vs_pressure(snapshots, *, band: float = 0.05, bins: int = 40, y_
         y = np.minimum((g.ft - m * g.fn) / g.ft.mean(), 0.0)
         n = y.size
         mass = float(np.count_nonzero(y > -band)) / n
+        ft_mean = g.ft.mean()
+        per = [float(np.mean((pt - m * pn) / ft_mean > -band)) for pn, pt in g.parts if pn.size]
+        ens = _ens_se(per)
         gap = f.dist.coulomb_gap()
         # the joint's y is in units of its own <Ft>: same as the sample's without a threshold
         mp = float(gap.sf(-band))
@@ -590,7 +598,7 @@ def coulomb_gap_vs_pressure(snapshots, *, band: float = 0.05, bins: int = 40, y_
         centres = 0.5 * (edges[1:] + edges[:-1])
         rows.append(GapRow(g.pressure, n, band, mass, math.sqrt(mass * (1 - mass) / n), mass / band, mp,
                            float(gap.pdf(0.0)), float(np.mean(g.ft >= m * g.fn * (1 - limit_rtol))),
-                           edges, hist, gap.pdf(centres)))
+                           edges, hist, gap.pdf(centres), ens))
     return GapTable(tuple(rows))
 
 
@@ -991,14 +999,18 @@ def verdicts(rep) -> list:
     g = sorted(pc.gap.rows, key=lambda r: r.pressure)
     if len(g) >= 2:
         lo, hi = g[0], g[-1]
+
+        def err(r):  # the larger of the binomial and the snapshot-to-snapshot s.e.
+            return max(r.mass_se, r.mass_ens_se if math.isfinite(r.mass_ens_se) else 0.0)
         d = lo.mass - hi.mass
-        se = math.hypot(lo.mass_se, hi.mass_se)
-        by = ", ".join(f"{r.pressure:.3g}: {r.mass:.4f}" for r in reversed(g))
+        se = math.hypot(err(lo), err(hi))
+        by = ", ".join(f"{r.pressure:.3g}: {_f(r.mass, err(r), 4)}" for r in reversed(g))
         out.append(Verdict("P(Y) piles up at Y = 0 as P falls", "a growing peak at 0 (Figs. singplot, probslip)",
-                           f"mass within {lo.band:g} <Ft> of the limit by P: {by} (± {hi.mass_se:.1g}); "
+                           f"mass within {lo.band:g} <Ft> of the limit by P: {by}; "
                            f"the fitted smooth joint: {hi.mass_pred:.4f} at {hi.pressure:.3g}, "
                            f"{lo.mass_pred:.4f} at {lo.pressure:.3g}", bool(d > 2 * se),
-                           "the mass at the lowest P exceeds the highest P's by > 2 s.e."))
+                           "the mass at the lowest P exceeds the highest P's by > 2 s.e. (the larger "
+                           "of binomial and snapshot-to-snapshot)"))
     sl = rep.slips
     if sl is not None:
         pw, lg = sl.power, sl.log

@@ -164,6 +164,17 @@ def test_coulomb_gap_mass_and_pile_up():
     assert np.all(np.abs(hi.hist[mid] - hi.pdf_pred[mid]) < Z * se + 0.02)
     assert hi.pdf_pred.shape == hi.hist.shape
     json.dumps(g.to_dict())
+    assert math.isnan(hi.mass_ens_se)   # one snapshot: no snapshot-to-snapshot s.e.
+    # four independent snapshots at one pressure: the snapshot-to-snapshot s.e. of the mass
+    # is the binomial one's size (contacts here are independent), and the pooled mass the mean
+    four = _joint_snapshots({10.0: J}, n=5000, copies=4, seed=4)
+    (r,) = pp.coulomb_gap_vs_pressure(four, band=0.05).rows
+    per = []
+    for c in four:
+        y = (c.ft - c.mu * c.fn) / np.mean(np.concatenate([d.ft * 10.0 / d.pressure for d in four]))
+        per.append(np.mean(y * 10.0 / c.pressure > -0.05))
+    assert r.mass_ens_se == pytest.approx(np.std(per, ddof=1) / 2, rel=1e-9)
+    assert 0.2 < r.mass_ens_se / r.mass_se < 3.5
     with pytest.raises(pp.ClaimError, match="band"):
         pp.coulomb_gap_vs_pressure(snaps, band=0)
 

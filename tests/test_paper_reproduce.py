@@ -65,8 +65,11 @@ def test_reduced_protocol_verdicts_follow_the_claims(reduced, tmp_path):
     un = reduced.paths["unloading"]
     assert v["<xn xt> is never 1"].holds is all(r.one_excluded for r in un.correlation.rows)
     g = sorted(un.gap.rows, key=lambda r: r.pressure)
-    piles = g[0].mass - g[-1].mass > 2 * math.hypot(g[0].mass_se, g[-1].mass_se)
-    assert v["P(Y) piles up at Y = 0 as P falls"].holds is piles is True
+    def err(r):
+        return max(r.mass_se, r.mass_ens_se)
+    assert all(r.mass_ens_se > 0 for r in g)   # 3 legs: a snapshot-to-snapshot s.e.
+    piles = g[0].mass - g[-1].mass > 2 * math.hypot(err(g[0]), err(g[-1]))
+    assert v["P(Y) piles up at Y = 0 as P falls"].holds is piles
     o = un.origin
     assert v["P2(0, 0; P) grows like 1/P^2"].holds is o.minus_two_inside
     inner = [r for r in un.correlation.rows if not r.on_boundary]

@@ -89,7 +89,8 @@ def _reproduction_figure(d, plt, PAPER_TABLE):
             else:
                 rr = pc["gap"]["rows"]
                 pr = [r["pressure"] for r in rr]
-                panel.errorbar(pr, [r["mass"] for r in rr], yerr=[2 * r["mass_se"] for r in rr], fmt=mk,
+                yerr = [2 * max(r["mass_se"], r.get("mass_ens_se") or 0.0) for r in rr]
+                panel.errorbar(pr, [r["mass"] for r in rr], yerr=yerr, fmt=mk,
                                color="C0", mfc=face or "C0", capsize=2, label=f"measured, {route}")
                 panel.plot(pr, [r["mass_pred"] for r in rr], mk + "--", color="C1", mfc=face or "C1",
                            label=f"fitted joint, {route}")
@@ -105,7 +106,7 @@ def _reproduction_figure(d, plt, PAPER_TABLE):
     a.legend(ncol=2)
     a = ax[1, 1]
     a.set_ylabel(f"fraction with -{rows[0]['band']:g} < y <= 0" if rows else "fraction")
-    a.set_title("(d) pile-up at the Coulomb limit (± 2 s.e.)")
+    a.set_title("(d) pile-up at the Coulomb limit (± 2 s.e., snapshot-to-snapshot)")
     a.legend()
     fig.suptitle(f"the paper's protocol: N = {d['n']}, {d['legs']} legs"
                  + (f"; {d['machine']}" if d.get("machine") else ""), fontsize=9)
