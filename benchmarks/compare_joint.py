@@ -90,7 +90,58 @@ def _liggghts(workdir):
                    input_script=Path(workdir) / "in.maxforce")[-1]
 
 
+def liggghts_dumps(directory, n=500, seeds=(0,), steps=30000):
+    """The LIGGGHTS unloading runs of ``liggghts_unloading.py`` (its equivalent scene and
+    stages, N disks, per seed): the driver's servo gives the stage heights, LIGGGHTS is
+    strain-driven through them (``nice 10``) and leaves ``pair_<k>.txt`` per stage in
+    ``directory/seed<s>``. Runs only the seeds whose dumps are missing; returns
+    ``{seed: [(label, Contacts), ...]}`` read back with :func:`maxforce.load`."""
+    from liggghts_unloading import STAGES, equivalent_scene
+    from maxforce_sources.driver.packing import initial_packing
+    out = {}
+    for seed in seeds:
+        d = Path(directory) / f"seed{seed}"
+        sc = equivalent_scene(n, seed, STAGES)
+        labels = [f"{ph} {p:g}" for ph, p in sc.stages()]
+        if not (d / f"pair_{len(labels) - 1}.txt").is_file():
+            run = mf.simulate(sc)
+            _x, _r, (width, _h) = initial_packing(sc, seed)
+            heights = [s.volume / width for s in run.snapshots]
+            deck = sc.to_liggghts(d, heights=heights, steps=steps, segments=8)
+            subprocess.run(["nice", "-n", "10", "/usr/bin/liggghts", "-in", deck.name], cwd=d,
+                           check=True, capture_output=True, timeout=7200)
+        deck = d / "in.maxforce"
+        out[seed] = [(lab, mf.load("liggghts", d / f"pair_{k}.txt", input_script=deck)[-1])
+                     for k, lab in enumerate(labels)]
+    return out
+
+
+def main_liggghts(argv):
+    """``liggghts [DIR] [N] [SEEDS]``: the four families on the unloading snapshots."""
+    loo = "--no-loo" not in argv
+    args = [a for a in argv[1:] if not a.startswith("--")]
+    directory = Path(args[0]) if args else Path(tempfile.mkdtemp(prefix="maxforce-liggghts-"))
+    n = int(args[1]) if len(args) > 1 else 500
+    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0,)
+    t0 = time.perf_counter()
+    dumps = liggghts_dumps(directory, n, seeds)
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+          f"(shared), Python {platform.python_version()}; LOO: {'on' if loo else 'off'}; "
+          f"dumps in {directory}\n")
+    print(f"LIGGGHTS 3.8 unloading (benchmarks/liggghts_unloading.py's scene and stages), "
+          f"N = {n}, mu = 0.1, seeds {', '.join(map(str, seeds))} (tol = 1e-4: 6 printed "
+          "digits)\n" + HEAD.format(label="seed, stage"))
+    for seed, stages in dumps.items():
+        for lab, c in stages:
+            c = c.drop_walls()
+            print(_row(f"{seed}, {lab}", c.fn, c.ft, 0.1, 1e-4, loo))
+    print(f"\n{time.perf_counter() - t0:.0f} s in all")
+    return 0
+
+
 def main(argv):
+    if argv and argv[0] == "liggghts":
+        return main_liggghts(argv)
     loo = "--no-loo" not in argv
     t0 = time.perf_counter()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "

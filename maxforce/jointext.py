@@ -12,7 +12,8 @@ length along its edge" gives the mixture
     p(x_n, x_t) = (1 - w)\, p_2(x_n, x_t) + w\, q(x_n)\, \delta(x_t - s x_n),
     \qquad q(x_n) = e^{-a x_n - b x_n^2} / Z_1(a, b),
 
-``p_2`` the paper's Eq. 28 (:func:`maxforce.coulomb_joint`) and ``q`` the 1-D maxent law of
+``p_2`` the paper's Eq. 28 (:func:`maxforce.coulomb_joint`), or in the combination its
+``<log xn>`` extension (:class:`maxforce.logjoint.LogJoint`, ``xn^(-kappa)`` in front), and ``q`` the 1-D maxent law of
 the normal force along the edge (Eqs. 21-22 of the maxent marginal: with its own ``<xn>``,
 ``<xn^2>`` along the edge it has its own multipliers ``a, b``). The edge fraction ``w`` is a
 parameter. The density is with respect to that mixed base measure; the Coulomb gap
@@ -30,12 +31,16 @@ scores an edge contact by the paper's density's probability of the band it was c
 families give, for every contact, a probability density of the same observation. The
 mixture's interior density is not renormalized off that band (its mass is ``O(tol)``).
 
+With a detection threshold ``tau`` on ``xn`` both parts are renormalized on ``xn >= tau``
+(the interior by :mod:`maxforce._fracradial`'s truncated ray integrals, the edge law as the
+maxent marginal of ``xn - tau``). The ``<log xn>`` extension itself lives in
+:mod:`maxforce.logjoint` (re-exported here).
+
 Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force
 Distributions in Frictional Granular Media* (the source text carries no arXiv id).
 """
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -43,31 +48,21 @@ import numpy as np
 from scipy import stats
 
 from . import families as _fam
-from .errors import ConvergenceError, FitError
+from ._edgeband import EDGE_TOL, band_window, edge_contacts
+from .errors import FitError
+from .logjoint import LogJoint, LogJointFamily, LogJointGap, log_joint, normalizable_margin
 
 __all__ = ["EDGE_TOL", "edge_contacts", "edge_mixture", "EdgeMixture", "EdgeGap",
-           "EdgeMixtureFamily", "BandedJointFamily", "EdgeMixtureFit"]
-
-#: Default relative tolerance of "on the Coulomb edge": ``Ft >= mu Fn (1 - tol)``. On the
-#: shared DEM snapshots the edge fraction is the same for every tol from 1e-12 to 1e-6
-#: (exact sliding contacts); data printed to 6 digits (LIGGGHTS dumps) need ~1e-4.
-EDGE_TOL = 1e-6
-
-
-def edge_contacts(fn, ft, mu, tol=EDGE_TOL):
-    """Boolean mask of the contacts on the Coulomb edge, ``ft >= mu fn (1 - tol)``."""
-    fn = np.asarray(fn, dtype=float)
-    ft = np.asarray(ft, dtype=float)
-    if not 0 <= tol < 1:
-        raise FitError(f"edge_contacts: tol must be in [0, 1); got {tol!r}", reason="bad_tol",
-                       tol=tol)
-    return ft >= mu * fn * (1.0 - tol)
+           "EdgeMixtureFamily", "BandedJointFamily", "EdgeMixtureFit",
+           # re-exported from maxforce.logjoint
+           "LogJoint", "log_joint", "LogJointFamily", "LogJointGap"]
 
 
 # --------------------------------------------------------------------------- distribution
 class EdgeGap:
     """The Coulomb gap ``y = xt - slope xn`` of the edge mixture: an atom ``w`` at ``y = 0``
-    and ``(1 - w)`` times the paper's continuous law (Eq. 34) on ``y < 0``.
+    and ``(1 - w)`` times the interior's continuous law on ``y < 0`` (Eq. 34 for the paper's
+    joint, :class:`~maxforce.logjoint.LogJointGap` for the combination).
 
     ``pdf``/``logpdf`` are the continuous part's density (with weight ``1 - w``); ``cdf``
     includes the atom (``cdf(0) = 1``, ``cdf(0-) = 1 - w``)."""
@@ -118,9 +113,14 @@ class EdgeMixture:
     a, b : float
         The edge law ``exp(-a xn - b xn^2)`` (the maxent marginal's natural parameters,
         :data:`maxforce.maxent_marginal` at ``scale = 1``).
+    kappa : float
+        The combination: the interior is the ``<log xn>`` extension
+        (:class:`~maxforce.logjoint.LogJoint`, ``xn^(-kappa)`` in front; 0: the paper's).
+    tau : float
+        Detection threshold on ``xn``: both parts renormalized on ``xn >= tau``.
     """
 
-    def __init__(self, w, ln, lnn, lt, ltt, lc, slope, a, b, *, rtol=1e-12):
+    def __init__(self, w, ln, lnn, lt, ltt, lc, slope, a, b, *, kappa=0.0, tau=0.0, rtol=1e-12):
         from .joint import coulomb_joint
         from .marginal import maxent_marginal
         if not 0 <= w <= 1:
@@ -128,13 +128,21 @@ class EdgeMixture:
                            reason="bad_fraction", w=w)
         self.w = float(w)
         self.slope = float(slope)
-        self.joint = coulomb_joint(ln, lnn, lt, ltt, lc, slope, rtol=rtol)
-        self.edge = maxent_marginal(a, b)
+        self.kappa, self.tau = float(kappa), float(tau)
+        if kappa == 0 and tau == 0:
+            self.joint = coulomb_joint(ln, lnn, lt, ltt, lc, slope, rtol=rtol)
+        else:
+            self.joint = LogJoint(kappa, ln, lnn, lt, ltt, lc, slope, tau=tau,
+                                  rtol=max(rtol, 1e-11))
+        # above tau the law of xn - tau is maxent(a + 2 b tau, b)
+        self.edge = maxent_marginal(a + 2.0 * b * tau, b, loc=tau)
         self.a, self.b = float(a), float(b)
 
     @property
     def params(self):
-        return (self.w, *self.joint.params[:5], self.slope, self.a, self.b)
+        lam = (self.joint.params[:5] if hasattr(self.joint, "params")
+               else tuple(float(v) for v in self.joint.lam))
+        return (self.w, *lam, self.slope, self.a, self.b)
 
     def logpdf(self, xn, xt, *, tol=EDGE_TOL):
         """Log density on the mixed base measure: ``log((1 - w) p_2)`` inside the wedge,
@@ -150,8 +158,8 @@ class EdgeMixture:
         return np.where(on, edge, inner)
 
     def moments(self):
-        """Raw moments ``{"xn", "xt", "xn2", "xt2", "xnxt"}``: ``(1 - w)`` the joint's plus
-        ``w`` the edge law's (``xt = s xn`` there)."""
+        """Raw moments ``{"xn", "xt", "xn2", "xt2", "xnxt"}``: ``(1 - w)`` the interior's
+        plus ``w`` the edge law's (``xt = s xn`` there)."""
         m = self.joint.moments()
         e1, e2 = float(self.edge.moment(1)), float(self.edge.moment(2))
         s, w = self.slope, self.w
@@ -159,11 +167,11 @@ class EdgeMixture:
         return {k: (1 - w) * m[k] + w * edge[k] for k in edge}
 
     def coulomb_gap(self):
-        """:class:`EdgeGap`: the atom ``w`` at 0 and ``(1 - w)`` times Eq. 34."""
+        """:class:`EdgeGap`: the atom ``w`` at 0 and ``(1 - w)`` times the interior's gap law."""
         return EdgeGap(self.w, self.joint.coulomb_gap())
 
     def rvs(self, size=1, random_state=None):
-        """Exact draws ``(size, 2)``: a binomial split, the joint's exact sampler inside and
+        """Exact draws ``(size, 2)``: a binomial split, the interior's exact sampler inside and
         the 1-D law's along the edge (``xt = slope xn`` exactly)."""
         rng = np.random.default_rng(random_state)
         size = int(size)
@@ -178,9 +186,9 @@ class EdgeMixture:
         return out[rng.permutation(size)]
 
 
-def edge_mixture(w, ln, lnn, lt, ltt, lc, slope, a, b, *, rtol=1e-12):
-    """The frozen :class:`EdgeMixture` (scipy-style constructor)."""
-    return EdgeMixture(w, ln, lnn, lt, ltt, lc, slope, a, b, rtol=rtol)
+def edge_mixture(w, ln, lnn, lt, ltt, lc, slope, a, b, *, kappa=0.0, tau=0.0, rtol=1e-12):
+    """The frozen :class:`EdgeMixture` (scipy-style constructor; ``kappa``: the combination)."""
+    return EdgeMixture(w, ln, lnn, lt, ltt, lc, slope, a, b, kappa=kappa, tau=tau, rtol=rtol)
 
 
 # --------------------------------------------------------------------------- families
@@ -206,27 +214,17 @@ class EdgeMixtureFit:
     dist: object
 
 
-class _Banded:
-    """Shared window logic: the full window of the joint family plus the edge mask."""
-
-    def _edge_window(self, win, tol):
-        fn, ft = win.x.T
-        mu = win.cache["mu"]
-        on = edge_contacts(fn, ft, mu, tol)
-        win.cache["edge"] = on
-        win.cache["tol"] = tol
-        return on
-
-
-class BandedJointFamily(_Banded, _fam.JointFamily):
+class BandedJointFamily(_fam.JointFamily):
     """The paper's joint (Eq. 28) scored on the edge mixture's base measure.
 
     Identical to :class:`~maxforce.families.JointFamily` (same fit, same posterior) except
     that an edge contact (``ft >= mu fn (1 - tol)``) is scored by the probability density of
     ``fn`` times the probability of its ``ft`` band: ``log p_2(fn, mu fn) + log(tol mu fn)``
-    (the band's width), so that its likelihood is comparable with the mixture's."""
+    (the band's width), so that its likelihood is comparable with the mixture's. Registered
+    as ``"joint-banded"`` (its name in a comparison is ``"joint"``)."""
 
     name = "joint"
+    face_names = ("normalizability",)
 
     def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
         super().__init__(mu, on_violation=on_violation)
@@ -234,11 +232,7 @@ class BandedJointFamily(_Banded, _fam.JointFamily):
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
-        on = self._edge_window(win, self.edge_tol)
-        fn = win.x[:, 0]
-        band = np.where(on, np.log(self.edge_tol * win.cache["mu"] * fn), 0.0)
-        win.cache["band"] = band
-        win.cache["band_sum"] = float(band.sum())
+        band_window(win, self.edge_tol)
         return win
 
     def loglike(self, theta, win):
@@ -247,8 +241,12 @@ class BandedJointFamily(_Banded, _fam.JointFamily):
     def pointwise(self, theta, win):
         return super().pointwise(theta, win) + win.cache["band"]
 
+    def faces(self, theta, win):
+        """The distance to the normalizability face (:func:`~maxforce.logjoint.normalizable_margin`)."""
+        return {"normalizability": normalizable_margin(theta, win.cache["slope"])}
 
-class EdgeMixtureFamily(_Banded, _fam.Family):
+
+class EdgeMixtureFamily(_fam.Family):
     """The edge-atom mixture as a family (fits, :mod:`maxforce.bayes`, :func:`maxforce.compare`).
 
     Parameters ``w`` (edge fraction), ``ln_s, lnn_s, lt_s, ltt_s, lc_s`` (the interior joint
@@ -280,7 +278,7 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = self._joint.window(data, threshold, upper, unit)
-        on = self._edge_window(win, self.edge_tol)
+        on = band_window(win, self.edge_tol)
         mu = win.cache["mu"]
         ne = int(on.sum())
         if ne < 3 or win.n - ne < 10:
@@ -359,17 +357,40 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
 
     def dist(self, theta, win):
         """The frozen :class:`EdgeMixture` in the window's units ``(Fn/unit_n, Ft/unit_t)``
-        (``interior="joint"``; with the ``<log xn>`` interior: ``None``, not implemented)."""
+        (with the ``<log xn>`` interior: the combination, ``kappa`` from ``theta``), truncated
+        at the window's threshold."""
         w, lam, e = self._parts(np.asarray(theta, dtype=float))
-        if self.interior != "joint":
-            return None
+        kappa, lam = (0.0, lam) if self.interior == "joint" else (float(lam[0]), lam[1:])
         return EdgeMixture(float(w), *(float(v) for v in lam), win.cache["slope"],
-                           float(e[0]), float(e[1]))
+                           float(e[0]), float(e[1]), kappa=kappa,
+                           tau=win.threshold / win.unit[0])
 
     def rvs(self, theta, size, rng, win):
         x = self.dist(theta, win).rvs(size, random_state=rng)
         un, ut = win.unit
         return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
+
+    @property
+    def face_names(self):
+        return (("w -> 0", "w -> 1") + ("kappa -> 2",) * (self.interior != "joint")
+                + ("normalizability", "edge law b -> 0"))
+
+    def faces(self, theta, win):
+        """Dimensionless distances of rows ``theta`` to the faces of the domain (0 on the
+        face): ``w`` and ``1 - w``; ``2 - kappa`` (the combination); the interior's
+        :func:`~maxforce.logjoint.normalizable_margin`; the edge law's ``b / (b + a^2)`` (0:
+        its exponential face ``b = 0``)."""
+        theta = np.asarray(theta, dtype=float)
+        w, lam, e = self._parts(theta)
+        out = {"w -> 0": w, "w -> 1": 1.0 - w}
+        if self.interior != "joint":
+            out["kappa -> 2"] = 2.0 - lam[..., 0]
+            lam = lam[..., 1:]
+        out["normalizability"] = normalizable_margin(lam, win.cache["slope"])
+        a, b = e[..., 0], e[..., 1]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            out["edge law b -> 0"] = np.where(b > 0, b / (b + a * a), 0.0)
+        return out
 
     def _starts(self, win):
         return [np.r_[0.5, [0.0] * (self._ki - 5), 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.5]]
@@ -378,324 +399,13 @@ class EdgeMixtureFamily(_Banded, _fam.Family):
         return np.r_[0.5, [0.0] * (self._ki - 5), 1.0, 1.0, 1.0, 1.0, 0.0, 1.0, 1.0]
 
     def default_prior(self, win):
-        """``w ~ Uniform(0, 1)``; the interior multipliers as
-        :meth:`~maxforce.families.JointFamily.default_prior` (``Normal(0, 10)``); the edge law
-        as the maxent marginal's (``Normal(0, 5)``, ``HalfNormal(5)``)."""
-        p = {"w": stats.uniform(0.0, 1.0)}
-        p.update({k: stats.norm(0.0, 10.0) for k in _fam.JointFamily.param_names})
-        if self.interior != "joint":
-            p["kappa"] = stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0)
-        p.update(ea_s=stats.norm(0.0, 5.0), eb_s=stats.halfnorm(scale=5.0))
-        return p
-
-
-# --------------------------------------------------------------------------- <log xn>
-class LogJoint:
-    r"""The ``<log xn>`` extension of the joint, frozen: one more maxent constraint, the mean
-    of ``log xn``, gives the prefactor ``xn^(-kappa)``:
-
-    .. math::
-
-        p(x_n, x_t) = x_n^{-\kappa} e^{-\lambda_n x_n - \lambda_{nn} x_n^2 - \lambda_t x_t
-            - \lambda_{tt} x_t^2 - \lambda_c x_n x_t} / Z_\kappa, \qquad 0 \le x_t \le s x_n,
-
-    normalizable for ``kappa < 2`` (in ``xt = u xn`` the radial weight is ``xn^(1-kappa)``);
-    ``kappa = 0`` is the paper's Eq. 28, ``kappa > 0`` lets the normal marginal stay finite
-    (``kappa = 1``) or diverge integrably at ``xn = 0``. ``Z`` and the moments are ray
-    integrals of fractional radial integrals (:mod:`maxforce._fracradial`).
-
-    ``rvs`` draws ``u = xt/xn`` by inverse transform (a tabulated CDF refined by Newton steps
-    on the exact density) and ``xn`` given ``u`` by exact rejection; ``coulomb_gap()`` is the
-    law of ``Y`` (:class:`LogJointGap`).
-    """
-
-    def __init__(self, kappa, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-11):
-        from ._fracradial import log_wedge
-        from .errors import NotNormalizable
-        if not kappa < 2:
-            raise FitError(f"log-joint: kappa must be < 2 (xn^-kappa is not integrable at 0 "
-                           f"otherwise); got {kappa!r}", reason="bad_kappa", kappa=kappa)
-        self.kappa = float(kappa)
-        self.lam = np.array([ln, lnn, lt, ltt, lc], dtype=float)
-        self.slope = float(slope)
-        self.rtol = rtol
-        self.logZ = log_wedge(self.lam, self.slope, 1.0 - self.kappa, 0, rtol)
-        if not math.isfinite(self.logZ):
-            raise NotNormalizable(f"log-joint: ({kappa}, {ln}, {lnn}, {lt}, {ltt}, {lc}) with "
-                                  f"slope {slope} is not normalizable on the wedge")
-
-    def logpdf(self, xn, xt):
-        xn = np.asarray(xn, dtype=float)
-        xt = np.asarray(xt, dtype=float)
-        ln, lnn, lt, ltt, lc = self.lam
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v = (-self.kappa * np.log(xn) - ln * xn - lnn * xn * xn - lt * xt - ltt * xt * xt
-                 - lc * xn * xt - self.logZ)
-        return np.where((xn > 0) & (xt >= 0) & (xt <= self.slope * xn), v, -np.inf)
-
-    @functools.cached_property
-    def u_table(self):
-        """The tabulated CDF of ``u = xt/xn`` (:func:`_log_joint_u_table`)."""
-        return _log_joint_u_table(self)
-
-    def rvs(self, size=1, random_state=None):
-        """Draws ``(size, 2)`` of ``(xn, xt)`` (:func:`_log_joint_rvs`)."""
-        return _log_joint_rvs(self, size, random_state)
-
-    def coulomb_gap(self):
-        """:class:`LogJointGap`: the law of ``y = xt - slope xn`` (Eq. 34 for this family)."""
-        return LogJointGap(self)
-
-    def moment(self, i, j):
-        """``<xn^i xt^j>`` (``i + j - kappa > -2``)."""
-        from ._fracradial import log_wedge
-        return math.exp(log_wedge(self.lam, self.slope, 1.0 - self.kappa + i + j, j, self.rtol)
-                        - self.logZ)
-
-    def moments(self):
-        """``{"xn", "xt", "xn2", "xt2", "xnxt"}``."""
-        return {"xn": self.moment(1, 0), "xt": self.moment(0, 1), "xn2": self.moment(2, 0),
-                "xt2": self.moment(0, 2), "xnxt": self.moment(1, 1)}
-
-
-def log_joint(kappa, ln, lnn, lt, ltt, lc, slope, *, rtol=1e-11):
-    """The frozen :class:`LogJoint` (scipy-style constructor)."""
-    return LogJoint(kappa, ln, lnn, lt, ltt, lc, slope, rtol=rtol)
-
-
-class LogJointFamily(_fam.JointFamily):
-    """The ``<log xn>`` extension as a family: parameters ``kappa`` and the joint's
-    ``ln_s, lnn_s, lt_s, ltt_s, lc_s`` (units as :class:`~maxforce.families.JointFamily`).
-    Sufficient statistics: the joint's five means and ``<log(Fn/unit_n)>``; the likelihood is
-    O(1) in the data. ``kappa = 0`` is the paper's joint (:data:`maxforce.compare.NESTED`).
-    ``tol``: score edge contacts by their band, as :class:`BandedJointFamily` (``None``: not)."""
-
-    name = "joint-log"
-    param_names = ("kappa",) + _fam.JointFamily.param_names
-    bounds = ((-math.inf, 2.0),) + ((-math.inf, math.inf),) * 5
-
-    def __init__(self, mu=None, *, tol=EDGE_TOL, on_violation="clip"):
-        super().__init__(mu, on_violation=on_violation)
-        self.edge_tol = tol
-
-    def window(self, data, threshold=None, upper=None, unit=None):
-        if threshold is not None:
-            raise FitError("joint-log: a detection threshold is not supported yet",
-                           reason="bad_threshold", threshold=threshold)
-        win = super().window(data, None, upper, unit)
-        xn = win.x[:, 0] / win.unit[0]
-        win.cache["logxn"] = np.log(xn)
-        win.cache["mean_logxn"] = float(np.mean(np.log(xn)))
-        band = np.zeros(win.n)
-        if self.edge_tol is not None:
-            on = edge_contacts(win.x[:, 0], win.x[:, 1], win.cache["mu"], self.edge_tol)
-            band = np.where(on, np.log(self.edge_tol * win.cache["mu"] * win.x[:, 0]), 0.0)
-        win.cache["band"] = band
-        win.cache["band_sum"] = float(band.sum())
-        return win
-
-    def in_domain(self, theta):
-        theta = np.asarray(theta, dtype=float)
-        return np.all(np.isfinite(theta), axis=-1) & (theta[..., 0] < 2.0)
-
-    def _logz(self, theta, win):
-        from ._fracradial import log_wedge
-        theta = np.asarray(theta, dtype=float)
-        rows = theta.reshape(-1, 6)
-        s = win.cache["slope"]
-        out = np.array([log_wedge(r[1:], s, 1.0 - r[0]) if r[0] < 2 and np.all(np.isfinite(r))
-                        else math.nan for r in rows])
-        return out.reshape(theta.shape[:-1])
-
-    def loglike(self, theta, win):
-        theta = np.asarray(theta, dtype=float)
-        st = win.cache["stats"]
-        un, ut = win.unit
-        lz = self._logz(theta, win)
-        ll = (-win.n * (lz + theta[..., 1:] @ np.asarray(st.means)
-                        + theta[..., 0] * win.cache["mean_logxn"])
-              - win.n * (math.log(un) + math.log(ut)) + win.cache["band_sum"])
-        return np.where(np.isnan(ll), -np.inf, ll)
-
-    def pointwise(self, theta, win):
-        theta = np.asarray(theta, dtype=float)
-        un, ut = win.unit
-        lz = self._logz(theta, win)
-        return (-(theta[..., 1:] @ win.cache["T"].T)
-                - theta[..., 0, None] * win.cache["logxn"] - lz[..., None]
-                - math.log(un * ut) + win.cache["band"])
-
-    def reported(self, theta, win):
-        theta = np.asarray(theta, dtype=float)
-        return {k: theta[..., i] for i, k in enumerate(self.param_names)}
-
-    @property
-    def reported_names(self):
-        return self.param_names
-
-    def dist(self, theta, win):
-        th = np.asarray(theta, dtype=float)
-        return LogJoint(*(float(v) for v in th), win.cache["slope"])
-
-    def rvs(self, theta, size, rng, win):
-        x = self.dist(theta, win).rvs(size, random_state=rng)
-        un, ut = win.unit
-        return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
-
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
-        """Maximum likelihood (the generic :meth:`Family.fit`) started at the paper's joint
-        fit (``kappa = 0``) and at ``kappa = +-0.5`` from it."""
-        win = data if isinstance(data, _fam.Window) else self.window(data, threshold, upper,
-                                                                     unit)
-        return _fam.Family.fit(self, win)
-
-    def _starts(self, win):
-        J = _fam.JointFamily(win.cache["mu"], on_violation="clip")
-        try:
-            lam = J.theta_of(J.fit(win), win)
-        except Exception:   # noqa: BLE001 - any failure of the start: use a generic one
-            lam = np.array([0.5, 0.5, 0.5, 0.5, 0.0])
-        return [np.r_[0.0, lam], np.r_[0.5, lam], np.r_[-0.5, lam]]
-
-    def _safe(self, win):
-        return np.array([0.0, 0.5, 0.5, 0.5, 0.5, 0.0])
-
-    def theta_of(self, fit, win):
-        return np.asarray(fit.theta, dtype=float)
-
-    def default_prior(self, win):
-        """``kappa ~ Normal(0, 1)`` truncated to ``kappa < 2`` (the normalizable range); the
-        joint's multipliers as :meth:`~maxforce.families.JointFamily.default_prior`."""
-        p = {"kappa": stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0)}
-        p.update({k: stats.norm(0.0, 10.0) for k in _fam.JointFamily.param_names})
-        return p
-
-
-__all__ += ["LogJoint", "log_joint", "LogJointFamily"]
-
-
-# --------------------------------------------------------------------------- <log xn>: draws, P(Y)
-def _log_joint_u_table(d, panels=128, nodes=8):
-    """The ray variable ``u = xt/xn`` of a :class:`LogJoint`: its cumulative distribution on
-    a table (Gauss-Legendre panels, cumulative in log space), for inverse-transform draws."""
-    from ._fracradial import log_frac_radial
-    x, w = np.polynomial.legendre.leggauss(nodes)
-    edges = np.linspace(0.0, d.slope, panels + 1)
-    h = 0.5 * np.diff(edges)
-    mid = 0.5 * (edges[1:] + edges[:-1])
-    u = (mid[:, None] + h[:, None] * x[None, :])
-    ln, lnn, lt, ltt, lc = d.lam
-    lg = log_frac_radial(1.0 - d.kappa, ln + lt * u, lnn + lc * u + ltt * u * u)
-    from scipy.special import logsumexp
-    lp = logsumexp(lg + np.log(w)[None, :], axis=1) + np.log(h)
-    cum = np.concatenate([[0.0], np.cumsum(np.exp(lp - lp.max()))])
-    return edges, cum / cum[-1]
-
-
-def _log_joint_u_pdf(d, u):
-    from ._fracradial import log_frac_radial
-    ln, lnn, lt, ltt, lc = d.lam
-    return np.exp(log_frac_radial(1.0 - d.kappa, ln + lt * u, lnn + lc * u + ltt * u * u)
-                  - d.logZ)
-
-
-def _draw_u(d, n, rng):
-    """``u`` by inverting the tabulated CDF, refined by Newton steps on the exact density
-    (each panel's CDF from the table, the density from the kernel): error ~1e-12 in u."""
-    edges, cum = d.u_table
-    q = rng.uniform(size=n)
-    k = np.clip(np.searchsorted(cum, q, side="right") - 1, 0, len(edges) - 2)
-    lo, hi = edges[k], edges[k + 1]
-    mass = cum[k + 1] - cum[k]
-    # inside a panel: linear start, then Newton on G(u) = cum[k] + int_lo^u g (GL on [lo, u])
-    u = lo + (q - cum[k]) / np.where(mass > 0, mass, 1.0) * (hi - lo)
-    x, w = np.polynomial.legendre.leggauss(8)
-    for _ in range(3):
-        a = 0.5 * (u - lo)
-        m = 0.5 * (u + lo)
-        pts = m[:, None] + a[:, None] * x[None, :]
-        G = cum[k] + a * (_log_joint_u_pdf(d, pts) @ w)
-        g = _log_joint_u_pdf(d, u)
-        u = np.clip(u - (G - q) / np.where(g > 0, g, 1.0), lo, hi)
-    return u
-
-
-def _draw_radial(nu, A, B, rng):
-    """``x`` from ``x^nu exp(-A x - B x^2)`` on ``x > 0`` (arrays ``A, B``, ``B > 0`` or
-    ``A > 0``): exact rejection from the gamma law of shape ``nu + 1`` and the target's mean;
-    the bound of the ratio is exact (``exp((r - A)^2 / (4 B))`` where ``r > A``)."""
-    from ._fracradial import log_frac_radial
-    out = np.empty(A.shape)
-    todo = np.arange(A.size)
-    mean = np.exp(log_frac_radial(nu + 1.0, A, B) - log_frac_radial(nu, A, B))
-    r = (nu + 1.0) / mean
-    with np.errstate(divide="ignore", invalid="ignore"):
-        logM = np.where(r > A, np.where(B > 0, (r - A) ** 2 / (4.0 * np.where(B > 0, B, 1.0)),
-                                        0.0), 0.0)
-    for _ in range(10_000):
-        if todo.size == 0:
-            return out
-        x = rng.gamma(nu + 1.0, 1.0 / r[todo])
-        la = (r[todo] - A[todo]) * x - B[todo] * x * x - logM[todo]
-        ok = np.log(rng.uniform(size=todo.size)) < la
-        out[todo[ok]] = x[ok]
-        todo = todo[~ok]
-    raise ConvergenceError("log-joint rvs: the rejection sampler left "  # pragma: no cover
-                           f"{todo.size} draws after 10000 rounds", what="log-joint rvs",
-                           iterations=10_000, remaining=int(todo.size))
-
-
-def _log_joint_rvs(self, size=1, random_state=None):
-    """Draws ``(size, 2)`` of ``(xn, xt)``: ``u = xt/xn`` by inverse transform of its
-    density ``I_{1-kappa}(A(u), B(u)) / Z`` (tabulated CDF refined by Newton steps on the
-    exact density), then ``xn`` given ``u`` by exact rejection (:func:`_draw_radial`) from the
-    radial law ``xn^(1-kappa) exp(-A xn - B xn^2)``; ``xt = u xn``."""
-    rng = np.random.default_rng(random_state)
-    n = int(size)
-    u = _draw_u(self, n, rng)
-    ln, lnn, lt, ltt, lc = self.lam
-    xn = _draw_radial(1.0 - self.kappa, ln + lt * u, lnn + lc * u + ltt * u * u, rng)
-    return np.column_stack([xn, u * xn])
-
-
-class LogJointGap(stats.rv_continuous):
-    """The Coulomb gap ``y = xt - slope xn <= 0`` of a :class:`LogJoint`:
-    ``p_Y(y) = int_{max(0, -y/s)}^inf p(xn, s xn + y) dxn`` (adaptive quadrature per point);
-    ``p_Y(0) = I_{-kappa}(A_e, B_e) / Z`` along the edge (``A_e = ln + lt s``,
-    ``B_e = lnn + lc s + ltt s^2``), finite only for ``kappa < 1``."""
-
-    def __init__(self, d):
-        super().__init__(a=-np.inf, b=0.0, name="log_joint_gap")
-        self._d = d
-
-    def _pdf1(self, y):
-        from scipy import integrate
-        d = self._d
-        s = d.slope
-        if y >= 0:
-            return self.pdf_at_zero()
-        lo = -y / s
-        # in v = log xn: the power law xn^-kappa near the lower end is smooth there
-        f = lambda v: math.exp(float(d.logpdf(math.exp(v), s * math.exp(v) + y)) + v)  # noqa: E731
-        top = math.log(lo + 80.0)
-        pts = [v for v in (math.log(lo + 0.1), math.log(lo + 1.0)) if v < top]
-        val, _ = integrate.quad(f, math.log(lo), top, epsabs=0.0, epsrel=1e-12, limit=400,
-                                points=pts)
-        return val
-
-    def _pdf(self, y):
-        return np.vectorize(self._pdf1, otypes=[float])(y)
-
-    def pdf_at_zero(self):
-        """``p_Y(0)``: ``inf`` for ``kappa >= 1``."""
-        from ._fracradial import log_frac_radial
-        d = self._d
-        if d.kappa >= 1:
-            return math.inf
-        ln, lnn, lt, ltt, lc = d.lam
-        s = d.slope
-        return math.exp(float(log_frac_radial(-d.kappa, ln + lt * s, lnn + lc * s + ltt * s * s))
-                        - d.logZ)
-
-
-__all__ += ["LogJointGap"]
+        """``w ~ Uniform(0, 1)``; the interior as its family's
+        (:meth:`~maxforce.families.JointFamily.default_prior`,
+        :meth:`~maxforce.logjoint.LogJointFamily.default_prior`); the edge law as the maxent
+        marginal's (:meth:`~maxforce.families.MaxentFamily.default_prior`, ``la_s, lb_s`` as
+        ``ea_s, eb_s``)."""
+        inner = (self._joint if self.interior == "joint"
+                 else LogJointFamily(self.mu)).default_prior(win)
+        edge = _fam.MaxentFamily().default_prior(win)
+        return {"w": stats.uniform(0.0, 1.0), **inner, "ea_s": edge["la_s"],
+                "eb_s": edge["lb_s"]}
