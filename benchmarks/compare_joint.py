@@ -1,6 +1,7 @@
 """The tables of docs/compare.md, "Is the paper's joint family the right one?".
 
     python benchmarks/compare_joint.py [--no-loo] [--skip-liggghts]
+    python benchmarks/compare_joint.py liggghts [DIR] [N] [SEEDS] [--relax=STEPS] [--no-loo]
 
 For each data set and pressure: the paper's Coulomb-masked joint (scored on the edge
 mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against the edge-atom
@@ -9,7 +10,15 @@ unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings poole
 pressure; the shared 2D DEM snapshots; one LIGGGHTS 3.8 run (300 disks, P = 100, the deck of
 ``scene.to_liggghts``). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
 and a fixed 1000 steps (burn-in and thinning from tau; enough for the elpd differences here,
-which are many standard errors; not the 50-tau default, which would take hours). Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
+which are many standard errors; not the 50-tau default, which would take hours).
+
+The ``liggghts`` mode: the unloading protocol of ``benchmarks/liggghts_unloading.py`` (its
+LIGGGHTS-equivalent scene and stages; the driver's servo gives the stage heights, LIGGGHTS is
+strain-driven through them under ``nice 10``) with N = 500 disks and seeds 0, 1; each stage
+is dumped ``--relax`` steps after the wall arrives (default 0: at arrival, the state of a
+wall that approached its target slowly, as a servo's; a packing relaxed at a fixed wall has
+almost no contact at the Coulomb limit, docs/driver.md). DIR keeps the dumps: the mode reads
+them when present and runs only the missing seeds. Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
 output at full precision) and 1e-4 for LIGGGHTS' 6 printed digits.
 """
 from __future__ import annotations
@@ -117,25 +126,31 @@ def liggghts_dumps(directory, n=500, seeds=(0,), steps=30000):
 
 
 def main_liggghts(argv):
-    """``liggghts [DIR] [N] [SEEDS]``: the four families on the unloading snapshots."""
+    """``liggghts [DIR] [N] [SEEDS] [--relax=STEPS]``: the four families on LIGGGHTS
+    unloading snapshots (runs the seeds whose dumps are not in DIR yet)."""
     loo = "--no-loo" not in argv
+    relax = next((int(a.split("=")[1]) for a in argv if a.startswith("--relax=")), 0)
     args = [a for a in argv[1:] if not a.startswith("--")]
     directory = Path(args[0]) if args else Path(tempfile.mkdtemp(prefix="maxforce-liggghts-"))
     n = int(args[1]) if len(args) > 1 else 500
-    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0,)
+    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0, 1)
     t0 = time.perf_counter()
-    dumps = liggghts_dumps(directory, n, seeds)
+    dumps = liggghts_dumps(directory, n, seeds, steps=relax)
+    t1 = time.perf_counter()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
-          f"(shared), Python {platform.python_version()}; LOO: {'on' if loo else 'off'}; "
-          f"dumps in {directory}\n")
-    print(f"LIGGGHTS 3.8 unloading (benchmarks/liggghts_unloading.py's scene and stages), "
-          f"N = {n}, mu = 0.1, seeds {', '.join(map(str, seeds))} (tol = 1e-4: 6 printed "
-          "digits)\n" + HEAD.format(label="seed, stage"))
+          f"(shared), load {os.getloadavg()[0]:.1f}, Python {platform.python_version()}; LOO: "
+          f"{'on' if loo else 'off'}; dumps in {directory}\n")
+    print(f"LIGGGHTS 3.8, the scene and stages of benchmarks/liggghts_unloading.py (N = {n}, "
+          f"mu = 0.1, P = 50, 100 loading, 50, 20 unloading; the top wall strain-driven to the "
+          f"driver's stage heights in 8 halving moves, dumped after {relax} relaxation steps), "
+          f"seeds {', '.join(map(str, seeds))}; tol = 1e-4 (6 printed digits)\n"
+          + HEAD.format(label="seed, stage"))
     for seed, stages in dumps.items():
         for lab, c in stages:
             c = c.drop_walls()
             print(_row(f"{seed}, {lab}", c.fn, c.ft, 0.1, 1e-4, loo))
-    print(f"\n{time.perf_counter() - t0:.0f} s in all")
+    print(f"\n{t1 - t0:.0f} s for the runs (or reading the dumps), "
+          f"{time.perf_counter() - t1:.0f} s for the comparisons")
     return 0
 
 

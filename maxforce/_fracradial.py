@@ -21,7 +21,8 @@ Two representations, switched (as the integer kernel :mod:`maxforce._radial`) at
 With a threshold, ``I_nu(tau) = I_nu(0) - L``, the head
 ``L = tau^(nu+1) int_0^1 t^nu exp(-A tau t - B tau^2 t^2) dt`` by the Gauss-Jacobi rule of
 weight ``t^nu`` (entire smooth factor), checked against the rule of half the order; where they
-differ by more than 1e-13 relative or the head is more than half of ``I_nu(0)`` (cancellation),
+differ by more than 1e-13 relative or the head is more than 0.99 of ``I_nu(0)`` (the
+cancellation would cost more than two digits),
 the tail is integrated directly (:func:`scipy.integrate.quad`, in ``x - tau``).
 
 The wedge integral ``Z = int_0^s du I_nu(A(u), B(u))``, ``A(u) = ln + lt u``,
@@ -97,7 +98,7 @@ def _log_tail(nu, A, B, tau, full):
     lh = heads[0]
     with np.errstate(invalid="ignore"):
         frac = np.exp(lh - full)
-        ok = np.isfinite(full) & (np.abs(heads[0] - heads[1]) <= 1e-13) & (frac <= 0.5)
+        ok = np.isfinite(full) & (np.abs(heads[0] - heads[1]) <= 1e-13) & (frac <= 0.99)
         out = np.where(ok, full + np.log1p(-np.where(ok, frac, 0.0)), np.nan)
     out = np.array(out)
     for i in np.argwhere(np.isfinite(full) & ~ok):
@@ -168,8 +169,16 @@ def log_wedge(p, s, nu, j=0, rtol=1e-11, tau=0.0):
         vals.append(float(sc.logsumexp(lv, b=0.5 * s * w)))
     if abs(vals[0] - vals[1]) <= rtol:
         return vals[0]
-    # adaptive, scaled by the fixed rule's estimate
-    ref = vals[0]
-    f = lambda v: math.exp(float(_log_rays(p, nu, j, np.array([v]), tau)[0]) - ref)  # noqa: E731
-    val, _ = integrate.quad(f, 0.0, s, epsabs=0.0, epsrel=1e-13, limit=400)
+    # adaptive, scaled by the integrand's largest value on a fine grid (a sharp ray peak
+    # between the fixed nodes can exceed their estimate by many orders of magnitude)
+    grid = np.linspace(0.0, s, 513)
+    lg = _log_rays(p, nu, j, grid, tau)
+    if not np.all(np.isfinite(lg)):
+        return math.nan
+    ref = float(lg.max())
+    f = lambda v: math.exp(min(float(_log_rays(p, nu, j, np.array([v]), tau)[0]) - ref,  # noqa: E731
+                               700.0))
+    peak = float(grid[int(np.argmax(lg))])
+    pts = [v for v in (peak - s / 256, peak, peak + s / 256) if 0.0 < v < s]
+    val, _ = integrate.quad(f, 0.0, s, epsabs=0.0, epsrel=1e-13, limit=400, points=pts or None)
     return ref + math.log(val) if val > 0 else math.nan

@@ -38,8 +38,33 @@ from . import families as _fam
 from .errors import ArgumentError, ConvergenceError
 from .families import PriorError, Window, _observed_cov
 
-__all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "PriorError",
-           "plot_sbc", "SBC_PRIORS"]
+__all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "FaceWarning",
+           "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions"]
+
+#: A draw is "at" a face of the domain when the family's dimensionless distance to it
+#: (:meth:`faces` of the joint families: ``w``, ``1 - w``, ``2 - kappa``, the normalizability
+#: margin ``B/(B + A^2)``, the edge law's ``b/(b + a^2)``) is below this.
+FACE_TOL = 0.01
+#: The posterior "piles against" a face when at least this fraction of its draws is at it
+#: (a posterior a few sd inside has ~0 there; one cut off by the face has a large fraction).
+FACE_PILE = 0.05
+
+#: What to do when the posterior piles against a face (by the face's name).
+_FACE_ADVICE = {
+    "w -> 0": "the data carry (almost) no contact on the Coulomb edge: the edge atom is not "
+              "identified; compare the interior family alone ('joint-banded' or 'joint-log')",
+    "w -> 1": "(almost) every contact is on the Coulomb edge: the interior density is not "
+              "identified; check the edge tolerance (tol=) against the data's printed digits",
+    "kappa -> 2": "the normal marginal diverges as fast as normalizability allows: look for "
+                  "a pile of tiny normal forces (noise, rattlers, a missing detection "
+                  "threshold: pass threshold=)",
+    "normalizability": "the density is exponential (not Gaussian) along some direction of "
+                       "the wedge: the quadratic constraints are not identified there; "
+                       "report the MLE on the face (fit_joint(boundary=...)) rather than the "
+                       "posterior's interior mean",
+    "edge law b -> 0": "the normal forces on the edge are exponential (spread wider than any "
+                       "Gaussian-tailed member): the maxent law's face b = 0",
+}
 
 #: The priors of the calibration study (docs/bayes.md, benchmarks/sbc.py, tests/test_sbc.py):
 #: data-independent (``unit = 1``), every draw a sensible force distribution, broad against
@@ -73,6 +98,42 @@ class ConvergenceWarning(UserWarning):
         self.tau = tau
         self.steps = steps
         self.needed = needed
+
+
+class FaceWarning(UserWarning):
+    """The posterior piles against a face of the parameter domain (at least
+    :data:`FACE_PILE` of the draws within :data:`FACE_TOL` of it): the data sit at the
+    family's boundary, so its interior mean and intervals describe the cut, not the data. The
+    message says what to do for that face.
+
+    Attributes
+    ----------
+    family, face : str
+    fraction : float
+        Fraction of the draws within ``tol`` of the face.
+    tol : float
+    """
+
+    def __init__(self, message, *, family=None, face=None, fraction=None, tol=None):
+        super().__init__(message)
+        self.family = family
+        self.face = face
+        self.fraction = fraction
+        self.tol = tol
+
+
+def face_fractions(fam, theta, win, tol=FACE_TOL):
+    """``{face: fraction of the rows of theta within tol of it}`` for a family with
+    ``faces(theta, win)`` (the joint families; ``{}`` otherwise)."""
+    faces = getattr(fam, "faces", None)
+    if faces is None and isinstance(fam, _fam.JointFamily):
+        from .logjoint import normalizable_margin
+        faces = lambda th, w: {"normalizability": normalizable_margin(  # noqa: E731
+            th, w.cache["slope"])}
+    if faces is None:
+        return {}
+    theta = np.asarray(theta, dtype=float).reshape(-1, np.shape(theta)[-1])
+    return {k: float(np.mean(np.asarray(d) < tol)) for k, d in faces(theta, win).items()}
 
 
 # --------------------------------------------------------------------------- priors
@@ -261,7 +322,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         ones; ``log_likelihood["obs"]`` (per observation, computed once from the kept draws);
         ``posterior_predictive``, ``observed_data``, ``sample_stats`` (``lp``,
         ``acceptance_fraction`` of each draw's walker) and ``attrs`` (``tau``, ``n_tau``,
-        ``burn``, ``thin``, ``steps``, ``ess_tau``, ``converged``, ``sampling_time``, ...).
+        ``burn``, ``thin``, ``steps``, ``ess_tau``, ``converged``, ``sampling_time``, ...;
+        for the joint families ``faces``, ``face_fraction`` (of the draws within
+        ``face_tol`` = :data:`FACE_TOL` of each face of the domain) and ``piled_faces``, with
+        a :class:`FaceWarning` for each piled face).
     """
     import arviz as az
     fam = _fam.get(model)
@@ -328,6 +392,16 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     post = {f"{n}": theta[..., i] for i, n in enumerate(fam.param_names)}
     rep = fam.reported(theta, win)
     post.update({n: np.asarray(v) for n, v in rep.items() if n not in post})
+    faces = face_fractions(fam, theta, win)
+    piled = [f for f, v in faces.items() if v >= FACE_PILE]
+    for f in piled:
+        warnings.warn(FaceWarning(
+            f"sample({fam.name!r}): the posterior piles against the face {f} of the domain: "
+            f"{faces[f]:.0%} of the draws are within {FACE_TOL:g} of it (its mean and "
+            f"intervals describe the cut); {_FACE_ADVICE.get(f, 'the data sit on the boundary')}",
+            family=fam.name, face=f, fraction=faces[f], tol=FACE_TOL), stacklevel=2)
+    face_attrs = (dict(faces=list(faces), face_fraction=list(faces.values()),
+                       face_tol=FACE_TOL, piled_faces=piled) if faces else {})
     kept_steps = np.array([min(lengths) - burn] * chains)
     ess = {n: float(np.sum(kept_steps * nw / taus[:, i])) for i, n in enumerate(fam.param_names)}
     M = theta.shape[0] * theta.shape[1]
@@ -369,7 +443,7 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
         threshold=float(win.threshold), upper=float(win.upper),
         unit=list(np.atleast_1d(win.unit).astype(float)), n=n, n_excluded=win.n_excluded,
-        mle=theta0.tolist(), **pred_attrs)
+        mle=theta0.tolist(), **pred_attrs, **face_attrs)
     idata = az.from_dict(posterior=post, sample_stats={"lp": lp, "acceptance_fraction": acc},
                          observed_data={"obs": obs}, dims=dims, coords=coords, attrs=attrs,
                          log_likelihood=groups.get("log_likelihood"))

@@ -750,27 +750,41 @@ class JointFamily(Family):
 _NAMES = {"maxent": "MaxentFamily", "joint": "JointFamily", "exponential": "ExponentialFamily",
           "q-model": "QModelFamily", "radjai-roux": "RadjaiRouxFamily",
           "blair": "BlairFamily"}
+#: the joint's extensions (maxforce.jointext, maxforce.logjoint): name -> (class, keywords).
+#: "joint-banded" is the paper's joint scored on the edge mixture's base measure (named
+#: "joint" in a comparison): compare it, not "joint", with the edge families.
+_JOINT_EXT = {"joint-log": ("LogJointFamily", {}), "joint-edge": ("EdgeMixtureFamily", {}),
+              "joint-log-edge": ("EdgeMixtureFamily", {"interior": "joint-log"}),
+              "joint-banded": ("BandedJointFamily", {})}
 _ALIASES = {"qmodel": "q-model", "q_model": "q-model", "radjai_roux": "radjai-roux",
-            "exp": "exponential", "expon": "exponential", "maxent_marginal": "maxent"}
+            "exp": "exponential", "expon": "exponential", "maxent_marginal": "maxent",
+            "joint_log": "joint-log", "joint_edge": "joint-edge",
+            "joint_log_edge": "joint-log-edge", "joint_banded": "joint-banded"}
 
 
 def available() -> tuple:
     """The family names :func:`get` knows."""
-    return tuple(_NAMES)
+    return tuple(_NAMES) + tuple(_JOINT_EXT)
 
 
 def get(model) -> Family:
     """A family object from itself or its name (``"maxent"``, ``"exponential"``,
-    ``"q-model"``, ``"radjai-roux"``, ``"blair"``, ``"joint"``)."""
+    ``"q-model"``, ``"radjai-roux"``, ``"blair"``, ``"joint"``; the joint's extensions
+    ``"joint-log"``, ``"joint-edge"``, ``"joint-log-edge"`` and ``"joint-banded"``, with
+    ``mu`` from the ``Contacts``)."""
     if isinstance(model, Family):
         return model
     if isinstance(model, type) and issubclass(model, Family):
         return model()
     key = _ALIASES.get(str(model).lower(), str(model).lower())
+    if key in _JOINT_EXT:
+        from . import jointext
+        cls, kw = _JOINT_EXT[key]
+        return getattr(jointext, cls)(**kw)
     if key not in _NAMES:
         raise ArgumentError("family", "model", model, "a family name or a Family object",
-                            message=f"unknown family {model!r}; available: {', '.join(_NAMES)} (or a "
-                                    "Family object)")
+                            message=f"unknown family {model!r}; available: "
+                                    f"{', '.join(available())} (or a Family object)")
     from . import forms
     cls = globals().get(_NAMES[key]) or getattr(forms, _NAMES[key])
     return cls()

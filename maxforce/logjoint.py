@@ -120,18 +120,22 @@ def log_joint(kappa, ln, lnn, lt, ltt, lc, slope, *, tau=0.0, rtol=1e-11):
     return LogJoint(kappa, ln, lnn, lt, ltt, lc, slope, tau=tau, rtol=rtol)
 
 
-def normalizable_margin(lam, s, nodes=65):
-    """How far the quadratic part of the joint's exponent is from the normalizability face, on
-    rows ``lam (..., 5)``: the minimum over rays ``u`` in ``[0, s]`` of
-    ``B(u) / (B(u) + A(u)^2)`` (dimensionless, 0 where some ray has ``B = 0``: an exponential
-    law along it, the face of the domain; 1 for a Gaussian ray with ``A = 0``). On a grid of
-    ``nodes`` rays (the end rays included)."""
+def normalizable_margin(lam, s):
+    """How far rows ``lam (..., 5)`` of the joint's multipliers are from the normalizability
+    face, dimensionless: ``B / (B + A^2)`` on the ray ``u*`` where ``B(u)`` is smallest over
+    ``[0, s]`` (an end or the vertex ``-lc/(2 ltt)``, as
+    :func:`maxforce._jointdomain.worst_direction`). 0 on the face (``B(u*) = 0``: an
+    exponential law along that ray), negative outside, 1 for a Gaussian ray (``A = 0``)."""
     lam = np.asarray(lam, dtype=float)
-    u = np.linspace(0.0, s, nodes)
-    A, B = ray_coefficients(np.moveaxis(lam[..., None], -2, 0), u)
+    ltt, lc = lam[..., 3], lam[..., 4]
     with np.errstate(divide="ignore", invalid="ignore"):
-        m = np.where(B > 0, B / (B + A * A), 0.0)
-    return m.min(axis=-1)
+        v = np.where(ltt > 0, -lc / (2.0 * ltt), 0.0)
+    u = np.stack([np.zeros_like(ltt), np.full_like(ltt, s), np.clip(v, 0.0, s)], axis=-1)
+    A, B = ray_coefficients(np.moveaxis(lam[..., None], -2, 0), u)
+    k = np.argmin(B, axis=-1)[..., None]
+    A, B = np.take_along_axis(A, k, -1)[..., 0], np.take_along_axis(B, k, -1)[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(B + A * A > 0, B / (B + A * A), np.sign(B))
 
 
 class LogJointFamily(_fam.JointFamily):

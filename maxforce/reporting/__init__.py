@@ -372,6 +372,20 @@ def _verdict(summary, attrs, nchain_indep):
     return ("Converged: " if ok else "Not converged: ") + "; ".join(words) + "."
 
 
+def _faces_text(page, key, attrs):
+    """The face diagnostic of :func:`maxforce.bayes.sample` (joint families) as a sentence."""
+    from ..bayes import FACE_PILE
+    tol = float(attrs.get("face_tol", float("nan")))
+    parts = [f"{f} {page.num(f'{key}/face/{f}', 100 * float(v), 3)} %"
+             for f, v in zip(attrs["faces"], attrs["face_fraction"])]
+    piled = list(attrs.get("piled_faces", ()))
+    head = (f"Piles against a face of the domain ({', '.join(piled)}): at least "
+            f"{FACE_PILE:.0%} of the draws within {tol:g} of it, so the intervals describe the cut "
+            "of the domain, not the data (sample() warned with what to do). "
+            if piled else "Inside the domain (no face piled against). ")
+    return head + f"Draws within {tol:g} of each face: " + ", ".join(parts) + "."
+
+
 def _bayes_section(page, out, entries):
     import arviz as az
 
@@ -420,6 +434,8 @@ def _bayes_section(page, out, entries):
                       + ".", "tau")
         indep = bool(idata.attrs.get("independent_chains", False))
         page.para(_verdict(summary, idata.attrs, indep), "verdict")
+        if idata.attrs.get("faces"):
+            page.para(_faces_text(page, key, idata.attrs), "faces")
         if not indep:
             page.para("The chains are the walkers of one emcee ensemble, which are not "
                       "independent: convergence is judged by the autocorrelation time, not "
