@@ -244,8 +244,9 @@ class LogJointFamily(_fam.JointFamily):
     def default_prior(self, win):
         """``kappa ~ Normal(0, 1)`` truncated to ``kappa < 2`` (the normalizable range); the
         joint's multipliers as :meth:`~maxforce.families.JointFamily.default_prior`."""
-        return {"kappa": stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0),
-                **_fam.JointFamily.default_prior(self, win)}
+        p = _fam.JointFamily.default_prior(self, win)      # (its names are this family's)
+        p["kappa"] = stats.truncnorm(-np.inf, 2.0, loc=0.0, scale=1.0)
+        return p
 
 
 # --------------------------------------------------------------------------- draws, P(Y)

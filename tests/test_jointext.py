@@ -174,6 +174,10 @@ def test_posterior_of_the_edge_fraction_is_beta():
     ess = float(np.asarray(idata.attrs["ess_tau"])[0])
     assert abs(w.mean() - ref.mean()) < 4 * ref.std() / math.sqrt(ess)
     assert w.std() == pytest.approx(ref.std(), rel=0.15)
+    # a posterior inside the domain: no face piled against (the piling case:
+    # tests/test_jointext_faces.py)
+    assert idata.attrs["faces"] == list(fam.face_names) and idata.attrs["piled_faces"] == []
+    assert max(idata.attrs["face_fraction"]) < bayes.FACE_PILE
 
 
 def test_bad_inputs():
