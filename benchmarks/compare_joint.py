@@ -7,8 +7,7 @@ For each data set and pressure: the paper's Coulomb-masked joint (scored on the 
 mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against the edge-atom
 mixture (:class:`maxforce.jointext.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
 unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings pooled per
-pressure; the shared 2D DEM snapshots; one LIGGGHTS 3.8 run (300 disks, P = 100, the deck of
-``scene.to_liggghts``). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
+pressure; the shared 2D DEM snapshots; LIGGGHTS 3.8 unloading runs (below). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
 and a fixed 1000 steps (burn-in and thinning from tau; enough for the elpd differences here,
 which are many standard errors; not the 50-tau default, which would take hours).
 
@@ -83,22 +82,6 @@ def _row(label, fn, ft, mu, tol, loo):
     return "\n".join(out)
 
 
-def _liggghts(workdir):
-    scene = mf.scenes.default(packing={"n": 300}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0},
-                              protocol={"compress": [50.0, 100.0], "decompress": []},
-                              measure=["forces", "stress", "walls"])
-    from sources.pymunk_driver.packing import initial_packing
-    run = mf.simulate(scene)
-    snap = run.snapshot(100.0)
-    _, _r, (width, _h) = initial_packing(scene, scene.seed)
-    height = snap.volume / width
-    scene.to_liggghts(workdir, height=height, steps=30000)
-    subprocess.run(["/usr/bin/liggghts", "-in", "in.maxforce"], cwd=workdir, check=True,
-                   capture_output=True, timeout=1200)
-    return mf.load("liggghts", Path(workdir) / "pair.txt",
-                   input_script=Path(workdir) / "in.maxforce")[-1]
-
-
 def liggghts_dumps(directory, n=500, seeds=(0,), steps=30000):
     """The LIGGGHTS unloading runs of ``liggghts_unloading.py`` (its equivalent scene and
     stages, N disks, per seed): the driver's servo gives the stage heights, LIGGGHTS is
@@ -125,21 +108,11 @@ def liggghts_dumps(directory, n=500, seeds=(0,), steps=30000):
     return out
 
 
-def main_liggghts(argv):
-    """``liggghts [DIR] [N] [SEEDS] [--relax=STEPS]``: the four families on LIGGGHTS
-    unloading snapshots (runs the seeds whose dumps are not in DIR yet)."""
-    loo = "--no-loo" not in argv
-    relax = next((int(a.split("=")[1]) for a in argv if a.startswith("--relax=")), 0)
-    args = [a for a in argv[1:] if not a.startswith("--")]
-    directory = Path(args[0]) if args else Path(tempfile.mkdtemp(prefix="maxforce-liggghts-"))
-    n = int(args[1]) if len(args) > 1 else 500
-    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0, 1)
+def liggghts_table(directory, n=500, seeds=(0, 1), relax=0, loo=True):
+    """Print the table of the four families on the LIGGGHTS unloading snapshots."""
     t0 = time.perf_counter()
     dumps = liggghts_dumps(directory, n, seeds, steps=relax)
     t1 = time.perf_counter()
-    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
-          f"(shared), load {os.getloadavg()[0]:.1f}, Python {platform.python_version()}; LOO: "
-          f"{'on' if loo else 'off'}; dumps in {directory}\n")
     print(f"LIGGGHTS 3.8, the scene and stages of benchmarks/liggghts_unloading.py (N = {n}, "
           f"mu = 0.1, P = 50, 100 loading, 50, 20 unloading; the top wall strain-driven to the "
           f"driver's stage heights in 8 halving moves, dumped after {relax} relaxation steps), "
@@ -151,6 +124,21 @@ def main_liggghts(argv):
             print(_row(f"{seed}, {lab}", c.fn, c.ft, 0.1, 1e-4, loo))
     print(f"\n{t1 - t0:.0f} s for the runs (or reading the dumps), "
           f"{time.perf_counter() - t1:.0f} s for the comparisons")
+
+
+def main_liggghts(argv):
+    """``liggghts [DIR] [N] [SEEDS] [--relax=STEPS]``: the four families on LIGGGHTS
+    unloading snapshots (runs the seeds whose dumps are not in DIR yet)."""
+    loo = "--no-loo" not in argv
+    relax = next((int(a.split("=")[1]) for a in argv if a.startswith("--relax=")), 0)
+    args = [a for a in argv[1:] if not a.startswith("--")]
+    directory = Path(args[0]) if args else Path(tempfile.mkdtemp(prefix="maxforce-liggghts-"))
+    n = int(args[1]) if len(args) > 1 else 500
+    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0, 1)
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+          f"(shared), load {os.getloadavg()[0]:.1f}, Python {platform.python_version()}; LOO: "
+          f"{'on' if loo else 'off'}; dumps in {directory}\n")
+    liggghts_table(directory, n, seeds, relax, loo)
     return 0
 
 
@@ -181,11 +169,9 @@ def main(argv):
     else:
         print(f"\n(no {d}: DEM table skipped)")
     if "--skip-liggghts" not in argv and shutil.which("/usr/bin/liggghts"):
+        print()
         with tempfile.TemporaryDirectory() as w:
-            pp = _liggghts(w)
-        print("\nLIGGGHTS 3.8, 300 disks, mu = 0.1, P = 100 (tol = 1e-4: 6 printed digits)\n"
-              + HEAD.format(label="run"))
-        print(_row("P = 100", pp.fn, pp.ft, 0.1, 1e-4, loo))
+            liggghts_table(w, loo=loo)
     print(f"\n{time.perf_counter() - t0:.0f} s in all")
     return 0
 

@@ -28,7 +28,8 @@ the tail is integrated directly (:func:`scipy.integrate.quad`, in ``x - tau``).
 The wedge integral ``Z = int_0^s du I_nu(A(u), B(u))``, ``A(u) = ln + lt u``,
 ``B(u) = lnn + lc u + ltt u^2``, is a Gauss-Legendre sum in log space, checked against the
 rule of half the order; where they differ by more than ``rtol`` it is adaptive
-(:func:`scipy.integrate.quad`).
+(:func:`_log_wedge_adaptive`: panels halved where their 16- and 8-node rules disagree,
+vectorized over the panels of a level).
 """
 from __future__ import annotations
 
@@ -169,16 +170,34 @@ def log_wedge(p, s, nu, j=0, rtol=1e-11, tau=0.0):
         vals.append(float(sc.logsumexp(lv, b=0.5 * s * w)))
     if abs(vals[0] - vals[1]) <= rtol:
         return vals[0]
-    # adaptive, scaled by the integrand's largest value on a fine grid (a sharp ray peak
-    # between the fixed nodes can exceed their estimate by many orders of magnitude)
-    grid = np.linspace(0.0, s, 513)
-    lg = _log_rays(p, nu, j, grid, tau)
-    if not np.all(np.isfinite(lg)):
-        return math.nan
-    ref = float(lg.max())
-    f = lambda v: math.exp(min(float(_log_rays(p, nu, j, np.array([v]), tau)[0]) - ref,  # noqa: E731
-                               700.0))
-    peak = float(grid[int(np.argmax(lg))])
-    pts = [v for v in (peak - s / 256, peak, peak + s / 256) if 0.0 < v < s]
-    val, _ = integrate.quad(f, 0.0, s, epsabs=0.0, epsrel=1e-13, limit=400, points=pts or None)
-    return ref + math.log(val) if val > 0 else math.nan
+    return _log_wedge_adaptive(p, s, nu, j, tau, rtol)
+
+
+def _log_wedge_adaptive(p, s, nu, j, tau, rtol, levels=40):
+    """The ray integral by vectorized adaptive Gauss-Legendre: 8 panels, each integrated by
+    the 16-node rule and checked against the 8-node rule; a panel whose two estimates differ
+    by more than ``rtol / 4`` of the running total is halved (all panels of one level in one
+    array call of the kernel)."""
+    x16, w16 = _gl(16)
+    x8, w8 = _gl(8)
+    lo = np.linspace(0.0, s, 9)[:-1]
+    hi = lo + s / 8
+    kept = []
+    for _ in range(levels):
+        mid, h = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        l16 = _log_rays(p, nu, j, mid[:, None] + h[:, None] * x16, tau)
+        l8 = _log_rays(p, nu, j, mid[:, None] + h[:, None] * x8, tau)
+        if not (np.all(np.isfinite(l16)) and np.all(np.isfinite(l8))):
+            return math.nan
+        i16 = sc.logsumexp(l16, b=h[:, None] * w16, axis=1)
+        i8 = sc.logsumexp(l8, b=h[:, None] * w8, axis=1)
+        total = float(sc.logsumexp(np.concatenate(kept + [i16])))
+        err = np.abs(np.exp(i16 - total) - np.exp(i8 - total))
+        ok = (err <= 0.25 * rtol) | (h <= 1e-15 * s)
+        kept.append(i16[ok])
+        if ok.all():
+            break
+        lo, hi = lo[~ok], hi[~ok]
+        mid = 0.5 * (lo + hi)
+        lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+    return float(sc.logsumexp(np.concatenate(kept)))
