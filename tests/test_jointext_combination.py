@@ -205,3 +205,22 @@ def test_the_joint_extensions_by_name():
                                         rel=1e-12)
     assert ll["joint-log-edge"] >= ll["joint-edge"] - 1e-6       # it nests the edge mixture
     assert cmp.best in ("joint-edge", "joint-log-edge")
+
+
+def test_wedge_integral_of_a_sharp_ray_peak_against_mpmath():
+    """The <log xn> fit to a LIGGGHTS snapshot with 26 % of its contacts on the edge: the ray
+    density peaks sharply at the edge, the fixed rules disagree and the adaptive panels
+    carry the integral."""
+    from maxforce import _fracradial as fr
+    kappa, lam, s = 1.37587621, (-0.06746487, 0.02899494, -1.90839609, -0.27637186,
+                                 1.27193397), 1.7072203164258553
+    lv = [float(np.log(np.sum(np.exp(fr._log_rays(np.array(lam), 1 - kappa, 0, 0.5 * s * (x + 1)))
+                              * 0.5 * s * w))) for x, w in (fr._gl(fr.N_GL), fr._gl(fr.N_GL // 2))]
+    assert abs(lv[0] - lv[1]) > 1e-11
+    mp.mp.dps = 20
+    ln, lnn, lt, ltt, lc = (mp.mpf(v) for v in lam)
+    for j in (0, 1):
+        nu = 1 - mp.mpf(kappa) + j
+        ref = mp.log(mp.quad(lambda u: u ** j * _radial_mp(nu, ln + lt * u, lnn + lc * u + ltt * u * u),
+                             mp.linspace(0, s, 20)))
+        assert fr.log_wedge(np.array(lam), s, float(nu), j) == pytest.approx(float(ref), abs=1e-10)
