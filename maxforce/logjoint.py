@@ -342,6 +342,22 @@ class LogJointGap(stats.rv_continuous):
     def _pdf(self, y):
         return np.vectorize(self._pdf1, otypes=[float])(y)
 
+    def _munp(self, n):
+        """Raw moments 1 and 2 from the joint's: ``<Y> = <xt> - s <xn>``, ``<Y^2> = <xt^2>
+        - 2 s <xn xt> + s^2 <xn^2>`` (exact; higher ones by scipy's quadrature)."""
+        d = self._d
+        if n == 0:
+            return 1.0
+        if n in (1, 2):
+            m, s = d.moments(), d.slope
+            return (m["xt"] - s * m["xn"] if n == 1
+                    else m["xt2"] - 2.0 * s * m["xnxt"] + s * s * m["xn2"])
+        return super()._munp(n)
+
+    def _stats(self):
+        m1, m2 = self._munp(1), self._munp(2)
+        return m1, m2 - m1 * m1, None, None
+
     def pdf_at_zero(self):
         """``p_Y(0)``: ``inf`` for ``kappa >= 1`` without a threshold."""
         from scipy import integrate

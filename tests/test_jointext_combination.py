@@ -160,6 +160,11 @@ def test_combination_sampling_and_coulomb_gap(case, kappa, tau):
     counts = np.histogram(y[~on], bins=cuts)[0]
     assert stats.chisquare(counts, np.array(probs) / sum(probs) * counts.sum()).pvalue > 1e-3
     assert float(g.cdf(0.0)) == 1.0 and float(g.cdf(-1e-300)) == pytest.approx(1 - d.w)
+    # its moments: the mixture's <xt> - s <xn>, and <Y^2> against quadrature of the density
+    mm = d.moments()
+    assert g.mean() == pytest.approx(mm["xt"] - d.slope * mm["xn"], rel=1e-12)
+    y2 = integrate.quad(lambda v: v * v * float(g.pdf(v)), -np.inf, 0, epsabs=1e-12)[0]
+    assert g.moment(2) == pytest.approx(y2, rel=1e-8)
 
 
 def _mixture_contacts(n=1500, seed=14, mu=0.1, un=2.0):
