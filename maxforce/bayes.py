@@ -279,8 +279,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     ----------
     model : Family or str
         ``"maxent"``, ``"exponential"``, ``"q-model"``, ``"radjai-roux"``, ``"blair"``,
-        ``"joint"`` or a :class:`~maxforce.families.Family` (e.g.
-        ``families.JointFamily(mu=0.5)`` for raw ``(fn, ft)`` rows).
+        ``"joint"``, the joint's extensions ``"joint-log"``, ``"joint-edge"``,
+        ``"joint-log-edge"``, ``"joint-banded"`` (:func:`maxforce.families.get`) or a
+        :class:`~maxforce.families.Family` (e.g. ``families.JointFamily(mu=0.5)`` for raw
+        ``(fn, ft)`` rows).
     data : array_like, Contacts or list of them
         Raw force magnitudes (marginal forms: the normal forces ``fn`` of ``Contacts``); the
         joint takes ``Contacts`` (with ``mu``) or ``(n, 2)`` rows.
