@@ -1,15 +1,23 @@
 """The tables of docs/compare.md, "Is the paper's joint family the right one?".
 
     python benchmarks/compare_joint.py [--no-loo] [--skip-liggghts]
+    python benchmarks/compare_joint.py liggghts [DIR] [N] [SEEDS] [--relax=STEPS] [--no-loo]
 
 For each data set and pressure: the paper's Coulomb-masked joint (scored on the edge
 mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against the edge-atom
 mixture (:class:`maxforce.jointext.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
 unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings pooled per
-pressure; the shared 2D DEM snapshots; one LIGGGHTS 3.8 run (300 disks, P = 100, the deck of
-``scene.to_liggghts``). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
+pressure; the shared 2D DEM snapshots; LIGGGHTS 3.8 unloading runs (below). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
 and a fixed 1000 steps (burn-in and thinning from tau; enough for the elpd differences here,
-which are many standard errors; not the 50-tau default, which would take hours). Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
+which are many standard errors; not the 50-tau default, which would take hours).
+
+The ``liggghts`` mode: the unloading protocol of ``benchmarks/liggghts_unloading.py`` (its
+LIGGGHTS-equivalent scene and stages; the driver's servo gives the stage heights, LIGGGHTS is
+strain-driven through them under ``nice 10``) with N = 500 disks and seeds 0, 1; each stage
+is dumped ``--relax`` steps after the wall arrives (default 0: at arrival, the state of a
+wall that approached its target slowly, as a servo's; a packing relaxed at a fixed wall has
+almost no contact at the Coulomb limit, docs/driver.md). DIR keeps the dumps: the mode reads
+them when present and runs only the missing seeds. Edge contacts: ``Ft >= mu Fn (1 - tol)``, tol = 1e-6 (simulation
 output at full precision) and 1e-4 for LIGGGHTS' 6 printed digits.
 """
 from __future__ import annotations
@@ -74,23 +82,69 @@ def _row(label, fn, ft, mu, tol, loo):
     return "\n".join(out)
 
 
-def _liggghts(workdir):
-    scene = mf.scenes.default(packing={"n": 300}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0},
-                              protocol={"compress": [50.0, 100.0], "decompress": []},
-                              measure=["forces", "stress", "walls"])
-    from sources.pymunk_driver.packing import initial_packing
-    run = mf.simulate(scene)
-    snap = run.snapshot(100.0)
-    _, _r, (width, _h) = initial_packing(scene, scene.seed)
-    height = snap.volume / width
-    scene.to_liggghts(workdir, height=height, steps=30000)
-    subprocess.run(["/usr/bin/liggghts", "-in", "in.maxforce"], cwd=workdir, check=True,
-                   capture_output=True, timeout=1200)
-    return mf.load("liggghts", Path(workdir) / "pair.txt",
-                   input_script=Path(workdir) / "in.maxforce")[-1]
+def liggghts_dumps(directory, n=500, seeds=(0,), steps=30000):
+    """The LIGGGHTS unloading runs of ``liggghts_unloading.py`` (its equivalent scene and
+    stages, N disks, per seed): the driver's servo gives the stage heights, LIGGGHTS is
+    strain-driven through them (``nice 10``) and leaves ``pair_<k>.txt`` per stage in
+    ``directory/seed<s>``. Runs only the seeds whose dumps are missing; returns
+    ``{seed: [(label, Contacts), ...]}`` read back with :func:`maxforce.load`."""
+    from liggghts_unloading import STAGES, equivalent_scene
+    from maxforce_sources.driver.packing import initial_packing
+    out = {}
+    for seed in seeds:
+        d = Path(directory) / f"seed{seed}"
+        sc = equivalent_scene(n, seed, STAGES)
+        labels = [f"{ph} {p:g}" for ph, p in sc.stages()]
+        if not (d / f"pair_{len(labels) - 1}.txt").is_file():
+            run = mf.simulate(sc)
+            _x, _r, (width, _h) = initial_packing(sc, seed)
+            heights = [s.volume / width for s in run.snapshots]
+            deck = sc.to_liggghts(d, heights=heights, steps=steps, segments=8)
+            subprocess.run(["nice", "-n", "10", "/usr/bin/liggghts", "-in", deck.name], cwd=d,
+                           check=True, capture_output=True, timeout=7200)
+        deck = d / "in.maxforce"
+        out[seed] = [(lab, mf.load("liggghts", d / f"pair_{k}.txt", input_script=deck)[-1])
+                     for k, lab in enumerate(labels)]
+    return out
+
+
+def liggghts_table(directory, n=500, seeds=(0, 1), relax=0, loo=True):
+    """Print the table of the four families on the LIGGGHTS unloading snapshots."""
+    t0 = time.perf_counter()
+    dumps = liggghts_dumps(directory, n, seeds, steps=relax)
+    t1 = time.perf_counter()
+    print(f"LIGGGHTS 3.8, the scene and stages of benchmarks/liggghts_unloading.py (N = {n}, "
+          f"mu = 0.1, P = 50, 100 loading, 50, 20 unloading; the top wall strain-driven to the "
+          f"driver's stage heights in 8 halving moves, dumped after {relax} relaxation steps), "
+          f"seeds {', '.join(map(str, seeds))}; tol = 1e-4 (6 printed digits)\n"
+          + HEAD.format(label="seed, stage"))
+    for seed, stages in dumps.items():
+        for lab, c in stages:
+            c = c.drop_walls()
+            print(_row(f"{seed}, {lab}", c.fn, c.ft, 0.1, 1e-4, loo))
+    print(f"\n{t1 - t0:.0f} s for the runs (or reading the dumps), "
+          f"{time.perf_counter() - t1:.0f} s for the comparisons")
+
+
+def main_liggghts(argv):
+    """``liggghts [DIR] [N] [SEEDS] [--relax=STEPS]``: the four families on LIGGGHTS
+    unloading snapshots (runs the seeds whose dumps are not in DIR yet)."""
+    loo = "--no-loo" not in argv
+    relax = next((int(a.split("=")[1]) for a in argv if a.startswith("--relax=")), 0)
+    args = [a for a in argv[1:] if not a.startswith("--")]
+    directory = Path(args[0]) if args else Path(tempfile.mkdtemp(prefix="maxforce-liggghts-"))
+    n = int(args[1]) if len(args) > 1 else 500
+    seeds = tuple(range(int(args[2]))) if len(args) > 2 else (0, 1)
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
+          f"(shared), load {os.getloadavg()[0]:.1f}, Python {platform.python_version()}; LOO: "
+          f"{'on' if loo else 'off'}; dumps in {directory}\n")
+    liggghts_table(directory, n, seeds, relax, loo)
+    return 0
 
 
 def main(argv):
+    if argv and argv[0] == "liggghts":
+        return main_liggghts(argv)
     loo = "--no-loo" not in argv
     t0 = time.perf_counter()
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores "
@@ -115,11 +169,9 @@ def main(argv):
     else:
         print(f"\n(no {d}: DEM table skipped)")
     if "--skip-liggghts" not in argv and shutil.which("/usr/bin/liggghts"):
+        print()
         with tempfile.TemporaryDirectory() as w:
-            pp = _liggghts(w)
-        print("\nLIGGGHTS 3.8, 300 disks, mu = 0.1, P = 100 (tol = 1e-4: 6 printed digits)\n"
-              + HEAD.format(label="run"))
-        print(_row("P = 100", pp.fn, pp.ft, 0.1, 1e-4, loo))
+            liggghts_table(w, loo=loo)
     print(f"\n{time.perf_counter() - t0:.0f} s in all")
     return 0
 
