@@ -198,6 +198,28 @@ def _family(m):
     return fam
 
 
+def _same_base_measure(fams):
+    """Refuse joint models whose likelihoods live on different base measures: a mixture with
+    an atom on the Coulomb edge (``joint-edge``, ``joint-log-edge``) scores an edge contact by
+    a probability, a density on the wedge by a density, so their log-likelihoods differ by
+    ``log(tol mu fn)`` per edge contact unless the density is scored by its band
+    (``joint-banded``, ``LogJointFamily(tol=...)``), with one ``tol`` for all."""
+    joint = [f for f in fams if isinstance(f, _fam.JointFamily) or hasattr(f, "interior")]
+    if not any(hasattr(f, "interior") for f in joint):    # no atom: densities throughout
+        return
+    tols = {f.name: getattr(f, "edge_tol", None) for f in joint}
+    plain = [k for k, t in tols.items() if t is None]
+    if plain:
+        raise CompareError(f"compare: {', '.join(plain)} is a density on the wedge, but "
+                           f"{', '.join(k for k, t in tols.items() if t is not None)} put an atom on "
+                           "the Coulomb edge: their likelihoods are on different base measures. Use "
+                           "'joint-banded' (or LogJointFamily(mu, tol=...)) for the densities",
+                           model=plain[0])
+    if len({float(t) for t in tols.values()}) > 1:
+        raise CompareError(f"compare: the edge tolerances differ ({tols}); the edge contacts and "
+                           "their bands must be the same for every model", model=next(iter(tols)))
+
+
 def _fit_one(fam, data, threshold, upper):
     win = fam.window(data, threshold, upper)
     fit = fam.fit(win)
@@ -555,6 +577,7 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     names = [f.name for f in fams]
     if len(set(names)) != len(names):
         raise CompareError(f"compare: model names repeat: {names}")
+    _same_base_measure(fams)
     fitted = {f.name: _fit_one(f, data, threshold, upper) for f in fams}
     ns = {k: m.win.n for k, m in fitted.items()}
     if len(set(ns.values())) != 1:

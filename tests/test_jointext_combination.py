@@ -229,3 +229,21 @@ def test_wedge_integral_of_a_sharp_ray_peak_against_mpmath():
         ref = mp.log(mp.quad(lambda u: u ** j * _radial_mp(nu, ln + lt * u, lnn + lc * u + ltt * u * u),
                              mp.linspace(0, s, 20)))
         assert fr.log_wedge(np.array(lam), s, float(nu), j) == pytest.approx(float(ref), abs=1e-10)
+
+
+def test_compare_refuses_mixed_base_measures():
+    """A density on the wedge against a mixture with an atom on the edge is not a comparison of
+    likelihoods (they differ by log(tol mu fn) per edge contact): refused before any fit, with
+    what to use instead; different edge tolerances likewise."""
+    from maxforce.compare import CompareError, compare
+    from maxforce.jointext import EdgeMixtureFamily
+    from maxforce.logjoint import LogJointFamily
+
+    c = maxforce.Contacts(fn=np.ones(50), ft=np.full(50, 0.1), mu=0.1)
+    with pytest.raises(CompareError, match="different base measures.*joint-banded") as e:
+        compare(c, ["joint", "joint-edge"], loo=False)
+    assert e.value.model == "joint"
+    with pytest.raises(CompareError, match="different base measures"):
+        compare(c, [LogJointFamily(0.1, tol=None), EdgeMixtureFamily(0.1)], loo=False)
+    with pytest.raises(CompareError, match="edge tolerances differ"):
+        compare(c, [LogJointFamily(0.1, tol=1e-4), EdgeMixtureFamily(0.1, tol=1e-6)], loo=False)
