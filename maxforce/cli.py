@@ -110,6 +110,18 @@ def _comparer():
     return maxforce.compare
 
 
+#: The demo pools a stage's snapshots over the packings when their pressure is within this
+#: (relative) of the stage's target; the others (undershoots) are left out and counted.
+POOL_RTOL = 0.05
+
+
+def _pool_stage(parts, target):
+    """``(snapshots to pool, number left out)``: those within :data:`POOL_RTOL` of ``target``;
+    all of them when none is (one packing's undershoot is still that packing's state)."""
+    ok = [q for q in parts if abs(q.pressure / target - 1) <= POOL_RTOL]
+    return (ok, len(parts) - len(ok)) if ok else (list(parts), 0)
+
+
 def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = False,
                progress=False, runs: int = 1, executor=None, quick: bool = False):
     """Run ``runs`` packings of a scene (default :func:`maxforce.scenes.default`), pool their
@@ -119,7 +131,9 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
 
     Returns ``(ensemble, table)``: the :class:`~maxforce.ensemble.Ensemble` and a list of
     dicts, one per pressure, with the pooled ``contacts``, the fits (or the error that made
-    a fit impossible) and ``pressure``, the mean measured pressure.
+    a fit impossible), ``pressure`` (the mean measured pressure) and ``snapshots`` (how many
+    were pooled: a packing whose stage ended more than :data:`POOL_RTOL` from the target, an
+    undershoot, is left out of that pressure's pool and counted in the printed note).
     """
     import numpy as np
 
@@ -142,20 +156,29 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
             ens = Ensemble((simulate(scene, progress=progress),))
         else:
             ens = simulate_ensemble(scene, runs, executor, progress=progress)
+    first = ens[0]
+    # a snapshot more than POOL_RTOL from its stage's target (an undershoot) is another state:
+    # pooled raw with the others it would mix force scales, so it is left out and counted
+    left, kept_any = 0, []
+    for k, stage in enumerate(first.snapshot_stage):
+        ok, n_out = _pool_stage([r.snapshots[k].drop_walls() for r in ens],
+                                float(first.stages["target"][stage]))
+        left += n_out
+        kept_any.append(ok)
     n_under = sum(int(np.count_nonzero(r.stages.get("undershoot", ()))) for r in ens)
     if n_under and not quiet:
         n_st = sum(len(r.stages["target"]) for r in ens)
         print(f"note: {n_under} of {n_st} stages ended below their target pressure (the packing "
               "rearranged at a fixed wall while unloading; flagged in run.stages['undershoot']); "
-              "their contacts are pooled at the measured pressure")
-    first = ens[0]
+              f"{left} snapshot(s) more than {POOL_RTOL:.0%} from their target are left out of "
+              "the pooled fits")
     table = []
     for k, stage in enumerate(first.snapshot_stage):
-        parts = [r.snapshots[k].drop_walls() for r in ens]
+        parts = kept_any[k]
         c = concatenate(parts) if len(parts) > 1 else parts[0]
         p = float(np.mean([q.pressure for q in parts]))
         row = {"pressure": p, "target": float(first.stages["target"][stage]),
-               "n": int(c.fn.size), "contacts": c}
+               "n": int(c.fn.size), "contacts": c, "snapshots": len(parts)}
         for key, f in (("normal", c.fn), ("tangential", c.ft)):
             try:
                 row[key] = fit_marginal(f)

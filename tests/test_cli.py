@@ -240,3 +240,17 @@ def test_fit_wires_bayes_and_compare(tmp_path, monkeypatch):
     doc = _doc(out)
     assert {"bayes", "comparison"} <= set(doc["sections"])
     assert doc["numbers"]["comparison/0/1/aic"] == 9.5 and "trace-0" in doc["figures"]
+
+
+def test_demo_pools_only_snapshots_at_their_target():
+    """An undershoot snapshot (the packing rearranged at a fixed wall and ended far below the
+    target) is another state: pooled raw it would mix force scales, so it is left out and
+    counted; a lone packing's state is kept."""
+    from maxforce import Contacts
+    from maxforce.cli import POOL_RTOL, _pool_stage
+
+    snaps = [Contacts(fn=np.ones(3), ft=np.zeros(3), pressure=p) for p in (1.0, 0.97, 0.13, 1.04)]
+    kept, left = _pool_stage(snaps, 1.0)
+    assert [q.pressure for q in kept] == [1.0, 0.97, 1.04] and left == 1 and POOL_RTOL == 0.05
+    kept, left = _pool_stage(snaps[2:3], 1.0)
+    assert len(kept) == 1 and left == 0
