@@ -547,7 +547,10 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         the decisions are reproducible).
     sample_kwargs : dict, optional
         Passed to :func:`maxforce.bayes.sample` (e.g. ``max_steps``, ``n_tau``, ``walkers``,
-        ``prior``; the chains run to ``n_tau = 50`` autocorrelation times by default).
+        ``prior``; the chains run to ``n_tau = 50`` autocorrelation times by default). Each
+        model's pointwise log-likelihood (``draws x n`` numbers) is dropped from its
+        ``idata`` once its PSIS-LOO is computed, unless ``keep_log_likelihood=True`` is
+        given here; the pointwise elpd stays in ``Comparison.models[name].loo``.
     bootstrap : int or dict
         Replicates of the parametric bootstrap under a fitted sub-form (default
         :data:`BOOTSTRAP` = 99; about 0.25 s each at n = 2000 with the five default forms,
@@ -695,6 +698,7 @@ def _add_loo(fitted, rows, seed, kw):
     import arviz as az
     from . import bayes
     kw = dict(kw)
+    keep_loglik = bool(kw.pop("keep_log_likelihood", False))
     kw.setdefault("progress", False)
     kw.setdefault("predictive", False)
     # each chain runs until it is n_tau = 50 autocorrelation times long (bayes.sample's
@@ -729,6 +733,10 @@ def _add_loo(fitted, rows, seed, kw):
             warnings.filterwarnings("ignore", message="Estimated shape parameter of Pareto")
             m.loo = bayes.loo(m.idata)
         elpd[name] = m.loo
+        if not keep_loglik and "log_likelihood" in m.idata.groups():
+            # draws x n numbers (480 MB for 30 000 contacts): the pointwise elpd in m.loo is
+            # what the comparison needs, so only one model's matrix is held at a time
+            del m.idata.log_likelihood
     with warnings.catch_warnings():   # arviz's own pandas deprecations: nothing to act on
         warnings.filterwarnings("ignore", message=".*inplace keyword")
         table = az.compare(elpd, ic="loo")

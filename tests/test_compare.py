@@ -269,3 +269,22 @@ def test_sampler_start_from_a_given_mle_is_checked():
     x = np.random.default_rng(0).exponential(1.0, 50)
     with pytest.raises(ArgumentError, match="mle"):
         bayes.sample("q-model", x, mle=[1.0], steps=10, progress=False)
+
+
+def test_loo_drops_each_models_pointwise_loglik_once_used():
+    """The comparison needs each model's pointwise elpd, not its draws x n log-likelihood
+    matrix: that is dropped after PSIS-LOO (kept on request), and the ranking is the same."""
+    import maxforce
+
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs(400, random_state=2)
+    kw = dict(max_steps=600, draws=400, walkers=12)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        a = maxforce.compare(x, ["maxent", "exponential"], seed=3, bootstrap=0, sample_kwargs=kw)
+        b = maxforce.compare(x, ["maxent", "exponential"], seed=3, bootstrap=0,
+                    sample_kwargs=dict(kw, keep_log_likelihood=True))
+    for name in ("maxent", "exponential"):
+        assert "log_likelihood" not in a.models[name].idata.groups()
+        assert "log_likelihood" in b.models[name].idata.groups()
+        assert a.models[name].loo.elpd_loo == b.models[name].loo.elpd_loo
+        assert np.asarray(a.models[name].loo.loo_i).shape == (400,)
