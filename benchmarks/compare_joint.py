@@ -152,11 +152,15 @@ def main(argv):
     scene = mf.scenes.default()
     with ProcessPoolExecutor(2) as ex:
         runs = list(mf.simulate_ensemble(scene, 16, ex))
-    print("default scene, 16 packings pooled per pressure (tol = 1e-6)\n"
+    print("default scene, 16 packings pooled per pressure (tol = 1e-6; P the target; a packing whose "
+          "stage ended more than 5 % from it, an undershoot, is left out: maxforce.cli's rule)\n"
           + HEAD.format(label="P"))
-    for k in range(len(runs[0].snapshots)):
-        snaps = [r.snapshots[k].drop_walls() for r in runs]
-        print(_row(f"{snaps[0].pressure:.3g}", np.concatenate([c.fn for c in snaps]),
+    from maxforce.cli import _pool_stage
+    for k, stage in enumerate(runs[0].snapshot_stage):
+        target = float(runs[0].stages["target"][stage])
+        snaps, left = _pool_stage([r.snapshots[k].drop_walls() for r in runs], target)
+        label = f"{target:.3g}" + (f" ({len(snaps)} of {len(runs)})" if left else "")
+        print(_row(label, np.concatenate([c.fn for c in snaps]),
                    np.concatenate([c.ft for c in snaps]), snaps[0].mu, 1e-6, loo))
     d = SHARED / "rigidlibrary_sim_frictional_disks_2d"
     if d.is_dir():
