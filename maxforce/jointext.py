@@ -308,11 +308,14 @@ class EdgeMixtureFamily(_fam.Family):
         k = self._ki
         return theta[..., 0], theta[..., 1:1 + k], theta[..., 1 + k:3 + k]
 
-    def loglike(self, theta, win):
+    def _safe_parts(self, theta, win):
+        """``(theta, in-domain mask, w, lam, e)``: rows outside the domain replaced by a safe point."""
         theta = np.asarray(theta, dtype=float)
         ok = self.in_domain(theta)
-        safe = np.where(ok[..., None], theta, self._safe(win))
-        w, lam, e = self._parts(safe)
+        return (theta, ok) + self._parts(np.where(ok[..., None], theta, self._safe(win)))
+
+    def loglike(self, theta, win):
+        theta, ok, w, lam, e = self._safe_parts(theta, win)
         c = win.cache
         ne, ni = c["n_edge"], win.n - c["n_edge"]
         ll = (ne * np.log(w) + ni * np.log1p(-w) + c["J"].loglike(lam, c["wi"])
@@ -320,10 +323,7 @@ class EdgeMixtureFamily(_fam.Family):
         return np.where(ok & ~np.isnan(ll), ll, -np.inf)
 
     def pointwise(self, theta, win):
-        theta = np.asarray(theta, dtype=float)
-        ok = self.in_domain(theta)
-        safe = np.where(ok[..., None], theta, self._safe(win))
-        w, lam, e = self._parts(safe)
+        theta, ok, w, lam, e = self._safe_parts(theta, win)
         c = win.cache
         on = c["edge"]
         out = np.empty(theta.shape[:-1] + (win.n,))

@@ -63,7 +63,7 @@ def _imports(path: Path) -> set[str]:
 
 
 def test_the_core_imports_no_source_and_contacts_not_the_registry():
-    for path in (ROOT / "maxforce").glob("*.py"):
+    for path in (ROOT / "maxforce").rglob("*.py"):   # subpackages (paper/, reporting/) too
         mods = _imports(path)
         assert not any(m.split(".")[0] in ("sources", "maxforce_sources") for m in mods), (path.name, mods)
     assert not any(m in (".registry", "maxforce.registry", ".sources") for m in _imports(ROOT / "maxforce" / "contacts.py"))

@@ -92,9 +92,11 @@ def test_reduced_protocol_verdicts_follow_the_claims(reduced, tmp_path):
 
 
 def test_printed_rounding():
-    assert pp._printed(0.69) == pytest.approx(0.005) and pp._printed(0.1) == pytest.approx(0.05)
-    assert pp._printed(-0.99) == pytest.approx(0.005) and pp._printed(0.01) == pytest.approx(0.005)
-    assert pp._agrees(0.948, 0.01, 0.97) and not pp._agrees(0.94, 0.01, 0.97)
+    from maxforce.paper.protocol import _agrees, _printed
+
+    assert _printed(0.69) == pytest.approx(0.005) and _printed(0.1) == pytest.approx(0.05)
+    assert _printed(-0.99) == pytest.approx(0.005) and _printed(0.01) == pytest.approx(0.005)
+    assert _agrees(0.948, 0.01, 0.97) and not _agrees(0.94, 0.01, 0.97)
 
 
 @pytest.mark.slow

@@ -177,7 +177,7 @@ def test_core_does_not_import_sources():
     import re
 
     core = pathlib.Path(maxforce.__file__).parent
-    for py in core.glob("*.py"):
+    for py in core.rglob("*.py"):
         text = py.read_text()
         assert not re.search(r"^\s*(from|import)\s+sources\b", text, re.M), py.name
 

@@ -17,13 +17,6 @@ __all__ = ["reproduction_figure", "paper_section"]
 _HOLDS = {True: "holds", False: "does not hold", None: "no statement"}
 
 
-def _slip_curve(law, P, pmax):
-    """``A ((Pmax/P)^b - 1)/b`` (``A log(Pmax/P)`` at b = 0): ``SlipDivergence.curve`` on the dict."""
-    L = np.log(pmax / np.asarray(P, float))
-    b = law["b"] or 0.0
-    return law["A"] * (L if abs(b) < 1e-10 else np.expm1(b * L) / b)
-
-
 def _none_nan(xs):
     return np.array([math.nan if v is None else v for v in xs], float)
 
@@ -34,13 +27,14 @@ def reproduction_figure(d: dict):
     density near 0 on the unloading path, measured and from the fitted joint (Fig. probslip);
     (c) the normal multipliers on both paths beside the paper's fits; (d) the pile-up mass
     against P, measured and predicted. Returns the matplotlib figure."""
-    from ..paper import PAPER_TABLE
-
     with figs.style():
-        return _reproduction_figure(d, figs._plt(), PAPER_TABLE)
+        return _draw(d)
 
 
-def _reproduction_figure(d, plt, PAPER_TABLE):
+def _draw(d):
+    from ..paper import PAPER_TABLE, slip_growth
+
+    plt = figs._plt()
     fig, ax = plt.subplots(2, 2, figsize=(10, 7.6))
     a = ax[0, 0]
     sl = d.get("slips")
@@ -53,7 +47,7 @@ def _reproduction_figure(d, plt, PAPER_TABLE):
             if law["A"] is not None and law["b"] is not None:
                 lab = (f"A((Pmax/P)^b - 1)/b, b = {law['b']:.3f} ± {law['b_se']:.3f}"
                        if law["name"] == "power law" else "A log(Pmax/P)")
-                a.plot(Pf, _slip_curve(law, Pf, P[0]), color=c, label=lab)
+                a.plot(Pf, law["A"] * slip_growth(Pf, P[0], law["b"] or 0.0), color=c, label=lab)
         a.set_title(f"(a) slip onsets over decompression from P = {P[0]:.3g}")
         a.legend()
     else:
@@ -146,9 +140,8 @@ def _table_rows(page, key, rep):
         for comp, (la, lb) in comps.items():
             line = [f"{P:g}", comp, f"({la}, {lb})"]
             for name, pc in rep.paths.items():
-                t = pc.multipliers
-                r = t.get(P, comp) if any(x.component == comp for x in t.rows) else None
-                if r is None or abs(r.pressure / P - 1) > 0.05:
+                r = pc.multipliers.at(P, comp)
+                if r is None:
                     line.append("not measured")
                 elif r.reason:
                     line.append(f"no maxent marginal (CV {r.cv:.3f})")
