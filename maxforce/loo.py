@@ -21,8 +21,11 @@ returns ``l_si`` for the observations ``idx`` only (shape ``(draws, len(idx))``)
   large data" (AISTATS 2020; their Eqs. 7-9, with the sign of Eq. 9's second term as in
   their supplement and in the R package ``loo``'s ``srs_diff_est``). The control variate
   is the point-wise log density at the posterior mean, ``pi_i = log p(y_i | theta_bar)``
-  ("plpd", Magnusson et al. 2019, ICML), one draw over all ``n`` observations in chunks;
-  PSIS runs on ``m`` observations ``j`` drawn at random, ``e_j = elpd_j - pi_j``:
+  ("plpd", Magnusson et al. 2019, ICML), one draw over all ``n`` observations in chunks
+  (or, ``approximation="sis"``, plain importance-sampling LOO over all ``n`` in blocks of
+  all the draws: ``draws x n`` evaluations but no Pareto fit, and a far tighter control
+  variate; or the caller's own values); PSIS runs on ``m`` observations ``j`` drawn at
+  random, ``e_j = elpd_j - pi_j``:
 
   .. math::
 
@@ -74,8 +77,9 @@ EXACT_MAX = 5000
 #: ``observations="auto"`` subsamples this many observations above :data:`EXACT_MAX`.
 DEFAULT_OBSERVATIONS = 1000
 #: At most this many log-likelihood numbers (draws x observations) per call of ``loglik``
-#: with all the draws (32 MB of float64).
-BLOCK = 1 << 22
+#: with all the draws (8 MB of float64; the peak is a few times that, with the copies
+#: PSIS makes and the function's own temporaries).
+BLOCK = 1 << 20
 #: Observations per call of ``loglik`` at the one point estimate (the control variate).
 CHUNK = 1 << 16
 
