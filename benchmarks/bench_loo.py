@@ -25,7 +25,6 @@ Usage: ``python benchmarks/bench_loo.py [--full]``.
 from __future__ import annotations
 
 import dataclasses
-import math
 import os
 import platform
 import sys
