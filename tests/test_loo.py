@@ -357,8 +357,10 @@ def test_bad_draws_n_and_function_name_themselves():
 
 def test_compare_refuses_different_n():
     x, draws, ll = _normal_problem(60, 400)
-    a = L.loo(ll, draws, 60, observations=None)
-    b = L.loo(ll, draws, 50, observations=None)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)   # a high k at n = 50: not the point
+        a = L.loo(ll, draws, 60, observations=None)
+        b = L.loo(ll, draws, 50, observations=None)
     with pytest.raises(ArgumentError, match="same observations"):
         L.compare({"a": a, "b": b})
 
