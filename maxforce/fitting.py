@@ -125,6 +125,7 @@ class MarginalFit(FitResult):
     upper: float | None
     natural: tuple = field(default=())
     names: ClassVar[tuple] = ("la", "lb", "scale")
+    method: ClassVar[str] = "mle"   # "histogram": maxforce.histfit.HistogramFit
 
     @property
     def multipliers(self) -> Multipliers:
@@ -209,8 +210,12 @@ def _validate(forces, threshold, upper, unit=1.0):
     return x, g, t, u, total
 
 
-def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100):
-    """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood.
+def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100, method="mle",
+                 **histogram):
+    """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood
+    (``method="mle"``) or, as the paper did, by least squares on the normalized histogram
+    (``method="histogram"``: :func:`maxforce.histfit.fit_histogram`, whose options
+    ``width, bins, range, density, evaluate, bootstrap, random_state`` pass through).
 
     Parameters
     ----------
@@ -226,6 +231,9 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
         Tolerance of the root solve / Newton iterations (the accuracy knob).
     maxiter : int
         Newton iterations allowed with ``upper`` set.
+    method : {"mle", "histogram"}
+        Maximum likelihood, or the paper's least-squares fit to the histogram
+        (``MarginalFit.method`` records which).
 
     Returns
     -------
@@ -246,6 +254,9 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100)
     # unit c of the largest force, so the squares neither overflow nor underflow and the
     # fit is the same in any force unit; the result is mapped back to force units at the end
     _check_options(threshold, upper, rtol, maxiter)
+    if method != "mle" or histogram:
+        from .histfit import dispatch
+        return dispatch(method, forces, threshold=threshold, upper=upper, options=histogram)
     (x,), n_masked = unmasked_forces("fit_marginal", forces)
     c = pow2_unit(x)
     fit = _fit_unit(x, threshold, upper, rtol, maxiter, c)
