@@ -58,11 +58,11 @@ def points():
 
 def replicate(d, n, rng, boot=0):
     x = d.rvs(n, random_state=rng)
+    h = fit_marginal(x, method="histogram", bootstrap=boot, random_state=rng if boot else None)
     try:
         m = fit_marginal(x)
     except FitError as e:         # near the exponential a sample can have CV >= 1: no MLE
-        return dict(fail=e.reason)
-    h = fit_marginal(x, method="histogram", bootstrap=boot, random_state=rng if boot else None)
+        return dict(fail=e.reason, hist=(h.la, h.lb))
     a = fit_marginal(x, method="histogram", evaluate="average")
     row = dict(mle=(m.la, m.lb), mle_se=tuple(m.stderr[:2]),
                hist=(h.la, h.lb), hist_fit=(h.la_fit, h.lb_fit), hist_se=tuple(h.stderr[:2]),
@@ -78,8 +78,10 @@ def summarize(rows, truth):
     """Over the replicates where the MLE exists (paired: both methods on the same samples)."""
     tr = np.array(truth)
     n_all = len(rows)
+    h_all = np.array([r["hist"] for r in rows])
     rows = [r for r in rows if "fail" not in r]
-    out = {"mle_failed": n_all - len(rows)}
+    out = {"mle_failed": n_all - len(rows),
+           "hist_all": {"bias": (h_all.mean(axis=0) - tr).tolist(), "sd": h_all.std(axis=0, ddof=1).tolist()}}
 
     def est(key):
         return np.array([r[key] for r in rows])
@@ -136,8 +138,8 @@ def _f(v, d=3):
 
 def markdown(res) -> str:
     lines = ["| P | comp | truth (la, lb) | N | bias la: mle / hist / hist-avg | bias lb: mle / hist / hist-avg "
-             "| sd la: mle / hist | sd lb: mle / hist | efficiency la, lb | hist mean of x |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| sd la: mle / hist | sd lb: mle / hist | efficiency la, lb | hist mean of x | note |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in res:
         lines.append(
             f"| {r['P']:g} | {r['comp']} | ({r['truth'][0]:.3f}, {r['truth'][1]:.3f}) | {r['n']} "
@@ -146,7 +148,9 @@ def markdown(res) -> str:
             f"| {r['mle']['sd'][0]:.3f} / {r['hist']['sd'][0]:.3f} | {r['mle']['sd'][1]:.3f} / {r['hist']['sd'][1]:.3f} "
             f"| {r['efficiency'][0]:.2f}, {r['efficiency'][1]:.2f} "
             f"| {r['hist_mean']['mean']:.4f} ± {r['hist_mean']['sd']:.4f} |"
-            + (f" (no MLE in {r['mle_failed']} of {r['reps']}: CV >= 1)" if r['mle_failed'] else ""))
+            + (f" no MLE in {r['mle_failed']} of {r['reps']} (CV >= 1); hist over all {r['reps']}: bias "
+               f"{_f(r['hist_all']['bias'][0])}, {_f(r['hist_all']['bias'][1])}, sd {r['hist_all']['sd'][0]:.3f}, "
+               f"{r['hist_all']['sd'][1]:.3f} |" if r['mle_failed'] else " |"))
     lines += ["", "Coverage of the nominal 95% interval (la, lb):", "",
               "| P | comp | N | mle (observed information) | hist (Jacobian, curve_fit's) | hist (sandwich) "
               "| hist-avg (sandwich) | hist (bootstrap) |",

@@ -256,11 +256,11 @@ def _edges(spec: _Spec, xs, tx, ux, who):
                 hi = top
             hi = min(hi, ux)
         if spec.width is not None:
+            # bins of the width from lo; the last one ends at hi (narrower when hi is not
+            # on the grid: a range's end, or the upper limit)
             k = max(1, math.ceil((hi - lo) / spec.width - 1e-9))
             e = lo + spec.width * np.arange(k + 1)
-            e[-1] = min(e[-1], hi) if k > 1 else hi
-            if e[-1] < hi:
-                e = np.append(e, hi)
+            e[-1] = hi
         else:
             e = np.linspace(lo, hi, spec.bins + 1)
     name = "bins" if isinstance(spec.bins, np.ndarray) else "range"

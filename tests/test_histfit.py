@@ -114,6 +114,16 @@ def test_histogram_and_binning_as_stated():
     assert g.hist.sum() * 0.1 == pytest.approx(1 - g.n_outside_range / x.size, rel=1e-12)
     h = fit_histogram(x, bins=np.linspace(0, 3, 16))
     assert h.edges.size == 16
+    # a range off the width's grid: the last bin is narrower, the density per its own width
+    k = fit_histogram(x, range=(0.0, 2.05))
+    np.testing.assert_allclose(np.diff(k.edges), [0.1] * 20 + [0.05], rtol=1e-9)
+    c2, _ = np.histogram(xs, k.edges)
+    np.testing.assert_allclose(k.hist, c2 / (x.size * np.diff(k.edges)), rtol=1e-12)
+    # with an upper limit the default bins stop at it
+    up = 2.0 * x.mean()
+    u = fit_histogram(x, upper=up)
+    assert u.x_unit == pytest.approx(x[x < up].mean(), rel=1e-14)
+    assert u.edges[-1] == pytest.approx(up / u.x_unit, rel=1e-12) and u.n_excluded == int(np.sum(x >= up))
 
 
 # --------------------------------------------------------------------------- errors and recovery
