@@ -60,6 +60,7 @@ __all__ = ["fit_histogram", "HistogramFit", "unit_mean_multipliers", "METHODS"]
 METHODS = ("mle", "histogram")
 
 _DEFAULT_WIDTH = 0.1
+_MAX_BINS = 100_000
 _OPTIONS = ("width", "bins", "range", "density", "evaluate", "bootstrap", "random_state")
 
 
@@ -209,7 +210,7 @@ def _check_spec(width, bins, range, density, evaluate, who) -> _Spec:
         width = check_real(width, who, "width", lo=0.0, lo_open=True)
     if bins is not None:
         if isinstance(bins, numbers.Integral) and not isinstance(bins, (bool, np.bool_)):
-            bins = check_positive_int(bins, who, "bins", lo=3)
+            bins = check_positive_int(bins, who, "bins", lo=3, hi=_MAX_BINS)
         else:
             expected = ("an integer >= 3 (equal bins over range) or an increasing 1-d array of "
                         ">= 4 finite edges >= 0 (in x = F/<F>)")
@@ -259,6 +260,10 @@ def _edges(spec: _Spec, xs, tx, ux, who):
             # bins of the width from lo; the last one ends at hi (narrower when hi is not
             # on the grid: a range's end, or the upper limit)
             k = max(1, math.ceil((hi - lo) / spec.width - 1e-9))
+            if k > _MAX_BINS:
+                raise ArgumentError(who, "width", spec.width, f"wide enough for at most {_MAX_BINS} bins",
+                                    message=f"{who}: width {spec.width!r} cuts [{lo:.6g}, {hi:.6g}] "
+                                            f"into {k} bins (at most {_MAX_BINS}); widen it")
             e = lo + spec.width * np.arange(k + 1)
             e[-1] = hi
         else:

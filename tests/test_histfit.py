@@ -234,7 +234,7 @@ def test_masked_forces_left_out_and_counted():
 
 @pytest.mark.parametrize("kw, name", [
     ({"width": 0.0}, "width"), ({"width": -0.1}, "width"), ({"width": math.nan}, "width"),
-    ({"width": "0.1"}, "width"), ({"width": True}, "width"), ({"width": [0.1]}, "width"),
+    ({"width": "0.1"}, "width"), ({"width": 1e-9}, "width"), ({"bins": 10**6}, "bins"), ({"width": True}, "width"), ({"width": [0.1]}, "width"),
     ({"bins": 2}, "bins"), ({"bins": True}, "bins"), ({"bins": [0.0, 1.0, 2.0]}, "bins"),
     ({"bins": [0.0, 2.0, 1.0, 3.0]}, "bins"), ({"bins": [-1.0, 0.0, 1.0, 2.0]}, "bins"),
     ({"bins": [0.0, 1.0, np.inf, 2.0]}, "bins"), ({"bins": "many"}, "bins"),
