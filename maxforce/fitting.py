@@ -215,7 +215,8 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100,
     """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood
     (``method="mle"``) or, as the paper did, by least squares on the normalized histogram
     (``method="histogram"``: :func:`maxforce.histfit.fit_histogram`, whose options
-    ``width, bins, range, density, evaluate, bootstrap, random_state`` pass through).
+    ``width, bins, range, density, evaluate, bootstrap, random_state`` pass through;
+    ``rtol`` and ``maxiter`` are the MLE's).
 
     Parameters
     ----------

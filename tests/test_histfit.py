@@ -144,7 +144,11 @@ def test_bootstrap_se_against_the_sandwich():
     f = fit_histogram(_sample(la1, lb1, 10_000, 5), bootstrap=40, random_state=5)
     np.testing.assert_allclose(f.stderr_fit_sandwich, f.stderr_fit_bootstrap, rtol=0.3)
     np.testing.assert_allclose(f.stderr_sandwich[:2], f.stderr_bootstrap[:2], rtol=0.3)
+    # the curve_fit Jacobian s.e. are well below both here (0.6-0.65 of the spread in
+    # benchmarks/histfit_study.py at this point)
+    assert np.all(f.stderr_fit < 0.85 * f.stderr_fit_bootstrap)
     assert f.n_bootstrap == 40 and f.n_bootstrap_failed == 0
+    assert "bootstrap" in str(f) and "least squares" in str(f)
 
 
 def test_standard_errors_against_the_spread_of_repeated_fits():
@@ -218,6 +222,7 @@ def test_fit_marginal_dispatches_and_records_the_method():
     x = _sample(-0.65, 0.58, 2000, 12)
     h = fit_marginal(x, method="histogram", width=0.2)
     assert isinstance(h, MarginalFit) and isinstance(h, HistogramFit) and h.method == "histogram"
+    assert h.self_consistency["max_rel_diff"] < 1e-8   # Eq. 25 from the fitted density's moments
     ref = fit_histogram(x, width=0.2)
     assert (h.la, h.lb, h.scale) == (ref.la, ref.lb, ref.scale)
     m = fit_marginal(x)
