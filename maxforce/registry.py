@@ -4,7 +4,15 @@ A *source* is any object (a module, a class instance, ...) with
 
 * ``description`` - a one-line ``str`` shown by ``maxforce sources``, and
 * ``iter_load(spec, **options)`` - a generator of :class:`~maxforce.contacts.Contacts`,
-  one per snapshot, in file order, reading lazily (a snapshot is parsed when asked for).
+  one per snapshot, in file order, reading lazily (a snapshot is parsed when asked for),
+
+and optionally
+
+* ``sniff(path, head)`` - whether this source reads the file ``path`` (a ``pathlib.Path``)
+  whose first bytes (decompressed, up to :data:`SNIFF_BYTES`) are ``head``: false when not;
+  true, or a ``dict`` of the options the file implies (e.g. the LIGGGHTS deck found beside
+  a dump), when it does. ``maxforce fit`` tells the source of a file by asking every
+  registered source (:func:`sniff`); a source without ``sniff`` is used only when named.
 
 Sources are registered under the entry-point group ``maxforce.sources``. A package adds
 one by declaring, in its ``pyproject.toml``::
@@ -65,6 +73,9 @@ __all__ = [
     "load",
     "iter_load",
     "format_available",
+    "sniff",
+    "sniff_options",
+    "SNIFF_BYTES",
     "expand_spec",
     "open_binary",
     "read_line",
@@ -86,6 +97,9 @@ class Source(Protocol):
 
     def iter_load(self, spec, **options) -> Iterator[Contacts]:  # pragma: no cover - protocol
         ...
+
+    # optional: ``sniff(self, path, head) -> bool | dict`` (see the module docstring); not
+    # declared here, so that a source without it still satisfies the protocol
 
 
 @runtime_checkable
@@ -221,6 +235,57 @@ def format_available() -> str:
         return f"no force sources registered (entry-point group {GROUP!r})\n"
     w = max(len(n) for n in av)
     return "".join(f"{n:<{w}}  {d}\n" for n, d in av.items())
+
+
+#: how many (decompressed) bytes of a file ``sniff`` sees
+SNIFF_BYTES = 4096
+
+
+def _head(path) -> bytes:
+    try:
+        with open_binary(path) as f:
+            return f.read(SNIFF_BYTES)
+    except (SourceError, *DAMAGED_GZIP):
+        return b""
+
+
+def _sniff_one(name, src, path, head):
+    f = getattr(src, "sniff", None)
+    if not callable(f):
+        return None
+    try:
+        return f(path, head)
+    except Exception as e:   # a third-party sniff that fails is not a match, but is said
+        warnings.warn(f"force source {name!r}: sniff({str(path)!r}) failed "
+                      f"({type(e).__name__}: {e}); not used to tell the file's source",
+                      RuntimeWarning, stacklevel=3)
+        return None
+
+
+def sniff(path, *, names=None) -> dict:
+    """``name -> options`` of the registered sources (or of ``names``) whose ``sniff``
+    recognises the file ``path`` (options ``{}`` when the source implies none). Sources
+    without ``sniff``, or whose module fails to import, are not asked."""
+    path = Path(path)
+    head = _head(path)
+    out = {}
+    for name in (names if names is not None else _names()):
+        try:
+            src = get(name)
+        except MaxforceError:
+            continue
+        hit = _sniff_one(name, src, path, head)
+        if hit:
+            out[name] = dict(hit) if isinstance(hit, dict) else {}
+    return out
+
+
+def sniff_options(name: str, path) -> dict:
+    """The options the source ``name`` reads from the file ``path`` itself (its ``sniff``'s
+    dict, e.g. the LIGGGHTS deck beside a dump); ``{}`` when it says none or has no sniff."""
+    path = Path(path)
+    hit = _sniff_one(name, get(name), path, _head(path))
+    return dict(hit) if isinstance(hit, dict) else {}
 
 
 def iter_load(source, spec, **options) -> Iterator[Contacts]:

@@ -28,11 +28,17 @@ from maxforce.registry import expand_spec, open_binary, read_line
 
 from ._checks import Repeats, choice, friction
 
-__all__ = ["description", "iter_load", "NCOLS"]
+__all__ = ["description", "iter_load", "sniff", "NCOLS"]
 
 description = "MercuryDPM .fstat contact files (fn, |ft|, contact point, normal and tangent; walls marked)"
 
 NCOLS = 16
+
+
+def sniff(path, head):
+    """A MercuryDPM contact file: named ``*.fstat`` (or ``*.fstat.gz``)."""
+    name = path.name.lower()
+    return name.endswith(".fstat") or name.endswith(".fstat.gz")
 
 
 def iter_load(spec, *, pairs="once", mu=None, units=None, errors="raise", duplicates="raise", empty="keep"):

@@ -17,6 +17,10 @@ class NpzSource:
 
     description = "maxforce's own .npz snapshots (written by Contacts.save)"
 
+    def sniff(self, path, head):
+        """An ``.npz`` file (a zip archive: ``PK`` magic)."""
+        return path.name.lower().endswith(".npz") and head[:2] == b"PK"
+
     def iter_load(self, spec, **options):
         """Yield ``Contacts.read(path)`` for each file of ``spec`` (a path, glob, directory or list)."""
         if options:

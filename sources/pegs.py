@@ -38,7 +38,18 @@ class PegsSource:
     """The ``pegs`` source (PeGS2 adjacency lists, PeGS1 matrices and bonds files)."""
 
     description = "PeGS2 Adjacency_list.txt and PeGS1 contact matrices / bonds files (photoelastic experiments)"
+
     name = "pegs"
+
+    def sniff(self, path, head):
+        """PeGS files by name: ``*Adjacency*`` lists, ``*_bonds.txt`` and the normal-force
+        matrix ``*NormWeightedAdjacencyMatrix.dlm`` (its ``Tan`` partner is found from it, so
+        it is not a file of its own)."""
+        n = path.name.lower()
+        n = n[:-3] if n.endswith(".gz") else n
+        if n.endswith(".dlm"):
+            return "normweightedadjacencymatrix" in n
+        return "adjacency" in n or n.endswith("_bonds.txt")
 
     def iter_load(self, spec, *, format="auto", symmetrize="average", mu=None, units=None, errors="raise",
                   duplicates="raise", empty="keep", tangential=None):

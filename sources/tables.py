@@ -23,9 +23,87 @@ from maxforce.errors import ArgumentError, SourceError, SourceWarning
 from maxforce.registry import expand_spec
 
 from ._checks import Repeats, choice, count, friction, positive
-from ._text import CHUNK_LINES, read_table
+from ._text import CHUNK_LINES, _guess_sep, _split, read_table
 
-__all__ = ["table", "TableSource", "read_table", "symmetrize_sides"]
+__all__ = ["table", "TableSource", "read_table", "symmetrize_sides", "header_columns"]
+
+
+# ---------------------------------------------------------------------- header auto-mapping
+#: header spellings (lower case, units in brackets and every non-alphanumeric removed) that
+#: name a column by themselves when no mapping is given
+_SPELLINGS = {
+    "fn": ("fn", "fnormal", "normalforce", "forcenormal", "normal", "fnorm", "forcen", "fnor"),
+    "ft": ("ft", "ftangential", "tangentialforce", "forcetangential", "tangential", "ftan",
+           "ftang", "forcet", "fs", "fshear", "shearforce"),
+    "force": ("force", "f", "fmag", "forcemagnitude", "magnitude", "absf", "fabs", "forcemag"),
+    "angle": ("angle", "alpha", "theta", "angledeg", "anglerad", "forceangle"),
+}
+_TABLE_SUFFIXES = (".csv", ".tsv", ".txt", ".dat", ".tab")
+
+
+def _spelling(name: str) -> str:
+    import re
+
+    return re.sub(r"[^a-z0-9]", "", re.sub(r"\[.*?\]|\(.*?\)", "", name.lower()))
+
+
+def header_columns(names) -> dict:
+    """The column mapping a header implies by itself: ``{"fn": name, "ft": name}`` or
+    ``{"force": name, "angle": name}`` (with ``"angle_unit": "deg"`` when the angle's name
+    says degrees), matched case-insensitively over common spellings (``Fn``, ``F_n [N]``,
+    ``normal force``, ``f_tangential``, ``|F|``, ``alpha (deg)``, ...); ``{}`` when the
+    header names neither pair, or names one quantity twice."""
+    hits: dict = {}
+    for name in names:
+        sp = _spelling(str(name))
+        for key, spellings in _SPELLINGS.items():
+            if sp in spellings:
+                hits.setdefault(key, []).append(str(name))
+    one = {k: v[0] for k, v in hits.items() if len(v) == 1}
+    if "fn" in one and "ft" in one:
+        return {"fn": one["fn"], "ft": one["ft"]}
+    if "force" in one and "angle" in one and "fn" not in hits and "ft" not in hits:
+        out = {"force": one["force"], "angle": one["angle"]}
+        if "deg" in one["angle"].lower():
+            out["angle_unit"] = "deg"
+        return out
+    return {}
+
+
+def _first_line(text: str, comment):
+    for ln in text.splitlines():
+        if comment:
+            ln = ln.split(comment, 1)[0]
+        if ln.strip():
+            return ln
+    return None
+
+
+def _header_of(line, sep):
+    sep = _guess_sep(line) if sep == "auto" else sep
+    return [t.strip().strip('"').strip("'") for t in _split(line, sep)]
+
+
+def _auto_columns(path, sep, comment):
+    """The mapping the first line of ``path`` implies (:func:`header_columns`) and the header."""
+    from maxforce.registry import open_binary
+
+    with open_binary(path) as f:
+        head = f.read(1 << 16).decode(errors="replace")
+    line = _first_line(head, comment)
+    names = _header_of(line, sep) if line is not None else []
+    return header_columns(names), names
+
+
+def sniff(path, head: bytes):
+    """The ``table`` source reads a ``.csv``/``.tsv``/``.txt``/``.dat``/``.tab`` file (``.gz``
+    too) whose header names its columns by itself (:func:`header_columns`)."""
+    name = path.name.lower()
+    name = name[:-3] if name.endswith(".gz") else name
+    if not name.endswith(_TABLE_SUFFIXES):
+        return False
+    line = _first_line(head.decode(errors="replace"), "#")
+    return bool(line is not None and header_columns(_header_of(line, "auto")))
 
 
 def _frames(stream, has_frame, name, duplicates):
@@ -106,6 +184,10 @@ class TableSource:
     description = "CSV/TSV/whitespace tables with a column mapping (fn/ft or |F| + angle), per-frame splitting"
     name = "table"
 
+    def sniff(self, path, head):
+        """See :func:`sniff`."""
+        return sniff(path, head)
+
     def iter_load(self, spec, *, fn=None, ft=None, force=None, angle=None, angle_unit="rad", frame=None,
                   i=None, j=None, wall_id=None, mu=None, mu_contact=None, sliding=None, extra=(),
                   sep="auto", comment="#", header=None, names=None, units=None, scale=1.0,
@@ -118,7 +200,10 @@ class TableSource:
         fn, ft : str or int
             Columns of the normal and tangential forces (header name or 0-based index).
             ``ft`` may be signed; ``ft`` becomes its magnitude, the sign is kept in
-            ``extra["ft_signed"]``.
+            ``extra["ft_signed"]``. When no column is given (none of ``fn``, ``ft``,
+            ``force``, ``angle``), each file's header maps itself (:func:`header_columns`:
+            ``fn``/``ft`` or ``force``/``angle`` in common spellings, any case); the mapping
+            taken is in the provenance's options and notes.
         force, angle : str or int
             Alternatively a force magnitude and its angle to the normal (``angle_unit``
             ``"rad"`` or ``"deg"``): ``fn = |F| cos(angle)``, ``ft = |F sin(angle)|``.
@@ -153,6 +238,15 @@ class TableSource:
         empty : {"keep", "skip", "raise"}
             A file with no data rows.
         """
+        auto = fn is None and ft is None and force is None and angle is None and _fixed_options is None
+        if auto:
+            yield from self._auto(spec, dict(frame=frame, i=i, j=j, wall_id=wall_id, mu=mu,
+                                             mu_contact=mu_contact, sliding=sliding, extra=extra,
+                                             angle_unit=angle_unit, sep=sep, comment=comment,
+                                             header=header, names=names, units=units, scale=scale,
+                                             errors=errors, duplicates=duplicates, empty=empty,
+                                             chunk_lines=chunk_lines, _source=_source))
+            return
         if (fn is None) == (force is None):
             raise ArgumentError("load('table')", "columns", None, "fn= and ft=, or force= and angle=",
                                 message="give either fn= and ft= columns, or force= and angle= columns")
@@ -201,6 +295,26 @@ class TableSource:
                 names=names, units=units or {}, scale=float(scale), errors=errors, duplicates=duplicates,
                 empty=empty, chunk_lines=chunk_lines, symmetrize=_symmetrize, source=_source, options=options,
                 unique_pairs=_unique_pairs))
+
+    def _auto(self, spec, kw):
+        """``iter_load`` with each file's columns told from its header (no mapping given)."""
+        from dataclasses import replace
+
+        for path in expand_spec(spec):
+            if kw["names"] is not None:
+                cols, names = header_columns(kw["names"]), list(kw["names"])
+            else:
+                cols, names = _auto_columns(path, kw["sep"], kw["comment"])
+            if not cols:
+                raise ArgumentError("load('table')", "columns", None, "fn= and ft=, or force= and angle=",
+                                    message=f"{path}: no column mapping given and the header "
+                                            f"{names[:12]!r} names no fn/ft (or force/angle) column by "
+                                            "itself; give fn= and ft= (or force= and angle=) columns, "
+                                            "by header name or 0-based index")
+            k = dict(kw, **cols)
+            note = "columns told from the header: " + ", ".join(f"{a} = {b!r}" for a, b in cols.items())
+            for snap in self.iter_load(path, **k):
+                yield replace(snap, provenance=snap.provenance.with_note(note))
 
     def _read_file(self, path, cols, has_frame, o):
         name = str(path)

@@ -198,3 +198,81 @@ def test_thirdparty_driver_via_entry_point(thirdparty):
     run = maxforce.simulate(scene, source="engine")
     assert run.snapshots[0].fn.tolist() == [7.0, 7.0] and run.snapshots[0].meta == {"target_pressure": 7.0}
     assert maxforce.load("engine", scene)[0].meta["target_pressure"] == 7.0
+
+
+# ---------------------------------------------------------------------- sniff: telling a file's source
+@pytest.fixture
+def sniffing(tmp_path, monkeypatch):
+    """A third-party source with ``sniff``, installed as an entry point (as ``thirdparty``)."""
+    mod = tmp_path / "mf_sniffing_src.py"
+    mod.write_text(textwrap.dedent('''
+        import numpy as np
+        from maxforce import Contacts
+        from maxforce.contacts import Provenance
+
+        class Forces:
+            description = "test source: 'MYFORCES' files, one force per line"
+            def sniff(self, path, head):
+                return {"scale": 2.0} if head.startswith(b"MYFORCES") else False
+            def iter_load(self, spec, *, scale=1.0):
+                from maxforce.registry import expand_spec
+                for p in expand_spec(spec):
+                    x = np.loadtxt(p, skiprows=1) * scale
+                    yield Contacts(fn=x, ft=0.1 * x, provenance=Provenance("myforces", file=str(p)))
+
+        class Faulty:
+            description = "a sniff that raises"
+            def sniff(self, path, head):
+                raise RuntimeError("boom")
+            def iter_load(self, spec):
+                yield from ()
+    '''))
+    di = tmp_path / "mf_sniffing_src-0.1.dist-info"
+    di.mkdir()
+    (di / "METADATA").write_text("Metadata-Version: 2.1\nName: mf-sniffing-src\nVersion: 0.1\n")
+    (di / "entry_points.txt").write_text("[maxforce.sources]\nmyforces = mf_sniffing_src:Forces\n"
+                                         "faulty = mf_sniffing_src:Faulty\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    importlib.invalidate_caches()
+    registry._cache.clear()
+    yield tmp_path
+    registry._cache.clear()
+    sys.modules.pop("mf_sniffing_src", None)
+
+
+def test_fit_tells_a_thirdparty_source_by_its_sniff(sniffing, tmp_path):
+    from maxforce.workflows import fit_files, guess_source
+
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs(300, random_state=1)
+    f = tmp_path / "run.frc"
+    f.write_text("MYFORCES\n" + "\n".join(f"{v!r}" for v in x.tolist()) + "\n")
+    with pytest.warns(RuntimeWarning, match="faulty.*boom"):
+        assert registry.sniff(f) == {"myforces": {"scale": 2.0}}
+        assert guess_source([f]) == "myforces"
+    with pytest.warns(RuntimeWarning):
+        res, _ = fit_files([f], out=tmp_path / "r", progress=False, quiet=True)
+    assert res["all contacts normal"]["fit"].la == maxforce.fit_marginal(2.0 * x).la  # scale told
+
+
+def test_builtin_sniffs(tmp_path):
+    c = Contacts(fn=np.ones(3), ft=np.zeros(3))
+    c.save(tmp_path / "a.npz")
+    (tmp_path / "pair10.txt").write_text("ITEM: TIMESTEP\n10\nITEM: NUMBER OF ENTRIES\n0\n"
+                                         "ITEM: BOX BOUNDS pp pp pp\n0 1\n0 1\n0 1\nITEM: ENTRIES c_1[1]\n")
+    (tmp_path / "atoms10.txt").write_text("ITEM: TIMESTEP\n10\nITEM: NUMBER OF ATOMS\n0\n")
+    (tmp_path / "f.csv").write_text("# made by hand\nFn,Ft\n1,0.1\n")
+    (tmp_path / "g.csv").write_text("a,b\n1,0.1\n")
+    (tmp_path / "x.fstat").write_text("")
+    (tmp_path / "Adjacency_list.txt").write_text("1,2,3,0.1,0.2\n")
+    (tmp_path / "in.deck").write_text("units si\n")
+    with gzip.open(tmp_path / "log.liggghts.gz", "wt") as f:
+        f.write("LIGGGHTS (Version LIGGGHTS-PUBLIC 3.8.0)\n")
+    names = {"a.npz": ["npz"], "pair10.txt": ["liggghts"], "atoms10.txt": [], "f.csv": ["table"],
+             "g.csv": [], "x.fstat": ["mercurydpm"], "Adjacency_list.txt": ["pegs"],
+             "in.deck": [], "log.liggghts.gz": []}
+    for name, want in names.items():
+        assert sorted(registry.sniff(tmp_path / name)) == want, name
+    from maxforce.workflows import collect_files
+    files, notes = collect_files([tmp_path])
+    assert sorted(p.name for p in files) == sorted(k for k, v in names.items() if v)
+    assert "log.liggghts.gz" in notes[0] and "in.deck" in notes[0]

@@ -41,9 +41,10 @@ from .._checks import Repeats, choice, count, friction, positive
 
 from .atoms import _AtomsIndex, iter_atoms
 from .dump import CHUNK_ROWS, _iter_files, _Lookahead
-from .script import BLOCKS, DEFAULT_KEYWORDS, UNIT_STYLES, columns, keywords_from_script
+from .script import BLOCKS, DEFAULT_KEYWORDS, UNIT_STYLES, columns, find_deck, keywords_from_script, sniff
 
-__all__ = ["description", "iter_load", "iter_atoms", "columns", "keywords_from_script", "BLOCKS", "DEFAULT_KEYWORDS"]
+__all__ = ["description", "iter_load", "sniff", "find_deck", "iter_atoms", "columns", "keywords_from_script", "BLOCKS",
+           "DEFAULT_KEYWORDS"]
 
 description = "LIGGGHTS/LAMMPS dump local of compute pair/gran/local or wall/gran/local (.gz ok, many steps per file)"
 
@@ -102,7 +103,9 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
     if volume is not None and not (isinstance(volume, str) and volume == "box"):
         volume = positive("volume", volume)
     script = keywords_from_script(input_script) if input_script is not None else None
+    mu_note = None
     if script is not None:
+        mu_note = script["mu_note"] if mu is None else None
         mu = script["mu"] if mu is None else mu
         timestep = script["timestep"] if timestep is None else timestep
         units = script["units"] if units is None else units
@@ -146,6 +149,8 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
             p = snap.provenance
             raise SourceError(f"snapshot at step {snap.step} has no contacts (pass empty='keep' or 'skip')",
                               file=p.file, line=p.lines[0] if p.lines else None, reason="empty", step=snap.step)
+        if mu_note:   # which entry of a friction matrix was taken, or why none was
+            snap = replace(snap, provenance=snap.provenance.with_note(mu_note))
         yield snap
     repeats.warn()
 

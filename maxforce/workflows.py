@@ -1,0 +1,673 @@
+"""What ``maxforce demo`` and ``maxforce fit`` do, callable from Python.
+
+:func:`fit_files` reads force files through the source registry (the source told from the
+files by each source's ``sniff``, see :mod:`maxforce.registry`), groups the snapshots by
+pressure (:mod:`maxforce.grouping`: one rule for the fit and the demo), fits the maxent
+marginals (and the joint, the posteriors, the comparison of forms) per group and writes a
+report. :func:`scene_demo` simulates the default scene as an ensemble and does the same per
+pressure; :func:`demo` samples synthetic forces at the paper's multipliers.
+
+``maxforce.cli`` parses the command line and calls these.
+"""
+from __future__ import annotations
+
+import contextlib
+import math
+import shutil
+import sys
+import warnings
+from pathlib import Path
+
+from .errors import MaxforceError, NotStaticWarning
+from .grouping import POOL_RTOL, group_snapshots
+
+__all__ = ["demo", "scene_demo", "fit_files", "guess_source", "collect_files", "UsageError",
+           "PAPER_NORMAL", "PAPER_TANGENTIAL", "DEMO_RUNS", "DEMO_RUNS_QUICK", "POOL_RTOL",
+           "CLIP_WARN_FRACTION"]
+
+# The paper's fitted multipliers for its simulations at the higher pressure
+# (Figs. comsim1 and comsim2, upper panels).
+PAPER_NORMAL = (-0.99, 0.69)
+PAPER_TANGENTIAL = (0.65, 0.10)
+
+# Packings in the demo's ensemble. Measured (benchmarks/bench_fit.py demo-size, docs/report.md):
+# the pooled fit's standard error of la_n at the highest pressure is 0.22 for one packing,
+# 0.095 for 4 and 0.045 for 16 (1/sqrt(packings)), and one packing's la_n (-0.88) is 14 of
+# 16-packing errors from the ensemble's (-0.23): noise-dominated. 64 packings give 0.024
+# (measured; the full demo's time and --quick's are in docs/report.md).
+DEMO_RUNS = 64
+DEMO_RUNS_QUICK = 4
+
+#: A joint fit that puts more than this fraction of the contacts onto the Coulomb edge
+#: (``ft > mu fn`` beyond the tolerance) is warned about: mu or the force units are likely wrong.
+CLIP_WARN_FRACTION = 0.01
+
+
+class UsageError(MaxforceError, ValueError):
+    """A command-line argument is invalid; ``option`` and ``value`` name it."""
+
+    def __init__(self, message, *, option=None, value=None):
+        super().__init__(message)
+        self.option = option
+        self.value = value
+
+
+def _say(quiet, *lines):
+    if not quiet:
+        for ln in lines:
+            print(ln)
+
+
+def _bar(iterable, progress, **kw):
+    """tqdm over ``iterable``: ``progress`` True shows it, False hides it, None lets tqdm decide
+    (shown on a terminal)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(iterable, disable=None if progress is None else not progress, **kw)
+
+
+@contextlib.contextmanager
+def _report_dir(out):
+    """``prepare_dir(out)``; a directory this call created is removed again when the work
+    fails, so that an error leaves no empty report folder behind."""
+    if not out:
+        yield None
+        return
+    from .reporting import prepare_dir
+
+    p = Path(out)
+    fresh = not p.exists()
+    prepare_dir(p)
+    try:
+        yield p
+    except BaseException:
+        if fresh and p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+        raise
+
+
+# ------------------------------------------------------------------------------ synthetic demo
+def demo(n: int = 5000, seed: int = 2024, out: str | None = "maxforce-demo", quiet: bool = False):
+    """Sample normal and tangential forces from the maxent marginals at the paper's
+    fitted multipliers, fit them by maximum likelihood, print the fits and (with ``out``)
+    write the report directory ``out``.
+
+    Returns the two :class:`~maxforce.MarginalFit` results.
+    """
+    import numpy as np
+
+    from .fitting import fit_marginal
+    from .marginal import maxent_marginal
+
+    with _report_dir(out):
+        rng = np.random.default_rng(seed)
+        fits, entries = {}, {}
+        for name, (la, lb), mean_force in (("normal", PAPER_NORMAL, 1.0),
+                                           ("tangential", PAPER_TANGENTIAL, 0.3)):
+            true = maxent_marginal(la, lb)
+            scale = mean_force / float(true.mean())
+            f = maxent_marginal(la, lb, scale=scale).rvs(n, random_state=rng)
+            fit = fit_marginal(f)
+            fits[name] = fit
+            entries[name] = {"fit": fit, "forces": f, "component": name}
+            if not quiet:
+                print(f"{name} forces: {n} samples from la = {la}, lb = {lb} (paper, Figs. comsim1/2)")
+                print(fit)
+                la1, lb1 = _unit_mean_multipliers(la, lb)
+                z = max(abs(fit.la - la1) / fit.stderr[0], abs(fit.lb - lb1) / fit.stderr[1])
+                print(f"  (unit-mean truth: la = {la1:.4f}, lb = {lb1:.4f}; within {z:.2f} "
+                      "standard errors)\n")
+        if out:
+            from .reporting import report
+            page = report(entries, out, title=f"maxforce demo: {n} synthetic forces per component")
+            _say(quiet, f"wrote {page}")
+    return fits
+
+
+def _unit_mean_multipliers(la, lb):
+    """The multipliers of the same shape normalized to unit mean."""
+    from .marginal import maxent_marginal
+
+    d = maxent_marginal(la, lb)
+    s = float(d.mean())
+    return la * s, lb * s * s
+
+
+# ------------------------------------------------------------------------------ scene demo
+def _sampler():
+    """``maxforce.bayes.sample``, imported when first needed (emcee and arviz load only then)."""
+    import importlib
+
+    return importlib.import_module("maxforce.bayes").sample
+
+
+def _comparer():
+    """``maxforce.compare`` (the function), looked up when needed."""
+    import maxforce
+
+    return maxforce.compare
+
+
+def _pool_stage(parts, target):
+    """``(snapshots to pool, number left out)`` of one stage's snapshots at ``target``, by
+    :func:`maxforce.grouping.group_snapshots`' rule (those within :data:`POOL_RTOL` of the
+    target; all of them when none is)."""
+    from dataclasses import replace
+
+    tagged = [replace(q, meta={**q.meta, "target_pressure": float(target), "stage": 0,
+                               "phase": None}) for q in parts]
+    g = group_snapshots(tagged).groups
+    if len(g) != 1:   # one snapshot with contacts, or none: nothing to leave out
+        return list(parts), 0
+    return [parts[k] for k in g[0].members], len(g[0].left_out)
+
+
+def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = False,
+               progress=False, runs: int = 1, executor=None, quick: bool = False):
+    """Run ``runs`` packings of a scene (default :func:`maxforce.scenes.default`), pool their
+    contacts at each pressure, fit the maxent marginals of normal and tangential forces and
+    the Coulomb-masked joint there, count the slips of the decompression (the paper's
+    protocol, Fig. "result"), and (with ``out``) write the report directory ``out``.
+
+    Returns ``(ensemble, table)``: the :class:`~maxforce.ensemble.Ensemble` and a list of
+    dicts, one per pressure, with the pooled ``contacts``, the fits (or the error that made
+    a fit impossible), ``pressure`` (the mean measured pressure) and ``snapshots`` (how many
+    were pooled). The snapshots are grouped by :func:`maxforce.grouping.group_snapshots`
+    (the rule ``maxforce fit`` uses): per stage at its target, a packing whose stage ended
+    more than :data:`POOL_RTOL` from the target (an undershoot) left out and counted.
+    """
+    from .ensemble import Ensemble, simulate, simulate_ensemble
+
+    with _report_dir(out):
+        from . import scenes
+
+        scene = scenes.default() if scene is None else scene
+        # a stage that ends below its target (a rearrangement at a fixed wall while unloading)
+        # is flagged in run.stages["undershoot"]: counted once below instead of one warning
+        # each (worker processes inherit the filter)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", NotStaticWarning)
+            if runs == 1:
+                ens = Ensemble((simulate(scene, progress=progress),))
+            else:
+                ens = simulate_ensemble(scene, runs, executor, progress=progress)
+        table, grouping = _scene_table(scene, ens)
+        if not quiet:
+            _print_scene_table(scene, ens, table, grouping)
+        if out:
+            page = _scene_report(scene, ens, table, out, progress, quick, grouping)
+            _say(quiet, f"\nwrote {page}")
+    return ens, table
+
+
+def _scene_table(scene, ens):
+    from .contacts import concatenate
+    from .fitting import fit_marginal
+    from .jointfit import fit_joint
+
+    snaps = [s.drop_walls() for r in ens for s in r.snapshots]
+    grouping = group_snapshots(snaps)
+    table = []
+    for g in grouping.groups:
+        parts = [snaps[k] for k in g.members]
+        c = concatenate(parts) if len(parts) > 1 else parts[0]
+        p = g.pressure if g.pressure is not None else float("nan")
+        row = {"pressure": p, "target": g.target, "n": int(c.fn.size), "contacts": c,
+               "snapshots": len(parts), "left_out": len(g.left_out)}
+        for key, f in (("normal", c.fn), ("tangential", c.ft)):
+            try:
+                row[key] = fit_marginal(f)
+            except MaxforceError as e:
+                row[key] = e
+        try:
+            # the wedge needs fn > 0: touching contacts with zero force are left out of the
+            # joint fit and counted; boundary maxima are flagged in the table, not warned
+            pos = c.fn > 0
+            row["joint_excluded"] = int((~pos).sum())
+            row["joint"] = fit_joint(c.fn[pos], c.ft[pos], scene.physics.mu, on_violation="clip",
+                                     boundary="allow")
+        except MaxforceError as e:
+            row["joint"] = e
+        table.append(row)
+    return table, grouping
+
+
+def _print_scene_table(scene, ens, table, grouping=None):
+    import numpy as np
+
+    print(f"scene: {len(ens)} packing(s) of {scene.packing.n} disks, mu = {scene.physics.mu}, "
+          f"{scene.physics.contact} contacts; {len(table)} static states, contacts pooled over "
+          "the packings\n")
+    if grouping is not None and grouping.left_out:
+        n_under = sum(int(np.count_nonzero(r.stages.get("undershoot", ()))) for r in ens)
+        n_st = sum(len(r.stages["target"]) for r in ens)
+        print(f"note: {n_under} of {n_st} stages ended below their target pressure (the packing "
+              "rearranged at a fixed wall while unloading; flagged in run.stages['undershoot']); "
+              f"{grouping.left_out} snapshot(s) more than {POOL_RTOL:.0%} from their target are "
+              "left out of the pooled fits\n")
+    print(f"{'P':>8} {'contacts':>8} | {'la_n':>16} {'lb_n':>16} | {'la_t':>16} "
+          f"{'lb_t':>16} | {'lc (joint)':>16}")
+    for r in table:
+        cells = [f"{r['pressure']:8.3f}", f"{r['n']:8d}"]
+        for key in ("normal", "tangential"):
+            f = r[key]
+            cells.append(f"{f.la:7.3f} ± {f.stderr[0]:6.3f} {f.lb:7.3f} ± {f.stderr[1]:6.3f}"
+                         if not isinstance(f, Exception) else f"{'(' + f.reason + ')':>33}")
+        j = r["joint"]
+        if isinstance(j, Exception):
+            cells.append(f"({getattr(j, 'reason', type(j).__name__)})")
+        else:
+            cells.append(f"{j.multipliers['lc']:7.3f} ± {j.stderr[4]:6.3f}"
+                         + (" b" if j.on_boundary else ""))
+        print(" | ".join([" ".join(cells[:2])] + cells[2:]))
+    notes = _table_notes(table)
+    if notes:
+        print("\n" + "\n".join(notes))
+    if "slips" in scene.measure:
+        P, ns, se = (ens.cumulative_slips() if len(ens) > 1
+                     else (*ens[0].cumulative_slips(), None))
+        print("\nslips during decompression, N_s(P) (paper, Eq. (35))"
+              + (", mean over the packings:" if len(ens) > 1 else ":"))
+        print("  " + "  ".join(f"P={p:.3g}: {k:.3g}" for p, k in zip(P, ns)))
+
+
+def _with_notes(summary, notes):
+    """``summary`` with ``notes`` added to its provenance notes (the report's data section
+    shows every snapshot's notes once)."""
+    from dataclasses import replace
+
+    prov = dict(summary.provenance)
+    prov["notes"] = tuple(notes) + tuple(n for n in (prov.get("notes") or ()) if n not in notes)
+    return replace(summary, provenance=prov)
+
+
+def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None):
+    """The demo's report; ``quick``: posteriors at the highest and lowest pressure only, and
+    the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling."""
+    from dataclasses import replace
+
+    from .mapreduce import summarize
+    from .reporting import report
+
+    results = {}
+    for k, r in enumerate(table):
+        lab = f"P = {r['pressure']:.3g}"
+        s = replace(summarize(r["contacts"]), pressure=r["pressure"])
+        if k == 0 and grouping is not None:
+            s = _with_notes(s, [grouping.note])
+        results[f"{lab} contacts"] = s
+        for key in ("normal", "tangential"):
+            f = r["contacts"].fn if key == "normal" else r["contacts"].ft
+            results[f"{lab} {key}"] = {"fit": r[key], "forces": f, "component": key,
+                                       "pressure": r["pressure"]}
+    sample = _sampler()
+    # the normal forces' posteriors
+    rows = [r for r in table if not isinstance(r["normal"], Exception)]
+    if quick and len(rows) > 2:
+        rows = [rows[0], rows[-1]]
+    for r in _bar(rows, bool(progress), desc="posteriors", unit="pressure"):
+        idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
+        results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
+        results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
+    compare = _comparer()
+    ends = [r for r in ((table[0], table[-1]) if len(table) > 1 else table[:1])]
+    for r in _bar(ends, bool(progress), desc="forms compared (LOO, bootstrap)" if not quick
+                  else "forms compared", unit="pressure"):
+        results[f"P = {r['pressure']:.3g}: forms compared"] = (
+            # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO
+            compare(r["contacts"].fn, loo=False, bootstrap=19) if quick else compare(r["contacts"].fn))
+    for r in ends:
+        if not isinstance(r["joint"], Exception):
+            c = r["contacts"]
+            pos = c.fn > 0
+            results[f"P = {r['pressure']:.3g} joint"] = {"fit": r["joint"], "fn": c.fn[pos],
+                                                        "ft": c.ft[pos]}
+    results["simulation"] = ens
+    if progress:
+        print("writing the report (figures) ...", file=sys.stderr, flush=True)
+    return report(results, out, title=f"maxforce demo: {len(ens)} packing(s) of "
+                  f"{scene.packing.n} frictional disks")
+
+
+def _table_notes(table):
+    """One line per kind of flag that appears in the demo table."""
+    notes = []
+    if any(not isinstance(r["joint"], Exception) and r["joint"].on_boundary for r in table):
+        notes.append("b: the joint's maximum-likelihood member lies on the boundary of its "
+                     "domain (the quadratic form vanishes along a wedge direction, or on all of "
+                     "it): the "
+                     "data are broader than the family and its moments are not matched "
+                     "(docs/joint.md, 'Moments the family cannot attain'); errors are "
+                     "conditional on that face.")
+    excl = sum(r.get("joint_excluded", 0) for r in table)
+    if excl:
+        notes.append(f"{excl} contact(s) with fn = 0 (touching, no force) left out of the joint "
+                     "fits, whose support is fn > 0.")
+    if any(isinstance(r[k], Exception) and getattr(r[k], "reason", "") == "cv_too_large"
+           for r in table for k in ("normal", "tangential")):
+        notes.append("cv_too_large: the variance of F/<F> is above 1 (broader than the "
+                     "exponential): no maxent marginal exists on [0, inf).")
+    return notes
+
+
+# ------------------------------------------------------------------------------ maxforce fit
+def guess_source(paths) -> str:
+    """The registered source that reads every file in ``paths``, told by each source's
+    ``sniff(path, head)`` (:func:`maxforce.registry.sniff`); :class:`UsageError` naming the
+    file when it is not unambiguous."""
+    from .registry import _names, sniff
+
+    found = set()
+    for p in paths:
+        hits = set(sniff(p))
+        if len(hits) != 1:
+            why = (f"it could be any of {', '.join(sorted(hits))}" if hits else
+                   "no registered source recognises it")
+            raise UsageError(f"cannot tell which source reads {str(p)!r} ({why}); pass --source "
+                             f"NAME (registered: {', '.join(_names())}; `maxforce sources` "
+                             "describes them)", option="--source", value=str(p))
+        found |= hits
+    if len(found) > 1:
+        raise UsageError(f"the files need different sources ({', '.join(sorted(found))}); fit "
+                         "them separately or pass --source NAME", option="--source")
+    return found.pop()
+
+
+def collect_files(specs, source=None):
+    """The files of ``specs`` to read and a note per directory on what was left aside.
+
+    Files and globs are taken as named. A directory (a run folder) contributes the files a
+    registered source recognises (``sniff``; with ``source`` given, that source's): logs,
+    decks and meshes are left aside and named in the note. When none of its files is
+    recognised, its subdirectories one level down (e.g. ``post/``) are looked at.
+    """
+    from .registry import expand_spec, get, sniff
+
+    out, notes = [], []
+    for spec in specs:
+        p = Path(spec)
+        if not p.is_dir():
+            out.extend(expand_spec(str(spec)))
+            continue
+        src = get(source) if source else None
+
+        def takes(q):
+            if src is None:
+                return bool(sniff(q))
+            f = getattr(src, "sniff", None)
+            return True if f is None else bool(sniff(q, names=[source]))
+
+        files = [q for q in expand_spec(p) if takes(q)]
+        aside = [q for q in expand_spec(p) if q not in files] if any(p.iterdir()) else []
+        if not files:
+            for sub in sorted(q for q in p.iterdir() if q.is_dir()):
+                try:
+                    found = [q for q in expand_spec(sub) if takes(q)]
+                except MaxforceError:
+                    continue
+                files.extend(found)
+        if not files:
+            raise UsageError(f"{str(p)!r}: no file in this folder (or one level down) is one a "
+                             "registered source recognises; name the files, or pass --source NAME",
+                             option="spec", value=str(p))
+        out.extend(files)
+        if aside:
+            names = ", ".join(q.name for q in aside[:6]) + (f" and {len(aside) - 6} more"
+                                                          if len(aside) > 6 else "")
+            notes.append(f"{p}: {len(files)} force file(s) read; left aside as not force data "
+                         f"(logs, decks, other dumps): {names}")
+    return out, notes
+
+
+def _option_notes(opts, src_opts):
+    return [f"{k} = {v!r} told from the files (pass --option {k}=... to override)"
+            for k, v in src_opts.items() if k not in opts]
+
+
+def _check_mu_for_joint(joint, mu_used):
+    if joint and mu_used is None:
+        raise UsageError("--joint needs the friction coefficient: the files do not give "
+                         "one; pass --mu MU", option="--mu")
+
+
+def _connect(address, timeout):
+    """A ``distributed.Client`` for ``address``; ``timeout`` seconds to reach the scheduler."""
+    from . import mapreduce
+
+    connect = getattr(mapreduce, "client", None) or getattr(mapreduce, "connect", None)
+    if callable(connect):
+        try:
+            return connect(address, timeout=timeout)
+        except TypeError:
+            pass
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout)
+    except (OSError, TimeoutError) as e:
+        raise UsageError(f"--scheduler {address}: cannot reach the scheduler within {timeout:g} s "
+                         f"({type(e).__name__}: {e}); is it running? (--scheduler-timeout "
+                         "SECONDS waits longer)", option="--scheduler", value=address) from e
+
+
+def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, threshold_frac=None,
+              joint=False, bayes=False, compare=False, per_snapshot=False, group="auto",
+              out="maxforce-fit", title=None, scheduler=None, scheduler_timeout=10.0,
+              progress=None, quiet=False):
+    """What ``maxforce fit`` does, from Python: returns ``(results, page)``, the mapping of
+    what was reported and the path of ``index.html``.
+
+    ``group``: how snapshots are pooled (:func:`maxforce.grouping.group_snapshots`: ``"auto"``
+    by pressure, else by time step; ``"all"`` pools everything raw, ``maxforce fit --pool``).
+    Each group's marginals (and joint, posteriors, comparison) are fitted on their own; a
+    component without a maxent marginal is reported and skipped by ``bayes``/``compare``.
+    """
+    with _report_dir(out):
+        return _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bayes,
+                          compare, per_snapshot, group, out, title, scheduler, scheduler_timeout,
+                          progress, quiet)
+
+
+def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bayes, compare,
+               per_snapshot, group, out, title, scheduler, scheduler_timeout, progress, quiet):
+    import numpy as np
+
+    from .fitting import fit_marginal
+    from .mapreduce import fit_marginal_sums, map_reduce, merge_all, summarize
+    from .registry import get, iter_load, sniff_options
+    from .reporting import report
+
+    specs = [specs] if isinstance(specs, (str, Path)) else list(specs)
+    paths, notes = collect_files(specs, source)
+    src = source or guess_source(paths)
+    get(src)  # an unknown source is reported before any reading
+    opts = dict(options or {})
+    if mu is not None and src != "npz":
+        opts.setdefault("mu", mu)
+    told = sniff_options(src, paths[0])
+    notes += _option_notes(opts, told)
+    opts = {**told, **opts}
+    files = [str(p) for p in paths]
+    results: dict = {}
+    if scheduler is not None:
+        client = scheduler if hasattr(scheduler, "map") else _connect(scheduler, scheduler_timeout)
+        summ = map_reduce(src, files, options=opts, mu=mu, joint=joint, client=client,
+                          progress=progress)
+        if threshold_frac:
+            pn, _ = merge_all(summ)
+            threshold = threshold_frac * pn.mean
+            summ = map_reduce(src, files, options=opts, mu=mu, threshold=threshold, joint=joint,
+                              client=client, progress=progress)
+        contacts = None
+    else:
+        contacts = list(_bar(iter_load(src, files, **opts), progress, desc="reading",
+                             unit="snapshot"))
+        if not contacts:
+            raise UsageError(f"no snapshots in {', '.join(files)}", option="files", value=list(files))
+        if threshold_frac:
+            kept = np.concatenate([_kept(c)[0] for c in contacts])
+            threshold = threshold_frac * float(kept.mean()) if kept.size else 0.0
+        summ = [summarize(c, threshold=threshold, mu=mu) for c in contacts]
+    mus = {s.mu for s in summ}
+    mu_used = mu if mu is not None else (mus.pop() if len(mus) == 1 else None)
+    _check_mu_for_joint(joint, mu_used)
+    grouping = group_snapshots(contacts if contacts is not None else summ, by=group)
+    notes.insert(0, grouping.note)
+    labels = []
+    for k, s in enumerate(summ):
+        lab = (f"{_short(s.file)} step {s.step}" if s.step is not None else
+               f"{_short(s.file)} #{k + 1}")
+        labels.append(lab)
+        results[lab] = s
+
+    def fits(label, arrays, sums, pressure):
+        out_ = {}
+        for key, f, sm, t in (("normal", arrays and arrays[0], sums[0], threshold),
+                              ("tangential", arrays and arrays[1], sums[1], None)):
+            try:
+                fit = fit_marginal(f, threshold=t) if arrays else fit_marginal_sums(sm)
+            except MaxforceError as e:
+                fit = e
+            results[f"{label} {key}"] = {"fit": fit, "hist": sm.hist, "component": key,
+                                         "pressure": pressure}
+            out_[key] = fit
+        return out_
+
+    if per_snapshot and len(summ) > 1 and any(len(g.members) > 1 for g in grouping.groups):
+        for k, s in enumerate(summ):
+            arr = _kept(contacts[k]) if contacts is not None else None
+            fits(f"snapshot {k + 1}", arr, (s.normal, s.tangential), None)
+    pools = []   # (group, arrays or None, marginal fits)
+    groups = grouping.groups if not (per_snapshot and len(summ) == 1) else grouping.groups[:1]
+    for g in _bar(groups, progress if len(groups) > 2 else False, desc="fitting", unit="group"):
+        members = [summ[k] for k in g.members]
+        arr = None
+        if contacts is not None:
+            parts = [_kept(contacts[k]) for k in g.members]
+            arr = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
+        pools.append((g, arr, fits(g.label, arr, merge_all(members), g.pressure)))
+    if joint:
+        _joint_fits(pools, summ, results, notes, mu_used, threshold, quiet)
+    skipped = []
+    if bayes:
+        todo = [(g, arr, key) for g, arr, fs in pools for key in ("normal", "tangential")
+                if _usable(fs[key], f"{g.label} {key}", "--bayes", skipped)]
+        sample = _sampler()
+        for g, arr, key in _bar(todo, progress, desc="posteriors", unit="fit"):
+            lab = f"{g.label} {key}"
+            f = arr[0] if key == "normal" else arr[1]
+            try:
+                idata = sample("maxent", f, threshold=threshold if key == "normal" else None,
+                               progress=False, log_likelihood=False)
+            except MaxforceError as e:
+                skipped.append(f"--bayes: {lab} not sampled ({getattr(e, 'reason', '')}: {e})")
+                continue
+            results[lab]["posterior"] = idata
+            results[f"{lab}: posterior"] = idata
+    if compare:
+        todo = [(g, arr) for g, arr, fs in pools
+                if _usable(fs["normal"], f"{g.label} normal", "--compare", skipped)]
+        comparer = _comparer()
+        for g, arr in _bar(todo, progress, desc="forms compared", unit="group"):
+            try:
+                results[f"{g.label}: forms compared" if len(pools) > 1 else "comparison"] = comparer(arr[0])
+            except MaxforceError as e:
+                skipped.append(f"--compare: {g.label} not compared ({getattr(e, 'reason', '')}: {e})")
+    notes += skipped
+    for n in skipped:
+        _say(quiet, f"note: {n}")
+    if labels:
+        results[labels[0]] = _with_notes(results[labels[0]], notes)
+    if progress:
+        print("writing the report (figures) ...", file=sys.stderr, flush=True)
+    page = report(results, out, title=title or f"maxforce fit: {', '.join(_short(f) for f in files[:3])}"
+                  + (f" and {len(files) - 3} more" if len(files) > 3 else ""))
+    if not quiet:
+        print(f"{grouping.note}\n")
+        _print_fit_table(results)
+        print(f"\nreport: {page}")
+    return results, page
+
+
+def _usable(fit, label, flag, skipped):
+    """A marginal fit ``--bayes``/``--compare`` can work on; a failed one is noted and skipped."""
+    if isinstance(fit, Exception):
+        skipped.append(f"{flag}: {label} skipped: no maxent marginal "
+                       f"({getattr(fit, 'reason', type(fit).__name__)})")
+        return False
+    return True
+
+
+def _joint_fits(pools, summ, results, notes, mu, threshold, quiet):
+    from .jointfit import fit_joint
+    from .mapreduce import fit_joint_sums, merge_all
+
+    for g, arr, _ in pools:
+        lab = "joint" if len(pools) == 1 else f"{g.label} joint"
+        try:
+            if arr is None:  # merged statistics from the cluster: numbers, no scatter
+                jf = fit_joint_sums(merge_all([summ[k] for k in g.members], joint=True)[2])
+                results[lab] = {"fit": jf}
+            else:
+                fn, ft = arr
+                pos = fn > 0
+                jf = fit_joint(fn[pos], ft[pos], mu, threshold=threshold, on_violation="clip",
+                               boundary="allow")
+                results[lab] = {"fit": jf, "fn": fn[pos], "ft": ft[pos]}
+        except MaxforceError as e:
+            results[f"{lab} (failed)"] = {"fit": e, "component": "joint"}
+            continue
+        clipped = int(jf.repairs.get("clipped", 0))
+        if jf.n and clipped > CLIP_WARN_FRACTION * jf.n:
+            msg = (f"{lab}: {clipped} of {jf.n} contacts ({clipped / jf.n:.1%}) had ft > mu fn "
+                   f"beyond the tolerance and were put on the Coulomb edge (mu = {mu:g}); likely "
+                   "causes: a wrong mu (--mu, or the deck's), normal and tangential forces in "
+                   "different units or columns, or a packing not at rest (damping forces in the "
+                   "total force)")
+            notes.append(msg)
+            if not quiet:
+                print(f"warning: {msg}", file=sys.stderr)
+
+
+def _short(path):
+    return Path(path).name if path else "(memory)"
+
+
+def _kept(c):
+    """Normal and tangential forces of the particle-particle contacts with fn >= 0."""
+    keep = c.statistics_mask()
+    return c.fn[keep], c.ft[keep]
+
+
+def _print_fit_table(results):
+    print(f"{'fit':<34} {'n':>8}  {'la':>18}  {'lb':>18}  {'<F>':>11}")
+    for lab, e in results.items():
+        if not isinstance(e, dict) or "component" not in e:
+            continue
+        f = e["fit"]
+        if isinstance(f, Exception):
+            print(f"{lab:<34} ({getattr(f, 'reason', type(f).__name__)}: {f})"[:160])
+            continue
+        print(f"{lab:<34} {f.n:8d}  {f.la:8.4f} ± {f.stderr[0]:7.2g}  {f.lb:8.4f} ± "
+              f"{f.stderr[1]:7.2g}  {f.scale:11.5g}")
+    joints = [(lab, e["fit"]) for lab, e in results.items() if isinstance(e, dict)
+              and lab.endswith("joint") and not isinstance(e.get("fit"), Exception)]
+    if len(joints) == 1:
+        print(joints[0][1])
+    elif joints:
+        print(f"\n{'joint':<34} {'n':>8}  {'lc':>18}  {'slope':>18}  {'clipped':>8}")
+        for lab, j in joints:
+            se = dict(zip(j.names, j.stderr))
+            print(f"{lab:<34} {j.n:8d}  {j.multipliers['lc']:8.4f} ± {se.get('lc', float('nan')):7.2g}  "
+                  f"{j.slope:8.4f} ± {se.get('slope', float('nan')):7.2g}  {j.repairs.get('clipped', 0):8d}"
+                  + ("  (on the boundary)" if j.on_boundary else ""))
+
+
+def check_number(opt, v, lo=0.0, hi=math.inf, closed_hi=False):
+    """``UsageError`` unless ``v`` (when given) is a finite number in ``[lo, hi)``."""
+    if v is None:
+        return
+    if not (math.isfinite(v) and v >= lo and (v <= hi if closed_hi else v < hi)):
+        rng = f"[{lo:g}, {hi:g}{']' if closed_hi else ')'}"
+        raise UsageError(f"{opt} {v!r}: must be a finite number in {rng}", option=opt, value=v)
+
