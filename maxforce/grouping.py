@@ -65,6 +65,7 @@ class Grouping:
     rtol: float
     empty: tuple = ()
     reason: str = ""
+    span: tuple | None = None   # by "all": (lowest, highest) measured pressure pooled
 
     @property
     def left_out(self) -> int:
@@ -81,6 +82,11 @@ class Grouping:
         elif self.by == "all":
             s = (f"all {n} snapshots pooled raw into one fit, as asked (--pool), whatever their "
                  "pressures")
+            lo, hi = self.span or (None, None)
+            if lo and hi and hi > (1 + self.rtol) * lo:
+                s += (f"; their pressures span {lo:.4g} to {hi:.4g}: pooled raw, states at "
+                      "different pressures mix force scales and broaden F/<F> (a coefficient of "
+                      "variation above 1 here is the pooling's, not the force law's)")
         elif self.by == "target":
             s = (f"{n} snapshots pooled per stage of the protocol at its target pressure: "
                  f"{k} group(s); a snapshot whose measured pressure is more than {tol} from its "
@@ -169,8 +175,10 @@ def group_snapshots(snapshots, *, by: str = "auto", rtol: float = POOL_RTOL) -> 
                         "single", rtol, empty)
     if by == "all":
         ps = [_pressure(snaps[k]) for k in live]
-        p = float(np.mean(ps)) if all(q is not None for q in ps) else None
-        return Grouping((SnapshotGroup("pooled", tuple(live), pressure=p),), "all", rtol, empty)
+        known = [q for q in ps if q is not None]
+        p = float(np.mean(ps)) if len(known) == len(ps) else None
+        return Grouping((SnapshotGroup("pooled", tuple(live), pressure=p),), "all", rtol, empty,
+                        span=(min(known), max(known)) if known else None)
     no_p = [k for k in live if _pressure(snaps[k]) is None and _target(snaps[k]) is None]
     if no_p and by == "pressure":
         s = snaps[no_p[0]]

@@ -546,8 +546,9 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
             parts = [_kept(contacts[k]) for k in g.members]
             arr = (np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts]))
         pools.append((g, arr, fits(g.label, arr, merge_all(members), g.pressure)))
+    said = []   # notes already printed (warnings, skips)
     if joint:
-        _joint_fits(pools, summ, results, notes, mu_used, threshold, quiet)
+        said += _joint_fits(pools, summ, results, notes, mu_used, threshold, quiet)
     skipped = []
     if bayes:
         todo = [(g, arr, key) for g, arr, fs in pools for key in ("normal", "tangential")
@@ -574,16 +575,20 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
             except MaxforceError as e:
                 skipped.append(f"--compare: {g.label} not compared ({getattr(e, 'reason', '')}: {e})")
     notes += skipped
+    said += skipped
     for n in skipped:
         _say(quiet, f"note: {n}")
     if labels:
         results[labels[0]] = _with_notes(results[labels[0]], notes)
-    if progress:
+    if progress or (progress is None and sys.stderr.isatty()):
         print("writing the report (figures) ...", file=sys.stderr, flush=True)
     page = report(results, out, title=title or f"maxforce fit: {', '.join(_short(f) for f in files[:3])}"
                   + (f" and {len(files) - 3} more" if len(files) > 3 else ""))
     if not quiet:
-        print(f"{grouping.note}\n")
+        for n in notes:
+            if n not in said:          # the warnings and skips were printed as they came
+                print(f"note: {n}")
+        print()
         _print_fit_table(results)
         print(f"\nreport: {page}")
     return results, page
@@ -599,9 +604,12 @@ def _usable(fit, label, flag, skipped):
 
 
 def _joint_fits(pools, summ, results, notes, mu, threshold, quiet):
+    """The joint per group, into ``results``; a large Coulomb repair is warned about and noted.
+    Returns the warnings printed."""
     from .jointfit import fit_joint
     from .mapreduce import fit_joint_sums, merge_all
 
+    warned = []
     for g, arr, _ in pools:
         lab = "joint" if len(pools) == 1 else f"{g.label} joint"
         try:
@@ -625,8 +633,10 @@ def _joint_fits(pools, summ, results, notes, mu, threshold, quiet):
                    "different units or columns, or a packing not at rest (damping forces in the "
                    "total force)")
             notes.append(msg)
+            warned.append(msg)
             if not quiet:
                 print(f"warning: {msg}", file=sys.stderr)
+    return warned
 
 
 def _short(path):

@@ -344,7 +344,8 @@ def test_fit_groups_the_readmes_example_per_pressure(shared_data, tmp_path, caps
     doc = _doc(tmp_path / "p")
     assert doc["numbers"]["marginal/0/label"] == "pooled normal"
     assert doc["numbers"]["marginal/0/la"] == maxforce.fit_marginal(fn).la
-    assert "pooled raw" in (tmp_path / "p" / "index.html").read_text()
+    page = (tmp_path / "p" / "index.html").read_text()
+    assert "pooled raw" in page and "their pressures span 1069 to 7.752e+04" in page
 
 
 # ------------------------------------------------------------------------------ run folders
