@@ -417,6 +417,10 @@ def test_fit_a_liggghts_run_folder_without_options(run_folder, tmp_path, capsys)
     live = [s for s in snaps if np.count_nonzero(s.statistics_mask())]
     assert doc["numbers"]["marginal/0/label"] == f"step {live[0].step} normal"
     assert "joint" in doc["sections"]
+    # the README's form, a glob of the dumps: the deck in the folder above post/ is found too
+    assert main(["fit", str(run_folder / "post" / "pair*.txt"), "--joint", "--out",
+                 str(tmp_path / "g"), "--no-progress"]) == 0
+    assert "in.pour" in (tmp_path / "g" / "index.html").read_text()
     capsys.readouterr()
 
 
