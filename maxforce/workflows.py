@@ -419,6 +419,36 @@ def collect_files(specs, source=None):
     return out, notes
 
 
+#: a ``sniff`` dict with this key says "give me to the other files' read as this option"
+#: (a LIGGGHTS ``wall/gran/local`` dump beside pair dumps: ``walls=``)
+MERGE_AS = "_merge_as"
+
+
+def _merge_roles(src, paths, opts, notes):
+    """Files whose ``sniff`` asks to be merged (:data:`MERGE_AS`) into the other files' read,
+    as that option, when there are other files and the option is not given already."""
+    from .registry import sniff_options
+
+    if len(paths) < 2:
+        return paths, {}
+    roles = {p: sniff_options(src, p).get(MERGE_AS) for p in paths}
+    main_files = [p for p in paths if not roles[p]]
+    merged: dict = {}
+    for p in paths:
+        if roles[p]:
+            merged.setdefault(roles[p], []).append(str(p))
+    if not main_files or not merged:
+        return paths, {}
+    for key, files in merged.items():
+        if key in opts:           # the user said where these go: read them as named
+            return paths, {}
+        opts[key] = files
+        notes.append(f"{len(files)} file(s) merged into the snapshots of the other "
+                     f"{len(main_files)} as {key}= (told from the files: "
+                     f"{', '.join(Path(f).name for f in files[:4])}{' ...' if len(files) > 4 else ''})")
+    return main_files, merged
+
+
 def _option_notes(opts, src_opts):
     return [f"{k} = {v!r} told from the files (pass --option {k}=... to override)"
             for k, v in src_opts.items() if k not in opts]
@@ -484,7 +514,9 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
     opts = dict(options or {})
     if mu is not None and src != "npz":
         opts.setdefault("mu", mu)
+    paths, merged = _merge_roles(src, paths, opts, notes)
     told = sniff_options(src, paths[0])
+    told.pop(MERGE_AS, None)
     notes += _option_notes(opts, told)
     opts = {**told, **opts}
     files = [str(p) for p in paths]

@@ -174,6 +174,16 @@ def test_fit_dumps_the_real_liggghts_writes(liggghts_bin, tmp_path):
     assert doc["numbers"][f"marginal/{2 * len(live) - 2}/n"] == \
         maxforce.fit_marginal(last.fn[last.statistics_mask()]).n
     assert "report:" in r.stdout
+    # the folder itself: of the four decks the one whose compute has the dumps' columns is
+    # used, the wall dump is merged into the pair snapshots (walls=), the rest left aside
+    assert main(["fit", str(tmp_path), "--out", str(tmp_path / "folder"), "--no-progress"]) == 0
+    page = (tmp_path / "folder" / "index.html").read_text()
+    assert "as walls= (told from the files: wall_total.txt)" in page and "in.total" in page
+    merged = maxforce.load("liggghts", tmp_path / "pair_total.txt", input_script=tmp_path / "in.total",
+                           walls=tmp_path / "wall_total.txt")
+    doc = _doc(tmp_path / "folder")
+    assert [doc["numbers"][f"data/{k}/walls"] for k in range(len(merged))] == \
+        [int(c.wall.sum()) for c in merged] and sum(int(c.wall.sum()) for c in merged) > 0
 
 
 def _inproc(args, capsys, cwd, monkeypatch):

@@ -249,11 +249,19 @@ def find_deck(dump: Path, head: bytes):
 def sniff(path, head: bytes):
     """The ``liggghts`` source reads ``path`` when it is a ``dump local`` (``ITEM: TIMESTEP``
     then ``ITEM: NUMBER OF ENTRIES``; a per-atom ``dump custom`` has ``NUMBER OF ATOMS`` and
-    is not one). Returns ``{"input_script": deck}`` when :func:`find_deck` finds its deck."""
+    is not one). Returns ``{"input_script": deck}`` when :func:`find_deck` finds its deck,
+    with ``"_merge_as": "walls"`` when the deck says the dump is a ``wall/gran/local`` one
+    (``maxforce fit`` then merges it into the pair dumps of the same run by time step)."""
     if not head.lstrip().startswith(b"ITEM: TIMESTEP") or b"ITEM: NUMBER OF ENTRIES" not in head:
         return False
     deck = find_deck(Path(path), head)
-    return {"input_script": str(deck)} if deck is not None else True
+    if deck is None:
+        return True
+    out = {"input_script": str(deck)}
+    cid = _entries(head)[0]
+    if keywords_from_script(deck)["computes"][cid][0] == "wall/gran/local":
+        out["_merge_as"] = "walls"      # beside pair dumps, merged into them by time step
+    return out
 
 
 # ---------------------------------------------------------------------- reading
