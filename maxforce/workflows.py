@@ -376,26 +376,40 @@ def guess_source(paths) -> str:
 def collect_files(specs, source=None):
     """The files of ``specs`` to read and a note per directory on what was left aside.
 
-    Files and globs are taken as named. A directory (a run folder) contributes the files a
-    registered source recognises (``sniff``; with ``source`` given, that source's): logs,
-    decks and meshes are left aside and named in the note. When none of its files is
-    recognised, its subdirectories one level down (e.g. ``post/``) are looked at.
+    Files are taken as named. A directory (a run folder) contributes the files a registered
+    source recognises (``sniff``; with ``source`` given, that source's): logs, decks and meshes
+    are left aside and named in the note. When none of its files is recognised, its
+    subdirectories one level down (e.g. ``post/``) are looked at. A glob keeps the files it
+    matches that a source recognises, when some do (else all, so that the error names one).
     """
     from .registry import expand_spec, get, sniff
+
+    import glob
+
+    src = get(source) if source else None
+
+    def takes(q):
+        if src is None:
+            return bool(sniff(q))
+        f = getattr(src, "sniff", None)
+        return True if f is None else bool(sniff(q, names=[source]))
 
     out, notes = [], []
     for spec in specs:
         p = Path(spec)
         if not p.is_dir():
-            out.extend(expand_spec(str(spec)))
+            found = expand_spec(str(spec))
+            if glob.has_magic(str(spec)) and not p.exists() and len(found) > 1:
+                # a glob over a run folder ("run/*"): its logs and decks are left aside too
+                keep = [q for q in found if takes(q)]
+                if keep and len(keep) < len(found):
+                    aside = [q.name for q in found if q not in keep]
+                    notes.append(f"{spec}: {len(keep)} force file(s) read; left aside as not "
+                                 f"force data: {', '.join(aside[:6])}"
+                                 + (f" and {len(aside) - 6} more" if len(aside) > 6 else ""))
+                    found = keep
+            out.extend(found)
             continue
-        src = get(source) if source else None
-
-        def takes(q):
-            if src is None:
-                return bool(sniff(q))
-            f = getattr(src, "sniff", None)
-            return True if f is None else bool(sniff(q, names=[source]))
 
         files = [q for q in expand_spec(p) if takes(q)]
         aside = [q for q in expand_spec(p) if q not in files] if any(p.iterdir()) else []

@@ -276,3 +276,6 @@ def test_builtin_sniffs(tmp_path):
     files, notes = collect_files([tmp_path])
     assert sorted(p.name for p in files) == sorted(k for k, v in names.items() if v)
     assert "log.liggghts.gz" in notes[0] and "in.deck" in notes[0]
+    files, notes = collect_files([str(tmp_path / "*")])      # a glob over the folder, the same
+    assert sorted(p.name for p in files) == sorted(k for k, v in names.items() if v)
+    assert "log.liggghts.gz" in notes[0]
