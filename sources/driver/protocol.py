@@ -19,6 +19,7 @@ from maxforce.ensemble import Run
 from maxforce.errors import NotStaticWarning
 
 from . import checkpoint as _ckpt
+from .measures import love_weber_pressure, state_measures
 
 __all__ = ["make_engine", "simulate", "iter_stages", "to_contacts", "SlipLogFullWarning"]
 
@@ -50,6 +51,10 @@ def to_contacts(table: dict, engine, scene, stage: int, phase: str, target: floa
         opts["pressure_walls"] = float(record["pressure_walls"])
     if stress:
         opts["pressure_stress"] = float(record["pressure_stress"])
+    # the dimensionless state, measured from this table (docs/driver.md, "Snapshots")
+    rigid = scene.physics.contact == "rigid"
+    opts.update(state_measures(table, n=scene.packing.n, area=engine.area(), phi=record["phi"],
+                               kn=None if rigid else scene.physics.kn, d=min(scene.packing.diameters)))
     keep_vectors = stress or "forces" in meas
     return Contacts(
         fn=table["fn"], ft=table["ft"], i=table["i"], j=table["j"], wall=table["wall"],
@@ -68,10 +73,7 @@ def to_contacts(table: dict, engine, scene, stage: int, phase: str, target: floa
 
 
 def _stress_pressure(table, area):
-    if table["fn"].size == 0:
-        return 0.0
-    s = np.einsum("ca,cb->ab", table["branch"], table["force"]) / area
-    return float(np.trace(s) / 2)
+    return love_weber_pressure(table["branch"], table["force"], area)
 
 
 def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
@@ -133,8 +135,10 @@ _FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips
            "steps", "dt", "static", "residual", "ke",
            # servo and slip diagnostics (hertz-mindlin; NaN / False for the rigid model)
            "pressure_top", "undershoot", "servo_v_min", "servo_v_max", "p_min", "p_max",
-           "slip_distance", "slip_work", "capped")
-_DEFAULTS = {"undershoot": False}
+           "slip_distance", "slip_work", "capped",
+           # the preparation stage and the strain drive (0 / NaN where they do not apply)
+           "prepare_steps", "strain_steps", "pressure_before")
+_DEFAULTS = {"undershoot": False, "prepare_steps": 0, "strain_steps": 0}
 
 
 def simulate(scene, *, progress=False, checkpoint=None) -> Run:
