@@ -15,9 +15,12 @@ from __future__ import annotations
 import concurrent.futures as cf
 import math
 import os
+import threading
+import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -25,7 +28,25 @@ from .contacts import Contacts
 from .errors import ArgumentError, DataError, SourceError
 from .scene import Scene
 
-__all__ = ["Run", "Ensemble", "simulate", "simulate_ensemble", "ensemble_seeds"]
+__all__ = ["Run", "Ensemble", "SlipCurve", "simulate", "simulate_ensemble", "ensemble_seeds"]
+
+
+class SlipCurve(NamedTuple):
+    """``N_s(P)`` along the decompression leg (Eq. (35)), the same on a ``Run`` and an ``Ensemble``.
+
+    ``pressure``: measured pressure of each stage from ``P_max`` down (the mean over the runs of
+    an ensemble); ``n_s``: cumulative slip onsets since ``P_max`` (``n_s[0] = 0``; the mean over
+    the runs); ``stderr``: the standard error of that mean over the runs (NaN for one run);
+    ``runs``: how many runs it averages."""
+
+    pressure: np.ndarray
+    n_s: np.ndarray
+    stderr: np.ndarray
+    runs: int
+
+
+_OLD_SLIPS = ("cumulative_slips() returns (P, N_s) on a Run and (P, mean N_s, s.e.) on an Ensemble; "
+              "use slip_curve(), which returns the same SlipCurve(pressure, n_s, stderr, runs) on both")
 
 
 @dataclass(frozen=True, eq=False)
@@ -81,21 +102,28 @@ class Run:
             raise DataError("this scene has no decompression leg (protocol.decompress / decompress_steps)", reason='missing', missing=('decompression',))
         return np.concatenate(([dec[0] - 1], dec))
 
-    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(P, N_s)``: measured pressures of the decompression leg (from ``P_max`` down) and
-        the cumulative number of slips since ``P_max`` (Eq. (35));
-        ``N_s(P_max) = 0``."""
+    def slip_curve(self) -> SlipCurve:
+        """:class:`SlipCurve`: measured pressures of the decompression leg (from ``P_max`` down)
+        and the cumulative number of slip onsets since ``P_max`` (Eq. (35); ``N_s(P_max) = 0``);
+        ``stderr`` is NaN (one run)."""
         self._need_slips()
         k = self.decompression()
         p = np.asarray(self.stages["pressure_walls"])[k]
         s = np.asarray(self.stages["slips"])[k].astype(float)
         s[0] = 0.0
-        return p, np.cumsum(s)
+        return SlipCurve(p, np.cumsum(s), np.full(p.shape, np.nan), 1)
+
+    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray]:
+        """Deprecated: ``(P, N_s)``, the first two fields of :meth:`slip_curve` (an
+        ``Ensemble``'s returns three values; ``slip_curve`` is the same on both)."""
+        warnings.warn(_OLD_SLIPS, DeprecationWarning, stacklevel=2)
+        c = self.slip_curve()
+        return c.pressure, c.n_s
 
     def slip_density(self) -> tuple[np.ndarray, np.ndarray]:
         """``(P, n)``: slips per unit pressure ``n = -dN_s/dP`` for each decompression step,
-        at the step's mid pressure (finite difference of ``cumulative_slips``)."""
-        p, ns = self.cumulative_slips()
+        at the step's mid pressure (finite difference of :meth:`slip_curve`)."""
+        p, ns = self.slip_curve()[:2]
         return 0.5 * (p[1:] + p[:-1]), np.diff(ns) / -np.diff(p)
 
     def snapshot(self, pressure: float) -> Contacts:
@@ -129,13 +157,20 @@ class Ensemble:
     def __getitem__(self, k):
         return self.runs[k]
 
-    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """``(P, mean N_s, standard error)`` over the runs, stage by stage (the paper's Fig.
-        "result" averages 10 legs); ``P`` is the mean measured pressure of each stage."""
-        ps, ns = zip(*(r.cumulative_slips() for r in self.runs))
+    def slip_curve(self) -> SlipCurve:
+        """:class:`SlipCurve` over the runs, stage by stage (the paper's Fig. "result" averages
+        10 legs): the mean measured pressure and the mean ``N_s`` of each stage, and the
+        standard error of that mean (NaN for one run)."""
+        ps, ns = zip(*(r.slip_curve()[:2] for r in self.runs))
         ps, ns = np.array(ps), np.array(ns)
         se = ns.std(axis=0, ddof=1) / math.sqrt(len(ns)) if len(ns) > 1 else np.full(ns.shape[1], np.nan)
-        return ps.mean(axis=0), ns.mean(axis=0), se
+        return SlipCurve(ps.mean(axis=0), ns.mean(axis=0), se, len(ns))
+
+    def cumulative_slips(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Deprecated: ``(P, mean N_s, standard error)``, the first three fields of
+        :meth:`slip_curve` (a ``Run``'s returns two values; ``slip_curve`` is the same on both)."""
+        warnings.warn(_OLD_SLIPS, DeprecationWarning, stacklevel=2)
+        return tuple(self.slip_curve()[:3])
 
     def snapshots(self, pressure: float) -> list[Contacts]:
         """Every run's snapshot at ``pressure``."""
@@ -177,6 +212,40 @@ def _run_one(scene_dict: dict, source: str, options: dict) -> Run:
     return simulate(Scene.from_dict(scene_dict), source=source, **options)
 
 
+#: how often (seconds) a worker of ``simulate_ensemble``'s own pool checks that its parent lives
+PARENT_POLL = 0.5
+
+
+def _end_with_parent():
+    """Initializer of ``simulate_ensemble``'s own worker processes: a daemon thread that ends
+    the worker as soon as its parent process is gone (killed, SIGTERM, a timeout: the parent
+    then runs no cleanup, and an orphaned worker would compute its run to the end). The
+    compiled kernel releases the GIL, so the thread runs during long steps too."""
+    parent = os.getppid()
+
+    def watch():
+        while True:
+            time.sleep(PARENT_POLL)
+            if os.getppid() != parent:
+                os._exit(1)
+
+    threading.Thread(target=watch, name="maxforce-parent-watch", daemon=True).start()
+
+
+def _stop_workers(executor: cf.ProcessPoolExecutor):
+    """Terminate the pool's worker processes now (an interrupt in the parent: Ctrl-C, an
+    exception), instead of waiting for their runs to finish."""
+    procs = list((getattr(executor, "_processes", None) or {}).values())
+    executor.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        if p.is_alive():
+            p.terminate()
+    for p in procs:
+        p.join(timeout=5)
+        if p.is_alive():
+            p.kill()
+
+
 def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, *,
                       source: str = "driver", progress: bool = False,
                       checkpoint_dir: str | os.PathLike | None = None) -> Ensemble:
@@ -189,7 +258,9 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
         Number of runs.
     executor : concurrent.futures.Executor or dask.distributed.Client, optional
         Where to run them. ``None``: a local ``ProcessPoolExecutor`` (one worker per core,
-        at most ``n``), shut down afterwards. A dask ``Client`` is used through
+        at most ``n``), shut down afterwards; its workers end with the call: an exception or
+        ``KeyboardInterrupt`` in this process terminates them, and each worker exits on its
+        own within ``PARENT_POLL`` seconds once this process is gone (SIGTERM, SIGKILL). A dask ``Client`` is used through
         ``client.get_executor()``; an executor you pass is left running.
     source : str
         The registered driver (``"driver"``; see ``maxforce.sources.drivers()``).
@@ -214,7 +285,8 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
     seeds = ensemble_seeds(scene, n)
     own = executor is None
     if own:
-        executor = cf.ProcessPoolExecutor(max_workers=max(1, min(n, os.cpu_count() or 1)))
+        executor = cf.ProcessPoolExecutor(max_workers=max(1, min(n, os.cpu_count() or 1)),
+                                          initializer=_end_with_parent)
     elif hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
         executor = executor.get_executor()
     try:
@@ -232,6 +304,11 @@ def simulate_ensemble(scene: Scene, n: int, executor: cf.Executor | Any = None, 
             it = tqdm(it, total=n, desc="ensemble", unit="run")
         for f in it:
             runs[futs[f]] = f.result()
+    except BaseException:
+        # KeyboardInterrupt, a failed run, ...: no worker of our own pool outlives the call
+        if own:
+            _stop_workers(executor)
+        raise
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)

@@ -30,7 +30,8 @@ TOML layout (every key optional; defaults are the fields' defaults)::
     [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity,
                 # damping_model, restitution, wall_damping, rotational_damping, inertia, coulomb
     [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed,
-                # control, servo_crossings, ramp_crossings, slip_log
+                # control, servo_crossings, ramp_crossings, slip_log, drive, strain_step,
+                # prepare_speed, prepare_damping, prepare_until
     [accuracy]  # dt, dt_factor, dt_rule, iterations, ke_tol, force_tol, pressure_tol, check_every, max_steps, skin
 """
 from __future__ import annotations
@@ -46,7 +47,7 @@ from typing import Any, Mapping
 from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
-           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DT_RULES", "EFFECTS"]
+           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DRIVES", "DT_RULES", "EFFECTS"]
 
 #: What a scene can ask to measure.
 MEASUREMENTS = ("forces", "stress", "walls", "slips")
@@ -56,6 +57,8 @@ CONTACT_MODELS = ("hertz-mindlin", "rigid")
 DAMPING_MODELS = ("paper", "restitution")
 #: What the servo controls (``Protocol.control``).
 CONTROLS = ("mean", "top")
+#: How the walls are driven (``Protocol.drive``): a force servo, or fixed displacement steps.
+DRIVES = ("servo", "strain")
 #: How the time step follows the stages when ``accuracy.dt`` is unset (``Accuracy.dt_rule``).
 DT_RULES = ("stage", "run")
 #: Default servo time constant and target ramp, in elastic crossing times of the box
@@ -74,6 +77,9 @@ EFFECTS = (
     "wall_readout",         # wall forces and pressures stored on each snapshot
     "servo:top",            # a force-controlled (servo) top wall
     "servo:right",          # a force-controlled (servo) right wall
+    "strain:top",           # a strain-controlled top wall (fixed displacement steps)
+    "strain:right",         # a strain-controlled right wall
+    "preparation",          # a preparation stage with its own wall speed and damping
     "decompression",        # the decompression leg
     "gravity",              # a body force
 )
@@ -144,8 +150,9 @@ class Packing:
 @dataclass(frozen=True)
 class Box:
     """The container: a rectangle of height/width ``aspect`` holding the loose packing at
-    packing fraction ``phi0``; walls in ``moving`` are servo-controlled to the target
-    pressure (``("top",)``: uniaxial, the transverse walls fixed)."""
+    packing fraction ``phi0``; walls in ``moving`` are driven to the target pressure, by the
+    servo or in displacement steps (``protocol.drive``; ``("top",)``: uniaxial, the transverse
+    walls fixed)."""
 
     aspect: float = 102 / 57
     phi0: float = 0.45
@@ -279,6 +286,22 @@ class Protocol:
     crossing times (0: a step). In a decompression stage the walls only move outward: no
     re-compression. ``slip_log``: at most this many slip onsets are logged as
     ``(step, i, j)`` (0: none; the counts per stage are always kept).
+
+    ``drive = "strain"`` is the paper's protocol instead of the servo (``docs/driver.md``,
+    "The strain protocol"): the walls in ``box.moving`` move in fixed displacement steps of
+    ``strain_step`` lengths (at most ``wall_speed``), the packing relaxes to static at fixed
+    walls after each step, and a stage ends at the first static state whose Love-Weber
+    pressure has crossed its target (reached or passed it: from below while compressing,
+    from above while decompressing); walls only move inward while compressing and outward
+    while decompressing.
+
+    The preparation stage (before the first stage, from the loose gas): with
+    ``prepare_speed`` set, the moving walls approach at that speed under the global damping
+    ``prepare_damping`` (``None``: ``physics.damping``) until the wall pressure reaches
+    ``prepare_until`` times the first target, as a LIGGGHTS deck compacts before it
+    approaches slowly; then the first stage starts under the scene's own damping. Without
+    ``prepare_speed`` the servo approaches at ``wall_speed`` (its loose approach) and the
+    strain drive prepares at ``wall_speed`` under ``physics.damping``.
     """
 
     compress: tuple[float, ...] = (10.0,)
@@ -291,6 +314,11 @@ class Protocol:
     servo_crossings: float = SERVO_CROSSINGS
     ramp_crossings: float = RAMP_CROSSINGS
     slip_log: int = 1_000_000
+    drive: str = "servo"
+    strain_step: float = 1e-3
+    prepare_speed: float | None = None
+    prepare_damping: float | None = None
+    prepare_until: float = 0.5
 
     def __post_init__(self):
         s = object.__setattr__
@@ -324,6 +352,13 @@ class Protocol:
         s(self, "servo_crossings", _num("protocol.servo_crossings", self.servo_crossings, lo=0, lo_open=True))
         s(self, "ramp_crossings", _num("protocol.ramp_crossings", self.ramp_crossings, lo=0))
         s(self, "slip_log", _num("protocol.slip_log", self.slip_log, lo=0, integer=True))
+        _choice("protocol.drive", self.drive, DRIVES)
+        s(self, "strain_step", _num("protocol.strain_step", self.strain_step, lo=0, lo_open=True))
+        if self.prepare_speed is not None:
+            s(self, "prepare_speed", _num("protocol.prepare_speed", self.prepare_speed, lo=0, lo_open=True))
+        if self.prepare_damping is not None:
+            s(self, "prepare_damping", _num("protocol.prepare_damping", self.prepare_damping, lo=0))
+        s(self, "prepare_until", _num("protocol.prepare_until", self.prepare_until, lo=0, lo_open=True, hi=1))
 
     @property
     def decompression_pressures(self) -> tuple[float, ...]:
@@ -464,6 +499,18 @@ class Scene:
             if ph.mu == 0 and ph.wall_mu_ > 0:
                 raise _err("physics.wall_mu", ph.wall_mu, "contact='rigid' combines friction as a product "
                            "(pymunk), so frictional walls need physics.mu > 0")
+        if pr.drive == "strain" and ph.contact != "hertz-mindlin":
+            raise _err("protocol.drive", pr.drive, "the strain drive steps the walls and relaxes a soft packing; "
+                       "it needs contact = 'hertz-mindlin'")
+        if pr.drive == "strain" and pr.control != "mean":
+            raise _err("protocol.control", pr.control, "the strain drive measures the Love-Weber pressure of the "
+                       "contacts; control = 'top' applies to the servo only")
+        if ph.contact == "rigid" and (pr.prepare_speed is not None or pr.prepare_damping is not None):
+            raise _err("protocol.prepare_speed", pr.prepare_speed, "a preparation stage applies to "
+                       "contact = 'hertz-mindlin' only")
+        if pr.prepare_damping is not None and pr.prepare_speed is None:
+            raise _err("protocol.prepare_damping", pr.prepare_damping, "a preparation damping needs the "
+                       "preparation's wall speed, protocol.prepare_speed")
         if pr.control == "top" and self.box.moving != ("top",):
             raise _err("protocol.control", pr.control, f"'top' controls the top wall's normal stress; it needs "
                        f"box.moving = ['top'] (got {list(self.box.moving)}); use control = 'mean'")
@@ -511,7 +558,8 @@ class Scene:
         ``rotation`` only with friction (disk or wall); ``tangential_history`` only for
         ``hertz-mindlin`` with friction; ``slip_accounting`` only when ``slips`` is
         measured; ``contact_readout`` only when ``forces`` or ``stress`` is; ``servo:<wall>``
-        only for the walls that move; ``decompression`` only with a decompression leg.
+        (``strain:<wall>`` under ``protocol.drive = "strain"``) only for the walls that move;
+        ``preparation`` only with ``protocol.prepare_speed``; ``decompression`` only with a decompression leg.
         """
         ph = self.physics
         friction = ph.mu > 0 or ph.wall_mu_ > 0
@@ -528,7 +576,9 @@ class Scene:
             e.add("stress_tensor")
         if "walls" in self.measure:
             e.add("wall_readout")
-        e |= {f"servo:{w}" for w in self.box.moving}
+        e |= {f"{self.protocol.drive}:{w}" for w in self.box.moving}
+        if self.protocol.prepare_speed is not None:
+            e.add("preparation")
         if self.protocol.decompression_pressures:
             e.add("decompression")
         if ph.gravity != (0.0, 0.0):

@@ -191,7 +191,7 @@ def test_frictionless_scene_carries_no_rotation():
 
 def test_decompression_slips(small_run):
     run = small_run
-    p, ns = run.cumulative_slips()
+    p, ns = run.slip_curve()[:2]
     assert ns[0] == 0 and np.all(np.diff(ns) >= 0) and np.all(np.diff(p) < 0)
     pm, n = run.slip_density()
     assert np.all(n >= 0) and np.all((pm < p[:-1]) & (pm > p[1:]))
@@ -245,7 +245,7 @@ def test_default_scene_runs_static_everywhere():
     run = maxforce.simulate(scenes.default())
     assert run.stages["static"].all()
     assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
-    p, ns = run.cumulative_slips()
+    p, ns = run.slip_curve()[:2]
     assert ns[-1] > 0
 
 
@@ -256,7 +256,7 @@ def test_paper_scene_runs_static_everywhere():
     run = maxforce.simulate(scenes.paper())
     assert run.stages["static"].all()
     assert np.allclose(run.stages["pressure_stress"], run.stages["pressure_walls"], rtol=1e-3)
-    p, ns = run.cumulative_slips()
+    p, ns = run.slip_curve()[:2]
     assert np.all(np.diff(ns) >= 0) and ns[-1] > ns[1] > 0
 
 

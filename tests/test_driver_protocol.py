@@ -133,7 +133,7 @@ def test_slip_distance_and_work_are_positive_where_contacts_slip(default_run):
 
 
 def test_n_s_grows_as_pressure_falls_in_the_default_scene(default_run):
-    p, ns = default_run.cumulative_slips()
+    p, ns = default_run.slip_curve()[:2]
     assert np.all(np.diff(p) < 0)
     assert ns[0] == 0 and np.all(np.diff(ns) > 0)     # every decompression step adds onsets
 

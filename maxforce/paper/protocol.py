@@ -42,7 +42,7 @@ PAPER_PRESSURES = (0.27, 1.0, 5.0, 20.0, 35.4, 83.5)
 
 
 def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[float] = (35.4, 20.0, 5.0, 1.0, 0.27),
-                   loading: Sequence[float] = (20.0, 35.4), **changes):
+                   loading: Sequence[float] = (20.0, 35.4), drive: str = "servo", **changes):
     """``maxforce.scenes.paper()`` run through the paper's pressures on both paths.
 
     Compression through ``loading`` (ascending) to ``top`` (the loading path), then
@@ -55,6 +55,11 @@ def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[floa
     ~280,000 steps at N = 500 and to 0.27 is not static after 400,000; at N = 4000 even
     P = 5 is not static after 400,000 (measured; see docs/science.md). Low pressures are
     reached by unloading, as in the paper.
+
+    ``drive``: ``"servo"`` (default: force-controlled walls, each stage relaxed at its target)
+    or ``"strain"`` (the paper's "displacing the boundary particles": fixed displacement steps
+    of ``protocol.strain_step``, relaxed to static after each, a snapshot where the measured
+    Love-Weber pressure crosses each target; ``protocol.drive`` of the scene, docs/driver.md).
     """
     lo = sorted(float(x) for x in loading)
     un = sorted((float(x) for x in unloading), reverse=True)
@@ -62,7 +67,7 @@ def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[floa
         raise ClaimError("protocol_scene needs at least one unloading pressure", claim="protocol_scene",
                          unloading=un)
     sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un,
-                                                                 "slip_log": 0})
+                                                                 "slip_log": 0, "drive": drive})
     return sc.replace(**changes) if changes else sc
 
 

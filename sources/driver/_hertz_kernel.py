@@ -40,15 +40,18 @@ import math
 
 import numba
 
-__all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance"]
+__all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance", "pack", "PRM_NAMES", "FLAG_NAMES"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
-# prm / flags / sv slots
-KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY, WGN, WGT, DAMPW, STICK = range(16)
-NPRM = 16
-FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY, MODEL, SPRING = range(7)
-NFLAGS = 7
+# prm / flags / sv slots: the names are the one source of the slots (``pack`` builds by name)
+PRM_NAMES = ("kn", "kt", "gamma_n", "gamma_t", "dt", "mu", "wall_mu", "slip_reset", "damp", "skin", "g_x", "g_y",
+             "wall_gamma_n", "wall_gamma_t", "damp_w", "stick")
+KN, KT, GN, GT, DT, MU, WMU, RESET, DAMP, SKIN, GX, GY, WGN, WGT, DAMPW, STICK = range(len(PRM_NAMES))
+NPRM = len(PRM_NAMES)
+FLAG_NAMES = ("friction", "rotation", "wall_friction", "count", "gravity", "model", "spring")
+FRICTION, ROTATION, WALL_FRICTION, COUNT, GRAVITY, MODEL, SPRING = range(len(FLAG_NAMES))
+NFLAGS = len(FLAG_NAMES)
 (S_ACTIVE, S_TARGET, S_APPROACH, S_DECOMP, S_GAIN, S_VMAX, S_TOP, S_RIGHT, S_P0, S_RAMP, S_CLOCK,
  S_CONTROL, S_UMIN, S_UMAX, S_PMIN, S_PMAX) = range(16)
 NSV = 16
@@ -57,6 +60,17 @@ _FA, _FB, _FW, _TA, _TB, _TW = 0, 2, 4, 6, 7, 8
 SCRATCH = 9
 #: a sliding contact sticks again when its tested force falls below min(slip_reset, STICK_RATIO) mu Fn
 STICK_RATIO = 0.9
+
+
+def pack(names, dtype, **values):
+    """The kernel's parameter vector ``prm`` (``names = PRM_NAMES``) or ``flags``
+    (``FLAG_NAMES``) from values given by name: every slot exactly once, nothing else."""
+    import numpy as np
+    missing = [k for k in names if k not in values]
+    extra = sorted(set(values) - set(names))
+    if missing or extra:
+        raise ValueError(f"kernel parameters: missing {missing}, unknown {extra}")
+    return np.array([values[k] for k in names], dtype)
 
 
 @_jit

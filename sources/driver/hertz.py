@@ -36,9 +36,14 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from . import _hertz_kernel as _k
+from . import static as _static
+from .measures import love_weber_pressure
 from .packing import initial_packing
 
 __all__ = ["hertz_mindlin_forces", "HertzEngine"]
+
+#: a strain stage takes at most this many times ``accuracy.max_steps`` steps in all
+STRAIN_BUDGET = 20
 
 # walls: 0 bottom (y=0), 1 top (y=H), 2 left (x=0), 3 right (x=W)
 WALL_NAMES = ("bottom", "top", "left", "right")
@@ -110,6 +115,7 @@ class HertzEngine:
         self.rotation = "rotation" in eff
         self.count_slips = "slip_accounting" in eff
         self.servo = [w for w in ("top", "right") if f"servo:{w}" in eff]
+        self.strain_walls = [w for w in ("top", "right") if f"strain:{w}" in eff]
         x, r, (w, h) = initial_packing(scene, seed) if initial is None else initial
         x, r = np.array(x, float), np.array(r, float)
         self.x, self.r = x, r
@@ -132,6 +138,9 @@ class HertzEngine:
         self.g = np.asarray(ph.gravity, float) if "gravity" in eff else None
         self.skin = acc.skin
         self.servo_crossings = scene.protocol.servo_crossings
+        # the global damping rate and the servo's speed cap now (the preparation's while preparing)
+        self.damping_rate, self.wall_speed = ph.damping, scene.protocol.wall_speed
+        self._preparing = False
         self.step_count = 0
         self.time = 0.0
         self.slips = 0          # particle-particle slip onsets (only with slip_accounting)
@@ -152,24 +161,36 @@ class HertzEngine:
         self._wall_trace = 0.0
         g = (0.0, 0.0) if self.g is None else self.g
         wd = ph.wall_damping
-        self._prm = np.array([self.kn, self.kt, self.gn, self.gt, math.nan, self.mu, self.wall_mu, self.reset,
-                              math.nan, self.skin, g[0], g[1], self.gn if wd else 0.0, self.gt if wd else 0.0,
-                              math.nan, min(self.reset, _k.STICK_RATIO)], float)
         # the run's step (P_max) until a stage sets its own (relax); also the LIGGGHTS deck's
-        self.set_time_step(scene.time_step())
-        self._flags = np.array([self.friction, self.rotation, self.friction and self.wall_mu > 0,
-                                self.count_slips and self.friction, self.g is not None, self.model,
-                                ph.coulomb == "spring"], np.int64)
+        dt = scene.time_step()
+        damp, damp_w = self._damping_factors(ph.damping, dt)
+        self._prm = _k.pack(_k.PRM_NAMES, float, kn=self.kn, kt=self.kt, gamma_n=self.gn, gamma_t=self.gt, dt=dt,
+                            mu=self.mu, wall_mu=self.wall_mu, slip_reset=self.reset, damp=damp, skin=self.skin,
+                            g_x=g[0], g_y=g[1], wall_gamma_n=self.gn if wd else 0.0,
+                            wall_gamma_t=self.gt if wd else 0.0, damp_w=damp_w,
+                            stick=min(self.reset, _k.STICK_RATIO))
+        self.set_time_step(dt)
+        self._flags = _k.pack(_k.FLAG_NAMES, np.int64, friction=self.friction, rotation=self.rotation,
+                              wall_friction=self.friction and self.wall_mu > 0,
+                              count=self.count_slips and self.friction, gravity=self.g is not None,
+                              model=self.model, spring=ph.coulomb == "spring")
 
     def set_time_step(self, dt: float):
         """Integrate with the step ``dt`` from now on: the step itself, the global damping
         factors ``1/(1 + damping dt)`` of translation and rotation, and the kernel's copies.
         Nothing else depends on it: the tangential history is an elongation (it integrates
         ``v_t dt``), the servo's law is a speed and its clock a time."""
-        damping = self.scene.physics.damping
         self.dt = float(dt)
-        self.damp = 1.0 / (1.0 + damping * self.dt)
-        self.damp_w = self.damp if self.scene.physics.rotational_damping else 1.0
+        self._set_damping(self.damping_rate)
+
+    def _damping_factors(self, damping: float, dt: float) -> tuple[float, float]:
+        """``1/(1 + damping dt)`` for translation, and for rotation unless it is undamped."""
+        damp = 1.0 / (1.0 + damping * dt)
+        return damp, damp if self.scene.physics.rotational_damping else 1.0
+
+    def _set_damping(self, damping: float):
+        """The global damping rate from now on (the scene's; the preparation's while preparing)."""
+        self.damp, self.damp_w = self._damping_factors(damping, self.dt)
         self._prm[_k.DT], self._prm[_k.DAMP], self._prm[_k.DAMPW] = self.dt, self.damp, self.damp_w
 
     # ------------------------------------------------------------------ neighbour lists
@@ -336,7 +357,7 @@ class HertzEngine:
         self._approach = p < 0.5 * self.target if approach is None else bool(approach)
         self._gain = self._servo_gain(self.target)
         pr = self.scene.protocol
-        self._sv = np.array([1.0, self.target, self._approach, self._decompressing, self._gain, pr.wall_speed,
+        self._sv = np.array([1.0, self.target, self._approach, self._decompressing, self._gain, self.wall_speed,
                              "top" in self.servo, "right" in self.servo, p0, ramp, 0.0, pr.control == "top",
                              math.inf, -math.inf, math.inf, -math.inf], float)
 
@@ -434,11 +455,9 @@ class HertzEngine:
         return float(np.mean(self.kn * np.sqrt(ov[c] * self.reff[c]) * ov[c]))
 
     def residual(self, fbar: float) -> float:
-        """RMS net force on the disks over the mean normal force (force-balance residual)."""
-        if fbar <= 0:
-            return math.inf
-        f = self.force if self.g is None else self.force + self.m[:, None] * self.g
-        return math.sqrt(float(np.mean(np.einsum("ij,ij->i", f, f)))) / fbar
+        """RMS net force on the disks over the mean normal force (force-balance residual,
+        :func:`.static.residual`; gravity included)."""
+        return _static.residual(self.force if self.g is None else self.force + self.m[:, None] * self.g, fbar)
 
     def packing_fraction(self) -> float:
         return float(np.sum(np.pi * self.r ** 2)) / self.area()
@@ -459,7 +478,12 @@ class HertzEngine:
         energy the Coulomb cap removed from the springs, and the extremes of the servo
         walls' speed and of ``P / target`` over the stage's steps.
         """
+        if self.strain_walls and not self.servo:
+            return self._strain_relax(float(target), max_steps=max_steps, callback=callback)
         acc = self.scene.accuracy
+        steps_in = self.step_count
+        prep = (self.prepare(float(target)) if self.target is None and self.scene.protocol.prepare_speed
+                and not self._preparing else 0)
         p_prev = self.control_pressure() if self.target is not None else 0.0
         # the stage's step (Scene.time_step): its contacts start at the previous target's forces
         self.set_time_step(self.scene.time_step(max(float(target), self.target or 0.0)))
@@ -476,22 +500,23 @@ class HertzEngine:
             self.step(acc.check_every)
             fbar = self.mean_fn()
             res = self.residual(fbar)
-            ke = self.kinetic_energy() / self.n / max(fbar * dmin, 1e-300)
-            rel = self.control_pressure() / self.target - 1
+            ke = _static.ke_ratio(self.kinetic_energy(), self.n, fbar, dmin)
+            p = self.control_pressure()
             if callback is not None:
                 callback(self)
-            if res < acc.force_tol and ke < acc.ke_tol and self._sv[_k.S_CLOCK] >= ramp:
-                if abs(rel) < acc.pressure_tol:
+            if _static.is_static(res, ke, acc) and self._sv[_k.S_CLOCK] >= ramp:
+                if _static.at_target(p, self.target, acc):
                     static = True
                     break
-                if self._decompressing and rel < 0:
+                if self._decompressing and p < self.target:
                     undershoot = True
                     break
         self.wall_v[:] = 0.0
         sv = self._sv
         dacc = self.slip_acc - sacc0
         return {
-            "steps": self.step_count - steps0,
+            "steps": self.step_count - steps_in,
+            "prepare_steps": prep,
             "dt": self.dt,
             "static": static,
             "undershoot": undershoot,
@@ -509,6 +534,127 @@ class HertzEngine:
             "servo_v_max": float(sv[_k.S_UMAX]),
             "p_min": float(sv[_k.S_PMIN]),
             "p_max": float(sv[_k.S_PMAX]),
+        }
+
+    # ------------------------------------------------------------------ preparation, strain drive
+    def _moving(self) -> list[int]:
+        """Wall indices the protocol moves (the servo's or the strain drive's)."""
+        return [{"top": 1, "right": 3}[w] for w in (self.servo or self.strain_walls)]
+
+    def prepare(self, target: float) -> int:
+        """The preparation stage (``protocol.prepare_*``) before the first stage of target
+        ``target``, under the global damping ``prepare_damping`` (default ``physics.damping``)
+        and the wall speed ``prepare_speed`` (default ``wall_speed``); the scene's damping and
+        speed are restored afterwards. Returns the steps taken.
+
+        Servo drive: the loose approach -- the moving walls close in at that speed until the
+        wall pressure reaches ``prepare_until * target``; the servo takes over from there.
+        Strain drive: a servo stage to ``prepare_until * target``, relaxed to static (a
+        packing built by displacement steps from the gas would take thousands of them); the
+        strain steps take it on from that static packing."""
+        pr, acc = self.scene.protocol, self.scene.accuracy
+        speed = pr.wall_speed if pr.prepare_speed is None else pr.prepare_speed
+        steps0 = self.step_count
+        self.damping_rate = self.scene.physics.damping if pr.prepare_damping is None else pr.prepare_damping
+        self.wall_speed = speed
+        p_until = pr.prepare_until * target
+        self._preparing = True
+        try:
+            if self.strain_walls:
+                self.servo = list(self.strain_walls)
+                self.relax(p_until)
+            else:
+                self.set_time_step(self.scene.time_step(target))
+                idx = self._moving()
+                self.wall_v[idx] = -speed
+                while self.step_count - steps0 < acc.max_steps:
+                    self.step(acc.check_every)
+                    if self.wall_pressure() >= p_until:
+                        break
+        finally:
+            self._preparing = False
+            self.wall_v[:] = 0.0
+            if self.strain_walls:
+                self.servo = []
+            self.damping_rate, self.wall_speed = self.scene.physics.damping, pr.wall_speed
+            self._set_damping(self.damping_rate)
+        return self.step_count - steps0
+
+    def love_weber_pressure(self) -> float:
+        """``tr(sigma)/2`` of the contacts' Love-Weber stress now (a read-out: commits nothing)."""
+        t = self.compute_forces(readout=True)
+        return love_weber_pressure(t["branch"], t["force"], self.area())
+
+    def _settle(self, max_steps: int, callback=None):
+        """Step at fixed walls until static (:func:`.static.is_static`) or ``max_steps``;
+        ``(static, residual, ke)``. A packing without contacts (unjammed) stops at once."""
+        acc = self.scene.accuracy
+        dmin = float(self.r.min() * 2)
+        steps0 = self.step_count
+        res = ke = math.inf
+        while self.step_count - steps0 < max_steps:
+            self.step(acc.check_every)
+            fbar = self.mean_fn()
+            if callback is not None:
+                callback(self)
+            if fbar == 0.0:
+                return False, math.inf, math.inf
+            res = self.residual(fbar)
+            ke = _static.ke_ratio(self.kinetic_energy(), self.n, fbar, dmin)
+            if _static.is_static(res, ke, acc):
+                return True, res, ke
+        return False, res, ke
+
+    def _move_walls(self, dist: float):
+        """Move the driven walls by ``dist`` (> 0 outward) at most at ``wall_speed``, landing exactly."""
+        idx = self._moving()
+        nmove = max(1, math.ceil(abs(dist) / (self.scene.protocol.wall_speed * self.dt)))
+        start = self.walls[idx].copy()
+        v = dist / (nmove * self.dt)
+        self.wall_v[idx] = v
+        self.step(nmove)
+        self.wall_v[:] = 0.0
+        self.walls[idx] = start + dist
+        return v
+
+    def _strain_relax(self, target: float, *, max_steps=None, callback=None) -> dict:
+        """One stage of the strain drive (``protocol.drive = "strain"``; docs/driver.md): settle
+        at fixed walls, then move the walls by ``strain_step`` (inward if the Love-Weber
+        pressure is below ``target``, outward if above) and settle again, until the pressure
+        of a static state has crossed the target. The first stage begins with :meth:`prepare`.
+        Each settling is bounded by ``max_steps``, the stage by ``STRAIN_BUDGET`` times it.
+        The record is :meth:`relax`'s, with ``strain_steps`` (displacement steps),
+        ``pressure_before`` (the static pressure one step before the crossing), the wall speed
+        as ``servo_v_min/max`` and the extremes of ``P/target`` over the static states."""
+        acc, pr = self.scene.accuracy, self.scene.protocol
+        max_steps = acc.max_steps if max_steps is None else max_steps
+        steps0, slips0, wslips0 = self.step_count, self.slips, self.wall_slips
+        sacc0 = self.slip_acc.copy()
+        prep = self.prepare(target) if self.target is None else 0
+        self.set_time_step(self.scene.time_step(max(target, self.target or 0.0)))
+        self.target = target
+        self._sv = np.zeros(_k.NSV)
+        static, res, ke = self._settle(max_steps, callback)
+        p = self.love_weber_pressure()
+        outward = p > target
+        ps, v, n = [p], math.nan, 0
+        while (p > target if outward else p < target) and self.step_count - steps0 < STRAIN_BUDGET * max_steps:
+            v = self._move_walls(pr.strain_step if outward else -pr.strain_step)
+            static, res, ke = self._settle(max_steps, callback)
+            p = self.love_weber_pressure()
+            ps.append(p)
+            n += 1
+        crossed = p <= target if outward else p >= target
+        q = np.asarray(ps) / target
+        dacc = self.slip_acc - sacc0
+        return {
+            "steps": self.step_count - steps0, "prepare_steps": prep, "dt": self.dt,
+            "static": bool(static and crossed), "undershoot": False, "residual": res, "ke": ke,
+            "pressure_walls": self.wall_pressure(), "pressure_top": self.top_pressure(),
+            "phi": self.packing_fraction(), "slips": self.slips - slips0, "wall_slips": self.wall_slips - wslips0,
+            "slip_distance": float(dacc[0]), "slip_work": float(dacc[1]), "capped": int(dacc[2]),
+            "servo_v_min": v, "servo_v_max": v, "p_min": float(q.min()), "p_max": float(q.max()),
+            "strain_steps": n, "pressure_before": float(ps[-2]) if n else math.nan,
         }
 
     # ------------------------------------------------------------------ checkpoint

@@ -118,6 +118,10 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
         covering half of the remaining distance (the last one all of it), so the wall slows
         down geometrically as the driver's servo does (1: constant speed, then an abrupt stop).
 
+    With a preparation stage (``protocol.prepare_speed``, ``prepare_damping``) the move to the
+    first height runs at that speed under that global damping (``fix viscous`` swapped before
+    and after it), as a LIGGGHTS compaction does; :func:`drive_like_deck` does the same.
+
     Running ``liggghts -in in.maxforce`` there leaves ``pair.txt`` and ``wall.txt`` (``dump
     local`` with :data:`KEYWORDS`) and ``atoms.txt`` (``id type x y z radius``) at the
     start and at the end. Returns the input script's path.
@@ -172,13 +176,19 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
         nseg = 1 if heights is None else int(segments)
         if nseg < 1:
             raise SceneError("segments", segments, "must be a whole number >= 1")
+        prep_v, prep_d = _preparation(scene)
         for k, x in enumerate(hs):
+            vk = prep_v if k == 0 and prep_v is not None else v0
+            if k == 0 and prep_v is not None:      # the preparation: its own damping for the first move
+                parts.append(f"unfix damp\nfix damp all viscous {prep_d:.12g}")
             first = abs(at - x) / (2 if nseg > 1 else 1)
-            nmove = max(1, int(math.ceil(first / v0 / dt)))
+            nmove = max(1, int(math.ceil(first / vk / dt)))
             for m in range(nseg):
                 frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
                 v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
                 parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
+            if k == 0 and prep_v is not None:
+                parts.append(f"unfix damp\nfix damp all viscous {ph.damping:.12g}")
             parts.append(f"run {steps}")
             nmove *= nseg
             if heights is not None:
@@ -231,10 +241,21 @@ dump da all custom {total} atoms.txt id type x y z radius
     return p
 
 
+def _preparation(scene):
+    """``(speed, damping)`` of the scene's preparation stage (``protocol.prepare_speed``,
+    ``prepare_damping``; the damping defaults to ``physics.damping``), or ``(None, None)``."""
+    pr = scene.protocol
+    if pr.prepare_speed is None:
+        return None, None
+    return pr.prepare_speed, scene.physics.damping if pr.prepare_damping is None else pr.prepare_damping
+
+
 def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1):
     """Run the driver through exactly the strain protocol :func:`write_deck` gives LIGGGHTS
     with ``heights``: the same start, the top wall moved through the same segments at the
     same speeds, held ``steps`` steps at each height; returns one ``Contacts`` per height.
+    With a preparation stage (``protocol.prepare_speed``) the move to the first height runs
+    at that speed under ``prepare_damping``, as the deck's (``fix viscous`` swapped around it).
 
     With both codes under one protocol the comparison tests the contact law, damping and
     integration alone; under the servo (``maxforce.simulate``) it also tests the protocol
@@ -244,15 +265,20 @@ def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None 
     e = HertzEngine(scene, scene.seed)
     dt = e.dt
     v0 = min(scene.protocol.wall_speed, 0.5) if speed is None else float(speed)
+    prep_v, prep_d = _preparation(scene)
     out, at = [], float(e.walls[1])
     for k, x in enumerate(float(h) for h in heights):
+        vk = prep_v if k == 0 and prep_v is not None else v0
+        if k == 0 and prep_v is not None:
+            e._set_damping(prep_d)               # the preparation: the first move at its speed and damping
         first = abs(at - x) / (2 if segments > 1 else 1)
-        nmove = max(1, int(math.ceil(first / v0 / dt)))
+        nmove = max(1, int(math.ceil(first / vk / dt)))
         for m in range(segments):
             frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
             e.wall_v[1] = frac * (x - at) / (nmove * dt)
             e.step(nmove)
         e.wall_v[1] = 0.0
+        e._set_damping(scene.physics.damping)
         e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
         e.step(steps)
         table = e.compute_forces(readout=True)

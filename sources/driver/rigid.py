@@ -20,6 +20,7 @@ import numpy as np
 import pymunk
 import pymunk.batch as pb
 
+from . import static as _static
 from .packing import initial_packing
 
 __all__ = ["RigidEngine"]
@@ -190,8 +191,8 @@ class RigidEngine:
             t = self.compute_forces(readout=True)
             pp = ~t["wall"]
             fbar = float(t["fn"][pp].mean()) if pp.any() else 0.0
-            res = math.sqrt(float(np.mean(np.sum(self.net_force ** 2, axis=1)))) / fbar if fbar > 0 else math.inf
-            ke = self.kinetic_energy() / self.n / max(fbar * dmin, 1e-300)
+            res = _static.residual(self.net_force, fbar)
+            ke = _static.ke_ratio(self.kinetic_energy(), self.n, fbar, dmin)
             if p > 0:
                 # mean pressure -> target (scale-free: only the scale changes); the command
                 # stays within [1/4, 4] x target so the loose approach cannot crush the packing
@@ -199,7 +200,7 @@ class RigidEngine:
                 self.p_cmd = min(4.0 * target, max(0.25 * target, self.p_cmd))
             if callback is not None:
                 callback(self)
-            if res < acc.force_tol and ke < acc.ke_tol and abs(p / target - 1) < acc.pressure_tol:
+            if _static.is_static(res, ke, acc) and _static.at_target(p, target, acc):
                 static = True
                 break
         return {"steps": self.step_count - steps0, "dt": self.dt, "static": static, "residual": res, "ke": ke,
