@@ -131,3 +131,25 @@ def test_deck_and_drive_like_deck_prepare_at_their_own_speed_and_damping(tmp_pat
     monkeypatch.setattr(hertz.HertzEngine, "_set_damping", record)
     snaps = liggghts_deck.drive_like_deck(sc, [h0 - 0.2, h0 - 0.3], steps=100)
     assert len(snaps) == 2 and seen[1:] == [0.1, 1.0, 1.0]
+
+
+def test_paper_protocol_scene_selects_the_drive():
+    from maxforce.paper.protocol import protocol_scene
+    assert protocol_scene(n=200).protocol.drive == "servo"
+    sc = protocol_scene(n=200, drive="strain")
+    assert sc.protocol.drive == "strain" and "strain:top" in sc.effects
+    assert sc.stage_pressures() == protocol_scene(n=200).stage_pressures()
+    with pytest.raises(SceneError, match="protocol.drive"):
+        protocol_scene(n=200, drive="stress")
+
+
+def test_a_resumed_strain_run_is_the_uninterrupted_one(tmp_path, strain_run):
+    ck = tmp_path / "s.ckpt"
+    for k, _rec, _snap in iter_stages(STRAIN, checkpoint=ck):
+        if k == 1:
+            break
+    run = maxforce.simulate(STRAIN, checkpoint=ck)
+    out, _ = strain_run
+    for f in ("pressure_walls", "steps", "strain_steps", "pressure_before", "slips"):
+        assert np.array_equal(run.stages[f], [rec[f] for rec, _s in out]), f
+    assert all(np.array_equal(a.fn, s.fn) for a, (_r, s) in zip(run.snapshots, out))
