@@ -469,3 +469,33 @@ def test_compiled_kernel_equals_its_python_execution():
     assert out[0][2] > 0 and out[0][3] > 1          # slips counted, list rebuilt
     for a, b in zip(*out):
         np.testing.assert_array_equal(np.array(a), np.array(b))
+
+
+def test_kernel_parameters_are_packed_by_name():
+    from maxforce_sources.driver import _hertz_kernel as _k
+    e = HertzEngine(SMALL, 0)
+    ph = SMALL.physics
+    by_name = dict(zip(_k.PRM_NAMES, e._prm))
+    assert by_name["kn"] == ph.kn and by_name["kt"] == ph.kt_ and by_name["slip_reset"] == ph.slip_reset
+    assert by_name["dt"] == e.dt and by_name["damp"] == e.damp and by_name["stick"] == min(ph.slip_reset, _k.STICK_RATIO)
+    assert e._prm[_k.WGN] == by_name["wall_gamma_n"] and e._prm[_k.DAMPW] == by_name["damp_w"]
+    assert not np.isnan(e._prm).any() and e._prm.size == _k.NPRM == len(set(_k.PRM_NAMES))
+    assert dict(zip(_k.FLAG_NAMES, e._flags))["count"] == int("slip_accounting" in SMALL.effects)
+    values = dict(by_name)
+    del values["skin"]
+    with pytest.raises(ValueError, match="missing \\['skin'\\]"):
+        _k.pack(_k.PRM_NAMES, float, **values)
+    with pytest.raises(ValueError, match="unknown \\['skn'\\]"):
+        _k.pack(_k.PRM_NAMES, float, skn=0.3, **values, skin=0.3)
+
+
+def test_one_static_rule_for_both_engines():
+    from types import SimpleNamespace
+    from maxforce_sources.driver import static
+    acc = SimpleNamespace(force_tol=1e-3, ke_tol=1e-8, pressure_tol=1e-3)
+    assert static.is_static(9.99e-4, 9.9e-9, acc) and not static.is_static(1e-3, 0.0, acc)
+    assert not static.is_static(0.0, 1e-8, acc)
+    assert static.at_target(10.0099, 10.0, acc) and not static.at_target(10.011, 10.0, acc)
+    f = np.array([[3.0, 4.0], [0.0, 0.0]])
+    assert static.residual(f, 2.0) == pytest.approx(np.sqrt(12.5) / 2) and static.residual(f, 0.0) == np.inf
+    assert static.ke_ratio(6.0, 3, 2.0, 0.5) == 2.0
