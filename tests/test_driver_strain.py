@@ -153,3 +153,62 @@ def test_a_resumed_strain_run_is_the_uninterrupted_one(tmp_path, strain_run):
     for f in ("pressure_walls", "steps", "strain_steps", "pressure_before", "slips"):
         assert np.array_equal(run.stages[f], [rec[f] for rec, _s in out]), f
     assert all(np.array_equal(a.fn, s.fn) for a, (_r, s) in zip(run.snapshots, out))
+
+
+# ---------------------------------------------------------------------- the strain protocol in LIGGGHTS
+# the LIGGGHTS-equivalent physics of tests/test_driver_liggghts.py, one time step for the run
+LIG_STRAIN = scenes.default(
+    packing={"n": 100}, physics={"kt": 1.2 * 2e5, "slip_reset": 1.0, "wall_mu": 0.0, "damping_model": "restitution",
+                                 "restitution": 0.5, "coulomb": "spring", "inertia": "sphere",
+                                 "rotational_damping": False},
+    protocol={"compress": [50.0], "decompress": [20.0], "drive": "strain", "strain_step": 2e-3,
+              "servo_crossings": 30.0},
+    measure=["forces", "stress", "walls"], accuracy={"dt_rule": "run"})
+
+
+def test_deck_writes_the_strain_protocol_displacement_by_displacement(tmp_path):
+    from maxforce_sources.driver.liggghts_deck import _displacements
+    moves = _displacements(10.0, 9.9905, 2e-3)
+    assert len(moves) == 5 and moves[-1][1] == 9.9905 and np.allclose(np.diff(moves, axis=1)[:-1], -2e-3)
+    text = LIG_STRAIN.to_liggghts(tmp_path, heights=[12.0, 11.99, 11.995], steps=50, strain_step=2e-3).read_text()
+    # one move to the first height (the preparation), then 5 + 3 displacements, each relaxed 50 steps
+    assert text.count("move/mesh") == 1 + 5 + 3 and text.count("run 50\n") == 1 + 5 + 3
+    assert all(f"pair_{k}.txt" in text for k in range(3))
+
+
+@pytest.mark.slow
+@pytest.mark.liggghts
+def test_strain_protocol_in_liggghts_beside_the_driver(liggghts_bin, tmp_path):
+    # the driver's strain run replayed in LIGGGHTS: the same loose start, one move to the height the
+    # driver's preparation reached, then the driver's displacements of strain_step, each relaxed
+    # `relax` steps; the contacts at each stage's crossing height compared with the driver's
+    import math
+    import subprocess
+    from scipy.stats import ks_2samp
+    relax, mu = 4000, LIG_STRAIN.physics.mu
+    out = []
+    for seed in (0, 1):
+        sc = LIG_STRAIN.with_seed(seed)
+        run = maxforce.simulate(sc)
+        assert run.stages["static"].all() and np.all(run.stages["strain_steps"] >= 1)
+        hs = [float(run.stages["prepare_height"][0]), *map(float, run.stages["height"])]
+        d = tmp_path / f"s{seed}"
+        p = sc.to_liggghts(d, heights=hs, steps=relax, strain_step=sc.protocol.strain_step, speed=1.0)
+        subprocess.run([liggghts_bin, "-in", p.name], cwd=d, check=True, capture_output=True, timeout=900)
+        lig = [maxforce.load("liggghts", d / f"pair_{k}.txt", input_script=p)[-1] for k in range(1, len(hs))]
+        parts = [[(c.fn[c.fn > 0], c.ft[c.fn > 0]) for c in (s.select(walls=False) for s in snaps)]
+                 for snaps in (run.snapshots, lig)]
+        out.append(parts)
+    for k in range(len(LIG_STRAIN.stages())):
+        xs = [[fn / fn.mean() for fn, _ in (o[c][k] for o in out)] for c in (0, 1)]     # [driver, lig][seed]
+        scatter = ks_2samp(xs[1][0], xs[1][1]).statistic
+        for s in range(2):
+            n1, n2 = xs[0][s].size, xs[1][s].size
+            tol = max(2 * scatter, 1.358 * math.sqrt((n1 + n2) / (n1 * n2)))
+            assert ks_2samp(xs[0][s], xs[1][s]).statistic <= tol, (k, s)
+            # the same number of contacts (coordination) within the seeds' spread
+            spread = max(abs(xs[1][0].size - xs[1][1].size), 3 * math.sqrt(n2))
+            assert abs(n1 - n2) <= 2 * spread, (k, s, n1, n2)
+            # relaxed at fixed walls in both codes: hardly a contact at the Coulomb limit
+            for fn, ft in (out[s][0][k], out[s][1][k]):
+                assert np.mean(ft >= 0.999 * mu * fn) < 0.05

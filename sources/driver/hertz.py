@@ -517,6 +517,7 @@ class HertzEngine:
         return {
             "steps": self.step_count - steps_in,
             "prepare_steps": prep,
+            "height": float(self.walls[1] - self.walls[0]),
             "dt": self.dt,
             "static": static,
             "undershoot": undershoot,
@@ -631,6 +632,7 @@ class HertzEngine:
         steps0, slips0, wslips0 = self.step_count, self.slips, self.wall_slips
         sacc0 = self.slip_acc.copy()
         prep = self.prepare(target) if self.target is None else 0
+        h_prep = float(self.walls[1] - self.walls[0]) if prep else math.nan
         self.set_time_step(self.scene.time_step(max(target, self.target or 0.0)))
         self.target = target
         self._sv = np.zeros(_k.NSV)
@@ -655,6 +657,7 @@ class HertzEngine:
             "slip_distance": float(dacc[0]), "slip_work": float(dacc[1]), "capped": int(dacc[2]),
             "servo_v_min": v, "servo_v_max": v, "p_min": float(q.min()), "p_max": float(q.max()),
             "strain_steps": n, "pressure_before": float(ps[-2]) if n else math.nan,
+            "height": float(self.walls[1] - self.walls[0]), "prepare_height": h_prep,
         }
 
     # ------------------------------------------------------------------ checkpoint

@@ -94,8 +94,18 @@ def _stl(path: Path, name: str, corners):
         f.write(f"endsolid {name}\n")
 
 
+def _displacements(start: float, end: float, step: float):
+    """``(from, to)`` of each displacement of ``step`` from ``start`` towards ``end``, the last
+    one shorter so that it lands on ``end`` (the strain protocol between two heights)."""
+    n = max(1, int(math.ceil(abs(end - start) / step - 1e-9)))
+    sign = 1.0 if end > start else -1.0
+    pos = [start + sign * step * i for i in range(n)] + [end]
+    return list(zip(pos[:-1], pos[1:]))
+
+
 def write_deck(scene, directory, *, height: float | None = None, heights=None, steps: int = 50_000,
-               speed: float | None = None, kp: float = 5.0, segments: int = 1) -> Path:
+               speed: float | None = None, kp: float = 5.0, segments: int = 1,
+               strain_step: float | None = None) -> Path:
     """Write ``in.maxforce``, ``data.maxforce`` and four wall meshes into ``directory``.
 
     Parameters
@@ -112,7 +122,15 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
         contacts of stage ``k`` to ``pair_<k>.txt`` and ``wall_<k>.txt``. Use the heights
         of a driver run's stages to compare both codes stage by stage at equal packing fraction.
     steps : int
-        Relaxation steps (after the compression, with ``height``; per stage with ``heights``).
+        Relaxation steps (after the compression, with ``height``; per stage with ``heights``;
+        per displacement with ``strain_step``).
+    strain_step : float, optional
+        With ``heights``: the strain protocol (``protocol.drive = "strain"``) -- the first
+        height is reached in one move (the preparation), each later one in displacements of
+        ``strain_step`` lengths (the last one shorter, landing on the height), each relaxed
+        ``steps`` steps; the contacts are dumped at each height. Give the heights a driver's
+        strain run reached (``run.stages["prepare_height"][0]``, then ``run.stages["height"]``)
+        to replay its displacements.
     segments : int
         With ``heights``: approach each height in this many moves of equal duration, each
         covering half of the remaining distance (the last one all of it), so the wall slows
@@ -181,20 +199,30 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
             vk = prep_v if k == 0 and prep_v is not None else v0
             if k == 0 and prep_v is not None:      # the preparation: its own damping for the first move
                 parts.append(f"unfix damp\nfix damp all viscous {prep_d:.12g}")
-            first = abs(at - x) / (2 if nseg > 1 else 1)
-            nmove = max(1, int(math.ceil(first / vk / dt)))
-            for m in range(nseg):
-                frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
-                v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
-                parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
-            if k == 0 and prep_v is not None:
-                parts.append(f"unfix damp\nfix damp all viscous {ph.damping:.12g}")
-            parts.append(f"run {steps}")
-            nmove *= nseg
+            if k > 0 and strain_step is not None:
+                # the strain protocol: displacements of strain_step, each relaxed `steps` steps
+                for a, b in _displacements(at, x, strain_step):
+                    nm = max(1, int(math.ceil(abs(b - a) / vk / dt)))
+                    parts.append(f"fix movetop all move/mesh mesh top linear 0. {(b - a) / (nm * dt):.15g} 0.\n"
+                                 f"run {nm}\nunfix movetop\nrun {steps}")
+                    total += nm + steps
+                nmove = 0
+            else:
+                first = abs(at - x) / (2 if nseg > 1 else 1)
+                nmove = max(1, int(math.ceil(first / vk / dt)))
+                for m in range(nseg):
+                    frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
+                    v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
+                    parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
+                if k == 0 and prep_v is not None:
+                    parts.append(f"unfix damp\nfix damp all viscous {ph.damping:.12g}")
+                parts.append(f"run {steps}")
+                nmove *= nseg
+                total += steps
             if heights is not None:
                 parts.append(f"dump dp{k} all local 1 pair_{k}.txt {cols}\ndump dw{k} all local 1 wall_{k}.txt {wcols}\n"
                              f"run 0\nundump dp{k}\nundump dw{k}")
-            total += nmove + steps
+            total += nmove
             at = x
         runs = "\n".join(parts)
         if heights is not None:
@@ -250,7 +278,8 @@ def _preparation(scene):
     return pr.prepare_speed, scene.physics.damping if pr.prepare_damping is None else pr.prepare_damping
 
 
-def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1):
+def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1,
+                    strain_step: float | None = None):
     """Run the driver through exactly the strain protocol :func:`write_deck` gives LIGGGHTS
     with ``heights``: the same start, the top wall moved through the same segments at the
     same speeds, held ``steps`` steps at each height; returns one ``Contacts`` per height.
@@ -269,18 +298,27 @@ def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None 
     out, at = [], float(e.walls[1])
     for k, x in enumerate(float(h) for h in heights):
         vk = prep_v if k == 0 and prep_v is not None else v0
-        if k == 0 and prep_v is not None:
-            e._set_damping(prep_d)               # the preparation: the first move at its speed and damping
-        first = abs(at - x) / (2 if segments > 1 else 1)
-        nmove = max(1, int(math.ceil(first / vk / dt)))
-        for m in range(segments):
-            frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
-            e.wall_v[1] = frac * (x - at) / (nmove * dt)
-            e.step(nmove)
-        e.wall_v[1] = 0.0
-        e._set_damping(scene.physics.damping)
-        e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
-        e.step(steps)
+        if k > 0 and strain_step is not None:
+            for a, b in _displacements(at, x, strain_step):
+                nm = max(1, int(math.ceil(abs(b - a) / vk / dt)))
+                e.wall_v[1] = (b - a) / (nm * dt)
+                e.step(nm)
+                e.wall_v[1] = 0.0
+                e.walls[1] = b
+                e.step(steps)
+        else:
+            if k == 0 and prep_v is not None:
+                e._set_damping(prep_d)               # the preparation: the first move at its speed and damping
+            first = abs(at - x) / (2 if segments > 1 else 1)
+            nmove = max(1, int(math.ceil(first / vk / dt)))
+            for m in range(segments):
+                frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
+                e.wall_v[1] = frac * (x - at) / (nmove * dt)
+                e.step(nmove)
+            e.wall_v[1] = 0.0
+            e._set_damping(scene.physics.damping)
+            e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
+            e.step(steps)
         table = e.compute_forces(readout=True)
         fbar = e.mean_fn()
         rec = {"static": False, "residual": e.residual(fbar), "ke": e.kinetic_energy(),

@@ -137,7 +137,9 @@ _FIELDS = ("phase", "target", "pressure_walls", "pressure_stress", "phi", "slips
            "pressure_top", "undershoot", "servo_v_min", "servo_v_max", "p_min", "p_max",
            "slip_distance", "slip_work", "capped",
            # the preparation stage and the strain drive (0 / NaN where they do not apply)
-           "prepare_steps", "strain_steps", "pressure_before")
+           "prepare_steps", "strain_steps", "pressure_before",
+           # the top wall's height above the bottom at the end of the stage / of the preparation
+           "height", "prepare_height")
 _DEFAULTS = {"undershoot": False, "prepare_steps": 0, "strain_steps": 0}
 
 
