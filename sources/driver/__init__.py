@@ -15,7 +15,9 @@ Which engine does what (``scene.physics.contact`` chooses):
   its own compiled with numba (:mod:`._hertz_kernel`); it does not use pymunk.
 * ``"rigid"``: :mod:`.rigid`, pymunk's rigid-body impulse solver.
 
-:mod:`.protocol` runs the stages (relax to static, read out) on either engine,
+:mod:`.protocol` runs the stages (relax to static, read out) on either engine, under the
+force servo or the strain drive (``protocol.drive``), :mod:`.static` holds the one stopping
+rule of both engines, :mod:`.measures` the dimensionless state every snapshot records,
 :mod:`.packing` builds the initial packing, :mod:`.liggghts_deck` writes the LIGGGHTS deck.
 The registry name ``"pymunk"`` is an alias of ``"driver"`` (with a ``DeprecationWarning``).
 """
