@@ -94,8 +94,18 @@ def _stl(path: Path, name: str, corners):
         f.write(f"endsolid {name}\n")
 
 
+def _displacements(start: float, end: float, step: float):
+    """``(from, to)`` of each displacement of ``step`` from ``start`` towards ``end``, the last
+    one shorter so that it lands on ``end`` (the strain protocol between two heights)."""
+    n = max(1, int(math.ceil(abs(end - start) / step - 1e-9)))
+    sign = 1.0 if end > start else -1.0
+    pos = [start + sign * step * i for i in range(n)] + [end]
+    return list(zip(pos[:-1], pos[1:]))
+
+
 def write_deck(scene, directory, *, height: float | None = None, heights=None, steps: int = 50_000,
-               speed: float | None = None, kp: float = 5.0, segments: int = 1) -> Path:
+               speed: float | None = None, kp: float = 5.0, segments: int = 1,
+               strain_step: float | None = None) -> Path:
     """Write ``in.maxforce``, ``data.maxforce`` and four wall meshes into ``directory``.
 
     Parameters
@@ -112,11 +122,23 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
         contacts of stage ``k`` to ``pair_<k>.txt`` and ``wall_<k>.txt``. Use the heights
         of a driver run's stages to compare both codes stage by stage at equal packing fraction.
     steps : int
-        Relaxation steps (after the compression, with ``height``; per stage with ``heights``).
+        Relaxation steps (after the compression, with ``height``; per stage with ``heights``;
+        per displacement with ``strain_step``).
+    strain_step : float, optional
+        With ``heights``: the strain protocol (``protocol.drive = "strain"``) -- the first
+        height is reached in one move (the preparation), each later one in displacements of
+        ``strain_step`` lengths (the last one shorter, landing on the height), each relaxed
+        ``steps`` steps; the contacts are dumped at each height. Give the heights a driver's
+        strain run reached (``run.stages["prepare_height"][0]``, then ``run.stages["height"]``)
+        to replay its displacements.
     segments : int
         With ``heights``: approach each height in this many moves of equal duration, each
         covering half of the remaining distance (the last one all of it), so the wall slows
         down geometrically as the driver's servo does (1: constant speed, then an abrupt stop).
+
+    With a preparation stage (``protocol.prepare_speed``, ``prepare_damping``) the move to the
+    first height runs at that speed under that global damping (``fix viscous`` swapped before
+    and after it), as a LIGGGHTS compaction does; :func:`drive_like_deck` does the same.
 
     Running ``liggghts -in in.maxforce`` there leaves ``pair.txt`` and ``wall.txt`` (``dump
     local`` with :data:`KEYWORDS`) and ``atoms.txt`` (``id type x y z radius``) at the
@@ -172,19 +194,35 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
         nseg = 1 if heights is None else int(segments)
         if nseg < 1:
             raise SceneError("segments", segments, "must be a whole number >= 1")
+        prep_v, prep_d = _preparation(scene)
         for k, x in enumerate(hs):
-            first = abs(at - x) / (2 if nseg > 1 else 1)
-            nmove = max(1, int(math.ceil(first / v0 / dt)))
-            for m in range(nseg):
-                frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
-                v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
-                parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
-            parts.append(f"run {steps}")
-            nmove *= nseg
+            vk = prep_v if k == 0 and prep_v is not None else v0
+            if k == 0 and prep_v is not None:      # the preparation: its own damping for the first move
+                parts.append(f"unfix damp\nfix damp all viscous {prep_d:.12g}")
+            if k > 0 and strain_step is not None:
+                # the strain protocol: displacements of strain_step, each relaxed `steps` steps
+                for a, b in _displacements(at, x, strain_step):
+                    nm = max(1, int(math.ceil(abs(b - a) / vk / dt)))
+                    parts.append(f"fix movetop all move/mesh mesh top linear 0. {(b - a) / (nm * dt):.15g} 0.\n"
+                                 f"run {nm}\nunfix movetop\nrun {steps}")
+                    total += nm + steps
+                nmove = 0
+            else:
+                first = abs(at - x) / (2 if nseg > 1 else 1)
+                nmove = max(1, int(math.ceil(first / vk / dt)))
+                for m in range(nseg):
+                    frac = 0.5 ** (m + 1) if m < nseg - 1 else 0.5 ** m   # of the whole distance
+                    v = frac * (x - at) / (nmove * dt)                     # lands exactly on the height
+                    parts.append(f"fix movetop all move/mesh mesh top linear 0. {v:.15g} 0.\nrun {nmove}\nunfix movetop")
+                if k == 0 and prep_v is not None:
+                    parts.append(f"unfix damp\nfix damp all viscous {ph.damping:.12g}")
+                parts.append(f"run {steps}")
+                nmove *= nseg
+                total += steps
             if heights is not None:
                 parts.append(f"dump dp{k} all local 1 pair_{k}.txt {cols}\ndump dw{k} all local 1 wall_{k}.txt {wcols}\n"
                              f"run 0\nundump dp{k}\nundump dw{k}")
-            total += nmove + steps
+            total += nmove
             at = x
         runs = "\n".join(parts)
         if heights is not None:
@@ -231,10 +269,22 @@ dump da all custom {total} atoms.txt id type x y z radius
     return p
 
 
-def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1):
+def _preparation(scene):
+    """``(speed, damping)`` of the scene's preparation stage (``protocol.prepare_speed``,
+    ``prepare_damping``; the damping defaults to ``physics.damping``), or ``(None, None)``."""
+    pr = scene.protocol
+    if pr.prepare_speed is None:
+        return None, None
+    return pr.prepare_speed, scene.physics.damping if pr.prepare_damping is None else pr.prepare_damping
+
+
+def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None = None, segments: int = 1,
+                    strain_step: float | None = None):
     """Run the driver through exactly the strain protocol :func:`write_deck` gives LIGGGHTS
     with ``heights``: the same start, the top wall moved through the same segments at the
     same speeds, held ``steps`` steps at each height; returns one ``Contacts`` per height.
+    With a preparation stage (``protocol.prepare_speed``) the move to the first height runs
+    at that speed under ``prepare_damping``, as the deck's (``fix viscous`` swapped around it).
 
     With both codes under one protocol the comparison tests the contact law, damping and
     integration alone; under the servo (``maxforce.simulate``) it also tests the protocol
@@ -244,17 +294,31 @@ def drive_like_deck(scene, heights, *, steps: int = 50_000, speed: float | None 
     e = HertzEngine(scene, scene.seed)
     dt = e.dt
     v0 = min(scene.protocol.wall_speed, 0.5) if speed is None else float(speed)
+    prep_v, prep_d = _preparation(scene)
     out, at = [], float(e.walls[1])
     for k, x in enumerate(float(h) for h in heights):
-        first = abs(at - x) / (2 if segments > 1 else 1)
-        nmove = max(1, int(math.ceil(first / v0 / dt)))
-        for m in range(segments):
-            frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
-            e.wall_v[1] = frac * (x - at) / (nmove * dt)
-            e.step(nmove)
-        e.wall_v[1] = 0.0
-        e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
-        e.step(steps)
+        vk = prep_v if k == 0 and prep_v is not None else v0
+        if k > 0 and strain_step is not None:
+            for a, b in _displacements(at, x, strain_step):
+                nm = max(1, int(math.ceil(abs(b - a) / vk / dt)))
+                e.wall_v[1] = (b - a) / (nm * dt)
+                e.step(nm)
+                e.wall_v[1] = 0.0
+                e.walls[1] = b
+                e.step(steps)
+        else:
+            if k == 0 and prep_v is not None:
+                e._set_damping(prep_d)               # the preparation: the first move at its speed and damping
+            first = abs(at - x) / (2 if segments > 1 else 1)
+            nmove = max(1, int(math.ceil(first / vk / dt)))
+            for m in range(segments):
+                frac = 0.5 ** (m + 1) if m < segments - 1 else 0.5 ** m
+                e.wall_v[1] = frac * (x - at) / (nmove * dt)
+                e.step(nmove)
+            e.wall_v[1] = 0.0
+            e._set_damping(scene.physics.damping)
+            e.walls[1] = x          # the deck's mesh lands on the height; remove the last rounding
+            e.step(steps)
         table = e.compute_forces(readout=True)
         fbar = e.mean_fn()
         rec = {"static": False, "residual": e.residual(fbar), "ke": e.kinetic_energy(),
