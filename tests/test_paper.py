@@ -253,7 +253,7 @@ def test_evaluate_on_constructed_runs_splits_paths_and_reports_missing_slips():
         runs.append(Run(scene, stages, [snaps[0], snaps[1], back[0]], (0, 1, 2)))
     split = pp.split_paths(runs)
     assert len(split["loading"]) == 4 and len(split["unloading"]) == 4  # the 20 stage is in both
-    rep = pp.evaluate(runs)
+    rep = pp.evaluate(runs, lc_test=0)
     assert rep.slips is None and "slips" in rep.note
     assert [round(r.pressure) for r in rep.paths["unloading"].correlation.rows] == [20, 5]
     assert rep.legs == 2 and "(-0.99, 0.69)" in rep.table()

@@ -43,8 +43,9 @@ def test_reduced_protocol_claims(reduced):
     top, low = m.get(83.5, "normal"), m.get(0.27, "normal")
     assert top.has_maximum and top.la < -0.2
     assert low.la > top.la + 3 * math.hypot(low.la_ens_se, top.la_ens_se)
-    # <xn xt> is never 1
+    # <xn xt> is never 1, and is below the wedge's own 1 + CV_n^2 (measured: by 0.08-0.15)
     assert all(x.one_excluded and x.xnxt > 1.1 for x in un.correlation.rows)
+    assert all(x.excess < -3 * max(x.excess_se, x.excess_ens_se) for x in un.correlation.rows)
     # the coulomb-gap density near 0 is larger at the lowest than at the highest pressure
     g_top, g_low = un.gap.rows[0], un.gap.rows[-1]
     assert g_low.pressure < 0.3 < 80 < g_top.pressure
@@ -58,41 +59,44 @@ def test_reduced_protocol_claims(reduced):
 
 
 def test_reduced_protocol_verdicts_follow_the_claims(reduced, tmp_path):
-    """Each verdict says what its table says, by its stated criterion; the report shows them."""
+    """Each verdict says what its table says, by its stated criterion; the saved JSON is judged
+    the same; the report shows them."""
     import maxforce
 
-    v = {x.claim: x for x in reduced.verdicts()}
+    vs = reduced.verdicts()
+    v = {x.key: x for x in vs}
+    assert set(pp.CLAIMS) <= set(v)          # every registered claim gives a verdict here
     un = reduced.paths["unloading"]
-    assert v["<xn xt> is never 1"].holds is all(r.one_excluded for r in un.correlation.rows)
-    g = sorted(un.gap.rows, key=lambda r: r.pressure)
-    def err(r):
-        return max(r.mass_se, r.mass_ens_se)
-    assert all(r.mass_ens_se > 0 for r in g)   # 3 legs: a snapshot-to-snapshot s.e.
-    piles = g[0].mass - g[-1].mass > 2 * math.hypot(err(g[0]), err(g[-1]))
-    assert v["P(Y) piles up at Y = 0 as P falls"].holds is piles
+    ex = [abs(r.excess) > 1.96 * max(r.excess_se, r.excess_ens_se) for r in un.correlation.rows]
+    assert v["xnxt"].holds is all(ex)
+    assert all(r.lc_replicates == 19 and r.lc_legs == 3 for r in un.correlation.rows)
+    assert v["lc"].holds in (True, False)
     o = un.origin
-    assert v["P2(0, 0; P) grows like 1/P^2"].holds is o.minus_two_inside
-    inner = [r for r in un.correlation.rows if not r.on_boundary]
-    lc = v["lc is weak in P but clearly nonzero"].holds
-    assert lc is (all(r.lc_nonzero for r in inner) if inner else None)
-    n = sorted((r for r in un.multipliers.rows if r.component == "normal"), key=lambda r: r.pressure)
-    assert v["the normal pdf loses its maximum at low P"].holds is bool(n[-1].has_maximum and not n[0].has_maximum)
+    assert v["origin"].holds is pp.equivalence(o.k, o.k_se, -2.0, pp.P2_MARGIN)
+    # decompression stages: 20, 1, 0.27 (the loading top 83.5 is not one): the trend's input
+    assert "along decompression: 20" in v["pile-up"].measured and "83" not in v["pile-up"].measured
+    # two steps below P_max: too coarse for a statement on N_s
+    assert v["slips"].holds is None and "too coarse" in v["slips"].measured
     top = reduced.paths["loading"].multipliers.get(83.5, "normal")
     ea, eb = max(top.la_se, top.la_ens_se), max(top.lb_se, top.lb_ens_se)
     agree = abs(top.la + 0.99) <= 2 * ea + 0.005 and abs(top.lb - 0.69) <= 2 * eb + 0.005
-    assert v["fit at P = 83.5, normal"].holds is agree
-    assert all(x.holds in (True, False, None) and x.criterion for x in v.values())
+    table = {x.claim: x for x in vs if x.key == "table"}
+    assert table["fit at P = 83.5, normal"].holds is agree
+    assert all(x.holds in (True, False, None) and x.criterion and x.reason for x in vs)
+    # judged again from the saved form: the same verdicts
+    saved = json.loads(json.dumps(reduced.to_dict()))
+    assert [x.to_dict() for x in pp.verdicts(saved)] == [x.to_dict() for x in vs]
     assert "[holds]" in str(reduced) or "[fails]" in str(reduced)
     page = maxforce.report(reduced, tmp_path / "rep")
     doc = json.loads((tmp_path / "rep" / "results.json").read_text())
     assert "paper" in doc["sections"] and "paper-0" in doc["figures"]
     assert doc["numbers"]["paper/0/legs"] == 3
-    assert [doc["numbers"][f"paper/0/verdict/{i}/holds"] for i in range(len(v))] == [x.holds for x in v.values()]
-    assert "the paper" in page.read_text()
+    assert [doc["numbers"][f"paper/0/verdict/{i}/holds"] for i in range(len(vs))] == [x.holds for x in vs]
+    assert "the paper" in page.read_text() and "why this criterion" in page.read_text()
 
 
 def test_printed_rounding():
-    from maxforce.paper.protocol import _agrees, _printed
+    from maxforce.paper.registry import _agrees, _printed
 
     assert _printed(0.69) == pytest.approx(0.005) and _printed(0.1) == pytest.approx(0.05)
     assert _printed(-0.99) == pytest.approx(0.005) and _printed(0.01) == pytest.approx(0.005)

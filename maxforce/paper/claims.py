@@ -33,7 +33,8 @@ maximum-likelihood fit (contacts taken as independent); with two or more snapsho
 group the snapshot-to-snapshot standard error is reported beside them (``ens_se``),
 which also carries the correlations between contacts of one packing.
 
-``PAPER_TABLE`` holds the paper's fitted multipliers (Figs. comsim1, comsim2, low).
+``PAPER_TABLE`` (from :mod:`maxforce.paper.numbers`) holds the paper's fitted multipliers
+(Figs. comsim1, comsim2, low).
 """
 from __future__ import annotations
 
@@ -50,6 +51,8 @@ from ..errors import FitError, MaxforceError
 from ..fitting import fit_marginal
 from ..joint import coulomb_joint
 from ..jointfit import fit_joint
+from . import criteria
+from .numbers import PAPER_TABLE
 
 __all__ = [
     "PAPER_TABLE",
@@ -73,13 +76,6 @@ __all__ = [
     "slip_growth",
     "paper_comparison",
 ]
-
-#: The paper's fitted marginal multipliers ``(la, lb)`` at P = 83.5, 20, 0.27 (simulations).
-PAPER_TABLE = {
-    83.5: {"normal": (-0.99, 0.69), "tangential": (0.65, 0.10)},
-    20.0: {"normal": (-0.44, 0.48), "tangential": (0.96, 0.01)},
-    0.27: {"normal": (0.1, 0.28), "tangential": (0.97, 0.01)},
-}
 
 _Z95 = float(special.ndtri(0.975))
 
@@ -370,6 +366,18 @@ class CorrelationRow(_Result):
     on_boundary: bool
     one_excluded: bool  # 1 is outside the 95% interval of <xn xt>
     lc_nonzero: bool | None  # 0 is outside the 95% interval of lc (None: fit on the boundary)
+    xnxt_wedge: float = math.nan     # <xn^2> = 1 + CV_n^2: <xn xt> of the wedge alone
+    excess: float = math.nan         # <xn xt> - <xn^2> (criteria.wedge_excess)
+    excess_se: float = math.nan
+    excess_ens_se: float = math.nan
+    lc_ens_mean: float = math.nan    # lc fitted per snapshot: mean and its s.e. over snapshots
+    lc_ens_se: float = math.nan
+    lc_legs: int = 0
+    lc_lr: float = math.nan          # 2 (ll - ll(lc = 0)) (criteria.lc_lr_test)
+    lc_p: float = math.nan           # its parametric-bootstrap p-value
+    lc_p_wilks: float = math.nan     # chi-square(1), beside it (not valid on a boundary)
+    lc_replicates: int = 0
+    lc_null_on_boundary: bool | None = None
 
 
 @dataclass(frozen=True)
@@ -378,6 +386,7 @@ class CorrelationTable(_Result):
 
     rows: tuple
     joint_fits: tuple = field(default=(), repr=False, compare=False, metadata={"to_dict": False})
+    part_fits: tuple = field(default=(), repr=False, compare=False, metadata={"to_dict": False})
 
     def __str__(self):
         out = ["correlation vs pressure: <xn xt> (never 1?) and lc of Eq. (P2,a) (nonzero?), 95% intervals",
@@ -387,6 +396,13 @@ class CorrelationTable(_Result):
             out.append(f"{r.pressure:8.4g} {_pm(r.xnxt, r.xnxt_se):>18} {str(r.one_excluded):>5} "
                        f"{_pm(r.lc, r.lc_se):>18} {'-' if r.lc_nonzero is None else str(r.lc_nonzero):>5} "
                        f"{r.lc_paper:12.3f}{b}")
+        out.append("beyond the wedge: <xn xt> - <xn^2> (0 if Ft/Fn is independent of Fn); lc = 0 by a "
+                   "bootstrap likelihood ratio")
+        for r in self.rows:
+            ens = "" if math.isnan(r.excess_ens_se) else f" [{r.excess_ens_se:.2g}]"
+            lr = (f"LR {r.lc_lr:.3g}, p = {r.lc_p:.3g} ({r.lc_replicates} replicates)" if r.lc_replicates
+                  else "no LR test")
+            out.append(f"{r.pressure:8.4g} {_pm(r.excess, r.excess_se):>18}{ens}   {lr}")
         return "\n".join(out)
 
 
@@ -397,28 +413,64 @@ def _joint(g: PressureGroup, claim: str, threshold=None):
         return fit_joint(g.fn, g.ft, mu, threshold=threshold, on_violation="clip", boundary="allow")
 
 
-def correlation_vs_pressure(snapshots, *, mu=None, pressures=None, rtol: float = 0.05) -> CorrelationTable:
+def _part_fits(g: PressureGroup, claim: str) -> tuple:
+    """The joint fitted to each snapshot of a group (``None`` where a fit fails); empty with
+    one snapshot."""
+    if g.n_snapshots < 2:
+        return ()
+    out = []
+    for pn, pt in g.parts:
+        try:
+            out.append(_joint(PressureGroup(g.pressure, pn, pt, g.mu), claim))
+        except (FitError, ClaimError):
+            out.append(None)
+    return tuple(out)
+
+
+def correlation_vs_pressure(snapshots, *, mu=None, pressures=None, rtol: float = 0.05,
+                            lc_test: int = 0, seed: int = 0) -> CorrelationTable:
     """``<xn xt>`` with its standard error, and ``lc`` from :func:`~maxforce.fit_joint`, per pressure.
 
     ``<xn xt> = <Fn Ft>/(<Fn><Ft>)`` (1 for uncorrelated forces) with a delta-method
     standard error; ``lc`` with the joint fit's observed-information standard error
     (Coulomb violations beyond rounding are clipped onto the edge, as the driver's capped
     contacts are). Intervals are ``estimate ± 1.96 s.e.``.
+
+    Beside them: ``<xn xt> - <xn^2>``, the correlation beyond the wedge's own
+    (:func:`maxforce.paper.criteria.wedge_excess`), with its pooled and snapshot-to-snapshot
+    s.e.; ``lc`` fitted per snapshot (mean and s.e. over snapshots, two or more); and the
+    likelihood-ratio test of ``lc = 0`` calibrated by ``lc_test`` parametric-bootstrap
+    replicates (:func:`maxforce.paper.criteria.lc_lr_test`; ``0``, the default: not run;
+    :func:`maxforce.paper.evaluate` runs 19), seeded by ``seed`` and the group's index.
     """
-    rows, fits = [], []
-    for g in group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol):
+    rows, fits, parts = [], [], []
+    for i, g in enumerate(group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol)):
         r, se = _corr(g.fn, g.ft)
         ens = _ens_se([_corr(a, b)[0] for a, b in g.parts]) if g.n_snapshots >= 2 else math.nan
         f = _joint(g, "correlation_vs_pressure")
         fits.append(f)
+        pf = _part_fits(g, "correlation_vs_pressure")
+        parts.append(pf)
         lc, lcse = f.multipliers["lc"], float(f.stderr[4])
         m = f.stats.means
         lcp = float(coulomb_joint.paper_lc(m[1], m[3], m[4]))
+        ex, ex_se = criteria.wedge_excess(g.fn, g.ft)
+        ex_ens = (_ens_se([criteria.wedge_excess(a, b)[0] for a, b in g.parts if a.size >= 3])
+                  if g.n_snapshots >= 2 else math.nan)
+        lcs = [q.multipliers["lc"] for q in pf if q is not None]
+        extra = dict(xnxt_wedge=float(np.mean(g.fn**2) / g.fn.mean() ** 2), excess=ex, excess_se=ex_se,
+                     excess_ens_se=ex_ens, lc_ens_mean=float(np.mean(lcs)) if lcs else math.nan,
+                     lc_ens_se=_ens_se(lcs), lc_legs=len(lcs))
+        if lc_test:
+            t = criteria.lc_lr_test(g.fn, g.ft, _need_mu(g, "correlation_vs_pressure"), replicates=lc_test,
+                                    seed=(seed, i), fit=f)
+            extra.update(lc_lr=t.statistic, lc_p=t.p, lc_p_wilks=t.p_wilks, lc_replicates=t.replicates,
+                         lc_null_on_boundary=t.null_on_boundary)
         rows.append(CorrelationRow(g.pressure, int(g.fn.size), r, se, r - _Z95 * se, r + _Z95 * se, ens,
                                    lc, lcse, lc - _Z95 * lcse, lc + _Z95 * lcse, lcp, f.on_boundary,
                                    bool(abs(r - 1) > _Z95 * se),
-                                   None if f.on_boundary else bool(abs(lc) > _Z95 * lcse)))
-    return CorrelationTable(tuple(rows), tuple(fits))
+                                   None if f.on_boundary else bool(abs(lc) > _Z95 * lcse), **extra))
+    return CorrelationTable(tuple(rows), tuple(fits), tuple(parts))
 
 
 # --------------------------------------------------------------------------- 3. P2(0,0;P)
@@ -443,12 +495,18 @@ def _log_p2_origin(fit) -> tuple[float, float]:
 class OriginDensity(_Result):
     """``P2(0, 0; P)`` of the fitted joint (force units) and the power law ``c P^k`` fitted to it.
 
+    Each point carries ``err``: the larger of its pooled delta-method s.e. and its
+    snapshot-to-snapshot s.e. (``log_p2_ens_se``, from the joint fitted per snapshot), except
+    that a pooled fit on the domain boundary (``on_boundary``) brings no pooled s.e. (it is the
+    face's, not the data's): it carries the snapshot-to-snapshot one alone, or is left out.
     ``k_se`` is the weighted least-squares error, inflated by ``sqrt(chi2/dof)`` when that
     exceeds 1 (``chi2``, ``dof`` given); ``minus_two_inside``: ``-2`` lies in ``k ± 1.96 k_se``.
     ``normalized`` is ``p2(0, 0)`` of the mean-normalized joint (the part not fixed by
-    the mean forces scaling with P). ``used`` marks the pressures in the line: a fit whose
-    covariance is undefined (NaN s.e.) is left out; with fewer than 2 left ``k`` is NaN
-    and ``minus_two_inside`` None (no statement)."""
+    the mean forces scaling with P). ``used`` marks the pressures in the line: a point
+    without an error is left out; with fewer than 2 left ``k`` is NaN and
+    ``minus_two_inside`` None (no statement). ``free_log_p2`` ± ``free_se``: the model-free
+    estimate (:func:`maxforce.paper.criteria.origin_density_free`, corner ``h``) in force
+    units, and ``k_free`` its exponent."""
 
     pressures: np.ndarray
     log_p2: np.ndarray
@@ -461,6 +519,14 @@ class OriginDensity(_Result):
     dof: int
     minus_two_inside: bool | None
     used: np.ndarray | None = None
+    log_p2_ens_se: np.ndarray | None = None   # snapshot-to-snapshot s.e. of log P2(0,0) (per-snapshot fits)
+    on_boundary: np.ndarray | None = None     # the pooled fit lies on the domain boundary
+    err: np.ndarray | None = None             # the error each point carries in the line
+    free_log_p2: np.ndarray | None = None     # model-free log P2(0,0) (criteria.origin_density_free)
+    free_se: np.ndarray | None = None
+    k_free: float = math.nan                  # the exponent of the model-free points
+    k_free_se: float = math.nan
+    h: float = math.nan                       # the corner triangle of the model-free estimate
 
     def __str__(self):
         out = ["P2(0,0;P) of the fitted joint (force units); the paper: ~ 1/P^2",
@@ -469,6 +535,10 @@ class OriginDensity(_Result):
             out.append(f"{p:8.4g} {_pm(v, e):>18} {q:20.4g}")
         left = "" if self.used is None or self.used.all() else \
             f"; left out (no s.e.): P = {', '.join(f'{p:.3g}' for p in self.pressures[~self.used])}"
+        if self.free_log_p2 is not None:
+            out.append(f"model-free (corner h = {self.h:g}): " + ", ".join(
+                f"{p:.3g}: {_pm(v, e)}" for p, v, e in zip(self.pressures, self.free_log_p2, self.free_se))
+                + f"; exponent {_pm(self.k_free, self.k_free_se)}")
         if self.minus_two_inside is None:
             out.append("exponent k: fewer than 2 pressures with a standard error" + left)
         else:
@@ -478,12 +548,14 @@ class OriginDensity(_Result):
 
 
 def origin_density_exponent(snapshots, *, mu=None, pressures=None, rtol: float = 0.05,
-                            fits=None) -> OriginDensity:
-    """Fit ``log P2(0, 0; P) = log c + k log P`` over the pressures (weighted by the delta-method
-    variances of the joint fits) and test the paper's ``k = -2``.
+                            fits=None, part_fits=None, h: float = 0.2) -> OriginDensity:
+    """Fit ``log P2(0, 0; P) = log c + k log P`` over the pressures (weighted by the errors of
+    :class:`OriginDensity`) and test the paper's ``k = -2``; a model-free estimate beside it.
 
     ``fits`` (a sequence of :class:`~maxforce.JointFit`, one per pressure group, e.g.
-    ``CorrelationTable.joint_fits``) skips refitting.
+    ``CorrelationTable.joint_fits``) skips refitting, ``part_fits`` (per group, the fits
+    per snapshot: ``CorrelationTable.part_fits``) likewise. ``h``: the corner of the
+    model-free estimate (units of the mean forces).
     """
     groups = group_by_pressure(snapshots, pressures=pressures, mu=mu, rtol=rtol)
     if len(groups) < 2:
@@ -491,23 +563,33 @@ def origin_density_exponent(snapshots, *, mu=None, pressures=None, rtol: float =
                          claim="origin_density_exponent", n_pressures=len(groups))
     if fits is None:
         fits = [_joint(g, "origin_density_exponent") for g in groups]
+    if part_fits is None:
+        part_fits = [_part_fits(g, "origin_density_exponent") for g in groups]
     P = np.array([g.pressure for g in groups])
     v, e = np.array([_log_p2_origin(f) for f in fits]).T
     q = np.array([math.exp(-f.dist.logZ) for f in fits])
-    # a fit whose covariance is undefined (e.g. on a face of the domain) has no s.e.: it
-    # cannot be weighted, so it is left out of the line (and listed in ``used``)
-    used = np.isfinite(v) & np.isfinite(e) & (e > 0)
+    ens = np.array([_ens_se([_log_p2_origin(x)[0] for x in pf if x is not None]) for pf in part_fits])
+    bnd = np.array([bool(f.on_boundary) for f in fits])
+    pooled = np.where(bnd | ~np.isfinite(e) | ~(e > 0), np.nan, e)
+    err = np.fmax(pooled, ens)           # NaN only where both are missing
+    free = []
+    for g in groups:
+        d, de = criteria.origin_density_free(g.fn, g.ft, _need_mu(g, "origin_density_exponent"), h)
+        lu = math.log(g.fn.mean()) + math.log(g.ft.mean())
+        free.append((math.log(d) - lu, de / d) if d > 0 else (math.nan, math.nan))
+    fv, fe = np.array(free).T
+    tf = criteria.weighted_trend(np.log(P), fv, fe)
+    more = dict(log_p2_ens_se=ens, on_boundary=bnd, err=err, free_log_p2=fv, free_se=fe,
+                k_free=tf.slope, k_free_se=tf.se, h=float(h))
+    # a point without an error (a boundary fit with one snapshot, an undefined covariance)
+    # cannot be weighted: it is left out of the line (and listed in ``used``)
+    used = np.isfinite(v) & np.isfinite(err) & (err > 0)
     if np.count_nonzero(used) < 2:
-        return OriginDensity(P, v, e, q, math.nan, math.nan, math.nan, math.nan, 0, None, used)
-    X = np.column_stack([np.ones_like(P), np.log(P)])[used]
-    w = 1.0 / e[used] ** 2
-    cov = np.linalg.inv(X.T @ (w[:, None] * X))
-    beta = cov @ (X.T @ (w * v[used]))
-    dof = int(np.count_nonzero(used)) - 2
-    chi2 = float(np.sum(w * (v[used] - X @ beta) ** 2))
-    inflate = math.sqrt(chi2 / dof) if dof > 0 and chi2 > dof else 1.0
-    k, kse = float(beta[1]), float(math.sqrt(cov[1, 1]) * inflate)
-    return OriginDensity(P, v, e, q, k, kse, float(beta[0]), chi2, dof, bool(abs(k + 2) <= _Z95 * kse), used)
+        return OriginDensity(P, v, e, q, math.nan, math.nan, math.nan, math.nan, 0, None, used, **more)
+    t = criteria.weighted_trend(np.log(P)[used], v[used], err[used])
+    k, kse = t.slope, t.se
+    return OriginDensity(P, v, e, q, k, kse, t.intercept, t.chi2, t.dof, bool(abs(k + 2) <= _Z95 * kse),
+                         used, **more)
 
 
 # --------------------------------------------------------------------------- 4. coulomb gap

@@ -7,25 +7,26 @@ Distributions in Frictional Granular Media" (the source file carries no arXiv id
 """
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from scipy import stats
 
 from .. import scenes
 from ..ensemble import simulate_ensemble
 from ..errors import MaxforceError
-from .claims import (PAPER_TABLE, ClaimError, CorrelationTable, GapTable, MultiplierTable, OriginDensity,
+from .claims import (ClaimError, CorrelationTable, GapTable, MultiplierTable, OriginDensity,
                      SlipDivergence, _Result, correlation_vs_pressure, coulomb_gap_vs_pressure,
                      multipliers_vs_pressure, origin_density_exponent, paper_comparison,
                      slip_count_divergence)
+from .numbers import LOADING, P_MAX, PAPER_PRESSURES, TOP_PRESSURE, UNDERSHOOT_RTOL, UNLOADING
+from .registry import Verdict, verdicts
 
 __all__ = [
     "PAPER_PRESSURES",
     "protocol_scene",
+    "undershoots",
     "split_paths",
     "PathClaims",
     "Verdict",
@@ -34,15 +35,12 @@ __all__ = [
     "evaluate",
     "reproduce",
 ]
+# PAPER_PRESSURES (maxforce.paper.numbers) is re-exported here, where it was defined before
 
 
 # --------------------------------------------------------------------------- the paper's protocol
-#: The pressures of the paper's simulations (Figs. sim1, comsim1, comsim2, low, probslip, result).
-PAPER_PRESSURES = (0.27, 1.0, 5.0, 20.0, 35.4, 83.5)
-
-
-def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[float] = (35.4, 20.0, 5.0, 1.0, 0.27),
-                   loading: Sequence[float] = (20.0, 35.4), **changes):
+def protocol_scene(*, n: int = 4000, top: float = TOP_PRESSURE, unloading: Sequence[float] = UNLOADING,
+                   loading: Sequence[float] = LOADING, **changes):
     """``maxforce.scenes.paper()`` run through the paper's pressures on both paths.
 
     Compression through ``loading`` (ascending) to ``top`` (the loading path), then
@@ -66,16 +64,47 @@ def protocol_scene(*, n: int = 4000, top: float = 83.5, unloading: Sequence[floa
     return sc.replace(**changes) if changes else sc
 
 
-def split_paths(runs) -> dict:
+def undershoots(runs, rtol: float = UNDERSHOOT_RTOL) -> tuple[list, int]:
+    """Which snapshots count, by the demo's pooling rule (``maxforce.cli``'s): a snapshot that
+    ended more than ``rtol`` (relative) from its stage's target (an undershoot: the packing
+    rearranged at a fixed wall) is another state and is left out of that stage's pool,
+    unless no run reached the target there (one packing's undershoot is still that packing's
+    state). Returns ``(keep, n_left_out)``, ``keep[i]`` a set of snapshot indices of run ``i``."""
+    if hasattr(runs, "runs"):
+        runs = runs.runs
+    runs = list(runs)
+    keep = [set(range(len(r.snapshots))) for r in runs]
+    left = 0
+    n_snap = max((len(r.snapshots) for r in runs), default=0)
+    for k in range(n_snap):
+        near = []
+        for i, r in enumerate(runs):
+            if k >= len(r.snapshots):
+                continue
+            target = float(np.asarray(r.stages["target"])[r.snapshot_stage[k]])
+            p = r.snapshots[k].pressure
+            near.append((i, p is not None and abs(p / target - 1) <= rtol))
+        if any(ok for _, ok in near):
+            for i, ok in near:
+                if not ok:
+                    keep[i].discard(k)
+                    left += 1
+    return keep, left
+
+
+def split_paths(runs, *, keep=None) -> dict:
     """``{"loading": [...], "unloading": [...]}``: the snapshots of each run by the phase of
-    their stage (the last compression stage, where unloading starts, is in both)."""
+    their stage (the last compression stage, where unloading starts, is in both). ``keep``
+    (from :func:`undershoots`): per run, the snapshot indices to use (default all)."""
     if hasattr(runs, "runs"):
         runs = runs.runs
     out = {"loading": [], "unloading": []}
-    for r in runs:
+    for i, r in enumerate(runs):
         ph = np.asarray(r.stages["phase"])
         last_c = int(np.flatnonzero(ph == "compress")[-1])
-        for snap, k in zip(r.snapshots, r.snapshot_stage):
+        for j, (snap, k) in enumerate(zip(r.snapshots, r.snapshot_stage)):
+            if keep is not None and j not in keep[i]:
+                continue
             if ph[k] == "compress":
                 out["loading"].append(snap)
             if ph[k] == "decompress" or k == last_c:
@@ -101,174 +130,13 @@ class PathClaims(_Result):
         return "\n\n".join(parts)
 
 
-def _path_claims(path, snaps, band):
+def _path_claims(path, snaps, band, lc_test=0):
     m = multipliers_vs_pressure(snaps)
-    c = correlation_vs_pressure(snaps)
-    o = origin_density_exponent(snaps, fits=c.joint_fits) if len(c.rows) >= 2 else None
+    c = correlation_vs_pressure(snaps, lc_test=lc_test)
+    o = (origin_density_exponent(snaps, fits=c.joint_fits, part_fits=c.part_fits)
+         if len(c.rows) >= 2 else None)
     g = coulomb_gap_vs_pressure(snaps, band=band, fits=c.joint_fits)
     return PathClaims(path, m, c, o, g)
-
-
-@dataclass(frozen=True)
-class Verdict(_Result):
-    """One claim of the paper beside what was measured.
-
-    ``holds``: ``True``/``False`` where the measurement decides at the stated criterion,
-    ``None`` where it cannot (no maxent marginal, a fit on the domain boundary, too few
-    stages); ``criterion`` says how it was decided."""
-
-    claim: str
-    paper: str
-    measured: str
-    holds: bool | None
-    criterion: str
-
-
-def _f(v, e=None, d=3):
-    if v is None or not math.isfinite(v):
-        return "n/a"
-    return f"{v:.{d}f}" + (f" ± {e:.2g}" if e is not None and math.isfinite(e) else "")
-
-
-def _printed(v: float) -> float:
-    """Half a unit of the last digit the paper printed ``v`` with (0.69 -> 0.005, 0.1 -> 0.05)."""
-    txt = repr(float(v))
-    return 0.5 * 10.0 ** -(len(txt.split(".")[1]) if "." in txt else 0)
-
-
-def _agrees(x, e, v) -> bool:
-    """``x ± e`` agrees with the paper's printed ``v``: within 2 e plus ``v``'s rounding."""
-    return abs(x - v) <= 2 * e + _printed(v)
-
-
-def _larger(se: float, ens_se: float) -> float:
-    """The larger of a pooled s.e. and a snapshot-to-snapshot one (NaN: none, one snapshot)."""
-    return max(se, ens_se if math.isfinite(ens_se) else 0.0)
-
-
-def _errors(r) -> tuple[float, float]:
-    """:func:`_larger` of the s.e. of ``la`` and of ``lb``."""
-    return _larger(r.la_se, r.la_ens_se), _larger(r.lb_se, r.lb_ens_se)
-
-
-def _table_verdicts(paths) -> list:
-    out = []
-    for P, comps in PAPER_TABLE.items():
-        for comp, (la, lb) in comps.items():
-            cells, agree = [], []
-            for name, pc in paths.items():
-                r = pc.multipliers.at(P, comp)
-                if r is None:
-                    continue
-                if r.reason:
-                    cells.append(f"{name}: no maxent marginal (CV {r.cv:.3f})")
-                    continue
-                ea, eb = _errors(r)
-                ok = _agrees(r.la, ea, la) and _agrees(r.lb, eb, lb)
-                cells.append(f"{name}: ({_f(r.la, ea, 2)}, {_f(r.lb, eb, 2)})")
-                if ok:
-                    agree.append(name)
-            if not cells:
-                continue
-            if not agree:
-                meas = "; ".join(cells) + " — agrees with neither path"
-            else:
-                meas = "; ".join(cells) + f" — consistent with {' and '.join(agree)}"
-            out.append(Verdict(f"fit at P = {P:g}, {comp}", f"(la, lb) = ({la}, {lb})", meas,
-                               bool(agree) if any("no maxent" not in c for c in cells) else None,
-                               "both multipliers within 2 s.e. (the larger of pooled and snapshot-to-snapshot) "
-                               "plus half the last digit the paper printed"))
-    return out
-
-
-def verdicts(rep) -> list:
-    """Every claim of the paper beside the measurement of a :class:`Reproduction`.
-
-    The claims are decided on the unloading path (the paper's decompression leg), the
-    paper's own table on each path; returns a list of :class:`Verdict`."""
-    paths = rep.paths
-    pc = paths.get("unloading") or next(iter(paths.values()))
-    out = []
-    rows_n = sorted((r for r in pc.multipliers.rows if r.component == "normal"), key=lambda r: r.pressure)
-    rows_t = sorted((r for r in pc.multipliers.rows if r.component == "tangential"), key=lambda r: r.pressure)
-    if rows_n:
-        lo, hi = rows_n[0], rows_n[-1]
-        hm = [f"{r.pressure:.3g}: {'yes' if r.has_maximum else 'no' if r.has_maximum is not None else 'n/a'}"
-              for r in rows_n]
-        ok = None if lo.has_maximum is None or hi.has_maximum is None else bool(hi.has_maximum and not lo.has_maximum)
-        out.append(Verdict("the normal pdf loses its maximum at low P", "maximum at high P, none at low P",
-                           "interior maximum (la < 0): " + ", ".join(hm), ok,
-                           "a maximum at the highest pressure and none at the lowest"))
-    if rows_t:
-        r = rows_t[0]
-        if r.reason:
-            out.append(Verdict("the tangential multipliers go to (0.97, 0.01)", "(0.97, 0.01) at P = 0.27",
-                               f"P = {r.pressure:.3g}: no maxent marginal exists (CV = {r.cv:.3f} >= 1)", None,
-                               "a maxent marginal needs CV < 1"))
-        else:
-            ea, eb = _errors(r)
-            ok = _agrees(r.la, ea, 0.97) and _agrees(r.lb, eb, 0.01)
-            out.append(Verdict("the tangential multipliers go to (0.97, 0.01)", "(0.97, 0.01) at P = 0.27",
-                               f"P = {r.pressure:.3g}: ({_f(r.la, ea)}, {_f(r.lb, eb)}), CV = {r.cv:.3f}",
-                               bool(ok), "both within 2 s.e. (the larger of pooled and snapshot-to-snapshot) "
-                               "plus half the last digit the paper printed"))
-    cr = pc.correlation.rows
-    if cr:
-        zs = [abs(r.xnxt - 1) / r.xnxt_se for r in cr if r.xnxt_se > 0]
-        out.append(Verdict("<xn xt> is never 1", "never 1",
-                           f"{min(r.xnxt for r in cr):.3f} to {max(r.xnxt for r in cr):.3f}; 1 is "
-                           f"{min(zs):.0f} s.e. away or more" if zs else "no s.e.",
-                           bool(all(r.one_excluded for r in cr)), "1 outside every 95% interval"))
-        inner = [r for r in cr if not r.on_boundary]
-        lcs = ", ".join(f"{r.pressure:.3g}: {_f(r.lc, r.lc_se)}{' (boundary)' if r.on_boundary else ''}" for r in cr)
-        out.append(Verdict("lc is weak in P but clearly nonzero", "nonzero at every P",
-                           f"lc: {lcs}", bool(all(r.lc_nonzero for r in inner)) if inner else None,
-                           "0 outside the 95% interval of lc where the joint fit is interior "
-                           "(no statement at a fit on the domain boundary)"))
-    o = pc.origin
-    if o is not None:
-        out.append(Verdict("P2(0, 0; P) grows like 1/P^2", "exponent -2",
-                           f"exponent {_f(o.k, o.k_se)} (chi2 {o.chi2:.3g}, dof {o.dof}); normalized p2(0,0) "
-                           f"{min(o.normalized):.3g} to {max(o.normalized):.3g}",
-                           o.minus_two_inside, "-2 inside k ± 1.96 s.e. (Birge-inflated), over the "
-                           "pressures whose fit has a standard error"))
-    g = sorted(pc.gap.rows, key=lambda r: r.pressure)
-    if len(g) >= 2:
-        lo, hi = g[0], g[-1]
-
-        def err(r):  # the larger of the binomial and the snapshot-to-snapshot s.e.
-            return _larger(r.mass_se, r.mass_ens_se)
-        d = lo.mass - hi.mass
-        se = math.hypot(err(lo), err(hi))
-        by = ", ".join(f"{r.pressure:.3g}: {_f(r.mass, err(r), 4)}" for r in reversed(g))
-        out.append(Verdict("P(Y) piles up at Y = 0 as P falls", "a growing peak at 0 (Figs. singplot, probslip)",
-                           f"mass within {lo.band:g} <Ft> of the limit by P: {by}; "
-                           f"the fitted smooth joint: {hi.mass_pred:.4f} at {hi.pressure:.3g}, "
-                           f"{lo.mass_pred:.4f} at {lo.pressure:.3g}", bool(d > 2 * se),
-                           "the mass at the lowest P exceeds the highest P's by > 2 s.e. (the larger "
-                           "of binomial and snapshot-to-snapshot)"))
-    sl = rep.slips
-    if sl is not None:
-        pw, lg = sl.power, sl.log
-        if math.isfinite(pw.b):
-            best = pw if sl.preferred == "power law" else lg
-            p_fit = float(stats.chi2.sf(best.chi2, best.dof)) if best.dof > 0 else math.nan
-            meas = (f"N_s({sl.pressure[-1]:.3g}) = {sl.mean[-1]:.4g} ± {sl.se[-1]:.2g} over {sl.legs} legs; "
-                    f"power law b = {_f(pw.b, pw.b_se)} (chi2 {pw.chi2:.3g}, dof {pw.dof}) vs logarithm "
-                    f"(chi2 {lg.chi2:.3g}, dof {lg.dof}): p = {sl.p_log:.2g}, preferred {sl.preferred}")
-            if math.isfinite(p_fit) and p_fit < 1e-3:
-                meas += f"; neither law fits the increments (the preferred one's chi2 p = {p_fit:.1g})"
-                ok = None
-            else:
-                ok = bool(sl.grows and sl.preferred == "power law" and pw.b > 2 * pw.b_se)
-        else:
-            meas, ok = f"N_s grows at every step: {sl.grows}; {sl.note}", None
-        out.append(Verdict("N_s(P) diverges (apparently) as P -> 0", "divergence (Fig. result)", meas, ok,
-                           "N_s grows at every step and a power law P^-b with b > 2 s.e. beats the "
-                           "logarithm (AIC); no statement when the preferred law fails its chi2 test "
-                           "(p < 0.001)"))
-    out += _table_verdicts(paths)
-    return out
 
 
 @dataclass(frozen=True)
@@ -277,7 +145,9 @@ class Reproduction(_Result):
 
     ``paths`` maps ``"loading"``/``"unloading"`` to :class:`PathClaims`; ``slips`` is the
     :class:`SlipDivergence` of the decompression legs (``None`` with ``note`` when the
-    runs did not count slips); ``table`` the multipliers beside the paper's for each path."""
+    runs did not count slips); ``table`` the multipliers beside the paper's for each path;
+    ``undershoots`` the snapshots left out by :func:`undershoots`; ``lc_test`` the bootstrap
+    replicates of the ``lc = 0`` test (0: not run)."""
 
     n: int
     legs: int
@@ -286,6 +156,8 @@ class Reproduction(_Result):
     slips: SlipDivergence | None
     wall_time: float | None = None
     note: str = ""
+    undershoots: int = 0
+    lc_test: int = 0
 
     def verdicts(self) -> list:
         """Every claim beside the measurement: :func:`verdicts`."""
@@ -297,7 +169,9 @@ class Reproduction(_Result):
 
     def __str__(self):
         head = (f"the paper's protocol: N = {self.n}, {self.legs} independent legs"
-                + (f", {self.wall_time:.0f} s wall" if self.wall_time else ""))
+                + (f", {self.wall_time:.0f} s wall" if self.wall_time else "")
+                + (f"; {self.undershoots} undershoot snapshot(s) (more than {UNDERSHOOT_RTOL:.0%} from "
+                   "their target) left out" if self.undershoots else ""))
         parts = [head, "the paper's claims beside the measurement (unloading path):",
                  "\n".join(f"  [{ {True: 'holds', False: 'fails', None: 'n/a'}[v.holds]:>5}] {v.claim}: {v.measured}"
                            for v in self.verdicts()),
@@ -307,28 +181,34 @@ class Reproduction(_Result):
         return "\n\n".join(parts)
 
 
-def evaluate(runs, *, band: float = 0.05, p_max: float | None = 35.4, scene=None,
-             wall_time: float | None = None) -> Reproduction:
+def evaluate(runs, *, band: float = 0.05, p_max: float | None = P_MAX, scene=None,
+             wall_time: float | None = None, lc_test: int = 19,
+             undershoot_rtol: float | None = UNDERSHOOT_RTOL) -> Reproduction:
     """Evaluate every claim on simulated runs (an ``Ensemble`` or a sequence of ``Run``).
 
     ``p_max``: where ``N_s`` starts counting (the paper's average ``P_max = 35.4``; ``None``:
-    each leg's first decompression stage)."""
+    each leg's first decompression stage). ``lc_test``: bootstrap replicates of the test of
+    ``lc = 0`` on the unloading path (:func:`~maxforce.paper.criteria.lc_lr_test`; 0: none).
+    ``undershoot_rtol``: snapshots more than this from their stage's target are left out
+    (:func:`undershoots`, the demo's rule) and counted; ``None`` keeps every snapshot."""
     rl = list(runs.runs if hasattr(runs, "runs") else runs)
     if not rl:
         raise ClaimError("evaluate needs at least one run", claim="evaluate", legs=0)
-    split = split_paths(rl)
-    paths = {k: _path_claims(k, v, band) for k, v in split.items() if v}
+    keep, left = (None, 0) if undershoot_rtol is None else undershoots(rl, undershoot_rtol)
+    split = split_paths(rl, keep=keep)
+    paths = {k: _path_claims(k, v, band, lc_test if k == "unloading" else 0) for k, v in split.items() if v}
     slips, note = None, ""
     try:
         slips = slip_count_divergence(rl, p_max=p_max)
     except MaxforceError as e:  # no slips measured, or no decompression leg
         note = str(e)
     sc = scene if scene is not None else rl[0].scene
-    return Reproduction(sc.packing.n, len(rl), sc.to_dict(), paths, slips, wall_time, note)
+    return Reproduction(sc.packing.n, len(rl), sc.to_dict(), paths, slips, wall_time, note, left,
+                        int(lc_test) if "unloading" in paths else 0)
 
 
 def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None, progress: bool = False,
-              band: float = 0.05, p_max: float | None = 35.4) -> Reproduction:
+              band: float = 0.05, p_max: float | None = P_MAX, lc_test: int = 19) -> Reproduction:
     """Run the paper's protocol as ``legs`` independent packings through
     :func:`~maxforce.simulate_ensemble` and evaluate every claim.
 
@@ -339,6 +219,8 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
         e.g. ``protocol_scene(n=500, loading=(20.0,), unloading=(20.0, 1.0, 0.27))`` for a reduced run.
     legs : int
         Independent runs (the paper averages 10 decompression legs).
+    lc_test
+        Bootstrap replicates of the test of ``lc = 0`` (:func:`evaluate`).
     executor, checkpoint_dir, progress
         As for :func:`~maxforce.simulate_ensemble` (local processes, a dask ``Client``;
         per-run checkpoints so an interrupted reproduction resumes).
@@ -346,4 +228,5 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
     scene = protocol_scene() if scene is None else scene
     t0 = time.perf_counter()
     ens = simulate_ensemble(scene, legs, executor, progress=progress, checkpoint_dir=checkpoint_dir)
-    return evaluate(ens, band=band, p_max=p_max, scene=scene, wall_time=time.perf_counter() - t0)
+    return evaluate(ens, band=band, p_max=p_max, scene=scene, wall_time=time.perf_counter() - t0,
+                    lc_test=lc_test)
