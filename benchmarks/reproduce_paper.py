@@ -1,21 +1,27 @@
 """The source paper's simulation reproduced: every claim of maxforce.paper beside the paper's.
 
-    python benchmarks/reproduce_paper.py                 # reduced: N = 500, 3 legs (~20 s on 2 shared cores)
-    python benchmarks/reproduce_paper.py --full          # N = 4000, 10 legs (~25-30 min on 2 shared cores)
+    python benchmarks/reproduce_paper.py                 # reduced: N = 500, 3 legs, fine unloading steps
+    python benchmarks/reproduce_paper.py --full          # N = 4000, 10 legs, the paper's stages (~25-30 min on 2 shared cores)
     python benchmarks/reproduce_paper.py --n 1000 --legs 4 --workers 2 --checkpoints ckpt/ --json out.json
+    python benchmarks/reproduce_paper.py --sizes 250,500,1000 --legs 3   # N_s/N against N
+    python benchmarks/reproduce_paper.py --judge docs/figures/paper_full.json   # rejudge a saved run
 
-Each leg is one independent packing of ``maxforce.scenes.paper()`` compressed through
-20, 35.4 to 83.5 (the loading path) and decompressed through 35.4, 20, 5, 1, 0.27 (the
+Each leg is one independent packing of ``maxforce.scenes.paper()`` compressed through the
+loading stages to 83.5 (the loading path) and decompressed through the unloading stages (the
 paper's decompression leg), run through ``maxforce.simulate_ensemble`` on ``--workers``
-local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). With
-``--checkpoints DIR`` every leg writes a checkpoint after each stage and an interrupted
-run resumes. Prints the multipliers beside the paper's table for both paths, then every
-claim (maxforce.paper.evaluate), the wall time and the machine; ``--json FILE`` writes every
-number (``Reproduction.to_dict()``), ``--report DIR`` a report through ``maxforce.report``,
-``--figure PNG`` the figure of docs/science.md (N_s(P) with its band and both fitted laws, the
-coulomb-gap density near 0 measured and predicted, the normal multipliers on both paths beside
-the paper's, the pile-up against P). ``--from-json FILE --figure PNG`` redraws the figure from
-a saved ``--json`` without running anything:
+local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). ``--full`` runs
+the paper's stages (``maxforce.paper.numbers``: loading 20, 35.4; unloading 35.4, 20, 5, 1,
+0.27); the reduced default adds what the fixed criteria need (``maxforce.paper.registry``):
+a loading state at 5 (pressure told apart from history) and 10 unloading stages below
+``P_max = 35.4`` (:data:`REDUCED_UNLOADING`; N_s needs 8). With ``--checkpoints DIR``
+every leg writes a checkpoint after each stage and an interrupted run resumes. Prints the
+multipliers beside the paper's table for both paths, then every claim
+(maxforce.paper.evaluate), the wall time and the machine; ``--json FILE`` writes every
+number (``Reproduction.to_dict()`` and the verdicts), ``--report DIR`` a report through
+``maxforce.report``, ``--figure PNG`` the figure of docs/science.md. ``--from-json FILE
+--figure PNG`` redraws the figure from a saved ``--json`` without running anything;
+``--judge FILE`` judges a saved ``--json`` by today's criteria (a claim whose numbers the
+file lacks says so):
 
     python benchmarks/reproduce_paper.py --from-json docs/figures/paper_full.json --figure docs/figures/paper_full.png
 """
@@ -44,6 +50,44 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, {platform.system()}"
 
 
+#: The reduced run's loading stages below the top: 5 is reached by loading (at N = 500), so a
+#: low-pressure state has both histories.
+REDUCED_LOADING = (5.0, 20.0, 35.4)
+#: The reduced run's unloading stages: the paper's (35.4, 20, 5, 1, 0.27) and more between,
+#: 10 below P_max = 35.4 (the N_s criterion needs 8).
+REDUCED_UNLOADING = (35.4, 25.0, 20.0, 12.0, 8.0, 5.0, 3.0, 1.8, 1.0, 0.55, 0.27)
+
+
+def judge(path: str) -> int:
+    """Print every verdict of a saved ``--json`` by today's criteria."""
+    with open(path) as f:
+        d = json.load(f)
+    print(f"{path}: N = {d['n']}, {d['legs']} legs ({d.get('date', 'undated')}); judged by today's criteria")
+    for v in paper.verdicts(d):
+        print(f"  [{ {True: 'holds', False: 'fails', None: 'n/a'}[v.holds]:>5}] {v.claim}: {v.measured}")
+    return 0
+
+
+def sizes(ns, legs, executor, full_stages) -> list:
+    """``N_s(P_min)/N`` (mean ± s.e. over legs) for each ``N`` in ``ns``: the slips per disk
+    against the system size (the paper's ``N_s(N, P_max, P)`` at one ``P``)."""
+    out = []
+    for n in ns:
+        rep = paper.reproduce(_scene(n, full_stages), legs, executor=executor)
+        sl = rep.slips
+        out.append({"n": n, "legs": legs, "p_min": float(sl.pressure[-1]), "ns_per_disk": float(sl.mean[-1] / n),
+                    "se": float(sl.se[-1] / n), "p_max": float(sl.pressure[0]), "wall_time": rep.wall_time})
+        print(f"N = {n}: N_s({sl.pressure[-1]:.3g})/N = {sl.mean[-1] / n:.4g} ± {sl.se[-1] / n:.2g} over {legs} legs "
+              f"({rep.wall_time:.0f} s wall)", flush=True)
+    return out
+
+
+def _scene(n, full_stages):
+    if full_stages:
+        return paper.protocol_scene(n=n)
+    return paper.protocol_scene(n=n, loading=REDUCED_LOADING, unloading=REDUCED_UNLOADING)
+
+
 def figure(d: dict, path: str) -> str:
     """The reproduction's figure (``maxforce.reporting.reproduction_figure``) as a PNG."""
     import matplotlib.pyplot as plt
@@ -67,7 +111,13 @@ def main(argv=None) -> int:
     ap.add_argument("--report", default=None, help="write a report directory with maxforce.report")
     ap.add_argument("--figure", default=None, help="write the figure of docs/science.md (PNG)")
     ap.add_argument("--from-json", default=None, help="redraw --figure from a saved --json; run nothing")
+    ap.add_argument("--judge", default=None, help="judge a saved --json by today's criteria; run nothing")
+    ap.add_argument("--sizes", default=None, help="comma-separated N: N_s/N against N (--legs each)")
+    ap.add_argument("--paper-stages", action="store_true",
+                    help="the paper's stages only (the --full default) instead of the reduced run's finer ones")
     a = ap.parse_args(argv)
+    if a.judge:
+        return judge(a.judge)
     if a.from_json:
         if not a.figure:
             print("--from-json needs --figure PNG", file=sys.stderr)
@@ -77,7 +127,8 @@ def main(argv=None) -> int:
         return 0
     n = a.n or (4000 if a.full else 500)
     legs = a.legs or (10 if a.full else 3)
-    scene = paper.protocol_scene(n=n)
+    full_stages = a.full or a.paper_stages
+    scene = _scene(n, full_stages)
     client = None
     if a.scheduler:
         from distributed import Client
@@ -87,6 +138,12 @@ def main(argv=None) -> int:
         workers = a.workers or max(1, min(legs, os.cpu_count() or 1))
         executor = cf.ProcessPoolExecutor(max_workers=workers)
     try:
+        if a.sizes:
+            table = sizes([int(x) for x in a.sizes.split(",")], legs, executor, full_stages)
+            if a.json:
+                with open(a.json, "w") as f:
+                    json.dump({"machine": machine(), "date": time.strftime("%Y-%m-%d"), "sizes": table}, f, indent=1)
+            return 0
         rep = paper.reproduce(scene, legs, executor=executor, checkpoint_dir=a.checkpoints,
                               progress=a.progress)
     finally:

@@ -116,3 +116,28 @@ def test_paper_protocol_at_n_1000():
     un20 = r.paths["unloading"].multipliers.get(20.0, "normal")
     assert un20.la - lo20.la > 3 * math.hypot(lo20.la_ens_se, un20.la_ens_se)
     assert not r.paths["unloading"].multipliers.get(0.27, "normal").has_maximum
+
+
+def test_saved_full_run_judged_by_todays_criteria(capsys):
+    """docs/figures/paper_full.json (made before the fixed criteria) judged again: the claims whose
+    numbers it has are decided, those needing new numbers say 'rerun' and make no statement."""
+    import pathlib
+
+    path = pathlib.Path(__file__).parents[1] / "docs" / "figures" / "paper_full.json"
+    if not path.exists():
+        pytest.skip("docs/figures/paper_full.json is not in this checkout")
+    d = json.loads(path.read_text())
+    v = {x.key + "|" + x.claim: x for x in pp.verdicts(d)}
+    need = [x for x in v.values() if x.key in ("xnxt", "lc", "origin")]
+    assert need and all(x.holds is None and "rerun" in x.measured for x in need)
+    pile = next(x for x in v.values() if x.key == "pile-up")
+    assert pile.holds is False                # the mass recedes along decompression
+    assert next(x for x in v.values() if x.key == "slips").holds is None   # 4 stages below P_max
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("reproduce_paper", path.parents[2] / "benchmarks" / "reproduce_paper.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    assert bench.main(["--judge", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("\n  [") == len(v) and "today's criteria" in out

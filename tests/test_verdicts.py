@@ -125,16 +125,17 @@ def _size(member, datasets, replicates, n, seed):
     return np.array(x)
 
 
-@pytest.mark.parametrize("member", [(0.2, 0.4, 0.3, 0.05, 0.0, 3.0), (0.5, 0.0, 0.8, 0.05, 0.0, 3.0)],
+@pytest.mark.parametrize("member, datasets, most", [((0.2, 0.4, 0.3, 0.05, 0.0, 3.0), 20, 9),
+                                                    ((0.5, 0.0, 0.8, 0.05, 0.0, 3.0), 12, 7)],
                          ids=["interior", "face lnn=0"])
-def test_lc_test_size_small(member):
-    """20 data sets with lc = 0, 4 replicates each (an exact 20 % test: p = 0.2 when the data's
-    LR exceeds all 4): rejections are Binomial(20, 0.2) or fewer; 10 or more happen with
-    probability 0.0026."""
-    p = _size(mf.coulomb_joint(*member), 20, 4, 1500, 11)
+def test_lc_test_size_small(member, datasets, most):
+    """Data sets with lc = 0, 4 replicates each (an exact 20 % test: p = 0.2 when the data's
+    LR exceeds all 4): rejections are Binomial(datasets, 0.2) or fewer; more than ``most``
+    happen with probability below 0.003 (the face's fits are slower: fewer data sets)."""
+    p = _size(mf.coulomb_joint(*member), datasets, 4, 1500, 11)
     assert set(np.round(p * 5).astype(int)) <= {1, 2, 3, 4, 5}
-    assert np.count_nonzero(p <= 0.2) <= 9
-    assert stats.binom.sf(9, 20, 0.2) < 0.003
+    assert np.count_nonzero(p <= 0.2) <= most
+    assert stats.binom.sf(most, datasets, 0.2) < 0.003
 
 
 @pytest.mark.slow

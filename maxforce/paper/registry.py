@@ -255,8 +255,13 @@ def _xnxt(c, d):
     if not rows:
         return []
     if any(r.get("excess") is None for r in rows):
-        return [c.verdict("the saved reproduction has no <xn xt> - <xn^2> (made before this criterion); "
-                          "rerun", None)]
+        # an older saved form: the point values from <xn xt> and the normal CV, without an error
+        cv = {round(_x(r["pressure"]), 6): _x(r["cv"]) for r in _rows(pc, "multipliers")
+              if r["component"] == "normal"}
+        pts = [f"{_x(r['pressure']):.3g}: {_f(r['xnxt'])} vs 1 + CV^2 = "
+               f"{1 + cv.get(round(_x(r['pressure']), 6), math.nan) ** 2:.3f}" for r in rows]
+        return [c.verdict("; ".join(pts) + " (the saved reproduction has no error of <xn xt> - <xn^2>: "
+                          "made before this criterion; rerun)", None)]
     cells, ok = [], []
     for r in rows:
         e = _larger(r["excess_se"], r.get("excess_ens_se"))
