@@ -1,7 +1,7 @@
 """The size of maxforce.paper's likelihood-ratio test of lc = 0 (criteria.lc_lr_test) on data
 simulated with lc = 0: an interior member of the joint and one on the face lnn = 0 (where the
 simulated packings' fits lie), each as ``--datasets`` samples of ``--n`` contacts tested with
-``--replicates`` bootstrap draws. Prints the rejection rate at the test's exact level
+``--replicates`` bootstrap draws. Prints the rejection rate at the test's level
 1/(B + 1) beside the Wilks chi-square(1) rate (not valid on the face), with binomial s.e.
 
     python benchmarks/lc_test_size.py                      # 100 data sets, 19 replicates, n = 2000
@@ -34,7 +34,7 @@ def main(argv=None) -> int:
     level = 1.0 / (a.replicates + 1)
     print(f"{platform.processor() or platform.machine()}, {os.cpu_count()} cores, Python "
           f"{platform.python_version()}; {a.datasets} data sets of n = {a.n}, B = {a.replicates} "
-          f"(exact level {level:.3g}); {time.strftime('%Y-%m-%d')}")
+          f"(Monte Carlo level {level:.3g}); {time.strftime('%Y-%m-%d')}")
     for name, member in MEMBERS.items():
         J = mf.coulomb_joint(*member)
         rng = np.random.default_rng(a.seed)

@@ -129,7 +129,7 @@ def _size(member, datasets, replicates, n, seed):
                                                     ((0.5, 0.0, 0.8, 0.05, 0.0, 3.0), 12, 7)],
                          ids=["interior", "face lnn=0"])
 def test_lc_test_size_small(member, datasets, most):
-    """Data sets with lc = 0, 4 replicates each (an exact 20 % test: p = 0.2 when the data's
+    """Data sets with lc = 0, 4 replicates each (a 20 % Monte Carlo test: p = 0.2 when the data's
     LR exceeds all 4): rejections are Binomial(datasets, 0.2) or fewer; more than ``most``
     happen with probability below 0.003 (the face's fits are slower: fewer data sets)."""
     p = _size(mf.coulomb_joint(*member), datasets, 4, 1500, 11)
@@ -142,7 +142,7 @@ def test_lc_test_size_small(member, datasets, most):
 @pytest.mark.parametrize("member", [(0.2, 0.4, 0.3, 0.05, 0.0, 3.0), (0.5, 0.0, 0.8, 0.05, 0.0, 3.0)],
                          ids=["interior", "face lnn=0"])
 def test_lc_test_size_calibrated(member):
-    """100 data sets with lc = 0, the verdict's 19 replicates (an exact 5 % test): rejections
+    """100 data sets with lc = 0, the verdict's 19 replicates (a 5 % Monte Carlo test): rejections
     within Binomial(100, 0.05)'s 0.5 % tails (12 or more: probability 0.0043; 0 has 0.006),
     and the p-values uniform on {0.05, ..., 1} by a chi-square test at 0.1 %."""
     p = _size(mf.coulomb_joint(*member), 100, 19, 2000, 12)
@@ -172,7 +172,7 @@ def test_lc_zero_data_do_not_hold():
 @pytest.mark.slow
 def test_lc_test_log_extension_rejects_and_accepts():
     """The <log xn> extension's test: lc = 0 data (kappa = 0.5) are not rejected at 5 %
-    beyond chance, lc = 0.3 data are (9 replicates: an exact 10 % test)."""
+    beyond chance, lc = 0.3 data are (9 replicates: a 10 % Monte Carlo test)."""
     from maxforce.logjoint import log_joint
 
     rng = np.random.default_rng(5)
@@ -435,3 +435,25 @@ def test_evaluate_leaves_undershoots_out_and_counts_them():
     for r in runs[1:]:
         r.snapshots[1] = Contacts(fn=r.snapshots[1].fn, ft=r.snapshots[1].ft, pressure=4.0, mu=r.snapshots[1].mu)
     assert pp.undershoots(runs)[1] == 0
+
+
+def test_the_papers_numbers_have_one_home():
+    """The literals still written elsewhere (in cli.py, compare.py, scenes.py, which this change
+    does not own) agree with maxforce.paper.numbers, until they read it."""
+    import importlib
+
+    from maxforce import cli, scenes
+
+    assert cli.POOL_RTOL == pp.UNDERSHOOT_RTOL
+    assert cli.PAPER_NORMAL == pp.PAPER_TABLE[83.5]["normal"]
+    assert cli.PAPER_TANGENTIAL == pp.PAPER_TABLE[83.5]["tangential"]
+    ref = importlib.import_module("maxforce.compare").paper_truths(n=10, forms=())["maxent"]
+    x = np.array([0.1, 1.0, 2.5])
+    np.testing.assert_allclose(ref.pdf(x), mf.maxent_marginal(*pp.EXPERIMENT_TABLE[(0.4, 76.0)]["normal"]).pdf(x))
+    sc = scenes.paper()
+    assert sc.protocol.compress[-1] == pp.TOP_PRESSURE and tuple(sc.protocol.decompress) == pp.UNLOADING
+    assert sc.physics.mu == pp.SIMULATION_MU and sc.packing.n == pp.SIMULATION_N
+    assert sc.physics.slip_reset == pp.SLIP_RESET and tuple(sc.packing.diameters) == pp.DIAMETERS
+    assert pp.PAPER_PRESSURES == tuple(sorted({pp.TOP_PRESSURE, *pp.LOADING, *pp.UNLOADING}))
+    ps = pp.protocol_scene(n=10).protocol
+    assert tuple(ps.decompress) == pp.UNLOADING and tuple(ps.compress) == (*pp.LOADING, pp.TOP_PRESSURE)

@@ -17,7 +17,7 @@ a function of forces or of a table's numbers, and each with a null it can be wro
 * :func:`weighted_trend` — a weighted least-squares slope with its error (Birge-inflated).
 * :func:`origin_density_free` — a model-free estimate of ``p2(0, 0)``: contacts in the
   wedge's corner triangle ``xn < h``, extrapolated in ``h`` to 0 (Richardson).
-* :func:`monte_carlo_p` — ``(1 + #{T* >= T}) / (B + 1)``: the exact-size Monte Carlo p-value.
+* :func:`monte_carlo_p` — ``(1 + #{T* >= T}) / (B + 1)``: the Monte Carlo p-value (exact size for a fully specified null).
 """
 from __future__ import annotations
 
@@ -157,8 +157,8 @@ def restricted_joint_fit(stats: JointStats, start=None) -> tuple[np.ndarray, flo
 
 
 def monte_carlo_p(t: float, replicates) -> float:
-    """``(1 + #{T* >= t}) / (B + 1)``: exact size for a Monte Carlo test (Barnard 1963; Dufour
-    2006) when ``(B + 1) alpha`` is an integer (e.g. ``B = 19`` at 0.05)."""
+    """``(1 + #{T* >= t}) / (B + 1)``: exact size for a Monte Carlo test of a fully specified
+    null (Barnard 1963; Dufour 2006) when ``(B + 1) alpha`` is an integer (``B = 19`` at 0.05)."""
     r = np.asarray(replicates, float)
     return float((1 + np.count_nonzero(r >= t)) / (r.size + 1))
 
@@ -212,7 +212,9 @@ def lc_lr_test(fn, ft, mu, *, replicates: int = 19, seed=0, fit=None) -> LRTest:
     replicates : int
         Bootstrap draws ``B`` from the ``lc = 0`` maximum-likelihood member, each of the
         data's size, each fitted both ways; ``p = (1 + #{LR* >= LR})/(B + 1)``. ``B = 19``
-        gives an exact 5 % test (reject when the data's LR exceeds every replicate's).
+        gives a 5 % test (reject when the data's LR exceeds every replicate's), exact for a fully
+        specified null; the nuisance multipliers are estimated here, so its size is measured
+        (benchmarks/lc_test_size.py, tests/test_verdicts.py).
     fit : JointFit, optional
         The unrestricted fit of ``(fn, ft)``, if already made.
 
