@@ -141,3 +141,31 @@ def test_saved_full_run_judged_by_todays_criteria(capsys):
     assert bench.main(["--judge", str(path)]) == 0
     out = capsys.readouterr().out
     assert out.count("\n  [") == len(v) and "today's criteria" in out
+
+
+def test_sizes_table_per_disk(monkeypatch, tmp_path, capsys):
+    """``--sizes``: N_s(P_min)/N per N from each size's reproduction (the runs stubbed here: the
+    code path of the table, not a simulation)."""
+    import importlib.util
+    import pathlib
+    import types
+
+    root = pathlib.Path(__file__).parents[1]
+    spec = importlib.util.spec_from_file_location("reproduce_paper", root / "benchmarks" / "reproduce_paper.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    seen = []
+
+    def fake(scene, legs, **kw):
+        n = scene.packing.n
+        seen.append((n, legs, tuple(scene.protocol.decompress)))
+        sl = types.SimpleNamespace(pressure=np.array([35.4, 1.0, 0.27]), mean=np.array([0.0, 50.0 * n, 90.0 * n]),
+                                   se=np.array([0.0, 1.0, 2.0 * n]))
+        return types.SimpleNamespace(slips=sl, wall_time=1.0)
+    monkeypatch.setattr(bench.paper, "reproduce", fake)
+    out = tmp_path / "sizes.json"
+    assert bench.main(["--sizes", "100,200", "--legs", "2", "--workers", "1", "--json", str(out)]) == 0
+    table = json.loads(out.read_text())["sizes"]
+    assert [r["n"] for r in table] == [100, 200] and all(r["ns_per_disk"] == 90.0 and r["se"] == 2.0 for r in table)
+    assert seen[0][2] == bench.REDUCED_UNLOADING and sum(p < 35.4 for p in bench.REDUCED_UNLOADING) >= 8
+    assert "N_s(0.27)/N = 90" in capsys.readouterr().out
