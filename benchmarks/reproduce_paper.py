@@ -1,7 +1,8 @@
 """The source paper's simulation reproduced: every claim of maxforce.paper beside the paper's.
 
     python benchmarks/reproduce_paper.py                 # reduced: N = 500, 3 legs, fine unloading steps
-    python benchmarks/reproduce_paper.py --full          # N = 4000, 10 legs, the paper's stages (~25-30 min on 2 shared cores)
+    python benchmarks/reproduce_paper.py --full          # N = 4000, 10 legs, the same stages
+    python benchmarks/reproduce_paper.py --full --paper-stages   # the paper's stages only (the 2026-12-15 run: 20 min)
     python benchmarks/reproduce_paper.py --n 1000 --legs 4 --workers 2 --checkpoints ckpt/ --json out.json
     python benchmarks/reproduce_paper.py --sizes 250,500,1000 --legs 3   # N_s/N against N
     python benchmarks/reproduce_paper.py --judge docs/figures/paper_full.json   # rejudge a saved run
@@ -9,11 +10,13 @@
 Each leg is one independent packing of ``maxforce.scenes.paper()`` compressed through the
 loading stages to 83.5 (the loading path) and decompressed through the unloading stages (the
 paper's decompression leg), run through ``maxforce.simulate_ensemble`` on ``--workers``
-local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). ``--full`` runs
-the paper's stages (``maxforce.paper.numbers``: loading 20, 35.4; unloading 35.4, 20, 5, 1,
-0.27); the reduced default adds what the fixed criteria need (``maxforce.paper.registry``):
-a loading state at 5 (pressure told apart from history) and 10 unloading stages below
-``P_max = 35.4`` (:data:`REDUCED_UNLOADING`; N_s needs 8). With ``--checkpoints DIR``
+local processes (or ``--scheduler ADDRESS``: a dask.distributed cluster). ``--paper-stages``
+runs the paper's stages (``maxforce.paper.numbers``: loading 20, 35.4; unloading 35.4, 20, 5,
+1, 0.27); by default (reduced and ``--full``) the run adds what the fixed criteria need
+(``maxforce.paper.registry``):
+a loading state at 5 up to N = 1000 (pressure told apart from history; at N = 4000 it is not
+static from the gas in 400,000 steps) and 10 unloading stages below ``P_max = 35.4``
+(:data:`REDUCED_UNLOADING`; N_s needs 8). With ``--checkpoints DIR``
 every leg writes a checkpoint after each stage and an interrupted run resumes. Prints the
 multipliers beside the paper's table for both paths, then every claim
 (maxforce.paper.evaluate), the wall time and the machine; ``--json FILE`` writes every
@@ -68,12 +71,12 @@ def judge(path: str) -> int:
     return 0
 
 
-def sizes(ns, legs, executor, full_stages) -> list:
+def sizes(ns, legs, executor, paper_stages) -> list:
     """``N_s(P_min)/N`` (mean ± s.e. over legs) for each ``N`` in ``ns``: the slips per disk
     against the system size (the paper's ``N_s(N, P_max, P)`` at one ``P``)."""
     out = []
     for n in ns:
-        rep = paper.reproduce(_scene(n, full_stages), legs, executor=executor)
+        rep = paper.reproduce(_scene(n, paper_stages), legs, executor=executor)
         sl = rep.slips
         out.append({"n": n, "legs": legs, "p_min": float(sl.pressure[-1]), "ns_per_disk": float(sl.mean[-1] / n),
                     "se": float(sl.se[-1] / n), "p_max": float(sl.pressure[0]), "wall_time": rep.wall_time})
@@ -82,10 +85,16 @@ def sizes(ns, legs, executor, full_stages) -> list:
     return out
 
 
-def _scene(n, full_stages):
-    if full_stages:
+#: The loading state at 5 is reached from the gas in 50,000-58,000 steps at N = 500; at N = 4000
+#: it was not static after 400,000 (docs/science.md), so above this N the loading path starts at 20.
+LOW_LOADING_MAX_N = 1000
+
+
+def _scene(n, paper_stages):
+    if paper_stages:
         return paper.protocol_scene(n=n)
-    return paper.protocol_scene(n=n, loading=REDUCED_LOADING, unloading=REDUCED_UNLOADING)
+    loading = REDUCED_LOADING if n <= LOW_LOADING_MAX_N else paper.LOADING
+    return paper.protocol_scene(n=n, loading=loading, unloading=REDUCED_UNLOADING)
 
 
 def figure(d: dict, path: str) -> str:
@@ -114,7 +123,8 @@ def main(argv=None) -> int:
     ap.add_argument("--judge", default=None, help="judge a saved --json by today's criteria; run nothing")
     ap.add_argument("--sizes", default=None, help="comma-separated N: N_s/N against N (--legs each)")
     ap.add_argument("--paper-stages", action="store_true",
-                    help="the paper's stages only (the --full default) instead of the reduced run's finer ones")
+                    help="the paper's stages only (loading 20, 35.4; unloading 35.4, 20, 5, 1, 0.27) instead of "
+                         "the finer ones the criteria need")
     a = ap.parse_args(argv)
     if a.judge:
         return judge(a.judge)
@@ -127,8 +137,7 @@ def main(argv=None) -> int:
         return 0
     n = a.n or (4000 if a.full else 500)
     legs = a.legs or (10 if a.full else 3)
-    full_stages = a.full or a.paper_stages
-    scene = _scene(n, full_stages)
+    scene = _scene(n, a.paper_stages)
     client = None
     if a.scheduler:
         from distributed import Client
@@ -139,7 +148,7 @@ def main(argv=None) -> int:
         executor = cf.ProcessPoolExecutor(max_workers=workers)
     try:
         if a.sizes:
-            table = sizes([int(x) for x in a.sizes.split(",")], legs, executor, full_stages)
+            table = sizes([int(x) for x in a.sizes.split(",")], legs, executor, a.paper_stages)
             if a.json:
                 with open(a.json, "w") as f:
                     json.dump({"machine": machine(), "date": time.strftime("%Y-%m-%d"), "sizes": table}, f, indent=1)

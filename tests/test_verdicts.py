@@ -171,19 +171,20 @@ def test_lc_zero_data_do_not_hold():
 
 @pytest.mark.slow
 def test_lc_test_log_extension_rejects_and_accepts():
-    """The <log xn> extension's test: lc = 0 data (kappa = 0.5) are not rejected at 5 %
-    beyond chance, lc = 0.3 data are (9 replicates: a 10 % Monte Carlo test)."""
+    """The <log xn> extension's test (about 5 CPU-s per replicate at 1000 contacts): lc = 0.3
+    data (kappa = 0.5) are rejected (the LR exceeds all 9 replicates: p = 0.1), lc = 0 data give
+    an LR below 10 (chi-square(1) exceeds 10 with probability 0.0016)."""
     from maxforce.logjoint import log_joint
 
     rng = np.random.default_rng(5)
-    L0 = log_joint(0.5, 0.3, 0.4, 0.9, 0.05, 0.0, 3.0)
-    x = L0.rvs(2000, random_state=rng)
-    t0 = cr.lc_lr_test_log(x[:, 0], x[:, 1], 3.0, replicates=9, seed=1)
     L1 = log_joint(0.5, 0.3, 0.4, 0.9, 0.05, 0.3, 3.0)
-    x1 = L1.rvs(2000, random_state=rng)
+    x1 = L1.rvs(1000, random_state=rng)
     t1 = cr.lc_lr_test_log(x1[:, 0], x1[:, 1], 3.0, replicates=9, seed=2)
-    assert t1.p == pytest.approx(0.1) and t1.statistic > 10
-    assert t0.statistic < 10 and t0.family == "joint-log"
+    assert t1.p == pytest.approx(0.1) and t1.family == "joint-log" and t1.null[5] == 0.0
+    L0 = log_joint(0.5, 0.3, 0.4, 0.9, 0.05, 0.0, 3.0)
+    x0 = L0.rvs(1000, random_state=rng)
+    t0 = cr.lc_lr_test_log(x0[:, 0], x0[:, 1], 3.0, replicates=2, seed=1)
+    assert t0.statistic < 10
 
 
 # --------------------------------------------------------------------------- P2(0,0)

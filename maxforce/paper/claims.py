@@ -349,7 +349,13 @@ class CorrelationRow(_Result):
     are 95% intervals; ``lc_paper`` is the paper's approximation (Eq. lmcorr, solved form;
     ``nan`` where its root is imaginary). When the joint's likelihood maximum lies on the
     domain boundary (``on_boundary``) the standard errors are those of the face, which can
-    fix ``lc``: ``lc_nonzero`` is then ``None`` (no statement)."""
+    fix ``lc``: ``lc_nonzero`` is then ``None`` (no statement).
+
+    The fixed criteria's numbers (:mod:`maxforce.paper.registry`): ``xnxt_wedge = <xn^2>``
+    (``1 + CV_n^2``, the wedge's own ``<xn xt>``) and ``excess = <xn xt> - <xn^2>`` with its
+    pooled and snapshot-to-snapshot s.e.; ``lc`` per snapshot (``lc_ens_mean`` ± ``lc_ens_se``
+    over ``lc_legs`` snapshots); the likelihood ratio ``lc_lr`` of ``lc = 0``, its bootstrap
+    ``lc_p`` over ``lc_replicates`` draws (0: not run) and Wilks' ``lc_p_wilks`` beside it."""
 
     pressure: float
     n: int

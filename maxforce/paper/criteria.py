@@ -285,8 +285,8 @@ def lc_lr_test_log(fn, ft, mu, *, replicates: int = 19, seed=0) -> LRTest:
     parametric bootstrap from the ``lc = 0`` member (:meth:`LogJointFamily.rvs`).
 
     Both maxima are found by :func:`_fit_family` from the paper's joint fit (``kappa = 0``);
-    the law's draws are exact but slow (about a second per 6000 contacts): this is the
-    expensive test, ~10 s per replicate at that size.
+    the law's draws are exact but slow (about a second per 6000 contacts) and each fit is a
+    simplex search: this is the expensive test, ~5 CPU-s per replicate at 1000 contacts.
     """
     from ..logjoint import LogJointFamily
 
@@ -313,7 +313,7 @@ def lc_lr_test_log(fn, ft, mu, *, replicates: int = 19, seed=0) -> LRTest:
     from scipy import stats as st
     margin = fam.faces(full, win)["normalizability"]
     margin0 = fam.faces(null, win)["normalizability"]
-    return LRTest(t, monte_carlo_p(t, reps), int(replicates), tuple(float(v) for v in null),
+    return LRTest(float(t), monte_carlo_p(t, reps), int(replicates), tuple(float(v) for v in null),
                   bool(margin < 1e-6), bool(margin0 < 1e-6), float(st.chi2.sf(t, 1)), "joint-log")
 
 
