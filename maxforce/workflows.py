@@ -264,8 +264,7 @@ def _print_scene_table(scene, ens, table, grouping=None):
     if notes:
         print("\n" + "\n".join(notes))
     if "slips" in scene.measure:
-        P, ns, se = (ens.cumulative_slips() if len(ens) > 1
-                     else (*ens[0].cumulative_slips(), None))
+        P, ns = ens.slip_curve()[:2]
         print("\nslips during decompression, N_s(P) (paper, Eq. (35))"
               + (", mean over the packings:" if len(ens) > 1 else ":"))
         print("  " + "  ".join(f"P={p:.3g}: {k:.3g}" for p, k in zip(P, ns)))

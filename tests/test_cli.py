@@ -61,7 +61,7 @@ def test_scene_demo_pools_an_ensemble_and_reports(tmp_path, capsys):
         assert r["joint_excluded"] == int((r["contacts"].fn <= 0).sum())
     doc = json.loads((tmp_path / "d" / "results.json").read_text())
     assert "simulation" in doc["sections"] and "marginals" in doc["sections"]
-    P, ns, _ = ens.cumulative_slips()
+    P, ns = ens.slip_curve()[:2]
     assert doc["numbers"]["simulation/0/slips/1/Ns"] == ns[1]
     text = capsys.readouterr().out
     assert "N_s(P)" in text and "static states" in text and "2 packing(s)" in text

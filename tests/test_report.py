@@ -123,7 +123,7 @@ def test_simulation_section(tmp_path):
     maxforce.report(run, tmp_path / "s")
     doc = json.loads((tmp_path / "s" / "results.json").read_text())
     assert doc["sections"] == ["simulation"]
-    P, ns = run.cumulative_slips()
+    P, ns = run.slip_curve()[:2]
     assert [doc["numbers"][f"simulation/0/slips/{i}/Ns"] for i in range(len(P))] == ns.tolist()
     assert doc["numbers"]["simulation/0/stage/0/pressure"] == run.stages["pressure_walls"][0]
 

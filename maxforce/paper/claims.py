@@ -758,7 +758,7 @@ def _legs(legs):
         legs = legs.runs
     out = []
     for k, leg in enumerate(legs):
-        got = leg.cumulative_slips() if hasattr(leg, "cumulative_slips") else leg
+        got = leg.slip_curve() if hasattr(leg, "slip_curve") else leg
         if isinstance(got, (tuple, list)) and len(got) >= 2:
             p, ns = got[0], got[1]  # (P, N_s[, ...]): extra entries (errors, onsets) are ignored
         else:
@@ -784,7 +784,7 @@ def slip_count_divergence(legs, *, p_max: float | None = None) -> SlipDivergence
     Parameters
     ----------
     legs : Ensemble, or sequence of Run or of ``(P, N_s)`` pairs
-        Each leg from ``P_max`` down (``Run.cumulative_slips()``; ``N_s(P_max) = 0``), all
+        Each leg from ``P_max`` down (``Run.slip_curve()``; ``N_s(P_max) = 0``), all
         through the same pressure steps.
     p_max : float, optional
         Count from this pressure instead of each leg's first (the stages above it, e.g.
