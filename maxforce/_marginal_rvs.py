@@ -29,6 +29,14 @@ import numpy as np
 
 __all__ = ["sample", "sample_vec"]
 
+_SQRT2 = math.sqrt(2.0)
+_SQRT8 = math.sqrt(8.0)
+
+
+def _sqrt2b(b):
+    """``sqrt(2 b)``; past ``b = 8e307``, where ``2 b`` overflows, ``sqrt(2) sqrt(b)``."""
+    return math.sqrt(2.0 * b) if b < 8e307 else _SQRT2 * math.sqrt(b)
+
 
 @numba.njit(cache=True, nogil=True)
 def _normal_positive(n, rng, mu, sd):
@@ -44,13 +52,14 @@ def _normal_positive(n, rng, mu, sd):
 def sample(a, b, n, rng):
     """``n`` exact draws of the normalized variable for scalar ``(a, b)``; ``rng`` a numpy
     ``Generator`` or ``RandomState``."""
-    if b > 0 and a / math.sqrt(2.0 * b) < 0:
-        sd = 1.0 / math.sqrt(2.0 * b)
+    if b > 0 and a < 0:
+        r2b = _sqrt2b(b)
+        sd = 1.0 / r2b
         mu = -0.5 * (a / b)
         if isinstance(rng, np.random.Generator):
             with rng.bit_generator.lock:          # numpy's own methods take the same lock
                 return _normal_positive(int(n), rng, mu, sd)
-        alpha = a / math.sqrt(2.0 * b)
+        alpha = a / r2b
         z = rng.standard_normal(n)
         idx = np.flatnonzero(z < alpha)
         while idx.size:
@@ -60,7 +69,9 @@ def sample(a, b, n, rng):
         z -= alpha
         z *= sd
         return z
-    c = 2.0 / (a + math.sqrt(a * a + 8.0 * b))
+    q = a * a + 8.0 * b
+    # a^2 + 8b overflows past a = 1.3e154: there hypot (elsewhere the plain form, to the bit)
+    c = 2.0 / (a + (math.sqrt(q) if q < math.inf else math.hypot(a, _SQRT8 * math.sqrt(b))))
     if b == 0.0:
         return rng.standard_exponential(n) * c
     k2 = b * c * c
@@ -85,10 +96,13 @@ def sample_vec(a, b, rng):
     out = np.empty(a.shape)
     uniform = rng.random if hasattr(rng, "random") else rng.random_sample
     with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
+        r2b = np.sqrt(2.0 * b)
+        big = np.isposinf(r2b) & np.isfinite(b)
+        r2b = np.where(big, _SQRT2 * np.sqrt(b), r2b)     # 2 b overflows past 9e307
+        alpha = np.where(b > 0, a / r2b, np.inf)
     g = np.flatnonzero(alpha < 0)
     if g.size:
-        al, sig = alpha[g], 1.0 / np.sqrt(2.0 * b[g])
+        al, sig = alpha[g], 1.0 / r2b[g]
         z = rng.standard_normal(g.size)
         bad = np.flatnonzero(z < al)
         while bad.size:
@@ -98,7 +112,10 @@ def sample_vec(a, b, rng):
     e_ = np.flatnonzero(alpha >= 0)
     if e_.size:
         ae, be = a[e_], b[e_]
-        c = 2.0 / (ae + np.sqrt(ae * ae + 8.0 * be))
+        with np.errstate(over="ignore"):
+            q = np.sqrt(ae * ae + 8.0 * be)
+        q = np.where(np.isposinf(q), np.hypot(ae, _SQRT8 * np.sqrt(be)), q)
+        c = 2.0 / (ae + q)
         k2 = be * c * c
         e = rng.standard_exponential(e_.size)
         bad = np.flatnonzero(np.log(uniform(e_.size)) > -k2 * (e - 1.0) ** 2)

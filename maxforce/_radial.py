@@ -69,6 +69,7 @@ def _lag_tables():
 
 
 _LAG_U, _LAG_W, _LAG_EPS, _LAG_M = _lag_tables()
+_LOG2 = math.log(2.0)
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -152,7 +153,9 @@ def radial(A, B, kmax, m):
             acc = acc * rho[k - 1] / A
             m[k] = acc
         return -math.log(A) - math.log1p(2.0 * eps * rho[0])   # I_0 = 1/(A (1 + 2 eps rho_1))
-    lsig = -0.5 * math.log(2.0 * B)             # sigma = 1/sqrt(2B)
+    # sigma = 1/sqrt(2B); 2B overflows past 9e307 (only there the split form, so that
+    # every other result is bit-identical to the plain one)
+    lsig = -0.5 * math.log(2.0 * B) if B < 8e307 else -0.5 * (_LOG2 + math.log(B))
     sig = math.exp(lsig)
     al = A * sig
     lm = log_mills_scalar(al)

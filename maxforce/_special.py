@@ -88,3 +88,49 @@ def log1mexp(x):
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(x > -math.log(2.0), np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
     return out[()] if out.ndim == 0 else out
+
+
+# -- exact products (double-double), for the mode of a Gaussian far from 0 ----------
+_SPLIT = 134217729.0        # 2**27 + 1, Veltkamp's splitting constant
+
+
+def _split(m):
+    c = _SPLIT * m
+    hi = c - (c - m)
+    return hi, m - hi
+
+
+def two_prod(a, b):
+    """``(p, e)`` with ``p = fl(a b)`` and ``p + e = a b`` exactly (Dekker's product, on
+    the mantissas so that the splitting never overflows), for finite arrays whose product
+    is finite and not subnormal; ``e`` is 0 where ``p`` is not finite."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        ma, ea = np.frexp(a)
+        mb, eb = np.frexp(b)
+        p = ma * mb
+        ah, al = _split(ma)
+        bh, bl = _split(mb)
+        e = ((ah * bh - p) + ah * bl + al * bh) + al * bl
+        k = ea + eb
+        P = np.ldexp(p, k)
+        E = np.where(np.isfinite(P), np.ldexp(e, k), 0.0)
+    return P, E
+
+
+def quotient_dd(h, b):
+    """``(q, r)`` with ``q = fl(h / b)`` and ``q + r = h / b`` to about 2**-104 relative
+    (``r`` is 0 where ``q`` is 0 or not finite): the remainder ``h - q b`` is exact by
+    :func:`two_prod` and Sterbenz's lemma."""
+    h = np.asarray(h, dtype=float)
+    b = np.asarray(b, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        q = h / b
+        p, e = two_prod(np.where(np.isfinite(q), q, 0.0), b)
+        r = ((h - p) - e) / b
+        r = np.where(np.isfinite(q) & (q != 0) & np.isfinite(r), r, 0.0)
+    return q, r
+
+
+__all__ += ["two_prod", "quotient_dd"]

@@ -40,7 +40,7 @@ from scipy.stats._distn_infrastructure import _ShapeInfo, rv_continuous_frozen  
 from ._marginal_rvs import sample, sample_vec
 from ._multipliers import Multipliers
 from ._radial import ALPHA_SWITCH, eps_ratios, radial_moments
-from ._special import log1mexp, log_mills, log_mills_scalar
+from ._special import LOG_SQRT_2PI, log1mexp, log_mills, log_mills_scalar, quotient_dd, two_prod
 from ._checks import (MaskAware, apply_masked, check_positive_int, check_random_state,
                       check_real)
 from .errors import ArgumentError, ConvergenceError, NotNormalizable, NoMaxentSolution
@@ -49,6 +49,72 @@ __all__ = ["maxent_marginal", "maxent_marginal_gen", "MaxentMarginalFrozen", "cu
 
 _HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
 _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
+_SQRT2 = math.sqrt(2.0)
+_LOG2 = math.log(2.0)
+
+
+# -- the far regimes: exact forms of the standardised variable ------------------
+def _sqrt2b(b):
+    """``sqrt(2 b)`` without the overflow of ``2 b`` (``b`` up to the largest double); the
+    plain ``sqrt(2 b)`` (to the bit) wherever ``2 b`` is finite."""
+    with np.errstate(over="ignore"):
+        out = np.sqrt(2.0 * b)
+    big = np.isposinf(out) & np.isfinite(b)
+    if big.any():
+        out = np.where(big, _SQRT2 * np.sqrt(b), out)
+    return out
+
+
+def _alpha(a, b):
+    """The standardised truncation point ``alpha = a / sqrt(2 b)`` (``inf`` where b = 0)."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        return np.where(b > 0, a / _sqrt2b(b), np.inf)
+
+
+def _zscore(x, a, b):
+    """``z = (x - x0) sqrt(2 b)``, ``x0 = -a/(2 b)`` the mode, for ``b > 0``.
+
+    ``z = alpha + x sqrt(2 b)`` cancels where the mode is far inside (``alpha << 0``,
+    ``x`` near ``x0``): there ``x0`` is carried as a double-double (``hi + lo``, exact to
+    about 2**-104), so ``x - hi`` is exact (Sterbenz) and ``z`` has a few ulp of relative
+    error for every ``x``, however large ``x0 / sigma`` is."""
+    hi, lo = quotient_dd(-0.5 * a, b)
+    with np.errstate(invalid="ignore", over="ignore"):
+        z = ((x - hi) - lo) * _sqrt2b(b)
+    return np.where(np.isposinf(x), np.inf, z)     # x = inf beyond a mode at inf
+
+
+def _log_c_centered(a, b):
+    """``C`` with ``log p(x) = -b (x - x0)^2 - C`` for ``b > 0``: ``C = log Z - a^2/(4 b)
+    = log sigma + log sqrt(2 pi) + log Phi(-alpha)`` (``R(alpha) = Phi(-alpha) sqrt(2 pi)
+    e^{alpha^2/2}``), finite where ``log Z`` itself overflows (``alpha < -1e154``)."""
+    with np.errstate(divide="ignore"):
+        return -0.5 * (_LOG2 + np.log(b)) + LOG_SQRT_2PI + sc.log_ndtr(-_alpha(a, b))
+
+
+def _logpdf(x, a, b):
+    """``log p(x) = -a x - b x^2 - log Z`` (Eq. 21) for ``x >= 0``, every regime.
+
+    With the mode inside (``a < 0 < b``) the three terms cancel (to ``O(1)`` from
+    ``a^2/(4b)``); there the centered form ``-b (x - x0)^2 - C`` (:func:`_log_c_centered`,
+    ``x - x0`` exact as in :func:`_zscore`) is used: a few ulp for ``la`` down to -1e300."""
+    x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
+    shape = x.shape
+    x, a, b = x.ravel(), a.ravel(), b.ravel()
+    out = np.empty(x.shape)
+    cen = (a < 0) & (b > 0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        if cen.any():
+            ac, bc, xc = a[cen], b[cen], x[cen]
+            hi, lo = quotient_dd(-0.5 * ac, bc)
+            d = (xc - hi) - lo
+            out[cen] = np.where(np.isposinf(xc), -np.inf,
+                                -(bc * d) * d - _log_c_centered(ac, bc))
+        dr = ~cen
+        if dr.any():
+            ad, bd, xd = a[dr], b[dr], x[dr]
+            out[dr] = -ad * xd - bd * xd * xd - np.atleast_1d(radial_moments(ad, bd, 0)[0])
+    return out.reshape(shape)
 
 
 def _check_params(la, lb):
@@ -78,6 +144,19 @@ def _check_params(la, lb):
              exp_bad)
 
 
+def _check_size(size, who):
+    """``size`` of ``rvs``: ``None``, an integer >= 0 or a tuple of them (else an
+    :class:`ArgumentError` before any draw)."""
+    if size is None:
+        return None
+    sizes = (size,) if np.ndim(size) == 0 else tuple(np.ravel(size).tolist()) \
+        if isinstance(size, np.ndarray) else tuple(size) if isinstance(size, (tuple, list)) else None
+    if sizes is None or not all(isinstance(k, (int, np.integer)) and not isinstance(k, (bool, np.bool_))
+                                and k >= 0 for k in sizes):
+        raise ArgumentError(who, "size", size, "None, an integer >= 0 or a tuple of them")
+    return int(sizes[0]) if np.ndim(size) == 0 else tuple(int(k) for k in sizes)
+
+
 def _check_root(res, what):
     if not np.all(res.success):
         raise ConvergenceError(f"{what}: the root solve did not converge (status "
@@ -88,18 +167,16 @@ def _check_root(res, what):
 class _Regimes:
     """Per-parameter quantities shared by the methods (vectorized)."""
 
-    __slots__ = ("a", "b", "alpha", "eps_side", "log_z", "h0")
+    __slots__ = ("a", "b", "alpha", "eps_side", "log_z")
 
     def __init__(self, a, b):
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
         self.a, self.b = np.broadcast_arrays(a, b)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            self.alpha = np.where(self.b > 0, self.a / np.sqrt(2.0 * self.b), np.inf)
+        self.alpha = _alpha(self.a, self.b)
         self.eps_side = self.alpha >= ALPHA_SWITCH
         self.log_z, _ = radial_moments(self.a, self.b, 0)
         self.log_z = np.asarray(self.log_z)
-        self.h0 = np.exp(-self.log_z)  # the density at 0 = hazard at 0
 
 
 def _log1p_2eps_rho1(eps):
@@ -111,29 +188,39 @@ def _log1p_2eps_rho1(eps):
 
 def log_sf(x, a, b):
     """log P(X > x) for x >= 0, every regime (a, b broadcast with x)."""
+    with np.errstate(over="ignore", invalid="ignore"):   # -inf where x (a + b x) overflows
+        return _log_sf(x, a, b)
+
+
+def _log_sf(x, a, b):
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
     reg = _Regimes(a, b)
     out = np.empty_like(x)
-    quad = a * x + b * x * x
+    with np.errstate(over="ignore", invalid="ignore"):
+        quad = a * x + b * x * x
     es = reg.eps_side
     if es.any():
         ae, be, xe = a[es], b[es], x[es]
         eps0 = be / ae / ae
-        ap = ae + 2.0 * be * xe
+        ap = ae + 2.0 * (be * xe)
         eps1 = be / ap / ap
-        out[es] = (-quad[es] - np.log1p(2.0 * be * xe / ae)
+        out[es] = (-quad[es] - np.log1p(2.0 * (be * xe / ae))
                    - _log1p_2eps_rho1(eps1) + _log1p_2eps_rho1(eps0))
     gs = ~es
     if gs.any():
         al = reg.alpha[gs]
-        w = x[gs] * np.sqrt(2.0 * b[gs])
         pos = al >= 0
         res = np.empty_like(al)
-        res[pos] = -quad[gs][pos] + log_mills(al[pos] + w[pos]) - log_mills(al[pos])
+        if pos.any():
+            w = x[gs][pos] * _sqrt2b(b[gs][pos])
+            res[pos] = -quad[gs][pos] + log_mills(al[pos] + w) - log_mills(al[pos])
         neg = ~pos
-        res[neg] = sc.log_ndtr(-(al[neg] + w[neg])) - sc.log_ndtr(-al[neg])
+        if neg.any():
+            # the mode inside: z = (x - x0)/sigma exactly, however far x0 is from 0
+            z = _zscore(x[gs][neg], a[gs][neg], b[gs][neg])
+            res[neg] = sc.log_ndtr(-z) - sc.log_ndtr(-al[neg])
         out[gs] = res
     small = _small_x(x, a, b)
     if small.any():
@@ -144,12 +231,17 @@ def log_sf(x, a, b):
 
 def _small_x(x, a, b):
     """Where x is so small against every scale that the series of the cdf is exact."""
-    return x * (np.abs(a) + np.sqrt(b)) < _TAYLOR
+    with np.errstate(over="ignore", invalid="ignore"):
+        return x * (np.abs(a) + np.sqrt(b)) < _TAYLOR
 
 
 def _logcdf_series(x, a, b, log_z):
-    """log cdf(x) = -log Z + log(integral_0^x exp(-a t - b t^2) dt), 4-term series in x."""
-    ser = x * (-a / 2.0 + x * ((a * a / 2.0 - b) / 3.0 + x * (a * b - a**3 / 6.0) / 4.0))
+    """log cdf(x) = -log Z + log(integral_0^x exp(-a t - b t^2) dt), 4-term series in x,
+    written in ``u = a x``, ``v = b x^2`` (both small here) so that no power of ``a``
+    overflows."""
+    u = a * x
+    v = b * x * x
+    ser = -u / 2.0 + (u * u / 2.0 - v) / 3.0 + (u * v - u**3 / 6.0) / 4.0
     with np.errstate(divide="ignore"):
         return -log_z + np.log(x) + np.log1p(ser)
 
@@ -160,17 +252,22 @@ def _logcdf(x, a, b):
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
     out = np.atleast_1d(log1mexp(log_sf(x, a, b)))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
-        w = x * np.sqrt(2.0 * b)
+    alpha = _alpha(a, b)
     small = _small_x(x, a, b)
     # deep in the lower tail of a Gaussian centred far inside (alpha << 0):
-    # Phi(alpha + w) - Phi(alpha) through Mills ratios, nothing underflows
-    low = (alpha + w < -5.0) & ~small
-    if low.any():
-        al, wl = alpha[low], w[low]
-        d = a[low] * x[low] + b[low] * x[low] ** 2 + log_mills(-al) - log_mills(-al - wl)
-        out[low] = sc.log_ndtr(al + wl) + log1mexp(np.minimum(d, 0.0)) - sc.log_ndtr(-al)
+    # Phi(z) - Phi(alpha) through Mills ratios, nothing underflows; z = (x - x0)/sigma
+    # exactly (_zscore), and a x + b x^2 = x (a + b x) with a + b x in (a, a/2) there
+    cand = np.flatnonzero((alpha < -5.0) & ~small)
+    if cand.size:
+        z = _zscore(x[cand], a[cand], b[cand])
+        sel = z < -5.0
+        low = cand[sel]
+        al, zl, xl = alpha[low], z[sel], x[low]
+        with np.errstate(over="ignore", invalid="ignore"):
+            d = xl * (a[low] + b[low] * xl) + log_mills(-al) - log_mills(-zl)
+            v = sc.log_ndtr(zl) + log1mexp(np.minimum(d, 0.0)) - sc.log_ndtr(-al)
+        # z = -inf: the mode beyond the largest double (log cdf below -1e308 at any finite x)
+        out[low] = np.where(np.isneginf(zl), -np.inf, v)
     if small.any():
         log_z, _ = radial_moments(a[small], b[small], 0)
         out[small] = _logcdf_series(x[small], a[small], b[small], log_z)
@@ -184,52 +281,83 @@ def _flat(a, b):
     a, b = np.broadcast_arrays(np.asarray(a, float), np.asarray(b, float))
     shape = a.shape
     a, b = a.ravel(), b.ravel()
-    with np.errstate(divide="ignore", invalid="ignore"):
-        alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
-    return a, b, alpha, shape
+    return a, b, _alpha(a, b), shape
 
 
 def cumulants(a, b, kmax=4):
     """Mean and cumulants kappa_2..kappa_kmax (kmax <= 4) of x, stable in every regime."""
+    mean, mu, s = _scaled_cumulants(a, b, kmax)
+    with np.errstate(over="ignore", invalid="ignore"):
+        mean = mean * s
+        for k in range(2, kmax + 1):
+            sk = s**k
+            ok = np.isfinite(sk) & (sk > 0)
+            if ok.all():
+                mu[k] = mu[k] * sk
+            else:                       # s^k alone over/underflows where kappa_k may not
+                rep = mu[k].copy()
+                for _ in range(k):
+                    rep = rep * s
+                mu[k] = np.where(ok, mu[k] * sk, rep)
+    return mean, mu
+
+
+def _scaled_cumulants(a, b, kmax=4):
+    """``(mean/s, kappa_k/s^k, s)`` with ``s`` the distribution's own scale (``1/a`` near
+    the exponential, ``sigma = 1/sqrt(2b)`` otherwise): the standardized values are O(1)
+    and never over- or underflow, so skewness and kurtosis come from them even where
+    ``s^k`` does (``la = 1e300``: the variance underflows, the skewness is still 2)."""
     a, b, alpha, shape = _flat(a, b)
     mean = np.empty_like(a)
     mu = np.zeros((kmax + 1, a.size))
-    pos = alpha >= 0
+    scale = np.empty_like(a)
+    expo = b == 0
+    if expo.any():
+        # the exponential: mean 1/a, cumulants (k-1)!/a^k (inf, not nan, for subnormal a)
+        with np.errstate(divide="ignore", over="ignore"):
+            scale[expo] = 1.0 / a[expo]
+        mean[expo] = 1.0
+        for k in range(2, kmax + 1):
+            mu[k, expo] = math.factorial(k - 1)
+    pos = (alpha >= 0) & ~expo
     if pos.any():
         # moments of x / s with s the distribution's own scale (1/a near the exponential,
-        # sigma = 1/sqrt(2b) otherwise: both O(1) there), so that nothing over- or
-        # underflows before the cumulant itself does (then it is inf or 0, not nan)
+        # sigma = 1/sqrt(2b) otherwise: both O(1) there)
         ap, bp = a[pos], b[pos]
-        with np.errstate(divide="ignore"):
-            s = np.where(alpha[pos] >= ALPHA_SWITCH, 1.0 / ap, 1.0 / np.sqrt(2.0 * bp))
+        with np.errstate(divide="ignore", over="ignore"):
+            s = np.where(alpha[pos] >= ALPHA_SWITCH, 1.0 / ap, 1.0 / _sqrt2b(bp))
         _, m = radial_moments(ap * s, bp * s * s, kmax)
         m1 = m[1]
-        mean[pos] = m1 * s
-        with np.errstate(over="ignore", invalid="ignore"):
-            for k in range(2, kmax + 1):
-                c = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
-                if k == 4:
-                    c = c - 3.0 * mu[2, pos] ** 2
-                mu[k, pos] = c
-            for k in range(2, kmax + 1):
-                mu[k, pos] = mu[k, pos] * s**k
-    neg = ~pos
+        mean[pos] = m1
+        scale[pos] = s
+        for k in range(2, kmax + 1):
+            c = sum(math.comb(k, j) * m[j] * (-m1) ** (k - j) for j in range(k + 1))
+            if k == 4:
+                c = c - 3.0 * mu[2, pos] ** 2
+            mu[k, pos] = c
+    neg = ~pos & ~expo
     if neg.any():
         # cumulants of z > alpha: k1 = lam, k2 = 1 - lam', k3 = lam'', k4 = -lam'''
         # (lam the inverse Mills ratio, r = lam - alpha): exact, and no cancellation
         # for alpha < 0, where they are exponentially small beyond the variance
         al = alpha[neg]
-        sig = 1.0 / np.sqrt(2.0 * b[neg])
+        sig = 1.0 / _sqrt2b(b[neg])
         lam = np.exp(-log_mills(al))
         r = lam - al
-        mean[neg] = sig * r
-        k2 = 1.0 - lam * r
-        with np.errstate(over="ignore", invalid="ignore"):   # k3, k4 for |alpha| > ~1e100
-            cum = [None, None, k2, lam * (r * r + lam * r - 1.0),
-                   -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r - 3.0 * r - lam)]
-        for k in range(2, kmax + 1):
-            mu[k, neg] = cum[k] * sig**k
-    return mean.reshape(shape), mu.reshape((kmax + 1,) + shape)
+        scale[neg] = sig
+        with np.errstate(over="ignore", invalid="ignore"):
+            mean[neg] = r
+            # k3, k4 ~ exp(-alpha^2/2): 0 where lam underflows (alpha < -38), where
+            # r^3 alone would overflow for |alpha| > ~1e100 (and k2 is 1)
+            tiny = lam == 0.0
+            k2 = np.where(tiny, 1.0, 1.0 - lam * r)
+            cum = [None, None, k2,
+                   np.where(tiny, 0.0, lam * (r * r + lam * r - 1.0)),
+                   np.where(tiny, 0.0, -lam * (r**3 + 4.0 * lam * r * r + lam * lam * r
+                                               - 3.0 * r - lam))]
+            for k in range(2, kmax + 1):
+                mu[k, neg] = cum[k]
+    return mean.reshape(shape), mu.reshape((kmax + 1,) + shape), scale.reshape(shape)
 
 
 # -- the root of Eq. 24, in two stable variables -------------------------------
@@ -321,8 +449,7 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
 
     # -- densities ---------------------------------------------------------
     def _logpdf(self, x, la, lb):
-        log_z, _ = radial_moments(la, lb, 0)
-        return -la * x - lb * x * x - log_z
+        return _logpdf(x, la, lb)
 
     def _pdf(self, x, la, lb):
         return np.exp(self._logpdf(x, la, lb))
@@ -350,9 +477,10 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
         t_sf = -logq if upper else -log1mexp(logq)
         log_z = np.atleast_1d(radial_moments(a, b, 0)[0])
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-            alpha = np.where(b > 0, a / np.sqrt(2.0 * b), np.inf)
-            # start: solve a x + b x^2 = T (exact for the exponential)
-            x = 2.0 * t_sf / (a + np.sqrt(a * a + 4.0 * b * t_sf))
+            alpha = _alpha(a, b)
+            # start: solve a x + b x^2 = T (exact for the exponential), without
+            # overflowing a^2: 2T / (a + hypot(a, 2 sqrt(b T)))
+            x = 2.0 * t_sf / (a + np.hypot(a, 2.0 * np.sqrt(b) * np.sqrt(t_sf)))
             gs = alpha < ALPHA_SWITCH
             if gs.any():
                 al = alpha[gs]
@@ -360,20 +488,33 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
                     z = -sc.ndtri_exp(sc.log_ndtr(-al) - t_sf[gs])
                 else:
                     z = sc.ndtri_exp(np.logaddexp(sc.log_ndtr(al), logq[gs] + sc.log_ndtr(-al)))
-                x[gs] = (z - al) / np.sqrt(2.0 * b[gs])
+                bg = b[gs]
+                sig = 1.0 / _sqrt2b(bg)
+                hi, lo = quotient_dd(-0.5 * a[gs], bg)
+                # x = x0 + sigma z: from the mode when it is inside (no cancellation)
+                x[gs] = np.where(al < 0, hi + (z * sig + lo), (z - al) * sig)
             # where the start failed: cdf(x) ~ x / Z for tiny x, else the mean scale
             bad = (~np.isfinite(x)) | (x <= 0)
             fallback = np.exp(logq + log_z) if not upper else 1.0 / (np.abs(a) + np.sqrt(b))
             x = np.where(bad, fallback, x)
+            # the mode beyond the largest double: every quantile above 0 is there too
+            far = np.isposinf(-0.5 * a / np.where(b > 0, b, 1.0)) & (b > 0)
+            # a start beyond the largest double (the exponential at subnormal la): the
+            # quantile is there too
+            far |= np.isposinf(x)
         x = np.where(np.isfinite(x) & (x >= 0), x, 0.0)
-        done = ~np.isfinite(t_sf) | (t_sf <= 0)
+        # the mode far inside (alpha < -40, Phi(alpha) < 1e-350): the start inverts the
+        # Gaussian exactly and x0 + sigma z does not cancel, so it is the answer to the
+        # rounding of ndtri_exp; Newton would only chase the float grid, which can be far
+        # coarser than sigma there (x0 / sigma = |alpha|)
+        done = ~np.isfinite(t_sf) | (t_sf <= 0) | far | (alpha < -40.0)
         prev = np.full(x.shape, np.inf)  # last relative step, to stop at the noise floor
         act = np.flatnonzero(~done)
         for it in range(self.maxiter):
             if act.size == 0:
                 break
-            xa, aa, ba, lz = x[act], a[act], b[act], log_z[act]
-            logp = -aa * xa - ba * xa * xa - lz
+            xa, aa, ba = x[act], a[act], b[act]
+            logp = _logpdf(xa, aa, ba)
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 if upper:
                     f = log_sf(xa, aa, ba)
@@ -386,12 +527,13 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
                     du = np.clip(-(f - logq[act]) / (xa * np.exp(logp - f)), -700.0, 5.0)
                     xn = xa * np.exp(du)
                     rel = np.abs(du)
-            x[act] = xn
+            bad = ~np.isfinite(xn)
+            x[act] = np.where(bad, xa, xn)          # a failed step keeps the last iterate
             stalled = (it >= 2) & (rel >= 0.5 * prev[act])
-            stop = (rel <= self.rtol) | stalled | ~np.isfinite(xn)
+            stop = (rel <= self.rtol) | stalled | bad
             prev[act] = rel
             act = act[~stop]
-        x = np.where(np.isposinf(t_sf), np.inf, x)
+        x = np.where(np.isposinf(t_sf) | far, np.inf, x)
         x = np.where(t_sf <= 0, 0.0, x)
         return x.reshape(shape)
 
@@ -417,12 +559,28 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
 
     # -- moments -----------------------------------------------------------
     def _stats(self, la, lb, moments="mv"):
-        mean, mu = cumulants(la, lb, 4)
-        var = mu[2]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            skew = mu[3] / var**1.5 if "s" in moments else None
-            kurt = mu[4] / var**2 if "k" in moments else None
-        return mean, var, skew, kurt
+        mean, mu, s = _scaled_cumulants(la, lb, 4)
+        with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+            # skewness and kurtosis from the standardized cumulants (scale-free)
+            skew = mu[3] / mu[2]**1.5 if "s" in moments else None
+            kurt = mu[4] / mu[2]**2 if "k" in moments else None
+            s2 = s * s
+            var = np.where(np.isfinite(s2) & (s2 > 0), mu[2] * s2, (mu[2] * s) * s)
+            return mean * s, var, skew, kurt
+
+    def std(self, *args, **kwds):
+        """The standard deviation, ``sigma_s * s`` from the standardized variance (not
+        ``sqrt(var)``, which underflows to 0 where the variance does but the sd does not:
+        ``la = 1e300`` has sd 1e-300)."""
+        (la, lb), loc, scale = self._parse_args(*args, **kwds)
+        scale = np.asarray(scale, dtype=float)
+        if not np.all(np.isfinite(scale) & (scale > 0)):
+            return super().std(*args, **kwds)
+        _check_params(la, lb)
+        _, mu, s = _scaled_cumulants(la, lb, 2)
+        with np.errstate(over="ignore"):
+            out = np.sqrt(mu[2]) * s * scale
+        return out[()] if out.ndim == 0 else out
 
     def _munp(self, n, la, lb):
         n = int(n)
@@ -440,12 +598,22 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
         if neg.any():
             al = alpha[neg]
             lam = np.exp(-log_mills(al))
-            out[neg] = (-0.5 * np.log(2.0 * b[neg]) + _HALF_LOG_2PIE + sc.log_ndtr(-al)
+            out[neg] = (-0.5 * (_LOG2 + np.log(b[neg])) + _HALF_LOG_2PIE + sc.log_ndtr(-al)
                         + 0.5 * al * lam)
         out = out.reshape(shape)
         return out[()] if out.ndim == 0 else out
 
     # -- sampling ----------------------------------------------------------
+    def rvs(self, *args, **kwds):
+        """scipy's ``rvs``, with ``size`` and ``random_state`` checked first (an
+        :class:`~maxforce.errors.ArgumentError` naming them, as on the joint)."""
+        kwds = dict(kwds)
+        if "size" in kwds:
+            kwds["size"] = _check_size(kwds["size"], "maxent_marginal.rvs")
+        if kwds.get("random_state") is not None:
+            kwds["random_state"] = check_random_state(kwds["random_state"], "maxent_marginal.rvs")
+        return super().rvs(*args, **kwds)
+
     def _rvs(self, la, lb, size=None, random_state=None):
         rng = random_state
         la = np.broadcast_to(np.asarray(la, float), size)
@@ -605,9 +773,25 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         if self._scalar:
             self.log_z = float(radial_moments(self.la, self.lb, 0)[0])
             s = float(scale)
-            self._A = float(self.la) / s
-            self._B = float(self.lb) / s / s       # not / (s * s): that overflows
-            self._C = self.log_z + math.log(s)
+            la_, lb_ = float(self.la), float(self.lb)
+            self._A = la_ / s
+            self._B = lb_ / s / s       # not / (s * s): that overflows
+            # the fast path in force units needs A, B and s B representable (else the
+            # generic path, which divides by the scale first)
+            self._fast = (self._B > 0 or lb_ == 0) and math.isfinite(self._B) \
+                and math.isfinite(self._A) and (self._A != 0 or la_ == 0)
+            self._centered = la_ < 0 < lb_
+            self._expo = lb_ == 0
+            if self._centered:
+                # the mode inside: log p = -B (F - F0)^2 - C with F0 = s x0 a double-double
+                hi, lo = quotient_dd(-0.5 * la_, lb_)
+                p, e = two_prod(hi, s)
+                self._F0 = (float(p), float(e) + float(lo) * s) if math.isfinite(p) \
+                    else (math.inf, 0.0)
+                self._C = float(_log_c_centered(la_, lb_)) + math.log(s)
+                self._fast = self._fast and math.isfinite(self._F0[0])
+            else:
+                self._C = self.log_z + math.log(s)
         else:
             self.log_z = radial_moments(self.la, self.lb, 0)[0]
 
@@ -618,7 +802,7 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         return Multipliers(("la", "lb"), (self.la, self.lb), who="maxent_marginal(...).multipliers")
 
     def logpdf(self, x):
-        if not self._scalar:
+        if not (self._scalar and self._fast):
             return super().logpdf(x)
         return apply_masked(self._logpdf_scalar, x)
 
@@ -626,20 +810,30 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
         x = np.asarray(x, dtype=float)
         scalar = x.ndim == 0
         x = np.atleast_1d(x - self.loc if self.loc else x)
-        out = x * self._B
-        out += self._A
-        out *= x
+        with np.errstate(over="ignore", invalid="ignore"):
+            if self._centered:
+                d = x - self._F0[0]             # exact near the mode (Sterbenz)
+                d -= self._F0[1]
+                out = d * self._B               # (B d) d: no overflow of d^2 where B is tiny
+                out *= d
+            elif self._expo:
+                out = x * self._A               # not x * 0 + A: inf * 0 at x = inf
+            else:
+                out = x * self._B
+                out += self._A
+                out *= x
         out += self._C
         np.negative(out, out=out)
         out[x < 0] = -np.inf
         return out[0] if scalar else out
 
     def pdf(self, x):
-        if not self._scalar:
+        if not (self._scalar and self._fast):
             return super().pdf(x)
         return apply_masked(lambda v: np.exp(self._logpdf_scalar(v)), x)
 
     def rvs(self, size=None, random_state=None):
+        size = _check_size(size, "maxent_marginal.rvs")
         if not self._scalar:
             return super().rvs(size=size, random_state=random_state)
         rng = self.dist.random_state if random_state is None else \
