@@ -32,7 +32,8 @@ from scipy.special import logsumexp
 from . import families as _fam
 from ._edgeband import EDGE_TOL, band_window
 from ._fracradial import log_frac_radial, log_wedge, ray_coefficients
-from .errors import ConvergenceError, FitError, NotNormalizable
+from . import _checks
+from .errors import ArgumentError, ConvergenceError, FitError, NotNormalizable
 
 __all__ = ["LogJoint", "log_joint", "LogJointFamily", "LogJointGap"]
 
@@ -55,6 +56,18 @@ class LogJoint:
     """
 
     def __init__(self, kappa, ln, lnn, lt, ltt, lc, slope, *, tau=0.0, rtol=1e-11):
+        # every argument checked before any quadrature (kappa = -inf reached scipy's
+        # integrators and came back as "memory allocation failed")
+        kappa = _finite_real(kappa, "log_joint", "kappa", message_hint="a finite real number < 2")
+        vals = dict(ln=ln, lnn=lnn, lt=lt, ltt=ltt, lc=lc, slope=slope)
+        for k, v in vals.items():
+            vals[k] = _finite_real(v, "log_joint", k, message_hint="a finite real number")
+        ln, lnn, lt, ltt, lc, slope = vals.values()
+        if not slope > 0:
+            raise ArgumentError("log_joint", "slope", slope,
+                                "a finite real number > 0 (the wedge 0 <= xt <= slope xn)")
+        tau = _finite_real(tau, "log_joint", "tau", message_hint="a finite real number >= 0")
+        rtol = _checks.check_tolerance(rtol, "log_joint", "rtol", lo=1e-15)
         if not kappa < 2:
             raise FitError(f"log-joint: kappa must be < 2 (xn^-kappa is not integrable at 0 "
                            f"otherwise); got {kappa!r}", reason="bad_kappa", kappa=kappa)
@@ -95,8 +108,9 @@ class LogJoint:
         density ``I_{1-kappa}(A(u), B(u); tau) / Z``, then ``xn`` given ``u`` by exact
         rejection (:func:`_draw_radial`) from ``xn^(1-kappa) exp(-A xn - B xn^2)`` on
         ``xn >= tau``; ``xt = u xn``."""
-        rng = np.random.default_rng(random_state)
-        u = _draw_u(self, int(size), rng)
+        size = _checks.check_positive_int(size, "log_joint.rvs", "size", lo=0)
+        rng = _checks.check_random_state(random_state, "log_joint.rvs")
+        u = _draw_u(self, size, rng)
         xn = _draw_radial(1.0 - self.kappa, *ray_coefficients(self.lam, u), rng, self.tau)
         return np.column_stack([xn, u * xn])
 
@@ -113,6 +127,19 @@ class LogJoint:
         """``{"xn", "xt", "xn2", "xt2", "xnxt"}``."""
         return {"xn": self.moment(1, 0), "xt": self.moment(0, 1), "xn2": self.moment(2, 0),
                 "xt2": self.moment(0, 2), "xnxt": self.moment(1, 1)}
+
+
+def _finite_real(value, who, name, *, message_hint):
+    """``float(value)`` for a finite real scalar (not a bool), else :class:`ArgumentError`."""
+    if isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0:
+        raise ArgumentError(who, name, value, message_hint + " (a scalar)")
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ArgumentError(who, name, value, message_hint) from None
+    if not math.isfinite(v):
+        raise ArgumentError(who, name, value, message_hint)
+    return v
 
 
 def log_joint(kappa, ln, lnn, lt, ltt, lc, slope, *, tau=0.0, rtol=1e-11):

@@ -228,3 +228,35 @@ def test_rvs_bad_size_is_an_argument_error(size):
             call()
     with pytest.raises(ArgumentError, match="random_state"):
         maxent_marginal.rvs(0.5, 0.5, size=3, random_state="x")
+
+
+# --- the log-joint's arguments (issue 22: checked before any quadrature) ------------------
+_LAM = (0.9, 0.3, 0.5, 0.5, 0.1)
+
+
+@pytest.mark.parametrize("kw,name", [
+    (dict(kappa=-math.inf), "kappa"), (dict(kappa=math.nan), "kappa"), (dict(kappa="a"), "kappa"),
+    (dict(kappa=[0.5, 1.0]), "kappa"), (dict(ln=math.inf), "ln"), (dict(lc=math.nan), "lc"),
+    (dict(slope=-1.0), "slope"), (dict(slope=math.inf), "slope"), (dict(tau=math.nan), "tau"),
+    (dict(rtol=0.0), "rtol"), (dict(rtol=math.nan), "rtol")])
+def test_log_joint_bad_arguments_are_argument_errors(kw, name):
+    from maxforce.logjoint import log_joint
+    args = dict(kappa=0.5, ln=_LAM[0], lnn=_LAM[1], lt=_LAM[2], ltt=_LAM[3], lc=_LAM[4], slope=1.5)
+    args.update(kw)
+    opts = {k: args.pop(k) for k in ("tau", "rtol") if k in args}
+    with pytest.raises(ArgumentError) as e:
+        log_joint(*args.values(), **opts)
+    assert e.value.name == name
+
+
+def test_log_joint_rvs_arguments():
+    from maxforce.logjoint import log_joint
+    d = log_joint(0.5, *_LAM, 1.5)
+    for size in (-1, 2.5, "3", True):
+        with pytest.raises(ArgumentError, match="size"):
+            d.rvs(size)
+    with pytest.raises(ArgumentError, match="random_state"):
+        d.rvs(3, random_state="x")
+    assert d.rvs(0, random_state=1).shape == (0, 2)
+    x = d.rvs(5, random_state=np.random.default_rng(1))
+    assert x.shape == (5, 2) and np.all(x[:, 1] <= 1.5 * x[:, 0])
