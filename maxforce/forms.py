@@ -39,6 +39,7 @@ import numpy as np
 from scipy import special as sc
 from scipy import stats
 
+from .errors import NotNormalizable
 from .marginal import maxent_marginal
 
 __all__ = ["qmodel", "qmodel_gen", "radjai_roux", "radjai_roux_gen", "blair", "blair_gen",
@@ -52,8 +53,103 @@ _Y_SERIES = 7.0     # from here on g(y) and the Blair moments come from their as
 _N_SERIES = 40
 
 
+def _check_shapes(who, rule, ok, **shapes):
+    """Invalid shape parameters raise :class:`~maxforce.errors.NotNormalizable` (the rule
+    of every maxforce family, the maxent marginal's included) naming them, instead of
+    scipy's ``nan``; returns the all-true array scipy's ``_argcheck`` expects."""
+    if np.ma.isMaskedArray(ok) or any(np.ma.isMaskedArray(v) for v in shapes.values()):
+        raise NotNormalizable(f"{who}: masked shape parameters are not supported (pass the "
+                              "unmasked values, e.g. arr.compressed())", params=shapes)
+    ok = np.asarray(ok, dtype=bool)
+    if not ok.all():
+        bad = {k: (np.broadcast_to(np.asarray(v, float), ok.shape)[~ok] if ok.ndim else float(v))
+               for k, v in shapes.items()}
+        bad = {k: (v.tolist() if np.ndim(v) else v) for k, v in bad.items()}
+        vals = ", ".join(f"{k}={v}" for k, v in bad.items())
+        raise NotNormalizable(f"{who}: {rule}; got {vals}", params=bad)
+    return np.ones(ok.shape, dtype=bool)
+
+
+class _CheckedFreeze:
+    """Mixin: freezing checks the shapes at once (as the maxent marginal's constructor)."""
+
+    def freeze(self, *args, **kwds):
+        frozen = super().freeze(*args, **kwds)
+        shapes, _, _ = self._parse_args(*args, **kwds)
+        self._argcheck(*shapes)
+        return frozen
+
+
 # --------------------------------------------------------------------------- q-model
-class qmodel_gen(stats.rv_continuous):
+_STIRLING = (1.0 / 12, -1.0 / 360, 1.0 / 1260, -1.0 / 1680, 1.0 / 1188, -691.0 / 360360,
+             1.0 / 156, -3617.0 / 122400)
+_K_STIRLING = 10.0    # from here on k log k - gammaln(k) from Stirling's series (<= 1e-16 abs.)
+
+
+def _stirling_corr(k):
+    """``gammaln(k) - ((k - 1/2) log k - k + log sqrt(2 pi))`` for ``k >= 10`` (Stirling's
+    series, 8 terms: the next, ``< 1e-17`` there, is the error)."""
+    k = np.asarray(k, dtype=float)
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        r = 1.0 / k
+        r2 = r * r
+        acc = np.zeros_like(k)
+        for c in reversed(_STIRLING):
+            acc = acc * r2 + c
+        return acc * r
+
+
+def _log1pmx(t):
+    """``log(1 + t) - t`` for ``t > -1``, without the cancellation near 0: for ``|t| < 1/2``
+    ``-t^2/(2 + t) + 2 sum_j s^(2j+1)/(2j+1)``, ``s = t/(2 + t)`` (``log1p(t) = 2 atanh(s)``;
+    ``s^2 < 1/25``, 16 terms), else the direct difference."""
+    t = np.asarray(t, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sm = np.abs(t) < 0.5
+        ts = np.where(sm, t, 0.0)
+        sv = ts / (2.0 + ts)
+        s2 = sv * sv
+        acc = np.zeros_like(ts)
+        for j in range(16, 0, -1):
+            acc = acc * s2 + 1.0 / (2 * j + 1)
+        series = -ts * ts / (2.0 + ts) + 2.0 * sv * s2 * acc
+        return np.where(sm, series, np.log1p(t) - t)
+
+
+def _qmodel_norm(k):
+    """``k log k - gammaln(k)`` written as ``k + (1/2) log(k / 2 pi) - corr(k)`` for ``k >= 10``
+    (the direct difference cancels to ``O(log k)`` from ``O(k log k)``: 7 digits lost at
+    k = 1e9), so that the density's constant is exact for every ``k``."""
+    k = np.asarray(k, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        big = k >= _K_STIRLING
+        kb = np.where(big, k, _K_STIRLING)
+        ks = np.where(big, 1.0, k)
+        return np.where(big, 0.5 * np.log(kb / (2.0 * math.pi)) - _stirling_corr(kb),
+                        ks * np.log(ks) - sc.gammaln(ks) - ks), big
+
+
+def _qmodel_logpdf(x, k):
+    """``log p(x) = k log k - gammaln(k) + (k - 1) log x - k x`` (Eq. 3) as
+    ``[k log k - gammaln(k) - k] - log x + k (log x - x + 1)``, the last bracket
+    ``log1pmx(x - 1)`` (:func:`_log1pmx`): exact for ``k`` up to 1e300, where the direct
+    sum of terms of size ``k log k`` cancels to O(1)."""
+    x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+    c, _ = _qmodel_norm(k)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lx = np.log(x)
+        # log x - x + 1: log1pmx(x - 1) near 1 (x - 1 exact there), directly elsewhere
+        # (x - 1 would round x away below 1/2)
+        near = np.abs(x - 1.0) < 0.5
+        L = np.where(near, _log1pmx(np.where(near, x - 1.0, 0.0)), lx - x + 1.0)
+        out = c - lx + k * L
+        # x = 0: the density is 0, finite (k = 1) or infinite; x = inf: 0
+        zero = x == 0
+        out = np.where(zero, np.where(k > 1, -np.inf, np.where(k == 1, 0.0, np.inf)), out)
+        return np.where(np.isposinf(x), -np.inf, out)
+
+
+class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
     r"""The q-model force distribution (the paper's Eq. 3): a gamma law with mean 1.
 
     ``p(x) = k^k x^(k-1) exp(-k x) / Gamma(k)``, ``k > 0``; variance ``1/k``. ``k = 1`` is
@@ -62,13 +158,14 @@ class qmodel_gen(stats.rv_continuous):
     """
 
     def _argcheck(self, k):
-        return (k > 0) & np.isfinite(k)
+        return _check_shapes("qmodel", "k must be finite and > 0 (k <= 0 is not normalizable "
+                             "at x = 0)", (k > 0) & np.isfinite(k), k=k)
 
     def _shape_info(self):
         return [stats._distn_infrastructure._ShapeInfo("k", False, (0, np.inf), (False, False))]
 
     def _logpdf(self, x, k):
-        return k * np.log(k) - sc.gammaln(k) + sc.xlogy(k - 1.0, x) - k * x
+        return _qmodel_logpdf(x, k)
 
     def _pdf(self, x, k):
         return np.exp(self._logpdf(x, k))
@@ -108,7 +205,7 @@ qmodel = qmodel_gen(a=0.0, name="qmodel", shapes="k")
 
 
 # --------------------------------------------------------------------------- Radjai-Roux
-class radjai_roux_gen(stats.rv_continuous):
+class radjai_roux_gen(_CheckedFreeze, stats.rv_continuous):
     r"""Radjai and Roux's form (the paper's Eqs. 1-2), normalized on ``[0, inf)``.
 
     ``p(x) = x^alpha / Z`` for ``x < 1`` and ``exp(beta (1 - x)) / Z`` for ``x >= 1``,
@@ -117,7 +214,10 @@ class radjai_roux_gen(stats.rv_continuous):
     """
 
     def _argcheck(self, alpha, beta):
-        return (alpha > -1) & (beta > 0) & np.isfinite(alpha) & np.isfinite(beta)
+        return _check_shapes("radjai_roux", "alpha must be finite and > -1 (x^alpha is not "
+                             "integrable at 0 otherwise) and beta finite and > 0",
+                             (alpha > -1) & (beta > 0) & np.isfinite(alpha) & np.isfinite(beta),
+                             alpha=alpha, beta=beta)
 
     def _shape_info(self):
         I = stats._distn_infrastructure._ShapeInfo
@@ -197,6 +297,11 @@ radjai_roux = radjai_roux_gen(a=0.0, name="radjai_roux", shapes="alpha, beta")
 
 
 # --------------------------------------------------------------------------- Blair et al.
+# Everything in t = d x, where the form is (1 - b exp(-gamma t^2)) exp(-t) with
+# gamma = c / d^2 = 1/(4 y^2) alone: d is a pure scale. For y >= _Y_SERIES every dip term is
+# gamma times an asymptotic series in z2 = 1/(2 y^2) = 2 gamma (which may underflow to 0:
+# then the series is exactly its first term), and gamma itself is carried as log gamma =
+# log c - 2 log d, so nothing underflows as c -> 0 (the gamma-3 limit at b = 1).
 def _g(y):
     """``1/y - sqrt(pi) erfcx(y)`` for ``y > 0`` (= ``2 sqrt(c) int (1 - e^{-c x^2}) e^{-d x}``)."""
     y = np.asarray(y, dtype=float)
@@ -206,25 +311,71 @@ def _g(y):
     out[sm] = 1.0 / y[sm] - _SQRT_PI * sc.erfcx(y[sm])
     if big.any():
         yb = y[big]
-        z = 1.0 / (2.0 * yb * yb)
-        term = 1.0 / yb * z            # k = 1: 1/(2 y^3)
-        acc = term.copy()
-        for k in range(2, _N_SERIES + 1):
-            term = -term * (2 * k - 1) * z
-            acc += term
-        out[big] = acc
+        out[big] = _series_s(0.5 / (yb * yb)) * 0.5 / (yb * yb * yb)
     return out
 
 
-def _blair_logz(b, c, d):
+def _series_s(z2):
+    """``S = (1 - sqrt(pi) y erfcx(y)) / z2 = sum_k>=1 (-1)^(k-1) (2k-1)!! z2^(k-1)``,
+    ``z2 = 1/(2 y^2)`` (the asymptotic series, ``_N_SERIES`` terms; ``S -> 1`` as ``z2 -> 0``)."""
+    z2 = np.asarray(z2, dtype=float)
+    term = np.ones_like(z2)
+    acc = term.copy()
+    for k in range(2, _N_SERIES + 1):
+        term = -term * (2 * k - 1) * z2
+        acc = acc + term
+    return acc
+
+
+def _series_a(z2):
+    """``A = sqrt(pi) y erfcx(y) = 1 - z2 S`` (the same series; ``A -> 1``)."""
+    return 1.0 - z2 * _series_s(z2)
+
+
+def _blair_parts(b, c, d):
+    """``(log d, log gamma, y, big)`` of the parameters, broadcast."""
     b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (b, c, d)))
-    sq = np.sqrt(c)
-    y = d / (2.0 * sq)
-    pos = b >= 0
+    with np.errstate(divide="ignore", over="ignore"):
+        ld = np.log(d)
+        lg = np.log(c) - 2.0 * ld
+        y = 0.5 * np.exp(-0.5 * lg)
+    return b, c, d, ld, lg, y, y >= _Y_SERIES
+
+
+def _log_dip_mass(lg, y, big):
+    """``log K_t``, ``K_t = int_0^inf (1 - e^{-gamma t^2}) e^{-t} dt = g(y)/(2 sqrt gamma)``;
+    ``2 gamma S(y)`` in log space for ``y >= _Y_SERIES``."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        z2 = 2.0 * np.exp(lg)
+        small = math.log(2.0) + lg + np.log(_series_s(np.where(big, z2, 0.0)))
+        direct = np.log(_g(np.where(big, 1.0, y))) - math.log(2.0) - 0.5 * lg
+    return np.where(big, small, direct)
+
+
+def _blair_logz(b, c, d):
+    """``log Z`` of the form in ``x`` (the module docstring's ``Z``)."""
+    b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
     with np.errstate(divide="ignore", invalid="ignore"):
-        zp = (1.0 - b) / d + b * _g(y) / (2.0 * sq)
-        zn = 1.0 / d - b * _SQRT_PI * sc.erfcx(y) / (2.0 * sq)
-    return np.log(np.where(pos, zp, zn))
+        lk = _log_dip_mass(lg, y, big)
+        zp = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lk)
+        # b < 0: 1 - b J_t, J_t = sqrt(pi) erfcx(y) / (2 sqrt gamma) = A(y) in the series
+        jt = np.where(big, _series_a(np.where(big, 2.0 * np.exp(lg), 0.0)),
+                      _SQRT_PI * sc.erfcx(np.where(big, 1.0, y)) * y)
+        zn = np.log1p(-b * jt)
+    return np.where(b >= 0, zp, zn) - ld
+
+
+def _log_h(x, b, c):
+    """``log(1 - b exp(-c x^2))`` as a sum of terms of one sign: for ``0 <= b <= 1``,
+    ``log((1 - b) + b (1 - e^{-u}))`` with ``log(1 - e^{-u}) = log u`` where ``u = c x^2``
+    underflows (``b = 1``, ``c -> 0``: ``2 log x + log c``)."""
+    x, b, c = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c)))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        u = c * x * x
+        lu = np.where(u > 1e-300, np.log(-np.expm1(-u)), np.log(c) + 2.0 * np.log(x))
+        pos = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lu)
+        neg = np.log1p(-b * np.exp(-u))
+    return np.where(b >= 0, pos, neg)
 
 
 def _blair_h(x, b, c):
@@ -232,7 +383,7 @@ def _blair_h(x, b, c):
     return (1.0 - b) - b * np.expm1(-c * x * x)
 
 
-class blair_gen(stats.rv_continuous):
+class blair_gen(_CheckedFreeze, stats.rv_continuous):
     r"""The form of Blair et al. (the paper's Eq. 4), normalized on ``[0, inf)``.
 
     ``p(x) = (1 - b exp(-c x^2)) exp(-d x) / Z``, ``b <= 1`` (so the density is >= 0 at
@@ -241,7 +392,10 @@ class blair_gen(stats.rv_continuous):
     """
 
     def _argcheck(self, b, c, d):
-        return (b <= 1) & (c > 0) & (d > 0) & np.isfinite(b) & np.isfinite(c) & np.isfinite(d)
+        return _check_shapes("blair", "b must be finite and <= 1 (b > 1 makes the density "
+                             "negative near 0), c and d finite and > 0",
+                             (b <= 1) & (c > 0) & (d > 0) & np.isfinite(b) & np.isfinite(c)
+                             & np.isfinite(d), b=b, c=c, d=d)
 
     def _shape_info(self):
         I = stats._distn_infrastructure._ShapeInfo
@@ -250,24 +404,37 @@ class blair_gen(stats.rv_continuous):
                 I("d", False, (0, np.inf), (False, False))]
 
     def _logpdf(self, x, b, c, d):
-        with np.errstate(divide="ignore"):
-            return np.log(_blair_h(x, b, c)) - d * x - _blair_logz(b, c, d)
+        return _log_h(x, b, c) - d * x - _blair_logz(b, c, d)
 
     def _pdf(self, x, b, c, d):
         return np.exp(self._logpdf(x, b, c, d))
 
     def _logsf(self, x, b, c, d):
         x, b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c, d)))
-        sq = np.sqrt(c)
-        y1 = d / (2.0 * sq) + sq * x
-        J1 = _SQRT_PI * sc.erfcx(y1) / (2.0 * sq)
-        pos = b >= 0
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inner_p = ((1.0 - b) / d
-                       + b * (2.0 * c * x / (d * (d + 2.0 * c * x)) + _g(y1) / (2.0 * sq)
-                              - J1 * np.expm1(-c * x * x)))
-            inner_n = 1.0 / d - b * np.exp(-c * x * x) * J1
-            out = -d * x + np.log(np.where(pos, inner_p, inner_n)) - _blair_logz(b, c, d)
+        b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t = d * x
+            gt = c * x / d                           # gamma t
+            u = c * x * x                            # gamma t^2
+            q = 1.0 + 2.0 * gt
+            # the dip's tail in t: e^t int_t^inf (1 - e^{-gamma s^2}) e^{-s} ds = gamma Q
+            # (small gamma: Q = 2t/q + 2 S(y1)/q^3 + A(y1) t^2 phi(u)/q, y1 = y q,
+            # phi(u) = (1 - e^{-u})/u); else the direct form of the module docstring
+            z21 = np.where(big, 2.0 * np.exp(lg) / (q * q), 0.0)
+            phi = np.where(u > 1e-300, -np.expm1(-u) / u, 1.0)
+            qs = (2.0 * t / q + 2.0 * _series_s(z21) / q**3
+                  + _series_a(z21) * (t * phi) * t / q)
+            lq_small = lg + np.log(qs)
+            sq = np.sqrt(np.exp(lg))
+            y1 = np.where(big, 1.0, y + sq * t)
+            j1 = _SQRT_PI * sc.erfcx(y1) / (2.0 * sq)
+            qd = 2.0 * gt / q + _g(y1) / (2.0 * sq) - j1 * np.expm1(-u)
+            lq = np.where(big, lq_small, np.log(qd))
+            inner_p = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lq)
+            # b < 0: 1 - b e^{-u} J_t(y1), J_t(y1) = A(y1)/q (series) or the direct form
+            jt1 = np.where(big, _series_a(z21) / q, j1)
+            inner_n = np.log1p(-b * np.exp(-u) * jt1)
+            out = -t + np.where(b >= 0, inner_p, inner_n) - (_blair_logz(b, c, d) + ld)
         return np.minimum(out, 0.0)
 
     def _sf(self, x, b, c, d):
@@ -282,22 +449,30 @@ class blair_gen(stats.rv_continuous):
 
     def _munp(self, n, b, c, d):
         n = int(n)
-        b, c, d = (np.asarray(v, dtype=float) for v in (b, c, d))
-        y = d / (2.0 * np.sqrt(c))
-        logz = _blair_logz(b, c, d)
-        expo = math.factorial(n) / d ** (n + 1)
-        # I_n = int x^n e^{-c x^2 - d x} = J <x^n>_maxent(d, c)
-        J = _SQRT_PI * sc.erfcx(y) / (2.0 * np.sqrt(c))
-        In = J * maxent_marginal.moment(n, d, c)
-        # M_n = int x^n (1 - e^{-c x^2}) e^{-d x}: the series where n!/d^(n+1) - I_n cancels
-        j = np.arange(1, _N_SERIES + 1)
-        cc, dd = np.broadcast_arrays(c, d)
-        lt = (j * np.log(cc[..., None]) + sc.gammaln(n + 2 * j + 1) - sc.gammaln(j + 1)
-              - (n + 2 * j + 1) * np.log(dd[..., None]))
-        series = np.sum(np.where(j % 2 == 1, 1.0, -1.0) * np.exp(lt), axis=-1)
-        Mn = np.where(y >= _Y_SERIES, series, expo - In)
-        num = np.where(b >= 0, (1.0 - b) * expo + b * Mn, expo - b * In)
-        return num * np.exp(-logz)
+        b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
+        # in t = d x: <x^n> = (num_t / Z_t) / d^n, num_t = (1-b) n! + b M_n (b >= 0) or
+        # n! - b I_n (b < 0); M_n = int t^n (1 - e^{-gamma t^2}) e^{-t}, I_n = n! - M_n
+        fact = math.factorial(n)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            gam = np.exp(lg)
+            # small gamma: M_n = gamma sum_j>=1 (-1)^(j+1) gamma^(j-1) (n+2j)!/j!, in log space
+            j = np.arange(1, _N_SERIES + 1)
+            lgb = np.where(big, lg, 0.0)[..., None]
+            lt = ((j - 1) * lgb + sc.gammaln(n + 2 * j + 1) - sc.gammaln(j + 1))
+            series = np.sum(np.where(j % 2 == 1, 1.0, -1.0) * np.exp(lt), axis=-1)
+            lm_small = lg + np.log(series)
+            # otherwise M_n = n! - J_t <t^n>_maxent(1, gamma), J_t = sqrt(pi) erfcx(y)/(2 sqrt gamma)
+            gd = np.where(big, 1.0, gam)
+            jt = _SQRT_PI * sc.erfcx(np.where(big, 1.0, y)) / (2.0 * np.sqrt(gd))
+            i_n = jt * maxent_marginal.moment(n, 1.0, gd)
+            lm = np.where(big, lm_small, np.log(fact - i_n))
+            in_big = fact - np.exp(lm_small)
+            i_n = np.where(big, in_big, i_n)
+            num_p = np.logaddexp(np.log1p(-np.minimum(b, 1.0)) + math.log(fact),
+                                 np.log(np.maximum(b, 0.0)) + lm)
+            num_n = np.log(fact - b * i_n)
+            lnum = np.where(b >= 0, num_p, num_n)
+            return np.exp(lnum - (_blair_logz(b, c, d) + ld) - n * ld)
 
     def _rvs(self, b, c, d, size=None, random_state=None):
         b, c, d = (float(np.ravel(v)[0]) for v in (b, c, d))
@@ -326,8 +501,9 @@ def _blair_sample(b, c, d, n, rng):
         m = max(16, int(need * 1.5) + 16)
         if gamma_prop:   # (1 - e^{-cx^2}) <= c x^2: propose Gamma(3, 1/d)
             x = rng.gamma(3.0, 1.0 / d, m)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                acc = np.where(x > 0, -np.expm1(-c * x * x) / (c * x * x), 1.0)
+            with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+                u = c * x * x             # underflows for c -> 0: accept (the gamma-3 limit)
+                acc = np.where(u > 1e-300, -np.expm1(-u) / u, 1.0)
         else:            # (1 - e^{-cx^2}) <= 1: propose Exp(d)
             x = rng.exponential(1.0 / d, m)
             acc = -np.expm1(-c * x * x)

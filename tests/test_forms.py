@@ -1,12 +1,15 @@
 """The literature's forms (maxforce.forms) against mpmath quadrature, closed forms and sampling."""
 from __future__ import annotations
 
+import math
 
 import mpmath as mp
 import numpy as np
 import pytest
 from scipy import stats
 
+from maxforce import maxent_marginal
+from maxforce.errors import NotNormalizable
 from maxforce.forms import blair, qmodel, radjai_roux
 
 mp.mp.dps = 40
@@ -120,9 +123,22 @@ def test_qmodel_against_mpmath(k):
 def test_support_and_domain():
     assert qmodel.support(2.0) == (0.0, np.inf) and radjai_roux.support(0.5, 1.0) == (0.0, np.inf)
     assert blair.support(1.0, 1.0, 1.0) == (0.0, np.inf)
-    assert np.isnan(blair.pdf(1.0, 1.5, 1.0, 1.0)) and np.isnan(radjai_roux.pdf(0.5, -1.0, 1.0))
-    assert np.isnan(qmodel.pdf(1.0, 0.0))
     assert blair.pdf(0.0, 1.0, 2.0, 1.0) == 0.0   # b = 1: the density vanishes at 0
+
+
+@pytest.mark.parametrize("call,names", [
+    (lambda: blair.pdf(1.0, 1.5, 1.0, 1.0), "b"), (lambda: blair(1.0, 0.0, 2.0), "c"),
+    (lambda: blair(0.5, 1.0, -1.0).mean(), "d"), (lambda: blair.cdf(1.0, np.nan, 1.0, 1.0), "b"),
+    (lambda: radjai_roux.pdf(0.5, -1.0, 1.0), "alpha"), (lambda: radjai_roux(0.5, 0.0), "beta"),
+    (lambda: radjai_roux.sf(0.5, [0.3, -2.0], 1.0), "alpha"), (lambda: qmodel.pdf(1.0, 0.0), "k"),
+    (lambda: qmodel(-1.0), "k"), (lambda: qmodel(np.inf).mean(), "k"),
+    (lambda: maxent_marginal(-1.0, 0.0), "la")])
+def test_invalid_shapes_raise_one_error(call, names):
+    """One rule for every family (issue 22): invalid shapes raise NotNormalizable (a
+    ValueError) naming them and their values, never scipy's nan."""
+    with pytest.raises(NotNormalizable) as e:
+        call()
+    assert names in e.value.params and names in str(e.value)
 
 
 def test_qmodel_k1_is_the_exponential():
@@ -137,3 +153,106 @@ def test_qmodel_k1_is_the_exponential():
 def test_rvs_follow_the_cdf(dist):
     x = dist.rvs(20_000, random_state=np.random.default_rng(3))
     assert stats.kstest(x, dist.cdf).pvalue > 1e-3
+
+
+# --- far parameters and far data (issue 22) --------------------------------------------------
+class _BlairRef:
+    """Blair's form at 50 digits, independent of maxforce's formulas: for ``gamma = c/d^2 <
+    1e-3`` the dip expanded in c, ``int_x^inf s^n (1 - e^{-c s^2}) e^{-d s} ds = sum_j>=1
+    (-1)^(j+1) c^j / j! Gamma(n + 2j + 1, d x) / d^(n+2j+1)`` (40 terms; resolves c down to
+    the smallest subnormal), else the closed form ``e^{-dx}/d - sqrt(pi/(4c)) e^{y^2}
+    erfc(y + sqrt(c) x)`` and quadrature for the moments."""
+
+    def __init__(self, b, c, d):
+        self.b, self.c, self.d = (mp.mpf(v) for v in (b, c, d))
+        self.series = c / d**2 < 1e-3
+        with mp.workdps(50):
+            self.Z = self.tail(0, 0)
+
+    def tail(self, x, n):
+        """``int_x^inf s^n (1 - b e^{-c s^2}) e^{-d s} ds``."""
+        b, c, d = self.b, self.c, self.d
+        with mp.workdps(50):
+            X = mp.mpf(x)
+            expo = mp.gammainc(n + 1, d * X) / d ** (n + 1)
+            if self.series:
+                dip = mp.fsum((-1) ** (j + 1) * c**j / mp.factorial(j)
+                              * mp.gammainc(n + 2 * j + 1, d * X) / d ** (n + 2 * j + 1)
+                              for j in range(1, 41))
+            elif n == 0:
+                y = d / (2 * mp.sqrt(c))
+                dip = mp.exp(-d * X) / d - mp.sqrt(mp.pi / (4 * c)) * mp.exp(y * y) \
+                    * mp.erfc(y + mp.sqrt(c) * X)
+            else:
+                g = lambda s: s**n * -mp.expm1(-c * s * s) * mp.exp(-d * s)  # noqa: E731
+                pts = sorted({X, X + 1 / mp.sqrt(c), X + 10 / mp.sqrt(c), X + 1 / d,
+                              X + 10 / d, X + 100 / d})
+                dip = mp.quad(g, pts + [mp.inf])
+            return (1 - b) * expo + b * dip
+
+    def logpdf(self, x):
+        with mp.workdps(50):
+            X = mp.mpf(x)
+            h = (1 - self.b) - self.b * mp.expm1(-self.c * X * X)
+            return mp.log(h) - self.d * X - mp.log(self.Z)
+
+    def logsf(self, x):
+        with mp.workdps(50):
+            return mp.log(self.tail(x, 0) / self.Z)
+
+    def moments(self):
+        with mp.workdps(50):
+            m1, m2 = self.tail(0, 1) / self.Z, self.tail(0, 2) / self.Z
+            return m1, m2 - m1 * m1
+
+
+@pytest.mark.parametrize("b", [1.0, 0.5, -0.5])
+@pytest.mark.parametrize("c", [1e-6, 1e-30, 1e-100, 1e-250, 1e-310, 5e-324])
+def test_blair_small_c_against_mpmath(b, c):
+    """c -> 0 (b = 1: the gamma-3 limit) exact for every c down to the smallest subnormal:
+    logpdf, logsf to 1e-12 (absolute below 1), mean and variance to 1e-12 relative;
+    blair(1, 1e-250, 2).pdf was inf."""
+    d = 2.0
+    R = _BlairRef(b, c, d)
+    dist = blair(b, c, d)
+    for x in (1e-40, 0.01, 1.0, 9.0, 300.0):
+        assert float(dist.logpdf(x)) == pytest.approx(float(R.logpdf(x)), rel=1e-12, abs=1e-12), x
+        assert float(dist.logsf(x)) == pytest.approx(float(R.logsf(x)), rel=1e-12, abs=1e-12), x
+    m1, var = R.moments()
+    assert float(dist.mean()) == pytest.approx(float(m1), rel=1e-12)
+    assert float(dist.var()) == pytest.approx(float(var), rel=1e-11)
+    assert np.isfinite(dist.pdf(1.0)) and dist.pdf(1.0) > 0
+    x = dist.rvs(2000, random_state=np.random.default_rng(5))
+    assert np.all(np.isfinite(x)) and stats.kstest(x, dist.cdf).pvalue > 1e-3
+
+
+@pytest.mark.parametrize("b,c,d", [(0.8, 1e-20, 1e-8), (1.0, 1e10, 1e2), (0.3, 1e6, 1e-3),
+                                   (-0.5, 1e-200, 1e-90), (1.0, 1e-300, 1e150)])
+def test_blair_far_parameters_against_mpmath(b, c, d):
+    """d is a pure scale (the shape depends on c/d^2 alone): far c and d, far data."""
+    R = _BlairRef(b, c, d)
+    dist = blair(b, c, d)
+    m1, var = R.moments()
+    assert float(dist.mean()) == pytest.approx(float(m1), rel=1e-12)
+    assert float(dist.var()) == pytest.approx(float(var), rel=1e-11)
+    for t in (1e-3, 0.7, 4.0, 60.0):
+        x = float(t * m1)
+        assert float(dist.logpdf(x)) == pytest.approx(float(R.logpdf(x)), rel=1e-12, abs=1e-12), x
+        assert float(dist.logsf(x)) == pytest.approx(float(R.logsf(x)), rel=1e-12, abs=1e-12), x
+
+
+@pytest.mark.parametrize("k", [1e-300, 1e-10, 0.3, 9.99, 10.0, 1e3, 1e12, 1e24, 1e100, 1e300])
+def test_qmodel_logpdf_far_k_against_mpmath(k):
+    """k log k - gammaln(k) by Stirling's series and k (log x - x + 1) by log1pmx: exact
+    for k to 1e300, where the direct sum of terms of size k log k cancels to O(1)."""
+    kk = mp.mpf(k)
+    with mp.workdps(60 + max(0, int(math.log10(k)))):   # k log k cancels to O(1)
+        c = kk * mp.log(kk) - mp.loggamma(kk)
+        for x in (1e-300, 1e-5, 0.3, 1 - 1e-8, 1.0, 1 + 1e-13, 1.7, 1e5, 1e300):
+            X = mp.mpf(x)
+            ref = c + (kk - 1) * mp.log(X) - kk * X
+            got = float(qmodel.logpdf(x, k))
+            if abs(ref) > 1.7e308:
+                assert got == -np.inf
+            else:
+                assert got == pytest.approx(float(ref), rel=1e-13, abs=1e-13), (k, x)
