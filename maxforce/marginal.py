@@ -51,6 +51,8 @@ _HALF_LOG_2PIE = 0.5 * (1.0 + math.log(2.0 * math.pi))
 _TAYLOR = 1e-4  # below this hazard-scaled x, log sf uses its 3-term Taylor series
 _SQRT2 = math.sqrt(2.0)
 _LOG2 = math.log(2.0)
+#: below this alpha the density is evaluated centred on its mode (:func:`_logpdf`)
+_ALPHA_CENTRED = -8.0
 
 
 # -- the far regimes: exact forms of the standardised variable ------------------
@@ -95,14 +97,16 @@ def _log_c_centered(a, b):
 def _logpdf(x, a, b):
     """``log p(x) = -a x - b x^2 - log Z`` (Eq. 21) for ``x >= 0``, every regime.
 
-    With the mode inside (``a < 0 < b``) the three terms cancel (to ``O(1)`` from
-    ``a^2/(4b)``); there the centered form ``-b (x - x0)^2 - C`` (:func:`_log_c_centered`,
-    ``x - x0`` exact as in :func:`_zscore`) is used: a few ulp for ``la`` down to -1e300."""
+    With the mode far inside (``alpha < _ALPHA_CENTRED``) the three terms cancel (to
+    ``O(1)`` from ``a^2/(4b) = alpha^2/2``); there the centered form ``-b (x - x0)^2 - C``
+    (:func:`_log_c_centered`, ``x - x0`` exact as in :func:`_zscore`) is used: a few ulp for
+    ``la`` down to -1e300. Above it the direct form loses at most ``alpha^2`` ulp (<= 1.4e-14)
+    and is the faster one."""
     x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
     out = np.empty(x.shape)
-    cen = (a < 0) & (b > 0)
+    cen = (a < 0) & (b > 0) & (_alpha(a, b) < _ALPHA_CENTRED)
     with np.errstate(invalid="ignore", over="ignore"):
         if cen.any():
             ac, bc, xc = a[cen], b[cen], x[cen]
@@ -780,7 +784,7 @@ class MaxentMarginalFrozen(rv_continuous_frozen):
             # generic path, which divides by the scale first)
             self._fast = (self._B > 0 or lb_ == 0) and math.isfinite(self._B) \
                 and math.isfinite(self._A) and (self._A != 0 or la_ == 0)
-            self._centered = la_ < 0 < lb_
+            self._centered = la_ < 0 < lb_ and la_ / math.sqrt(2.0) / math.sqrt(lb_) < _ALPHA_CENTRED
             self._expo = lb_ == 0
             if self._centered:
                 # the mode inside: log p = -B (F - F0)^2 - C with F0 = s x0 a double-double
