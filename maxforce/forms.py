@@ -519,8 +519,32 @@ blair = blair_gen(a=0.0, name="blair", shapes="b, c, d")
 
 
 # =========================================================================== families
+import dataclasses  # noqa: E402
+
+#: largest forces in this range are fitted as given; others in a power-of-two unit that
+#: brings the largest into [8, 16) (a range inside it)
+_FIT_RANGE = (1.0, 2.0**20)
+
+
+def _pow2_of_max(x):
+    """The unit the forms are fitted in: 1 when the largest finite force is in
+    :data:`_FIT_RANGE` (or there is none), else the power of two that brings it into
+    ``[8, 16)``. Dividing by a power of two is exact, so a fit of ``c x`` is the fit of ``x``
+    in another unit: the result does not depend on the unit (the fit's steps are not all
+    relative: ``families._steps`` floors them at 1e-2 of the unit, and squares them, which
+    overflowed at 1e200)."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        top = float(np.max(np.abs(x), initial=0.0, where=np.isfinite(x))) if x.size else 0.0
+    if not top > 0 or _FIT_RANGE[0] <= top <= _FIT_RANGE[1]:
+        return 1.0
+    return math.ldexp(1.0, math.frexp(top)[1] - 4)
+
+
 from .errors import FitError  # noqa: E402
 from .families import Family  # noqa: E402
+from .families import Window as _fam_Window  # noqa: E402
+from .families import _as_forces  # noqa: E402
 
 
 def _lognorm(median, s):
@@ -570,6 +594,50 @@ class _ScaleForm(Family):
     def _scale_prior(self, win):
         return _lognorm(win.unit, 1.0)
 
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        """:meth:`Family.fit <maxforce.families.Family.fit>` in a power-of-two unit of the
+        forces (:func:`_pow2_of_max`; :func:`~maxforce.fit_marginal` works in one too):
+        dividing by a power of two is exact, so forces at 1e200 or 1e-300 are fitted as
+        numbers of order 10 (the numerical Hessian's squared steps overflowed at 1e200, and
+        its step floor made the convergence test depend on the unit) and the result,
+        converted back, does not depend on the unit: ``scale`` and ``unit`` times the power
+        of two, ``loglike`` less ``n log`` of it (a density in force units). Forces whose
+        largest is in ``[1, 2^20]`` are fitted as given."""
+        win = data if isinstance(data, _fam_Window) else None
+        x = win.x if win is not None else _as_forces(data, self.which)
+        p = _pow2_of_max(x)
+        if p == 1.0:
+            return super().fit(data, threshold, upper, unit=unit)
+        if win is not None:
+            w = self.window(win.x / p, win.threshold / p,
+                            win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
+            f = super().fit(dataclasses.replace(w, n_excluded=win.n_excluded))
+        else:
+            f = super().fit(x / p, None if threshold is None else threshold / p,
+                            None if upper is None else upper / p,
+                            unit=None if unit is None else unit / p)
+        return self._unscaled(f, p, threshold if win is None else f.threshold, upper)
+
+    def _unscaled(self, f, p, threshold, upper):
+        """A fit in force units from one in units of ``p`` (a power of two)."""
+        theta = np.array(f.theta, dtype=float)
+        cov = np.array(f.cov, dtype=float)
+        stderr = np.array(f.stderr, dtype=float)
+        if self.scaled:
+            theta[-1] *= p
+            stderr[-1] *= p       # from the fit's own: the scale's variance may overflow
+            with np.errstate(over="ignore"):
+                cov[-1, :] *= p
+                cov[:, -1] *= p
+        ll = f.loglike - f.n * math.log(p)
+        kw = dict(f.dist.kwds)
+        kw["scale"] = kw.get("scale", 1.0) * p
+        return dataclasses.replace(
+            f, dist=self.gen(*f.dist.args, **kw), theta=theta, cov=cov, stderr=stderr, loglike=ll,
+            aic=2 * self.k - 2 * ll, bic=self.k * math.log(f.n) - 2 * ll, unit=f.unit * p,
+            threshold=threshold, upper=upper,
+            message=f.message + f"; fitted in units of 2^{math.frexp(p)[1] - 1}")
+
 
 class ExponentialFamily(_ScaleForm):
     """The exponential ``exp(-F/scale)/scale``: the maxent law with the mean alone.
@@ -608,8 +676,9 @@ class ExponentialFamily(_ScaleForm):
 
 class QModelFamily(_ScaleForm):
     """The q-model (the paper's Eq. 3), ``k`` and ``scale`` (its mean force). Sufficient
-    statistics ``sum F``, ``sum log F``; the window's mass is a regularized incomplete gamma
-    function, so the likelihood is O(1)."""
+    statistics about the window's mean ``m`` (``sum L(F/m)``, ``sum (F - m)/m``, ``sum log F``
+    with ``L(v) = log v - v + 1``, exact for any ``k``: see ``_prepare``); the window's mass
+    is a regularized incomplete gamma function, so the likelihood is O(1)."""
 
     name = "q-model"
     gen = qmodel
@@ -618,9 +687,20 @@ class QModelFamily(_ScaleForm):
     zero_ok = False
 
     def _prepare(self, win):
-        with np.errstate(divide="ignore"):
-            win.cache["sumlog"] = float(np.log(win.x).sum())
-        win.cache["sum"] = float(win.x.sum())
+        # sufficient statistics about the window's mean m, cancellation-free for any k:
+        # sum_i L(x_i/s) = S1 + n L(m/s) + (1 - m/s) U with L(v) = log v - v + 1,
+        # S1 = sum_i L(x_i/m), U = sum_i (x_i - m)/m (k L is the density's k-dependent part;
+        # the raw sums sum log x, sum x cancel to 1 part in k: the log-likelihood at
+        # k = 1e24 was off by 9e8)
+        x = win.x
+        m = float(x.mean())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = x / m
+            near = np.abs(v - 1.0) < 0.5
+            L = np.where(near, _log1pmx(np.where(near, (x - m) / m, 0.0)), np.log(v) - v + 1.0)
+            win.cache["sumlog"] = float(np.log(x).sum())
+        win.cache.update(m=m, S1=float(L.sum()), U=float(((x - m) / m).sum()),
+                         sum=float(x.sum()))
 
     def loglike(self, theta, win):
         theta = np.asarray(theta, dtype=float)
@@ -628,15 +708,21 @@ class QModelFamily(_ScaleForm):
         th = np.where(ok[..., None], theta, 1.0)
         k, s = th[..., 0], th[..., 1]
         n = win.n
+        c = win.cache
         with np.errstate(all="ignore"):
-            ll = (n * (k * np.log(k) - sc.gammaln(k) - k * np.log(s)) + (k - 1) * win.cache["sumlog"]
-                  - k * win.cache["sum"] / s
+            r = c["m"] / s
+            near = np.abs(r - 1.0) < 0.5
+            Lr = np.where(near, _log1pmx(np.where(near, r - 1.0, 0.0)), np.log(r) - r + 1.0)
+            sum_l = c["S1"] + n * Lr + (1.0 - r) * c["U"]
+            ll = (n * _qmodel_norm(k)[0] - c["sumlog"] + k * sum_l
                   - n * self.log_mass(th, win.threshold, win.upper, win.unit))
         return np.where(ok & ~np.isnan(ll), ll, -np.inf)
 
     def _starts(self, win):
-        m, v = float(win.x.mean()), float(win.x.var())
-        return [np.array([max(m * m / v, 0.05), m])]
+        # moments of x / m (m the mean): m^2 / var overflows for forces beyond 1e154
+        m = float(win.x.mean())
+        v = float((win.x / m).var())
+        return [np.array([max(1.0 / v, 0.05) if v > 0 else 1e6, m])]
 
     def default_prior(self, win):
         """``k ~ LogNormal(median 2, sigma 1)`` (Thornton's range k = 1 to 12 inside 95%),

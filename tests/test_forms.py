@@ -256,3 +256,56 @@ def test_qmodel_logpdf_far_k_against_mpmath(k):
                 assert got == -np.inf
             else:
                 assert got == pytest.approx(float(ref), rel=1e-13, abs=1e-13), (k, x)
+
+
+def test_qmodel_loglike_tiny_spread_against_mpmath():
+    """Forces spread by 1e-12 (k ~ 1e24): the log-likelihood at the fit is the mpmath sum
+    (was 8.4e8 against -3.3e7: the sufficient statistics sum x, sum log x cancelled)."""
+    from maxforce import families
+    fam = families.get("q-model")
+    y = 1 + 1e-12 * np.random.default_rng(1).standard_normal(300)
+    f = fam.fit(y)
+    assert np.all(np.isfinite(f.theta)) and f.theta[0] > 1e20
+    k, s = (mp.mpf(v) for v in f.theta)
+    with mp.workdps(200):
+        ref = sum(k * mp.log(k) - mp.loggamma(k) + (k - 1) * mp.log(mp.mpf(v) / s)
+                  - k * mp.mpf(v) / s - mp.log(s) for v in y)
+    assert f.loglike == pytest.approx(float(ref), rel=1e-12)
+
+
+def _unit_check(name, x, e, rtol):
+    from maxforce import families
+    fam = families.get(name)
+    f0, f1 = fam.fit(x), fam.fit(x * 10.0**e)
+    th1 = np.array(f1.theta, dtype=float)
+    if fam.scaled:
+        th1[-1] /= 10.0**e
+    assert np.all(np.isfinite(th1)), th1
+    np.testing.assert_allclose(th1, f0.theta, rtol=rtol)
+    assert f1.loglike + x.size * e * np.log(10.0) == pytest.approx(f0.loglike, rel=1e-9, abs=1e-9)
+    assert f1.converged == f0.converged
+    assert f1.unit == pytest.approx(f0.unit * 10.0**e, rel=1e-12)
+
+
+_X_Q = qmodel(2.5).rvs(400, random_state=np.random.default_rng(11))
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(-300, 300))
+def test_form_fits_unit_invariant(e):
+    """The exponential and q-model fits of forces scaled by 10^e (e = -300..300): the same
+    parameters to the optimizer's tolerance, the log-likelihood shifted by -n e log 10 (a
+    density in force units), the same convergence verdict (k was nan at 1e200)."""
+    for name in ("exponential", "q-model"):
+        _unit_check(name, _X_Q, e, 1e-6)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["radjai-roux", "blair"])
+@pytest.mark.parametrize("e", [-300, -150, 200, 300])
+def test_form_fits_unit_invariant_slow(name, e):
+    _unit_check(name, _X_Q, e, 1e-5)
