@@ -222,9 +222,13 @@ def _log_sf(x, a, b):
             res[pos] = -quad[gs][pos] + log_mills(al[pos] + w) - log_mills(al[pos])
         neg = ~pos
         if neg.any():
-            # the mode inside: z = (x - x0)/sigma exactly, however far x0 is from 0
-            z = _zscore(x[gs][neg], a[gs][neg], b[gs][neg])
-            res[neg] = sc.log_ndtr(-z) - sc.log_ndtr(-al[neg])
+            # the mode inside: z = (x - x0)/sigma, exactly where x0 is far from 0
+            aln = al[neg]
+            z = aln + x[gs][neg] * _sqrt2b(b[gs][neg])
+            far = aln < _ALPHA_CENTRED
+            if far.any():
+                z[far] = _zscore(x[gs][neg][far], a[gs][neg][far], b[gs][neg][far])
+            res[neg] = sc.log_ndtr(-z) - sc.log_ndtr(-aln)
         out[gs] = res
     small = _small_x(x, a, b)
     if small.any():
@@ -263,7 +267,11 @@ def _logcdf(x, a, b):
     # exactly (_zscore), and a x + b x^2 = x (a + b x) with a + b x in (a, a/2) there
     cand = np.flatnonzero((alpha < -5.0) & ~small)
     if cand.size:
-        z = _zscore(x[cand], a[cand], b[cand])
+        with np.errstate(over="ignore", invalid="ignore"):
+            z = alpha[cand] + x[cand] * _sqrt2b(b[cand])
+        far = alpha[cand] < _ALPHA_CENTRED
+        if far.any():
+            z[far] = _zscore(x[cand][far], a[cand][far], b[cand][far])
         sel = z < -5.0
         low = cand[sel]
         al, zl, xl = alpha[low], z[sel], x[low]
@@ -482,9 +490,13 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
         log_z = np.atleast_1d(radial_moments(a, b, 0)[0])
         with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
             alpha = _alpha(a, b)
-            # start: solve a x + b x^2 = T (exact for the exponential), without
-            # overflowing a^2: 2T / (a + hypot(a, 2 sqrt(b T)))
-            x = 2.0 * t_sf / (a + np.hypot(a, 2.0 * np.sqrt(b) * np.sqrt(t_sf)))
+            # start: solve a x + b x^2 = T (exact for the exponential); where a^2 + 4 b T
+            # overflows, 2T / (a + hypot(a, 2 sqrt(b T)))
+            x = 2.0 * t_sf / (a + np.sqrt(a * a + 4.0 * b * t_sf))
+            ovf = np.isposinf(a * a + 4.0 * b * t_sf)
+            if ovf.any():
+                x = np.where(ovf, 2.0 * t_sf / (a + np.hypot(a, 2.0 * np.sqrt(b) * np.sqrt(t_sf))),
+                             x)
             gs = alpha < ALPHA_SWITCH
             if gs.any():
                 al = alpha[gs]
@@ -492,11 +504,14 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
                     z = -sc.ndtri_exp(sc.log_ndtr(-al) - t_sf[gs])
                 else:
                     z = sc.ndtri_exp(np.logaddexp(sc.log_ndtr(al), logq[gs] + sc.log_ndtr(-al)))
-                bg = b[gs]
-                sig = 1.0 / _sqrt2b(bg)
-                hi, lo = quotient_dd(-0.5 * a[gs], bg)
-                # x = x0 + sigma z: from the mode when it is inside (no cancellation)
-                x[gs] = np.where(al < 0, hi + (z * sig + lo), (z - al) * sig)
+                xg = (z - al) / _sqrt2b(b[gs])
+                fin = al < _ALPHA_CENTRED
+                if fin.any():
+                    # the mode far inside: x = x0 + sigma z from the double-double mode
+                    ia = np.flatnonzero(gs)[fin]
+                    hi, lo = quotient_dd(-0.5 * a[ia], b[ia])
+                    xg[fin] = hi + (z[fin] / _sqrt2b(b[ia]) + lo)
+                x[gs] = xg
             # where the start failed: cdf(x) ~ x / Z for tiny x, else the mean scale
             bad = (~np.isfinite(x)) | (x <= 0)
             fallback = np.exp(logq + log_z) if not upper else 1.0 / (np.abs(a) + np.sqrt(b))
@@ -507,6 +522,13 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
             # quantile is there too
             far |= np.isposinf(x)
         x = np.where(np.isfinite(x) & (x >= 0), x, 0.0)
+        # the density's constants, once: centred where _logpdf centres it
+        cen = (b > 0) & (alpha < _ALPHA_CENTRED)
+        any_cen = bool(cen.any())
+        if any_cen:
+            with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+                mode_hi, mode_lo = quotient_dd(-0.5 * a, np.where(cen, b, 1.0))
+                c_cen = np.where(cen, _log_c_centered(a, np.where(cen, b, 1.0)), 0.0)
         # the mode far inside (alpha < -40, Phi(alpha) < 1e-350): the start inverts the
         # Gaussian exactly and x0 + sigma z does not cancel, so it is the answer to the
         # rounding of ndtri_exp; Newton would only chase the float grid, which can be far
@@ -518,7 +540,11 @@ class maxent_marginal_gen(MaskAware, stats.rv_continuous):
             if act.size == 0:
                 break
             xa, aa, ba = x[act], a[act], b[act]
-            logp = _logpdf(xa, aa, ba)
+            logp = -aa * xa - ba * xa * xa - log_z[act]
+            if any_cen:
+                with np.errstate(invalid="ignore", over="ignore"):
+                    dc = (xa - mode_hi[act]) - mode_lo[act]
+                    logp = np.where(cen[act], -(ba * dc) * dc - c_cen[act], logp)
             with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
                 if upper:
                     f = log_sf(xa, aa, ba)
