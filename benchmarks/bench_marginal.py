@@ -145,6 +145,51 @@ def truncnorm_errors():
     return out
 
 
+FAR = json.loads((Path(__file__).resolve().parents[1] / "tests" / "reference"
+                  / "marginal_far_mpmath.json").read_text())
+
+
+def far_errors():
+    """Worst error of each method over the far-regime grid (tests/reference/
+    make_far_refs.py: 97 parameter sets, la -1e300..1e300 through subnormals, lb 0 and
+    subnormal..1.7e308, 6-9 points each) against its mpmath references: logs absolute below
+    1 in magnitude and relative above, values relative where the exact is a normal double.
+    Returns ``{method: (worst error, la, lb)}``; inf/-inf must match exactly (they do, or
+    the error is inf)."""
+    import mpmath as mp
+    tiny = 2.2250738585072014e-308
+    worst = {}
+
+    def upd(key, e, c):
+        if e > worst.get(key, (-1.0,))[0]:
+            worst[key] = (e, c["la"], c["lb"])
+
+    with np.errstate(all="ignore"):
+        for c in FAR["cases"]:
+            d = maxent_marginal(c["la"], c["lb"])
+            x = np.array(c["x"])
+            for name in ("logpdf", "logsf", "logcdf"):
+                got = np.asarray(getattr(d, name)(x), float)
+                ref = np.array([float(v) for v in c[name]])
+                inf = np.isinf(ref)
+                e = np.abs(got - ref) / np.maximum(1.0, np.abs(ref))
+                e = np.where(inf, np.where(got == ref, 0.0, np.inf), e)
+                upd(name, float(np.max(e)), c)
+                val = {"logpdf": "pdf", "logsf": "sf", "logcdf": "cdf"}[name]
+                gv = np.asarray(getattr(d, val)(x), float)
+                for g, r in zip(gv, c[name]):
+                    rv = mp.exp(mp.mpf(r)) if r not in ("inf", "-inf") else mp.mpf(r)
+                    if tiny <= rv <= 1.7976931348623157e308:
+                        upd(val, abs(g - float(rv)) / float(rv), c)
+            for name, got in (("mean", d.mean()), ("var", d.var()), ("std", d.std())):
+                r = mp.mpf(c[{"std": "sd"}.get(name, name)])
+                if mp.isinf(r):
+                    upd(name, 0.0 if got == np.inf else np.inf, c)
+                elif r >= tiny:
+                    upd(name, abs(float(got) - float(r)) / float(r), c)
+    return worst
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser()
     ap.add_argument("--check", action="store_true")
@@ -174,6 +219,10 @@ def main(argv=None):
     print("| quantity | truncnorm | maxforce |\n|---|---|---|")
     for name, theirs, ours in truncnorm_errors():
         print(f"| {name} | {theirs:.6g} | {ours:.6g} |")
+    print("\n### The far regimes: worst error over the far grid (97 cases)\n")
+    print("| method | worst error vs mpmath | at (la, lb) |\n|---|---|---|")
+    for name, (e, la, lb) in far_errors().items():
+        print(f"| {name} | {e:.1e} | ({la:g}, {lb:g}) |")
     if args.check and not ok:
         return 1
     return 0
