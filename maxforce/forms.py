@@ -149,6 +149,54 @@ def _qmodel_logpdf(x, k):
         return np.where(np.isposinf(x), -np.inf, out)
 
 
+def _log_q_tail(x, k, iters=400):
+    """``log Q(k, k x)`` for ``x > 1`` deep in the upper tail, where ``gammaincc``
+    underflows: ``Q(a, y) = y^a e^{-y} / Gamma(a) / (y + 1 - a - 1(1 - a)/(y + 3 - a - ...))``
+    (Legendre's continued fraction, modified Lentz), the prefactor as ``log x + log p(x)``
+    (:func:`_qmodel_logpdf`, exact for every ``k``). ``nan`` where it has not converged in
+    ``iters`` terms (never silently a wrong number)."""
+    a, y = k, k * x
+    tiny = 1e-300
+    bb = y + 1.0 - a
+    c = np.full_like(y, 1.0 / tiny)
+    d = 1.0 / np.where(np.abs(bb) < tiny, tiny, bb)
+    h = d.copy()
+    done = np.zeros(y.shape, dtype=bool)
+    for i in range(1, iters + 1):
+        an = -i * (i - a)
+        bb = bb + 2.0
+        d = an * d + bb
+        d = 1.0 / np.where(np.abs(d) < tiny, tiny, d)
+        c = bb + an / c
+        c = np.where(np.abs(c) < tiny, tiny, c)
+        de = d * c
+        h = np.where(done, h, h * de)
+        done |= np.abs(de - 1.0) < 1e-16
+        if done.all():
+            break
+    out = np.log(x) + _qmodel_logpdf(x, k) + np.log(h)
+    return np.where(done, out, np.nan)
+
+
+def _log_p_head(x, k, iters=2000):
+    """``log P(k, k x)`` for ``x < 1`` deep in the lower tail, where ``gammainc``
+    underflows: ``P(a, y) = y^a e^{-y} / Gamma(a + 1) sum_n y^n / ((a+1)...(a+n))`` (terms
+    falling by at least ``x``), the prefactor as ``log x + log p(x) - log k``; ``nan`` where
+    ``iters`` terms do not converge (``x`` within ~1/sqrt(k) of 1 at huge ``k``)."""
+    a, y = k, k * x
+    term = np.ones_like(y)
+    acc = np.ones_like(y)
+    done = np.zeros(y.shape, dtype=bool)
+    for n in range(1, iters + 1):
+        term = term * y / (a + n)
+        acc = acc + term
+        done |= term < 1e-17 * acc
+        if done.all():
+            break
+    out = np.log(x) + _qmodel_logpdf(x, k) - np.log(k) + np.log(acc)
+    return np.where(done, out, np.nan)
+
+
 class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
     r"""The q-model force distribution (the paper's Eq. 3): a gamma law with mean 1.
 
@@ -177,10 +225,24 @@ class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
         return sc.gammaincc(k, k * x)
 
     def _logsf(self, x, k):
-        return np.log(sc.gammaincc(k, k * x))
+        x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
+            q = sc.gammaincc(k, k * x)
+            out = np.log(q)
+        deep = (q < 1e-290) & (x > 1.0) & np.isfinite(x)
+        if deep.any():            # where Q underflows: Legendre's continued fraction
+            out[deep] = _log_q_tail(x[deep], k[deep])
+        return out
 
     def _logcdf(self, x, k):
-        return np.log(sc.gammainc(k, k * x))
+        x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
+            p = sc.gammainc(k, k * x)
+            out = np.log(p)
+        deep = (p < 1e-290) & (x > 0) & (x < 1.0)
+        if deep.any():            # where P underflows: its power series
+            out[deep] = _log_p_head(x[deep], k[deep])
+        return out
 
     def _ppf(self, q, k):
         return sc.gammaincinv(k, q) / k

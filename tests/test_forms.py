@@ -309,3 +309,17 @@ def test_form_fits_unit_invariant(e):
 @pytest.mark.parametrize("e", [-300, -150, 200, 300])
 def test_form_fits_unit_invariant_slow(name, e):
     _unit_check(name, _X_Q, e, 1e-5)
+
+
+@pytest.mark.parametrize("k", [0.3, 1.0, 2.5, 40.0, 1e4])
+def test_qmodel_tails_beyond_underflow_against_mpmath(k):
+    """log sf and log cdf where the regularized incomplete gammas underflow (Legendre's
+    continued fraction above, the power series below): finite and right to 1e-12 (they were
+    -inf), and where they do not, scipy's values."""
+    for x in (1e-200, 1e-30, 1e-5, 0.5, 2.0, 30.0, 300.0, 3e4, 1e8):
+        with mp.workdps(60):
+            K, X = mp.mpf(k), mp.mpf(x)
+            rs = mp.log(mp.gammainc(K, K * X, mp.inf, regularized=True))
+            rc = mp.log(mp.gammainc(K, 0, K * X, regularized=True))
+        assert float(qmodel.logsf(x, k)) == pytest.approx(float(rs), rel=1e-12, abs=1e-12), x
+        assert float(qmodel.logcdf(x, k)) == pytest.approx(float(rc), rel=1e-12, abs=1e-12), x
