@@ -522,12 +522,23 @@ class Contacts:
 
         Raises ``SourceError`` naming the file and a ``reason`` for anything that is not an
         intact maxforce contacts file: ``"not_found"``, ``"not_npz"`` (not a zip/npz
-        archive), ``"damaged"`` (a truncated or corrupt member), ``"no_meta"``,
+        archive), ``"damaged"`` (a truncated or corrupt member, or one whose ``.npy`` header
+        declares more data than it holds: checked before anything is allocated),
+        ``"too_large"`` (members past the reading limits, :func:`maxforce.sources.limits`), ``"no_meta"``,
         ``"bad_meta"`` (metadata not the JSON ``save`` writes, or a missing key),
         ``"version"`` (a newer format), ``"columns"`` (columns that do not fit together).
         """
         path = Path(path)
         name = str(path)
+        from ._archive import ArchiveError, npz_members
+        try:
+            if zipfile.is_zipfile(path):
+                npz_members(path)        # declared shapes against the archive, before any allocation
+        except FileNotFoundError as e:
+            raise SourceError("no such file", file=name, reason="not_found") from e
+        except ArchiveError as e:
+            raise SourceError(f"not a readable npz archive ({e})", file=name,
+                              reason="too_large" if e.reason == "too_large" else "damaged") from e
         try:
             z = np.load(path, allow_pickle=False)
         except FileNotFoundError as e:

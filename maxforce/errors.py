@@ -1,7 +1,40 @@
 """Exceptions of maxforce: each says what was wrong with which input, and carries the numbers."""
 from __future__ import annotations
 
-__all__ = ["MaxforceError", "NoMaxentSolution", "FitError", "SourceError", "UnknownSourceError", "SourceWarning"]
+__all__ = ["MaxforceError", "NoMaxentSolution", "FitError", "SourceError", "UnknownSourceError", "SourceWarning",
+           "clip", "quote"]
+
+#: the most characters an error message keeps (the start and the end; the middle is cut and counted)
+MESSAGE_LIMIT = 2000
+#: the most characters (or bytes) of a piece of data an error message quotes
+QUOTE_LIMIT = 60
+
+
+def clip(text, limit: int = MESSAGE_LIMIT) -> str:
+    """``str(text)`` cut to about ``limit`` characters: its start and its end are kept and
+    the middle is replaced by ``[... N characters cut ...]``, so a message that quotes data
+    stays readable whatever the data (a 200 MB line of a damaged file, a header of 10^5
+    names). Every :class:`MaxforceError` passes its message through it."""
+    s = str(text)
+    if len(s) <= limit:
+        return s
+    head = max(limit * 3 // 4, 1)
+    tail = max(limit - head, 0)
+    cut = len(s) - head - tail
+    return f"{s[:head]} [... {cut} characters cut ...] " + (s[-tail:] if tail else "")
+
+
+def quote(data, limit: int = QUOTE_LIMIT) -> str:
+    """``repr`` of the first ``limit`` characters (``str``) or bytes (``bytes``) of ``data``,
+    followed by ``... (N more characters/bytes)`` when there were more: the one way an error
+    message quotes a token, a line or a name read from input."""
+    if isinstance(data, (bytes, bytearray, memoryview)):
+        data, unit = bytes(data), "bytes"
+    else:
+        data, unit = str(data), "characters"
+    if len(data) <= limit:
+        return repr(data)
+    return f"{data[:limit]!r}... ({len(data) - limit} more {unit})"
 
 
 class MaxforceError(Exception):
@@ -11,7 +44,13 @@ class MaxforceError(Exception):
     (the lookups ``LookupError``), :class:`ConvergenceError` is a ``RuntimeError``. Code raises
     the subclass it means, never this class itself (see ``docs/reliability.md``, "Which error
     means what").
+
+    A message longer than :data:`MESSAGE_LIMIT` characters is cut by :func:`clip` (the count of
+    what was cut is in it); the numbers stay whole in the attributes.
     """
+
+    def __init__(self, *args):
+        super().__init__(*(clip(a) if isinstance(a, str) else a for a in args))
 
 
 class NoMaxentSolution(MaxforceError, ValueError):

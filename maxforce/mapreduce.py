@@ -24,10 +24,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .contacts import beyond_coulomb
-from .errors import ArgumentError, DataError, FitError
+from .errors import ArgumentError, DataError, FitError, quote
 
 __all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
-           "summarize_file", "map_reduce", "merge_all", "fit_marginal_sums", "fit_joint_sums"]
+           "summarize_file", "map_reduce", "merge_all", "fit_marginal_sums", "fit_joint_sums", "connect", "CONNECT_TIMEOUT"]
 
 PER_OCTAVE = 32
 
@@ -335,16 +335,42 @@ def merge_all(summaries, *, joint=False):
     return (n, t, j) if joint else (n, t)
 
 
+#: seconds :func:`connect` waits for a scheduler by default (dask's own default is 30)
+CONNECT_TIMEOUT = 10.0
+
+
+def connect(address: str, *, timeout: float = CONNECT_TIMEOUT):
+    """A ``dask.distributed.Client`` of the scheduler at ``address`` (``"tcp://host:port"``),
+    or an :class:`~maxforce.errors.ArgumentError` naming the address after ``timeout``
+    seconds (a finite number > 0) without a connection."""
+    if not isinstance(address, str) or not address.strip():
+        raise ArgumentError("connect", "address", address, "a scheduler address such as 'tcp://host:8786'")
+    if isinstance(timeout, bool) or not isinstance(timeout, (int, float)) or not (math.isfinite(timeout) and timeout > 0):
+        raise ArgumentError("connect", "timeout", timeout, "a finite number of seconds > 0")
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=float(timeout))
+    except (OSError, TimeoutError, ValueError, TypeError) as e:
+        raise ArgumentError("connect", "address", address, "the address of a running dask scheduler",
+                            message=f"cannot connect to the dask scheduler at {quote(address)} within {timeout:g} s "
+                                    f"({type(e).__name__}: {str(e)[:200]}); check that it runs and the address, "
+                                    "or wait longer (timeout=)") from e
+
+
 def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, joint=False,
-               client=None, progress=False) -> list:
+               client=None, progress=False, timeout: float = CONNECT_TIMEOUT) -> list:
     """Summaries of every snapshot of ``spec`` (files in natural order), read serially or,
-    with a ``dask.distributed`` ``client``, one file per task on its workers.
+    with a ``dask.distributed`` ``client`` (a Client, or a scheduler address that
+    :func:`connect` reaches within ``timeout`` seconds), one file per task on its workers.
 
     Returns the :class:`SnapshotSummary` list in file order (whatever order tasks
     finish in): ``merge_all`` of it is the same to the last bit either way.
     """
     from .registry import expand_spec
 
+    if isinstance(client, str):
+        client = connect(client, timeout=timeout)
     paths = [str(p) for p in expand_spec(spec)]
     if client is None:
         it = paths

@@ -38,8 +38,12 @@ core, never the other way round.
 """
 from __future__ import annotations
 
+import contextlib
+import contextvars
 import difflib
 import glob
+import math
+import os
 import inspect
 import gzip
 import io
@@ -47,6 +51,7 @@ import importlib.metadata as _md
 import re
 import zlib
 import warnings
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator, Protocol, runtime_checkable
 
@@ -68,6 +73,11 @@ __all__ = [
     "expand_spec",
     "open_binary",
     "read_line",
+    "ReadLimits",
+    "LIMIT_ENV",
+    "read_limits",
+    "limits",
+    "line_too_long",
 ]
 
 GROUP = "maxforce.sources"
@@ -319,20 +329,167 @@ def expand_spec(spec, *, pattern: str = "*") -> list[Path]:
 DAMAGED_GZIP = (OSError, EOFError, zlib.error)
 
 
-def read_line(f, name, lineno: int) -> bytes:
-    """``f.readline()`` of a file from :func:`open_binary`; a damaged or cut ``.gz`` raises
-    :class:`~maxforce.errors.SourceError` naming the file and the last line read, instead of
-    gzip's ``EOFError``/``BadGzipFile``/``zlib.error``."""
+# ---------------------------------------------------------------------- reading limits
+@dataclass(frozen=True)
+class ReadLimits:
+    """The bounds every reader keeps to, so that no input makes it use unbounded memory or
+    time (a gzip "bomb", a file without line ends).
+
+    Attributes
+    ----------
+    max_line : int
+        The longest line, in bytes, a text reader takes (``MAXFORCE_MAX_LINE``; 1 MiB).
+    max_bytes : int
+        The most bytes a compressed file may decompress to (``MAXFORCE_MAX_BYTES``; 16 GiB).
+    max_ratio : float
+        The largest ratio of decompressed to compressed bytes, checked once a file has
+        decompressed to more than 1 MiB (``MAXFORCE_MAX_RATIO``; 200: numeric text
+        compresses 3-20 times, zlib's limit is about 1000).
+    """
+
+    max_line: int = 1 << 20
+    max_bytes: int = 16 << 30
+    max_ratio: float = 200.0
+
+
+#: the environment variable that sets each limit
+LIMIT_ENV = {"max_line": "MAXFORCE_MAX_LINE", "max_bytes": "MAXFORCE_MAX_BYTES", "max_ratio": "MAXFORCE_MAX_RATIO"}
+_RATIO_FROM = 1 << 20
+_limits: contextvars.ContextVar = contextvars.ContextVar("maxforce_read_limits", default=None)
+
+
+def _limit_value(name, value, where):
     try:
-        return f.readline()
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if isinstance(value, bool) or not (math.isfinite(v) and v >= 1):
+        raise ArgumentError(where, name, value, "a number >= 1",
+                            message=f"{where}: {name} must be a number >= 1; got {value!r}")
+    return int(v) if name != "max_ratio" else v
+
+
+def read_limits() -> ReadLimits:
+    """The limits in force: those of the innermost :func:`limits` block, else the
+    environment variables of :data:`LIMIT_ENV`, else the defaults of :class:`ReadLimits`."""
+    cur = _limits.get()
+    if cur is not None:
+        return cur
+    kw = {}
+    for name, env in LIMIT_ENV.items():
+        if os.environ.get(env):
+            kw[name] = _limit_value(name, os.environ[env], f"environment variable {env}")
+    return ReadLimits(**kw)
+
+
+@contextlib.contextmanager
+def limits(**kw):
+    """Raise (or lower) the reading limits inside a ``with`` block (iterate the snapshots of
+    ``iter_load`` inside it: the readers are lazy)::
+
+        with maxforce.sources.limits(max_line=16 << 20):
+            snaps = maxforce.load("table", "wide.csv", fn=0, ft=1)
+    """
+    unknown = sorted(set(kw) - set(LIMIT_ENV))
+    if unknown:
+        raise ArgumentError("limits", unknown[0], kw[unknown[0]], f"one of {', '.join(LIMIT_ENV)}")
+    base = read_limits()
+    new = ReadLimits(**{**base.__dict__, **{k: _limit_value(k, v, "limits") for k, v in kw.items()}})
+    token = _limits.set(new)
+    try:
+        yield new
+    finally:
+        _limits.reset(token)
+
+
+def _how_to_raise(name: str) -> str:
+    return (f"raise it with the environment variable {LIMIT_ENV[name]}=<value> or, in Python, "
+            f"`with maxforce.sources.limits({name}=...)`")
+
+
+def _mib(n) -> str:
+    return f"{n / (1 << 20):.4g} MiB"
+
+
+def line_too_long(name, lineno, length, piece: bytes = b"") -> SourceError:
+    """The :class:`~maxforce.errors.SourceError` (reason ``"line_too_long"``) of a line of
+    ``length`` or more bytes past :attr:`ReadLimits.max_line`; ``piece`` (some of its bytes)
+    tells a file whose lines end in CR only."""
+    lim = read_limits().max_line
+    hint = ""
+    if b"\r" in piece:
+        ncr = piece.count(b"\r")
+        hint = (f" It holds {ncr} carriage return(s) (CR): the file's lines seem to end in CR "
+                "only (classic Mac OS); convert them to LF (e.g. `tr '\\r' '\\n'`).")
+    elif piece and not piece.strip(b"\x00"):
+        hint = " It is all NUL bytes: the file is damaged or not text."
+    return SourceError(f"line {lineno} is longer than the limit of {lim} bytes (max_line; {length} bytes read "
+                       f"without a line end): {_how_to_raise('max_line')}.{hint}", file=str(name), line=lineno,
+                       reason="line_too_long", limit=lim, option="max_line", length=length)
+
+
+class _Bounded(io.RawIOBase):
+    """A decompressing stream that stops, with a :class:`SourceError`, past
+    :attr:`ReadLimits.max_bytes` decompressed bytes or :attr:`ReadLimits.max_ratio` times
+    the compressed bytes read (a decompression bomb)."""
+
+    def __init__(self, raw, inner, name):
+        self.raw_file, self.inner, self.name, self.out = raw, inner, name, 0
+        self.lim = read_limits()
+
+    def readable(self):
+        return True
+
+    def readinto(self, b):
+        n = self.inner.readinto(b)
+        self.out += n
+        if self.out > self.lim.max_bytes:
+            raise SourceError(f"decompresses to more than the limit of {self.lim.max_bytes} bytes "
+                              f"({_mib(self.lim.max_bytes)}; max_bytes): {_how_to_raise('max_bytes')}",
+                              file=self.name, reason="too_large", limit=self.lim.max_bytes, option="max_bytes")
+        if self.out > _RATIO_FROM:
+            read = max(self.raw_file.tell(), 1)
+            if self.out > self.lim.max_ratio * read:
+                raise SourceError(f"decompresses {self.out / read:.0f} times its compressed size (more than the "
+                                  f"limit max_ratio = {self.lim.max_ratio:g} after {_mib(self.out)}): a "
+                                  f"decompression bomb or a damaged file; if it is neither, "
+                                  f"{_how_to_raise('max_ratio')}", file=self.name, reason="too_large",
+                                  limit=self.lim.max_ratio, option="max_ratio", ratio=self.out / read)
+        return n
+
+    def close(self):
+        try:
+            self.inner.close()
+            self.raw_file.close()
+        finally:
+            super().close()
+
+
+def read_line(f, name, lineno: int) -> bytes:
+    """``f.readline()`` of a file from :func:`open_binary`, at most
+    :attr:`ReadLimits.max_line` bytes; a longer line raises :class:`~maxforce.errors.SourceError`
+    (reason ``"line_too_long"``), as does a damaged or cut ``.gz`` (naming the file and the
+    last line read, instead of gzip's ``EOFError``/``BadGzipFile``/``zlib.error``)."""
+    lim = getattr(f, "max_line", None) or read_limits().max_line
+    try:
+        ln = f.readline(lim + 1)
     except DAMAGED_GZIP as e:
         raise SourceError(f"damaged or cut compressed file after line {lineno} "
                           f"({type(e).__name__}: {e})", file=str(name), line=lineno or None,
                           reason="format") from e
+    if len(ln) > lim:
+        raise line_too_long(name, lineno + 1, len(ln), ln[:1 << 16])
+    if b"\r" in ln.rstrip(b"\r\n"):
+        raise SourceError(f"line {lineno + 1} holds a carriage return (CR) inside it: the file's lines seem to end "
+                          "in CR only (classic Mac OS) or mix line ends; convert them to LF "
+                          "(e.g. `tr '\\r' '\\n'`)", file=str(name), line=lineno + 1, reason="line_ends")
+    return ln
 
 
 def open_binary(path):
-    """Open ``path`` for binary reading; ``.gz`` files (by name or magic bytes) are decompressed on the fly."""
+    """Open ``path`` for binary reading; ``.gz`` files (by name or magic bytes) are
+    decompressed on the fly, within the :func:`read_limits` ``max_bytes`` and ``max_ratio``
+    (a :class:`~maxforce.errors.SourceError` with reason ``"too_large"`` past them)."""
     path = Path(path)
     try:
         f = open(path, "rb")
@@ -341,7 +498,7 @@ def open_binary(path):
     magic = f.read(2)
     f.seek(0)
     if magic == b"\x1f\x8b":
-        f.close()
         # a large buffer in front of GzipFile makes line iteration ~1.5x faster
-        return io.BufferedReader(gzip.open(path, "rb"), 1 << 20)
+        f = io.BufferedReader(_Bounded(f, gzip.GzipFile(fileobj=f, mode="rb"), str(path)), 1 << 20)
+    f.max_line = read_limits().max_line      # read_line's bound, looked up once per file
     return f

@@ -10,7 +10,8 @@ the entry-point group); the sources themselves live in the separate import packa
 from __future__ import annotations
 
 from .registry import (GROUP, Driver, Source, available, drivers, expand_spec, format_available, get,
-                       get_driver, iter_load, load, open_binary, read_line, register)
+                       get_driver, iter_load, limits, load, open_binary, read_limits, read_line, register)
 
 __all__ = ["GROUP", "Source", "Driver", "available", "drivers", "get", "get_driver", "register", "load",
-           "iter_load", "format_available", "expand_spec", "open_binary", "read_line"]
+           "iter_load", "format_available", "expand_spec", "open_binary", "read_line",
+           "limits", "read_limits"]

@@ -171,4 +171,4 @@ def test_checkpoint_header_not_an_object(tmp_path):
 def test_errors_module_documents_each_class():
     for name in E.__all__:
         obj = getattr(E, name)
-        assert inspect.isclass(obj) and obj.__doc__, name
+        assert (inspect.isclass(obj) or inspect.isfunction(obj)) and obj.__doc__, name

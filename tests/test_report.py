@@ -26,6 +26,19 @@ def _idata(fit, rng, ntau=60.0, n=400):
                         attrs={"tau": [12.0, 14.0, 11.0], "n_tau": ntau})
 
 
+def _md_html(md: str) -> str:
+    """``md`` rendered by a CommonMark parser with GitHub's tables (markdown-it-py)."""
+    markdown_it = pytest.importorskip("markdown_it", reason="markdown-it-py (the docs extra) renders summary.md")
+    return markdown_it.MarkdownIt("commonmark").enable(["table", "strikethrough"]).render(md)
+
+
+def _md_text(md: str) -> str:
+    """The text a reader of the rendered ``md`` sees (a figure's caption is its image's alt
+    text; tags stripped, entities decoded)."""
+    h = re.sub(r'<img [^>]*alt="([^"]*)"[^>]*>', r" \1 ", _md_html(md))
+    return html.unescape(re.sub(r"<[^>]+>", " ", h))
+
+
 class _Table:
     """A comparison table as maxforce.compare will give it (duck-typed)."""
 
@@ -88,8 +101,9 @@ def test_every_number_is_the_fits_and_is_shown(written):
     body = html.unescape(re.sub(r"<[^>]+>", " ", (d / "index.html").read_text()))
     missing = [k for k, t in shown.items() if t not in body]
     assert not missing, missing[:5]
-    md = html.unescape((d / "summary.md").read_text())
-    assert all(t in md for t in shown.values())
+    md = _md_text((d / "summary.md").read_text())
+    missing = [k for k, t in shown.items() if t not in md]
+    assert not missing, missing[:5]
 
 
 def test_data_strings_are_escaped_and_no_script_ships(written):
@@ -101,7 +115,12 @@ def test_data_strings_are_escaped_and_no_script_ships(written):
     assert "onerror=alert" not in re.sub(r"&lt;.*?&gt;", "", text)
     assert "script-src 'none'" in text  # the CSP forbids any script at all
     md = (d / "summary.md").read_text()
-    assert EVIL not in md and "<script" not in md
+    assert EVIL not in md and "&lt;" not in md and "&#x27;" not in md   # Markdown, not HTML entities
+    rendered = _md_html(md)
+    assert "<script" not in rendered and "onerror" not in re.sub(r"&lt;.*?&gt;", "", rendered)
+    # each data string reads as written: the title, the file name, the note
+    text = _md_text(md)
+    assert "<script>alert('t')</script>" in text and EVIL in text and "<b>bold</b> & note" in text
 
 
 def test_bayes_verdict_and_failed_fit(tmp_path):

@@ -22,44 +22,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import MaxforceError
 from . import _figures as figs
+from ._files import ReportDir, ReportError, prepare_dir
 from ._page import Page
 from ._paper import paper_section, reproduction_figure
 
-__all__ = ["report", "ReportError", "reproduction_figure"]
-
-
-class ReportError(MaxforceError, ValueError):
-    """The report cannot be written as asked (``path`` holds something else, or an input is
-    not something the report knows). ``path`` and ``what`` carry the offending values."""
-
-    def __init__(self, message, *, path=None, what=None):
-        super().__init__(message)
-        self.path = path
-        self.what = what
-
-
-def prepare_dir(path) -> Path:
-    """Create (or reuse) the report directory; refuse a file, or a non-empty directory that
-    is not an earlier report (it has no ``results.json``), before any work is done."""
-    out = Path(path)
-    if out.exists() and not out.is_dir():
-        raise ReportError(f"report path {str(out)!r} is a file; give a directory to write the "
-                          "report into", path=str(out))
-    if out.is_dir() and any(out.iterdir()) and not (out / "results.json").is_file():
-        raise ReportError(f"report directory {str(out)!r} is not empty and holds no earlier "
-                          "report (no results.json); choose a new or empty directory",
-                          path=str(out))
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".maxforce-write-test"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as e:
-        raise ReportError(f"cannot write the report into {str(out)!r}: {e.strerror or e}",
-                          path=str(out)) from e
-    return out
+__all__ = ["report", "ReportError", "prepare_dir", "reproduction_figure"]
 
 
 # ------------------------------------------------------------------------------ collection
@@ -132,7 +100,7 @@ def _match(fit, candidates):
     return None, None
 
 
-def report(results, path, *, title=None) -> Path:
+def report(results, path, *, title=None, allow_symlink=False) -> Path:
     """Write a fit report of ``results`` into the directory ``path``.
 
     Parameters
@@ -151,9 +119,17 @@ def report(results, path, *, title=None) -> Path:
         ``{"fit": joint_fit, "fn": fn, "ft": ft}``.
     path : path
         The report directory: created; an earlier report there is overwritten, anything
-        else is refused (:class:`ReportError`) before any work.
+        else is refused (:class:`ReportError`) before any work. Files are written only
+        inside it and never through a symbolic link (each is written beside its name and
+        renamed onto it: a link planted there is replaced, its target untouched); a path
+        with a NUL byte or a name past 255 bytes is an
+        :class:`~maxforce.errors.ArgumentError`; if the report fails, what it made is
+        removed again (docs/reliability.md, "Where a report writes").
     title : str, optional
         The page title (escaped like every string).
+    allow_symlink : bool, default False
+        ``path`` may itself be a symbolic link to a directory elsewhere (refused otherwise):
+        the report is then written into the link's target.
 
     Returns
     -------
@@ -163,15 +139,14 @@ def report(results, path, *, title=None) -> Path:
     The figures are drawn in the report's own matplotlib style (``_figures.STYLE``) inside a
     ``rc_context``: the caller's ``matplotlib.rcParams`` are not changed.
     """
-    with figs.style():
-        return _write(results, path, title)
+    items = _flatten(results)            # what cannot be shown is refused before anything is made
+    with figs.style(), ReportDir(path, allow_symlink=allow_symlink) as out:
+        return _write(items, out, title)
 
 
-def _write(results, path, title):
+def _write(items, out, title):
     from .. import __version__
 
-    out = prepare_dir(path)
-    items = _flatten(results)
     page = Page(str(title) if title is not None else "maxforce fit report")
     by = {k: [(lab, it) for kind, lab, it in items if kind == k]
           for k in ("data", "marginal", "bayes", "comparison", "joint", "simulation", "paper")}
@@ -194,7 +169,7 @@ def _write(results, path, title):
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
     page.write(out, {"made": made, "maxforce_version": __version__})
-    return out / "index.html"
+    return out.path / "index.html"
 
 
 # ------------------------------------------------------------------------------ sections

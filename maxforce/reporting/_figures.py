@@ -123,12 +123,21 @@ def unlabelled_minor_marks(fig):
             axis.set_minor_locator(NullLocator())
 
 
-def save(fig, out: Path, name: str):
-    """Write ``name``.png and ``name``.svg and close the figure."""
+def save(fig, out, name: str):
+    """Write ``name``.png and ``name``.svg into ``out`` (a ``ReportDir`` or a directory:
+    atomically, never through a link) and close the figure."""
+    import io
+
+    from ._files import write
+
     unlabelled_minor_marks(fig)
-    fig.savefig(out / f"{name}.png", dpi=100)
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=100)
+    write(out, f"{name}.png", buf.getvalue())
     fig.set_layout_engine("none")  # the layout is done: do not solve it again for the SVG
-    fig.savefig(out / f"{name}.svg")
+    buf = io.BytesIO()
+    fig.savefig(buf, format="svg")
+    write(out, f"{name}.svg", buf.getvalue())
     _plt().close(fig)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 import html
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -30,13 +31,34 @@ nav a { margin-right: 1rem; }
 
 
 def esc(s) -> str:
-    """HTML-escaped text (quotes included): data strings never become markup."""
+    """HTML-escaped text (quotes included): data strings never become markup. The one
+    escaping of ``index.html``."""
     return html.escape(str(s), quote=True)
 
 
-def md_esc(s) -> str:
-    """Text for Markdown: HTML-escaped (Markdown renders raw HTML) and table-safe."""
-    return esc(s).replace("|", "\\|").replace("\n", " ")
+# what CommonMark (and GitHub's tables, strikethrough) reads as markup anywhere in a line: a
+# backslash before any of them makes it the character itself; "&" would start an entity, "<"
+# raw HTML or an autolink (so ">" is markup only at the start: a quote)
+# ("_" inside a word is not; "://" and "www." are where GitHub starts an autolink)
+_MD_INLINE = re.compile(r"([\\`*\[\]<&~#]|(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])|(?<=www)\.|:(?=//))")
+# what is markup at the start of a paragraph: a list item, a heading underline, a quote
+_MD_START = re.compile(r"^([-+=>]|\d+(?=[.)]))")
+
+
+def md_esc(s, *, cell: bool = False, start: bool = False) -> str:
+    """Text for Markdown, shown as written: every character CommonMark reads as markup is
+    backslash-escaped (links and images ``[..](..)``, emphasis, code, raw HTML ``<..>``,
+    entities ``&..;``, headings), line ends become spaces; ``cell=True`` also escapes ``|``
+    (a GitHub table cell), ``start=True`` what is markup at the start of a paragraph (``-``,
+    ``+``, ``=``, ``>``, ``1.``). No HTML entities: ``summary.md`` is Markdown, not HTML. The one
+    escaping of ``summary.md``."""
+    t = " ".join(str(s).replace("\x00", "\ufffd").splitlines()).strip()
+    t = _MD_INLINE.sub(r"\\\1", t)
+    if cell:
+        t = t.replace("|", "\\|")
+    if start:
+        t = _MD_START.sub(lambda m: m.group(1) + "\\" if m.group(1).isdigit() else "\\" + m.group(1), t)
+    return t
 
 
 def fmt(v, digits=4) -> str:
@@ -102,7 +124,7 @@ class Page:
     def para(self, text: str, cls: str = ""):
         c = f' class="{esc(cls)}"' if cls else ""
         self.html.append(f"<p{c}>{esc(text)}</p>")
-        self.md.append(md_esc(text) + "\n")
+        self.md.append(md_esc(text, start=True) + "\n")
 
     def table(self, header, rows):
         """``rows`` of cells; a cell is shown text (numbers already through ``num``)."""
@@ -114,14 +136,17 @@ class Page:
                 f'<td class="text">{esc(c)}</td>' if k == 0 else f"<td>{esc(c)}</td>"
                 for k, c in enumerate(r)) + "</tr>")
         self.html.append(f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>")
-        self.md.append("| " + " | ".join(md_esc(c) for c in header) + " |")
+        self.md.append("| " + " | ".join(md_esc(c, cell=True) for c in header) + " |")
         self.md.append("|" + "---|" * len(header))
         for r in rows:
-            self.md.append("| " + " | ".join(md_esc(c) for c in r) + " |")
+            self.md.append("| " + " | ".join(md_esc(c, cell=True) for c in r) + " |")
         self.md.append("")
 
     def figure(self, name: str, caption: str):
         """Embed the figure written as ``name``.png/.svg beside the page."""
+        if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9._-]*", name):
+            from ._files import ReportError
+            raise ReportError(f"figure name {name!r} is not a plain file name", what=name)
         self.figures.append(name)
         self.html.append(f'<figure><img src="{esc(name)}.png" alt="{esc(caption)}">'
                          f'<figcaption>{esc(caption)} (<a href="{esc(name)}.svg">SVG</a>)'
@@ -138,11 +163,12 @@ class Page:
             f"<title>{esc(self.title)}</title><style>{STYLE}</style></head><body>"
             f"<h1>{esc(self.title)}</h1><p class=\"note\">{esc(meta['made'])}</p>"
             f"<nav>{nav}</nav>\n" + "\n".join(self.html) + "\n</body></html>\n")
-        (out / "index.html").write_text(page, encoding="utf-8")
-        (out / "summary.md").write_text(f"# {md_esc(self.title)}\n\n{md_esc(meta['made'])}\n"
-                                        + "\n".join(self.md) + "\n", encoding="utf-8")
+        from ._files import write
+
+        write(out, "index.html", page)
+        write(out, "summary.md", f"# {md_esc(self.title)}\n\n{md_esc(meta['made'], start=True)}\n"
+                                 + "\n".join(self.md) + "\n")
         doc = {"format": "maxforce.report", "version": 1, "title": self.title, **meta,
                "sections": self.sections, "figures": self.figures,
                "numbers": self.numbers, "shown": self.shown}
-        (out / "results.json").write_text(json.dumps(doc, indent=1, allow_nan=False),
-                                          encoding="utf-8")
+        write(out, "results.json", json.dumps(doc, indent=1, allow_nan=False))

@@ -17,12 +17,14 @@ import hashlib
 import json
 import os
 import zipfile
+import zlib
 from pathlib import Path
 
 import numpy as np
 
 from maxforce.contacts import _OPTIONAL, Contacts, Provenance
-from maxforce.errors import MaxforceError
+from maxforce._archive import ArchiveError, npz_members
+from maxforce.errors import MaxforceError, quote
 
 __all__ = ["CheckpointError", "FORMAT", "VERSION", "scene_hash", "write", "read"]
 
@@ -100,32 +102,53 @@ def write(path, scene, done: int, engine_state: dict, out: list) -> Path:
     return path
 
 
-def read(path, scene) -> tuple[int, dict, list]:
+def read(path, scene, *, template: dict | None = None) -> tuple[int, dict, list]:
     """``(stages done, engine state, [(stage, record, Contacts or None), ...])`` from the
     checkpoint at ``path``, after checking that it is one, of a version this code reads,
-    written for ``scene`` (same hash); else :class:`CheckpointError`."""
+    written for ``scene`` (same hash); else :class:`CheckpointError`.
+
+    Before any member is loaded, every member's declared dtype and shape is checked against
+    the archive (:func:`maxforce._archive.npz_members`: a header that declares more than the
+    file holds is refused, never allocated), the JSON header against the layout :func:`write`
+    gives it (types, the members it names), and, with ``template`` (the ``state()`` of a fresh
+    engine for ``scene``), every engine field against the template's type, dtype and shape
+    (per-contact lists may differ in length; those of one list agree), so that ``set_state``
+    gets only fields of the right kind. Every damage is a ``CheckpointError`` with reason
+    ``"damaged"`` (``"format"`` and ``"scene"`` as before)."""
     path = Path(path)
     try:
+        try:
+            members = npz_members(path)
+        except ArchiveError as e:
+            raise _damaged(path, str(e), e) from e
+        if "__meta__" not in members:
+            raise _damaged(path, "no __meta__ header member")
+        shape, dtype = members["__meta__"]
+        if shape != () or dtype.kind not in "US":
+            raise _damaged(path, f"the header member is {dtype} of shape {shape}, not a JSON string")
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["__meta__"]))
             if not isinstance(meta, dict):
                 raise CheckpointError(f"checkpoint {path} is damaged: the header is not a JSON object; delete it to start the run afresh", path=path, reason="damaged")
             if meta.get("format") != FORMAT or not isinstance(meta.get("version"), int) or meta["version"] > VERSION:
                 raise CheckpointError(
-                    f"checkpoint {path}: format {meta.get('format')!r} version {meta.get('version')!r}; this "
+                    f"checkpoint {path}: format {quote(meta.get('format'))} version {quote(meta.get('version'))}; this "
                     f"maxforce reads {FORMAT!r} up to version {VERSION}; delete it or resume with the code that "
                     "wrote it", path=path, reason="format", expected=f"{FORMAT}/{VERSION}",
-                    found=f"{meta.get('format')}/{meta.get('version')}")
+                    found=f"{meta.get('format')}/{meta.get('version')}"[:200])
             want = scene_hash(scene)
             if meta.get("scene_hash") != want:
                 raise CheckpointError(
                     f"checkpoint {path} belongs to another scene or seed (scene hash {str(meta.get('scene_hash'))[:12]}, "
                     f"this scene {want[:12]}); delete it or use another path", path=path, reason="scene",
                     expected=want, found=meta.get("scene_hash"))
+            _check_layout(meta, members, path)
             state = dict(meta["engine"])
             for name in z.files:
                 if name.startswith("engine."):
                     state[name[7:]] = z[name]
+            if template is not None:
+                _check_state(state, template, path)
             out = []
             for entry in meta["stages"]:
                 k, snap = int(entry["stage"]), None
@@ -137,15 +160,116 @@ def read(path, scene) -> tuple[int, dict, list]:
             done = int(meta["done"])
     except CheckpointError:
         raise
-    except (OSError, ValueError, EOFError, KeyError, TypeError, zipfile.BadZipFile, json.JSONDecodeError,
-            MaxforceError) as e:
-        raise CheckpointError(f"checkpoint {path} is damaged or not a maxforce checkpoint ({type(e).__name__}: "
-                              f"{e}); delete it to start the run afresh", path=path, reason="damaged") from e
+    except (*_DAMAGE, MaxforceError) as e:
+        raise _damaged(path, f"{type(e).__name__}: {str(e)[:300]}", e) from e
     if not 0 <= done <= len(scene.stages()) or len(out) != done:
         raise CheckpointError(f"checkpoint {path} is damaged: {done} stages done, {len(out)} recorded, the scene "
                               f"has {len(scene.stages())}; delete it", path=path, reason="damaged")
     return done, state, out
 
+
+# what reading a damaged archive raises: zipfile, zlib, numpy's .npy parser, json (a deeply
+# nested header: RecursionError), the header's fields used as write() lays them out
+_DAMAGE = (OSError, ValueError, EOFError, KeyError, TypeError, AttributeError, IndexError, OverflowError,
+           RecursionError, NotImplementedError, RuntimeError, zipfile.BadZipFile, zlib.error, json.JSONDecodeError)
+
+# the engine's per-contact lists (their length is the number of contacts, any; the fields of
+# one list have one length): pair contacts, wall contacts, the slip log
+_PER_CONTACT = (("pi", "pj", "hist", "slide"), ("wi", "wk", "whist", "wslide"), ("events",))
+
+
+def _damaged(path, what, cause=None) -> CheckpointError:
+    return CheckpointError(f"checkpoint {path} is damaged or not a maxforce checkpoint ({what}); delete it to "
+                           "start the run afresh", path=path, reason="damaged")
+
+
+def _is_int(v):
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _is_num(v):
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+def _check_layout(meta, members, path):
+    """The header's fields have the types :func:`write` gives them, and name only members
+    the archive has (with the layout's names); else a ``"damaged"`` CheckpointError."""
+    def bad(what):
+        raise _damaged(path, f"the header's {what}")
+
+    if not _is_int(meta.get("done")):
+        bad("'done' is not an integer")
+    if not isinstance(meta.get("engine"), dict):
+        bad("'engine' is not an object")
+    stages = meta.get("stages")
+    if not isinstance(stages, list):
+        bad("'stages' is not a list")
+    named = {"__meta__"}
+    for i, entry in enumerate(stages):
+        if not (isinstance(entry, dict) and _is_int(entry.get("stage")) and isinstance(entry.get("record"), dict)
+                and "snapshot" in entry):
+            bad(f"stage entry {i} is not {{stage: int, record: object, snapshot}}")
+        sn = entry["snapshot"]
+        if sn is None:
+            continue
+        if not (isinstance(sn, dict) and isinstance(sn.get("meta"), dict) and isinstance(sn.get("columns"), list)
+                and all(isinstance(c, str) for c in sn["columns"])):
+            bad(f"stage {entry['stage']}'s snapshot is not {{meta: object, columns: [str]}}")
+        for c in sn["columns"]:
+            key = f"snap{entry['stage']}.{c}"
+            if key not in members:
+                bad(f"stage {entry['stage']} names the column {quote(c)} the archive lacks")
+            named.add(key)
+    extra = sorted(k for k in members if k not in named and not k.startswith("engine."))
+    if extra:
+        bad(f"layout: the archive holds members it does not name ({quote(', '.join(extra))})")
+
+
+def _kind(v):
+    if isinstance(v, np.ndarray):
+        return f"{v.dtype} array of shape {v.shape}"
+    return type(v).__name__
+
+
+def _check_state(state: dict, template: dict, path):
+    """Each engine field of the checkpoint has the type, dtype and shape of the fresh
+    engine's (``template``); a per-contact list any length, its fields one length."""
+    def bad(k, what):
+        raise _damaged(path, f"engine field {quote(k)}: {what}")
+
+    extra = sorted(set(state) - set(template))
+    if extra:
+        bad(extra[0], "not a field of this engine")
+    variable = {k: grp for grp in _PER_CONTACT for k in grp}
+    for k, t in template.items():
+        if k not in state:
+            bad(k, "missing")
+        v = state[k]
+        if isinstance(t, np.ndarray):
+            if not isinstance(v, np.ndarray):
+                bad(k, f"a {_kind(v)} where the engine has a {_kind(t)}")
+            if v.dtype.kind != t.dtype.kind or v.ndim != t.ndim:
+                bad(k, f"a {_kind(v)} where the engine has a {_kind(t)}")
+            if v.shape[1:] != t.shape[1:] or (k not in variable and v.shape != t.shape):
+                bad(k, f"a {_kind(v)} where the engine has a {_kind(t)}")
+            if v.dtype.kind == "f" and not np.all(np.isfinite(v)):
+                bad(k, "holds non-finite values")
+            if v.dtype.kind in "iu" and v.size and v.min() < 0:
+                bad(k, f"holds a negative index {int(v.min())}")
+        elif isinstance(t, dict):
+            if not (isinstance(v, dict) and all(isinstance(n, str) and _is_int(c) for n, c in v.items())):
+                bad(k, "not an object of integer counts")
+        elif _is_int(t):
+            if not _is_int(v):
+                bad(k, f"a {_kind(v)} where the engine has an integer")
+        elif isinstance(t, float):
+            if not _is_num(v):
+                bad(k, f"a {_kind(v)} where the engine has a number")
+    for grp in _PER_CONTACT:
+        lens = {k: len(state[k]) for k in grp if k in template}
+        if len(set(lens.values())) > 1:
+            raise _damaged(path, f"engine fields {', '.join(lens)} have the lengths {list(lens.values())}, "
+                                 "one list's fields one length")
 
 
 def _columns(snap: Contacts) -> dict:

@@ -82,7 +82,7 @@ def iter_stages(scene, *, engine=None, progress=False, checkpoint=None):
     ck = Path(checkpoint) if checkpoint is not None else None
     out = []
     if ck is not None and ck.exists():
-        done, state, out = _ckpt.read(ck, scene)
+        done, state, out = _ckpt.read(ck, scene, template=engine.state())
         if state:                   # also when every stage is done: the slip log, the costs
             engine.set_state(state)
         for k, rec, snap in out:

@@ -33,6 +33,7 @@ import numba
 import numpy as np
 
 from maxforce.errors import SourceError
+from maxforce.registry import line_too_long, read_limits
 
 from .._checks import isnum
 
@@ -219,6 +220,7 @@ class Reader:
     def __init__(self, f, name):
         self.f, self.name, self.lineno = f, name, 0
         self.buf, self.pos, self.eof, self.exc = b"", 0, False, None
+        self.max_line = read_limits().max_line
 
     def _more(self, nbytes):
         """Append about ``nbytes`` (at least one piece; less at the end of the file) to the unread rest."""
@@ -236,11 +238,24 @@ class Reader:
             parts.append(b)
             got += len(b)
         self.buf, self.pos = b"".join(parts), 0
+        self._check_tail()
+
+    def _check_tail(self):
+        """A :class:`SourceError` if the unread bytes end in a line longer than ``max_line``
+        (a file without line ends is never buffered whole)."""
+        n, lim = len(self.buf), self.max_line
+        if n <= lim or self.buf.rfind(b"\n", n - lim - 1) >= 0:
+            return
+        start = self.buf.rfind(b"\n") + 1
+        raise line_too_long(self.name, self.lineno + self.buf.count(b"\n", 0, start) + 1, n - start,
+                            self.buf[start:start + (1 << 16)])
 
     def readline(self) -> bytes:
         while True:
             i = self.buf.find(b"\n", self.pos)
             if i >= 0:
+                if i - self.pos >= self.max_line:
+                    raise line_too_long(self.name, self.lineno + 1, i - self.pos, self.buf[self.pos:self.pos + (1 << 16)])
                 ln = self.buf[self.pos:i + 1]
                 self.pos = i + 1
                 self.lineno += 1
