@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from maxforce.errors import SourceError
+from maxforce.errors import SourceError, quote
 from maxforce.registry import open_binary, read_line
 
 from ._checks import count, isnum
@@ -109,7 +109,7 @@ def _parse_chunk(lines, nums, sep, usecols, ncols_file, name, errors):
                 continue
             except ValueError:
                 badtok = next(toks[c] for c in usecols if not isnum(toks[c]))
-                problem, reason = f"non-numeric field {badtok[:30]!r}", "non_numeric"
+                problem, reason = f"non-numeric field {quote(badtok, 30)}", "non_numeric"
         if errors == "raise":
             raise SourceError(problem, file=name, line=int(no), reason=reason)
         bad.append(no)
@@ -151,7 +151,7 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
         numeric = all(isnum(t) for t in toks)
         is_header = header if header is not None else not numeric
         if is_header and numeric and names is None:
-            raise SourceError(f"header=True but the first line {lines[0][:60]!r} is all numbers (a data row); "
+            raise SourceError(f"header=True but the first line {quote(lines[0])} is all numbers (a data row); "
                               "pass header=False (or leave header unset to detect it)", file=L.name,
                               line=int(nums[0]), reason="header")
         colnames = None
@@ -177,10 +177,10 @@ def read_table(path, columns: dict, *, sep="auto", comment="#", header=None, nam
                 idx[ours] = k % ncols_file if ncols_file else k
             else:
                 if colnames is None:
-                    raise SourceError(f"{ours}={theirs!r} names a column but the table has no header; "
+                    raise SourceError(f"{ours}={quote(theirs)} names a column but the table has no header; "
                                       "use a 0-based index or pass names=", file=L.name, reason="unknown_column")
                 if theirs not in colnames:
-                    raise SourceError(f"no column {theirs!r} (for {ours}=); the columns are {colnames}",
+                    raise SourceError(f"no column {quote(theirs)} (for {ours}=); the columns are {quote(colnames, 1000)}",
                                       file=L.name, line=info["header_line"], reason="unknown_column", column=theirs)
                 idx[ours] = colnames.index(theirs)
         info["columns"] = idx

@@ -23,7 +23,7 @@ import warnings
 import numpy as np
 
 from maxforce.contacts import Contacts, Provenance, beyond_coulomb
-from maxforce.errors import ArgumentError, SourceError, SourceWarning
+from maxforce.errors import ArgumentError, SourceError, SourceWarning, quote
 from maxforce.registry import expand_spec, open_binary, read_line
 
 from ._checks import Repeats, choice, friction
@@ -168,7 +168,7 @@ def _snapshot(name, header, header_line, rows, row_lines, pairs, mu, units, erro
         time = float(h0[0])
         box = [float(t) for t in header[1].split()]
     except (ValueError, IndexError):
-        raise SourceError(f"bad header block {b' | '.join(header)[:80]!r}: expected '# time 0' then '# xmin ... zmax'",
+        raise SourceError(f"bad header block {quote(b' | '.join(header), 80)}: expected '# time 0' then '# xmin ... zmax'",
                           file=name, line=header_line, reason="format")
     a, keep_lines, bad = _parse(rows, row_lines, name, errors)
     nonfinite = ~np.isfinite(a[:, 8:10]).all(axis=1)

@@ -139,7 +139,7 @@ def test_a_header_of_many_names_gives_a_short_message(tmp_path):
     with pytest.raises(SourceError) as ei:
         maxforce.load("table", p, fn="fn", ft="ft")
     assert ei.value.reason == "unknown_column" and len(str(ei.value)) <= SHORT
-    assert "characters cut" in str(ei.value)
+    assert "more characters" in str(ei.value)             # errors.quote cut the list of names
 
 
 # ---------------------------------------------------------------------- decompressed size

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from maxforce.errors import quote
 from maxforce.registry import expand_spec, open_binary
 
 from .dump import _ITEM, _Lookahead, _box, _int_line
@@ -26,7 +27,7 @@ def iter_atoms(spec):
                     if not st:
                         continue
                     if not st.startswith(_ITEM):
-                        raise r.error(f"expected an 'ITEM:' header line, found {st[:60]!r}", "format")
+                        raise r.error(f"expected an 'ITEM:' header line, found {quote(st)}", "format")
                     item = st[5:].strip().upper()
                     if item == b"TIMESTEP":
                         step = _int_line(r, "time step")
@@ -40,7 +41,7 @@ def iter_atoms(spec):
                     elif item in (b"TIME", b"UNITS"):
                         r.readline()
                     else:
-                        raise r.error(f"not a per-atom dump header item: {st[:60]!r}", "format")
+                        raise r.error(f"not a per-atom dump header item: {quote(st)}", "format")
                 if step is None:
                     break
                 if n is None or names is None:

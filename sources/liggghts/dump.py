@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from maxforce.contacts import Contacts, Provenance
-from maxforce.errors import ArgumentError, SourceError, SourceWarning
+from maxforce.errors import ArgumentError, SourceError, SourceWarning, quote
 from maxforce.registry import open_binary
 
 from .decompose import branch_vectors, particle_ids, total_force
@@ -81,9 +81,9 @@ def _read_snapshot(r: _Reader, opts, warned):
             first = r.lineno
         if not s.startswith(_ITEM):
             if first == r.lineno and step is None:
-                raise r.error(f"expected an 'ITEM:' header line, found {s[:60]!r} (more rows than NUMBER OF ENTRIES said, "
+                raise r.error(f"expected an 'ITEM:' header line, found {quote(s)} (more rows than NUMBER OF ENTRIES said, "
                               "or not a dump local file)", "count_mismatch")
-            raise r.error(f"expected an 'ITEM:' header line, found {s[:60]!r}", "format")
+            raise r.error(f"expected an 'ITEM:' header line, found {quote(s)}", "format")
         item = s[5:].strip().upper()
         if item == b"TIMESTEP":
             step = _int_line(r, "time step")
@@ -103,7 +103,7 @@ def _read_snapshot(r: _Reader, opts, warned):
         elif item.startswith(b"NUMBER OF ATOMS") or item.startswith(b"ATOMS"):
             raise r.error("this is a per-atom dump (dump custom/atom), not a dump local of pair/gran/local", "format")
         else:
-            raise r.error(f"unknown header item {s.decode('ascii', 'replace')!r}", "format")
+            raise r.error(f"unknown header item {quote(s.decode('ascii', 'replace'))}", "format")
     if step is None or nrows is None:
         raise r.error("snapshot header lacks ITEM: TIMESTEP or ITEM: NUMBER OF ENTRIES", "format", line=first)
     header_line = r.lineno
@@ -226,7 +226,7 @@ def _int_line(r, what):
                 return int(v)
         except (ValueError, IndexError, OverflowError):
             pass
-        raise r.error(f"expected the {what} (an integer), found {ln.strip()[:60]!r}", "format")
+        raise r.error(f"expected the {what} (an integer), found {quote(ln.strip())}", "format")
 
 
 def _float_line(r, what):
@@ -234,7 +234,7 @@ def _float_line(r, what):
     try:
         return float(ln.split()[0])
     except (ValueError, IndexError):
-        raise r.error(f"expected the {what} (a number), found {ln.strip()[:60]!r}", "format")
+        raise r.error(f"expected the {what} (a number), found {quote(ln.strip())}", "format")
 
 
 class _Box:
@@ -258,7 +258,7 @@ def _box(r, flags):
         try:
             rows.append([float(t) for t in ln.split()])
         except ValueError:
-            raise r.error(f"bad BOX BOUNDS line {ln.strip()[:60]!r}", "format")
+            raise r.error(f"bad BOX BOUNDS line {quote(ln.strip())}", "format")
         if len(rows[-1]) not in (2, 3):
             raise r.error(f"BOX BOUNDS line needs 2 (or 3, triclinic) numbers, found {len(rows[-1])}", "format")
     tric = any(len(x) == 3 for x in rows)

@@ -32,7 +32,7 @@ import warnings
 import numba
 import numpy as np
 
-from maxforce.errors import SourceError
+from maxforce.errors import SourceError, quote
 from maxforce.registry import line_too_long, read_limits
 
 from .._checks import isnum
@@ -390,7 +390,7 @@ def _slow_row(ln, ncols, name, lineno, errors):
     """One line's values by ``float()``; None for a malformed row (``errors="warn"``)."""
     toks = ln.split()
     if toks and toks[0] == b"ITEM:":
-        raise SourceError(f"a header line {ln.strip()[:40]!r} appears where a data row was expected "
+        raise SourceError(f"a header line {quote(ln.strip(), 40)} appears where a data row was expected "
                           "(fewer rows than NUMBER OF ENTRIES said)", file=name, line=lineno, reason="count_mismatch")
     if len(toks) != ncols:
         problem, reason = f"{len(toks)} fields where {ncols} were expected", "columns"
@@ -399,7 +399,7 @@ def _slow_row(ln, ncols, name, lineno, errors):
             return [float(t) for t in toks]
         except ValueError:
             badtok = next(t for t in toks if not isnum(t))
-            problem, reason = f"non-numeric field {badtok[:30].decode('ascii', 'replace')!r}", "non_numeric"
+            problem, reason = f"non-numeric field {quote(badtok.decode('ascii', 'replace'), 30)}", "non_numeric"
     if errors == "raise":
         raise SourceError(problem, file=name, line=lineno, reason=reason)
     return None
