@@ -534,6 +534,11 @@ class Contacts:
         try:
             if zipfile.is_zipfile(path):
                 npz_members(path)        # declared shapes against the archive, before any allocation
+            elif path.is_file():
+                with open(path, "rb") as f:
+                    if f.read(6) == b"\x93NUMPY":   # numpy.load would read (allocate) it whole
+                        raise SourceError("a single .npy array, not an npz archive written by Contacts.save",
+                                          file=name, reason="not_npz")
         except FileNotFoundError as e:
             raise SourceError("no such file", file=name, reason="not_found") from e
         except ArchiveError as e:

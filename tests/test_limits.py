@@ -215,6 +215,16 @@ def test_a_deflated_member_past_the_ratio_is_a_bomb(tmp_path):
     assert ei.value.reason == "too_large" and "MAXFORCE_MAX_RATIO" in str(ei.value)
 
 
+def test_a_plain_npy_declaring_7_tib_is_never_loaded(tmp_path):
+    p = tmp_path / "one.npz"
+    buf = io.BytesIO()
+    np.lib.format.write_array_header_1_0(buf, {"descr": "<f8", "fortran_order": False, "shape": (10**12,)})
+    p.write_bytes(buf.getvalue() + bytes(16))
+    with pytest.raises(SourceError) as ei:
+        maxforce.load("npz", p)
+    assert ei.value.reason == "not_npz" and "single .npy" in str(ei.value)
+
+
 def test_an_npz_of_objects_is_refused_without_unpickling(tmp_path):
     p = tmp_path / "obj.npz"
     _npz_with_member(p, "fn", (1,), b"\x80\x04N.", dtype="|O")
