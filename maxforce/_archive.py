@@ -53,7 +53,7 @@ def npz_members(path) -> dict:
     """``{name: (shape, dtype)}`` of the ``.npy`` members of the archive at ``path`` (names
     without ``.npy``), each checked as the module docstring says; :class:`ArchiveError`
     otherwise. Nothing but the zip directory and the ``.npy`` headers is read."""
-    from .registry import read_limits
+    from ._limits import read_limits
 
     lim = read_limits()
     size = os.path.getsize(path)
