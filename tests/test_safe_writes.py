@@ -15,6 +15,7 @@ import maxforce
 from maxforce.contacts import Provenance
 from maxforce.errors import ArgumentError
 from maxforce.reporting import ReportError, prepare_dir
+from maxforce.reporting._page import md_esc
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "symlink"), reason="the file system has no symbolic links")
 
@@ -174,7 +175,7 @@ def test_markdown_in_data_strings_renders_as_text(tmp_path):
 
 
 def test_one_markdown_escape_and_one_html_escape():
-    from maxforce.reporting._page import esc, md_esc
+    from maxforce.reporting._page import esc
 
     for s in [EVIL_MD, "<script>x</script>", "a & b", "x86_64 _e_ *s*", "1. item", "- item", "a|b",
               "back\\slash", "www.evil.example", "http://evil.example"]:
@@ -184,3 +185,27 @@ def test_one_markdown_escape_and_one_html_escape():
         assert html.unescape(esc(s)) == s and "<" not in esc(s)
     cell = _render("| h |\n|---|\n| " + md_esc("a|b", cell=True) + " |\n")
     assert "<td>a|b</td>" in cell
+
+
+hypothesis = pytest.importorskip("hypothesis")
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_TEXT = st.text(st.characters(min_codepoint=32, max_codepoint=0x24F, blacklist_categories=("Cs", "Cc")),
+                max_size=40)
+
+
+@settings(max_examples=300, deadline=None)
+@given(s=_TEXT, cell=st.booleans())
+def test_any_text_renders_as_itself(s, cell):
+    # md_esc is the one Markdown escape: whatever the string, CommonMark (with GitHub's
+    # tables) shows it as written, in a paragraph and in a table cell, with no markup
+    s = " ".join(s.split())
+    if not s:
+        return
+    md = ("| h |\n|---|\n| " + md_esc(s, cell=True) + " |\n") if cell else md_esc(s, start=True)
+    rendered = _render(md)
+    inner = re.sub(r"^<(p|table)>|</(p|table)>$", "", rendered.strip())
+    if cell:
+        inner = re.search(r"<td>(.*)</td>", rendered, flags=re.S).group(1)
+    assert not re.search(r"<(?!/?(thead|tbody|tr|th|td)\b)", inner), (s, md, rendered)
+    assert html.unescape(inner) == s, (s, md, rendered)
