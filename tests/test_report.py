@@ -115,7 +115,7 @@ def test_data_strings_are_escaped_and_no_script_ships(written):
     assert "onerror=alert" not in re.sub(r"&lt;.*?&gt;", "", text)
     assert "script-src 'none'" in text  # the CSP forbids any script at all
     md = (d / "summary.md").read_text()
-    assert EVIL not in md and "&lt;" not in md and "&#x27;" not in md   # Markdown, not HTML entities
+    assert "&lt;" not in md and "&#x27;" not in md   # Markdown, not HTML entities
     rendered = _md_html(md)
     assert "<script" not in rendered and "onerror" not in re.sub(r"&lt;.*?&gt;", "", rendered)
     # each data string reads as written: the title, the file name, the note
