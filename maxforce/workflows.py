@@ -474,23 +474,16 @@ def _check_mu_for_joint(joint, mu_used):
 
 
 def _connect(address, timeout):
-    """A ``distributed.Client`` for ``address``; ``timeout`` seconds to reach the scheduler."""
-    from . import mapreduce
-
-    connect = getattr(mapreduce, "client", None) or getattr(mapreduce, "connect", None)
-    if callable(connect):
-        try:
-            return connect(address, timeout=timeout)
-        except TypeError:
-            pass
-    from distributed import Client
+    """A ``distributed.Client`` for ``address`` (:func:`maxforce.mapreduce.connect`); ``timeout``
+    seconds to reach the scheduler, then a UsageError naming ``--scheduler``."""
+    from .errors import ArgumentError
+    from .mapreduce import connect
 
     try:
-        return Client(address, timeout=timeout)
-    except (OSError, TimeoutError) as e:
-        raise UsageError(f"--scheduler {address}: cannot reach the scheduler within {timeout:g} s "
-                         f"({type(e).__name__}: {e}); is it running? (--scheduler-timeout "
-                         "SECONDS waits longer)", option="--scheduler", value=address) from e
+        return connect(address, timeout=timeout)
+    except ArgumentError as e:
+        raise UsageError(f"--scheduler {address}: {e} (--scheduler-timeout SECONDS waits longer)",
+                         option="--scheduler", value=address) from e
 
 
 def fit_files(specs, *, source=None, options=None, mu=None, threshold=None, threshold_frac=None,
