@@ -4,8 +4,8 @@
     python benchmarks/compare_joint.py liggghts [DIR] [N] [SEEDS] [--relax=STEPS] [--no-loo]
 
 For each data set and pressure: the paper's Coulomb-masked joint (scored on the edge
-mixture's base measure: :class:`maxforce.jointext.BandedJointFamily`) against the edge-atom
-mixture (:class:`maxforce.jointext.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
+mixture's base measure: :class:`maxforce.families.BandedJointFamily`) against the edge-atom
+mixture (:class:`maxforce.families.EdgeMixtureFamily`) by :func:`maxforce.compare` (PSIS-LOO
 unless ``--no-loo``, AIC/BIC, Vuong). Data: the default scene, 16 packings pooled per
 pressure; the shared 2D DEM snapshots; LIGGGHTS 3.8 unloading runs (below). LOO: each posterior by :func:`maxforce.bayes.sample` with 24 walkers
 and a fixed 1000 steps (burn-in and thinning from tau; enough for the elpd differences here,
@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 
 import maxforce as mf
-from maxforce.jointext import (BandedJointFamily, EdgeMixtureFamily, LogJointFamily,
-                               edge_contacts)
+from maxforce.families import BandedJointFamily, EdgeMixtureFamily, LogJointFamily
+from maxforce.families.edge import edge_contacts
 
 SHARED = next((p / "shared" / "data" for p in Path(__file__).resolve().parents
                if (p / "shared" / "data").is_dir()), Path("/work/shared/data"))

@@ -4,7 +4,7 @@
 
 Data from each true form (n = 2000; the maxent marginal at the paper's fit
 ``lambda_n = -0.65, lambda_nn = 0.58``, every other form at its maximum-likelihood
-approximation to that law: :func:`maxforce.compare.paper_truths`), ranked by
+approximation to that law: :func:`maxforce.studies.paper_truths`), ranked by
 :func:`maxforce.compare` on the MLE path (AIC, Vuong at alpha = 0.05, the bootstrap's
 default 99 replicates) against all five forms. Also the cost of the bootstrap: one
 ``compare`` with ``bootstrap=99`` against ``bootstrap=0`` on the same data, in this process.
@@ -19,7 +19,9 @@ import time
 
 import numpy as np
 
-from maxforce.compare import BOOTSTRAP, compare, paper_truths, recovery
+from maxforce import compare
+from maxforce.comparison import BOOTSTRAP
+from maxforce.studies import paper_truths, recovery
 
 
 def _cost(truths):

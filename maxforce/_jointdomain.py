@@ -19,10 +19,11 @@ import math
 import numba
 import numpy as np
 
+from ._fracradial import ray_coefficients
 from .errors import NotNormalizable
 
 __all__ = ["PARAM_NAMES", "worst_direction", "domain_rows", "in_domain", "check_domain",
-           "domain_margin"]
+           "domain_margin", "normalizable_margin"]
 
 PARAM_NAMES = ("ln", "lnn", "lt", "ltt", "lc", "slope")
 
@@ -116,3 +117,21 @@ def domain_margin(lam, s):
     where it is attained (a negative ``b``: outside the domain)."""
     u, b, _, _ = worst_direction(*(float(v) for v in lam), float(s))
     return b, u
+
+
+def normalizable_margin(lam, s):
+    """How far rows ``lam (..., 5)`` of the joint's multipliers are from the normalizability
+    face, dimensionless: ``B / (B + A^2)`` on the ray ``u*`` where ``B(u)`` is smallest over
+    ``[0, s]`` (an end or the vertex ``-lc/(2 ltt)``, as
+    :func:`maxforce._jointdomain.worst_direction`). 0 on the face (``B(u*) = 0``: an
+    exponential law along that ray), negative outside, 1 for a Gaussian ray (``A = 0``)."""
+    lam = np.asarray(lam, dtype=float)
+    ltt, lc = lam[..., 3], lam[..., 4]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = np.where(ltt > 0, -lc / (2.0 * ltt), 0.0)
+    u = np.stack([np.zeros_like(ltt), np.full_like(ltt, s), np.clip(v, 0.0, s)], axis=-1)
+    A, B = ray_coefficients(np.moveaxis(lam[..., None], -2, 0), u)
+    k = np.argmin(B, axis=-1)[..., None]
+    A, B = np.take_along_axis(A, k, -1)[..., 0], np.take_along_axis(B, k, -1)[..., 0]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(B + A * A > 0, B / (B + A * A), np.sign(B))

@@ -36,10 +36,32 @@ from scipy import stats
 
 from . import families as _fam
 from .errors import ArgumentError, ConvergenceError
-from .families import PriorError, Window, _observed_cov
+from .families.base import PriorError, Window, _observed_cov
 
 __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "FaceWarning",
-           "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions"]
+           "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions",
+           "SampleAttrs"]
+
+
+class SampleAttrs:
+    """The keys of ``InferenceData.attrs`` that :func:`sample` writes and the report
+    (:func:`maxforce.report`) reads: one definition for both sides."""
+
+    #: the family's name
+    FAMILY = "family"
+    #: the sampled coordinates (``param_names``), the order of ``TAU``'s columns
+    PARAMETERS = "parameters"
+    #: integrated autocorrelation times, one row per independent ensemble
+    TAU = "tau"
+    #: the chain's length in autocorrelation times
+    N_TAU = "n_tau"
+    #: independent ensembles (the posterior's "chain" dimension; r_hat needs >= 2)
+    CHAINS = "chains"
+    #: the face diagnostic (families with faces)
+    FACES = "faces"
+    FACE_FRACTION = "face_fraction"
+    FACE_TOL = "face_tol"
+    PILED_FACES = "piled_faces"
 
 #: A draw is "at" a face of the domain when the family's dimensionless distance to it
 #: (:meth:`faces` of the joint families: ``w``, ``1 - w``, ``2 - kappa``, the normalizability
@@ -49,34 +71,13 @@ FACE_TOL = 0.01
 #: (a posterior a few sd inside has ~0 there; one cut off by the face has a large fraction).
 FACE_PILE = 0.05
 
-#: What to do when the posterior piles against a face (by the face's name).
-_FACE_ADVICE = {
-    "w -> 0": "the data carry (almost) no contact on the Coulomb edge: the edge atom is not "
-              "identified; compare the interior family alone ('joint-banded' or 'joint-log')",
-    "w -> 1": "(almost) every contact is on the Coulomb edge: the interior density is not "
-              "identified; check the edge tolerance (tol=) against the data's printed digits",
-    "kappa -> 2": "the normal marginal diverges as fast as normalizability allows: look for "
-                  "a pile of tiny normal forces (noise, rattlers, a missing detection "
-                  "threshold: pass threshold=)",
-    "normalizability": "the density is exponential (not Gaussian) along some direction of "
-                       "the wedge: the quadratic constraints are not identified there; "
-                       "report the MLE on the face (fit_joint(boundary=...)) rather than the "
-                       "posterior's interior mean",
-    "edge law b -> 0": "the normal forces on the edge are exponential (spread wider than any "
-                       "Gaussian-tailed member): the maxent law's face b = 0",
-}
-
-#: The priors of the calibration study (docs/bayes.md, benchmarks/sbc.py, tests/test_sbc.py):
-#: data-independent (``unit = 1``), every draw a sensible force distribution, broad against
-#: the posterior of a few hundred forces. The joint's are on the multipliers of the
-#: mean-normalized forces, with ``mu = 1`` (``families.JointFamily(mu=1.0)``).
-SBC_PRIORS = {
-    "maxent": {"la_s": stats.norm(0.0, 0.7), "lb_s": stats.lognorm(s=0.5, scale=0.5)},
-    "q-model": {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)},
-    "joint": {"ln_s": stats.norm(0.8, 0.2), "lnn_s": stats.norm(0.6, 0.15),
-              "lt_s": stats.norm(0.5, 0.2), "ltt_s": stats.norm(0.4, 0.15),
-              "lc_s": stats.norm(0.3, 0.15)},
-}
+#: The priors of the calibration study (docs/bayes.md, benchmarks/sbc.py, tests/test_sbc.py),
+#: each family's ``sbc_prior`` declaration: data-independent (``unit = 1``), every draw a
+#: sensible force distribution, broad against the posterior of a few hundred forces. The
+#: joint's are on the multipliers of the mean-normalized forces, with ``mu = 1``
+#: (``families.JointFamily(mu=1.0)``).
+SBC_PRIORS = {name: fam.sbc_prior for name, fam in _fam.registered().items()
+              if fam.sbc_prior is not None}
 
 
 class ConvergenceWarning(UserWarning):
@@ -123,17 +124,12 @@ class FaceWarning(UserWarning):
 
 
 def face_fractions(fam, theta, win, tol=FACE_TOL):
-    """``{face: fraction of the rows of theta within tol of it}`` for a family with
-    ``faces(theta, win)`` (the joint families; ``{}`` otherwise)."""
-    faces = getattr(fam, "faces", None)
-    if faces is None and isinstance(fam, _fam.JointFamily):
-        from .logjoint import normalizable_margin
-        faces = lambda th, w: {"normalizability": normalizable_margin(  # noqa: E731
-            th, w.cache["slope"])}
-    if faces is None:
+    """``{face: fraction of the rows of theta within tol of it}`` over the family's faces
+    (:meth:`~maxforce.families.Family.faces`; ``{}`` for a family without faces)."""
+    if not fam.face_names:
         return {}
     theta = np.asarray(theta, dtype=float).reshape(-1, np.shape(theta)[-1])
-    return {k: float(np.mean(np.asarray(d) < tol)) for k, d in faces(theta, win).items()}
+    return {k: float(np.mean(np.asarray(d) < tol)) for k, d in fam.faces(theta, win).items()}
 
 
 # --------------------------------------------------------------------------- priors
@@ -404,10 +400,11 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         warnings.warn(FaceWarning(
             f"sample({fam.name!r}): the posterior piles against the face {f} of the domain: "
             f"{faces[f]:.0%} of the draws are within {FACE_TOL:g} of it (its mean and "
-            f"intervals describe the cut); {_FACE_ADVICE.get(f, 'the data sit on the boundary')}",
+            f"intervals describe the cut); {fam.face_advice.get(f, 'the data sit on the boundary')}",
             family=fam.name, face=f, fraction=faces[f], tol=FACE_TOL), stacklevel=2)
-    face_attrs = (dict(faces=list(faces), face_fraction=list(faces.values()),
-                       face_tol=FACE_TOL, piled_faces=piled) if faces else {})
+    K = SampleAttrs
+    face_attrs = ({K.FACES: list(faces), K.FACE_FRACTION: list(faces.values()),
+                   K.FACE_TOL: FACE_TOL, K.PILED_FACES: piled} if faces else {})
     kept_steps = np.array([min(lengths) - burn] * chains)
     ess = {n: float(np.sum(kept_steps * nw / taus[:, i])) for i, n in enumerate(fam.param_names)}
     M = theta.shape[0] * theta.shape[1]
@@ -439,11 +436,12 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         groups["posterior_predictive"] = {"obs": pp}
         pred_attrs["predictive_draws"] = idx.tolist()
         coords_pp = {"draw": idx}
-    attrs = dict(
-        family=fam.name, parameters=list(fam.param_names), reported=list(fam.reported_names),
-        tau=taus.tolist(), tau_max=tau_max, n_tau=float(min(lengths) / tau_max),
+    attrs = {K.FAMILY: fam.name, K.PARAMETERS: list(fam.param_names), K.TAU: taus.tolist(),
+             K.N_TAU: float(min(lengths) / tau_max), K.CHAINS: chains}
+    attrs.update(
+        reported=list(fam.reported_names), tau_max=tau_max,
         n_tau_target=float(n_tau), burn=burn, thin=thin, steps=min(lengths), walkers=nw,
-        chains=chains, ess_tau=[ess[p] for p in fam.param_names],
+        ess_tau=[ess[p] for p in fam.param_names],
         converged=int(not any(r[3] for r in runs)),
         sampling_time=float(sum(r[2] for r in runs)),
         acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
@@ -532,21 +530,9 @@ class SBCResult:
 def _draw_prior(fam, prior, rng, win):
     for _ in range(10_000):
         th = np.array([float(prior[n].rvs(random_state=rng)) for n in fam.param_names])
-        if np.isfinite(fam.loglike(th[None], win)[0] if isinstance(fam, _fam.JointFamily)
-                       else (0.0 if fam.in_domain(th) else -np.inf)):
+        if fam.admissible(th, win):
             return th
     raise PriorError("calibrate: 10000 prior draws and none in the domain", name=tuple(fam.param_names))
-
-
-def _template(fam, threshold, unit, mu):
-    if isinstance(fam, _fam.JointFamily):
-        rng = np.random.default_rng(0)
-        fn = rng.exponential(1.0, 100) + 0.1
-        ft = rng.uniform(0, 1, 100) * mu * fn
-        w = fam.window(np.column_stack([fn, ft]), threshold, None, unit)
-        return w
-    return Window(x=np.empty(0), threshold=0.0 if threshold is None else float(threshold),
-                  upper=math.inf, unit=float(unit), n_excluded=0)
 
 
 def calibrate(model, prior, *, simulations=200, n=500, threshold=None, fit_threshold="same",
@@ -572,8 +558,7 @@ def calibrate(model, prior, *, simulations=200, n=500, threshold=None, fit_thres
     fam = _fam.get(model)
     t0 = time.perf_counter()
     rng = np.random.default_rng(seed)
-    mu = getattr(fam, "mu", None)
-    tmpl = _template(fam, threshold, unit, mu)
+    tmpl = fam.template_window(threshold, unit)
     ft = threshold if fit_threshold == "same" else fit_threshold
     k = len(fam.param_names)
     ranks = np.zeros((simulations, k), dtype=int)

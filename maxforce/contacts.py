@@ -50,13 +50,18 @@ import numpy as np
 
 from .errors import ArgumentError, DataError, MaxforceError, SourceError
 
-__all__ = ["Contacts", "Provenance", "concatenate", "COULOMB_RTOL", "beyond_coulomb"]
+__all__ = ["Contacts", "Provenance", "concatenate", "COULOMB_RTOL", "COULOMB_FIT_TOL",
+           "beyond_coulomb"]
 
 #: Relative overrun of the Coulomb limit beyond which a contact is *counted* as over it
 #: (``ft > mu fn (1 + COULOMB_RTOL)``): above the rounding of forces printed with 7
 #: significant digits. The readers' notes, :meth:`Contacts.over_coulomb` and the report's
 #: counts use it; the fits have their own ``tol`` (how they treat such contacts).
 COULOMB_RTOL = 1e-6
+#: The fits' default ``tol`` (:func:`~maxforce.fit_joint`, the joint families,
+#: :meth:`~maxforce.mapreduce.JointSums.of`): a contact above the Coulomb limit by less than
+#: this (relative) is rounding, put on the edge; by more, bad input (or clipped on request).
+COULOMB_FIT_TOL = 1e-9
 
 
 def beyond_coulomb(fn, ft, mu, rtol: float = COULOMB_RTOL) -> np.ndarray:

@@ -36,7 +36,7 @@ from ._radial import radial_moments
 from ._special import log1mexp
 from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import FitError
-from .families import FitResult, force_natural, normalized_multipliers
+from .families.base import FitResult, information_criteria, force_natural, normalized_multipliers
 from .marginal import cumulants, log_sf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike", "fit_window_moments"]
@@ -268,8 +268,8 @@ def _to_force_units(fit, c, threshold, upper, n_masked):
     k = 2
     return dataclasses.replace(
         fit, dist=maxent_marginal(fit.la, fit.lb, scale=fit.scale * c), scale=fit.scale * c,
-        cov=cov, stderr=fit.stderr * d, loglike=ll, aic=2 * k - 2 * ll,
-        bic=k * math.log(fit.n) - 2 * ll, n_excluded=fit.n_excluded + n_masked,
+        cov=cov, stderr=fit.stderr * d, loglike=ll, **information_criteria(ll, k, fit.n),
+        n_excluded=fit.n_excluded + n_masked,
         threshold=threshold, upper=upper, stats=stats)
 
 
@@ -357,7 +357,7 @@ def fit_window_moments(n, gmean, var, n_excluded, t, u, *, threshold=None, upper
     k = 2
     return MarginalFit(
         dist=dist, la=float(la), lb=float(lb), scale=scale, cov=cov, stderr=stderr,
-        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
+        loglike=ll, **information_criteria(ll, k, n), n=n,
         n_excluded=int(n_excluded), threshold=threshold, upper=upper, converged=converged,
         message=message, stats=stats, natural=(float(a), float(b)))
 

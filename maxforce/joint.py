@@ -192,6 +192,16 @@ class CoulombJoint:
         cov = np.array(((xn2 - xn * xn, cnt), (cnt, xt2 - xt * xt)))
         return {"xn": xn, "xt": xt, "xn2": xn2, "xt2": xt2, "xnxt": xnxt, "cov": cov}
 
+    def moment(self, i, j):
+        """``<xn^i xt^j>`` (raw; from the same compiled ray integrals as :meth:`moments`)."""
+        i, j = int(i), int(j)
+        if i < 0 or j < 0:
+            raise ArgumentError("moment", "(i, j)", (i, j), "whole numbers >= 0")
+        d = i + j
+        lj = log_moments(self._p, d, self.rtol, None, self.order)
+        # monomials by total degree, each degree from xn^d down to xt^d
+        return math.exp(float(lj[d * (d + 1) // 2 + j]) - float(lj[0]))
+
     def suffstats_mean_cov(self):
         """Mean and covariance of ``T = (xn, xn^2, xt, xt^2, xn xt)``: the gradient and
         Hessian of ``-log Z`` (the Fisher information per contact)."""

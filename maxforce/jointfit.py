@@ -38,8 +38,9 @@ from ._checks import (check_choice, check_order, check_real, check_tolerance, po
 from ._angular import log_z_many, log_z_rows_checked, raw_moments, suff_mean_cov
 from ._jointdomain import PARAM_NAMES, in_domain
 from ._jointsolve import active_face, face_text
+from .contacts import COULOMB_FIT_TOL
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
-from .families import FitResult, joint_normalized
+from .families.base import FitResult, information_criteria, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
 from ._multipliers import Multipliers
 
@@ -248,7 +249,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
     return fn, ft, n_excl, repairs
 
 
-def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=1e-9, rtol=1e-12,
+def fit_joint(fn, ft, mu, *, threshold=None, on_violation="raise", tol=COULOMB_FIT_TOL, rtol=1e-12,
               order=None, boundary="warn"):
     """Fit the Coulomb-masked joint (Eq. 28) to normal and tangential force magnitudes.
 
@@ -314,7 +315,7 @@ def _to_force_units(fit, c, threshold, n_masked):
     k = 5
     return dataclasses.replace(
         fit, mean_fn=fit.mean_fn * c, mean_ft=fit.mean_ft * c, cov=cov, stderr=fit.stderr * d,
-        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(fit.n) - 2 * ll,
+        loglike=ll, **information_criteria(ll, k, fit.n),
         n_excluded=fit.n_excluded + n_masked, threshold=threshold, stats=stats)
 
 
@@ -402,7 +403,7 @@ def fit_joint_moments(means, n, cn, ct, mu, *, threshold=None, n_excluded=0, rep
     return JointFit(
         dist=dist, multipliers=Multipliers(PARAM_NAMES[:5], norm.tolist(), who="JointFit.multipliers"), slope=slope,
         mean_fn=cn * mn, mean_ft=ct * mt, cov=cov, stderr=np.sqrt(np.maximum(np.diag(cov), 0)),
-        loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n, n_excluded=n_excl,
+        loglike=ll, **information_criteria(ll, k, n), n=n, n_excluded=n_excl,
         threshold=threshold, repairs=repairs,
         converged=(bool(info["boundary"]) if on_b else
                    bool(info["converged"]) and float(info["gradient"]) <= 1e-8),

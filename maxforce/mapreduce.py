@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .contacts import beyond_coulomb
+from .contacts import COULOMB_FIT_TOL, beyond_coulomb
 from .errors import ArgumentError, DataError, FitError
 
 __all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
@@ -195,7 +195,7 @@ class JointSums:
     repairs: tuple = (0, 0)  # (clipped, edge_rounded)
 
     @classmethod
-    def of(cls, fn, ft, mu, *, threshold=None, tol=1e-9) -> "JointSums":
+    def of(cls, fn, ft, mu, *, threshold=None, tol=COULOMB_FIT_TOL) -> "JointSums":
         fn = np.asarray(fn, dtype=float).ravel()
         ft = np.asarray(ft, dtype=float).ravel()
         mu = float(mu)

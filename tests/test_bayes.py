@@ -13,7 +13,7 @@ from scipy import stats
 import maxforce
 from maxforce import bayes
 from maxforce import families as F
-from maxforce.forms import qmodel
+from maxforce import qmodel
 
 matplotlib.use("Agg")
 

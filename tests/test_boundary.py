@@ -47,7 +47,8 @@ def test_maxforce_sources_is_a_module_not_the_registry():
 def test_entry_points_point_into_maxforce_sources():
     eps = {ep.name: ep.value for ep in md.entry_points(group=registry.GROUP)
            if ep.dist is not None and ep.dist.name == "maxforce"}
-    assert set(eps) == {"liggghts", "table", "pegs", "mercurydpm", "npz", "driver"}
+    # a superset: adding a source adds an entry point
+    assert set(eps) >= {"liggghts", "table", "pegs", "mercurydpm", "npz", "driver"}
     assert all(v.startswith("maxforce_sources.") for v in eps.values()), eps
 
 

@@ -8,8 +8,9 @@ from scipy import stats
 
 import maxforce
 from maxforce.bayes import ConvergenceWarning
-from maxforce.compare import (NESTED, CompareError, Comparison, Nesting, ParetoKWarning,
-                              paper_truths, recovery, vuong)
+from maxforce.comparison import (NESTED, CompareError, Comparison, Nesting, ParetoKWarning,
+                                 vuong)
+from maxforce.studies import paper_truths, recovery
 
 
 @pytest.fixture(scope="module")

@@ -49,6 +49,22 @@ def test_api_lists_every_public_name(site):
     assert "Parameters" in html  # numpydoc sections rendered
 
 
+def test_api_documents_the_public_modules_names(site):
+    # each public submodule in maxforce.__all__ (families, comparison, bayes, ...) with the
+    # callables of its own __all__ (e.g. maxforce.comparison.vuong, Nesting, CompareError)
+    html = (site / "api.html").read_text()
+    mods = [getattr(maxforce, n) for n in maxforce.__all__
+            if type(getattr(maxforce, n)).__name__ == "module"]
+    assert {m.__name__ for m in mods} >= {"maxforce.families", "maxforce.comparison",
+                                          "maxforce.bayes", "maxforce.studies"}
+    for mod in mods:
+        for k in getattr(mod, "__all__", []):
+            if callable(getattr(mod, k)):
+                assert f"{mod.__name__}.{k}" in html, f"{mod.__name__}.{k}"
+    for k in ("vuong", "Nesting", "CompareError", "ParetoKWarning"):
+        assert f"maxforce.comparison.{k}" in html, k
+
+
 def test_accuracy_page_gathers_the_tables(site):
     html = (site / "accuracy.html").read_text()
     assert "joint_accuracy.png" in html and "dblquad" in html and "force_tol" in html and "rtol" in html

@@ -11,7 +11,7 @@ from scipy import integrate
 import maxforce
 from maxforce import families as F
 from maxforce.errors import FitError, MaxforceError
-from maxforce.forms import blair, qmodel, radjai_roux
+from maxforce import blair, qmodel, radjai_roux
 
 # (family, true parameters, a generator of data with those parameters in force units)
 CASES = {
@@ -128,7 +128,7 @@ def test_registry_and_errors():
     assert set(F.available()) >= {"maxent", "exponential", "q-model", "radjai-roux", "blair", "joint"}
     assert F.get("qmodel").name == "q-model"
     with pytest.raises(MaxforceError, match="unknown family"):
-        F.get("weibull")
+        F.get("lognormal")   # (weibull is a family now: docs/families.md)
     with pytest.raises(FitError, match="exactly 0"):
         F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]))
     assert F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]), threshold=0.5).n == 3

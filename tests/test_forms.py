@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from maxforce.forms import blair, qmodel, radjai_roux
+from maxforce import blair, qmodel, radjai_roux
 
 mp.mp.dps = 40
 

@@ -10,8 +10,8 @@ from scipy import stats
 import maxforce
 from maxforce import bayes
 from maxforce.errors import FitError
-from maxforce.jointext import (BandedJointFamily, EdgeMixtureFamily, edge_contacts,
-                               edge_mixture)
+from maxforce.families import BandedJointFamily, EdgeMixtureFamily
+from maxforce.families.edge import edge_contacts, edge_mixture
 
 # (w, ln, lnn, lt, ltt, lc, slope, a, b): the paper's multipliers with a typical edge law;
 # a peaked edge law (a < 0) with an indefinite interior form; the exponential face of the
@@ -189,7 +189,7 @@ def test_bad_inputs():
 
 # --------------------------------------------------------------------------- <log xn>
 from maxforce._fracradial import log_frac_radial  # noqa: E402
-from maxforce.jointext import LogJointFamily, log_joint  # noqa: E402
+from maxforce.families.logjoint import LogJointFamily, log_joint  # noqa: E402
 
 
 def _frac_mp(nu, A, B):
@@ -232,6 +232,23 @@ def test_log_joint_normalizer_and_moments_against_mpmath(kappa, lam, s):
     for (i, j), key in (((1, 0), "xn"), ((0, 1), "xt"), ((2, 0), "xn2")):
         assert d.moments()[key] == pytest.approx(float(_logjoint_mp(kappa, lam, s, i, j) / Z),
                                                  rel=1e-9), key
+        assert d.moment(i, j) == d.moments()[key]
+
+
+def test_log_joint_moments_carry_its_defining_constraint_against_mpmath():
+    # <log xn>, the constraint that adds xn^-kappa: a direct double quadrature in mpmath
+    mp.mp.dps = 15
+    kappa, lam, s = 0.8, (0.9, 0.01, -0.36, 0.001, 0.2), 1.5
+    d = log_joint(kappa, *lam, s)
+    ln, lnn, lt, ltt, lc = (mp.mpf(v) for v in lam)
+    nu = 1 - mp.mpf(kappa)
+
+    def ray(u, f):
+        A, B = ln + lt * u, lnn + lc * u + ltt * u * u
+        return mp.quad(lambda r: f(r) * r ** nu * mp.exp(-A * r - B * r * r), [0, 1, 10, mp.inf])
+    Z = mp.quad(lambda u: ray(u, lambda r: 1), [0, s])
+    ref = mp.quad(lambda u: ray(u, mp.log), [0, s]) / Z
+    assert d.moments()["logxn"] == pytest.approx(float(ref), rel=1e-7, abs=1e-9)
 
 
 def test_log_joint_at_kappa_zero_is_the_papers_joint():
@@ -239,7 +256,7 @@ def test_log_joint_at_kappa_zero_is_the_papers_joint():
     d, j = log_joint(0.0, *lam, s), maxforce.coulomb_joint(*lam, s)
     assert d.logZ == pytest.approx(j.logZ, abs=1e-13)
     m, mj = d.moments(), j.moments()
-    assert all(m[k] == pytest.approx(mj[k], rel=1e-12) for k in m)
+    assert all(m[k] == pytest.approx(mj[k], rel=1e-12) for k in mj if k != "cov")
     x = np.array([[0.5, 0.1], [1.3, 1.0], [2.0, 2.5]])
     assert np.allclose(d.logpdf(*x.T)[:2], j.logpdf(*x.T)[:2], rtol=1e-12)
     assert d.logpdf(*x.T)[2] == -np.inf

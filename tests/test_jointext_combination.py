@@ -10,8 +10,8 @@ from scipy import integrate, stats
 import maxforce
 from maxforce import families
 from maxforce._fracradial import log_frac_radial
-from maxforce.jointext import (BandedJointFamily, EdgeMixtureFamily, LogJointFamily,
-                               edge_mixture, log_joint)
+from maxforce import edge_mixture, log_joint
+from maxforce.families import BandedJointFamily, EdgeMixtureFamily, LogJointFamily
 
 from test_jointext import _radial_mp   # noqa: E402  (tests/ is on sys.path under pytest)
 
@@ -131,8 +131,12 @@ def test_combination_normalizer_and_moments_against_mpmath(case, kappa, tau):
     e1, e2 = E[1] / E[0], E[2] / E[0]
     edge = {"xn": e1, "xt": s * e1, "xn2": e2, "xt2": s * s * e2, "xnxt": s * e2}
     m = d.moments()
-    for k in m:
+    for k in edge:
         assert m[k] == pytest.approx(float((1 - w) * inner[k] + w * edge[k]), rel=1e-9), k
+    # the mixture's other defining constraints: the edge mass and the edge law's moments
+    assert (m["w"], m["edge_xn"], m["edge_xn2"]) == pytest.approx((w, float(e1), float(e2)),
+                                                                  rel=1e-9)
+    assert d.moment(1, 1) == pytest.approx(m["xnxt"], rel=1e-12)
 
 
 @pytest.mark.parametrize("case,kappa,tau", [COMBOS[0],
@@ -179,7 +183,7 @@ def test_the_combination_family_has_its_law_and_draws():
     C = EdgeMixtureFamily(interior="joint-log")            # mu from the Contacts
     win = C.window(c)
     f = C.fit(win)
-    assert isinstance(f.dist, maxforce.jointext.EdgeMixture) and f.dist.kappa == f.theta[1]
+    assert isinstance(f.dist, maxforce.families.edge.EdgeMixture) and f.dist.kappa == f.theta[1]
     assert abs(f.theta[1] - d.kappa) < 0.25                 # kappa recovered (n = 1500)
     y = C.rvs(f.theta, 3000, np.random.default_rng(15), win)
     on = y[:, 1] >= 0.1 * y[:, 0] * (1 - 1e-12)
@@ -235,9 +239,8 @@ def test_compare_refuses_mixed_base_measures():
     """A density on the wedge against a mixture with an atom on the edge is not a comparison of
     likelihoods (they differ by log(tol mu fn) per edge contact): refused before any fit, with
     what to use instead; different edge tolerances likewise."""
-    from maxforce.compare import CompareError, compare
-    from maxforce.jointext import EdgeMixtureFamily
-    from maxforce.logjoint import LogJointFamily
+    from maxforce.comparison import CompareError, compare
+    from maxforce.families import EdgeMixtureFamily, LogJointFamily
 
     c = maxforce.Contacts(fn=np.ones(50), ft=np.full(50, 0.1), mu=0.1)
     with pytest.raises(CompareError, match="different base measures.*joint-banded") as e:

@@ -8,8 +8,8 @@ import pytest
 
 import maxforce
 from maxforce import bayes, families
-from maxforce.jointext import BandedJointFamily, EdgeMixtureFamily, LogJointFamily
-from maxforce.logjoint import normalizable_margin
+from maxforce.families import BandedJointFamily, EdgeMixtureFamily, LogJointFamily
+from maxforce.families.logjoint import normalizable_margin
 
 
 def test_face_distances_are_zero_on_the_faces():

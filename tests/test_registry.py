@@ -173,19 +173,23 @@ def test_npz_source_roundtrip(tmp_path):
 
 
 def test_core_does_not_import_sources():
+    # the adapters are the package maxforce_sources (the old top-level name: sources)
     import pathlib
     import re
 
     core = pathlib.Path(maxforce.__file__).parent
-    for py in core.rglob("*.py"):
-        text = py.read_text()
-        assert not re.search(r"^\s*(from|import)\s+sources\b", text, re.M), py.name
+    pat = re.compile(r"^\s*(from|import)\s+(maxforce_sources|sources)\b"
+                     r"|import_module\(\s*[\"'](maxforce_sources|sources)\b", re.M)
+    files = list(core.rglob("*.py"))
+    assert len(files) > 20 and any(p.parent.name == "families" for p in files)
+    for py in files:
+        assert not pat.search(py.read_text()), py.relative_to(core)
+    # the check finds such an import where there is one
+    assert pat.search("x = 1\n    from maxforce_sources.driver import x\n")
 
 
 def test_cli_lists_sources(capsys):
-    cli = pytest.importorskip("maxforce.cli")
-    if "sources" not in open(cli.__file__).read():
-        pytest.skip("the CLI has no 'sources' subcommand yet")
+    from maxforce import cli
     rc = cli.main(["sources"])
     out = capsys.readouterr().out
     assert rc in (0, None)

@@ -255,12 +255,9 @@ def test_damaged_gzip_is_a_source_error(tmp_path, source, text, opts, damage):
     path = tmp_path / ("forces.csv" if source == "table" else "Adjacency_list.txt")
     raw = gzip.compress(text.encode())
     path.write_bytes(b"\x1f\x8b" + text.encode() if damage == "magic_only" else raw[: len(raw) // 2])
-    try:
+    with pytest.raises(maxforce.errors.SourceError) as e:   # any other exception fails too
         maxforce.load(source, path, **opts)
-    except maxforce.errors.SourceError as e:
-        assert str(path) in str(e) and e.reason == "format"
-    except Exception as e:  # noqa: BLE001 - the point of the test
-        pytest.fail(f"{type(e).__name__} instead of SourceError: {e}")
+    assert str(path) in str(e.value) and e.value.reason == "format"
 
 
 def test_unknown_option_is_named_before_reading(tmp_path):

@@ -1,7 +1,7 @@
-r"""One protocol for every force-distribution family, and the shared fit-result base.
+r"""The protocol every force-distribution family follows, and what it shares: no family here.
 
 A :class:`Family` is what the fits, the Bayesian layer (:mod:`maxforce.bayes`) and the
-model comparison loop over. It holds
+model comparison (:mod:`maxforce.comparison`) loop over. It holds
 
 * ``param_names`` and ``bounds``: the parameters it is fitted and sampled in, and their
   domain (``in_domain`` adds constraints that are not a box);
@@ -14,15 +14,26 @@ model comparison loop over. It holds
 * :meth:`Family.fit`: maximum likelihood with observed-information errors;
 * :meth:`Family.reported`: the parameters as the fits report them (for the maxent marginal
   ``la, lb, scale`` of :class:`~maxforce.MarginalFit`);
-* :meth:`Family.rvs` (draws on the window) and :meth:`Family.default_prior`.
+* :meth:`Family.rvs` (draws on the window) and :meth:`Family.default_prior`;
 
-Families here: ``"maxent"`` (the maxent marginal, the paper's Eq. P; parameters
-``la_s, lb_s``, its multipliers of ``F / unit``) and ``"joint"`` (the Coulomb-masked joint,
-Eq. P2,a; the five multipliers of ``Fn/unit_n, Ft/unit_t``, suffix ``_s``); the
-literature's forms are in :mod:`maxforce.forms`. ``unit`` is a fixed constant (by default
-the mean of the data in the window), not a parameter. The paper: V. S. Akella, M. M. Bandi,
-H. G. E. Hentschel, I. Procaccia and S. Roy, *Force Distributions in Frictional Granular
-Media*.
+and declares the facts its consumers read (no consumer branches on a family's type):
+
+* ``contains`` / ``nested_in``: ``{other family: Nesting(df, point, at)}``, where it sits
+  inside another or another inside it (the reference law of the nested likelihood-ratio
+  test, :data:`NESTED`);
+* ``scale_family``: a one-parameter scale family (its parametric bootstrap is pivotal);
+* ``base_measure`` (``"force"``: a density of the force; ``"wedge"``: of ``(fn, ft)`` on
+  the wedge; ``"wedge+edge"``: on the wedge plus the length of its Coulomb edge) and
+  ``edge_atom`` (mass on the edge), ``edge_tol`` (the band an edge contact is scored in);
+* ``face_names``, :meth:`Family.faces` (distances to the faces of the domain) and
+  ``face_advice`` (what to do when a posterior piles against each);
+* :meth:`Family.default_prior` and ``sbc_prior`` (the calibration study's prior).
+
+Families register themselves by name with the class decorator :func:`register`;
+:func:`get` and :func:`available` read the registry. ``unit`` is a fixed constant (by
+default the mean of the data in the window), not a parameter. The paper: V. S. Akella,
+M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force Distributions in
+Frictional Granular Media*.
 
 The maps between natural and reported parameters (:func:`force_natural`,
 :func:`window_natural`, :func:`normalized_multipliers`, :func:`joint_normalized`) are the
@@ -30,19 +41,21 @@ ones :func:`~maxforce.fit_marginal` and :func:`~maxforce.fit_joint` use.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
-from scipy import optimize, stats
+from scipy import optimize
 
-from ._special import log1mexp
-from .errors import ArgumentError, FitError, MaxforceError
+from .._special import log1mexp
+from ..contacts import Contacts
+from ..errors import ArgumentError, FitError, MaxforceError
 
-__all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "get", "available",
-           "force_natural", "window_natural", "normalized_multipliers", "joint_normalized",
-           "MaxentFamily", "JointFamily"]
+__all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "Nesting", "NESTED",
+           "register", "get", "available", "information_criteria", "check_window",
+           "check_limits", "check_count",
+           "force_natural", "window_natural", "normalized_multipliers", "joint_normalized"]
 
 
 class PriorError(MaxforceError, ValueError):
@@ -188,7 +201,6 @@ class Window:
 
 def _as_forces(data, which="fn"):
     """Raw magnitudes from an array, a ``Contacts`` or a list of either."""
-    from .contacts import Contacts
     if isinstance(data, Contacts):
         return np.asarray(getattr(data, which), dtype=float)
     if isinstance(data, (list, tuple)) and data and isinstance(data[0], Contacts):
@@ -198,7 +210,9 @@ def _as_forces(data, which="fn"):
     return np.asarray(data, dtype=float).ravel()
 
 
-def _check_window(x, threshold, upper, who):
+def check_limits(threshold, upper, who):
+    """The window's limits ``(t, u)``: ``threshold`` finite and ``>= 0`` (``None``: 0),
+    ``upper > threshold`` (``None``: inf); else :class:`~maxforce.errors.FitError`."""
     t = 0.0 if threshold is None else float(threshold)
     u = math.inf if upper is None else float(upper)
     if not (math.isfinite(t) and t >= 0):
@@ -207,6 +221,24 @@ def _check_window(x, threshold, upper, who):
     if not u > t:
         raise FitError(f"{who}: upper ({upper!r}) must exceed the threshold ({t!r})",
                        reason="bad_upper", upper=upper, threshold=t)
+    return t, u
+
+
+def check_count(n, t, u, who, minimum):
+    """At least ``minimum`` observations in the window ``[t, u)``; else
+    :class:`~maxforce.errors.FitError` (``reason="too_few"``)."""
+    if n < minimum:
+        raise FitError(f"{who}: {n} force(s) in the window [{t or 0:g}, {u:g}); "
+                       f"need at least {minimum}", reason="too_few", n=int(n))
+
+
+def check_window(x, threshold, upper, who, *, minimum=0):
+    """The one validator of a window ``[threshold, upper)`` over forces ``x``: the limits
+    (:func:`check_limits`), the forces (finite, ``>= 0``) and, with ``minimum``, the count
+    inside (:func:`check_count`). Returns ``(t, u, x inside, n outside)``; raises
+    :class:`~maxforce.errors.FitError` (``reason`` ``bad_threshold``, ``bad_upper``,
+    ``nonfinite``, ``negative``, ``too_few``)."""
+    t, u = check_limits(threshold, upper, who)
     bad = ~np.isfinite(x)
     if bad.any():
         idx = np.flatnonzero(bad)
@@ -218,7 +250,13 @@ def _check_window(x, threshold, upper, who):
                        f"{idx[0]}); drop them or set a threshold", reason="negative",
                        count=int(idx.size))
     keep = (x >= t) & (x < u)
-    return t, u, x[keep], int((~keep).sum())
+    xw = x[keep]
+    check_count(xw.shape[0], t, u, who, minimum)
+    return t, u, xw, int((~keep).sum())
+
+
+#: the old name of :func:`check_window`
+_check_window = check_window
 
 
 # --------------------------------------------------------------------------- protocol
@@ -238,6 +276,28 @@ class Family:
     bounds: tuple = ()
     which = "fn"
 
+    # -- declarations (read by maxforce.comparison, maxforce.bayes, the registry) --------
+    #: one line: what the model is (:func:`available`)
+    description = ""
+    #: ``{smaller family: Nesting}``: families that are this one at a point of its space
+    contains: dict = {}
+    #: ``{larger family: Nesting}``: families this one is a point of
+    nested_in: dict = {}
+    #: a one-parameter scale family (statistics of its fits are pivotal in the scale)
+    scale_family = False
+    #: what the density is with respect to: ``"force"`` (a density of the force),
+    #: ``"wedge"`` (of ``(fn, ft)`` on the wedge) or ``"wedge+edge"`` (the wedge plus the
+    #: length along its Coulomb edge, on which ``edge_atom`` families put mass and banded
+    #: densities score an edge contact by its band of relative width ``edge_tol``)
+    base_measure = "force"
+    edge_atom = False
+    edge_tol = None
+    #: the faces of the domain :meth:`faces` measures, and what to do at each
+    face_names: tuple = ()
+    face_advice: dict = {}
+    #: the calibration study's prior (``{name: frozen distribution}``, ``unit = 1``) or None
+    sbc_prior = None
+
     # -- parameters --------------------------------------------------------------------
     @property
     def k(self) -> int:
@@ -256,6 +316,27 @@ class Family:
             ok &= (theta[..., i] > lo) & (theta[..., i] < hi)
         return ok
 
+    def faces(self, theta, win):
+        """``{face: dimensionless distance}`` of rows ``theta`` to the faces of the domain
+        (0 on the face, ``face_names``); none for a family whose domain has no face a
+        posterior can pile against."""
+        return {}
+
+    def admissible(self, theta, win):
+        """``theta`` (one row) is a member of the family: inside the domain (the joint
+        families, whose normalizable domain is not a box: a finite likelihood)."""
+        return bool(self.in_domain(theta))
+
+    def comparable(self):
+        """The family as :func:`maxforce.compare` fits it (the maxent marginal: on its
+        closed domain, the exponential face included)."""
+        return self
+
+    def template_window(self, threshold=None, unit=1.0):
+        """A window without data, for draws from the model (:func:`maxforce.bayes.calibrate`)."""
+        return Window(x=np.empty(0), threshold=0.0 if threshold is None else float(threshold),
+                      upper=math.inf, unit=float(unit), n_excluded=0)
+
     def reported(self, theta, win):
         """``{name: values}`` of the reported parameters at rows of ``theta``."""
         theta = np.asarray(theta, dtype=float)
@@ -265,10 +346,7 @@ class Family:
     def window(self, data, threshold=None, upper=None, unit=None) -> Window:
         """The observations in ``[threshold, upper)`` and their one-pass statistics."""
         x = _as_forces(data, self.which)
-        t, u, xw, n_ex = _check_window(x, threshold, upper, f"{self.name}")
-        if xw.size < 3:
-            raise FitError(f"{self.name}: {xw.size} force(s) in the window [{t:g}, {u:g}); "
-                           "need at least 3", reason="too_few", n=int(xw.size))
+        t, u, xw, n_ex = check_window(x, threshold, upper, f"{self.name}", minimum=3)
         if unit is None:
             unit = float(xw.mean())
             if not unit > 0:
@@ -402,10 +480,9 @@ class Family:
         grad = _num_grad(lambda th: float(self.loglike(th, win)), theta, self.in_domain)
         gnorm = float(np.max(np.abs(grad * np.sqrt(np.abs(np.diag(cov)))))) if conv_h else math.inf
         converged = bool(conv_h and gnorm < 1e-3)
-        k = self.k
         return FormFit(
             dist=self.dist(theta, win), cov=cov, stderr=np.sqrt(np.clip(np.diag(cov), 0, None)),
-            loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
+            loglike=ll, **information_criteria(ll, self.k, n), n=n,
             n_excluded=win.n_excluded, threshold=threshold, converged=converged,
             message=(f"maximum likelihood (Nelder-Mead + BFGS); score x stderr {gnorm:.1e}"
                      + ("" if conv_h else "; the Hessian is not negative definite")),
@@ -472,328 +549,94 @@ def _observed_cov(f, theta, in_domain):
     return cov, ok
 
 
-# --------------------------------------------------------------------------- maxent
-class MaxentFamily(Family):
-    """The maxent marginal (Eq. P) as a family: parameters ``la_s, lb_s``, the multipliers
-    of ``F / unit``; reported ``la, lb, scale`` as on :class:`~maxforce.MarginalFit` (the
-    multipliers of ``F / scale``, ``scale`` the model's mean force). The likelihood is
-    :func:`~maxforce.marginal_loglike` on the window's sufficient statistics (O(1))."""
-
-    name = "maxent"
-    param_names = ("la_s", "lb_s")
-    bounds = ((-math.inf, math.inf), (0.0, math.inf))
-
-    @property
-    def reported_names(self):
-        return ("la", "lb", "scale")
-
-    def in_domain(self, theta):
-        theta = np.asarray(theta, dtype=float)
-        la, lb = theta[..., 0], theta[..., 1]
-        return np.isfinite(la) & np.isfinite(lb) & ((lb > 0) | ((lb == 0) & (la > 0)))
-
-    def _prepare(self, win):
-        from .fitting import MarginalStats
-        g = win.x - win.threshold
-        gu = float(g.mean()) if g.mean() > 0 else 1.0
-        gg = g / gu
-        win.cache["stats"] = MarginalStats(n=win.n, m1=float(gg.mean()),
-                                           m2=float(np.dot(gg, gg)) / win.n, unit=gu,
-                                           threshold=win.threshold, upper=win.upper)
-        L = (win.upper - win.threshold) / gu
-        win.cache["unit_stats"] = MarginalStats(n=1, m1=0.0, m2=0.0, unit=1.0, threshold=0.0,
-                                                upper=L)
-        win.cache["g"] = gg
-
-    def _logpdf_full(self, x, theta, unit):
-        from .marginal import maxent_marginal
-        theta = np.asarray(theta, dtype=float)
-        return maxent_marginal.logpdf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
-
-    def _logsf_full(self, x, theta, unit):
-        from .marginal import maxent_marginal
-        theta = np.asarray(theta, dtype=float)
-        return maxent_marginal.logsf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
-
-    def _ab(self, theta, win):
-        theta = np.asarray(theta, dtype=float)
-        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
-        return window_natural(A, B, win.cache["stats"].unit, win.threshold)
-
-    def loglike(self, theta, win):
-        from .fitting import marginal_loglike
-        a, b = self._ab(theta, win)
-        return marginal_loglike(a, b, win.cache["stats"])
-
-    def pointwise(self, theta, win):
-        from .fitting import marginal_loglike
-        a, b = self._ab(theta, win)
-        st = win.cache["stats"]
-        mlogz = marginal_loglike(a, b, win.cache["unit_stats"])   # -log Z_window(a, b)
-        g = win.cache["g"]
-        a, b, mlogz = (np.asarray(v)[..., None] for v in (a, b, mlogz))
-        with np.errstate(invalid="ignore"):
-            return -(a * g + b * g * g) + mlogz - math.log(st.unit)
-
-    def reported(self, theta, win):
-        from .marginal import maxent_marginal
-        theta = np.asarray(theta, dtype=float)
-        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
-        mean = np.asarray(maxent_marginal.mean(A, B), dtype=float)
-        la, lb = normalized_multipliers(A, B, mean)
-        return {"la": la, "lb": lb, "scale": mean}
-
-    def dist(self, theta, win):
-        r = self.reported(theta, win)
-        from .marginal import maxent_marginal
-        return maxent_marginal(float(r["la"]), float(r["lb"]), scale=float(r["scale"]))
-
-    def rvs(self, theta, size, rng, win):
-        from .marginal import maxent_marginal
-        theta = np.asarray(theta, dtype=float)
-        A, B = theta[0] / win.unit, theta[1] / win.unit**2
-        # above t the law of F - t is maxent(A + 2 B t, B) (force units): exact, no rejection
-        d = maxent_marginal(A + 2.0 * B * win.threshold, B)
-        if not math.isfinite(win.upper):
-            return win.threshold + np.asarray(d.rvs(size, random_state=rng))
-        su = float(d.sf(win.upper - win.threshold))
-        return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
-
-    def window(self, data, threshold=None, upper=None, unit=None):
-        win = super().window(data, threshold, upper, unit)
-        # the raw forces: fit_marginal works in a power-of-two unit of the largest of them,
-        # so the fit from a window takes the identical path (to the bit) as on the raw data
-        win.cache["raw"] = _as_forces(data, self.which)
-        return win
-
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
-        """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window)."""
-        from .fitting import fit_marginal
-        if isinstance(data, Window):
-            # the raw forces, so that the power-of-two unit (from the largest force) is
-            # fit_marginal's own and the fit is bit-equal to it
-            f = fit_marginal(data.cache.get("raw", data.x), threshold=data.threshold or None,
-                             upper=data.upper if math.isfinite(data.upper) else None)
-            return dataclasses.replace(f, n_excluded=data.n_excluded)
-        return fit_marginal(_as_forces(data, self.which), threshold=threshold, upper=upper)
-
-    def theta_of(self, fit, win):
-        a, b = fit.natural
-        A, B = force_natural(a, b, fit.stats.unit, fit.stats.threshold)
-        return np.array([A * win.unit, B * win.unit**2])
-
-    def _starts(self, win):
-        return [np.array([0.0, 0.5])]
-
-    def default_prior(self, win):
-        """``la_s ~ Normal(0, 5)``, ``lb_s ~ HalfNormal(5)``: the paper's multipliers of
-        mean-normalized forces are O(1) (``la`` in [-0.7, 1], ``lb`` in [0.01, 0.6]); these
-        are nearly flat there and allow a few times more. ``lb_s >= 0`` is the domain."""
-        return {"la_s": stats.norm(0.0, 5.0), "lb_s": stats.halfnorm(scale=5.0)}
+# --------------------------------------------------------------------------- criteria
+def information_criteria(loglike, k, n) -> dict:
+    """``{"aic": 2 k - 2 log L, "bic": k log n - 2 log L}``: the one constructor of both."""
+    return {"aic": 2 * k - 2 * loglike, "bic": k * math.log(n) - 2 * loglike}
 
 
-# --------------------------------------------------------------------------- joint
-class JointFamily(Family):
-    """The Coulomb-masked joint (Eq. P2,a) of ``(fn, ft)`` with friction ``mu``.
+# --------------------------------------------------------------------------- nesting
+class Nesting(NamedTuple):
+    """How a smaller family sits inside a larger one (the values of :data:`NESTED`).
 
-    Parameters ``ln_s, lnn_s, lt_s, ltt_s, lc_s``: the multipliers of
-    ``(Fn/unit_n, Ft/unit_t)`` on the wedge ``Ft <= mu Fn`` (slope ``mu unit_n/unit_t``);
-    reported as on :class:`~maxforce.JointFit` (normalized by the model's mean forces):
-    ``ln, lnn, lt, ltt, lc, slope, mean_fn, mean_ft``. The likelihood is
-    :func:`~maxforce.joint_loglike` (one compiled quadrature per row, O(1) in the data).
-    ``mu=None`` takes ``mu`` from the ``Contacts``. Contacts beyond the Coulomb limit by
-    more than ``tol`` (relative) are an error unless ``on_violation="clip"``.
+    ``df``: the extra free parameters of the larger model. ``point``: the nesting point in
+    the larger model's parameter space, which sets the reference law of ``2 LR`` under the
+    smaller:
+
+    * ``"regular"``: an interior point where every parameter is identified (Wilks:
+      chi-square with ``df`` degrees of freedom);
+    * ``"boundary"``: one parameter on the boundary of its domain, the others interior (Self
+      and Liang 1987: the chi-bar-square ``chi2_0 / 2 + chi2_df / 2``; ``df = 1`` only);
+    * ``"non-regular"``: a parameter not identified there (Davies 1977) or the smaller model
+      reached only in a limit: no chi-square law; a parametric bootstrap of ``2 LR`` under
+      the fitted smaller model (``compare(bootstrap=...)``).
+
+    ``at``: the parameter values of the larger model where it is the smaller (text).
     """
 
-    name = "joint"
-    param_names = ("ln_s", "lnn_s", "lt_s", "ltt_s", "lc_s")
-    bounds = ((-math.inf, math.inf),) * 5
+    df: int
+    point: str = "regular"
+    at: str = ""
 
-    def __init__(self, mu=None, *, on_violation="raise", tol=1e-9):
-        self.mu = mu
-        self.on_violation = on_violation
-        self.tol = tol
 
-    @property
-    def reported_names(self):
-        return ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
-
-    def _pairs(self, data):
-        from .contacts import Contacts
-        mu = self.mu
-        if isinstance(data, Contacts):
-            data = [data]
-        if isinstance(data, (list, tuple)) and data and isinstance(data[0], Contacts):
-            mus = {c.mu for c in data}
-            if mu is None:
-                if len(mus) != 1 or None in mus:
-                    raise FitError("joint: the Contacts do not carry one friction coefficient "
-                                   f"(mu = {sorted(map(str, mus))}); pass "
-                                   "JointFamily(mu=...)", reason="mu")
-                mu = mus.pop()
-            fn = np.concatenate([c.fn for c in data])
-            ft = np.concatenate([c.ft for c in data])
-        else:
-            arr = np.asarray(data, dtype=float)
-            if arr.ndim != 2 or arr.shape[1] != 2:
-                raise FitError(f"joint: data must be Contacts or an (n, 2) array of (fn, ft); "
-                               f"got shape {arr.shape}", reason="shape")
-            fn, ft = arr[:, 0], arr[:, 1]
-        if mu is None:
-            raise FitError("joint: raw (fn, ft) arrays need JointFamily(mu=...)", reason="mu")
-        return fn, ft, float(mu)
-
-    def window(self, data, threshold=None, upper=None, unit=None):
-        if upper is not None:
-            raise FitError("joint: an upper window limit is not supported (threshold only)",
-                           reason="bad_upper", upper=upper)
-        fn, ft, mu = self._pairs(data)
-        n0 = fn.size
-        if threshold is not None:
-            keep = fn >= threshold
-            fn, ft = fn[keep], ft[keep]
-        over = ft > mu * fn * (1 + self.tol)
-        if over.any() and self.on_violation != "clip":
-            raise FitError(f"joint: {int(over.sum())} contact(s) exceed the Coulomb limit; "
-                           "pass JointFamily(mu, on_violation='clip')",
-                           reason="coulomb_violation", count=int(over.sum()))
-        ft = np.minimum(ft, mu * fn)
-        if (fn <= 0).any():
-            raise FitError("joint: contacts with fn <= 0 in the data; drop them or set a "
-                           "threshold", reason="negative", count=int((fn <= 0).sum()))
-        if unit is None:
-            unit = (float(fn.mean()), float(ft.mean()))
-        un, ut = (float(v) for v in np.broadcast_to(np.asarray(unit, dtype=float), (2,)))
-        x = np.column_stack([fn, ft])
-        win = Window(x=x, threshold=0.0 if threshold is None else float(threshold),
-                     upper=math.inf, unit=(un, ut), n_excluded=int(n0 - fn.size))
-        from .jointfit import JointStats
-        xn, xt = fn / un, ft / ut
-        T = np.column_stack([xn, xn * xn, xt, xt * xt, xn * xt])
-        s = mu * un / ut
-        tau = win.threshold / un
-        win.cache.update(mu=mu, T=T, slope=s, stats=JointStats(
-            n=fn.size, means=tuple(T.mean(axis=0)), unit_n=un, unit_t=ut, slope=s, tau=tau),
-            unit_stats=JointStats(n=1, means=(0.0,) * 5, unit_n=1.0, unit_t=1.0, slope=s,
-                                  tau=tau))
-        return win
-
-    def in_domain(self, theta):
-        # the normalizable domain is not a box: the likelihood says (-inf outside)
-        return np.all(np.isfinite(np.asarray(theta, dtype=float)), axis=-1)
-
-    def loglike(self, theta, win):
-        from .jointfit import joint_loglike
-        theta = np.asarray(theta, dtype=float)
-        return np.asarray(joint_loglike(theta, win.cache["stats"]))
-
-    def pointwise(self, theta, win):
-        from .jointfit import joint_loglike
-        theta = np.asarray(theta, dtype=float)
-        mlogz = np.asarray(joint_loglike(theta, win.cache["unit_stats"]))
-        un, ut = win.unit
-        return -(theta @ win.cache["T"].T) + mlogz[..., None] - math.log(un * ut)
-
-    def reported(self, theta, win):
-        from .joint import coulomb_joint
-        theta = np.asarray(theta, dtype=float)
-        rows = theta.reshape(-1, 5)
-        s = win.cache["slope"]
-        out = np.empty((rows.shape[0], 8))
-        un, ut = win.unit
-        for i, lam in enumerate(rows):
-            m = coulomb_joint(*lam, s).moments()
-            norm, slope = joint_normalized(lam, s, m["xn"], m["xt"])
-            out[i] = [*norm, slope, un * m["xn"], ut * m["xt"]]
-        out = out.reshape(theta.shape[:-1] + (8,))
-        return {k: out[..., i] for i, k in enumerate(self.reported_names)}
-
-    def dist(self, theta, win):
-        r = self.reported(np.asarray(theta, dtype=float), win)
-        from .joint import coulomb_joint
-        return coulomb_joint(*(float(r[k]) for k in self.reported_names[:6]))
-
-    def rvs(self, theta, size, rng, win):
-        from .joint import coulomb_joint
-        d = coulomb_joint(*np.asarray(theta, dtype=float), win.cache["slope"])
-        un, ut = win.unit
-        tau = win.threshold / un
-        out, need = [], size
-        while need > 0:
-            x = d.rvs(need + 16 if tau == 0 else 2 * need + 64, random_state=rng)
-            x = x[x[:, 0] >= tau][:need]
-            out.append(x)
-            need -= x.shape[0]
-        x = np.concatenate(out)
-        return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
-
-    def fit(self, data, threshold=None, upper=None, *, unit=None, boundary="allow"):
-        """:func:`~maxforce.fit_joint` (moment matching; boundary maxima flagged)."""
-        from .jointfit import fit_joint
-        if isinstance(data, Window):
-            fn, ft = data.x.T
-            f = fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
-                          boundary=boundary, on_violation="clip")
-            return dataclasses.replace(f, n_excluded=data.n_excluded)
-        fn, ft, mu = self._pairs(data)
-        return fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
-                         on_violation="clip" if self.on_violation == "clip" else "raise")
-
-    def theta_of(self, fit, win):
-        lam = np.asarray(fit.natural, dtype=float)
-        rn = win.unit[0] / fit.stats.unit_n
-        rt = win.unit[1] / fit.stats.unit_t
-        return lam * np.array([rn, rn * rn, rt, rt * rt, rn * rt])
-
-    def _starts(self, win):
-        return [np.array([0.5, 0.5, 0.5, 0.5, 0.0])]
-
-    def default_prior(self, win):
-        """``Normal(0, 10)`` on each multiplier of the sample-mean-normalized forces,
-        truncated to the normalizable domain (the likelihood is ``-inf`` outside, so the
-        truncation is part of the prior): the paper's multipliers are O(1); 10 is flat there."""
-        return {k: stats.norm(0.0, 10.0) for k in self.param_names}
+#: ``{(smaller, larger): Nesting}``, filled by :func:`register` from the families'
+#: declarations (``contains``, ``nested_in``); extend it for pairs no family declares (a
+#: plain ``int`` value means ``Nesting(df, "regular")``).
+NESTED: dict = {}
 
 
 # --------------------------------------------------------------------------- registry
-_NAMES = {"maxent": "MaxentFamily", "joint": "JointFamily", "exponential": "ExponentialFamily",
-          "q-model": "QModelFamily", "radjai-roux": "RadjaiRouxFamily",
-          "blair": "BlairFamily"}
-#: the joint's extensions (maxforce.jointext, maxforce.logjoint): name -> (class, keywords).
-#: "joint-banded" is the paper's joint scored on the edge mixture's base measure (named
-#: "joint" in a comparison): compare it, not "joint", with the edge families.
-_JOINT_EXT = {"joint-log": ("LogJointFamily", {}), "joint-edge": ("EdgeMixtureFamily", {}),
-              "joint-log-edge": ("EdgeMixtureFamily", {"interior": "joint-log"}),
-              "joint-banded": ("BandedJointFamily", {})}
-_ALIASES = {"qmodel": "q-model", "q_model": "q-model", "radjai_roux": "radjai-roux",
-            "exp": "exponential", "expon": "exponential", "maxent_marginal": "maxent",
-            "joint_log": "joint-log", "joint_edge": "joint-edge",
-            "joint_log_edge": "joint-log-edge", "joint_banded": "joint-banded"}
+#: name -> (class, keyword arguments)
+_REGISTRY: dict = {}
+_ALIASES: dict = {}
 
 
-def available() -> tuple:
-    """The family names :func:`get` knows."""
-    return tuple(_NAMES) + tuple(_JOINT_EXT)
+def register(name=None, *, aliases=(), **kwargs):
+    """Class decorator: register a :class:`Family` under ``name`` (default: its ``name``),
+    built as ``cls(**kwargs)``, with ``aliases``; its ``contains``/``nested_in`` declarations
+    enter :data:`NESTED`. Stack it to register one class under several names."""
+    def deco(cls):
+        key = name or cls.name
+        if key in _REGISTRY and _REGISTRY[key][0] is not cls:
+            raise ArgumentError("register", "name", key, "a name no other family has",
+                                message=f"register: the family name {key!r} is taken by "
+                                        f"{_REGISTRY[key][0].__name__}")
+        _REGISTRY[key] = (cls, dict(kwargs))
+        for a in aliases:
+            _ALIASES[a] = key
+        fam = cls(**kwargs)
+        for small, nz in fam.contains.items():
+            NESTED[(small, key)] = nz
+        for big, nz in fam.nested_in.items():
+            NESTED[(key, big)] = nz
+        return cls
+    return deco
+
+
+def registered():
+    """``{name: family}``: one instance of every registered family (default arguments)."""
+    return {k: cls(**kw) for k, (cls, kw) in _REGISTRY.items()}
+
+
+def available() -> dict[str, str]:
+    """``name -> one-line description`` of every family :func:`get` knows, in registration
+    order (the same type as :func:`maxforce.sources.available`)."""
+    return {name: cls(**kw).description for name, (cls, kw) in _REGISTRY.items()}
 
 
 def get(model) -> Family:
-    """A family object from itself or its name (``"maxent"``, ``"exponential"``,
-    ``"q-model"``, ``"radjai-roux"``, ``"blair"``, ``"joint"``; the joint's extensions
-    ``"joint-log"``, ``"joint-edge"``, ``"joint-log-edge"`` and ``"joint-banded"``, with
-    ``mu`` from the ``Contacts``)."""
+    """A family object from itself, its class or its registered name (``"maxent"``,
+    ``"exponential"``, ``"q-model"``, ``"radjai-roux"``, ``"blair"``, ``"weibull"``,
+    ``"joint"``; the joint's extensions ``"joint-log"``, ``"joint-edge"``,
+    ``"joint-log-edge"`` and ``"joint-banded"``, with ``mu`` from the ``Contacts``)."""
     if isinstance(model, Family):
         return model
     if isinstance(model, type) and issubclass(model, Family):
         return model()
     key = _ALIASES.get(str(model).lower(), str(model).lower())
-    if key in _JOINT_EXT:
-        from . import jointext
-        cls, kw = _JOINT_EXT[key]
-        return getattr(jointext, cls)(**kw)
-    if key not in _NAMES:
+    if key not in _REGISTRY:
         raise ArgumentError("family", "model", model, "a family name or a Family object",
                             message=f"unknown family {model!r}; available: "
                                     f"{', '.join(available())} (or a Family object)")
-    from . import forms
-    cls = globals().get(_NAMES[key]) or getattr(forms, _NAMES[key])
-    return cls()
+    cls, kw = _REGISTRY[key]
+    return cls(**kw)

@@ -1,0 +1,211 @@
+r"""The Coulomb-masked joint (the paper's Eq. P2,a) of ``(fn, ft)`` as a family.
+
+Parameters ``ln_s, lnn_s, lt_s, ltt_s, lc_s``: the multipliers of ``(Fn/unit_n, Ft/unit_t)``
+on the wedge. The distribution is :func:`maxforce.coulomb_joint` (:mod:`maxforce.joint` and
+its ``_*`` kernels), the sufficient statistics :class:`~maxforce.jointfit.JointStats` and
+the fit :func:`~maxforce.fit_joint` (:mod:`maxforce.jointfit`): this module imports them.
+Declared here: a density on the wedge (``base_measure``), its one face (normalizability:
+exponential along a ray of the wedge) with its advice, and the calibration study's prior.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy import stats
+
+from .._jointdomain import normalizable_margin
+from ..contacts import COULOMB_FIT_TOL, Contacts
+from ..errors import FitError
+from ..joint import coulomb_joint
+from ..jointfit import JointStats, fit_joint, joint_loglike
+from .base import Family, Window, check_count, check_limits, joint_normalized, register
+
+__all__ = ["JointFamily", "NORMALIZABILITY_ADVICE"]
+
+#: What to do when a posterior piles against the normalizability face.
+NORMALIZABILITY_ADVICE = (
+    "the density is exponential (not Gaussian) along some direction of the wedge: the "
+    "quadratic constraints are not identified there; report the MLE on the face "
+    "(fit_joint(boundary=...)) rather than the posterior's interior mean")
+
+
+# --------------------------------------------------------------------------- family
+@register("joint")
+class JointFamily(Family):
+    """The Coulomb-masked joint (Eq. P2,a) of ``(fn, ft)`` with friction ``mu``.
+
+    Parameters ``ln_s, lnn_s, lt_s, ltt_s, lc_s``: the multipliers of
+    ``(Fn/unit_n, Ft/unit_t)`` on the wedge ``Ft <= mu Fn`` (slope ``mu unit_n/unit_t``);
+    reported as on :class:`~maxforce.JointFit` (normalized by the model's mean forces):
+    ``ln, lnn, lt, ltt, lc, slope, mean_fn, mean_ft``. The likelihood is
+    :func:`~maxforce.joint_loglike` (one compiled quadrature per row, O(1) in the data).
+    ``mu=None`` takes ``mu`` from the ``Contacts``. Contacts beyond the Coulomb limit by
+    more than ``tol`` (relative) are an error unless ``on_violation="clip"``.
+    """
+
+    name = "joint"
+    param_names = ("ln_s", "lnn_s", "lt_s", "ltt_s", "lc_s")
+    bounds = ((-math.inf, math.inf),) * 5
+    description = "the Coulomb-masked joint of (fn, ft) on the wedge (Eq. P2,a)"
+    base_measure = "wedge"
+    face_names = ("normalizability",)
+    face_advice = {"normalizability": NORMALIZABILITY_ADVICE}
+    sbc_prior = {"ln_s": stats.norm(0.8, 0.2), "lnn_s": stats.norm(0.6, 0.15),
+                 "lt_s": stats.norm(0.5, 0.2), "ltt_s": stats.norm(0.4, 0.15),
+                 "lc_s": stats.norm(0.3, 0.15)}
+
+    def __init__(self, mu=None, *, on_violation="raise", tol=COULOMB_FIT_TOL):
+        self.mu = mu
+        self.on_violation = on_violation
+        self.tol = tol
+
+    @property
+    def reported_names(self):
+        return ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
+
+    def _pairs(self, data):
+        mu = self.mu
+        if isinstance(data, Contacts):
+            data = [data]
+        if isinstance(data, (list, tuple)) and data and isinstance(data[0], Contacts):
+            mus = {c.mu for c in data}
+            if mu is None:
+                if len(mus) != 1 or None in mus:
+                    raise FitError("joint: the Contacts do not carry one friction coefficient "
+                                   f"(mu = {sorted(map(str, mus))}); pass "
+                                   "JointFamily(mu=...)", reason="mu")
+                mu = mus.pop()
+            fn = np.concatenate([c.fn for c in data])
+            ft = np.concatenate([c.ft for c in data])
+        else:
+            arr = np.asarray(data, dtype=float)
+            if arr.ndim != 2 or arr.shape[1] != 2:
+                raise FitError(f"joint: data must be Contacts or an (n, 2) array of (fn, ft); "
+                               f"got shape {arr.shape}", reason="shape")
+            fn, ft = arr[:, 0], arr[:, 1]
+        if mu is None:
+            raise FitError("joint: raw (fn, ft) arrays need JointFamily(mu=...)", reason="mu")
+        return fn, ft, float(mu)
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        if upper is not None:
+            raise FitError("joint: an upper window limit is not supported (threshold only)",
+                           reason="bad_upper", upper=upper)
+        fn, ft, mu = self._pairs(data)
+        n0 = fn.size
+        check_limits(threshold, None, "joint")
+        if threshold is not None:
+            keep = fn >= threshold
+            fn, ft = fn[keep], ft[keep]
+        check_count(fn.shape[0], threshold, math.inf, "joint", 3)
+        over = ft > mu * fn * (1 + self.tol)
+        if over.any() and self.on_violation != "clip":
+            raise FitError(f"joint: {int(over.sum())} contact(s) exceed the Coulomb limit; "
+                           "pass JointFamily(mu, on_violation='clip')",
+                           reason="coulomb_violation", count=int(over.sum()))
+        ft = np.minimum(ft, mu * fn)
+        if (fn <= 0).any():
+            raise FitError("joint: contacts with fn <= 0 in the data; drop them or set a "
+                           "threshold", reason="negative", count=int((fn <= 0).sum()))
+        if unit is None:
+            unit = (float(fn.mean()), float(ft.mean()))
+        un, ut = (float(v) for v in np.broadcast_to(np.asarray(unit, dtype=float), (2,)))
+        x = np.column_stack([fn, ft])
+        win = Window(x=x, threshold=0.0 if threshold is None else float(threshold),
+                     upper=math.inf, unit=(un, ut), n_excluded=int(n0 - fn.size))
+        xn, xt = fn / un, ft / ut
+        T = np.column_stack([xn, xn * xn, xt, xt * xt, xn * xt])
+        s = mu * un / ut
+        tau = win.threshold / un
+        win.cache.update(mu=mu, T=T, slope=s, stats=JointStats(
+            n=fn.size, means=tuple(T.mean(axis=0)), unit_n=un, unit_t=ut, slope=s, tau=tau),
+            unit_stats=JointStats(n=1, means=(0.0,) * 5, unit_n=1.0, unit_t=1.0, slope=s,
+                                  tau=tau))
+        return win
+
+    def in_domain(self, theta):
+        # the normalizable domain is not a box: the likelihood says (-inf outside)
+        return np.all(np.isfinite(np.asarray(theta, dtype=float)), axis=-1)
+
+    def admissible(self, theta, win):
+        return bool(np.isfinite(self.loglike(np.asarray(theta, dtype=float)[None], win)[0]))
+
+    def faces(self, theta, win):
+        """The distance to the normalizability face (:func:`~maxforce.families.logjoint.normalizable_margin`)."""
+        return {"normalizability": normalizable_margin(theta, win.cache["slope"])}
+
+    def template_window(self, threshold=None, unit=1.0):
+        """A window of 100 synthetic contacts (the slope, the units and the threshold are
+        what draws from the model need)."""
+        rng = np.random.default_rng(0)
+        fn = rng.exponential(1.0, 100) + 0.1
+        ft = rng.uniform(0, 1, 100) * self.mu * fn
+        return self.window(np.column_stack([fn, ft]), threshold, None, unit)
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        return np.asarray(joint_loglike(theta, win.cache["stats"]))
+
+    def pointwise(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        mlogz = np.asarray(joint_loglike(theta, win.cache["unit_stats"]))
+        un, ut = win.unit
+        return -(theta @ win.cache["T"].T) + mlogz[..., None] - math.log(un * ut)
+
+    def reported(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        rows = theta.reshape(-1, 5)
+        s = win.cache["slope"]
+        out = np.empty((rows.shape[0], 8))
+        un, ut = win.unit
+        for i, lam in enumerate(rows):
+            m = coulomb_joint(*lam, s).moments()
+            norm, slope = joint_normalized(lam, s, m["xn"], m["xt"])
+            out[i] = [*norm, slope, un * m["xn"], ut * m["xt"]]
+        out = out.reshape(theta.shape[:-1] + (8,))
+        return {k: out[..., i] for i, k in enumerate(self.reported_names)}
+
+    def dist(self, theta, win):
+        r = self.reported(np.asarray(theta, dtype=float), win)
+        return coulomb_joint(*(float(r[k]) for k in self.reported_names[:6]))
+
+    def rvs(self, theta, size, rng, win):
+        d = coulomb_joint(*np.asarray(theta, dtype=float), win.cache["slope"])
+        un, ut = win.unit
+        tau = win.threshold / un
+        out, need = [], size
+        while need > 0:
+            x = d.rvs(need + 16 if tau == 0 else 2 * need + 64, random_state=rng)
+            x = x[x[:, 0] >= tau][:need]
+            out.append(x)
+            need -= x.shape[0]
+        x = np.concatenate(out)
+        return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None, boundary="allow"):
+        """:func:`~maxforce.fit_joint` (moment matching; boundary maxima flagged)."""
+        if isinstance(data, Window):
+            fn, ft = data.x.T
+            f = fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
+                          boundary=boundary, on_violation="clip")
+            return dataclasses.replace(f, n_excluded=data.n_excluded)
+        fn, ft, mu = self._pairs(data)
+        return fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
+                         on_violation="clip" if self.on_violation == "clip" else "raise")
+
+    def theta_of(self, fit, win):
+        lam = np.asarray(fit.natural, dtype=float)
+        rn = win.unit[0] / fit.stats.unit_n
+        rt = win.unit[1] / fit.stats.unit_t
+        return lam * np.array([rn, rn * rn, rt, rt * rt, rn * rt])
+
+    def _starts(self, win):
+        return [np.array([0.5, 0.5, 0.5, 0.5, 0.0])]
+
+    def default_prior(self, win):
+        """``Normal(0, 10)`` on each multiplier of the sample-mean-normalized forces,
+        truncated to the normalizable domain (the likelihood is ``-inf`` outside, so the
+        truncation is part of the prior): the paper's multipliers are O(1); 10 is flat there."""
+        return {k: stats.norm(0.0, 10.0) for k in self.param_names}

@@ -1,0 +1,191 @@
+r"""The maxent marginal (the paper's Eq. P) as a family, and its fit on the closed domain.
+
+Parameters ``la_s, lb_s``: the multipliers of ``F / unit``; reported ``la, lb, scale`` as
+on :class:`~maxforce.MarginalFit`. The distribution is :data:`maxforce.maxent_marginal`
+(:mod:`maxforce.marginal` and its kernels), the sufficient statistics
+:class:`~maxforce.fitting.MarginalStats` and the fit :func:`~maxforce.fit_marginal`
+(:mod:`maxforce.fitting`): this module imports them. Declared here: the exponential is
+this family at ``lb_s = 0``, on the boundary of its domain (:data:`~.base.NESTED`), and the
+calibration study's prior (``sbc_prior``).
+
+:class:`MaxentClosed` is the family with its MLE on the closed domain (the exponential face
+``lb = 0`` included): the one :func:`maxforce.compare` fits (:meth:`MaxentFamily.comparable`).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy import optimize, stats
+
+from ..errors import FitError
+from ..fitting import MarginalStats, fit_marginal, marginal_loglike
+from ..marginal import maxent_marginal
+from .base import (Family, FormFit, Nesting, Window, _as_forces, force_natural,
+                   information_criteria, normalized_multipliers, register, window_natural)
+
+__all__ = ["MaxentFamily", "MaxentClosed", "maxent_face"]
+
+
+# --------------------------------------------------------------------------- family
+@register("maxent", aliases=("maxent_marginal",))
+class MaxentFamily(Family):
+    """The maxent marginal (Eq. P) as a family: parameters ``la_s, lb_s``, the multipliers
+    of ``F / unit``; reported ``la, lb, scale`` as on :class:`~maxforce.MarginalFit` (the
+    multipliers of ``F / scale``, ``scale`` the model's mean force). The likelihood is
+    :func:`~maxforce.marginal_loglike` on the window's sufficient statistics (O(1))."""
+
+    name = "maxent"
+    param_names = ("la_s", "lb_s")
+    bounds = ((-math.inf, math.inf), (0.0, math.inf))
+    description = "the maxent marginal exp(-la x - lb x^2) (Eq. P)"
+    contains = {"exponential": Nesting(1, "boundary", "lb_s = 0")}
+    sbc_prior = {"la_s": stats.norm(0.0, 0.7), "lb_s": stats.lognorm(s=0.5, scale=0.5)}
+
+    @property
+    def reported_names(self):
+        return ("la", "lb", "scale")
+
+    def in_domain(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        la, lb = theta[..., 0], theta[..., 1]
+        return np.isfinite(la) & np.isfinite(lb) & ((lb > 0) | ((lb == 0) & (la > 0)))
+
+    def _prepare(self, win):
+        g = win.x - win.threshold
+        gu = float(g.mean()) if g.mean() > 0 else 1.0
+        gg = g / gu
+        win.cache["stats"] = MarginalStats(n=win.n, m1=float(gg.mean()),
+                                           m2=float(np.dot(gg, gg)) / win.n, unit=gu,
+                                           threshold=win.threshold, upper=win.upper)
+        L = (win.upper - win.threshold) / gu
+        win.cache["unit_stats"] = MarginalStats(n=1, m1=0.0, m2=0.0, unit=1.0, threshold=0.0,
+                                                upper=L)
+        win.cache["g"] = gg
+
+    def _logpdf_full(self, x, theta, unit):
+        theta = np.asarray(theta, dtype=float)
+        return maxent_marginal.logpdf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+
+    def _logsf_full(self, x, theta, unit):
+        theta = np.asarray(theta, dtype=float)
+        return maxent_marginal.logsf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+
+    def _ab(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
+        return window_natural(A, B, win.cache["stats"].unit, win.threshold)
+
+    def loglike(self, theta, win):
+        a, b = self._ab(theta, win)
+        return marginal_loglike(a, b, win.cache["stats"])
+
+    def pointwise(self, theta, win):
+        a, b = self._ab(theta, win)
+        st = win.cache["stats"]
+        mlogz = marginal_loglike(a, b, win.cache["unit_stats"])   # -log Z_window(a, b)
+        g = win.cache["g"]
+        a, b, mlogz = (np.asarray(v)[..., None] for v in (a, b, mlogz))
+        with np.errstate(invalid="ignore"):
+            return -(a * g + b * g * g) + mlogz - math.log(st.unit)
+
+    def reported(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
+        mean = np.asarray(maxent_marginal.mean(A, B), dtype=float)
+        la, lb = normalized_multipliers(A, B, mean)
+        return {"la": la, "lb": lb, "scale": mean}
+
+    def dist(self, theta, win):
+        r = self.reported(theta, win)
+        return maxent_marginal(float(r["la"]), float(r["lb"]), scale=float(r["scale"]))
+
+    def rvs(self, theta, size, rng, win):
+        theta = np.asarray(theta, dtype=float)
+        A, B = theta[0] / win.unit, theta[1] / win.unit**2
+        # above t the law of F - t is maxent(A + 2 B t, B) (force units): exact, no rejection
+        d = maxent_marginal(A + 2.0 * B * win.threshold, B)
+        if not math.isfinite(win.upper):
+            return win.threshold + np.asarray(d.rvs(size, random_state=rng))
+        su = float(d.sf(win.upper - win.threshold))
+        return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = super().window(data, threshold, upper, unit)
+        # the raw forces: fit_marginal works in a power-of-two unit of the largest of them,
+        # so the fit from a window takes the identical path (to the bit) as on the raw data
+        win.cache["raw"] = _as_forces(data, self.which)
+        return win
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window)."""
+        if isinstance(data, Window):
+            # the raw forces, so that the power-of-two unit (from the largest force) is
+            # fit_marginal's own and the fit is bit-equal to it
+            f = fit_marginal(data.cache.get("raw", data.x), threshold=data.threshold or None,
+                             upper=data.upper if math.isfinite(data.upper) else None)
+            return dataclasses.replace(f, n_excluded=data.n_excluded)
+        return fit_marginal(_as_forces(data, self.which), threshold=threshold, upper=upper)
+
+    def theta_of(self, fit, win):
+        a, b = fit.natural
+        A, B = force_natural(a, b, fit.stats.unit, fit.stats.threshold)
+        return np.array([A * win.unit, B * win.unit**2])
+
+    def _starts(self, win):
+        return [np.array([0.0, 0.5])]
+
+    def comparable(self):
+        return MaxentClosed() if type(self) is MaxentFamily else self
+
+    def default_prior(self, win):
+        """``la_s ~ Normal(0, 5)``, ``lb_s ~ HalfNormal(5)``: the paper's multipliers of
+        mean-normalized forces are O(1) (``la`` in [-0.7, 1], ``lb`` in [0.01, 0.6]); these
+        are nearly flat there and allow a few times more. ``lb_s >= 0`` is the domain."""
+        return {"la_s": stats.norm(0.0, 5.0), "lb_s": stats.halfnorm(scale=5.0)}
+
+
+# --------------------------------------------------------------------------- the face
+def maxent_face(fam, win):
+    """The maxent MLE on its ``lb = 0`` face (the exponential, renormalized on the window):
+    where the data's spread exceeds every interior member (``fit_marginal``'s
+    ``cv_too_large``), the likelihood, concave in the natural parameters, peaks there."""
+
+    def nll(la):
+        return -float(fam.loglike(np.array([la, 0.0]), win))
+
+    g = win.x - win.threshold
+    la0 = win.unit / max(float(g.mean()), 1e-300)
+    r = optimize.minimize_scalar(nll, bracket=(0.5 * la0, la0), tol=1e-12)
+    return np.array([float(r.x), 0.0])
+
+
+class MaxentClosed(MaxentFamily):
+    """The maxent family with its MLE on the closed domain (the exponential face ``lb = 0``
+    included), so that data wider than every interior member can be fitted and sampled. A
+    fit on the face is a :class:`~.base.FormFit` (``message`` says so; no observed
+    information there: ``cov`` is ``nan``)."""
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        win = data if isinstance(data, Window) else self.window(data, threshold, upper, unit)
+        try:
+            return super().fit(win)
+        except FitError as e:
+            if getattr(e, "reason", None) not in ("cv_too_large", None):
+                raise
+            th = maxent_face(self, win)
+            ll = float(self.loglike(th, win))
+            return FormFit(dist=self.dist(th, win), cov=np.full((2, 2), np.nan),
+                           stderr=np.full(2, np.nan), loglike=ll,
+                           **information_criteria(ll, self.k, win.n), n=win.n,
+                           n_excluded=win.n_excluded, threshold=win.threshold or None,
+                           converged=True, message="maximum likelihood on the face lb = 0 "
+                           "(the exponential): the data are wider than every interior member",
+                           stats=win, family=self.name, names=self.param_names, theta=th,
+                           unit=win.unit, upper=win.upper if math.isfinite(win.upper) else None)
+
+    def theta_of(self, fit, win):
+        if isinstance(fit, FormFit):
+            return np.asarray(fit.theta, dtype=float)
+        return super().theta_of(fit, win)

@@ -1,0 +1,106 @@
+r"""Studies of the model comparison: the recovery study and its true laws.
+
+:func:`recovery` draws data from each true form and ranks the candidates with
+:func:`maxforce.compare` (the MLE path: AIC and the Vuong tests); :func:`paper_truths` are
+its true laws, one per form, each the form's maximum-likelihood approximation to the
+paper's fit of the normal forces (Fig. 5 of V. S. Akella, M. M. Bandi, H. G. E. Hentschel,
+I. Procaccia and S. Roy, *Force Distributions in Frictional Granular Media*). The results
+are in docs/compare.md (benchmarks/compare_recovery.py).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import families as _fam
+from .comparison import BOOTSTRAP, DEFAULT_MODELS, NESTED, compare
+from .marginal import maxent_marginal
+
+__all__ = ["recovery", "paper_truths"]
+
+
+def paper_truths(n=50_000, seed=0, forms=("exponential", "q-model", "radjai-roux", "blair")):
+    """The recovery study's true laws, one frozen distribution per form (mean force 1).
+
+    The maxent marginal is the paper's fit of the normal forces (Fig. 5, upper panel:
+    ``lambda_n = -0.65, lambda_nn = 0.58``); the paper fits no other form, so each of the
+    others is its maximum-likelihood approximation to that law (the pseudo-true parameters,
+    fitted to ``n`` draws from it): the laws a user would meet when these forms compete on
+    the paper's data.
+    """
+    ref = maxent_marginal(-0.65, 0.58)
+    x = np.asarray(ref.rvs(n, random_state=np.random.default_rng(seed)))
+    out = {"maxent": ref}
+    for name in forms:
+        out[name] = _fam.get(name).fit(x).dist
+    return out
+
+
+def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alpha=0.05,
+             threshold=None, seed=None, bootstrap=BOOTSTRAP):
+    """The recovery study: data from each true form, ranked by :func:`compare` (MLE path).
+
+    Parameters
+    ----------
+    truths : dict, optional
+        ``{form name: frozen distribution}`` (default :func:`paper_truths`).
+    models, n, repetitions, alpha, threshold, seed
+        The candidates, sample size, repetitions per true form, Vuong level, window, seed.
+    bootstrap : int
+        Replicates of :func:`compare`'s bootstrap. Without a threshold it is pivotal (the
+        sub-form is the exponential, a scale family): drawn once, on the first data set, and
+        reused for every other (the same draws :func:`compare` would make on each).
+
+    Returns
+    -------
+    list of dict
+        One row per (true form, other form): ``truth, other, reps, distinguishable`` (the
+        repetitions where the pair's Vuong test named a winner), ``true_ahead`` (of those,
+        the fraction with the true form ranked above the other), ``vuong_right`` (of those,
+        the fraction naming the true form), ``first`` (fraction of all repetitions with the
+        true form ranked first), ``contained_pairs`` (the true form is nested in both ``truth``'s
+        competitor and ``other``: rows with ``truth`` the sub-form carry, in
+        ``false_winners``, the count of significant winners among pairs of forms that both
+        contain it, and in ``omega2_rejections`` how often their variance test rejected:
+        its size); ``test`` and ``reference`` of the pair (in the last repetition).
+    """
+    truths = paper_truths() if truths is None else truths
+    rng = np.random.default_rng(seed)
+    models = list(models)
+    out = []
+    boot = bootstrap
+    for tname, dist in truths.items():
+        others = [m for m in models if m != tname]
+        dist_ = {o: 0 for o in others}
+        ahead = {o: 0 for o in others}
+        right = {o: 0 for o in others}
+        first = 0
+        both = [(a, b) for i, a in enumerate(models) for b in models[i + 1:]
+                if (tname, a) in NESTED and (tname, b) in NESTED]
+        false_w = var_rej = 0
+        for _ in range(repetitions):
+            x = np.asarray(dist.rvs(n, random_state=rng))
+            c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot)
+            if threshold is None:
+                boot = c.null
+            rank = {r["model"]: r["rank"] for r in c.rows}
+            first += c.best == tname
+            for o in others:
+                p = c.pair(tname, o)
+                if p["winner"] is not None:
+                    dist_[o] += 1
+                    ahead[o] += rank[tname] < rank[o]
+                    right[o] += p["winner"] == tname
+            false_w += sum(c.pair(a, b)["winner"] is not None for a, b in both)
+            var_rej += sum((c.pair(a, b).get("omega2_p") or 1.0) < alpha for a, b in both)
+        for o in others:
+            d = dist_[o]
+            p = c.pair(tname, o)
+            out.append(dict(truth=tname, other=o, test=p["test"], reference=p["reference"],
+                            reps=repetitions, distinguishable=d,
+                            true_ahead=ahead[o] / d if d else math.nan,
+                            vuong_right=right[o] / d if d else math.nan,
+                            first=first / repetitions, contained_pairs=len(both),
+                            false_winners=false_w, omega2_rejections=var_rej))
+    return out
