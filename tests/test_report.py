@@ -238,3 +238,41 @@ def test_report_leaves_the_callers_matplotlib_settings(tmp_path):
     after = dict(matplotlib.rcParams)
     assert {k for k in before if before[k] != after[k]} <= {"backend"}
     assert (tmp_path / "r" / "index.html").exists()
+
+
+@pytest.mark.parametrize("chains", [1, 2])
+def test_real_bayes_sample_is_reported_by_its_own_attrs(tmp_path, chains):
+    """bayes.sample -> report through the keys both read (bayes.SampleAttrs): with two
+    independent ensembles r_hat is judged; with one, the note says why it is not."""
+    from maxforce import bayes
+    K = bayes.SampleAttrs
+    x = maxforce.maxent_marginal(-0.65, 0.58).rvs(300, random_state=np.random.default_rng(7))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        idata = bayes.sample("maxent", x, steps=300, chains=chains, seed=1, progress=False,
+                             predictive=False, log_likelihood=False)
+    assert idata.attrs[K.CHAINS] == chains and idata.attrs[K.FAMILY] == "maxent"
+    assert idata.posterior.sizes["chain"] == chains
+    assert list(idata.attrs[K.PARAMETERS]) == ["la_s", "lb_s"]
+    maxforce.report({"posterior": idata}, tmp_path / "r")
+    text = (tmp_path / "r" / "index.html").read_text()
+    assert ("r_hat of the independent ensembles is" in text) == (chains == 2)
+    assert ("walkers of one emcee ensemble" in text) == (chains == 1)
+
+
+def test_every_fit_can_be_reported(tmp_path):
+    """A form's fit and a fit on the maxent family's face (FitResults, not MarginalFit or
+    JointFit) get the generic section: their parameters, errors and criteria."""
+    from maxforce import families
+    rng = np.random.default_rng(3)
+    q = families.get("q-model").fit(rng.gamma(2.0, 1.5, 800))
+    wide = np.r_[rng.exponential(1.0, 600), rng.exponential(6.0, 200)]   # cv > 1: the face
+    face = families.MaxentClosed().fit(wide)
+    assert isinstance(face, families.FitResult) and face.theta[1] == 0.0
+    maxforce.report({"q": q, "face": face}, tmp_path / "r")
+    text = (tmp_path / "r" / "index.html").read_text()
+    assert "Other fits" in text and "lb = 0" in text
+    shown = json.loads((tmp_path / "r" / "results.json").read_text())
+    assert json.dumps(shown).count("loglike") >= 2
+    nums = json.dumps(shown)
+    assert f"{q.theta[0]:.4g}"[:4] in nums

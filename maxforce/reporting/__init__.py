@@ -62,34 +62,41 @@ def prepare_dir(path) -> Path:
     return out
 
 
-# ------------------------------------------------------------------------------ collection
-def _kind(obj):
-    from ..contacts import Contacts
-    from ..ensemble import Ensemble, Run
-    from ..fitting import MarginalFit
-    from ..jointfit import JointFit
-    from ..mapreduce import SnapshotSummary
-    from ..paper import Reproduction
+# ------------------------------------------------------------------------------ sections
+#: ``kind -> (render, matches, dispatch)``: one section per result type, registered by
+#: :func:`section`, shown in registration order; an object is of the first kind (by
+#: ``dispatch``) whose ``matches`` accepts it.
+_SECTIONS: dict = {}
 
-    if isinstance(obj, Reproduction):
-        return "paper"
-    if isinstance(obj, (Contacts, SnapshotSummary)):
-        return "data"
-    if isinstance(obj, MarginalFit):
-        return "marginal"
-    if isinstance(obj, JointFit):
-        return "joint"
-    if isinstance(obj, (Run, Ensemble)):
-        return "simulation"
-    if hasattr(obj, "posterior") and hasattr(obj, "groups"):
-        return "bayes"
-    if callable(getattr(obj, "to_markdown", None)) and (hasattr(obj, "rows")
-                                                        or callable(getattr(obj, "to_dict", None))):
-        return "comparison"
+
+def section(kind, *, matches, dispatch):
+    """Decorator: ``render(page, out, entries, ctx)`` shows the ``(label, object)`` entries of
+    one result type ``kind`` (``ctx``: ``{"by": kind -> entries, "summ": data summaries}``);
+    ``matches(obj)`` says whether an object is of that type, tried in ``dispatch`` order."""
+    def deco(render):
+        _SECTIONS[kind] = (render, matches, dispatch)
+        return render
+    return deco
+
+
+def _kind(obj):
+    for kind, (_, matches, _) in sorted(_SECTIONS.items(), key=lambda kv: kv[1][2]):
+        if matches(obj):
+            return kind
     if isinstance(obj, dict) and "fit" in obj:
         # a failed fit ({"fit": FitError(...)}) is shown as a row saying why
         return "marginal" if isinstance(obj["fit"], Exception) else _kind(obj["fit"])
     return None
+
+
+def _is(*where):
+    """``matches`` for instances of the classes ``"module:Class"`` (imported when asked)."""
+    def matches(obj):
+        import importlib
+        types = tuple(getattr(importlib.import_module(m, __package__), c)
+                      for m, c in (w.split(":") for w in where))
+        return isinstance(obj, types)
+    return matches
 
 
 def _flatten(results, label=None, out=None):
@@ -107,9 +114,9 @@ def _flatten(results, label=None, out=None):
     kind = _kind(results)
     if kind is None:
         raise ReportError(f"report: cannot show a {type(results).__name__}; it takes "
-                          "MarginalFit, JointFit, Contacts, a Run or Ensemble, an arviz "
-                          "InferenceData, a comparison table, a paper Reproduction, or "
-                          "lists/mappings of those",
+                          "MarginalFit, JointFit, any other fit (a FitResult), Contacts, a "
+                          "Run or Ensemble, an arviz InferenceData, a comparison table, a "
+                          "paper Reproduction, or lists/mappings of those",
                           what=type(results).__name__)
     out.append((kind, label, results))
     return out
@@ -139,6 +146,7 @@ def report(results, path, *, title=None) -> Path:
     ----------
     results : object, list or mapping
         What the library returns: :class:`~maxforce.MarginalFit`, :class:`~maxforce.JointFit`,
+        any other fit (a :class:`~maxforce.families.FitResult`: the forms', the edge mixture's),
         :class:`~maxforce.Contacts` (or :class:`~maxforce.mapreduce.SnapshotSummary`), a
         simulation :class:`~maxforce.ensemble.Run` or ``Ensemble``, an ``arviz.InferenceData``
         (from ``maxforce.bayes.sample``), a comparison table (an object with
@@ -173,23 +181,11 @@ def _write(results, path, title):
     out = prepare_dir(path)
     items = _flatten(results)
     page = Page(str(title) if title is not None else "maxforce fit report")
-    by = {k: [(lab, it) for kind, lab, it in items if kind == k]
-          for k in ("data", "marginal", "bayes", "comparison", "joint", "simulation", "paper")}
-    summ = _summaries(by["data"])
-    if summ:
-        _data_section(page, out, summ)
-    if by["marginal"]:
-        _marginal_section(page, out, by["marginal"], summ, by["data"])
-    if by["bayes"]:
-        _bayes_section(page, out, by["bayes"])
-    if by["comparison"]:
-        _comparison_section(page, out, by["comparison"])
-    if by["joint"]:
-        _joint_section(page, out, by["joint"], by["data"])
-    if by["simulation"]:
-        _simulation_section(page, out, by["simulation"])
-    if by["paper"]:
-        paper_section(page, out, by["paper"])
+    by = {k: [(lab, it) for kind, lab, it in items if kind == k] for k in _SECTIONS}
+    ctx = {"by": by, "summ": _summaries(by["data"])}
+    for kind, (render, _, _) in _SECTIONS.items():
+        if by[kind]:
+            render(page, out, by[kind], ctx)
     made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
@@ -198,6 +194,11 @@ def _write(results, path, title):
 
 
 # ------------------------------------------------------------------------------ sections
+@section("data", matches=_is("..contacts:Contacts", "..mapreduce:SnapshotSummary"), dispatch=1)
+def _data_render(page, out, entries, ctx):
+    _data_section(page, out, ctx["summ"])
+
+
 def _data_section(page, out, summ):
     page.section("data", "Data")
     rows, fig_rows = [], []
@@ -253,6 +254,11 @@ def _posterior_band(idata, fit, grid):
     la, lb, sc = la[take, None], lb[take, None], sc[take, None]
     p = maxent_marginal(la, lb).pdf(grid[None, :] / sc) / sc
     return grid, np.quantile(p, 0.03, axis=0), np.quantile(p, 0.97, axis=0)
+
+
+@section("marginal", matches=_is("..fitting:MarginalFit"), dispatch=2)
+def _marginal_render(page, out, entries, ctx):
+    _marginal_section(page, out, entries, ctx["summ"], ctx["by"]["data"])
 
 
 def _marginal_section(page, out, entries, summ, data):
@@ -363,7 +369,8 @@ def _window(x, fit):
 
 def _verdict(summary, attrs, nchain_indep):
     ess = float(summary["ess_bulk"].min()) if "ess_bulk" in summary else float("nan")
-    ntau = attrs.get("n_tau", attrs.get("tau_multiple"))
+    from ..bayes import SampleAttrs as K
+    ntau = attrs.get(K.N_TAU, attrs.get("tau_multiple"))
     words = []
     ok = True
     if ntau is not None:
@@ -390,11 +397,11 @@ def _verdict(summary, attrs, nchain_indep):
 
 def _faces_text(page, key, attrs):
     """The face diagnostic of :func:`maxforce.bayes.sample` (joint families) as a sentence."""
-    from ..bayes import FACE_PILE
-    tol = float(attrs.get("face_tol", float("nan")))
+    from ..bayes import FACE_PILE, SampleAttrs as K
+    tol = float(attrs.get(K.FACE_TOL, float("nan")))
     parts = [f"{f} {page.num(f'{key}/face/{f}', 100 * float(v), 3)} %"
-             for f, v in zip(attrs["faces"], attrs["face_fraction"])]
-    piled = list(attrs.get("piled_faces", ()))
+             for f, v in zip(attrs[K.FACES], attrs[K.FACE_FRACTION])]
+    piled = list(attrs.get(K.PILED_FACES, ()))
     head = (f"Piles against a face of the domain ({', '.join(piled)}): at least "
             f"{FACE_PILE:.0%} of the draws within {tol:g} of it, so the intervals describe the cut "
             "of the domain, not the data (sample() warned with what to do). "
@@ -402,13 +409,20 @@ def _faces_text(page, key, attrs):
     return head + f"Draws within {tol:g} of each face: " + ", ".join(parts) + "."
 
 
+@section("bayes", matches=lambda o: hasattr(o, "posterior") and hasattr(o, "groups"),
+         dispatch=5)
+def _bayes_render(page, out, entries, ctx):
+    _bayes_section(page, out, entries)
+
+
 def _bayes_section(page, out, entries):
     import arviz as az
+    from ..bayes import SampleAttrs as K
 
     page.section("bayes", "Bayesian fits")
     for k, (lab, idata) in enumerate(entries):
         idata = idata["fit"] if isinstance(idata, dict) else idata
-        name = lab or str(idata.attrs.get("model", f"posterior {k + 1}"))
+        name = lab or str(idata.attrs.get(K.FAMILY, f"posterior {k + 1}"))
         page.sub(name)
         key = f"bayes/{k}"
         # r_hat needs independent chains: one emcee ensemble gets the statistics and ESS only
@@ -418,12 +432,12 @@ def _bayes_section(page, out, entries):
             ess = az.ess(idata, method="bulk")
             summary["ess_bulk"] = [float(ess[v].values) if ess[v].ndim == 0 else float("nan")
                                    for v in summary.index]
-        tau = idata.attrs.get("tau")
+        tau = idata.attrs.get(K.TAU)
         if tau is not None:
             # per sampled parameter; maxforce.bayes stores one row per independent ensemble
             tau = np.asarray(tau, float)
             tau = tau.max(axis=0) if tau.ndim == 2 else np.atleast_1d(tau)
-        sampled = list(idata.attrs.get("parameters", ()))
+        sampled = list(idata.attrs.get(K.PARAMETERS, ()))
         rows = []
         for i, (pname, r) in enumerate(summary.iterrows()):
             if tau is None:
@@ -448,9 +462,11 @@ def _bayes_section(page, out, entries):
                       + ", ".join(f"{p} {page.num(f'{key}/tau/{p}', t, 3)}"
                                   for p, t in zip(sampled, tau))
                       + ".", "tau")
-        indep = bool(idata.attrs.get("independent_chains", False))
+        # independent ensembles only from sample()'s own count (walkers of one ensemble
+        # are not independent chains, whatever the "chain" dimension of hand-made data)
+        indep = int(idata.attrs.get(K.CHAINS, 1)) >= 2 and not one
         page.para(_verdict(summary, idata.attrs, indep), "verdict")
-        if idata.attrs.get("faces"):
+        if idata.attrs.get(K.FACES):
             page.para(_faces_text(page, key, idata.attrs), "faces")
         if not indep:
             page.para("The chains are the walkers of one emcee ensemble, which are not "
@@ -478,6 +494,16 @@ def _table_rows(table):
         else:
             rows = list(d)
     return [dict(r) for r in rows]
+
+
+def _is_table(obj):
+    return callable(getattr(obj, "to_markdown", None)) and (
+        hasattr(obj, "rows") or callable(getattr(obj, "to_dict", None)))
+
+
+@section("comparison", matches=_is_table, dispatch=6)
+def _comparison_render(page, out, entries, ctx):
+    _comparison_section(page, out, entries)
 
 
 def _comparison_section(page, out, entries):
@@ -511,6 +537,11 @@ def _comparison_section(page, out, entries):
             figs.save(figs.comparison(forms, hist, scale, "$x = F/\\langle F\\rangle$"), out,
                       f"comparison-{k}")
             page.figure(f"comparison-{k}", "Every compared form's pdf on one plot")
+
+
+@section("joint", matches=_is("..jointfit:JointFit"), dispatch=3)
+def _joint_render(page, out, entries, ctx):
+    _joint_section(page, out, entries, ctx["by"]["data"])
 
 
 def _joint_section(page, out, entries, data):
@@ -559,6 +590,11 @@ def _joint_section(page, out, entries, data):
         figs.save(fig, out, f"joint-{k}")
         page.figure(f"joint-{k}", f"{name}: data over the fitted joint, its marginals and the "
                     "coulomb gap")
+
+
+@section("simulation", matches=_is("..ensemble:Run", "..ensemble:Ensemble"), dispatch=4)
+def _simulation_render(page, out, entries, ctx):
+    _simulation_section(page, out, entries)
 
 
 def _simulation_section(page, out, entries):
@@ -638,3 +674,28 @@ def _compared_forms(table, rows, hist, scale):
         return [], hist, scale
     mean = float(np.mean(x))
     return [(n, _InUnitsOf(d, mean)) for n, d in forms], ForceHistogram.of(x), mean
+
+
+@section("fit", matches=_is("..families.base:FitResult"), dispatch=7)
+def _fit_section(page, out, entries, ctx):
+    """Any other fit (:class:`~maxforce.families.FitResult`: the forms', the edge
+    mixture's, a fit on a face): its parameters with their errors and the criteria."""
+    page.section("fits", "Other fits")
+    for k, (lab, fit) in enumerate(entries):
+        fit = fit["fit"] if isinstance(fit, dict) else fit
+        name = getattr(fit, "family", "") or type(fit).__name__
+        page.sub(lab or name)
+        key = f"fit/{k}"
+        rows = [[n, page.num(f"{key}/{n}", v), page.num(f"{key}/{n}/stderr", e, 3)]
+                for n, v, e in zip(fit.names, fit.values, fit.stderr)]
+        page.table(["parameter", "value", "std. error"], rows)
+        page.para(f"n = {fit.n}, log-likelihood {page.num(f'{key}/loglike', fit.loglike, 8)}, "
+                  f"AIC {page.num(f'{key}/aic', fit.aic, 8)}, BIC "
+                  f"{page.num(f'{key}/bic', fit.bic, 8)}; "
+                  + ("converged" if fit.converged else "NOT converged: not a result")
+                  + (f"; {fit.message}" if fit.message else ""), "verdict")
+
+
+@section("paper", matches=_is("..paper:Reproduction"), dispatch=0)
+def _paper_render(page, out, entries, ctx):
+    paper_section(page, out, entries)
