@@ -67,12 +67,14 @@ def _api(app, docname, source):
     lines = ["```{eval-rst}", ".. currentmodule:: maxforce", "", ".. autosummary::", ""]
     lines += [f"   {n}" for n in objs]
     lines += [""]
+    seen = set()   # an object re-exported by several modules is indexed once
     for n in objs:
         o = getattr(maxforce, n)
         kind = ("autoexception" if isinstance(o, type) and issubclass(o, BaseException)
                 else "autoclass" if isinstance(o, type)
                 else "autofunction" if callable(o) and not hasattr(o, "rvs") else "autodata")
-        lines += [f".. {kind}:: {n}", ""]
+        lines += [f".. {kind}:: {n}"] + (["   :no-index:"] if id(o) in seen else []) + [""]
+        seen.add(id(o))
     for m in mods:
         mod = getattr(maxforce, m)
         lines += [f".. rubric:: maxforce.{m}", "", f".. automodule:: {mod.__name__}", "   :no-index:", ""]
@@ -83,7 +85,9 @@ def _api(app, docname, source):
             kind = "autoclass" if isinstance(o, type) else "autofunction"
             if isinstance(o, type) and issubclass(o, BaseException):
                 kind = "autoexception"
-            lines += [f".. {kind}:: {mod.__name__}.{k}", ""]
+            lines += [f".. {kind}:: {mod.__name__}.{k}"] + (
+                ["   :no-index:"] if id(o) in seen else []) + [""]
+            seen.add(id(o))
     lines += ["```", ""]
     source[0] = source[0].replace("%api%", "\n".join(lines))
 

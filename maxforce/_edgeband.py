@@ -1,5 +1,5 @@
 """Contacts on the Coulomb edge and their band score (private; shared by the joint families of
-:mod:`maxforce.jointext` and :mod:`maxforce.logjoint`).
+:mod:`maxforce.families.edge` and :mod:`maxforce.families.logjoint`).
 
 An edge contact is one with ``Ft >= mu Fn (1 - tol)``. A density on the wedge scores it by the
 probability of the band it was classified in, ``p(fn, mu fn) * tol * mu fn`` (the band

@@ -4,7 +4,7 @@ r"""Bayesian fits with emcee, returned as arviz ``InferenceData``, and their cal
 on any :class:`~maxforce.families.Family` — the maxent marginal and the Coulomb-masked joint
 of V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and S. Roy, *Force
 Distributions in Frictional Granular Media* (Eqs. P and P2,a), and the literature's forms
-of :mod:`maxforce.forms` — with the windowed likelihood of the family (O(1) per step after
+of :mod:`maxforce.families` — with the windowed likelihood of the family (O(1) per step after
 one pass over the data where the family has sufficient statistics). The walkers start in a
 small ball (0.1 posterior sd) around the MLE, moved to the posterior mode by a few
 Nelder–Mead steps (the same point unless the prior is informative). The chain length is

@@ -2,7 +2,7 @@ r"""Model comparison of force-distribution families that decides: LOO, AIC/BIC a
 
 :func:`compare` fits every candidate form on the *same* observations — the window
 ``[threshold, upper)`` applied to all of them, each density renormalized there (the
-families of :mod:`maxforce.families` and :mod:`maxforce.forms`) — and reports
+families of :mod:`maxforce.families`, one module each) — and reports
 
 * PSIS-LOO (Vehtari, Gelman and Gabry 2017) from the posterior draws of
   :func:`maxforce.bayes.sample`, ranked by :func:`arviz.compare` with the relative

@@ -60,9 +60,12 @@ def test_api_documents_the_public_modules_names(site):
     for mod in mods:
         for k in getattr(mod, "__all__", []):
             if callable(getattr(mod, k)):
-                assert f"{mod.__name__}.{k}" in html, f"{mod.__name__}.{k}"
-    for k in ("vuong", "Nesting", "CompareError", "ParetoKWarning"):
+                # indexed once (its anchor); a re-export shown again with its module prefix
+                assert f"{mod.__name__}.{k}" in html or (
+                    f">{mod.__name__}.<" in html and f">{k}<" in html), f"{mod.__name__}.{k}"
+    for k in ("vuong", "CompareError", "ParetoKWarning"):     # indexed under comparison
         assert f"maxforce.comparison.{k}" in html, k
+    assert ">maxforce.comparison.<" in html and "maxforce.families.Nesting" in html
 
 
 def test_accuracy_page_gathers_the_tables(site):

@@ -151,3 +151,18 @@ def test_form_fits_do_not_depend_on_the_force_unit(name):
         x = rng.gamma(1.5, 1 / 1.5, 1500) if name == "maxent" else rng.exponential(1.0, 1500)
         gains = [fam.fit(x * c).loglike - expo.fit(x * c).loglike for c in (1.0, 3.7, 0.013)]
         assert max(gains) - min(gains) < 1e-6, gains
+
+
+def test_joint_window_has_the_marginal_checks():
+    """One validator: the joint's window refuses a bad threshold and fewer than 3 contacts,
+    like every other family's (it skipped both before)."""
+    X = np.column_stack([np.arange(1.0, 6.0), 0.2 * np.arange(1.0, 6.0)])
+    fam = F.JointFamily(mu=1.0)
+    for t in (-1.0, math.nan, math.inf):
+        with pytest.raises(FitError) as e:
+            fam.window(X, threshold=t)
+        assert e.value.reason == "bad_threshold"
+    with pytest.raises(FitError, match="need at least 3") as e:
+        fam.window(X, threshold=3.5)
+    assert e.value.reason == "too_few" and e.value.values["n"] == 2
+    assert fam.window(X, threshold=3.0).n == 3

@@ -157,7 +157,7 @@ class FitResult:
 
 @dataclass(frozen=True)
 class FormFit(FitResult):
-    """The result of :meth:`Family.fit` for the forms of :mod:`maxforce.forms`.
+    """The result of :meth:`Family.fit` for the forms (:mod:`maxforce.families`).
 
     ``names`` the parameters, ``theta`` their values (``params`` as a dict), ``family`` its
     name, ``unit`` the fixed force unit of unit-relative parameters; ``k`` free parameters.

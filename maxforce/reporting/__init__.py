@@ -656,7 +656,7 @@ class _InUnitsOf:
 
 
 def _compared_forms(table, rows, hist, scale):
-    """The fitted forms of a :class:`maxforce.compare.Comparison` (its ``models``), in units of
+    """The fitted forms of a :class:`maxforce.comparison.Comparison` (its ``models``), in units of
     the data's mean force, with the histogram of the compared observations."""
     from ..mapreduce import ForceHistogram
 
