@@ -35,6 +35,7 @@ import numpy as np
 from scipy import stats
 
 from . import families as _fam
+from ._sampleattrs import SampleAttrs
 from .errors import ArgumentError, ConvergenceError
 from .families.base import PriorError, Window, _observed_cov
 
@@ -42,26 +43,6 @@ __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "Fac
            "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions",
            "SampleAttrs"]
 
-
-class SampleAttrs:
-    """The keys of ``InferenceData.attrs`` that :func:`sample` writes and the report
-    (:func:`maxforce.report`) reads: one definition for both sides."""
-
-    #: the family's name
-    FAMILY = "family"
-    #: the sampled coordinates (``param_names``), the order of ``TAU``'s columns
-    PARAMETERS = "parameters"
-    #: integrated autocorrelation times, one row per independent ensemble
-    TAU = "tau"
-    #: the chain's length in autocorrelation times
-    N_TAU = "n_tau"
-    #: independent ensembles (the posterior's "chain" dimension; r_hat needs >= 2)
-    CHAINS = "chains"
-    #: the face diagnostic (families with faces)
-    FACES = "faces"
-    FACE_FRACTION = "face_fraction"
-    FACE_TOL = "face_tol"
-    PILED_FACES = "piled_faces"
 
 #: A draw is "at" a face of the domain when the family's dimensionless distance to it
 #: (:meth:`faces` of the joint families: ``w``, ``1 - w``, ``2 - kappa``, the normalizability

@@ -369,7 +369,7 @@ def _window(x, fit):
 
 def _verdict(summary, attrs, nchain_indep):
     ess = float(summary["ess_bulk"].min()) if "ess_bulk" in summary else float("nan")
-    from ..bayes import SampleAttrs as K
+    from .._sampleattrs import SampleAttrs as K
     ntau = attrs.get(K.N_TAU, attrs.get("tau_multiple"))
     words = []
     ok = True
@@ -397,7 +397,8 @@ def _verdict(summary, attrs, nchain_indep):
 
 def _faces_text(page, key, attrs):
     """The face diagnostic of :func:`maxforce.bayes.sample` (joint families) as a sentence."""
-    from ..bayes import FACE_PILE, SampleAttrs as K
+    from .._sampleattrs import SampleAttrs as K
+    from ..bayes import FACE_PILE
     tol = float(attrs.get(K.FACE_TOL, float("nan")))
     parts = [f"{f} {page.num(f'{key}/face/{f}', 100 * float(v), 3)} %"
              for f, v in zip(attrs[K.FACES], attrs[K.FACE_FRACTION])]
@@ -417,7 +418,7 @@ def _bayes_render(page, out, entries, ctx):
 
 def _bayes_section(page, out, entries):
     import arviz as az
-    from ..bayes import SampleAttrs as K
+    from .._sampleattrs import SampleAttrs as K
 
     page.section("bayes", "Bayesian fits")
     for k, (lab, idata) in enumerate(entries):
