@@ -11,7 +11,7 @@ from scipy import integrate
 import maxforce
 from maxforce import families as F
 from maxforce.errors import FitError, MaxforceError
-from maxforce.forms import blair, qmodel, radjai_roux
+from maxforce import blair, qmodel, radjai_roux
 
 # (family, true parameters, a generator of data with those parameters in force units)
 CASES = {
@@ -128,7 +128,7 @@ def test_registry_and_errors():
     assert set(F.available()) >= {"maxent", "exponential", "q-model", "radjai-roux", "blair", "joint"}
     assert F.get("qmodel").name == "q-model"
     with pytest.raises(MaxforceError, match="unknown family"):
-        F.get("weibull")
+        F.get("lognormal")   # (weibull is a family now: docs/families.md)
     with pytest.raises(FitError, match="exactly 0"):
         F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]))
     assert F.get("q-model").window(np.array([0.0, 1.0, 2.0, 3.0]), threshold=0.5).n == 3
@@ -151,3 +151,18 @@ def test_form_fits_do_not_depend_on_the_force_unit(name):
         x = rng.gamma(1.5, 1 / 1.5, 1500) if name == "maxent" else rng.exponential(1.0, 1500)
         gains = [fam.fit(x * c).loglike - expo.fit(x * c).loglike for c in (1.0, 3.7, 0.013)]
         assert max(gains) - min(gains) < 1e-6, gains
+
+
+def test_joint_window_has_the_marginal_checks():
+    """One validator: the joint's window refuses a bad threshold and fewer than 3 contacts,
+    like every other family's (it skipped both before)."""
+    X = np.column_stack([np.arange(1.0, 6.0), 0.2 * np.arange(1.0, 6.0)])
+    fam = F.JointFamily(mu=1.0)
+    for t in (-1.0, math.nan, math.inf):
+        with pytest.raises(FitError) as e:
+            fam.window(X, threshold=t)
+        assert e.value.reason == "bad_threshold"
+    with pytest.raises(FitError, match="need at least 3") as e:
+        fam.window(X, threshold=3.5)
+    assert e.value.reason == "too_few" and e.value.values["n"] == 2
+    assert fam.window(X, threshold=3.0).n == 3

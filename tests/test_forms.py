@@ -8,9 +8,8 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from maxforce import maxent_marginal
+from maxforce import blair, maxent_marginal, qmodel, radjai_roux
 from maxforce.errors import NotNormalizable
-from maxforce.forms import blair, qmodel, radjai_roux
 
 mp.mp.dps = 40
 

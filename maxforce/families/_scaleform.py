@@ -1,0 +1,131 @@
+"""The generic part of the literature's forms as families: a scipy distribution of
+``x = F/scale`` with shape parameters (:class:`ScaleForm`), and the log-normal priors."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy import stats
+
+from ..errors import FitError
+from .base import Family, _as_forces
+from .base import Window as _fam_Window
+
+__all__ = ["ScaleForm"]
+
+
+def _lognorm(median, s):
+    return stats.lognorm(s=s, scale=median)
+
+
+#: largest forces in this range are fitted as given; others in a power-of-two unit that
+#: brings the largest into [8, 16) (a range inside it)
+_FIT_RANGE = (1.0, 2.0**20)
+
+
+def _pow2_of_max(x):
+    """The unit the forms are fitted in: 1 when the largest finite force is in
+    :data:`_FIT_RANGE` (or there is none), else the power of two that brings it into
+    ``[8, 16)``. Dividing by a power of two is exact, so a fit of ``c x`` is the fit of ``x``
+    in another unit: the result does not depend on the unit (the fit's steps are not all
+    relative: ``families._steps`` floors them at 1e-2 of the unit, and squares them, which
+    overflowed at 1e200)."""
+    x = np.asarray(x, dtype=float)
+    with np.errstate(invalid="ignore"):
+        top = float(np.max(np.abs(x), initial=0.0, where=np.isfinite(x))) if x.size else 0.0
+    if not top > 0 or _FIT_RANGE[0] <= top <= _FIT_RANGE[1]:
+        return 1.0
+    return math.ldexp(1.0, math.frexp(top)[1] - 4)
+
+
+class _ScaleForm(Family):
+    """A form in ``x = F/scale`` with shape parameters (``scaled=False``: the scale is the
+    window's fixed ``unit`` and not a parameter)."""
+
+    gen = None
+    shape_names: tuple = ()
+    scaled = True
+    zero_ok = True
+
+    @property
+    def param_names(self):
+        return self.shape_names + (("scale",) if self.scaled else ())
+
+    def _split(self, theta, win_unit):
+        theta = np.asarray(theta, dtype=float)
+        m = len(self.shape_names)
+        shapes = [theta[..., i] for i in range(m)]
+        scale = theta[..., m] if self.scaled else np.full(theta.shape[:-1], float(win_unit))
+        return shapes, scale
+
+    def _logpdf_full(self, x, theta, unit):
+        shapes, s = self._split(theta, unit)
+        return self.gen._logpdf(x / s, *shapes) - np.log(s)
+
+    def _logsf_full(self, x, theta, unit):
+        shapes, s = self._split(theta, unit)
+        return self.gen._logsf(x / s, *shapes)
+
+    def window(self, data, threshold=None, upper=None, unit=None):
+        win = super().window(data, threshold, upper, unit)
+        if not self.zero_ok and win.threshold == 0 and (win.x == 0).any():
+            raise FitError(f"{self.name}: {int((win.x == 0).sum())} force(s) are exactly 0, "
+                           "where this form's density is 0 or infinite; drop them or set a "
+                           "threshold > 0", reason="zeros", count=int((win.x == 0).sum()))
+        return win
+
+    def dist(self, theta, win):
+        shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
+        return self.gen(*(float(v) for v in shapes), scale=float(s))
+
+    def _scale_prior(self, win):
+        return _lognorm(win.unit, 1.0)
+
+    def fit(self, data, threshold=None, upper=None, *, unit=None):
+        """:meth:`Family.fit <maxforce.families.Family.fit>` in a power-of-two unit of the
+        forces (:func:`_pow2_of_max`; :func:`~maxforce.fit_marginal` works in one too):
+        dividing by a power of two is exact, so forces at 1e200 or 1e-300 are fitted as
+        numbers of order 10 (the numerical Hessian's squared steps overflowed at 1e200, and
+        its step floor made the convergence test depend on the unit) and the result,
+        converted back, does not depend on the unit: ``scale`` and ``unit`` times the power
+        of two, ``loglike`` less ``n log`` of it (a density in force units). Forces whose
+        largest is in ``[1, 2^20]`` are fitted as given."""
+        win = data if isinstance(data, _fam_Window) else None
+        x = win.x if win is not None else _as_forces(data, self.which)
+        p = _pow2_of_max(x)
+        if p == 1.0:
+            return super().fit(data, threshold, upper, unit=unit)
+        if win is not None:
+            w = self.window(win.x / p, win.threshold / p,
+                            win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
+            f = super().fit(dataclasses.replace(w, n_excluded=win.n_excluded))
+        else:
+            f = super().fit(x / p, None if threshold is None else threshold / p,
+                            None if upper is None else upper / p,
+                            unit=None if unit is None else unit / p)
+        return self._unscaled(f, p, threshold if win is None else f.threshold, upper)
+
+    def _unscaled(self, f, p, threshold, upper):
+        """A fit in force units from one in units of ``p`` (a power of two)."""
+        theta = np.array(f.theta, dtype=float)
+        cov = np.array(f.cov, dtype=float)
+        stderr = np.array(f.stderr, dtype=float)
+        if self.scaled:
+            theta[-1] *= p
+            stderr[-1] *= p       # from the fit's own: the scale's variance may overflow
+            with np.errstate(over="ignore"):
+                cov[-1, :] *= p
+                cov[:, -1] *= p
+        ll = f.loglike - f.n * math.log(p)
+        kw = dict(f.dist.kwds)
+        kw["scale"] = kw.get("scale", 1.0) * p
+        return dataclasses.replace(
+            f, dist=self.gen(*f.dist.args, **kw), theta=theta, cov=cov, stderr=stderr, loglike=ll,
+            aic=2 * self.k - 2 * ll, bic=self.k * math.log(f.n) - 2 * ll, unit=f.unit * p,
+            threshold=threshold, upper=upper,
+            message=f.message + f"; fitted in units of 2^{math.frexp(p)[1] - 1}")
+
+
+#: the public name of the base of the forms
+ScaleForm = _ScaleForm

@@ -1,0 +1,285 @@
+r"""The form of Blair et al. (the paper's Eq. 4) as a distribution and a family.
+
+``a (1 - b exp(-c x^2)) exp(-d x)`` with ``a`` the normalizer (:data:`blair`, ``b <= 1``,
+``c, d > 0``); ``b = 1, c -> 0`` tends to ``c x^2 exp(-d x)``, the gamma with ``k = 3``, and
+every method stays exact there. Closed forms: with ``y = d/(2 sqrt c)``, ``J = sqrt(pi)
+erfcx(y)/(2 sqrt c) = int exp(-c x^2 - d x)`` and ``K = 1/d - J = g(y)/(2 sqrt c)``, ``g(y)
+= 1/y - sqrt(pi) erfcx(y)`` (an asymptotic series for ``y >= 7``, where the difference
+cancels), ``Z = (1-b)/d + b K`` for ``b >= 0`` (a sum of positive terms) and ``1/d - b J``
+for ``b < 0``. The survival function is ``exp(-d x) [1/d - b exp(-c x^2) J(y')] / Z`` with
+``y' = y + sqrt(c) x``, rearranged into positive terms the same way. Declared: the
+exponential is this form at ``b = 0``, where ``c`` is not identified (non-regular, Davies
+1977: a parametric bootstrap). Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel,
+I. Procaccia and S. Roy, *Force Distributions in Frictional Granular Media*.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special as sc
+from scipy import stats
+
+from ..marginal import maxent_marginal
+from ._scaleform import _ScaleForm, _lognorm
+from ._shapes import _CheckedFreeze, _check_shapes
+from .base import Nesting, register
+
+__all__ = ["blair", "blair_gen", "BlairFamily"]
+
+_SQRT_PI = math.sqrt(math.pi)
+_Y_SERIES = 7.0     # from here on g(y) and the Blair moments come from their asymptotic series
+_N_SERIES = 40
+
+
+def _series_s(z2):
+    """``S = (1 - sqrt(pi) y erfcx(y)) / z2 = sum_k>=1 (-1)^(k-1) (2k-1)!! z2^(k-1)``,
+    ``z2 = 1/(2 y^2)`` (the asymptotic series, ``_N_SERIES`` terms; ``S -> 1`` as ``z2 -> 0``)."""
+    z2 = np.asarray(z2, dtype=float)
+    term = np.ones_like(z2)
+    acc = term.copy()
+    for k in range(2, _N_SERIES + 1):
+        term = -term * (2 * k - 1) * z2
+        acc = acc + term
+    return acc
+
+
+def _series_a(z2):
+    """``A = sqrt(pi) y erfcx(y) = 1 - z2 S`` (the same series; ``A -> 1``)."""
+    return 1.0 - z2 * _series_s(z2)
+
+
+def _log_h(x, b, c):
+    """``log(1 - b exp(-c x^2))`` as a sum of terms of one sign: for ``0 <= b <= 1``,
+    ``log((1 - b) + b (1 - e^{-u}))`` with ``log(1 - e^{-u}) = log u`` where ``u = c x^2``
+    underflows (``b = 1``, ``c -> 0``: ``2 log x + log c``)."""
+    x, b, c = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c)))
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        u = c * x * x
+        lu = np.where(u > 1e-300, np.log(-np.expm1(-u)), np.log(c) + 2.0 * np.log(x))
+        pos = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lu)
+        neg = np.log1p(-b * np.exp(-u))
+    return np.where(b >= 0, pos, neg)
+
+
+# --------------------------------------------------------------------------- Blair et al.
+# Everything in t = d x, where the form is (1 - b exp(-gamma t^2)) exp(-t) with
+# gamma = c / d^2 = 1/(4 y^2) alone: d is a pure scale. For y >= _Y_SERIES every dip term is
+# gamma times an asymptotic series in z2 = 1/(2 y^2) = 2 gamma (which may underflow to 0:
+# then the series is exactly its first term), and gamma itself is carried as log gamma =
+# log c - 2 log d, so nothing underflows as c -> 0 (the gamma-3 limit at b = 1).
+def _g(y):
+    """``1/y - sqrt(pi) erfcx(y)`` for ``y > 0`` (= ``2 sqrt(c) int (1 - e^{-c x^2}) e^{-d x}``)."""
+    y = np.asarray(y, dtype=float)
+    out = np.empty_like(y)
+    big = y >= _Y_SERIES
+    sm = ~big
+    out[sm] = 1.0 / y[sm] - _SQRT_PI * sc.erfcx(y[sm])
+    if big.any():
+        yb = y[big]
+        out[big] = _series_s(0.5 / (yb * yb)) * 0.5 / (yb * yb * yb)
+    return out
+
+
+def _blair_logz(b, c, d):
+    """``log Z`` of the form in ``x`` (the module docstring's ``Z``)."""
+    b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lk = _log_dip_mass(lg, y, big)
+        zp = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lk)
+        # b < 0: 1 - b J_t, J_t = sqrt(pi) erfcx(y) / (2 sqrt gamma) = A(y) in the series
+        jt = np.where(big, _series_a(np.where(big, 2.0 * np.exp(lg), 0.0)),
+                      _SQRT_PI * sc.erfcx(np.where(big, 1.0, y)) * y)
+        zn = np.log1p(-b * jt)
+    return np.where(b >= 0, zp, zn) - ld
+
+
+def _blair_h(x, b, c):
+    """``1 - b exp(-c x^2)``, written as a sum of terms of one sign for ``0 <= b <= 1``."""
+    return (1.0 - b) - b * np.expm1(-c * x * x)
+
+
+def _blair_parts(b, c, d):
+    """``(log d, log gamma, y, big)`` of the parameters, broadcast."""
+    b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (b, c, d)))
+    with np.errstate(divide="ignore", over="ignore"):
+        ld = np.log(d)
+        lg = np.log(c) - 2.0 * ld
+        y = 0.5 * np.exp(-0.5 * lg)
+    return b, c, d, ld, lg, y, y >= _Y_SERIES
+
+
+def _log_dip_mass(lg, y, big):
+    """``log K_t``, ``K_t = int_0^inf (1 - e^{-gamma t^2}) e^{-t} dt = g(y)/(2 sqrt gamma)``;
+    ``2 gamma S(y)`` in log space for ``y >= _Y_SERIES``."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        z2 = 2.0 * np.exp(lg)
+        small = math.log(2.0) + lg + np.log(_series_s(np.where(big, z2, 0.0)))
+        direct = np.log(_g(np.where(big, 1.0, y))) - math.log(2.0) - 0.5 * lg
+    return np.where(big, small, direct)
+
+
+class blair_gen(_CheckedFreeze, stats.rv_continuous):
+    r"""The form of Blair et al. (the paper's Eq. 4), normalized on ``[0, inf)``.
+
+    ``p(x) = (1 - b exp(-c x^2)) exp(-d x) / Z``, ``b <= 1`` (so the density is >= 0 at
+    0), ``c > 0``, ``d > 0``; ``Z`` is the module docstring's. ``b = 1`` vanishes
+    quadratically at 0; ``b = 1, c -> 0`` tends to the gamma with ``k = 3`` and rate ``d``.
+    """
+
+    def _argcheck(self, b, c, d):
+        return _check_shapes("blair", "b must be finite and <= 1 (b > 1 makes the density "
+                             "negative near 0), c and d finite and > 0",
+                             (b <= 1) & (c > 0) & (d > 0) & np.isfinite(b) & np.isfinite(c)
+                             & np.isfinite(d), b=b, c=c, d=d)
+
+    def _shape_info(self):
+        I = stats._distn_infrastructure._ShapeInfo
+        return [I("b", False, (-np.inf, 1), (False, True)),
+                I("c", False, (0, np.inf), (False, False)),
+                I("d", False, (0, np.inf), (False, False))]
+
+    def _logpdf(self, x, b, c, d):
+        return _log_h(x, b, c) - d * x - _blair_logz(b, c, d)
+
+    def _pdf(self, x, b, c, d):
+        return np.exp(self._logpdf(x, b, c, d))
+
+    def _logsf(self, x, b, c, d):
+        x, b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c, d)))
+        b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            t = d * x
+            gt = c * x / d                           # gamma t
+            u = c * x * x                            # gamma t^2
+            q = 1.0 + 2.0 * gt
+            # the dip's tail in t: e^t int_t^inf (1 - e^{-gamma s^2}) e^{-s} ds = gamma Q
+            # (small gamma: Q = 2t/q + 2 S(y1)/q^3 + A(y1) t^2 phi(u)/q, y1 = y q,
+            # phi(u) = (1 - e^{-u})/u); else the direct form of the module docstring
+            z21 = np.where(big, 2.0 * np.exp(lg) / (q * q), 0.0)
+            phi = np.where(u > 1e-300, -np.expm1(-u) / u, 1.0)
+            qs = (2.0 * t / q + 2.0 * _series_s(z21) / q**3
+                  + _series_a(z21) * (t * phi) * t / q)
+            lq_small = lg + np.log(qs)
+            sq = np.sqrt(np.exp(lg))
+            y1 = np.where(big, 1.0, y + sq * t)
+            j1 = _SQRT_PI * sc.erfcx(y1) / (2.0 * sq)
+            qd = 2.0 * gt / q + _g(y1) / (2.0 * sq) - j1 * np.expm1(-u)
+            lq = np.where(big, lq_small, np.log(qd))
+            inner_p = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lq)
+            # b < 0: 1 - b e^{-u} J_t(y1), J_t(y1) = A(y1)/q (series) or the direct form
+            jt1 = np.where(big, _series_a(z21) / q, j1)
+            inner_n = np.log1p(-b * np.exp(-u) * jt1)
+            out = -t + np.where(b >= 0, inner_p, inner_n) - (_blair_logz(b, c, d) + ld)
+        return np.minimum(out, 0.0)
+
+    def _sf(self, x, b, c, d):
+        return np.exp(self._logsf(x, b, c, d))
+
+    def _cdf(self, x, b, c, d):
+        return -np.expm1(self._logsf(x, b, c, d))
+
+    def _logcdf(self, x, b, c, d):
+        with np.errstate(divide="ignore"):
+            return np.log(self._cdf(x, b, c, d))
+
+    def _munp(self, n, b, c, d):
+        n = int(n)
+        b, c, d, ld, lg, y, big = _blair_parts(b, c, d)
+        # in t = d x: <x^n> = (num_t / Z_t) / d^n, num_t = (1-b) n! + b M_n (b >= 0) or
+        # n! - b I_n (b < 0); M_n = int t^n (1 - e^{-gamma t^2}) e^{-t}, I_n = n! - M_n
+        fact = math.factorial(n)
+        with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+            gam = np.exp(lg)
+            # small gamma: M_n = gamma sum_j>=1 (-1)^(j+1) gamma^(j-1) (n+2j)!/j!, in log space
+            j = np.arange(1, _N_SERIES + 1)
+            lgb = np.where(big, lg, 0.0)[..., None]
+            lt = ((j - 1) * lgb + sc.gammaln(n + 2 * j + 1) - sc.gammaln(j + 1))
+            series = np.sum(np.where(j % 2 == 1, 1.0, -1.0) * np.exp(lt), axis=-1)
+            lm_small = lg + np.log(series)
+            # otherwise M_n = n! - J_t <t^n>_maxent(1, gamma), J_t = sqrt(pi) erfcx(y)/(2 sqrt gamma)
+            gd = np.where(big, 1.0, gam)
+            jt = _SQRT_PI * sc.erfcx(np.where(big, 1.0, y)) / (2.0 * np.sqrt(gd))
+            i_n = jt * maxent_marginal.moment(n, 1.0, gd)
+            lm = np.where(big, lm_small, np.log(fact - i_n))
+            in_big = fact - np.exp(lm_small)
+            i_n = np.where(big, in_big, i_n)
+            num_p = np.logaddexp(np.log1p(-np.minimum(b, 1.0)) + math.log(fact),
+                                 np.log(np.maximum(b, 0.0)) + lm)
+            num_n = np.log(fact - b * i_n)
+            lnum = np.where(b >= 0, num_p, num_n)
+            return np.exp(lnum - (_blair_logz(b, c, d) + ld) - n * ld)
+
+    def _rvs(self, b, c, d, size=None, random_state=None):
+        b, c, d = (float(np.ravel(v)[0]) for v in (b, c, d))
+        return _blair_sample(b, c, d, int(np.prod(size)) if size is not None else 1,
+                             random_state).reshape(size if size is not None else ())
+
+
+def _blair_sample(b, c, d, n, rng):
+    """Exact draws: a mixture of ``Exp(d)`` and the dip component, the latter by rejection."""
+    sq = math.sqrt(c)
+    y = d / (2.0 * sq)
+    logz = float(_blair_logz(b, c, d))
+    if b < 0:  # (e^{-dx} + |b| e^{-cx^2 - dx}) / Z: exponential and maxent(d, c) parts
+        w_exp = math.exp(-math.log(d) - logz)
+        k = rng.binomial(n, min(w_exp, 1.0))
+        parts = [rng.exponential(1.0 / d, k), maxent_marginal(d, c).rvs(n - k, random_state=rng)]
+        out = np.concatenate(parts)
+        rng.shuffle(out)
+        return out
+    w_exp = math.exp(math.log1p(-b) - math.log(d) - logz) if b < 1 else 0.0
+    k = rng.binomial(n, min(w_exp, 1.0))
+    out = [rng.exponential(1.0 / d, k)]
+    need = n - k
+    gamma_prop = 2.0 * y * y >= 1.0
+    while need > 0:
+        m = max(16, int(need * 1.5) + 16)
+        if gamma_prop:   # (1 - e^{-cx^2}) <= c x^2: propose Gamma(3, 1/d)
+            x = rng.gamma(3.0, 1.0 / d, m)
+            with np.errstate(invalid="ignore", divide="ignore", under="ignore"):
+                u = c * x * x             # underflows for c -> 0: accept (the gamma-3 limit)
+                acc = np.where(u > 1e-300, -np.expm1(-u) / u, 1.0)
+        else:            # (1 - e^{-cx^2}) <= 1: propose Exp(d)
+            x = rng.exponential(1.0 / d, m)
+            acc = -np.expm1(-c * x * x)
+        keep = x[rng.uniform(size=m) < acc][:need]
+        out.append(keep)
+        need -= keep.size
+    res = np.concatenate(out)
+    rng.shuffle(res)
+    return res
+
+
+blair = blair_gen(a=0.0, name="blair", shapes="b, c, d")
+
+
+
+@register("blair")
+class BlairFamily(_ScaleForm):
+    """Blair et al. (the paper's Eq. 4) in ``x = F/unit`` (``unit`` fixed, by default the
+    window's mean force: the paper's mean-normalized forces), parameters ``b, c, d``;
+    ``a`` is the normalizer. No sufficient statistics: the likelihood is a sum over the
+    data (O(n) per parameter set)."""
+
+    name = "blair"
+    gen = blair
+    shape_names = ("b", "c", "d")
+    scaled = False
+    bounds = ((-math.inf, 1.0), (0.0, math.inf), (0.0, math.inf))
+    description = "Blair et al.: (1 - b exp(-c x^2)) exp(-d x) (Eq. 4)"
+    contains = {"exponential": Nesting(2, "non-regular", "b = 0 (c not identified)")}
+
+    def in_domain(self, theta):
+        theta = np.asarray(theta, dtype=float)
+        b, c, d = theta[..., 0], theta[..., 1], theta[..., 2]
+        return np.isfinite(b) & (b <= 1) & (c > 0) & (d > 0) & np.isfinite(c) & np.isfinite(d)
+
+    def _starts(self, win):
+        return [np.array([0.5, 1.0, 1.0]), np.array([0.9, 3.0, 1.5]), np.array([-0.3, 1.0, 1.0])]
+
+    def default_prior(self, win):
+        """``b ~ Uniform(-1, 1)`` (the dip at 0 from none, ``b = 0``, to a zero, ``b = 1``,
+        and a bump of the same size), ``c ~ LogNormal(1, 1.5)``, ``d ~ LogNormal(1, 1)`` in
+        units of the mean force, where the published fits have ``c, d`` of order 1."""
+        return {"b": stats.uniform(-1.0, 2.0), "c": _lognorm(1.0, 1.5), "d": _lognorm(1.0, 1.0)}

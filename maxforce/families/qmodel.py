@@ -1,0 +1,274 @@
+r"""The q-model (the paper's Eq. 3) as a distribution and a family.
+
+``p(x) = k^k x^(k-1) exp(-k x) / Gamma(k)``: the gamma distribution with mean 1
+(:data:`qmodel`); ``k = 1`` is the exponential (declared: ``contains``, an interior point,
+Wilks' chi-square). Paper: V. S. Akella, M. M. Bandi, H. G. E. Hentschel, I. Procaccia and
+S. Roy, *Force Distributions in Frictional Granular Media*.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import special as sc
+from scipy import stats
+
+from ._scaleform import _ScaleForm, _lognorm
+from ._shapes import _CheckedFreeze, _check_shapes
+from .base import Nesting, register
+
+__all__ = ["qmodel", "qmodel_gen", "QModelFamily"]
+
+
+# --------------------------------------------------------------------------- q-model
+_STIRLING = (1.0 / 12, -1.0 / 360, 1.0 / 1260, -1.0 / 1680, 1.0 / 1188, -691.0 / 360360,
+             1.0 / 156, -3617.0 / 122400)
+
+
+_K_STIRLING = 10.0    # from here on k log k - gammaln(k) from Stirling's series (<= 1e-16 abs.)
+
+
+def _stirling_corr(k):
+    """``gammaln(k) - ((k - 1/2) log k - k + log sqrt(2 pi))`` for ``k >= 10`` (Stirling's
+    series, 8 terms: the next, ``< 1e-17`` there, is the error)."""
+    k = np.asarray(k, dtype=float)
+    with np.errstate(over="ignore", under="ignore", divide="ignore"):
+        r = 1.0 / k
+        r2 = r * r
+        acc = np.zeros_like(k)
+        for c in reversed(_STIRLING):
+            acc = acc * r2 + c
+        return acc * r
+
+
+def _log1pmx(t):
+    """``log(1 + t) - t`` for ``t > -1``, without the cancellation near 0: for ``|t| < 1/2``
+    ``-t^2/(2 + t) + 2 sum_j s^(2j+1)/(2j+1)``, ``s = t/(2 + t)`` (``log1p(t) = 2 atanh(s)``;
+    ``s^2 < 1/25``, 16 terms), else the direct difference."""
+    t = np.asarray(t, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        sm = np.abs(t) < 0.5
+        ts = np.where(sm, t, 0.0)
+        sv = ts / (2.0 + ts)
+        s2 = sv * sv
+        acc = np.zeros_like(ts)
+        for j in range(16, 0, -1):
+            acc = acc * s2 + 1.0 / (2 * j + 1)
+        series = -ts * ts / (2.0 + ts) + 2.0 * sv * s2 * acc
+        return np.where(sm, series, np.log1p(t) - t)
+
+
+def _qmodel_norm(k):
+    """``k log k - gammaln(k)`` written as ``k + (1/2) log(k / 2 pi) - corr(k)`` for ``k >= 10``
+    (the direct difference cancels to ``O(log k)`` from ``O(k log k)``: 7 digits lost at
+    k = 1e9), so that the density's constant is exact for every ``k``."""
+    k = np.asarray(k, dtype=float)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        big = k >= _K_STIRLING
+        kb = np.where(big, k, _K_STIRLING)
+        ks = np.where(big, 1.0, k)
+        return np.where(big, 0.5 * np.log(kb / (2.0 * math.pi)) - _stirling_corr(kb),
+                        ks * np.log(ks) - sc.gammaln(ks) - ks), big
+
+
+def _qmodel_logpdf(x, k):
+    """``log p(x) = k log k - gammaln(k) + (k - 1) log x - k x`` (Eq. 3) as
+    ``[k log k - gammaln(k) - k] - log x + k (log x - x + 1)``, the last bracket
+    ``log1pmx(x - 1)`` (:func:`_log1pmx`): exact for ``k`` up to 1e300, where the direct
+    sum of terms of size ``k log k`` cancels to O(1)."""
+    x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+    c, _ = _qmodel_norm(k)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        lx = np.log(x)
+        # log x - x + 1: log1pmx(x - 1) near 1 (x - 1 exact there), directly elsewhere
+        # (x - 1 would round x away below 1/2)
+        near = np.abs(x - 1.0) < 0.5
+        L = np.where(near, _log1pmx(np.where(near, x - 1.0, 0.0)), lx - x + 1.0)
+        out = c - lx + k * L
+        # x = 0: the density is 0, finite (k = 1) or infinite; x = inf: 0
+        zero = x == 0
+        out = np.where(zero, np.where(k > 1, -np.inf, np.where(k == 1, 0.0, np.inf)), out)
+        return np.where(np.isposinf(x), -np.inf, out)
+
+
+def _log_q_tail(x, k, iters=400):
+    """``log Q(k, k x)`` for ``x > 1`` deep in the upper tail, where ``gammaincc``
+    underflows: ``Q(a, y) = y^a e^{-y} / Gamma(a) / (y + 1 - a - 1(1 - a)/(y + 3 - a - ...))``
+    (Legendre's continued fraction, modified Lentz), the prefactor as ``log x + log p(x)``
+    (:func:`_qmodel_logpdf`, exact for every ``k``). ``nan`` where it has not converged in
+    ``iters`` terms (never silently a wrong number)."""
+    a, y = k, k * x
+    tiny = 1e-300
+    bb = y + 1.0 - a
+    c = np.full_like(y, 1.0 / tiny)
+    d = 1.0 / np.where(np.abs(bb) < tiny, tiny, bb)
+    h = d.copy()
+    done = np.zeros(y.shape, dtype=bool)
+    for i in range(1, iters + 1):
+        an = -i * (i - a)
+        bb = bb + 2.0
+        d = an * d + bb
+        d = 1.0 / np.where(np.abs(d) < tiny, tiny, d)
+        c = bb + an / c
+        c = np.where(np.abs(c) < tiny, tiny, c)
+        de = d * c
+        h = np.where(done, h, h * de)
+        done |= np.abs(de - 1.0) < 1e-16
+        if done.all():
+            break
+    out = np.log(x) + _qmodel_logpdf(x, k) + np.log(h)
+    return np.where(done, out, np.nan)
+
+
+def _log_p_head(x, k, iters=2000):
+    """``log P(k, k x)`` for ``x < 1`` deep in the lower tail, where ``gammainc``
+    underflows: ``P(a, y) = y^a e^{-y} / Gamma(a + 1) sum_n y^n / ((a+1)...(a+n))`` (terms
+    falling by at least ``x``), the prefactor as ``log x + log p(x) - log k``; ``nan`` where
+    ``iters`` terms do not converge (``x`` within ~1/sqrt(k) of 1 at huge ``k``)."""
+    a, y = k, k * x
+    term = np.ones_like(y)
+    acc = np.ones_like(y)
+    done = np.zeros(y.shape, dtype=bool)
+    for n in range(1, iters + 1):
+        term = term * y / (a + n)
+        acc = acc + term
+        done |= term < 1e-17 * acc
+        if done.all():
+            break
+    out = np.log(x) + _qmodel_logpdf(x, k) - np.log(k) + np.log(acc)
+    return np.where(done, out, np.nan)
+
+
+
+
+
+
+
+
+class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
+    r"""The q-model force distribution (the paper's Eq. 3): a gamma law with mean 1.
+
+    ``p(x) = k^k x^(k-1) exp(-k x) / Gamma(k)``, ``k > 0``; variance ``1/k``. ``k = 1`` is
+    the exponential; large ``k`` approaches a narrow Gaussian at 1. Sufficient statistics
+    of a sample: ``sum x`` and ``sum log x``.
+    """
+
+    def _argcheck(self, k):
+        return _check_shapes("qmodel", "k must be finite and > 0 (k <= 0 is not normalizable "
+                             "at x = 0)", (k > 0) & np.isfinite(k), k=k)
+
+    def _shape_info(self):
+        return [stats._distn_infrastructure._ShapeInfo("k", False, (0, np.inf), (False, False))]
+
+    def _logpdf(self, x, k):
+        return _qmodel_logpdf(x, k)
+
+    def _pdf(self, x, k):
+        return np.exp(self._logpdf(x, k))
+
+    def _cdf(self, x, k):
+        return sc.gammainc(k, k * x)
+
+    def _sf(self, x, k):
+        return sc.gammaincc(k, k * x)
+
+    def _logsf(self, x, k):
+        x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
+            q = sc.gammaincc(k, k * x)
+            out = np.log(q)
+        deep = (q < 1e-290) & (x > 1.0) & np.isfinite(x)
+        if deep.any():            # where Q underflows: Legendre's continued fraction
+            out[deep] = _log_q_tail(x[deep], k[deep])
+        return out
+
+    def _logcdf(self, x, k):
+        x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+        with np.errstate(divide="ignore", over="ignore", under="ignore"):
+            p = sc.gammainc(k, k * x)
+            out = np.log(p)
+        deep = (p < 1e-290) & (x > 0) & (x < 1.0)
+        if deep.any():            # where P underflows: its power series
+            out[deep] = _log_p_head(x[deep], k[deep])
+        return out
+
+    def _ppf(self, q, k):
+        return sc.gammaincinv(k, q) / k
+
+    def _isf(self, q, k):
+        return sc.gammainccinv(k, q) / k
+
+    def _stats(self, k):
+        return 1.0, 1.0 / k, 2.0 / np.sqrt(k), 6.0 / k
+
+    def _munp(self, n, k):
+        return np.exp(sc.gammaln(k + n) - sc.gammaln(k) - n * np.log(k))
+
+    def _entropy(self, k):
+        return k + sc.gammaln(k) + (1.0 - k) * sc.digamma(k) - np.log(k)
+
+    def _rvs(self, k, size=None, random_state=None):
+        return random_state.standard_gamma(k, size) / k
+
+
+qmodel = qmodel_gen(a=0.0, name="qmodel", shapes="k")
+
+
+@register("q-model", aliases=("qmodel", "q_model"))
+class QModelFamily(_ScaleForm):
+    """The q-model (the paper's Eq. 3), ``k`` and ``scale`` (its mean force). Sufficient
+    statistics about the window's mean ``m`` (``sum L(F/m)``, ``sum (F - m)/m``, ``sum log F``
+    with ``L(v) = log v - v + 1``, exact for any ``k``: see ``_prepare``); the window's mass
+    is a regularized incomplete gamma function, so the likelihood is O(1)."""
+
+    name = "q-model"
+    gen = qmodel
+    shape_names = ("k",)
+    bounds = ((0.0, math.inf), (0.0, math.inf))
+    zero_ok = False
+    description = "the q-model, a gamma law k^k x^(k-1) exp(-k x)/Gamma(k) (Eq. 3)"
+    contains = {"exponential": Nesting(1, "regular", "k = 1")}
+    sbc_prior = {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)}
+
+    def _prepare(self, win):
+        # sufficient statistics about the window's mean m, cancellation-free for any k:
+        # sum_i L(x_i/s) = S1 + n L(m/s) + (1 - m/s) U with L(v) = log v - v + 1,
+        # S1 = sum_i L(x_i/m), U = sum_i (x_i - m)/m (k L is the density's k-dependent part;
+        # the raw sums sum log x, sum x cancel to 1 part in k: the log-likelihood at
+        # k = 1e24 was off by 9e8)
+        x = win.x
+        m = float(x.mean())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = x / m
+            near = np.abs(v - 1.0) < 0.5
+            L = np.where(near, _log1pmx(np.where(near, (x - m) / m, 0.0)), np.log(v) - v + 1.0)
+            win.cache["sumlog"] = float(np.log(x).sum())
+        win.cache.update(m=m, S1=float(L.sum()), U=float(((x - m) / m).sum()),
+                         sum=float(x.sum()))
+
+    def loglike(self, theta, win):
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        th = np.where(ok[..., None], theta, 1.0)
+        k, s = th[..., 0], th[..., 1]
+        n = win.n
+        c = win.cache
+        with np.errstate(all="ignore"):
+            r = c["m"] / s
+            near = np.abs(r - 1.0) < 0.5
+            Lr = np.where(near, _log1pmx(np.where(near, r - 1.0, 0.0)), np.log(r) - r + 1.0)
+            sum_l = c["S1"] + n * Lr + (1.0 - r) * c["U"]
+            ll = (n * _qmodel_norm(k)[0] - c["sumlog"] + k * sum_l
+                  - n * self.log_mass(th, win.threshold, win.upper, win.unit))
+        return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def _starts(self, win):
+        # moments of x / m (m the mean): m^2 / var overflows for forces beyond 1e154
+        m = float(win.x.mean())
+        v = float((win.x / m).var())
+        return [np.array([max(1.0 / v, 0.05) if v > 0 else 1e6, m])]
+
+    def default_prior(self, win):
+        """``k ~ LogNormal(median 2, sigma 1)`` (Thornton's range k = 1 to 12 inside 95%),
+        ``scale ~ LogNormal(median = unit, sigma = 1)``."""
+        return {"k": _lognorm(2.0, 1.0), "scale": self._scale_prior(win)}
