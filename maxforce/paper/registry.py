@@ -19,6 +19,7 @@ from typing import Callable
 
 from scipy import special, stats
 
+from ..errors import ArgumentError
 from .claims import _Result
 from .criteria import equivalence, weighted_trend
 from .numbers import PAPER_TABLE
@@ -98,7 +99,8 @@ def claim(key: str, *, title: str, paper: str, criterion: str, reason: str, coun
     """Register ``judge(claim, d)`` as the claim ``key`` (a decorator); a key is registered once."""
     def deco(judge):
         if key in CLAIMS:
-            raise ValueError(f"claim {key!r} is already registered")
+            raise ArgumentError("maxforce.paper.claim", "key", key,
+                                "a claim key not yet registered (each claim is registered once)")
         CLAIMS[key] = Claim(key, title, paper, criterion, reason, judge, counter)
         return judge
     return deco

@@ -69,7 +69,9 @@ def pack(names, dtype, **values):
     missing = [k for k in names if k not in values]
     extra = sorted(set(values) - set(names))
     if missing or extra:
-        raise ValueError(f"kernel parameters: missing {missing}, unknown {extra}")
+        from maxforce.errors import ArgumentError
+        raise ArgumentError("pack", "values", sorted(values), f"every name of {list(names)} once",
+                            message=f"kernel parameters: missing {missing}, unknown {extra}")
     return np.array([values[k] for k in names], dtype)
 
 
