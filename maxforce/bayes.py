@@ -40,7 +40,7 @@ from .errors import ArgumentError, ConvergenceError
 from .families.base import PriorError, Window, _observed_cov
 
 __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "FaceWarning",
-           "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions",
+           "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions", "reff",
            "SampleAttrs"]
 
 
@@ -446,12 +446,17 @@ def loo(idata, **kwargs):
     estimate from the draws (which treats the flattened walkers as one chain) is not used.
     """
     import arviz as az
+    kwargs.setdefault("pointwise", True)
+    return az.loo(idata, reff=reff(idata), **kwargs)
+
+
+def reff(idata) -> float:
+    """PSIS-LOO's relative efficiency ``mean ESS(tau) / draws`` of a :func:`sample` result
+    (clipped to ``[1e-3, 1]``), the ``reff`` of :func:`loo` and :func:`maxforce.loo.loo`."""
     ess = np.asarray(idata.attrs["ess_tau"], dtype=float)
     post = idata.posterior
     S = post.sizes["chain"] * post.sizes["draw"]
-    reff = float(min(1.0, max(float(np.mean(ess)) / S, 1e-3)))
-    kwargs.setdefault("pointwise", True)
-    return az.loo(idata, reff=reff, **kwargs)
+    return float(min(1.0, max(float(np.mean(ess)) / S, 1e-3)))
 
 
 # --------------------------------------------------------------------------- SBC

@@ -49,6 +49,7 @@ import numpy as np
 from scipy import stats
 
 from . import families as _fam
+from . import loo as _loo
 from .errors import MaxforceError
 from .families.base import Nesting, information_criteria
 
@@ -455,7 +456,7 @@ def _fmt(v, f):
 
 # --------------------------------------------------------------------------- compare
 def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True, alpha=0.05,
-            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP):
+            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP, loo_observations="auto"):
     """Rank force-distribution forms on the same observations and test every pair.
 
     Parameters
@@ -492,6 +493,13 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         nesting and no decision on overlapping pairs. A previous :class:`Comparison`'s
         ``null`` is reused when it holds (same ``n``, models, and window in units of the
         exponential's scale: the bootstrap is then pivotal), else :class:`CompareError`.
+    loo_observations : "auto", None or int
+        PSIS-LOO's accuracy knob (:func:`maxforce.loo.loo`): ``None`` exact (arviz's
+        ``loo`` on the ``draws x n`` pointwise log-likelihood); an integer ``m``: the
+        subsampled difference estimator on ``m`` observations drawn once and shared by
+        every model (memory ``draws x m``, the elpd's ``subsampling_se`` in the table);
+        ``"auto"`` (default): exact up to :data:`maxforce.loo.EXACT_MAX` observations, else
+        :data:`maxforce.loo.DEFAULT_OBSERVATIONS` of them (docs/compare.md, "LOO at scale").
 
     Returns
     -------
@@ -533,7 +541,7 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
             r["d_" + key] = r[key] - lo
     ranked_by = "aic"
     if loo:
-        _add_loo(fitted, rows, seed, sample_kwargs or {})
+        _add_loo(fitted, rows, seed, sample_kwargs or {}, loo_observations)
         ranked_by = "loo"
         rows.sort(key=lambda r: -r["elpd_loo"])
     else:
@@ -626,7 +634,14 @@ def _pairs(names, fitted, alpha, null):
     return out
 
 
-def _add_loo(fitted, rows, seed, kw):
+def _posterior_theta(m):
+    """The posterior draws of ``m`` as ``(S, k)`` rows in the family's coordinates."""
+    post = m.idata.posterior
+    th = np.stack([post[p].values for p in m.fam.param_names], axis=-1)
+    return th.reshape(-1, th.shape[-1])
+
+
+def _add_loo(fitted, rows, seed, kw, observations="auto"):
     import arviz as az
     from . import bayes
     kw = dict(kw)
@@ -641,9 +656,16 @@ def _add_loo(fitted, rows, seed, kw):
     # PSIS-LOO needs the pointwise log-likelihood (draws x n numbers): 2000 draws keep it at
     # 16 kB per contact whatever the chain's length
     kw.setdefault("draws", 2000)
-    kw.setdefault("log_likelihood", True)
+    n = next(iter(fitted.values())).win.n
+    if isinstance(observations, str) and observations == "auto":
+        observations = None if n <= _loo.EXACT_MAX else min(_loo.DEFAULT_OBSERVATIONS, n)
+    subsampled = observations is not None
+    # exact: arviz's loo on the draws x n pointwise log-likelihood; subsampled: never that
+    # matrix (maxforce.loo calls the family's pointwise on the subsample's observations only)
+    kw.setdefault("log_likelihood", not subsampled)
     ss = np.random.SeedSequence(seed)
     elpd = {}
+    first = None
     for (name, m), s in zip(fitted.items(), ss.spawn(len(fitted))):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", bayes.ConvergenceWarning)
@@ -663,15 +685,25 @@ def _add_loo(fitted, rows, seed, kw):
                 "run longer", tau=c.tau, steps=c.steps, needed=c.needed), stacklevel=3)
         with warnings.catch_warnings():   # arviz's high-k warning: ours below names the model
             warnings.filterwarnings("ignore", message="Estimated shape parameter of Pareto")
-            m.loo = bayes.loo(m.idata)
+            if subsampled:
+                m.loo = _loo.loo(lambda t, idx, m=m: m.fam.pointwise(t, m.win.subset(idx)),
+                                 _posterior_theta(m), n, reff=bayes.reff(m.idata),
+                                 observations=observations if first is None else first,
+                                 seed=int(s.generate_state(2)[1]))
+                first = m.loo if first is None else first
+            else:
+                m.loo = bayes.loo(m.idata)
         elpd[name] = m.loo
         if not keep_loglik and "log_likelihood" in m.idata.groups():
             # draws x n numbers (480 MB for 30 000 contacts): the pointwise elpd in m.loo is
             # what the comparison needs, so only one model's matrix is held at a time
             del m.idata.log_likelihood
-    with warnings.catch_warnings():   # arviz's own pandas deprecations: nothing to act on
-        warnings.filterwarnings("ignore", message=".*inplace keyword")
-        table = az.compare(elpd, ic="loo")
+    if subsampled:
+        table = _loo.compare(elpd)   # elpd_diff, dse from the difference estimator
+    else:
+        with warnings.catch_warnings():   # arviz's own pandas deprecations: nothing to act on
+            warnings.filterwarnings("ignore", message=".*inplace keyword")
+            table = az.compare(elpd, ic="loo")
     for r in rows:
         lo = elpd[r["model"]]
         t = table.loc[r["model"]]
@@ -686,6 +718,10 @@ def _add_loo(fitted, rows, seed, kw):
                  pareto_k_max=float(np.max(k)), n_bad_k=nbad, good_k=good,
                  flag=(f"{nbad} obs. with Pareto k > {good:.2f}: LOO unreliable for them"
                        if nbad else ""))
+        if subsampled:
+            r.update(loo_observations=int(lo["subsample_size"]),
+                     subsampling_se=float(lo["subsampling_SE"]),
+                     subsampling_dse=float(t["subsampling_dse"]))
     bad = [f"{r['model']} ({r['n_bad_k']}, max k = {r['pareto_k_max']:.2f})" for r in rows
            if r["n_bad_k"]]
     if bad:

@@ -169,6 +169,27 @@ def test_loo_ranking_and_pareto_k_flag(monkeypatch):
     assert len(ours) == 1 and set(ours[0].models) == {r["model"] for r in bad}
 
 
+def test_subsampled_loo_in_compare_agrees_with_exact():
+    """compare(loo_observations=m): the subsampled difference estimator (maxforce.loo) on
+    one subsample shared by the models, never the draws x n matrix: each elpd within 4 of
+    its subsampling s.e. (plus the two posteriors' own Monte Carlo spread, 0.5) of the exact
+    PSIS-LOO on the same data and seed, the same ranking, elpd_diff within its s.e.s."""
+    x = maxforce.qmodel(3.0).rvs(800, random_state=np.random.default_rng(4))
+    kw = dict(sample_kwargs=dict(steps=300), bootstrap=0, seed=2)
+    exact = maxforce.compare(x, ["exponential", "q-model"], loo_observations=None, **kw)
+    sub = maxforce.compare(x, ["exponential", "q-model"], loo_observations=200, **kw)
+    assert [r["model"] for r in sub.rows] == [r["model"] for r in exact.rows] == ["q-model", "exponential"]
+    ex = {r["model"]: r for r in exact.rows}
+    for r in sub.rows:
+        assert r["loo_observations"] == 200 and r["subsampling_se"] > 0
+        assert "subsampling_se" not in ex[r["model"]]
+        assert abs(r["elpd_loo"] - ex[r["model"]]["elpd_loo"]) < 4 * r["subsampling_se"] + 0.5, r
+        assert "log_likelihood" not in sub.models[r["model"]].idata.groups()
+    d_sub, d_ex = sub.rows[1]["d_loo"], exact.rows[1]["d_loo"]
+    assert abs(d_sub - d_ex) < 4 * sub.rows[1]["subsampling_dse"] + 0.5
+    assert d_sub > 3 * sub.rows[1]["dse"]
+
+
 def test_loo_step_cap_warns_naming_the_model():
     x = maxforce.qmodel(3.0).rvs(400, random_state=np.random.default_rng(2))
     with pytest.warns(ConvergenceWarning) as w:

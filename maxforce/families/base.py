@@ -198,6 +198,17 @@ class Window:
     def n(self) -> int:
         return int(self.x.shape[0])
 
+    def subset(self, idx) -> "Window":
+        """The window of observations ``idx`` only (a subsample, :mod:`maxforce.loo`): ``x``
+        and every per-observation array of ``cache`` (first axis of length ``n``) taken at
+        ``idx``; the window's limits, unit and the other cached numbers are kept, so a
+        family's ``pointwise`` on it gives those columns of ``pointwise`` on the whole."""
+        idx = np.asarray(idx, dtype=np.int64)
+        n = self.n
+        cache = {k: (v[idx] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n else v)
+                 for k, v in self.cache.items()}
+        return Window(self.x[idx], self.threshold, self.upper, self.unit, self.n_excluded, cache)
+
 
 def _as_forces(data, which="fn"):
     """Raw magnitudes from an array, a ``Contacts`` or a list of either."""
