@@ -11,6 +11,7 @@ from .errors import (MaxforceError, NoMaxentSolution, FitError, BoundaryFitWarni
 from .marginal import maxent_marginal
 from . import families  # first: the fits import its base, its family modules the fits
 from .fitting import fit_marginal, MarginalFit, MarginalStats, marginal_loglike
+from . import histfit  # noqa: F401  (registers fit_marginal(method="histogram"))
 from .joint import coulomb_joint
 from .jointfit import fit_joint, JointFit, JointStats, joint_loglike
 from .contacts import Contacts

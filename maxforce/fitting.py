@@ -35,7 +35,7 @@ from ._multipliers import Multipliers
 from ._radial import radial_moments
 from ._special import log1mexp
 from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
-from .errors import FitError
+from .errors import ArgumentError, FitError
 from .families.base import FitResult, information_criteria, force_natural, normalized_multipliers
 from .marginal import cumulants, log_sf, maxent_marginal
 
@@ -210,6 +210,17 @@ def _validate(forces, threshold, upper, unit=1.0):
     return x, g, t, u, total
 
 
+#: ``fit_marginal``'s methods beyond the MLE: :mod:`maxforce.histfit` registers its dispatch
+#: (``method="histogram"``) when maxforce is imported, so this module imports no consumer.
+_METHODS = {"dispatch": None}
+
+
+def register_method_dispatch(dispatch):
+    """Make ``dispatch(method, forces, threshold=, upper=, options=)`` the handler of
+    ``fit_marginal(..., method=...)`` for every method but the plain MLE (maxforce.histfit's)."""
+    _METHODS["dispatch"] = dispatch
+
+
 def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100, method="mle",
                  **histogram):
     """Fit the maxent marginal (Eq. 21) to raw force magnitudes by maximum likelihood
@@ -256,8 +267,9 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100,
     # fit is the same in any force unit; the result is mapped back to force units at the end
     _check_options(threshold, upper, rtol, maxiter)
     if method != "mle" or histogram:
-        from .histfit import dispatch
-        return dispatch(method, forces, threshold=threshold, upper=upper, options=histogram)
+        if _METHODS["dispatch"] is None:
+            raise ArgumentError("fit_marginal", "method", method, "'mle' (no other method is registered)")
+        return _METHODS["dispatch"](method, forces, threshold=threshold, upper=upper, options=histogram)
     (x,), n_masked = unmasked_forces("fit_marginal", forces)
     c = pow2_unit(x)
     fit = _fit_unit(x, threshold, upper, rtol, maxiter, c)

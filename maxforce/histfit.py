@@ -50,8 +50,8 @@ from ._checks import check_choice, check_positive_int, check_random_state, check
 from ._radial import radial_moments
 from ._special import log1mexp
 from .errors import ArgumentError, FitError
-from .families import window_natural
-from .fitting import MarginalFit, MarginalStats, fit_marginal, marginal_loglike
+from .families.base import window_natural
+from .fitting import MarginalFit, MarginalStats, fit_marginal, marginal_loglike, register_method_dispatch
 from .marginal import log_sf, maxent_marginal
 
 __all__ = ["fit_histogram", "HistogramFit", "unit_mean_multipliers", "METHODS"]
@@ -585,3 +585,6 @@ def dispatch(method, forces, *, threshold=None, upper=None, options=None):
                                         "method='histogram'; the MLE takes no binning")
         return None
     return fit_histogram(forces, threshold=threshold, upper=upper, who="fit_marginal", **options)
+
+
+register_method_dispatch(dispatch)

@@ -98,22 +98,7 @@ class ClaimError(MaxforceError, ValueError):
 
 
 # --------------------------------------------------------------------------- results
-def _plain(x):
-    if dataclasses.is_dataclass(x) and not isinstance(x, type):
-        return {f.name: _plain(getattr(x, f.name)) for f in dataclasses.fields(x)
-                if f.metadata.get("to_dict", True)}
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _plain(x.tolist())
-    if isinstance(x, (np.floating, float)):
-        v = float(x)
-        return v if math.isfinite(v) else None
-    if isinstance(x, (np.integer, np.bool_)):
-        return x.item()
-    return x
+from .._plain import plain as _plain  # noqa: E402  (the one JSON-ready conversion)
 
 
 class _Result:

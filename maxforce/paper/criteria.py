@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, special
 
+from .._plain import plain
 from ..errors import FitError, MaxforceError
 from ..joint import coulomb_joint
 from ..jointfit import JointStats, fit_joint, fit_joint_moments, joint_loglike
@@ -182,8 +183,7 @@ class LRTest:
     redrawn: int = 0
 
     def to_dict(self) -> dict:
-        from .claims import _plain
-        return {k: _plain(getattr(self, k)) for k in self.__dataclass_fields__}
+        return {k: plain(getattr(self, k)) for k in self.__dataclass_fields__}
 
 
 def _lr_joint(stats, fit_natural, start=None):
