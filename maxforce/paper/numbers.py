@@ -23,6 +23,8 @@ __all__ = [
     "LOADING",
     "UNLOADING",
     "PAPER_PRESSURES",
+    "SLIP_LEG_STEPS",
+    "SLIP_LEG_P_MIN",
     "UNDERSHOOT_RTOL",
 ]
 
@@ -65,6 +67,13 @@ LOADING = (20.0, 35.4)
 UNLOADING = (35.4, 20.0, 5.0, 1.0, 0.27)
 #: Every pressure of the paper's simulations, ascending.
 PAPER_PRESSURES = tuple(sorted({TOP_PRESSURE, *LOADING, *UNLOADING}))
+
+#: Not the paper's (it plots N_s from P_max = 35.4 toward 0 without listing its stages): the
+#: slip-count legs of maxforce.paper (:func:`~maxforce.paper.protocol.slip_leg_scene`) load to
+#: P_MAX and decompress in this many geometric steps down to SLIP_LEG_P_MIN (the paper's lowest
+#: pressure, Fig. low), at least the 8 stages below P_max that the N_s criterion needs.
+SLIP_LEG_STEPS = 10
+SLIP_LEG_P_MIN = 0.27
 
 #: Not the paper's: the rule (the demo's, ``maxforce.cli.POOL_RTOL``) by which a snapshot
 #: that ended more than this (relative) from its stage's target (an undershoot) is another

@@ -7,8 +7,10 @@ Distributions in Frictional Granular Media" (the source file carries no arXiv id
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Sequence
 
 import numpy as np
@@ -20,12 +22,14 @@ from .claims import (ClaimError, CorrelationTable, GapTable, MultiplierTable, Or
                      SlipDivergence, _Result, correlation_vs_pressure, coulomb_gap_vs_pressure,
                      multipliers_vs_pressure, origin_density_exponent, paper_comparison,
                      slip_count_divergence)
-from .numbers import LOADING, P_MAX, PAPER_PRESSURES, TOP_PRESSURE, UNDERSHOOT_RTOL, UNLOADING
+from .numbers import (LOADING, P_MAX, PAPER_PRESSURES, SLIP_LEG_P_MIN, SLIP_LEG_STEPS, TOP_PRESSURE,
+                      UNDERSHOOT_RTOL, UNLOADING)
 from .registry import Verdict, verdicts
 
 __all__ = [
     "PAPER_PRESSURES",
     "protocol_scene",
+    "slip_leg_scene",
     "undershoots",
     "split_paths",
     "PathClaims",
@@ -66,6 +70,40 @@ def protocol_scene(*, n: int = 4000, top: float = TOP_PRESSURE, unloading: Seque
                          unloading=un)
     sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un,
                                                                  "slip_log": 0, "drive": drive})
+    return sc.replace(**changes) if changes else sc
+
+
+def slip_leg_scene(*, n: int = 4000, p_max: float = P_MAX, steps: int = SLIP_LEG_STEPS,
+                   p_min: float = SLIP_LEG_P_MIN, loading: Sequence[float] = (), drive: str = "servo",
+                   **changes):
+    """The paper's slip-count leg (Fig. "result"): loaded to the maximum ``p_max`` (the paper's
+    ``P_max = 35.4``), then decompressed in ``steps`` geometric steps down to ``p_min``.
+
+    ``N_s`` is counted from the *loaded* maximum, as the paper does: the leg's top is the
+    state the compression reached, not a state unloaded from a higher pressure (as in
+    :func:`protocol_scene`, whose 35.4 is passed on the way down from 83.5). ``loading``:
+    compression stages below ``p_max`` (ascending; default none, straight from the gas).
+    The N_s criterion (:mod:`maxforce.paper.registry`) needs at least
+    ``MIN_STEPS_BELOW_PMAX = 8`` stages below ``P_max``; ``steps`` below that is refused.
+    Only the loaded maximum is read out as a snapshot (the claim needs the slip-onset counts per
+    stage, kept for every stage; no onset log). ``drive`` and ``changes`` as for
+    :func:`protocol_scene`.
+    """
+    from .registry import MIN_STEPS_BELOW_PMAX
+    if int(steps) != steps or steps < MIN_STEPS_BELOW_PMAX:
+        raise ClaimError(f"slip_leg_scene needs at least {MIN_STEPS_BELOW_PMAX} decompression stages below "
+                         f"P_max (the N_s criterion); got steps = {steps!r}", claim="slip_leg_scene", steps=steps)
+    if not 0 < p_min < p_max:
+        raise ClaimError(f"slip_leg_scene needs 0 < p_min < p_max; got p_min = {p_min!r}, p_max = {p_max!r}",
+                         claim="slip_leg_scene", p_min=p_min, p_max=p_max)
+    lo = sorted(float(x) for x in loading)
+    if lo and lo[-1] >= p_max:
+        raise ClaimError(f"slip_leg_scene: the loading stages {lo} must lie below p_max = {p_max:g}",
+                         claim="slip_leg_scene", loading=lo, p_max=p_max)
+    sc = scenes.paper(packing={"n": int(n)},
+                      protocol={"compress": [*lo, float(p_max)], "decompress_steps": int(steps),
+                                "p_min": float(p_min), "snapshot_at": [float(p_max)], "slip_log": 0,
+                                "drive": drive})
     return sc.replace(**changes) if changes else sc
 
 
@@ -150,7 +188,8 @@ class Reproduction(_Result):
 
     ``paths`` maps ``"loading"``/``"unloading"`` to :class:`PathClaims`; ``slips`` is the
     :class:`SlipDivergence` of the decompression legs (``None`` with ``note`` when the
-    runs did not count slips); ``table`` the multipliers beside the paper's for each path;
+    runs did not count slips), from the legs named in ``slip_protocol`` (the loaded-maximum legs
+    of :func:`slip_leg_scene`, or the main protocol's unloading path); ``table`` the multipliers beside the paper's for each path;
     ``undershoots`` the snapshots left out by :func:`undershoots`; ``lc_test`` the bootstrap
     replicates of the ``lc = 0`` test (0: not run)."""
 
@@ -163,6 +202,7 @@ class Reproduction(_Result):
     note: str = ""
     undershoots: int = 0
     lc_test: int = 0
+    slip_protocol: str = ""
 
     def verdicts(self) -> list:
         """Every claim beside the measurement: :func:`verdicts`."""
@@ -182,20 +222,27 @@ class Reproduction(_Result):
                            for v in self.verdicts()),
                  "marginal multipliers beside the paper's (Figs. comsim1, comsim2, low):", self.table()]
         parts += [str(pc) for pc in self.paths.values()]
-        parts.append(str(self.slips) if self.slips is not None else f"N_s(P): {self.note}")
+        if self.slips is not None:
+            parts.append((f"N_s(P) on {self.slip_protocol}:\n" if self.slip_protocol else "") + str(self.slips))
+        else:
+            parts.append(f"N_s(P): {self.note}")
         return "\n\n".join(parts)
 
 
 def evaluate(runs, *, band: float = 0.05, p_max: float | None = P_MAX, scene=None,
              wall_time: float | None = None, lc_test: int = 19,
-             undershoot_rtol: float | None = UNDERSHOOT_RTOL) -> Reproduction:
+             undershoot_rtol: float | None = UNDERSHOOT_RTOL, slip_legs=None) -> Reproduction:
     """Evaluate every claim on simulated runs (an ``Ensemble`` or a sequence of ``Run``).
 
     ``p_max``: where ``N_s`` starts counting (the paper's average ``P_max = 35.4``; ``None``:
     each leg's first decompression stage). ``lc_test``: bootstrap replicates of the test of
     ``lc = 0`` on the unloading path (:func:`~maxforce.paper.criteria.lc_lr_test`; 0: none).
     ``undershoot_rtol``: snapshots more than this from their stage's target are left out
-    (:func:`undershoots`, the demo's rule) and counted; ``None`` keeps every snapshot."""
+    (:func:`undershoots`, the demo's rule) and counted; ``None`` keeps every snapshot.
+    ``slip_legs``: separate decompression legs from a *loaded* maximum (runs of
+    :func:`slip_leg_scene`, an ``Ensemble`` or a sequence of ``Run``) for the ``N_s`` claim, counted
+    from each leg's own maximum (``p_max`` then applies only without them); ``None``: ``N_s`` on
+    the unloading path of ``runs``, counted from ``p_max``."""
     rl = list(runs.runs if hasattr(runs, "runs") else runs)
     if not rl:
         raise ClaimError("evaluate needs at least one run", claim="evaluate", legs=0)
@@ -203,17 +250,28 @@ def evaluate(runs, *, band: float = 0.05, p_max: float | None = P_MAX, scene=Non
     split = split_paths(rl, keep=keep)
     paths = {k: _path_claims(k, v, band, lc_test if k == "unloading" else 0) for k, v in split.items() if v}
     slips, note = None, ""
+    if slip_legs is not None:
+        sl = list(slip_legs.runs if hasattr(slip_legs, "runs") else slip_legs)
+        top = max(sl[0].scene.protocol.compress) if sl and hasattr(sl[0], "scene") else math.nan
+        where = (f"{len(sl)} separate legs from the loaded maximum P = {top:g} "
+                 f"(N = {sl[0].scene.packing.n})" if sl and hasattr(sl[0], "scene") else f"{len(sl)} separate legs")
+        legs_p = (sl, None)
+    else:
+        where = (f"the unloading path, counted from P_max = {p_max:g}" if p_max is not None
+                 else "the unloading path, from its first stage")
+        legs_p = (rl, p_max)
     try:
-        slips = slip_count_divergence(rl, p_max=p_max)
+        slips = slip_count_divergence(legs_p[0], p_max=legs_p[1])
     except MaxforceError as e:  # no slips measured, or no decompression leg
         note = str(e)
     sc = scene if scene is not None else rl[0].scene
     return Reproduction(sc.packing.n, len(rl), sc.to_dict(), paths, slips, wall_time, note, left,
-                        int(lc_test) if "unloading" in paths else 0)
+                        int(lc_test) if "unloading" in paths else 0, where)
 
 
 def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None, progress: bool = False,
-              band: float = 0.05, p_max: float | None = P_MAX, lc_test: int = 19) -> Reproduction:
+              band: float = 0.05, p_max: float | None = P_MAX, lc_test: int = 19, slip_scene=None,
+              slip_legs: int | None = None) -> Reproduction:
     """Run the paper's protocol as ``legs`` independent packings through
     :func:`~maxforce.simulate_ensemble` and evaluate every claim.
 
@@ -229,9 +287,21 @@ def reproduce(scene=None, legs: int = 10, *, executor=None, checkpoint_dir=None,
     executor, checkpoint_dir, progress
         As for :func:`~maxforce.simulate_ensemble` (local processes, a dask ``Client``;
         per-run checkpoints so an interrupted reproduction resumes).
+    slip_scene : Scene or True, optional
+        The ``N_s`` claim on separate legs from a *loaded* maximum, as the paper counts it:
+        a :func:`slip_leg_scene` (``True``: ``slip_leg_scene`` at the scene's N and drive),
+        run as ``slip_legs`` (default ``legs``) further packings; ``None``: ``N_s`` on the
+        unloading path of ``scene`` from ``p_max``.
     """
     scene = protocol_scene() if scene is None else scene
+    if slip_scene is True:
+        slip_scene = slip_leg_scene(n=scene.packing.n, drive=scene.protocol.drive, seed=scene.seed + 1)
     t0 = time.perf_counter()
     ens = simulate_ensemble(scene, legs, executor, progress=progress, checkpoint_dir=checkpoint_dir)
+    sl = None
+    if slip_scene is not None:
+        ck = None if checkpoint_dir is None else Path(checkpoint_dir) / "slip_legs"
+        sl = simulate_ensemble(slip_scene, legs if slip_legs is None else int(slip_legs), executor,
+                               progress=progress, checkpoint_dir=ck)
     return evaluate(ens, band=band, p_max=p_max, scene=scene, wall_time=time.perf_counter() - t0,
-                    lc_test=lc_test)
+                    lc_test=lc_test, slip_legs=sl)
