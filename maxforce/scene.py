@@ -26,7 +26,7 @@ TOML layout (every key optional; defaults are the fields' defaults)::
     seed = 0
     measure = ["forces", "stress", "walls", "slips"]
     [packing]   # n, diameters, fractions, density
-    [box]       # aspect, phi0, moving
+    [box]       # aspect, phi0, moving, placement, number_density
     [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity,
                 # damping_model, restitution, wall_damping, rotational_damping, inertia, coulomb
     [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed,
@@ -47,7 +47,8 @@ from typing import Any, Mapping
 from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
-           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DRIVES", "DT_RULES", "EFFECTS"]
+           "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DRIVES", "DT_RULES", "EFFECTS",
+           "PLACEMENTS", "PAPER_NUMBER_DENSITY"]
 
 #: What a scene can ask to measure.
 MEASUREMENTS = ("forces", "stress", "walls", "slips")
@@ -59,6 +60,11 @@ DAMPING_MODELS = ("paper", "restitution")
 CONTROLS = ("mean", "top")
 #: How the walls are driven (``Protocol.drive``): a force servo, or fixed displacement steps.
 DRIVES = ("servo", "strain")
+#: Initial placements (``Box.placement``): the loose gas at ``phi0``, or the paper's random
+#: placement in its box at its number density.
+PLACEMENTS = ("gas", "random")
+#: The paper's number density: 4000 disks in its 57 x 102 box ("Numerical Simulations").
+PAPER_NUMBER_DENSITY = 4000 / (57 * 102)
 #: How the time step follows the stages when ``accuracy.dt`` is unset (``Accuracy.dt_rule``).
 DT_RULES = ("stage", "run")
 #: Default servo time constant and target ramp, in elastic crossing times of the box
@@ -152,11 +158,24 @@ class Box:
     """The container: a rectangle of height/width ``aspect`` holding the loose packing at
     packing fraction ``phi0``; walls in ``moving`` are driven to the target pressure, by the
     servo or in displacement steps (``protocol.drive``; ``("top",)``: uniaxial, the transverse
-    walls fixed)."""
+    walls fixed).
+
+    ``placement``: ``"gas"`` (default: random sequential addition of non-overlapping disks
+    into the loose box at ``phi0``) or ``"random"`` (the paper's "placed randomly" in its
+    57 x 102 box: the box holds ``number_density`` disks per unit area, ``None`` the paper's
+    4000 / (57 x 102) = 0.688, i.e. 57 x 102 at N = 4000 and the same density at any N; the
+    positions are uniform, then their overlaps removed by minimising the overlap energy, none
+    left above 1e-6 small diameters; at the paper's bidisperse mix this is packing fraction
+    0.80; ``phi0`` then does not apply). Quasi-2D: the paper's box is 1.4 (the large diameter)
+    thick, one layer of its spheres; the driver places disks in the plane (without the small
+    spheres' 0.4 of play in z, which would let their projections overlap).
+    """
 
     aspect: float = 102 / 57
     phi0: float = 0.45
     moving: tuple[str, ...] = ("top",)
+    placement: str = "gas"
+    number_density: float | None = None
 
     def __post_init__(self):
         s = object.__setattr__
@@ -168,6 +187,18 @@ class Box:
             raise _err("box.moving", self.moving,
                        "must list distinct walls among 'top' and 'right' (bottom and left stay fixed)")
         s(self, "moving", tuple(w for w in ("top", "right") if w in m))
+        _choice("box.placement", self.placement, PLACEMENTS)
+        if self.number_density is not None:
+            if self.placement != "random":
+                raise _err("box.number_density", self.number_density,
+                           "applies to placement = 'random' only (the gas is set by box.phi0)")
+            s(self, "number_density", _num("box.number_density", self.number_density, lo=0, lo_open=True))
+
+    @property
+    def number_density_(self) -> float:
+        """Disks per unit area of the initial box with ``placement = "random"`` (default the
+        paper's ``PAPER_NUMBER_DENSITY``)."""
+        return PAPER_NUMBER_DENSITY if self.number_density is None else self.number_density
 
 
 @dataclass(frozen=True)
