@@ -30,12 +30,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ArgumentError, DataError
+from .paper.numbers import UNDERSHOOT_RTOL
 
 __all__ = ["POOL_RTOL", "SnapshotGroup", "Grouping", "group_snapshots", "cluster_pressures"]
 
 #: Snapshots are pooled when their pressures agree within this (relative): a packing whose stage
 #: ended further from its target, or a state further from the group's highest, is another state.
-POOL_RTOL = 0.05
+POOL_RTOL = UNDERSHOOT_RTOL
 
 _BY = ("auto", "pressure", "step", "all")
 

@@ -16,6 +16,7 @@ import numpy as np
 from . import families as _fam
 from .comparison import BOOTSTRAP, DEFAULT_MODELS, NESTED, compare
 from .marginal import maxent_marginal
+from .paper.numbers import EXPERIMENT_TABLE
 
 __all__ = ["recovery", "paper_truths"]
 
@@ -29,7 +30,7 @@ def paper_truths(n=50_000, seed=0, forms=("exponential", "q-model", "radjai-roux
     fitted to ``n`` draws from it): the laws a user would meet when these forms compete on
     the paper's data.
     """
-    ref = maxent_marginal(-0.65, 0.58)
+    ref = maxent_marginal(*EXPERIMENT_TABLE[(0.4, 76.0)]["normal"])
     x = np.asarray(ref.rvs(n, random_state=np.random.default_rng(seed)))
     out = {"maxent": ref}
     for name in forms:

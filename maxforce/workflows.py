@@ -21,14 +21,16 @@ from pathlib import Path
 from .errors import MaxforceError, NotStaticWarning
 from .grouping import POOL_RTOL, group_snapshots
 
+from .paper.numbers import SIMULATION_TABLE as _SIMULATION_TABLE
+
 __all__ = ["demo", "scene_demo", "fit_files", "guess_source", "collect_files", "UsageError",
            "PAPER_NORMAL", "PAPER_TANGENTIAL", "DEMO_RUNS", "DEMO_RUNS_QUICK", "POOL_RTOL",
            "CLIP_WARN_FRACTION"]
 
 # The paper's fitted multipliers for its simulations at the higher pressure
 # (Figs. comsim1 and comsim2, upper panels).
-PAPER_NORMAL = (-0.99, 0.69)
-PAPER_TANGENTIAL = (0.65, 0.10)
+PAPER_NORMAL = _SIMULATION_TABLE[83.5]["normal"]
+PAPER_TANGENTIAL = _SIMULATION_TABLE[83.5]["tangential"]
 
 # Packings in the demo's ensemble. Measured (benchmarks/bench_fit.py demo-size, docs/report.md):
 # the pooled fit's standard error of la_n at the highest pressure is 0.22 for one packing,
