@@ -62,8 +62,11 @@ SBC_PRIORS = {name: fam.sbc_prior for name, fam in _fam.registered().items()
 
 
 class ConvergenceWarning(UserWarning):
-    """``steps="auto"`` reached the step cap before the chain was ``n_tau`` autocorrelation
-    times long. Raise ``max_steps`` (or accept fewer ``tau``).
+    """The chain is shorter than it should be: ``steps="auto"`` reached the step cap before
+    the chain was ``n_tau`` autocorrelation times long (raise ``max_steps``), or a fixed
+    ``steps`` gave a chain shorter than ``n_tau`` autocorrelation times (its spread and tails
+    are not yet the posterior's: at 10 steps a maxent ``sd`` came out half the true one; give
+    more steps or ``steps="auto"``).
 
     Attributes
     ----------
@@ -361,6 +364,15 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
             f"{np.round(taus.max(axis=0), 1).tolist()} steps); n_tau={n_tau} needs "
             f"{int(n_tau * tau_max)}: raise max_steps", tau=taus.max(axis=0), steps=L,
             needed=int(n_tau * tau_max)), stacklevel=2)
+    short = steps != "auto" and min(lengths) < n_tau * tau_max
+    if short:
+        L = min(lengths)
+        warnings.warn(ConvergenceWarning(
+            f"sample({fam.name!r}): steps={L} is {L / tau_max:.1f} autocorrelation times (tau = "
+            f"{np.round(taus.max(axis=0), 1).tolist()} steps, itself underestimated on a short "
+            f"chain), fewer than n_tau={n_tau}: the posterior's spread is not yet measured "
+            f"(converged = 0); give at least {int(n_tau * tau_max)} steps, or steps='auto'",
+            tau=taus.max(axis=0), steps=L, needed=int(n_tau * tau_max)), stacklevel=2)
     if burn >= min(lengths) - 2:
         burn = min(lengths) // 2
     if draws is not None:
@@ -423,7 +435,9 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         reported=list(fam.reported_names), tau_max=tau_max,
         n_tau_target=float(n_tau), burn=burn, thin=thin, steps=min(lengths), walkers=nw,
         ess_tau=[ess[p] for p in fam.param_names],
-        converged=int(not any(r[3] for r in runs)),
+        # converged: the chain is n_tau autocorrelation times long (steps="auto" without the
+        # cap, or fixed steps that long)
+        converged=int(not any(r[3] for r in runs) and not short),
         sampling_time=float(sum(r[2] for r in runs)),
         acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
         threshold=float(win.threshold), upper=float(win.upper),

@@ -678,11 +678,13 @@ def _add_loo(fitted, rows, seed, kw, observations="auto"):
         if capped:
             c = capped[0]
             warnings.warn(bayes.ConvergenceWarning(
-                f"compare: the LOO posterior of {name!r} stopped at the step cap max_steps="
-                f"{kw['max_steps']} with its chain {m.idata.attrs['n_tau']:.1f} autocorrelation "
+                f"compare: the LOO posterior of {name!r} "
+                + (f"stopped at the step cap max_steps={kw['max_steps']}" if kw["steps"] == "auto"
+                   else f"ran steps={kw['steps']}")
+                + f" with its chain {m.idata.attrs['n_tau']:.1f} autocorrelation "
                 f"times long (n_tau = {kw['n_tau']} wanted, {c.needed} steps): its elpd_loo "
-                "rests on fewer effective draws; pass sample_kwargs=dict(max_steps=...) to "
-                "run longer", tau=c.tau, steps=c.steps, needed=c.needed), stacklevel=3)
+                "rests on fewer effective draws; pass sample_kwargs=dict(max_steps=...) "
+                "(or more steps) to run longer", tau=c.tau, steps=c.steps, needed=c.needed), stacklevel=3)
         with warnings.catch_warnings():   # arviz's high-k warning: ours below names the model
             warnings.filterwarnings("ignore", message="Estimated shape parameter of Pareto")
             if subsampled:

@@ -85,6 +85,20 @@ def test_step_cap_says_so():
     assert idata.attrs["converged"] == 0 and idata.attrs["n_tau"] < 50
 
 
+def test_a_short_fixed_chain_says_it_is_short():
+    """steps=10 (a couple of autocorrelation times): converged = 0 and a ConvergenceWarning
+    carrying tau (the posterior sd there was half the true one while converged said 1);
+    a fixed chain n_tau times long is converged."""
+    x = maxforce.maxent_marginal(-0.65, 0.58).rvs(300, random_state=np.random.default_rng(3))
+    with pytest.warns(bayes.ConvergenceWarning, match="autocorrelation times") as rec:
+        idata = bayes.sample("maxent", x, seed=1, steps=10, progress=False, predictive=False)
+    w = [r.message for r in rec if isinstance(r.message, bayes.ConvergenceWarning)][0]
+    assert w.steps == 10 and w.steps < 50 * float(np.max(w.tau)) and w.needed > 10
+    assert idata.attrs["converged"] == 0
+    long = bayes.sample("exponential", x, seed=1, steps=3000, progress=False, predictive=False)
+    assert long.attrs["n_tau"] >= 50 and long.attrs["converged"] == 1
+
+
 def test_priors_are_checked_and_replaceable():
     x = maxforce.maxent_marginal(-0.65, 0.58).rvs(400, random_state=np.random.default_rng(2))
     with pytest.raises(bayes.PriorError, match="leaves the domain") as e:
