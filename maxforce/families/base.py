@@ -210,15 +210,47 @@ class Window:
         return Window(self.x[idx], self.threshold, self.upper, self.unit, self.n_excluded, cache)
 
 
-def _as_forces(data, which="fn"):
-    """Raw magnitudes from an array, a ``Contacts`` or a list of either."""
+def _real_1d(a, who, name):
+    """A float copy of one array of force magnitudes with its masked entries left out:
+    ``(x, n_masked)``. Complex or non-numeric input, and arrays of more than one column
+    (``(fn, ft)`` rows given to a marginal family), are an :class:`ArgumentError`."""
+    m = None
+    if np.ma.isMaskedArray(a):
+        m = np.ma.getmaskarray(a)
+        a = np.ma.getdata(a)
+    v = np.asarray(a)
+    if v.dtype.kind not in "biuf":
+        raise ArgumentError(who, name, f"<array of dtype {v.dtype}>",
+                            "an array of real force magnitudes (complex, text and objects are refused)")
+    if v.ndim > 1 and sum(d > 1 for d in v.shape) > 1:
+        raise ArgumentError(who, name, f"<array of shape {v.shape}>",
+                            "a 1-D array of force magnitudes (one component: for (fn, ft) rows "
+                            "pass contacts.fn, or a list of 1-D arrays to pool them)")
+    v = v.astype(float).ravel()
+    if m is None:
+        return v, 0
+    m = np.broadcast_to(m, np.shape(a)).ravel()
+    return v[~m], int(m.sum())
+
+
+def forces_of(data, which="fn", who="family"):
+    """Raw magnitudes from an array, a ``Contacts`` or a list of either, with the number of
+    masked entries left out: ``(x, n_masked)`` (the one input gate of the families' windows,
+    fits and so of ``bayes.sample`` and ``compare``)."""
     if isinstance(data, Contacts):
-        return np.asarray(getattr(data, which), dtype=float)
+        return _real_1d(getattr(data, which), who, which)
     if isinstance(data, (list, tuple)) and data and isinstance(data[0], Contacts):
-        return np.concatenate([np.asarray(getattr(c, which), dtype=float) for c in data])
+        return np.concatenate([np.asarray(getattr(c, which), dtype=float) for c in data]), 0
     if isinstance(data, (list, tuple)) and data and np.ndim(data[0]) > 0:
-        return np.concatenate([np.asarray(d, dtype=float).ravel() for d in data])
-    return np.asarray(data, dtype=float).ravel()
+        parts = [_real_1d(d, who, "data") for d in data]
+        return np.concatenate([p[0] for p in parts]), sum(p[1] for p in parts)
+    return _real_1d(data, who, "data")
+
+
+def _as_forces(data, which="fn"):
+    """Raw magnitudes from an array, a ``Contacts`` or a list of either (masked entries left
+    out; :func:`forces_of` also counts them)."""
+    return forces_of(data, which)[0]
 
 
 def check_limits(threshold, upper, who):
@@ -356,8 +388,9 @@ class Family:
     # -- data --------------------------------------------------------------------------
     def window(self, data, threshold=None, upper=None, unit=None) -> Window:
         """The observations in ``[threshold, upper)`` and their one-pass statistics."""
-        x = _as_forces(data, self.which)
+        x, n_masked = forces_of(data, self.which, self.name)
         t, u, xw, n_ex = check_window(x, threshold, upper, f"{self.name}", minimum=3)
+        n_ex += n_masked
         if unit is None:
             unit = float(xw.mean())
             if not unit > 0:

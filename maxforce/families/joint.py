@@ -17,7 +17,7 @@ from scipy import stats
 
 from .._jointdomain import normalizable_margin
 from ..contacts import COULOMB_FIT_TOL, Contacts
-from ..errors import FitError
+from ..errors import ArgumentError, FitError
 from ..joint import coulomb_joint
 from ..jointfit import JointStats, fit_joint, joint_loglike
 from .base import Family, Window, check_count, check_limits, joint_normalized, register
@@ -66,7 +66,9 @@ class JointFamily(Family):
         return ("ln", "lnn", "lt", "ltt", "lc", "slope", "mean_fn", "mean_ft")
 
     def _pairs(self, data):
+        """``(fn, ft, mu, n_masked)``: rows with a masked entry are left out and counted."""
         mu = self.mu
+        n_masked = 0
         if isinstance(data, Contacts):
             data = [data]
         if isinstance(data, (list, tuple)) and data and isinstance(data[0], Contacts):
@@ -80,21 +82,32 @@ class JointFamily(Family):
             fn = np.concatenate([c.fn for c in data])
             ft = np.concatenate([c.ft for c in data])
         else:
-            arr = np.asarray(data, dtype=float)
+            mask = None
+            if np.ma.isMaskedArray(data):
+                mask = np.ma.getmaskarray(data)
+                data = np.ma.getdata(data)
+            raw = np.asarray(data)
+            if raw.dtype.kind not in "biuf":
+                raise ArgumentError("joint", "data", f"<array of dtype {raw.dtype}>",
+                                    "an (n, 2) array of real (fn, ft) or Contacts")
+            arr = raw.astype(float)
+            if mask is not None and arr.ndim == 2 and mask.shape == arr.shape:
+                n_masked = int(mask.any(axis=1).sum())   # rows with a masked entry: left out
+                arr = arr[~mask.any(axis=1)]
             if arr.ndim != 2 or arr.shape[1] != 2:
                 raise FitError(f"joint: data must be Contacts or an (n, 2) array of (fn, ft); "
                                f"got shape {arr.shape}", reason="shape")
             fn, ft = arr[:, 0], arr[:, 1]
         if mu is None:
             raise FitError("joint: raw (fn, ft) arrays need JointFamily(mu=...)", reason="mu")
-        return fn, ft, float(mu)
+        return fn, ft, float(mu), n_masked
 
     def window(self, data, threshold=None, upper=None, unit=None):
         if upper is not None:
             raise FitError("joint: an upper window limit is not supported (threshold only)",
                            reason="bad_upper", upper=upper)
-        fn, ft, mu = self._pairs(data)
-        n0 = fn.size
+        fn, ft, mu, n_masked = self._pairs(data)
+        n0 = fn.size + n_masked
         check_limits(threshold, None, "joint")
         if threshold is not None:
             keep = fn >= threshold
@@ -191,9 +204,10 @@ class JointFamily(Family):
             f = fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
                           boundary=boundary, on_violation="clip")
             return dataclasses.replace(f, n_excluded=data.n_excluded)
-        fn, ft, mu = self._pairs(data)
-        return fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
-                         on_violation="clip" if self.on_violation == "clip" else "raise")
+        fn, ft, mu, n_masked = self._pairs(data)
+        f = fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
+                      on_violation="clip" if self.on_violation == "clip" else "raise")
+        return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
 
     def theta_of(self, fit, win):
         lam = np.asarray(fit.natural, dtype=float)

@@ -22,7 +22,7 @@ from scipy import optimize, stats
 from ..errors import FitError
 from ..fitting import MarginalStats, fit_marginal, marginal_loglike
 from ..marginal import maxent_marginal
-from .base import (Family, FormFit, Nesting, Window, _as_forces, force_natural,
+from .base import (Family, FormFit, Nesting, Window, _as_forces, forces_of, force_natural,
                    information_criteria, normalized_multipliers, register, window_natural)
 
 __all__ = ["MaxentFamily", "MaxentClosed", "maxent_face"]
@@ -126,7 +126,9 @@ class MaxentFamily(Family):
             f = fit_marginal(data.cache.get("raw", data.x), threshold=data.threshold or None,
                              upper=data.upper if math.isfinite(data.upper) else None)
             return dataclasses.replace(f, n_excluded=data.n_excluded)
-        return fit_marginal(_as_forces(data, self.which), threshold=threshold, upper=upper)
+        x, n_masked = forces_of(data, self.which, self.name)
+        f = fit_marginal(x, threshold=threshold, upper=upper)
+        return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
 
     def theta_of(self, fit, win):
         a, b = fit.natural
