@@ -235,6 +235,8 @@ def test_checkpoint_resume_gives_the_uninterrupted_run(tmp_path, small_run):
         for col in ("fn", "ft", "branch", "force", "sliding"):
             assert np.array_equal(getattr(a, col), getattr(b, col)), col
         assert (a.step, a.time) == (b.step, b.time)
+        # the dimensionless state (P/kn', overlap, phi, Z) survives the checkpoint too
+        assert dict(a.meta) == dict(b.meta) and "p_over_kn" in a.meta
     assert np.array_equal(resumed.events, small_run.events)
     with pytest.raises(maxforce.MaxforceError, match="another scene"):
         maxforce.simulate(SMALL.with_seed(5), checkpoint=ck)

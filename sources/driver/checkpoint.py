@@ -159,4 +159,5 @@ def _contacts(cols: dict, meta: dict) -> Contacts:
     kw = {k: v for k, v in cols.items() if not k.startswith("extra.")}
     return Contacts(**kw, extra={k[6:]: v for k, v in cols.items() if k.startswith("extra.")},
                     step=meta["step"], time=meta["time"], pressure=meta["pressure"], volume=meta["volume"],
-                    mu=meta["mu"], units=meta["units"], provenance=Provenance.from_dict(meta["provenance"]))
+                    mu=meta["mu"], units=meta["units"], meta=meta.get("meta") or {},
+                    provenance=Provenance.from_dict(meta["provenance"]))
