@@ -382,19 +382,27 @@ def markdown(d) -> str:
                        f"| {1 / r['s']:.3g} | {r['chi2']:.1f} / {r['dof']} | {r['p_value']:.2g} "
                        f"| {worst} ({r['pairs'][worst]:.1f}) |")
     if d.get("sizes"):
-        out += ["", "| N | mu | legs | N_s(P_min)/N | pile-up mass (-0.05, 0] at P ~ 35 / 5 / 0.27 "
-                "| CV_n, CV_t at 0.27 | wall (s) |", "|---|---|---|---|---|---|---|"]
+        out += ["", "| N | mu | legs | N_s(P_min)/N | N_s: preferred (p of the log) | pile-up mass at 35.4 / 0.27 "
+                "| its slope per unit log P | CV_n, CV_t at 35.4 | CV_n, CV_t at 0.27 | wall (s) |",
+                "|---|---|---|---|---|---|---|---|---|---|"]
         for c in d["sizes"]:
             ns = c["ns_per_disk"]
-            nsv = "n/a" if ns is None else f"{ns['mean'][-1]:.3g} ± {ns['se'][-1]:.2g} (P = {ns['pressure'][-1]:.2g})"
+            nsv = "n/a" if ns is None else f"{ns['mean'][-1]:.1f} ± {ns['se'][-1]:.1f} (P = {ns['pressure'][-1]:.2g})"
+            pref = "n/a" if ns is None else f"{ns['preferred']} ({ns['p_log']:.2g})"
+            un = [r for r in c["pileup"] if r["pressure"] <= 35.4 * 1.05]
 
-            def at(p):
-                r = min(c["pileup"], key=lambda r: abs(math.log(r["pressure"] / p)))
+            def at(p, rows=un):
+                r = min(rows, key=lambda r: abs(math.log(r["pressure"] / p)))
                 return f"{r['mass']:.3f}"
-            cvs = {r["component"]: r["cv"] for r in c["cv"] if abs(math.log(r["pressure"] / 0.27)) < 0.05}
-            out.append(f"| {c['n']} | {c['mu']:g} | {c['legs']} | {nsv} | {at(35.4)} / {at(5.0)} / {at(0.27)} "
-                       f"| {cvs.get('normal', math.nan):.3f}, {cvs.get('tangential', math.nan):.3f} "
-                       f"| {c['wall_time']:.0f} |")
+
+            def cv(p):
+                rows = [r for r in c["cv"] if abs(math.log(r["pressure"] / p)) < 0.05]
+                v = {r["component"]: r["cv"] for r in rows}
+                return f"{v.get('normal', math.nan):.3f}, {v.get('tangential', math.nan):.3f}"
+            slope = next((v["measured"].rsplit("slope per unit log P", 1)[-1].strip() for v in c["verdicts"]
+                          if v.get("key") == "pile-up"), "n/a")
+            out.append(f"| {c['n']} | {c['mu']:g} | {c['legs']} | {nsv} | {pref} | {at(35.4)} / {at(0.27)} | {slope} "
+                       f"| {cv(35.4)} | {cv(0.27)} | {c['wall_time']:.0f} |")
     return "\n".join(out)
 
 
@@ -406,8 +414,6 @@ def figure(d, path):
     from maxforce.paper.numbers import SIMULATION_TABLE
 
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
-    for c0, (comp, col) in enumerate((("normal", 0), ("tangential", 0))):
-        pass
     for c in d.get("scan", []):
         mk = "o" if c["kt_ratio"] < 1 else "s"
         for P, row in c["fits"].items():
@@ -428,7 +434,7 @@ def figure(d, path):
     ax[0].set_ylabel("la (histogram fit, as fitted)")
     ax[0].set_title("scan (o: kt'/kn' = 2/7, s: 1.2); * paper at best s")
     for r in d.get("scale", []):
-        if "grid" not in r:
+        if "grid" not in r or r.get("model") != "interp":
             continue
         ax[1].plot(10 ** np.array(r["grid"]["log10_s"]), r["grid"]["chi2"],
                    ls="-" if r["kt_ratio"] < 1 else "--",
@@ -436,7 +442,7 @@ def figure(d, path):
     ax[1].set_xscale("log")
     ax[1].set_yscale("log")
     ax[1].set_xlabel("s (our P/kn' = s x paper's P)")
-    ax[1].set_ylabel("chi2")
+    ax[1].set_ylabel("chi2 (interpolated in log s)")
     ax[1].legend(fontsize=6)
     for c in d.get("sizes", []):
         ns = c["ns_per_disk"]
