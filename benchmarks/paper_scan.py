@@ -502,6 +502,8 @@ def main(argv=None) -> int:
         with open(a.json) as f:
             old = json.load(f)
         d["scan"], d["sizes"] = old.get("scan", []), old.get("sizes", [])
+        # the header describes the scan; each size entry carries its own legs
+        d["n"], d["legs"] = old.get("n", d["n"]), old.get("legs", d["legs"])
     done_scan = {(c["kn"], round(c["kt_ratio"], 6)) for c in d["scan"]}
     done_sizes = {(c["n"], c["mu"]) for c in d["sizes"]}
     workers = a.workers or max(1, min(a.legs, os.cpu_count() or 1))
@@ -528,7 +530,7 @@ def main(argv=None) -> int:
         if a.only in (None, "sizes"):
             # friction before the largest N: the costliest configuration last
             ns = sorted(int(n) for n in a.sizes.split(","))
-            plan = ([(n, 0.1) for n in ns[:-1]] + [(a.n, float(m)) for m in a.mus.split(",")]
+            plan = ([(n, 0.1) for n in ns[:-1]] + [(a.n, float(m)) for m in a.mus.split(",") if m]
                     + [(ns[-1], 0.1)])
             for n, mu in plan:
                 if (n, mu) in done_sizes or any(c["n"] == n and c["mu"] == mu for c in d["sizes"]):
