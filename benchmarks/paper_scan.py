@@ -31,6 +31,8 @@ renormalized against the renormalized.
 **Size and friction.** ``benchmarks/reproduce_paper.py``'s reduced stages (10 unloading
 stages below ``P_max``) at ``N`` in :data:`SIZES` and at ``mu`` in :data:`MUS` (N = 500):
 ``N_s(P_min)/N``, the pile-up mass at the Coulomb limit along decompression, and the CVs.
+N = 4000 is left out of the default for its cost; ``--only sizes --sizes 4000 --mus "" --legs 2``
+adds it to a saved ``--json``.
 
 Every configuration is written to ``--json`` as soon as it is done (a partial run keeps its
 numbers; ``--checkpoints DIR`` resumes the legs themselves).
@@ -196,7 +198,9 @@ def scale_fit(s_points, ours: dict, targets: dict, *, n_grid: int = 400, model: 
             "chi2": c0, "dof": dof, "p_value": float(stats.chi2.sf(c0, dof)),
             "pairs": {f"{P:g} {comp}": float(pair_chi2(x0, (P, comp))[0]) for (P, comp) in use},
             "n_pairs": len(use), "range": [10 ** lo, 10 ** hi], "model": model,
-            "grid": {"log10_s": grid.tolist(), "chi2": vals.tolist()}}
+            # every 4th point of the grid, for the figure
+            "grid": {"log10_s": [round(float(x), 4) for x in grid[::4]],
+                     "chi2": [float(f"{v:.4g}") for v in vals[::4]]}}
 
 
 # --------------------------------------------------------------------------- the runs
@@ -464,7 +468,7 @@ def _save(d, path):
     if path:
         tmp = path + ".tmp"
         with open(tmp, "w") as f:
-            json.dump(d, f, indent=1)
+            json.dump(d, f, separators=(",", ":"))
         os.replace(tmp, path)
 
 
