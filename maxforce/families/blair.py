@@ -38,9 +38,13 @@ def _series_s(z2):
     z2 = np.asarray(z2, dtype=float)
     term = np.ones_like(z2)
     acc = term.copy()
+    if not z2.any():              # y below the series' range (the callers pass 0 there): S = 1
+        return acc
     for k in range(2, _N_SERIES + 1):
         term = -term * (2 * k - 1) * z2
         acc = acc + term
+        if not (np.abs(term) > 1e-17 * np.abs(acc)).any():   # the rest is below rounding
+            break
     return acc
 
 
@@ -55,11 +59,19 @@ def _log_h(x, b, c):
     underflows (``b = 1``, ``c -> 0``: ``2 log x + log c``)."""
     x, b, c = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (x, b, c)))
     with np.errstate(divide="ignore", invalid="ignore", over="ignore", under="ignore"):
+        # h = (1 - b) - b expm1(-u) is a sum of terms of one sign (b <= 1), so its log is
+        # right wherever h is a normal number; only there h underflowed is the log form needed
         u = c * x * x
-        lu = np.where(u > 1e-300, np.log(-np.expm1(-u)), np.log(c) + 2.0 * np.log(x))
-        pos = np.logaddexp(np.log1p(-np.minimum(b, 1.0)), np.log(np.maximum(b, 0.0)) + lu)
-        neg = np.log1p(-b * np.exp(-u))
-    return np.where(b >= 0, pos, neg)
+        out = np.log((1.0 - b) - b * np.expm1(-u))
+        far = ~(out > -700.0)
+        if far.any():
+            xf, bf, cf, uf = x[far], b[far], c[far], u[far]
+            lu = np.where(uf > 1e-300, np.log(-np.expm1(-uf)), np.log(cf) + 2.0 * np.log(xf))
+            pos = np.logaddexp(np.log1p(-np.minimum(bf, 1.0)), np.log(np.maximum(bf, 0.0)) + lu)
+            neg = np.log1p(-bf * np.exp(-uf))
+            out = np.array(out, copy=True)
+            out[far] = np.where(bf >= 0, pos, neg)
+    return out
 
 
 # --------------------------------------------------------------------------- Blair et al.
@@ -119,6 +131,18 @@ def _log_dip_mass(lg, y, big):
     return np.where(big, small, direct)
 
 
+def _logz_of_rows(b, c, d):
+    """:func:`_blair_logz` where scipy hands the shapes broadcast to the data's shape: one
+    evaluation when they are one parameter set (a frozen law, a likelihood), else per
+    element (the normalizer's series need not run n times)."""
+    b, c, d = np.broadcast_arrays(*(np.asarray(v, dtype=float) for v in (b, c, d)))
+    if b.size > 1:
+        b0, c0, d0 = b.flat[0], c.flat[0], d.flat[0]
+        if (b == b0).all() and (c == c0).all() and (d == d0).all():
+            return np.full(b.shape, float(_blair_logz(b0, c0, d0)))
+    return _blair_logz(b, c, d)
+
+
 class blair_gen(_CheckedFreeze, stats.rv_continuous):
     r"""The form of Blair et al. (the paper's Eq. 4), normalized on ``[0, inf)``.
 
@@ -140,7 +164,7 @@ class blair_gen(_CheckedFreeze, stats.rv_continuous):
                 I("d", False, (0, np.inf), (False, False))]
 
     def _logpdf(self, x, b, c, d):
-        return _log_h(x, b, c) - d * x - _blair_logz(b, c, d)
+        return _log_h(x, b, c) - d * x - _logz_of_rows(b, c, d)
 
     def _pdf(self, x, b, c, d):
         return np.exp(self._logpdf(x, b, c, d))
