@@ -69,11 +69,10 @@ def read_limits() -> ReadLimits:
 @contextlib.contextmanager
 def limits(**kw):
     """Raise (or lower) the reading limits inside a ``with`` block (iterate the snapshots of
-    ``iter_load`` inside it: the readers are lazy)::
-
-        with maxforce.sources.limits(max_line=16 << 20):
-            snaps = maxforce.load("table", "wide.csv", fn=0, ft=1)
-    """
+    ``iter_load`` inside it: the readers are lazy), e.g.
+    ``with maxforce.sources.limits(max_line=16 << 20): snaps = maxforce.load("table",
+    "wide.csv", fn=0, ft=1)``; ``max_line``, ``max_bytes``, ``max_ratio`` as in
+    :data:`LIMIT_ENV`."""
     unknown = sorted(set(kw) - set(LIMIT_ENV))
     if unknown:
         raise ArgumentError("limits", unknown[0], kw[unknown[0]], f"one of {', '.join(LIMIT_ENV)}")
