@@ -100,7 +100,8 @@ def claim(key: str, *, title: str, paper: str, criterion: str, reason: str, coun
     def deco(judge):
         if key in CLAIMS:
             raise ArgumentError("maxforce.paper.claim", "key", key,
-                                "a claim key not yet registered (each claim is registered once)")
+                                "a claim key not yet registered (each claim is registered once)",
+                                message=f"claim {key!r} is already registered; give another key")
         CLAIMS[key] = Claim(key, title, paper, criterion, reason, judge, counter)
         return judge
     return deco
