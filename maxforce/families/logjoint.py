@@ -67,15 +67,15 @@ class LogJoint:
     def __init__(self, kappa, ln, lnn, lt, ltt, lc, slope, *, tau=0.0, rtol=1e-11):
         # every argument checked before any quadrature (kappa = -inf reached scipy's
         # integrators and came back as "memory allocation failed")
-        kappa = _finite_real(kappa, "log_joint", "kappa", message_hint="a finite real number < 2")
+        kappa = _checks.check_real(kappa, "log_joint", "kappa", lo_open=True, hi_open=True)
         vals = dict(ln=ln, lnn=lnn, lt=lt, ltt=ltt, lc=lc, slope=slope)
         for k, v in vals.items():
-            vals[k] = _finite_real(v, "log_joint", k, message_hint="a finite real number")
+            vals[k] = _checks.check_real(v, "log_joint", k, lo_open=True, hi_open=True)
         ln, lnn, lt, ltt, lc, slope = vals.values()
         if not slope > 0:
             raise ArgumentError("log_joint", "slope", slope,
                                 "a finite real number > 0 (the wedge 0 <= xt <= slope xn)")
-        tau = _finite_real(tau, "log_joint", "tau", message_hint="a finite real number >= 0")
+        tau = _checks.check_real(tau, "log_joint", "tau", lo_open=True, hi_open=True)
         rtol = _checks.check_tolerance(rtol, "log_joint", "rtol", lo=1e-15)
         if not kappa < 2:
             raise FitError(f"log-joint: kappa must be < 2 (xn^-kappa is not integrable at 0 "
@@ -150,19 +150,6 @@ class LogJoint:
         return {"xn": self.moment(1, 0), "xt": self.moment(0, 1), "xn2": self.moment(2, 0),
                 "xt2": self.moment(0, 2), "xnxt": self.moment(1, 1),
                 "logxn": self.mean_log_xn()}
-
-
-def _finite_real(value, who, name, *, message_hint):
-    """``float(value)`` for a finite real scalar (not a bool), else :class:`ArgumentError`."""
-    if isinstance(value, (bool, np.bool_)) or np.ndim(value) != 0:
-        raise ArgumentError(who, name, value, message_hint + " (a scalar)")
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ArgumentError(who, name, value, message_hint) from None
-    if not math.isfinite(v):
-        raise ArgumentError(who, name, value, message_hint)
-    return v
 
 
 def log_joint(kappa, ln, lnn, lt, ltt, lc, slope, *, tau=0.0, rtol=1e-11):
