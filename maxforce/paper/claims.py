@@ -175,15 +175,12 @@ def group_by_pressure(snapshots, *, pressures: Sequence[float] | None = None, mu
             raise ClaimError(f"snapshot {k} has pressure {p!r}; every snapshot needs a positive "
                              "pressure (Contacts.pressure, or pass pressures=)",
                              claim="group_by_pressure", index=k, pressure=p)
-    order = np.argsort(-np.asarray(pressures, float), kind="stable")
-    clusters: list[list[int]] = []
-    for k in order:
-        if clusters and abs(pressures[k] / pressures[clusters[-1][0]] - 1) <= rtol:
-            clusters[-1].append(int(k))
-        else:
-            clusters.append([int(k)])
+    # the one clustering rule, shared with ``maxforce fit``'s grouping (imported here: grouping
+    # reads this package's numbers, so a module-level import would load it half-made)
+    from ..grouping import cluster_pressures
+
     groups = []
-    for ks in clusters:
+    for ks in cluster_pressures(pressures, rtol):
         pg = float(np.mean([pressures[k] for k in ks]))
         parts, dropped, mus = [], 0, set()
         for k in ks:
