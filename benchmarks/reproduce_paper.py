@@ -6,6 +6,7 @@
     python benchmarks/reproduce_paper.py --n 1000 --legs 4 --workers 2 --checkpoints ckpt/ --json out.json
     python benchmarks/reproduce_paper.py --sizes 250,500,1000 --legs 3   # N_s/N against N
     python benchmarks/reproduce_paper.py --judge docs/figures/paper_full.json   # rejudge a saved run
+    python benchmarks/reproduce_paper.py --slip-legs 3   # N_s from a loaded P_max, as the paper counts it
 
 Each leg is one independent packing of ``maxforce.scenes.paper()`` compressed through the
 loading stages to 83.5 (the loading path) and decompressed through the unloading stages (the
@@ -125,6 +126,9 @@ def main(argv=None) -> int:
     ap.add_argument("--paper-stages", action="store_true",
                     help="the paper's stages only (loading 20, 35.4; unloading 35.4, 20, 5, 1, 0.27) instead of "
                          "the finer ones the criteria need")
+    ap.add_argument("--slip-legs", type=int, default=None, metavar="K",
+                    help="count N_s as the paper does, on K further legs decompressed from a *loaded* P_max "
+                         "(maxforce.paper.slip_leg_scene); default: on the unloading path from 83.5")
     a = ap.parse_args(argv)
     if a.judge:
         return judge(a.judge)
@@ -153,8 +157,11 @@ def main(argv=None) -> int:
                 with open(a.json, "w") as f:
                     json.dump({"machine": machine(), "date": time.strftime("%Y-%m-%d"), "sizes": table}, f, indent=1)
             return 0
+        if a.slip_legs is not None and a.slip_legs < 2:
+            ap.error(f"--slip-legs needs at least 2 legs (a mean and its s.e.); got {a.slip_legs}")
         rep = paper.reproduce(scene, legs, executor=executor, checkpoint_dir=a.checkpoints,
-                              progress=a.progress)
+                              progress=a.progress, slip_scene=True if a.slip_legs else None,
+                              slip_legs=a.slip_legs)
     finally:
         if client is not None:
             client.close()
