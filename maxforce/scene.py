@@ -26,7 +26,7 @@ TOML layout (every key optional; defaults are the fields' defaults)::
     seed = 0
     measure = ["forces", "stress", "walls", "slips"]
     [packing]   # n, diameters, fractions, density
-    [box]       # aspect, phi0, moving, placement, number_density
+    [box]       # aspect, phi0, moving, placement, number_density, walls, wall_diameter, wall_spacing
     [physics]   # contact, mu, wall_mu, kn, kt, gamma_n, gamma_t, slip_reset, damping, gravity,
                 # damping_model, restitution, wall_damping, rotational_damping, inertia, coulomb
     [protocol]  # compress, decompress, decompress_steps, p_min, snapshot_at, wall_speed,
@@ -48,7 +48,7 @@ from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
            "MEASUREMENTS", "CONTACT_MODELS", "DAMPING_MODELS", "CONTROLS", "DRIVES", "DT_RULES", "EFFECTS",
-           "PLACEMENTS", "PAPER_NUMBER_DENSITY"]
+           "PLACEMENTS", "PAPER_NUMBER_DENSITY", "WALLS"]
 
 #: What a scene can ask to measure.
 MEASUREMENTS = ("forces", "stress", "walls", "slips")
@@ -63,6 +63,9 @@ DRIVES = ("servo", "strain")
 #: Initial placements (``Box.placement``): the loose gas at ``phi0``, or the paper's random
 #: placement in its box at its number density.
 PLACEMENTS = ("gas", "random")
+#: What the walls are made of (``Box.walls``): flat frictional planes, or rows of grains (the
+#: paper's "side wall made of particles", a rough wall).
+WALLS = ("flat", "particles")
 #: The paper's number density: 4000 disks in its 57 x 102 box ("Numerical Simulations").
 PAPER_NUMBER_DENSITY = 4000 / (57 * 102)
 #: How the time step follows the stages when ``accuracy.dt`` is unset (``Accuracy.dt_rule``).
@@ -88,6 +91,7 @@ EFFECTS = (
     "preparation",          # a preparation stage with its own wall speed and damping
     "decompression",        # the decompression leg
     "gravity",              # a body force
+    "particle_walls",       # walls made of grains (contacts with the wall grains instead of flat walls)
 )
 
 
@@ -166,9 +170,21 @@ class Box:
     4000 / (57 x 102) = 0.688, i.e. 57 x 102 at N = 4000 and the same density at any N; the
     positions are uniform, then their overlaps removed by minimising the overlap energy, none
     left above 1e-6 small diameters; at the paper's bidisperse mix this is packing fraction
-    0.80; ``phi0`` then does not apply). Quasi-2D: the paper's box is 1.4 (the large diameter)
-    thick, one layer of its spheres; the driver places disks in the plane (without the small
-    spheres' 0.4 of play in z, which would let their projections overlap).
+    0.80; ``phi0`` then does not apply).
+
+    ``walls``: ``"flat"`` (default: four frictional planes) or ``"particles"`` (the paper's
+    "side wall made of particles": each wall a straight row of grains of diameter
+    ``wall_diameter`` (``None``: the packing's smallest diameter) at centre-to-centre
+    ``wall_spacing`` (``None``: ``wall_diameter``, touching; from a quarter of
+    ``wall_diameter`` to ``wall_diameter`` plus half the smallest bulk diameter, so that no
+    grain passes between two), whose inner tips touch the wall's line: the grains sit just
+    outside the box and move rigidly with their wall (servo or strain drive); their contacts
+    with the bulk are Hertz-Mindlin contacts with ``wall_mu`` and count as wall contacts;
+    docs/science.md, "Walls made of particles").
+
+    Quasi-2D: the paper's box is 1.4 (the large diameter) thick, one layer of its spheres; the
+    driver places disks in the plane (without the small spheres' 0.4 of play in z, which
+    would let their projections overlap).
     """
 
     aspect: float = 102 / 57
@@ -176,6 +192,9 @@ class Box:
     moving: tuple[str, ...] = ("top",)
     placement: str = "gas"
     number_density: float | None = None
+    walls: str = "flat"
+    wall_diameter: float | None = None
+    wall_spacing: float | None = None
 
     def __post_init__(self):
         s = object.__setattr__
@@ -193,6 +212,20 @@ class Box:
                 raise _err("box.number_density", self.number_density,
                            "applies to placement = 'random' only (the gas is set by box.phi0)")
             s(self, "number_density", _num("box.number_density", self.number_density, lo=0, lo_open=True))
+        _choice("box.walls", self.walls, WALLS)
+        for k in ("wall_diameter", "wall_spacing"):
+            v = getattr(self, k)
+            if v is None:
+                continue
+            if self.walls != "particles":
+                raise _err(f"box.{k}", v, "applies to walls = 'particles' only (flat walls have no grains)")
+            s(self, k, _num(f"box.{k}", v, lo=0, lo_open=True))
+
+    def wall_grain(self, packing: "Packing") -> tuple[float, float]:
+        """``(diameter, spacing)`` of the wall grains of ``walls = "particles"`` with the
+        defaults resolved (the smallest diameter of ``packing``; touching)."""
+        d = min(packing.diameters) if self.wall_diameter is None else self.wall_diameter
+        return d, d if self.wall_spacing is None else self.wall_spacing
 
     @property
     def number_density_(self) -> float:
@@ -542,6 +575,20 @@ class Scene:
         if pr.prepare_damping is not None and pr.prepare_speed is None:
             raise _err("protocol.prepare_damping", pr.prepare_damping, "a preparation damping needs the "
                        "preparation's wall speed, protocol.prepare_speed")
+        if self.box.walls == "particles":
+            if ph.contact != "hertz-mindlin":
+                raise _err("box.walls", self.box.walls, "walls made of particles need contact = 'hertz-mindlin' "
+                           "(their grains are Hertz-Mindlin contacts; the rigid engine has flat walls only)")
+            dw, sp = self.box.wall_grain(self.packing)
+            dmin = min(self.packing.diameters)
+            if sp > dw + 0.5 * dmin:
+                raise _err("box.wall_spacing", self.box.wall_spacing,
+                           f"wall grains of diameter {dw:g} at spacing {sp:g} leave gaps of {sp - dw:g}: at most half "
+                           f"the smallest bulk diameter ({0.5 * dmin:g}) so that no grain passes; lower it")
+            if sp < 0.25 * dw:
+                raise _err("box.wall_spacing", self.box.wall_spacing,
+                           f"wall grains of diameter {dw:g} at spacing {sp:g}: at least a quarter of the wall "
+                           f"diameter ({0.25 * dw:g}; closer rows are a flat wall with many more contacts)")
         if pr.control == "top" and self.box.moving != ("top",):
             raise _err("protocol.control", pr.control, f"'top' controls the top wall's normal stress; it needs "
                        f"box.moving = ['top'] (got {list(self.box.moving)}); use control = 'mean'")
@@ -590,7 +637,8 @@ class Scene:
         ``hertz-mindlin`` with friction; ``slip_accounting`` only when ``slips`` is
         measured; ``contact_readout`` only when ``forces`` or ``stress`` is; ``servo:<wall>``
         (``strain:<wall>`` under ``protocol.drive = "strain"``) only for the walls that move;
-        ``preparation`` only with ``protocol.prepare_speed``; ``decompression`` only with a decompression leg.
+        ``preparation`` only with ``protocol.prepare_speed``; ``decompression`` only with a decompression leg;
+        ``particle_walls`` only with ``box.walls = "particles"``.
         """
         ph = self.physics
         friction = ph.mu > 0 or ph.wall_mu_ > 0
@@ -614,6 +662,8 @@ class Scene:
             e.add("decompression")
         if ph.gravity != (0.0, 0.0):
             e.add("gravity")
+        if self.box.walls == "particles":
+            e.add("particle_walls")
         return frozenset(e)
 
     def time_step(self, pressure: float | None = None) -> float:

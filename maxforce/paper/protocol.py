@@ -44,7 +44,7 @@ __all__ = [
 
 # --------------------------------------------------------------------------- the paper's protocol
 def protocol_scene(*, n: int = 4000, top: float = TOP_PRESSURE, unloading: Sequence[float] = UNLOADING,
-                   loading: Sequence[float] = LOADING, drive: str = "servo", **changes):
+                   loading: Sequence[float] = LOADING, drive: str = "servo", walls: str = "flat", **changes):
     """``maxforce.scenes.paper()`` run through the paper's pressures on both paths.
 
     Compression through ``loading`` (ascending) to ``top`` (the loading path), then
@@ -62,6 +62,9 @@ def protocol_scene(*, n: int = 4000, top: float = TOP_PRESSURE, unloading: Seque
     or ``"strain"`` (the paper's "displacing the boundary particles": fixed displacement steps
     of ``protocol.strain_step``, relaxed to static after each, a snapshot where the measured
     Love-Weber pressure crosses each target; ``protocol.drive`` of the scene, docs/driver.md).
+    ``walls``: ``"flat"`` (default) or ``"particles"``, the paper's "side wall made of particles"
+    (``box.walls``: rows of grains of the small diameter, touching, moved with the wall;
+    ``box.wall_diameter``/``wall_spacing`` through ``changes``).
     """
     lo = sorted(float(x) for x in loading)
     un = sorted((float(x) for x in unloading), reverse=True)
@@ -69,7 +72,8 @@ def protocol_scene(*, n: int = 4000, top: float = TOP_PRESSURE, unloading: Seque
         raise ClaimError("protocol_scene needs at least one unloading pressure", claim="protocol_scene",
                          unloading=un)
     sc = scenes.paper(packing={"n": int(n)}, protocol={"compress": [*lo, float(top)], "decompress": un,
-                                                                 "slip_log": 0, "drive": drive})
+                                                                 "slip_log": 0, "drive": drive},
+                      box={"walls": walls})
     return sc.replace(**changes) if changes else sc
 
 

@@ -145,10 +145,12 @@ def _slide(sl, prev, tested, cap, stick):
 
 @_jit
 def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
-           wi, wk, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
+           wi, wk, wg, gu, gr, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
            F, T, S, wall_force, wall_shear, ev, nev, room, step, acc):
     """Contact forces at the state ``x, v, w``: per-pair ``fn_p, ft_p, sl_p`` (cap events) and
-    new history ``hist_out`` (may be ``hist``), the same per wall candidate, net force ``F``
+    new history ``hist_out`` (may be ``hist``), the same per wall candidate (disk ``wi``, wall
+    ``wk``, and ``wg``: -1 for the flat wall, else the index of a wall grain of radius ``gr``
+    at ``gu`` along its wall, centred ``gr`` outside the wall's line), net force ``F``
     and torque ``T`` per disk (``S`` is scratch), normal and shear force per wall. With
     ``flags[COUNT]`` the slide states go to ``slide_out``/``wslide_out`` (may alias), slip
     onsets of pairs are logged as ``(step, i, j)`` rows of ``ev`` from row ``nev`` while
@@ -239,6 +241,72 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
         on_y = k < 2
         ax = 1 if on_y else 0
         sg = 1.0 if k % 2 == 0 else -1.0
+        g = wg[c]
+        if g >= 0:
+            # a wall grain: a pair contact with a rigid disk (infinite mass, not rotating) moving
+            # with the wall; 1/R = 1/r_i + 1/r_g, reduced mass m_i, the wall's mu and damping
+            rg = gr[g]
+            off = walls[k] - sg * rg
+            if on_y:
+                dx = x[i, 0] - gu[g]
+                dy = x[i, 1] - off
+            else:
+                dx = x[i, 0] - off
+                dy = x[i, 1] - gu[g]
+            dist = math.sqrt(dx * dx + dy * dy)
+            overlap = r[i] + rg - dist
+            if not overlap > 0:
+                fn_w[c] = 0.0
+                ft_w[c] = 0.0
+                whist_out[c] = 0.0
+                sl_w[c] = False
+                if count:
+                    wslide_out[c] = 0
+                continue
+            nx = dx / dist
+            ny = dy / dist
+            tx, ty = -ny, nx
+            dvx = v[i, 0] - (0.0 if on_y else wall_v[k])
+            dvy = v[i, 1] - (wall_v[k] if on_y else 0.0)
+            vn = dvx * nx + dvy * ny
+            vt = 0.0
+            if friction:
+                vt = dvx * tx + dvy * ty
+                if rotation:
+                    vt -= w[i] * r[i]
+            meff = 1.0 / inv_m[i] if model != 0 else 0.0
+            reff_g = r[i] * rg / (r[i] + rg)
+            wh0 = whist[c]
+            fn, ft, h, sl, tested = contact_force(overlap, reff_g, vn, vt, wh0, wmu, kn, kt, wgn, wgt, dt, reset,
+                                                  wfriction, meff, model, spring)
+            fn_w[c] = fn
+            ft_w[c] = ft
+            whist_out[c] = h
+            sl_w[c] = sl
+            if count:
+                now, onset = _slide(sl, wslide[c] != 0, tested, wmu * fn, stick)
+                wslide_out[c] = 1 if now else 0
+                if sl:
+                    _slip_sums(acc, wh0 + vt * dt, h, kt, overlap, reff_g)
+                if onset:
+                    nwslip += 1
+            fwx = fn * nx + ft * tx
+            fwy = fn * ny + ft * ty
+            S[i, _FW] += fwx
+            S[i, _FW + 1] += fwy
+            if rotation:
+                S[i, _TW] += r[i] * ft
+            # the wall's normal force and shear: the components along its inward normal and tangent
+            if on_y:
+                wall_force[k] += sg * fwy
+                wall_shear[k] += -sg * fwx
+            else:
+                wall_force[k] += sg * fwx
+                wall_shear[k] += sg * fwy
+            arm = r[i] - 0.5 * overlap
+            sx += (x[i, 0] - arm * nx - cx) * fwx
+            sy += (x[i, 1] - arm * ny - cy) * fwy
+            continue
         overlap = r[i] - sg * (x[i, ax] - walls[k])
         vn = sg * (v[i, ax] - wall_v[k])
         vt = 0.0
@@ -299,7 +367,7 @@ def ramp_target(sv):
 
 @_jit
 def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff, rsum, hist, fn_p, ft_p, sl_p,
-            slide, wi, wk, whist, fn_w, ft_w, sl_w, wslide, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
+            slide, wi, wk, wg, gu, gr, whist, fn_w, ft_w, sl_w, wslide, walls, wall_v, x_ref, walls_ref, prm, flags, sv,
             F, T, S, wall_force, wall_shear, ev, room, acc):
     """Up to ``nsteps`` semi-implicit Euler steps (forces, kick, drift, servo, walls),
     stopping after a step that moved a disk or wall far enough for a neighbour-list
@@ -330,7 +398,7 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
         if count and room > ev.shape[0] and nev + m > ev.shape[0]:
             break
         trace, a, b, nev = forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p, slide, slide,
-                                  wi, wk, whist, whist, fn_w, ft_w, sl_w, wslide, wslide, walls, wall_v, prm, flags,
+                                  wi, wk, wg, gu, gr, whist, whist, fn_w, ft_w, sl_w, wslide, wslide, walls, wall_v, prm, flags,
                                   F, T, S, wall_force, wall_shear, ev, nev, room, step0 + done, acc)
         nslip += a
         nwslip += b

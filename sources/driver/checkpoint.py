@@ -175,7 +175,7 @@ _DAMAGE = (OSError, ValueError, EOFError, KeyError, TypeError, AttributeError, I
 
 # the engine's per-contact lists (their length is the number of contacts, any; the fields of
 # one list have one length): pair contacts, wall contacts, the slip log
-_PER_CONTACT = (("pi", "pj", "hist", "slide"), ("wi", "wk", "whist", "wslide"), ("events",))
+_PER_CONTACT = (("pi", "pj", "hist", "slide"), ("wi", "wk", "whist", "wslide", "wg"), ("events",))
 
 
 def _damaged(path, what, cause=None) -> CheckpointError:

@@ -27,6 +27,17 @@ goes from sticking to sliding; it slides (one event) until its tested force fall
 ``min(slip_reset, 0.9) mu Fn`` or it opens (:data:`._hertz_kernel.STICK_RATIO`). Options of the scene (``Physics``): LIGGGHTS' constant-
 restitution damping, undamped walls, no rotational global damping, sphere inertia, the
 Coulomb test on the spring force alone.
+
+Walls made of particles (``box.walls = "particles"``, effect ``particle_walls``): each wall is a
+straight row of grains (:func:`wall_rows`), rigid, of infinite mass and not rotating, centred
+one grain radius outside the wall's line (their inner tips on it) and moved with the wall by
+the servo or the strain drive: a grain's position is its fixed coordinate along the row and
+its wall's position, so the grains of a wall keep their relative positions exactly. A bulk
+disk touching a grain is a pair contact of the force law above (``1/R = 1/r_i + 1/r_g``,
+reduced mass ``m_i``) with the wall's ``wall_mu`` and damping, counted as a wall contact
+(``wall = True``, ``j`` the wall; the table's ``wall_grain`` column names the grain): it is
+left out of the bulk statistics, its slips are wall slips, and the wall's normal force,
+shear and the boundary-stress pressure sum it. The flat walls are then absent.
 """
 from __future__ import annotations
 
@@ -40,7 +51,7 @@ from . import static as _static
 from .measures import love_weber_pressure
 from .packing import initial_packing
 
-__all__ = ["hertz_mindlin_forces", "HertzEngine"]
+__all__ = ["hertz_mindlin_forces", "HertzEngine", "wall_rows"]
 
 #: a strain stage takes at most this many times ``accuracy.max_steps`` steps in all
 STRAIN_BUDGET = 20
@@ -49,6 +60,27 @@ STRAIN_BUDGET = 20
 WALL_NAMES = ("bottom", "top", "left", "right")
 _WALL_AXIS = np.array([1, 1, 0, 0])
 _WALL_SIGN = np.array([1.0, -1.0, 1.0, -1.0])  # inward normal along the axis
+
+
+def wall_rows(scene, size) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The wall grains of ``box.walls = "particles"`` for the initial box ``size = (W, H)``:
+    ``(wall, along, radius)`` per grain, walls 0 bottom, 1 top, 2 left, 3 right.
+
+    A row of grains of diameter ``d_w`` at spacing ``s`` (``Box.wall_grain``) along each wall,
+    centres at ``-d_w + m s`` for ``m = 0, 1, ...`` up to twice the wall's initial length plus
+    ``d_w``: past both corners (the rows cross there, and wall grains do not touch each other),
+    and with room for a moving wall to open the box to twice its initial size. A wall grain
+    sits ``d_w/2`` outside its wall's line (:func:`._hertz_kernel.forces`).
+    """
+    dw, sp = scene.box.wall_grain(scene.packing)
+    w, h = size
+    wall, along = [], []
+    for k, length in enumerate((w, w, h, h)):
+        u = -dw + sp * np.arange(int(math.ceil((2 * length + 2 * dw) / sp)) + 1)
+        along.append(u)
+        wall.append(np.full(u.size, k, np.intp))
+    wall, along = np.concatenate(wall), np.concatenate(along)
+    return wall, along, np.full(along.size, dw / 2)
 
 
 def hertz_mindlin_forces(overlap, reff, vn, vt, hist, mu, *, kn, kt, gn, gt, dt,
@@ -119,6 +151,10 @@ class HertzEngine:
         x, r, (w, h) = initial_packing(scene, seed) if initial is None else initial
         x, r = np.array(x, float), np.array(r, float)
         self.x, self.r = x, r
+        self.grains = "particle_walls" in eff
+        # wall grains (box.walls = "particles"): wall, coordinate along it, radius; none for flat walls
+        self.gk, self.gu, self.gr = (wall_rows(scene, (w, h)) if self.grains
+                                     else (np.zeros(0, np.intp), np.zeros(0), np.zeros(0)))
         self.n = n = r.size
         self.v = np.zeros((n, 2))
         self.m = np.ones(n) if scene.packing.density is None else scene.packing.density * np.pi * r ** 2
@@ -210,29 +246,33 @@ class HertzEngine:
             pi, pj = pi[o].astype(np.intp), pj[o].astype(np.intp)
         else:
             pi = pj = np.zeros(0, np.intp)
-        # walls: disks within r + skin of a wall
-        wi, wk = [], []
-        for k in range(4):
-            dist = _WALL_SIGN[k] * (x[:, _WALL_AXIS[k]] - self.walls[k])
-            idx = np.flatnonzero(dist < r + self.skin)
-            wi.append(idx)
-            wk.append(np.full(idx.size, k))
-        wi, wk = np.concatenate(wi).astype(np.intp), np.concatenate(wk).astype(np.intp)
+        if self.grains:
+            wi, wk, wg = self._grain_candidates()
+        else:
+            # walls: disks within r + skin of a wall
+            wi, wk = [], []
+            for k in range(4):
+                dist = _WALL_SIGN[k] * (x[:, _WALL_AXIS[k]] - self.walls[k])
+                idx = np.flatnonzero(dist < r + self.skin)
+                wi.append(idx)
+                wk.append(np.full(idx.size, k))
+            wi, wk = np.concatenate(wi).astype(np.intp), np.concatenate(wk).astype(np.intp)
+            wg = np.full(wi.size, -1, np.intp)
         old = getattr(self, "pi", None)
         hist = np.zeros(pi.size)
         whist = np.zeros(wi.size)
         slide = np.zeros(pi.size, np.uint8)
         wslide = np.zeros(wi.size, np.uint8)
         if old is not None and self.friction:
-            keys, wkeys = self._pair_keys(pi, pj), wi * 4 + wk
-            okeys, owkeys = self._pair_keys(self.pi, self.pj), self.wi * 4 + self.wk
+            keys, wkeys = self._pair_keys(pi, pj), self._wall_keys(wi, wk, wg)
+            okeys, owkeys = self._pair_keys(self.pi, self.pj), self._wall_keys(self.wi, self.wk, self.wg)
             hist = _carry(okeys, self.hist, keys)
             whist = _carry(owkeys, self.whist, wkeys)
             if self.count_slips:
                 slide = _carry(okeys, self.slide, keys).astype(np.uint8)
                 wslide = _carry(owkeys, self.wslide, wkeys).astype(np.uint8)
         self.pi, self.pj, self.hist, self.slide = pi, pj, hist, slide
-        self.wi, self.wk, self.whist, self.wslide = wi, wk, whist, wslide
+        self.wi, self.wk, self.wg, self.whist, self.wslide = wi, wk, wg, whist, wslide
         self.reff = self.r[pi] * self.r[pj] / (self.r[pi] + self.r[pj])
         self.rsum = self.r[pi] + self.r[pj]
         self.wax = _WALL_AXIS[wk]
@@ -244,6 +284,34 @@ class HertzEngine:
         self.walls_ref = self.walls.copy()
         self.cost["rebuilds"] += 1
 
+    def _wall_keys(self, wi, wk, wg):
+        """One integer per wall contact (disk, wall or wall grain), for carrying its history."""
+        if not self.grains:
+            return wi * 4 + wk
+        return wi * (4 + self.gu.size) + np.where(wg < 0, wk, 4 + wg)
+
+    def wall_grains(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(centres (m, 2), radii, wall)`` of the wall grains now (empty for flat walls): the
+        coordinate along the row and the wall's position less the grain radius times its inward sign."""
+        k = self.gk
+        off = self.walls[k] - _WALL_SIGN[k] * self.gr
+        on_y = k < 2
+        pos = np.column_stack((np.where(on_y, self.gu, off), np.where(on_y, off, self.gu)))
+        return pos, self.gr, k
+
+    def _grain_candidates(self):
+        """``(disk, wall, grain)`` of every disk within ``r_i + r_g + skin`` of a wall grain,
+        sorted by disk, then grain."""
+        pos, gr, gk = self.wall_grains()
+        cut = float(self.r.max() + gr.max() + self.skin)
+        m = cKDTree(self.x).sparse_distance_matrix(cKDTree(pos), cut, output_type="ndarray")
+        i, g = m["i"].astype(np.intp), m["j"].astype(np.intp)
+        keep = m["v"] < self.r[i] + gr[g] + self.skin
+        i, g = i[keep], g[keep]
+        o = np.lexsort((g, i))
+        i, g = i[o], g[o]
+        return i, gk[g].astype(np.intp), g
+
     # ------------------------------------------------------------------ forces
     def _kernel_forces(self, hist, whist, slide, wslide, force, torque, wall_force, wall_shear, log, acc):
         """One compiled force evaluation into the given output arrays; returns
@@ -253,7 +321,7 @@ class HertzEngine:
         ev = self._event_buffer() if log else self._events[:0]
         trace, ns, nws, nev = _k.forces(
             self.x, self.v, self._w(), self.r, self.inv_m, self.pi, self.pj, self.reff, self.rsum, self.hist, hist,
-            self._fn, self._ft, self._slipped, self.slide, slide, self.wi, self.wk, self.whist, whist,
+            self._fn, self._ft, self._slipped, self.slide, slide, self.wi, self.wk, self.wg, self.gu, self.gr, self.whist, whist,
             self._fn_w, self._ft_w, self._wslipped, self.wslide, wslide, self.walls, self.wall_v, self._prm, flags,
             force, torque, self._scratch, wall_force, wall_shear, ev, 0, self._room(), self.step_count, acc)
         self._keep_events(ev, nev)
@@ -322,6 +390,14 @@ class HertzEngine:
         f_on_i = fn[c, None] * nn + ft[c, None] * tt
         nw = np.zeros((wi.size, 2))
         nw[np.arange(wi.size), ax] = sg
+        if self.grains:
+            # wall grains: the normal from the grain's centre to the disk's, the pair overlap
+            pos, gr, _ = self.wall_grains()
+            dg = x[wi] - pos[self.wg]
+            dist_g = np.sqrt(dg[:, 0] ** 2 + dg[:, 1] ** 2)
+            overlap_w = r[wi] + gr[self.wg] - dist_g
+            cw = overlap_w > 0
+            nw = dg / np.where(dist_g > 0, dist_g, 1.0)[:, None]
         tw = np.column_stack((-nw[:, 1], nw[:, 0]))
         iw = wi[cw]
         point_w = x[iw] - (r[iw] - 0.5 * overlap_w[cw])[:, None] * nw[cw]
@@ -341,6 +417,8 @@ class HertzEngine:
             "net_force": force,
             "wall_force": wall_force,
         }
+        if self.grains:
+            table["wall_grain"] = np.concatenate((np.full(ip.size, -1, np.intp), self.wg[cw]))
         return table
 
     # ------------------------------------------------------------------ stepping
@@ -380,7 +458,7 @@ class HertzEngine:
                 self.theta if self.rotation else empty, self.r, self.inv_m,
                 self.inertia if self.rotation else empty,
                 self.pi, self.pj, self.reff, self.rsum, self.hist, self._fn, self._ft, self._slipped, self.slide,
-                self.wi, self.wk, self.whist, self._fn_w, self._ft_w, self._wslipped, self.wslide,
+                self.wi, self.wk, self.wg, self.gu, self.gr, self.whist, self._fn_w, self._ft_w, self._wslipped, self.wslide,
                 self.walls, self.wall_v, self.x_ref, self.walls_ref, self._prm, self._flags, sv,
                 self.force, self.torque, self._scratch, self.wall_force, self.wall_shear, ev, self._room(),
                 self.slip_acc)
@@ -665,6 +743,8 @@ class HertzEngine:
         """The engine's state as arrays and numbers only (a checkpoint stores it as data)."""
         keys = ["x", "v", "walls", "wall_v", "step_count", "time", "slips", "wall_slips", "events_logged",
                 "pi", "pj", "hist", "wi", "wk", "whist", "slide", "wslide", "slip_acc"]
+        if self.grains:
+            keys.append("wg")
         if self.rotation:
             keys += ["w", "theta"]
         st = {k: getattr(self, k) for k in keys}
@@ -676,7 +756,7 @@ class HertzEngine:
         return st
 
     def set_state(self, st: dict):
-        carried = ("pi", "pj", "hist", "wi", "wk", "whist", "slide", "wslide")
+        carried = ("pi", "pj", "hist", "wi", "wk", "wg", "whist", "slide", "wslide")
         for k, v in st.items():
             if k in carried:
                 continue
@@ -698,8 +778,9 @@ class HertzEngine:
                 getattr(self, k)[...] = v
         self._build()
         if self.friction:
-            keys, wkeys = self._pair_keys(self.pi, self.pj), self.wi * 4 + self.wk
-            okeys, owkeys = self._pair_keys(st["pi"], st["pj"]), st["wi"] * 4 + st["wk"]
+            keys, wkeys = self._pair_keys(self.pi, self.pj), self._wall_keys(self.wi, self.wk, self.wg)
+            okeys = self._pair_keys(st["pi"], st["pj"])
+            owkeys = self._wall_keys(st["wi"], st["wk"], st.get("wg", np.full(len(st["wi"]), -1, np.intp)))
             self.hist = _carry(okeys, st["hist"], keys)
             self.whist = _carry(owkeys, st["whist"], wkeys)
             if self.count_slips:

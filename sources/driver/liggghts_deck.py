@@ -44,7 +44,18 @@ from maxforce.errors import SceneError
 
 from .packing import initial_packing
 
-__all__ = ["write_deck", "KEYWORDS", "material"]
+__all__ = ["write_deck", "KEYWORDS", "material", "WALLS_NOT_WRITTEN"]
+
+#: Why the deck has flat walls only (``box.walls = "particles"`` is refused). LIGGGHTS can hold
+#: wall grains as a group of atoms (``fix freeze`` for a fixed wall; ``fix move linear`` for a
+#: driven one), but this deck's two readings of a wall are its mesh's: the servo
+#: (``fix mesh/surface/stress/servo`` acts on a mesh, not on a group of atoms) and the wall
+#: contacts' dump (``wall/gran/local``); grain walls need a displacement loop on the group and
+#: the pair dump split by group, with the reader (``maxforce_sources.liggghts``) told which
+#: atoms are wall grains -- not written yet.
+WALLS_NOT_WRITTEN = ("the LIGGGHTS deck has flat mesh walls only: walls made of particles would be a frozen or "
+                     "'fix move' group of atoms, which its servo (a mesh fix) cannot drive and its wall-contact "
+                     "dump does not see; not written yet (use box.walls = 'flat' for a LIGGGHTS cross-check)")
 
 #: compute pair/gran/local and wall/gran/local keywords written by the deck (19 columns)
 KEYWORDS = "pos id force force_normal force_tangential delta"
@@ -144,6 +155,8 @@ def write_deck(scene, directory, *, height: float | None = None, heights=None, s
     local`` with :data:`KEYWORDS`) and ``atoms.txt`` (``id type x y z radius``) at the
     start and at the end. Returns the input script's path.
     """
+    if scene.box.walls != "flat":
+        raise SceneError("box.walls", scene.box.walls, WALLS_NOT_WRITTEN)
     if height is not None and heights is not None:
         raise SceneError("heights", heights, "give height (one stage) or heights (several), not both")
     if height is None and heights is None and len(scene.stage_pressures()) != 1:

@@ -62,7 +62,8 @@ def to_contacts(table: dict, engine, scene, stage: int, phase: str, target: floa
         point=table["point"] if keep_vectors else None,
         force=table["force"] if keep_vectors else None,
         mu_contact=table["mu_contact"], sliding=table["sliding"],
-        extra={"delta": table["delta"]} if "delta" in table else {},
+        # the overlaps; with walls made of particles, the wall grain of each wall contact (-1: a pair)
+        extra={k: table[k] for k in ("delta", "wall_grain") if k in table},
         step=engine.step_count, time=engine.time,
         pressure=None if stress else (float(record["pressure_walls"]) if "walls" in meas else None),
         volume=engine.area() if stress else None,
