@@ -279,3 +279,19 @@ def test_liggghts_deck_refuses_particle_walls(tmp_path):
         SCENE.to_liggghts(tmp_path)
     assert ei.value.field == "box.walls"
     assert not any(tmp_path.iterdir())
+
+
+def test_checkpoint_resume_between_grain_walls(tmp_path):
+    """Interrupted after its first stage and resumed from the checkpoint (the wall contacts'
+    grains, histories and slide states carried), the run is the uninterrupted one bit for bit."""
+    from maxforce_sources.driver.protocol import iter_stages
+    sc = SCENE.replace(protocol={"decompress": [2.0]})
+    whole = maxforce.simulate(sc)
+    ck = tmp_path / "walls.ckpt"
+    for k, rec, snap in iter_stages(sc, checkpoint=ck):
+        break                                  # interrupted after stage 0 (its checkpoint written)
+    resumed = maxforce.simulate(sc, checkpoint=ck)
+    for f in ("pressure_walls", "steps", "slips", "wall_slips", "height"):
+        assert np.array_equal(resumed.stages[f], whole.stages[f]), f
+    a, b = resumed.snapshots[-1], whole.snapshots[-1]
+    assert np.array_equal(a.fn, b.fn) and np.array_equal(a.extra["wall_grain"], b.extra["wall_grain"])
