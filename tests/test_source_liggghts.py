@@ -186,8 +186,14 @@ def test_keywords_mismatch_is_a_clear_error(dumps):
     e = ei.value
     assert e.reason == "columns" and e.values == {"expected": 6, "found": 12}
     assert "pair_total.txt" in str(e) and "id(3) force(3)" in str(e)
-    with pytest.raises(SourceError, match="12 columns but the keywords give 25"):
-        maxforce.load("liggghts", dumps / "pair_total.txt")  # default set assumed
+    # no keywords and no deck: 12 columns are pos id force, inferred (the real dump's own set)
+    inferred = maxforce.load("liggghts", dumps / "pair_total.txt")
+    told = maxforce.load("liggghts", dumps / "pair_total.txt", keywords="pos id force")
+    assert len(inferred) == len(told) > 1
+    for a, b in zip(inferred, told):
+        np.testing.assert_array_equal(a.fn, b.fn)
+        np.testing.assert_array_equal(a.ft, b.ft)
+    assert any("inferred from the 12 columns" in n for n in inferred[-1].provenance.notes)
     with pytest.raises(SourceError, match="keeps 3 history values .not 5., pass history_size=3"):
         maxforce.load("liggghts", dumps / "pair_default.txt", history_size=5)
     with pytest.raises(MaxforceError, match="unknown pair/gran/local keyword"):
@@ -231,6 +237,46 @@ def test_force_chain_finder_dumps(fcf):
     # compression raises the pressure
     P = [s.pressure for s in snaps[1:]]
     assert all(np.diff(P) > 0)
+
+
+def test_keywords_inferred_from_the_column_count(fcf):
+    # no keywords= and no deck: the 13 columns fit only layouts with pos, id, force at the same
+    # columns, so those are read (the 13th left unread), and equal the keyworded read
+    told = maxforce.load("liggghts", fcf / "pair2000.txt", keywords=KW)[0]
+    (s,) = maxforce.load("liggghts", fcf / "pair2000.txt")
+    assert len(s) == len(told) > 100
+    np.testing.assert_array_equal(s.fn, told.fn)
+    np.testing.assert_array_equal(s.ft, told.ft)
+    np.testing.assert_array_equal(s.branch, told.branch)
+    assert "delta" not in s.extra
+    note = next(n for n in s.provenance.notes if "inferred" in n)
+    assert "pos id force" in note and "delta" in note and "contactArea" in note
+
+
+def test_inferred_layout_refuses_an_ambiguous_count():
+    from maxforce_sources.liggghts.script import columns, infer_layout
+    # 12 = pos id force exactly; 13 = pos id force + one 1-wide block, used columns agree
+    assert infer_layout(12) == ({"pos": slice(0, 6), "id": slice(6, 9), "force": slice(9, 12)}, ["pos id force"])
+    cols, cands = infer_layout(13)
+    assert cols["force"] == slice(9, 12) and len(cands) == 3
+    # 18 columns: pos id force + force_normal (3) or + torque (3) or ... : not one layout
+    assert infer_layout(18) is None
+    # every candidate the count fits really is that wide
+    for n in range(12, 30):
+        got = infer_layout(n)
+        if got is not None:
+            assert all(columns(k)[1] == n for k in got[1])
+
+
+def test_a_wrong_inferred_layout_fails_on_the_ids(real_text, tmp_path):
+    # the same 13-column header over rows whose 'id' columns are not integers (e.g. a dump of
+    # pos force torque + 1 column): the id check stops it, nothing is read silently
+    lines = real_text.splitlines(keepends=True)
+    rows = [" ".join(f"{float(v) + 0.37:.6g}" if 6 <= k < 9 else v for k, v in enumerate(line.split())) + "\n"
+            for line in lines[9:]]
+    p = _write(tmp_path, "".join(lines[:9] + rows))
+    with pytest.raises(SourceError, match="particle ids must be"):
+        maxforce.load("liggghts", p)
 
 
 def test_per_atom_dump_is_rejected_with_a_reason(fcf):

@@ -60,7 +60,8 @@ def iter_load(spec, *, keywords=None, input_script=None, wall=None, walls=None, 
         Dump files, read in natural order (``pair500`` before ``pair1000``); ``.gz`` is fine.
     keywords : str or sequence, optional
         The ``compute pair/gran/local`` keywords as typed (``"pos id force"``). Default: read
-        from ``input_script``, else LIGGGHTS' default set.
+        from ``input_script``, else LIGGGHTS' default set, else (a count the default set does
+        not give) the layout the column count fixes (:func:`~.script.infer_layout`; noted).
     input_script : path, optional
         The LIGGGHTS input script; supplies keywords (matched by the compute id in the
         ``ENTRIES`` header), ``timestep``, ``units`` and ``mu`` when not given.

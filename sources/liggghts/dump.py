@@ -13,7 +13,7 @@ from maxforce.registry import open_binary
 
 from .decompose import branch_vectors, particle_ids, total_force
 from .rows import Reader as _Reader, read_rows
-from .script import columns
+from .script import columns, infer_layout
 
 CHUNK_ROWS = 65536
 _NO_IDS, _NO_FLAGS = np.empty(0, np.int64), np.empty(0, np.bool_)
@@ -126,6 +126,12 @@ def _read_snapshot(r: _Reader, opts, warned):
                       f"(it has {sorted(script['computes']) or 'none'}); pass keywords=", "columns")
     is_wall = bool(is_wall)
     cols, ncols = columns(keywords, history_size=opts["history_size"])
+    inferred = None
+    if len(names) != ncols and keywords is None and script is None:
+        # no keywords and no deck: the column count alone, where it tells the used blocks apart
+        inferred = infer_layout(len(names), history_size=opts["history_size"])
+        if inferred is not None:
+            cols, ncols = inferred[0], len(names)
     if len(names) != ncols:
         blocks = " ".join(f"{k}({c.stop - c.start})" for k, c in cols.items())
         hint = ""
@@ -191,6 +197,10 @@ def _read_snapshot(r: _Reader, opts, warned):
     elif vol is None and box is not None and box.all_periodic and not is_wall:
         vol = box.volume
         notes.append("volume = periodic box volume")
+    if inferred is not None:
+        notes.append(f"keywords inferred from the {ncols} columns (no keywords= and no deck): read as "
+                     f"{' '.join(cols)}, the other columns left unread (the count fits "
+                     f"{' | '.join(inferred[1])}); pass keywords= to read them")
     notes.extend(acc.notes)
     nneg = int((c["fn"] < 0).sum())
     if nneg:

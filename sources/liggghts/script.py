@@ -54,6 +54,41 @@ def columns(keywords=None, *, history_size: int = 3) -> tuple[dict[str, slice], 
     return out, n
 
 
+#: The blocks the reader turns into fn, ft and the contact's particles (``infer_layout``).
+_READ = ("pos", "id", "force", "force_normal", "force_tangential")
+
+
+def infer_layout(ncols: int, *, history_size: int = 3):
+    """The columns of a local dump written with unknown keywords, from its column count alone.
+
+    Every keyword set of LIGGGHTS' fixed order (:data:`BLOCKS`) that holds ``pos id force``
+    (what the reader needs for ``fn``, ``ft`` and the periodic flag) and is ``ncols`` wide is a
+    candidate. When every candidate puts the blocks the reader uses at the same columns, those
+    blocks are returned with the names of the candidates (the other columns are left unread:
+    which of them they are, the count cannot tell); else ``None``. A wrong guess cannot pass
+    silently: the id block must hold non-negative integers, which the reader checks row by row.
+
+    Returns
+    -------
+    (dict of str to slice, list of str) or None
+        The used blocks' columns, and the candidate keyword sets (as typed).
+    """
+    import itertools
+
+    names = [k for k, _ in BLOCKS]
+    found = []
+    for r in range(3, len(names) + 1):
+        for sub in itertools.combinations(names, r):
+            if not {"pos", "id", "force"} <= set(sub):
+                continue
+            cols, n = columns(" ".join(sub), history_size=history_size)
+            if n == ncols:
+                found.append((" ".join(sub), {k: v for k, v in cols.items() if k in _READ}))
+    if not found or any(c != found[0][1] for _, c in found):
+        return None
+    return found[0][1], [k for k, _ in found]
+
+
 _COMPUTE = re.compile(r"^\s*compute\s+(\S+)\s+\S+\s+(pair/gran/local|wall/gran/local)\b(.*)$")
 _VAR = re.compile(r"\$\{(\w+)\}|\$(\w)")
 
