@@ -107,3 +107,94 @@ def test_fit_report_with_a_hostile_file_name_in_chromium(browser, tmp_path):
     assert EVIL in text  # shown as text ...
     assert all(src.endswith(".png") for src, _, _ in imgs)  # ... not made an image
     assert browser.execute_script("return document.scripts.length") == 0
+
+
+class _Conclusions:
+    """A stand-in for the conclusions a report opens with (the "conclude" work registers the
+    real section, id "conclusions", heading "Conclusions"); used only when it is absent."""
+
+    sentences = ("The data cannot tell maxent from q-model (a stand-in sentence).",)
+
+
+def _with_conclusions(monkeypatch):
+    """The report registry with a Conclusions section first: the real one when registered,
+    else :class:`_Conclusions`'s stand-in, put before every other section."""
+    from maxforce import reporting
+
+    if "conclusions" in reporting._SECTIONS:
+        return []
+    def render(page, out, entries, ctx):
+        page.section("conclusions", "Conclusions")
+        for _, c in entries:
+            for s in c.sentences:
+                page.para(s, "verdict")
+    monkeypatch.setattr(reporting, "_SECTIONS", {
+        "conclusions": (render, lambda o: isinstance(o, _Conclusions), -1),
+        **reporting._SECTIONS})
+    return [_Conclusions()]
+
+
+def test_page_fits_a_1280px_window_and_opens_with_conclusions(browser, tmp_path, monkeypatch):
+    """A small report with the widest things a report holds (the comparison's tables, a long
+    file path, the arviz figures, the joint): no wider than a 1280 px window, every table
+    inside it (a table wider than the page scrolls in its own box), every image shown at no
+    more than its own size; the Conclusions come before the first figure."""
+    import arviz as az
+
+    from maxforce.contacts import Provenance
+
+    rng = np.random.default_rng(8)
+    j = maxforce.coulomb_joint(0.5, 0.6, 0.5, 0.3, 0.2, 2.0)
+    x = j.rvs(600, random_state=rng)
+    path = "/" + "/".join(["a-rather-long-folder-name"] * 12) + "/pair_dump_with_a_long_name.txt"
+    c = maxforce.Contacts(fn=3 * x[:, 0], ft=0.5 * x[:, 1], mu=2.0 * 0.5 / 3, pressure=3.526,
+                          provenance=Provenance("table", file=path, rows_in=600))
+    fit = maxforce.fit_marginal(c.fn)
+    comp = maxforce.compare(c.fn, models=("exponential", "maxent", "q-model", "weibull"),
+                            loo=False, bootstrap=0)
+    post = {p: rng.normal(v, s, (1, 300)) for p, v, s in
+            zip(("la", "lb", "scale"), (fit.la, fit.lb, fit.scale), fit.stderr)}
+    idata = az.from_dict(posterior=post, attrs={"tau": [9.0, 9.0, 9.0], "n_tau": 60.0})
+    import warnings
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        jf = maxforce.fit_joint(c.fn, c.ft, c.mu, on_violation="clip", boundary="allow")
+    results = {"P = 3.53 contacts": c,
+               "P = 3.53 normal": {"fit": fit, "component": "normal", "pressure": 3.526},
+               "P = 3.53 normal, posterior": idata, "P = 3.53: forms compared": comp,
+               "P = 3.53 joint": jf}
+    stand_in = _with_conclusions(monkeypatch)
+    if stand_in:
+        results = {"conclusions": stand_in[0], **results}
+    out = tmp_path / "r"
+    maxforce.report(results, out)
+    browser.set_window_size(1280, 1000)
+    try:
+        browser.get((out / "index.html").resolve().as_uri())
+        inner = browser.execute_script("return window.innerWidth")
+        assert inner <= 1280
+        width = browser.execute_script("return document.documentElement.scrollWidth")
+        assert width <= inner, f"the page is {width} px wide in a {inner} px window"
+        # every table's box inside the page; what does not fit scrolls in that box
+        boxes = browser.execute_script(
+            "return Array.from(document.querySelectorAll('table')).map(t => "
+            "[t.parentElement.className, t.parentElement.getBoundingClientRect().right])")
+        assert boxes and all(cls == "scroll" and right <= inner for cls, right in boxes), boxes
+        imgs = browser.execute_script(
+            "return Array.from(document.images).map(i => [i.getAttribute('src'), "
+            "i.naturalWidth, i.clientWidth, i.getBoundingClientRect().right])")
+        assert imgs and all(0 < shown <= natural and right <= inner
+                            for _, natural, shown, right in imgs), imgs
+        # the figures are drawn for the page: shown at (nearly) their own size, not shrunk
+        assert all(shown >= 0.95 * natural for _, natural, shown, _ in imgs), imgs
+        # the Conclusions section, by id and heading, before the first figure or image
+        order = browser.execute_script(
+            "const c = document.getElementById('conclusions');"
+            "const f = document.querySelector('img, figure');"
+            "return c === null ? null : [c.tagName, c.textContent, "
+            "!!(c.compareDocumentPosition(f) & Node.DOCUMENT_POSITION_FOLLOWING)]")
+        assert order is not None, "no element with id 'conclusions'"
+        assert order[1] == "Conclusions" and order[2], order
+        browser.save_screenshot(str(_artifacts(tmp_path) / "fit-report-1280.png"))
+    finally:
+        browser.set_window_size(1400, 1000)

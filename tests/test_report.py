@@ -96,7 +96,8 @@ def test_every_number_is_the_fits_and_is_shown(written):
     assert nums["marginal/1/lb"] == r["ft"].lb and nums["marginal/1/n"] == r["ft"].n
     assert nums["joint/0/lc"] == r["jf"].multipliers["lc"]
     assert nums["data/0/rows"] == 2000 and nums["data/0/pressure"] == 3.25
-    assert nums["comparison/0/1/loo"] == -1300.25
+    assert nums["comparison/0/1/loo"] == -1300.25 and nums["comparison/0/1/model"] == "<exponential>"
+    assert nums["pressure/0"] == 3.25 and shown["data/0/pressure"] == "3.25"
     # the HTML's text holds every shown string (tags stripped, entities decoded)
     body = html.unescape(re.sub(r"<[^>]+>", " ", (d / "index.html").read_text()))
     missing = [k for k, t in shown.items() if t not in body]

@@ -22,10 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
+from ..errors import MaxforceError
 from . import _figures as figs
+from ._comparison import comparison_section, is_table, model_names
 from ._files import ReportDir, ReportError, prepare_dir
-from ._page import Page
+from ._page import Page, _label_pressure, short_paths
 from ._paper import paper_section, reproduction_figure
+from ._styles import StyleMap
 
 __all__ = ["report", "ReportError", "prepare_dir", "reproduction_figure"]
 
@@ -157,13 +160,18 @@ def _write(items, out, title):
 
     page = Page(str(title) if title is not None else "maxforce fit report")
     by = {k: [(lab, it) for kind, lab, it in items if kind == k] for k in _SECTIONS}
-    ctx = {"by": by, "summ": _summaries(by["data"])}
+    # one colour and line style per model in every figure: the paper's form first, then the
+    # compared models in the order they were requested
+    styles = StyleMap(["maxent"] + [m for _, t in by.get("comparison", ()) for m in model_names(t)])
+    ctx = {"by": by, "summ": _summaries(by["data"]), "styles": styles}
+    _pools(page, items)
     for kind, (render, _, _) in _SECTIONS.items():
         if by[kind]:
             render(page, out, by[kind], ctx)
     made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
+    page.extra["styles"] = styles.to_dict()
     page.write(out, {"made": made, "maxforce_version": __version__})
     return out.path / "index.html"
 
@@ -178,19 +186,20 @@ def _data_section(page, out, summ):
     page.section("data", "Data")
     rows, fig_rows = [], []
     pooled_rows = 0
+    files = short_paths([s.provenance.get("file") or "(in memory)" for _, s in summ])
     for k, (lab, s) in enumerate(summ):
         prov = s.provenance
         key = f"data/{k}"
         dropped = ", ".join(f"{r}: {v}" for r, v in (prov.get("dropped") or {}).items()) or "none"
         used = s.normal.n + s.normal.n_excluded
         pooled_rows += s.rows
-        rows.append([lab or f"snapshot {k + 1}", prov.get("file") or "(in memory)",
+        rows.append([lab or f"snapshot {k + 1}", files[k],
                      prov.get("source", ""),
                      page.num(f"{key}/step", s.step) if s.step is not None else "n/a",
                      page.num(f"{key}/rows", s.rows), page.num(f"{key}/walls", s.walls),
                      page.num(f"{key}/negative", s.negative),
                      page.num(f"{key}/over_coulomb", s.over_coulomb),
-                     page.num(f"{key}/used", used), page.num(f"{key}/pressure", s.pressure),
+                     page.num(f"{key}/used", used), _pressure_cell(page, key, s.pressure, lab),
                      dropped])
         fig_rows.append({"used": used, "pressure": s.pressure})
     page.para(f"{len(summ)} snapshot(s), {page.num('data/rows_total', pooled_rows)} contacts "
@@ -215,6 +224,25 @@ def _data_section(page, out, summ):
         page.figure("data", "Contacts used and pressure per snapshot")
 
 
+def _pressure_cell(page, key, value, label):
+    """A pool's pressure as the report defines it once (:meth:`Page.pressure`), recorded
+    under ``key/pressure`` too."""
+    text = page.pressure(value, label)
+    page.numbers[f"{key}/pressure"] = None if value is None else float(value)
+    page.shown[f"{key}/pressure"] = text
+    return text
+
+
+def _pools(page, items):
+    """Define each pool's pressure once, before any section shows one: from the labels of
+    the entries that carry a pressure (a snapshot summary's, a fit's ``"pressure"``)."""
+    for kind, lab, it in items:
+        p = it.get("pressure") if isinstance(it, dict) else getattr(it, "pressure", None)
+        if isinstance(p, (int, float, np.integer, np.floating)) and not isinstance(p, bool) \
+                and math.isfinite(float(p)) and _label_pressure(lab, p) is not None:
+            page.pressure(p, lab)
+
+
 def _posterior_band(idata, fit, grid):
     """3%-97% quantiles of the pdf of ``x = F/fit.scale`` over (up to 200) posterior draws."""
     from ..marginal import maxent_marginal
@@ -233,10 +261,10 @@ def _posterior_band(idata, fit, grid):
 
 @section("marginal", matches=_is("..fitting:MarginalFit"), dispatch=2)
 def _marginal_render(page, out, entries, ctx):
-    _marginal_section(page, out, entries, ctx["summ"], ctx["by"]["data"])
+    _marginal_section(page, out, entries, ctx["summ"], ctx["by"]["data"], ctx["styles"])
 
 
-def _marginal_section(page, out, entries, summ, data):
+def _marginal_section(page, out, entries, summ, data, styles=None):
     from ..mapreduce import ForceHistogram, merge_all
 
     page.section("marginals", "Marginal fits")
@@ -292,7 +320,7 @@ def _marginal_section(page, out, entries, summ, data):
             if extra.get("posterior") is not None:
                 xmax = float(hist.edges()[-1] / fit.scale)
                 band = _posterior_band(extra["posterior"], fit, np.linspace(1e-4, xmax, 200))
-            fig, dmax = figs.marginal(fit, hist, xl, band)
+            fig, dmax = figs.marginal(fit, hist, xl, band, styles)
             figs.save(fig, out, f"marginal-{k}")
             shown_figs.append((f"marginal-{k}", f"{name}: histogram of F/<F> with the fitted "
                                "maxent pdf (linear and log axes) and the PP plot; largest "
@@ -353,9 +381,9 @@ def _verdict(summary, attrs, nchain_indep):
         if ntau >= 50:
             words.append(f"the chain is {ntau:.3g} autocorrelation times long (>= 50)")
         else:
-            ok = False
-            words.append(f"the chain is only {ntau:.3g} autocorrelation times long (< 50: run "
-                         "longer)")
+            ok = False   # shown rounded down: 49.97 is not "50 (< 50)"
+            words.append(f"the chain is only {math.floor(ntau * 10) / 10:g} autocorrelation "
+                         "times long (< 50: run longer)")
     if math.isfinite(ess):
         if ess >= 400:
             words.append(f"the smallest bulk ESS is {ess:.0f} (>= 400)")
@@ -451,76 +479,24 @@ def _bayes_section(page, out, entries):
         names = list(idata.posterior.data_vars)
         with warnings.catch_warnings():  # arviz 0.23's own deprecation noise from matplotlib
             warnings.simplefilter("ignore", DeprecationWarning)
-            axes = az.plot_trace(idata, var_names=names, compact=True)
-            figs.save(np.ravel(axes)[0].figure, out, f"trace-{k}")
+            figs.save(figs.trace(idata, names), out, f"trace-{k}")
             page.figure(f"trace-{k}", f"{name}: posterior densities and traces (arviz)")
             if len(names) > 1:
-                axes = az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True)
-                figs.save(np.ravel(axes)[0].figure, out, f"pair-{k}")
+                figs.save(figs.pair(idata, names), out, f"pair-{k}")
                 page.figure(f"pair-{k}", f"{name}: pair plot of the posterior draws (binned)")
 
 
-def _table_rows(table):
-    rows = getattr(table, "rows", None)
-    if rows is None:
-        d = table.to_dict()
-        if isinstance(d, dict):  # column -> list
-            cols = list(d)
-            rows = [dict(zip(cols, vals)) for vals in zip(*(list(d[c]) for c in cols))]
-        else:
-            rows = list(d)
-    return [dict(r) for r in rows]
-
-
-def _is_table(obj):
-    return callable(getattr(obj, "to_markdown", None)) and (
-        hasattr(obj, "rows") or callable(getattr(obj, "to_dict", None)))
-
-
-@section("comparison", matches=_is_table, dispatch=6)
+@section("comparison", matches=is_table, dispatch=6)
 def _comparison_render(page, out, entries, ctx):
-    _comparison_section(page, out, entries)
-
-
-def _comparison_section(page, out, entries):
-    page.section("comparison", "Comparison")
-    for k, (lab, table) in enumerate(entries):
-        table = table["fit"] if isinstance(table, dict) else table
-        rows = _table_rows(table)
-        if lab:
-            page.sub(lab)
-        if not rows:
-            page.para("(empty comparison table)")
-            continue
-        cols = [c for c in rows[0] if c != "dist"]
-        cells = []
-        for i, r in enumerate(rows):
-            line = []
-            for c in cols:
-                v = r.get(c)
-                if isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool):
-                    line.append(page.num(f"comparison/{k}/{i}/{c}", v, 5))
-                else:
-                    line.append("" if v is None else str(v))
-            cells.append(line)
-        page.table(cols, cells)
-        forms = [(str(r.get(cols[0])), r["dist"]) for r in rows if hasattr(r.get("dist"), "pdf")]
-        hist = getattr(table, "hist", None)
-        scale = getattr(table, "scale", 1.0)
-        if not forms:
-            forms, hist, scale = _compared_forms(table, rows, hist, scale)
-        if forms:
-            figs.save(figs.comparison(forms, hist, scale, "$x = F/\\langle F\\rangle$"), out,
-                      f"comparison-{k}")
-            page.figure(f"comparison-{k}", "Every compared form's pdf on one plot")
+    comparison_section(page, out, entries, ctx["styles"])
 
 
 @section("joint", matches=_is("..jointfit:JointFit"), dispatch=3)
 def _joint_render(page, out, entries, ctx):
-    _joint_section(page, out, entries, ctx["by"]["data"])
+    _joint_section(page, out, entries, ctx["by"]["data"], ctx["styles"])
 
 
-def _joint_section(page, out, entries, data):
+def _joint_section(page, out, entries, data, styles=None):
     from ..contacts import Contacts, concatenate
 
     page.section("joint", "Joint")
@@ -562,7 +538,7 @@ def _joint_section(page, out, entries, data):
             continue
         fn, ft = np.asarray(fn, float), np.asarray(ft, float)
         xn, xt = fn / fit.mean_fn, ft / fit.mean_ft
-        fig = figs.joint(fit, xn, xt, f"slope s = {fit.slope:.3g}")
+        fig = figs.joint(fit, xn, xt, f"slope s = {fit.slope:.3g}", styles)
         figs.save(fig, out, f"joint-{k}")
         page.figure(f"joint-{k}", f"{name}: data over the fitted joint, its marginals and the "
                     "coulomb gap")
@@ -597,16 +573,18 @@ def _simulation_section(page, out, entries):
                          page.num(f"{key}/stage/{i}/pressure", float(cols["pressure_walls"][i])),
                          page.num(f"{key}/stage/{i}/phi", float(cols["phi"][i])),
                          page.num(f"{key}/stage/{i}/residual", float(cols["residual"][i]), 2)])
-        page.table(["phase", "target P", "measured P (walls, mean)", "phi (mean)",
-                    "residual (mean)"], rows)
+        page.table(["phase", "target P", "measured P at the walls (mean over packings)",
+                    "phi (mean)", "residual (mean)"], rows)
+        if page.pressures:
+            page.para("The stage pressures here are the walls' at the end of each stage, "
+                      "averaged over every packing; a pool's pressure in the other sections "
+                      "(its label, the Data table) is the mean measured pressure of the "
+                      "snapshots pooled in it, and is written the same everywhere.", "note")
         slips = None
         if "slips" in scene.measure:
             try:
-                if isinstance(sim, Ensemble) and len(runs) > 1:
-                    slips = sim.cumulative_slips()
-                else:
-                    P, ns = first.cumulative_slips()
-                    slips = (P, ns, None)
+                curve = (sim if isinstance(sim, Ensemble) and len(runs) > 1 else first).slip_curve()
+                slips = (curve.pressure, curve.n_s, curve.stderr if curve.runs > 1 else None)
             except MaxforceError:
                 slips = None
         if slips is not None:
@@ -619,37 +597,6 @@ def _simulation_section(page, out, entries):
         figs.save(figs.simulation(cols, slips), out, f"simulation-{k}")
         page.figure(f"simulation-{k}", f"{name}: pressure, residual and packing fraction per "
                     "stage, and the slips N_s(P) on decompression")
-
-
-class _InUnitsOf:
-    """A frozen distribution of forces shown as the density of ``x = F / scale``."""
-
-    def __init__(self, dist, scale):
-        self.dist, self.scale = dist, float(scale)
-
-    def pdf(self, x):
-        return self.dist.pdf(np.asarray(x) * self.scale) * self.scale
-
-
-def _compared_forms(table, rows, hist, scale):
-    """The fitted forms of a :class:`maxforce.comparison.Comparison` (its ``models``), in units of
-    the data's mean force, with the histogram of the compared observations."""
-    from ..mapreduce import ForceHistogram
-
-    models = getattr(table, "models", None) or {}
-    forms, x = [], None
-    for r in rows:
-        m = models.get(r.get("model"))
-        dist = getattr(getattr(m, "fit", None), "dist", None)
-        if dist is None or not hasattr(dist, "pdf"):
-            continue
-        if x is None:
-            x = np.asarray(getattr(m.win, "x", ()), dtype=float)
-        forms.append((str(r["model"]), dist))
-    if not forms or x is None or x.ndim != 1 or not x.size:
-        return [], hist, scale
-    mean = float(np.mean(x))
-    return [(n, _InUnitsOf(d, mean)) for n, d in forms], ForceHistogram.of(x), mean
 
 
 @section("fit", matches=_is("..families.base:FitResult"), dispatch=7)

@@ -10,14 +10,18 @@ from __future__ import annotations
 import functools
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 
-# Okabe-Ito colours paired with distinct line styles (distinct in grey scale too)
-STYLES = [("#000000", "-"), ("#d55e00", "--"), ("#0072b2", ":"), ("#009e73", "-."),
-          ("#cc79a7", (0, (5, 1, 1, 1))), ("#e69f00", (0, (1, 1)))]
+from ._styles import STYLES, StyleMap
+
 DATA_GREY = "0.72"
+#: the widest figure, inches: at the saved 100 dpi no wider than the page's 72rem (1152 px)
+#: column, so figures are shown at their own size and their 10 pt text reads as 10 pt
+PAGE_WIDTH = 11.5
+#: the one name of the unit forces and pressures are given in (the data's own: SI for a
+#: LIGGGHTS run, the scene's units for maxforce's drivers; the fits are dimensionless)
+UNITS = "data units"
 
 
 _SUP = str.maketrans("0123456789-+", "\u2070\u00b9\u00b2\u00b3\u2074\u2075\u2076\u2077\u2078"
@@ -160,16 +164,19 @@ def display_bins(hist, scale, wmin, lo=0.0):
     return np.array(edges), np.array(counts)
 
 
-def marginal(fit, hist, xlabel, band=None):
+def marginal(fit, hist, xlabel, band=None, styles=None):
     """Histogram of ``x = F/<F>`` on linear and logarithmic axes with the fitted pdf, and a
-    PP plot at the histogram's bin edges. Returns ``(fig, max |ECDF - CDF|)``."""
+    PP plot at the histogram's bin edges; the fit drawn in ``styles("maxent")`` (a
+    :class:`~maxforce.reporting._styles.StyleMap`, the report's). Returns
+    ``(fig, max |ECDF - CDF|)``."""
     from ..marginal import maxent_marginal
 
     plt = _plt()
     # fixed margins (no layout solver) and plain-text labels (no mathtext parser): this figure
     # is drawn for every fit, and matplotlib's layout and text metrics are most of its cost
-    fig, axes = plt.subplots(1, 3, figsize=(12, 3.6))
-    fig.subplots_adjust(left=0.055, right=0.99, bottom=0.14, top=0.92, wspace=0.26)
+    colour, dash = (styles or StyleMap())("maxent")
+    fig, axes = plt.subplots(1, 3, figsize=(PAGE_WIDTH, 3.6))
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.14, top=0.92, wspace=0.3)
     d = maxent_marginal(fit.la, fit.lb)
     t = 0.0 if not fit.threshold else fit.threshold / fit.scale
     u = math.inf if fit.upper is None else fit.upper / fit.scale
@@ -183,9 +190,9 @@ def marginal(fit, hist, xlabel, band=None):
         dens = counts / (n * np.diff(edges))
         ax.stairs(dens, edges, fill=True, color=DATA_GREY, label=f"data, n = {n}")
         if band is not None:
-            ax.fill_between(band[0], band[1], band[2], color=STYLES[2][0], alpha=0.35, lw=0,
+            ax.fill_between(band[0], band[1], band[2], color=colour, alpha=0.25, lw=0,
                             label="94% posterior band")
-        ax.plot(grid, pdf, color=STYLES[0][0], ls=STYLES[0][1], lw=1.6,
+        ax.plot(grid, pdf, color=colour, ls=dash, lw=1.6,
                 label=f"maxent fit: la = {fit.la:.3g}, lb = {fit.lb:.3g}")
         ax.set_xlabel(xlabel)
         ax.set_ylabel("probability density (per unit x)")
@@ -203,9 +210,9 @@ def marginal(fit, hist, xlabel, band=None):
     ecdf = (hist.zeros + np.concatenate(([0], np.cumsum(hist.counts)))) / n
     mcdf = (d.cdf(np.clip(e, t, u)) - d.cdf(t)) / mass
     ax = axes[2]
-    ax.plot([0, 1], [0, 1], color=STYLES[1][0], ls=STYLES[1][1], lw=1, label="y = x")
+    ax.plot([0, 1], [0, 1], color="0.45", ls="--", lw=1, label="y = x")
     step = max(1, e.size // 200)  # at most ~200 markers: the plot shows the trend
-    ax.plot(mcdf[::step], ecdf[::step], color=STYLES[0][0], ls="none", marker=".", ms=3,
+    ax.plot(mcdf[::step], ecdf[::step], color=colour, ls="none", marker=".", ms=3,
             label="bin edges")
     ax.set_xlabel("model CDF")
     ax.set_ylabel("empirical CDF")
@@ -215,27 +222,36 @@ def marginal(fit, hist, xlabel, band=None):
     return fig, float(np.max(np.abs(ecdf - mcdf))) if e.size else float("nan")
 
 
-def joint(fit, xn, xt, mu_label):
+def joint(fit, xn, xt, mu_label, styles=None):
     """The data's density in ``(xn, xt)`` (binned image) under contours of the fitted joint
-    on the Coulomb wedge; the two marginals and the coulomb gap ``y = xt - slope xn``."""
+    on the Coulomb wedge, the Coulomb edge drawn over both; the two marginals and the
+    coulomb gap ``y = xt - slope xn``. The fit drawn in ``styles("joint")``; two panels a
+    row, :data:`PAGE_WIDTH` wide."""
     plt = _plt()
     d = fit.dist
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.7), constrained_layout=True)
+    colour, dash = (styles or StyleMap())("joint")
+    fig, axes = plt.subplots(2, 2, figsize=(PAGE_WIDTH, 7.2), constrained_layout=True)
+    axes = axes.ravel()
     xmax = float(np.quantile(xn, 0.995)) * 1.05 if xn.size else 3.0
     ymax = min(fit.slope * xmax, float(np.quantile(xt, 0.995)) * 1.1 if xt.size else 1.0)
     ax = axes[0]
     H, ex, ey = np.histogram2d(xn, xt, bins=(80, 60), range=((0, xmax), (0, max(ymax, 1e-9))),
                                density=True)
-    m = ax.pcolormesh(ex, ey, np.ma.masked_equal(H.T, 0), cmap="Greys", rasterized=True)
+    m = ax.pcolormesh(ex, ey, np.ma.masked_equal(H.T, 0), cmap="Greys", rasterized=True,
+                      zorder=1)
     fig.colorbar(m, ax=ax, label="data density")
     gx, gy = np.meshgrid(np.linspace(1e-3, xmax, 160), np.linspace(0, ymax, 120))
     z = d.pdf(gx, gy)
     finite = z[np.isfinite(z) & (z > 0)]
     if finite.size:
         levels = np.quantile(finite, [0.3, 0.6, 0.8, 0.9, 0.97])
-        ax.contour(gx, gy, z, levels=np.unique(levels), colors=STYLES[1][0], linewidths=1)
-    ax.plot([0, xmax], [0, fit.slope * xmax], color=STYLES[2][0], ls=STYLES[2][1], lw=1.3,
-            label=f"Coulomb edge, {mu_label}")
+        ax.contour(gx, gy, z, levels=np.unique(levels), colors=colour, linewidths=1, zorder=2)
+    # the edge over the contours (which crowd along it when the density peaks there); white
+    # under it so it reads on dark bins and on the contour lines
+    edge = ([0, xmax], [0, fit.slope * xmax])
+    ax.plot(*edge, color="white", lw=3.2, zorder=4, solid_capstyle="butt")
+    ax.plot(*edge, color="#0072b2" if colour != "#0072b2" else "#d55e00", ls="--", lw=1.6,
+            zorder=5, label=f"Coulomb edge, {mu_label}")
     ax.set_xlim(0, xmax)
     ax.set_ylim(0, ymax)
     ax.set_xlabel("$x_n = F_n/\\langle F_n\\rangle$")
@@ -246,7 +262,7 @@ def joint(fit, xn, xt, mu_label):
         hi = float(np.quantile(vals, 0.999)) if vals.size else 1.0
         ax.hist(vals, bins=50, range=(0, hi), density=True, color=DATA_GREY, label="data")
         g = np.linspace(1e-4, hi, 200)
-        ax.plot(g, d.marginal(which).pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
+        ax.plot(g, d.marginal(which).pdf(g), color=colour, ls=dash, lw=1.5,
                 label="joint's marginal")
         ax.set_xlabel(lab + " (dimensionless)")
         ax.set_ylabel("probability density")
@@ -257,7 +273,7 @@ def joint(fit, xn, xt, mu_label):
     lo = float(np.quantile(y, 0.005)) if y.size else -3.0
     ax.hist(y, bins=50, range=(lo, 0), density=True, color=DATA_GREY, label="data")
     g = np.linspace(lo, -1e-9, 200)
-    ax.plot(g, d.coulomb_gap().pdf(g), color=STYLES[0][0], ls=STYLES[0][1], lw=1.5,
+    ax.plot(g, d.coulomb_gap().pdf(g), color=colour, ls=dash, lw=1.5,
             label="fitted joint")
     log_axis(ax)
     ax.set_xlabel("$y = x_t - s\\, x_n$ (units of $\\langle F_t\\rangle$)")
@@ -271,7 +287,11 @@ def data(rows):
     """Contacts per snapshot and, where known, the pressure."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2), constrained_layout=True)
-    k = np.arange(len(rows))
+    from matplotlib.ticker import MaxNLocator
+
+    k = np.arange(1, len(rows) + 1)   # numbered as the Data table counts them
+    for ax in axes:
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     axes[0].bar(k, [r["used"] for r in rows], color=DATA_GREY, edgecolor="k", lw=0.5)
     axes[0].set_xlabel("snapshot (file order)")
     axes[0].set_ylabel("contacts used")
@@ -279,7 +299,7 @@ def data(rows):
     p = np.array([np.nan if r["pressure"] is None else r["pressure"] for r in rows])
     axes[1].plot(k, p, color=STYLES[0][0], marker="o", ls="-")
     axes[1].set_xlabel("snapshot (file order)")
-    axes[1].set_ylabel("pressure (source units)")
+    axes[1].set_ylabel(f"pressure P ({UNITS})")
     axes[1].set_title("pressure per snapshot")
     return fig
 
@@ -287,7 +307,8 @@ def data(rows):
 def simulation(stages, slips):
     """Pressure, residual and packing fraction per stage; ``N_s(P)`` on decompression."""
     plt = _plt()
-    fig, axes = plt.subplots(1, 4, figsize=(15, 3.4), constrained_layout=True)
+    fig, axes = plt.subplots(2, 2, figsize=(PAGE_WIDTH, 6.6), constrained_layout=True)
+    axes = axes.ravel()
     k = np.arange(len(stages["target"]))
     axes[0].plot(k, stages["target"], color=STYLES[1][0], ls=STYLES[1][1], marker="x",
                  label="target")
@@ -295,7 +316,7 @@ def simulation(stages, slips):
                  label="measured (walls)")
     log_axis(axes[0])
     axes[0].set_xlabel("stage")
-    axes[0].set_ylabel("pressure P (simulation units)")
+    axes[0].set_ylabel(f"pressure P ({UNITS})")
     axes[0].set_title("pressure per stage")
     axes[0].legend()
     axes[1].plot(k, stages["residual"], color=STYLES[0][0], marker="o")
@@ -318,7 +339,7 @@ def simulation(stages, slips):
             ax.plot(P, ns, color=STYLES[0][0], marker="o")
         log_axis(ax, "x")
         ax.invert_xaxis()
-        ax.set_xlabel("pressure P (decompressing)")
+        ax.set_xlabel(f"pressure P ({UNITS}), decompressing")
         ax.set_ylabel("$N_s(P)$: slips since $P_{max}$")
         ax.set_title("slips on decompression (Eq. (35))")
     else:
@@ -337,17 +358,20 @@ def pressures(series):
             ax.errorbar(v[0], v[col], yerr=v[col + 1], color=c, ls=ls, marker="os^v"[len(ax.lines) % 4],
                         capsize=3, label=name)
         log_axis(ax, "x")
-        ax.set_xlabel("pressure P (source units)")
+        ax.set_xlabel(f"pressure P ({UNITS})")
         ax.set_ylabel(f"{sym} (dimensionless)")
         ax.set_title(f"{sym} against pressure")
         ax.legend()
     return fig
 
 
-def comparison(forms, hist, scale, xlabel):
-    """Every compared form's pdf on one plot, over the data's histogram when known."""
+def comparison(forms, hist, scale, xlabel, styles=None):
+    """Every compared form's pdf on one plot, over the data's histogram when known; each form
+    ``(name, dist)`` in ``styles(name)`` (the report's :class:`~maxforce.reporting._styles.StyleMap`:
+    a form keeps its colour and dash in every comparison of a report, whatever its rank)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(6.5, 3.8), constrained_layout=True)
+    styles = styles or StyleMap()
+    fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
     xmax = 4.0
     if hist is not None and hist.counts.size:
         xmax = float(hist.edges()[-1] / scale)
@@ -355,7 +379,8 @@ def comparison(forms, hist, scale, xlabel):
         ax.stairs(counts / (hist.n * np.diff(edges)), edges, fill=True, color=DATA_GREY,
                   label="data")
     g = np.linspace(1e-4, xmax, 400)
-    for (name, dist), (c, ls) in zip(forms, STYLES * 2):
+    for name, dist in forms:
+        c, ls = styles(name)
         ax.plot(g, dist.pdf(g), color=c, ls=ls, lw=1.5, label=name)
     log_axis(ax)
     ax.set_xlabel(xlabel)
@@ -363,3 +388,45 @@ def comparison(forms, hist, scale, xlabel):
     ax.set_title("compared forms")
     ax.legend()
     return fig
+
+
+def restyle(fig, size=None):
+    """Titles, axis labels and tick labels of every axes of ``fig`` at the report's font size
+    (``STYLE["font.size"]``; ticks one point smaller): for figures drawn by another library
+    (arviz scales its text to its own figure size, too small or too large at the page's)."""
+    size = STYLE["font.size"] if size is None else size
+    for ax in fig.axes:
+        ax.title.set_fontsize(size)
+        ax.xaxis.label.set_fontsize(size)
+        ax.yaxis.label.set_fontsize(size)
+        ax.tick_params(labelsize=size - 1)
+    return fig
+
+
+def trace(idata, names):
+    """arviz's trace plot (posterior density and trace per parameter) on a figure sized for
+    the page: :data:`PAGE_WIDTH` wide, 1.9 inches a parameter, the constrained layout
+    keeping each row's title clear of the ticks above it."""
+    import arviz as az
+
+    plt = _plt()
+    fig, axes = plt.subplots(len(names), 2, figsize=(PAGE_WIDTH, 0.5 + 1.9 * len(names)),
+                             squeeze=False, layout="constrained")
+    az.plot_trace(idata, var_names=names, compact=True, axes=axes,
+                  figsize=fig.get_size_inches())
+    return restyle(fig)
+
+
+def pair(idata, names):
+    """arviz's pair plot of the posterior draws (hexbin, marginals on the diagonal), 2.6
+    inches a parameter (at most :data:`PAGE_WIDTH`): every label readable at the shown
+    size."""
+    import arviz as az
+
+    plt = _plt()
+    n = len(names)
+    side = min(PAGE_WIDTH, 0.6 + 2.6 * n)
+    fig, axes = plt.subplots(n, n, figsize=(side, side), squeeze=False, layout="constrained")
+    az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True, ax=axes,
+                 figsize=(side, side), textsize=STYLE["font.size"])
+    return restyle(fig)

@@ -20,10 +20,14 @@ STYLE = """
 body { font-family: system-ui, sans-serif; max-width: 72rem; margin: 1.5rem auto;
        padding: 0 1rem; color: #111; line-height: 1.45; }
 h1 { font-size: 1.6rem; } h2 { border-bottom: 1px solid #999; margin-top: 2.2rem; }
-table { border-collapse: collapse; margin: 0.6rem 0 1rem; font-size: 0.92rem; }
+table { border-collapse: collapse; font-size: 0.9rem; }
+div.scroll { overflow-x: auto; max-width: 100%; margin: 0.6rem 0 1rem; }
+p, h2, h3, figcaption, li { overflow-wrap: anywhere; }
+td[title] { text-decoration: underline dotted #888; }
 th, td { border: 1px solid #bbb; padding: 0.2rem 0.55rem; text-align: right; }
 th { background: #eee; } td.text, th.text { text-align: left; }
-figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd; }
+figure { margin: 1rem 0; } figure img { max-width: 100%; height: auto; border: 1px solid #ddd;
+                                       box-sizing: border-box; }
 figcaption { font-size: 0.9rem; color: #333; }
 .verdict { font-weight: 600; } .note { color: #333; font-size: 0.92rem; }
 nav a { margin-right: 1rem; }
@@ -75,6 +79,51 @@ def fmt(v, digits=4) -> str:
     return f"{v:.{digits}g}"
 
 
+class Abbrev(str):
+    """A table cell shown short (``str`` of it) whose whole text is ``full``: the page gives
+    it as a tooltip (``title=``), ``summary.md`` as a footnote under the table."""
+
+    def __new__(cls, short, full):
+        self = super().__new__(cls, short)
+        self.full = str(full)
+        return self
+
+
+def short_paths(paths) -> list:
+    """Each path as an :class:`Abbrev`: its file name, or as many trailing components as
+    tell it from the others given; ``None`` stays ``None``."""
+    parts = [None if p is None else Path(str(p)).parts for p in paths]
+    out = []
+    for p, full in zip(parts, paths):
+        if p is None or not p:
+            out.append(None if full is None else Abbrev(str(full), full))
+            continue
+        k = 1
+        while k < len(p) and sum(1 for q in parts if q is not None and q[-k:] == p[-k:]) > 1:
+            k += 1
+        short = str(Path(*p[-k:]))
+        out.append(Abbrev(short if short == str(full) else "…/" + short
+                          if k < len(p) else str(full), full))
+    return out
+
+
+_P_IN_LABEL = re.compile(r"\bP\s*=\s*([-+]?\d[\d.]*(?:[eE][-+]?\d+)?)")
+
+
+def _label_pressure(label, value):
+    """The text ``label`` gives ``value`` as (``"P = 3.53 normal"`` -> ``"3.53"``), if it is
+    ``value`` rounded to the digits written; else None."""
+    m = _P_IN_LABEL.search(str(label or ""))
+    if m is None:
+        return None
+    t = m.group(1)
+    digits = len(re.sub(r"[eE].*$", "", t).replace(".", "").lstrip("+-0")) or 1
+    try:
+        return t if float(t) == float(f"{float(value):.{digits}g}") else None
+    except (ValueError, OverflowError):
+        return None
+
+
 def _json_value(v):
     if isinstance(v, (bool, np.bool_)):
         return bool(v)
@@ -97,6 +146,10 @@ class Page:
         self.shown: dict = {}
         self.figures: list[str] = []
         self.sections: list[str] = []
+        #: further top-level entries of results.json (e.g. ``comparisons``, ``styles``)
+        self.extra: dict = {}
+        #: the pools' pressures, each defined once (:meth:`pressure`)
+        self.pressures: list[dict] = []
 
     # -- content -------------------------------------------------------------------------
     def num(self, key: str, value, digits=4, err=None) -> str:
@@ -110,6 +163,28 @@ class Page:
             self.shown[key] = text
             return f"{text} ± {etext}"
         self.shown[key] = text
+        return text
+
+    def pressure(self, value, label=None) -> str:
+        """The text of a pool's pressure, defined once for the report: the first call with a
+        value (equal within 1e-9, relative) fixes its text, as the pool's label writes it
+        (``"P = 3.53 ..."``) when a label does, else to 4 significant digits; every later
+        call gets that text. Recorded under ``pressure/<i>`` and in ``results.json``'s
+        ``pressures``; ``None`` and non-finite values are ``"n/a"``."""
+        if value is None or not math.isfinite(float(value)):
+            return "n/a"
+        value = float(value)
+        for i, p in enumerate(self.pressures):
+            if math.isclose(p["value"], value, rel_tol=1e-9, abs_tol=0.0):
+                if label is not None and label not in p["labels"]:
+                    p["labels"].append(str(label))
+                return p["shown"]
+        text = _label_pressure(label, value) or fmt(value, 4)
+        i = len(self.pressures)
+        self.pressures.append({"value": value, "shown": text,
+                               "labels": [] if label is None else [str(label)]})
+        self.numbers[f"pressure/{i}"] = value
+        self.shown[f"pressure/{i}"] = text
         return text
 
     def section(self, anchor: str, heading: str):
@@ -127,20 +202,31 @@ class Page:
         self.md.append(md_esc(text, start=True) + "\n")
 
     def table(self, header, rows):
-        """``rows`` of cells; a cell is shown text (numbers already through ``num``)."""
-        h = "".join(f'<th class="text">{esc(c)}</th>' if k == 0 else f"<th>{esc(c)}</th>"
-                    for k, c in enumerate(header))
-        body = []
-        for r in rows:
-            body.append("<tr>" + "".join(
-                f'<td class="text">{esc(c)}</td>' if k == 0 else f"<td>{esc(c)}</td>"
-                for k, c in enumerate(r)) + "</tr>")
-        self.html.append(f"<table><thead><tr>{h}</tr></thead><tbody>{''.join(body)}</tbody></table>")
+        """``rows`` of cells; a cell is shown text (numbers already through ``num``), an
+        :class:`Abbrev` is shown short with its whole text as a tooltip (and a footnote in
+        ``summary.md``). The table scrolls inside its own box when it is wider than the page."""
+        def cell(tag, c, k):
+            cls = ' class="text"' if k == 0 or isinstance(c, Abbrev) else ""
+            tip = f' title="{esc(c.full)}"' if isinstance(c, Abbrev) and c.full != str(c) else ""
+            return f"<{tag}{cls}{tip}>{esc(c)}</{tag}>"
+
+        h = "".join(cell("th", c, k) for k, c in enumerate(header))
+        body = ["<tr>" + "".join(cell("td", c, k) for k, c in enumerate(r)) + "</tr>"
+                for r in rows]
+        self.html.append(f'<div class="scroll"><table><thead><tr>{h}</tr></thead>'
+                         f"<tbody>{''.join(body)}</tbody></table></div>")
         self.md.append("| " + " | ".join(md_esc(c, cell=True) for c in header) + " |")
         self.md.append("|" + "---|" * len(header))
+        notes = {}
         for r in rows:
+            for c in r:
+                if isinstance(c, Abbrev) and c.full != str(c):
+                    notes.setdefault(str(c), c.full)
             self.md.append("| " + " | ".join(md_esc(c, cell=True) for c in r) + " |")
         self.md.append("")
+        if notes:   # the whole paths, as a note under the table
+            self.md.append(md_esc("Full paths: " + "; ".join(f"{k} = {v}" for k, v in notes.items())
+                                  + ".", start=True) + "\n")
 
     def figure(self, name: str, caption: str):
         """Embed the figure written as ``name``.png/.svg beside the page."""
@@ -169,6 +255,7 @@ class Page:
         write(out, "summary.md", f"# {md_esc(self.title)}\n\n{md_esc(meta['made'], start=True)}\n"
                                  + "\n".join(self.md) + "\n")
         doc = {"format": "maxforce.report", "version": 1, "title": self.title, **meta,
-               "sections": self.sections, "figures": self.figures,
+               "sections": self.sections, "figures": self.figures, **self.extra,
+               "pressures": self.pressures,
                "numbers": self.numbers, "shown": self.shown}
         write(out, "results.json", json.dumps(doc, indent=1, allow_nan=False))
