@@ -16,6 +16,8 @@ import numpy as np
 from ._styles import STYLES, StyleMap
 
 DATA_GREY = "0.72"
+#: the posterior band's colour (Okabe-Ito sky blue: no model's colour, clear of the data grey)
+BAND = "#56b4e9"
 #: the widest figure, inches: at the saved 100 dpi no wider than the page's 72rem (1152 px)
 #: column, so figures are shown at their own size and their 10 pt text reads as 10 pt
 PAGE_WIDTH = 11.5
@@ -190,7 +192,7 @@ def marginal(fit, hist, xlabel, band=None, styles=None):
         dens = counts / (n * np.diff(edges))
         ax.stairs(dens, edges, fill=True, color=DATA_GREY, label=f"data, n = {n}")
         if band is not None:
-            ax.fill_between(band[0], band[1], band[2], color=colour, alpha=0.25, lw=0,
+            ax.fill_between(band[0], band[1], band[2], color=BAND, alpha=0.45, lw=0,
                             label="94% posterior band")
         ax.plot(grid, pdf, color=colour, ls=dash, lw=1.6,
                 label=f"maxent fit: la = {fit.la:.3g}, lb = {fit.lb:.3g}")
@@ -405,13 +407,18 @@ def restyle(fig, size=None):
 
 def trace(idata, names):
     """arviz's trace plot (posterior density and trace per parameter) on a figure sized for
-    the page: :data:`PAGE_WIDTH` wide, 1.9 inches a parameter, the constrained layout
-    keeping each row's title clear of the ticks above it."""
+    the page: :data:`PAGE_WIDTH` wide, 1.9 inches a parameter, each row's title clear of the
+    tick labels above it."""
     import arviz as az
 
     plt = _plt()
-    fig, axes = plt.subplots(len(names), 2, figsize=(PAGE_WIDTH, 0.5 + 1.9 * len(names)),
-                             squeeze=False, layout="constrained")
+    n = len(names)
+    h = 0.45 + 1.9 * n
+    fig, axes = plt.subplots(n, 2, figsize=(PAGE_WIDTH, h), squeeze=False)
+    # fixed margins (no layout solver: it was half the drawing time): each row 1.9 in, of
+    # which 0.5 in between rows for the tick labels below and the title above
+    fig.subplots_adjust(left=0.06, right=0.99, bottom=0.3 / h, top=1 - 0.3 / h, wspace=0.16,
+                        hspace=0.5 / 1.4)
     az.plot_trace(idata, var_names=names, compact=True, axes=axes,
                   figsize=fig.get_size_inches())
     return restyle(fig)
@@ -426,7 +433,9 @@ def pair(idata, names):
     plt = _plt()
     n = len(names)
     side = min(PAGE_WIDTH, 0.6 + 2.6 * n)
-    fig, axes = plt.subplots(n, n, figsize=(side, side), squeeze=False, layout="constrained")
+    fig, axes = plt.subplots(n, n, figsize=(side, side), squeeze=False)
+    m = 0.6 / side   # room for the outer tick and axis labels; no layout solver
+    fig.subplots_adjust(left=m, bottom=m, right=0.99, top=0.99, wspace=0.1, hspace=0.1)
     az.plot_pair(idata, var_names=names, kind="hexbin", marginals=True, ax=axes,
                  figsize=(side, side), textsize=STYLE["font.size"])
     return restyle(fig)
