@@ -119,10 +119,8 @@ def test_certification_attributes_are_read_by_name(tmp_path):
     doc = json.loads((tmp_path / "r" / "results.json").read_text())
     rows = doc["comparisons"][0]["rows"]
     assert [r["model"] for r in rows] == ["b", "a"]          # the models' order, not the rank
-    assert rows[0] == {"model": "b", "rank": 1, "aic": 3.0, "note": None, "converged": False,
-                       "optimum_ok": False, "uncertainty": "profile"} or (
-        rows[0]["optimum_ok"] is False and rows[0]["uncertainty"] == "profile"
-        and rows[0]["converged"] is False)
+    assert rows[0] == {"model": "b", "rank": 1, "aic": 3.0, "converged": False,
+                       "optimum_ok": False, "uncertainty": "profile"}
     assert "optimum_ok" not in rows[1] and rows[1]["converged"] is True
     body = (tmp_path / "r" / "index.html").read_text()
     assert "optimum certified" in body and ">profile<" in body
@@ -151,8 +149,7 @@ def test_one_style_per_model_in_every_figure():
 
 def test_styles_in_results_json_follow_the_requested_order(two):
     _, doc, _ = two
-    assert list(doc["styles"])[:4] == ["maxent", "exponential", "q-model", "joint"][:3] + \
-        list(doc["styles"])[3:4]
+    assert list(doc["styles"]) == ["maxent", "exponential", "q-model"]   # the paper's, then as asked
     assert doc["styles"]["maxent"] == {"color": STYLES[0][0], "linestyle": "-"}
     assert doc["styles"]["exponential"]["color"] == STYLES[1][0]
 
