@@ -147,6 +147,24 @@ def test_one_style_per_model_in_every_figure():
     assert lines[0]["blair"][0] == m("blair")[0]
 
 
+def test_figures_take_the_reports_map_when_given_none():
+    """While a report draws, its map is the current one: the marginal figure's maxent curve
+    is in the colour the map gives maxent (here not the first)."""
+    from maxforce.mapreduce import ForceHistogram
+    from maxforce.reporting._styles import current, using
+
+    x = maxforce.maxent_marginal(-0.5, 0.8).rvs(400, random_state=2)
+    fit = maxforce.fit_marginal(x)
+    m = StyleMap(["exponential", "maxent"])
+    with figs.style(), using(m):
+        assert current() is m
+        fig, _ = figs.marginal(fit, ForceHistogram.of(x), "x")
+        colours = {ln.get_color() for ln in fig.axes[0].lines if ln.get_label().startswith("maxent")}
+        figs._plt().close(fig)
+    assert colours == {m("maxent")[0]} and m("maxent") == STYLES[1]
+    assert current() is not m and current()("maxent") == STYLES[0]
+
+
 def test_styles_in_results_json_follow_the_requested_order(two):
     _, doc, _ = two
     assert list(doc["styles"]) == ["maxent", "exponential", "q-model"]   # the paper's, then as asked

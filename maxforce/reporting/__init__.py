@@ -28,7 +28,7 @@ from ._comparison import comparison_section, is_table, model_names
 from ._files import ReportDir, ReportError, prepare_dir
 from ._page import Page, _label_pressure, short_paths
 from ._paper import paper_section, reproduction_figure
-from ._styles import StyleMap
+from ._styles import StyleMap, using
 
 __all__ = ["report", "ReportError", "prepare_dir", "reproduction_figure"]
 
@@ -165,9 +165,10 @@ def _write(items, out, title):
     styles = StyleMap(["maxent"] + [m for _, t in by.get("comparison", ()) for m in model_names(t)])
     ctx = {"by": by, "summ": _summaries(by["data"]), "styles": styles}
     _pools(page, items)
-    for kind, (render, _, _) in _SECTIONS.items():
-        if by[kind]:
-            render(page, out, by[kind], ctx)
+    with using(styles):
+        for kind, (render, _, _) in _SECTIONS.items():
+            if by[kind]:
+                render(page, out, by[kind], ctx)
     made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
@@ -261,10 +262,10 @@ def _posterior_band(idata, fit, grid):
 
 @section("marginal", matches=_is("..fitting:MarginalFit"), dispatch=2)
 def _marginal_render(page, out, entries, ctx):
-    _marginal_section(page, out, entries, ctx["summ"], ctx["by"]["data"], ctx["styles"])
+    _marginal_section(page, out, entries, ctx["summ"], ctx["by"]["data"])
 
 
-def _marginal_section(page, out, entries, summ, data, styles=None):
+def _marginal_section(page, out, entries, summ, data):
     from ..mapreduce import ForceHistogram, merge_all
 
     page.section("marginals", "Marginal fits")
@@ -320,7 +321,7 @@ def _marginal_section(page, out, entries, summ, data, styles=None):
             if extra.get("posterior") is not None:
                 xmax = float(hist.edges()[-1] / fit.scale)
                 band = _posterior_band(extra["posterior"], fit, np.linspace(1e-4, xmax, 200))
-            fig, dmax = figs.marginal(fit, hist, xl, band, styles)
+            fig, dmax = figs.marginal(fit, hist, xl, band)   # in the report's styles
             figs.save(fig, out, f"marginal-{k}")
             shown_figs.append((f"marginal-{k}", f"{name}: histogram of F/<F> with the fitted "
                                "maxent pdf (linear and log axes) and the PP plot; largest "
@@ -493,10 +494,10 @@ def _comparison_render(page, out, entries, ctx):
 
 @section("joint", matches=_is("..jointfit:JointFit"), dispatch=3)
 def _joint_render(page, out, entries, ctx):
-    _joint_section(page, out, entries, ctx["by"]["data"], ctx["styles"])
+    _joint_section(page, out, entries, ctx["by"]["data"])
 
 
-def _joint_section(page, out, entries, data, styles=None):
+def _joint_section(page, out, entries, data):
     from ..contacts import Contacts, concatenate
 
     page.section("joint", "Joint")
@@ -538,7 +539,7 @@ def _joint_section(page, out, entries, data, styles=None):
             continue
         fn, ft = np.asarray(fn, float), np.asarray(ft, float)
         xn, xt = fn / fit.mean_fn, ft / fit.mean_ft
-        fig = figs.joint(fit, xn, xt, f"slope s = {fit.slope:.3g}", styles)
+        fig = figs.joint(fit, xn, xt, f"slope s = {fit.slope:.3g}")   # the report's styles
         figs.save(fig, out, f"joint-{k}")
         page.figure(f"joint-{k}", f"{name}: data over the fitted joint, its marginals and the "
                     "coulomb gap")

@@ -13,7 +13,7 @@ import re
 
 import numpy as np
 
-from ._styles import STYLES, StyleMap
+from ._styles import STYLES, current
 
 DATA_GREY = "0.72"
 #: the posterior band's colour (Okabe-Ito sky blue: no model's colour, clear of the data grey)
@@ -169,14 +169,15 @@ def display_bins(hist, scale, wmin, lo=0.0):
 def marginal(fit, hist, xlabel, band=None, styles=None):
     """Histogram of ``x = F/<F>`` on linear and logarithmic axes with the fitted pdf, and a
     PP plot at the histogram's bin edges; the fit drawn in ``styles("maxent")`` (a
-    :class:`~maxforce.reporting._styles.StyleMap`, the report's). Returns
+    :class:`~maxforce.reporting._styles.StyleMap`; default the report's,
+    :func:`~maxforce.reporting._styles.current`). Returns
     ``(fig, max |ECDF - CDF|)``."""
     from ..marginal import maxent_marginal
 
     plt = _plt()
     # fixed margins (no layout solver) and plain-text labels (no mathtext parser): this figure
     # is drawn for every fit, and matplotlib's layout and text metrics are most of its cost
-    colour, dash = (styles or StyleMap())("maxent")
+    colour, dash = (current() if styles is None else styles)("maxent")
     fig, axes = plt.subplots(1, 3, figsize=(PAGE_WIDTH, 3.6))
     fig.subplots_adjust(left=0.06, right=0.99, bottom=0.14, top=0.92, wspace=0.3)
     d = maxent_marginal(fit.la, fit.lb)
@@ -231,7 +232,7 @@ def joint(fit, xn, xt, mu_label, styles=None):
     row, :data:`PAGE_WIDTH` wide."""
     plt = _plt()
     d = fit.dist
-    colour, dash = (styles or StyleMap())("joint")
+    colour, dash = (current() if styles is None else styles)("joint")
     fig, axes = plt.subplots(2, 2, figsize=(PAGE_WIDTH, 7.2), constrained_layout=True)
     axes = axes.ravel()
     xmax = float(np.quantile(xn, 0.995)) * 1.05 if xn.size else 3.0
@@ -372,7 +373,7 @@ def comparison(forms, hist, scale, xlabel, styles=None):
     ``(name, dist)`` in ``styles(name)`` (the report's :class:`~maxforce.reporting._styles.StyleMap`:
     a form keeps its colour and dash in every comparison of a report, whatever its rank)."""
     plt = _plt()
-    styles = styles or StyleMap()
+    styles = current() if styles is None else styles
     fig, ax = plt.subplots(figsize=(7.5, 4.2), constrained_layout=True)
     xmax = 4.0
     if hist is not None and hist.counts.size:

@@ -5,11 +5,16 @@ asked and the same pair ever after, so a form drawn in the marginal figure, in t
 at one pressure and in the comparison at another keeps its colour and dash whatever its rank.
 The report makes one map per report (:func:`maxforce.report`), seeded with ``maxent`` (the
 paper's form, Eq. (21)) and then every compared model in the order it was requested, and
-writes it to ``results.json`` under ``styles``.
+writes it to ``results.json`` under ``styles``; while the report draws, it is the
+:func:`current` map, which a figure function uses when it is given none (so a figure module
+is called with the same arguments whatever map is in force).
 """
 from __future__ import annotations
 
-__all__ = ["STYLES", "COLOURS", "DASHES", "StyleMap"]
+import contextlib
+import contextvars
+
+__all__ = ["STYLES", "COLOURS", "DASHES", "StyleMap", "current", "using"]
 
 #: Okabe-Ito colours, distinct for colour-blind readers
 COLOURS = ("#000000", "#d55e00", "#0072b2", "#009e73", "#cc79a7", "#e69f00")
@@ -58,3 +63,23 @@ class StyleMap:
         """``{name: {"color": "#rrggbb", "linestyle": "--"}}`` (a dash pattern as
         ``"offset on off ..."``), for ``results.json``."""
         return {n: {"color": c, "linestyle": _dash_name(ls)} for n, (c, ls) in self._map.items()}
+
+
+_CURRENT: contextvars.ContextVar = contextvars.ContextVar("maxforce_report_styles", default=None)
+
+
+def current() -> StyleMap:
+    """The map of the report being drawn (:func:`using`); outside one, a fresh map with
+    ``maxent`` first."""
+    m = _CURRENT.get()
+    return m if m is not None else StyleMap(["maxent"])
+
+
+@contextlib.contextmanager
+def using(styles: StyleMap):
+    """A context in which :func:`current` is ``styles``."""
+    token = _CURRENT.set(styles)
+    try:
+        yield styles
+    finally:
+        _CURRENT.reset(token)
