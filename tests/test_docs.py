@@ -1,10 +1,21 @@
 """The Sphinx site in docs/ builds with warnings as errors (myst-nb pages, the tutorials
-rendered from their percent scripts, the numpydoc API reference of maxforce.__all__).
+rendered from their percent scripts and executed, the numpydoc API reference of
+maxforce.__all__).
+
+The default suite builds the whole site executing one tutorial (``02_experiments``, the
+cheapest, or ``01_marginals`` without the shared data; the others render without outputs,
+each saying so; tests/test_tutorials.py runs all four as plain Python) and checks its page
+shows its printed results and its figure, that long lines wrap in a 1280 px Chromium window,
+and that a cell that raises or outruns the per-cell timeout fails the build.
+``-m slow`` builds the site with every tutorial executed, as ``python -m sphinx`` does.
 
 Skips with the reason when the docs tools are absent (they are in the ``test`` extra, so CI
 has them)."""
 from __future__ import annotations
 
+import os
+import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -15,19 +26,42 @@ import maxforce
 
 ROOT = Path(__file__).resolve().parents[1]
 DOCS = ROOT / "docs"
+SHARED = Path(os.environ.get("MAXFORCE_SHARED", ROOT.parent / "shared"))
 
-for _mod in ("sphinx", "myst_nb", "numpydoc", "jupytext"):
+for _mod in ("sphinx", "myst_nb", "numpydoc", "jupytext", "jupyter_cache", "ipykernel"):
     pytest.importorskip(_mod, reason=f"{_mod} not installed (pip install -e '.[docs]')")
+
+from test_browser import browser  # noqa: E402,F401  (tests/ is on sys.path under pytest; the fixture)
+
+# the tutorial the default suite executes in the docs build: the cheapest one there is data for
+EXECUTED = "02_experiments" if (SHARED / "data").is_dir() else "01_marginals"
+
+
+def build(src, out, tutorials=None, timeout=900, **env):
+    """``python -m sphinx -W`` of ``src`` into ``out`` (its own execution cache); the process."""
+    e = {**os.environ, "MAXFORCE_DOCS_CACHE": str(out / ".jupyter_cache"), **env}
+    e.pop("MAXFORCE_DOCS_EXECUTE", None)     # the default: execute, cached
+    if tutorials is not None:
+        e["MAXFORCE_DOCS_TUTORIALS"] = tutorials
+    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
+                           str(src), str(out / "html"), "-d", str(out / ".doctrees")],
+                          capture_output=True, text=True, timeout=timeout, env=e)
+
+
+def outputs(html):
+    """The cell outputs of an executed page: (text of the printed outputs, images shown)."""
+    cells = re.split(r'<div class="cell_output docutils container">', html)[1:]
+    text = "".join(re.sub(r"<[^>]+>", "", c.split('<div class="cell ', 1)[0]) for c in cells)
+    imgs = [m for c in cells for m in re.findall(r'<img [^>]*src="([^"]+)"', c.split('<div class="cell ', 1)[0])]
+    return text, imgs
 
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
-    out = tmp_path_factory.mktemp("html")
-    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
-                        str(DOCS), str(out), "-d", str(out / ".doctrees")],
-                       capture_output=True, text=True, timeout=600)
+    out = tmp_path_factory.mktemp("site")
+    r = build(DOCS, out, tutorials=EXECUTED)
     assert r.returncode == 0, f"sphinx -W failed:\n{r.stdout}\n{r.stderr}"
-    return out
+    return out / "html"
 
 
 def test_site_builds_every_page(site):
@@ -73,3 +107,79 @@ def test_accuracy_page_gathers_the_tables(site):
     assert "joint_accuracy.png" in html and "dblquad" in html and "force_tol" in html and "rtol" in html
     for script in ("bench_marginal.py", "bench_joint.py", "bench_driver.py"):
         assert script in html and (ROOT / "benchmarks" / script).is_file()
+
+
+def test_executed_tutorial_shows_its_outputs_and_figure(site):
+    html = (site / "tutorials" / f"{EXECUTED}.html").read_text()
+    text, imgs = outputs(html)
+    assert imgs, "no figure in the executed tutorial's outputs"
+    for src in imgs:
+        assert (site / "tutorials" / src).resolve().stat().st_size > 5000, src   # a drawn PNG
+    if EXECUTED == "02_experiments":
+        # its printed results: the frames read, the CV, the tangential FitError, the PeGS2 rows
+        assert re.search(r"\d+ frames; first: Contacts\(", text)
+        assert re.search(r"CV of Fn = 0\.\d+, CV of Ft = \d\.\d+", text)
+        assert "coefficient of variation" in text and "pegs provenance" in text
+    else:
+        assert re.search(r"P = 83\.5: \d+ particle contacts", text) and "posterior la =" in text
+    assert "Traceback" not in text and "Error" not in text.replace("FitError", "")
+    assert "built without running its code" not in html
+
+
+def test_tutorials_not_executed_say_so(site):
+    for tut in sorted((ROOT / "tutorials").glob("[0-9]*.py")):
+        if tut.stem == EXECUTED:
+            continue
+        html = (site / "tutorials" / f"{tut.stem}.html").read_text()
+        assert "built without running its code" in html, tut.stem
+        assert outputs(html) == ("", []), tut.stem
+
+
+def test_long_lines_wrap_in_a_1280px_window(site, browser):
+    browser.set_window_size(1280, 1000)
+    for page in (f"tutorials/{EXECUTED}.html", "report.html"):
+        browser.get((site / page).resolve().as_uri())
+        width, cut = browser.execute_script(
+            "return [document.documentElement.scrollWidth, Array.from(document.querySelectorAll('pre'))"
+            ".filter(p => p.scrollWidth > p.clientWidth + 1).length]")
+        assert width <= 1280 and cut == 0, (page, width, cut)
+    # the wrapping is the stylesheet's: without it the same code overflows its box
+    browser.get((site / f"tutorials/{EXECUTED}.html").resolve().as_uri())
+    cut = browser.execute_script(
+        "document.querySelectorAll('pre').forEach(p => p.style.whiteSpace = 'pre');"
+        "return Array.from(document.querySelectorAll('pre')).filter(p => p.scrollWidth > p.clientWidth + 1).length")
+    assert cut > 0
+
+
+BAD_CELLS = {"raises": "1 / 0", "outruns the timeout": "import time\ntime.sleep(60)"}
+
+
+@pytest.mark.parametrize("cell", BAD_CELLS)
+def test_a_failing_cell_fails_the_build(cell, tmp_path):
+    # a site of one page and one percent-script tutorial, with the docs' own conf.py
+    src = tmp_path / "src"
+    (src / "tutorials").mkdir(parents=True)
+    shutil.copy(DOCS / "conf.py", src / "conf.py")
+    shutil.copytree(DOCS / "_static", src / "_static")
+    (src / "index.md").write_text("# t\n\n```{toctree}\ntutorials/t\n```\n")
+    (src / "tutorials" / "t.py").write_text(
+        "# %% [markdown]\n# # A tutorial\n\n# %%\nprint('first cell')\n\n# %%\n" + BAD_CELLS[cell] + "\n")
+    r = build(src, tmp_path, timeout=300, MAXFORCE_DOCS_TIMEOUT="5")
+    assert r.returncode != 0
+    assert "Executing notebook failed" in r.stderr and "t.py" in r.stderr, r.stderr[-2000:]
+    assert ("ZeroDivisionError" if cell == "raises" else "Timeout") in r.stderr, r.stderr[-2000:]
+    assert not (tmp_path / "html" / "tutorials" / "t.html").exists()
+
+
+@pytest.mark.slow
+def test_site_with_every_tutorial_executed(tmp_path):
+    r = build(DOCS, tmp_path, timeout=1800)
+    assert r.returncode == 0, f"sphinx -W failed:\n{r.stdout}\n{r.stderr}"
+    for tut in sorted((ROOT / "tutorials").glob("[0-9]*.py")):
+        html = (tmp_path / "html" / "tutorials" / f"{tut.stem}.html").read_text()
+        if "built without running its code" in html:   # its inputs are absent here: say which
+            assert tut.stem in ("02_experiments", "04_liggghts") and not os.environ.get("CI"), tut.stem
+            continue
+        text, imgs = outputs(html)
+        assert text.strip(), tut.stem
+        assert imgs or tut.stem == "04_liggghts", tut.stem     # 04 prints its comparison, draws none
