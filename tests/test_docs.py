@@ -29,7 +29,12 @@ DOCS = ROOT / "docs"
 SHARED = Path(os.environ.get("MAXFORCE_SHARED", ROOT.parent / "shared"))
 
 for _mod in ("sphinx", "myst_nb", "numpydoc", "jupytext", "jupyter_cache", "ipykernel"):
-    pytest.importorskip(_mod, reason=f"{_mod} not installed (pip install -e '.[docs]')")
+    try:
+        __import__(_mod)
+    except ImportError:
+        if os.environ.get("CI"):   # CI installs the test extra, which has them: never skipped there
+            raise
+        pytest.skip(f"{_mod} not installed (pip install -e '.[docs]')", allow_module_level=True)
 
 from test_browser import browser  # noqa: E402,F401  (tests/ is on sys.path under pytest; the fixture)
 
