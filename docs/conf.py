@@ -188,11 +188,20 @@ def _say_not_executed(app):
 
 
 def _note_not_executed(app, docname, source):
-    """A tutorial rendered without executing it says so at its top (before its first code cell)."""
-    why = NOT_EXECUTED.get(docname.removeprefix("tutorials/")) if docname.startswith("tutorials/") else None
-    if why is None or "\n# %%\n" not in source[0]:
+    """A tutorial page says at its top (before its first code cell) how it was run: not at
+    all, and why; or in the reduced mode, whose numbers carry larger errors than a full run's."""
+    if not docname.startswith("tutorials/") or "\n# %%\n" not in source[0]:
         return
-    note = f"\n# %% [markdown]\n# ```{{note}}\n# This page was built without running its code: {why}.\n# ```\n"
+    why = NOT_EXECUTED.get(docname.removeprefix("tutorials/"))
+    if why is not None:
+        text = f"This page was built without running its code: {why}."
+    elif nb_execution_mode != "off" and QUICK:
+        text = ("The outputs below are from the reduced run (`MAXFORCE_TUTORIAL_QUICK=1`, what it "
+                "reduces is said above): smaller samples, so larger errors than a full run's "
+                "(`python tutorials/<name>.py` runs it in full).")
+    else:
+        return
+    note = f"\n# %% [markdown]\n# ```{{note}}\n# {text}\n# ```\n"
     i = source[0].index("\n# %%\n")
     source[0] = source[0][:i] + note + source[0][i:]
 

@@ -18,6 +18,7 @@ import re
 import shutil
 import subprocess
 import sys
+from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
@@ -42,23 +43,47 @@ from test_browser import browser  # noqa: E402,F401  (tests/ is on sys.path unde
 EXECUTED = "02_experiments" if (SHARED / "data").is_dir() else "01_marginals"
 
 
-def build(src, out, tutorials=None, timeout=900, **env):
+def build(src, out, tutorials=None, timeout=900, quiet=True, **env):
     """``python -m sphinx -W`` of ``src`` into ``out`` (its own execution cache); the process."""
     e = {**os.environ, "MAXFORCE_DOCS_CACHE": str(out / ".jupyter_cache"), **env}
     e.pop("MAXFORCE_DOCS_EXECUTE", None)     # the default: execute, cached
     if tutorials is not None:
         e["MAXFORCE_DOCS_TUTORIALS"] = tutorials
-    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", "-q", "-b", "html",
-                           str(src), str(out / "html"), "-d", str(out / ".doctrees")],
+    return subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-E", *(["-q"] if quiet else []),
+                           "-b", "html", str(src), str(out / "html"), "-d", str(out / ".doctrees")],
                           capture_output=True, text=True, timeout=timeout, env=e)
+
+
+class _Outputs(HTMLParser):
+    """Collects the text and the image sources inside the page's ``cell_output`` blocks."""
+
+    def __init__(self):
+        super().__init__()
+        self.depth, self.text, self.imgs = 0, [], []   # depth: open divs inside a cell_output
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        if self.depth:
+            self.depth += tag == "div"
+            if tag == "img":
+                self.imgs.append(a.get("src", ""))
+        elif tag == "div" and "cell_output" in (a.get("class") or "").split():
+            self.depth = 1
+
+    def handle_endtag(self, tag):
+        if self.depth and tag == "div":
+            self.depth -= 1
+
+    def handle_data(self, data):
+        if self.depth:
+            self.text.append(data)
 
 
 def outputs(html):
     """The cell outputs of an executed page: (text of the printed outputs, images shown)."""
-    cells = re.split(r'<div class="cell_output docutils container">', html)[1:]
-    text = "".join(re.sub(r"<[^>]+>", "", c.split('<div class="cell ', 1)[0]) for c in cells)
-    imgs = [m for c in cells for m in re.findall(r'<img [^>]*src="([^"]+)"', c.split('<div class="cell ', 1)[0])]
-    return text, imgs
+    p = _Outputs()
+    p.feed(html)
+    return "".join(p.text), p.imgs
 
 
 @pytest.fixture(scope="module")
@@ -124,11 +149,13 @@ def test_executed_tutorial_shows_its_outputs_and_figure(site):
         # its printed results: the frames read, the CV, the tangential FitError, the PeGS2 rows
         assert re.search(r"\d+ frames; first: Contacts\(", text)
         assert re.search(r"CV of Fn = 0\.\d+, CV of Ft = \d\.\d+", text)
-        assert "coefficient of variation" in text and "pegs provenance" in text
+        assert re.search(r"coefficient of variation \d\.\d+ >= 1", text)   # the FitError's message
+        assert "pegs provenance" in text
     else:
         assert re.search(r"P = 83\.5: \d+ particle contacts", text) and "posterior la =" in text
     assert "Traceback" not in text and "Error" not in text.replace("FitError", "")
     assert "built without running its code" not in html
+    assert "from the reduced run" in html        # the page says its numbers are the reduced run's
 
 
 def test_tutorials_not_executed_say_so(site):
@@ -159,16 +186,31 @@ def test_long_lines_wrap_in_a_1280px_window(site, browser):
 BAD_CELLS = {"raises": "1 / 0", "outruns the timeout": "import time\ntime.sleep(60)"}
 
 
-@pytest.mark.parametrize("cell", BAD_CELLS)
-def test_a_failing_cell_fails_the_build(cell, tmp_path):
-    # a site of one page and one percent-script tutorial, with the docs' own conf.py
+def small_site(tmp_path, cell):
+    """A site of one page and one percent-script tutorial ending in ``cell``, with the docs'
+    own conf.py and stylesheet."""
     src = tmp_path / "src"
     (src / "tutorials").mkdir(parents=True)
     shutil.copy(DOCS / "conf.py", src / "conf.py")
     shutil.copytree(DOCS / "_static", src / "_static")
     (src / "index.md").write_text("# t\n\n```{toctree}\ntutorials/t\n```\n")
     (src / "tutorials" / "t.py").write_text(
-        "# %% [markdown]\n# # A tutorial\n\n# %%\nprint('first cell')\n\n# %%\n" + BAD_CELLS[cell] + "\n")
+        "# %% [markdown]\n# # A tutorial\n\n# %%\nprint('first cell')\n\n# %%\n" + cell + "\n")
+    return src
+
+
+def test_a_rebuild_takes_the_executed_tutorial_from_the_cache(tmp_path):
+    src = small_site(tmp_path, "import time\nprint(f'ran at {time.time_ns()}')")
+    runs = [build(src, tmp_path, quiet=False) for _ in range(2)]
+    assert [r.returncode for r in runs] == [0, 0], runs[-1].stderr
+    assert "Executed notebook" in runs[0].stdout and "Using cached notebook" in runs[1].stdout
+    text = outputs((tmp_path / "html" / "tutorials" / "t.html").read_text())[0]
+    assert "first cell" in text and "ran at " in text
+
+
+@pytest.mark.parametrize("cell", BAD_CELLS)
+def test_a_failing_cell_fails_the_build(cell, tmp_path):
+    src = small_site(tmp_path, BAD_CELLS[cell])
     r = build(src, tmp_path, timeout=300, MAXFORCE_DOCS_TIMEOUT="5")
     assert r.returncode != 0
     assert "Executing notebook failed" in r.stderr and "t.py" in r.stderr, r.stderr[-2000:]
