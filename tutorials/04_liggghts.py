@@ -38,6 +38,7 @@ from scipy.stats import ks_2samp
 import maxforce as mf
 
 QUICK = os.environ.get("MAXFORCE_TUTORIAL_QUICK") == "1"
+KEEP = bool(os.environ.get("MAXFORCE_TUTORIAL_OUT"))   # a folder of your own is kept; a temporary one removed at the end
 WORK = Path(os.environ.get("MAXFORCE_TUTORIAL_OUT") or tempfile.mkdtemp(prefix="maxforce-liggghts-"))
 
 # LIGGGHTS' tangential spring is kt/kn = 3(1-nu)/(2-nu) in [1, 1.5] and it caps sliding
@@ -89,3 +90,15 @@ for name, c, f in (("driver", a, fd), ("LIGGGHTS", lig, fl)):
     LIMIT[name] = float(np.mean(c.ft >= 0.999 * 0.1 * c.fn))
     print(f"{name:10s} {f.la:8.3f} ± {f.stderr[0]:.3f} {f.lb:8.3f} ± {f.stderr[1]:.3f} {LIMIT[name]:17.3f}")
 MULTIPLIERS = {"driver": (fd.la, fd.lb, fd.stderr[0]), "liggghts": (fl.la, fl.lb, fl.stderr[0])}
+
+# %% [markdown]
+# The two codes' Coulomb-limit fractions differ by design of the runs, not of the contact
+# model: the driver reaches P = 50 under its force servo, which keeps sliding contacts
+# sliding (a fifth to a third of them at the limit), while LIGGGHTS strains its wall to the
+# driver's height and relaxes at fixed walls, where they stick (about none at the limit). The
+# near-Coulomb population is set by the drive: docs/science.md, "Servo and strain protocols
+# side by side", and docs/driver.md for the same comparison at larger N.
+
+# %%
+if not KEEP:
+    shutil.rmtree(WORK, ignore_errors=True)
