@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import stats
 
+from . import _checks
 from . import families as _fam
 from ._sampleattrs import SampleAttrs
 from .errors import ArgumentError, ConvergenceError
@@ -216,7 +217,12 @@ def _ball(theta0, sd, nw, rng, logp, name):
 
 
 def _tau(chain):
+    """emcee's integrated autocorrelation times of ``chain`` (steps, walkers, k), each
+    parameter divided by a power of two near its largest value first (tau does not depend on
+    it; the FFT's squares of a scale at 1e200 overflowed to a NaN tau)."""
     import emcee
+    chain = np.asarray(chain, dtype=float)
+    chain = chain / _checks.pow2_scales(np.max(np.abs(chain), axis=(0, 1)))
     return np.asarray(emcee.autocorr.integrated_time(chain, tol=0, quiet=True))
 
 
@@ -310,12 +316,36 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         ``burn``, ``thin``, ``steps``, ``ess_tau``, ``converged``, ``sampling_time``, ...;
         for the joint families ``faces``, ``face_fraction`` (of the draws within
         ``face_tol`` = :data:`FACE_TOL` of each face of the domain) and ``piled_faces``, with
-        a :class:`FaceWarning` for each piled face).
+        a :class:`FaceWarning` for each piled face; and ``coulomb_clipped``,
+        ``coulomb_dropped``, ``coulomb_edge_rounded``, the window's Coulomb repairs,
+        :func:`~maxforce.families.joint.coulomb_repairs`).
+
+    Raises
+    ------
+    ArgumentError
+        Any argument it cannot take, before any work (:func:`maxforce._checks.check_sample_args`:
+        ``steps`` ``"auto"`` or an integer >= 10, ``max_steps`` >= 10, ``walkers`` in
+        ``[2 k, 100000]``, ``chains`` in ``[1, 1000]``, the chains within 2 GiB, ``n_tau`` in
+        ``(0, 1e6]``, ``draws`` >= 2, ``seed`` ``None``/integer >= 0/``SeedSequence``/
+        ``Generator``, booleans, a prior with array arguments or a callable prior that is not
+        vectorized); ``unit`` not finite > 0 or more than a factor 1e6 from the window's mean
+        force; data of the wrong dtype or shape (the family's window).
+    FitError
+        Data the family cannot fit (NaN, negative, too few, a bad window).
+    PriorError
+        A prior that is not a proper density inside the parameter's domain.
     """
     import arviz as az
     fam = _fam.get(model)
+    # every argument checked before any work (maxforce._checks; the data by the family's window)
+    _checks.check_sample_args(fam.k, walkers=walkers, steps=steps, seed=seed, progress=progress,
+                              chains=chains, max_steps=max_steps, n_tau=n_tau,
+                              log_likelihood=log_likelihood, predictive=predictive, draws=draws,
+                              mle=mle)
+    _checks.check_prior_shapes(prior, fam.param_names)
     win = data if isinstance(data, Window) else fam.window(data, threshold, upper, unit)
     logps, pri = _priors(fam, prior, win)
+    _checks.check_callable_priors(logps, fam.param_names, fam._safe(win))
     if draws is not None and (isinstance(draws, bool) or not isinstance(draws, (int, np.integer))
                               or draws < 1):
         raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
@@ -329,17 +359,23 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         inside = np.array([float(pri[n].median()) if _is_frozen(pri[n]) else theta0[i]
                            for i, n in enumerate(fam.param_names)])
         theta0 = inside
-    # an informative prior can move the mode far from the MLE: polish to the posterior mode
+    # an informative prior can move the mode far from the MLE: polish to the posterior mode.
+    # The polish and the curvature are taken in z = theta / p, p a power of two per parameter
+    # near |theta0| (exact), so that the start does not depend on the force unit of
+    # force-valued parameters (a scale at 1e200 had a Hessian of 1e-400 and a NaN tau)
     from scipy import optimize
-    neg = lambda th: -float(logp(np.asarray(th)[None])[0])  # noqa: E731
-    f0 = neg(theta0)
-    r = optimize.minimize(lambda th: min(neg(th), 1e300), theta0, method="Nelder-Mead",
+    p2 = _checks.pow2_scales(theta0)
+    logz = lambda z: logp(np.asarray(z)[None] * p2)[0]  # noqa: E731
+    neg = lambda z: -float(logz(z))  # noqa: E731
+    z0 = theta0 / p2
+    f0 = neg(z0)
+    r = optimize.minimize(lambda z: min(neg(z), 1e300), z0, method="Nelder-Mead",
                           options=dict(maxiter=100 * k, xatol=1e-7, fatol=1e-7))
     if np.isfinite(r.fun) and r.fun < f0:
-        theta0 = np.asarray(r.x, dtype=float)
-    cov, ok = _observed_cov(lambda th: float(logp(th[None])[0]), theta0,
-                            lambda th: bool(np.isfinite(logp(th[None])[0])))
-    sd = np.sqrt(np.diag(cov)) if ok else 1e-2 * np.maximum(np.abs(theta0), 1e-2)
+        z0 = np.asarray(r.x, dtype=float)
+    theta0 = z0 * p2
+    cov, ok = _observed_cov(lambda z: float(logz(z)), z0, lambda z: bool(np.isfinite(logz(z))))
+    sd = p2 * (np.sqrt(np.diag(cov)) if ok else 1e-2 * np.maximum(np.abs(z0), 1e-2))
     nw = int(walkers) if walkers is not None else max(16, 4 * k)
     nw += nw % 2
     if nw < 2 * k:
@@ -442,7 +478,8 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
         threshold=float(win.threshold), upper=float(win.upper),
         unit=list(np.atleast_1d(win.unit).astype(float)), n=n, n_excluded=win.n_excluded,
-        mle=theta0.tolist(), **pred_attrs, **face_attrs)
+        mle=theta0.tolist(), **pred_attrs, **face_attrs,
+        **{f"coulomb_{k}": v for k, v in win.cache.get("repairs", {}).items()})
     idata = az.from_dict(posterior=post, sample_stats={"lp": lp, "acceptance_fraction": acc},
                          observed_data={"obs": obs}, dims=dims, coords=coords, attrs=attrs,
                          log_likelihood=groups.get("log_likelihood"))

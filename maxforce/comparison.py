@@ -50,11 +50,12 @@ from scipy import stats
 
 from . import families as _fam
 from . import loo as _loo
-from .errors import MaxforceError
+from .errors import ArgumentError, MaxforceError
 from .families.base import Nesting, information_criteria
+from .families.joint import repairs_note
 
 __all__ = ["compare", "Comparison", "vuong", "NESTED", "Nesting", "NullDraws", "BOOTSTRAP",
-           "DEFAULT_MODELS", "CompareError", "ParetoKWarning"]
+           "DEFAULT_MODELS", "CompareError", "CompareArgumentError", "ParetoKWarning", "MAX_BOOTSTRAP"]
 
 #: The marginal forms :func:`compare` ranks by default.
 DEFAULT_MODELS = ("exponential", "q-model", "radjai-roux", "blair", "maxent")
@@ -104,6 +105,12 @@ class CompareError(MaxforceError, ValueError):
         super().__init__(message)
         self.model = model
         self.n = n
+
+
+class CompareArgumentError(ArgumentError, CompareError):
+    """An argument of :func:`compare` it cannot take: an
+    :class:`~maxforce.errors.ArgumentError` (``who``, ``name``, ``value``, ``expected``) and a
+    :class:`CompareError`, raised before any fit."""
 
 
 # --------------------------------------------------------------------------- fits
@@ -162,8 +169,9 @@ def _fit_one(fam, data, threshold, upper):
     pw = np.asarray(fam.pointwise(theta, win), dtype=float)
     ll = float(fam.loglike(theta, win))   # the family's own (e.g. banded) likelihood
     conv = bool(getattr(fit, "converged", True))
+    note = repairs_note(getattr(fit, "repairs", None)).removeprefix("; ")
     return _Model(name=fam.name, fam=fam, win=win, fit=fit, theta=theta, pointwise=pw,
-                  loglike=ll, k=fam.k, converged=conv)
+                  loglike=ll, k=fam.k, converged=conv, note=note)
 
 
 # --------------------------------------------------------------------------- Vuong
@@ -507,10 +515,18 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
 
     Raises
     ------
+    CompareArgumentError
+        (an :class:`~maxforce.errors.ArgumentError` and a :class:`CompareError`) before any
+        fit: ``models`` one string, ``loo`` not a boolean, ``alpha`` outside (0, 1), ``seed``
+        not ``None`` or an integer >= 0, ``sample_kwargs`` with a name :func:`maxforce.bayes.sample`
+        does not take or a value it refuses, ``bootstrap`` neither 0, a count in [19,
+        :data:`MAX_BOOTSTRAP`] nor draws, ``loo_observations`` not ``"auto"``, ``None`` or an
+        integer >= 1.
     CompareError
-        Fewer than two models, models that scored different observations, a ``bootstrap``
-        that is neither 0, a count >= 19 nor draws that hold for these data.
+        Fewer than two models, models that scored different observations, draws given as
+        ``bootstrap`` that do not hold for these data.
     """
+    _check_compare_args(models, loo, alpha, seed, sample_kwargs, bootstrap, loo_observations)
     models = list(models)
     if len(models) < 2:
         raise CompareError(f"compare: need at least two models; got {len(models)}")
@@ -553,6 +569,58 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     pairs = _pairs(names, every, alpha, null)
     return Comparison(rows=rows, pairs=pairs, n=n, threshold=threshold, upper=upper,
                       alpha=alpha, ranked_by=ranked_by, models=fitted, null=null)
+
+
+#: the most bootstrap replicates :func:`compare` runs (each refits every model)
+MAX_BOOTSTRAP = 100_000
+
+
+def _check_compare_args(models, loo, alpha, seed, sample_kwargs, bootstrap, loo_observations):
+    """The arguments of :func:`compare` other than the data and the window (those are each
+    family's window's), before any fit: an :class:`~maxforce.errors.ArgumentError` naming
+    the first bad one. ``sample_kwargs`` is checked as :func:`maxforce.bayes.sample` checks
+    its own arguments, so a bad ``steps`` fails here and not after every fit."""
+    try:
+        _compare_args(models, loo, alpha, seed, sample_kwargs, bootstrap, loo_observations)
+    except ArgumentError as e:
+        if isinstance(e, CompareArgumentError):
+            raise
+        raise CompareArgumentError(e.who, e.name, e.value, e.expected, message=str(e)) from None
+
+
+def _compare_args(models, loo, alpha, seed, sample_kwargs, bootstrap, loo_observations):
+    import inspect
+
+    from . import _checks, bayes
+    who = "compare"
+    if isinstance(models, (str, bytes)) or not hasattr(models, "__iter__"):
+        raise ArgumentError(who, "models", models, "a sequence of family names or Family objects "
+                                                   "(a list, even for one name)")
+    _checks.check_bool(loo, who, "loo")
+    _checks.check_real(alpha, who, "alpha", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
+    if seed is not None:
+        _checks.check_positive_int(seed, who, "seed", lo=0)
+    allowed = set(inspect.signature(bayes.sample).parameters) - {
+        "model", "data", "threshold", "upper", "seed", "mle"}
+    kw = _checks.check_mapping(sample_kwargs, who, "sample_kwargs",
+                               allowed=allowed | {"keep_log_likelihood"})
+    if "keep_log_likelihood" in kw:
+        _checks.check_bool(kw.pop("keep_log_likelihood"), who, "sample_kwargs['keep_log_likelihood']")
+    if loo:
+        defaults = dict(walkers=None, steps="auto", progress=False, chains=1, max_steps=20_000,
+                        n_tau=50, log_likelihood="auto", predictive=False, draws=2000)
+        defaults.update({k: v for k, v in kw.items() if k in defaults})
+        _checks.check_sample_args(1, seed=None, mle=None, who="compare (sample_kwargs)", **defaults)
+        _checks.check_prior_shapes(kw.get("prior"), (), who="compare (sample_kwargs)")
+    if not isinstance(bootstrap, (dict, NullDraws)):
+        if isinstance(bootstrap, (bool, np.bool_)) or not isinstance(bootstrap, (int, np.integer)) \
+                or bootstrap < 0 or 0 < bootstrap < 19 or bootstrap > MAX_BOOTSTRAP:
+            raise CompareArgumentError(who, "bootstrap", bootstrap,
+                                f"0 (asymptotic references only), a replicate count in [19, "
+                                f"{MAX_BOOTSTRAP}], or a Comparison's null")
+    if not (loo_observations is None or (isinstance(loo_observations, str)
+                                         and loo_observations == "auto")):
+        _checks.check_positive_int(loo_observations, who, "loo_observations", lo=1)
 
 
 def _nulls(names, fitted, bootstrap, seed):

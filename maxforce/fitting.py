@@ -134,8 +134,11 @@ class MarginalFit(FitResult):
 
     @functools.cached_property
     def self_consistency(self) -> dict:
-        mean, var = float(self.dist.mean()), float(self.dist.var())
-        la1, lb1 = maxent_marginal.solve_multipliers(var / mean**2)
+        # var/mean^2 of the law in its own scale (scale 1): the same in every force unit
+        # (dist.var() is inf for forces at 1e300, mean**2 0 at 1e-300)
+        d1 = maxent_marginal(self.la, self.lb)
+        mean, var = float(d1.mean()), float(d1.var())
+        la1, lb1 = maxent_marginal.solve_multipliers(var / mean / mean)
         diff = max(abs(la1 - self.la) / max(abs(self.la), 1e-300),
                    abs(lb1 - self.lb) / max(abs(self.lb), 1e-300) if self.lb else abs(lb1))
         return dict(la_eq1=la1, lb_eq1=lb1, max_rel_diff=diff)

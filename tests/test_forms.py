@@ -280,7 +280,17 @@ def _unit_check(name, x, e, rtol):
     if fam.scaled:
         th1[-1] /= 10.0**e
     assert np.all(np.isfinite(th1)), th1
-    np.testing.assert_allclose(th1, f0.theta, rtol=rtol)
+    if f0.converged:
+        np.testing.assert_allclose(th1, f0.theta, rtol=rtol)
+    else:
+        # a fit on the boundary of the domain (Blair's on gamma data: b -> 1, c -> 0, the
+        # Hessian singular) has a direction in which the likelihood is flat to the optimizer's
+        # tolerance (c at 1e-13 or 7e-14 alike): the unit invariance there is of the fitted
+        # law, the same density at every observation, and of the identified parameters
+        np.testing.assert_allclose(th1[f0.stderr > 0], f0.theta[f0.stderr > 0], rtol=rtol)
+        lp0 = f0.dist.logpdf(x)
+        lp1 = f1.dist.logpdf(x * 10.0**e) + e * np.log(10.0)
+        np.testing.assert_allclose(lp1, lp0, rtol=rtol, atol=rtol)
     assert f1.loglike + x.size * e * np.log(10.0) == pytest.approx(f0.loglike, rel=1e-9, abs=1e-9)
     assert f1.converged == f0.converged
     assert f1.unit == pytest.approx(f0.unit * 10.0**e, rel=1e-12)

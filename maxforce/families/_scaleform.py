@@ -8,8 +8,9 @@ import math
 import numpy as np
 from scipy import stats
 
+from .._checks import check_real
 from ..errors import FitError
-from .base import Family, _as_forces
+from .base import Family, forces_of
 from .base import Window as _fam_Window
 
 __all__ = ["ScaleForm"]
@@ -92,7 +93,10 @@ class _ScaleForm(Family):
         of two, ``loglike`` less ``n log`` of it (a density in force units). Forces whose
         largest is in ``[1, 2^20]`` are fitted as given."""
         win = data if isinstance(data, _fam_Window) else None
-        x = win.x if win is not None else _as_forces(data, self.which)
+        if unit is not None:
+            unit = check_real(unit, self.name, "unit", lo=0.0, lo_open=True, hi=math.inf,
+                              hi_open=True)
+        x, n_masked = (win.x, 0) if win is not None else forces_of(data, self.which, self.name)
         p = _pow2_of_max(x)
         if p == 1.0:
             return super().fit(data, threshold, upper, unit=unit)
@@ -104,6 +108,8 @@ class _ScaleForm(Family):
             f = super().fit(x / p, None if threshold is None else threshold / p,
                             None if upper is None else upper / p,
                             unit=None if unit is None else unit / p)
+        if n_masked:       # (the masked entries, left out by forces_of, counted as excluded)
+            f = dataclasses.replace(f, n_excluded=f.n_excluded + n_masked)
         return self._unscaled(f, p, threshold if win is None else f.threshold, upper)
 
     def _unscaled(self, f, p, threshold, upper):

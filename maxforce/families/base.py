@@ -48,6 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import optimize
 
+from .._checks import check_unit
 from .._special import log1mexp
 from ..contacts import Contacts
 from ..errors import ArgumentError, FitError, MaxforceError
@@ -160,7 +161,9 @@ class FormFit(FitResult):
     """The result of :meth:`Family.fit` for the forms (:mod:`maxforce.families`).
 
     ``names`` the parameters, ``theta`` their values (``params`` as a dict), ``family`` its
-    name, ``unit`` the fixed force unit of unit-relative parameters; ``k`` free parameters.
+    name, ``unit`` the fixed force unit of unit-relative parameters; ``k`` free parameters;
+    ``repairs`` (a joint family's fit) the contacts beyond the Coulomb limit put on its edge
+    or left out, ``{"clipped", "dropped", "edge_rounded"}`` as on :class:`~maxforce.JointFit`.
     """
 
     family: str = ""
@@ -168,6 +171,7 @@ class FormFit(FitResult):
     theta: np.ndarray = field(default=None)
     unit: float = 1.0
     upper: float | None = None
+    repairs: dict | None = None
 
     @property
     def values(self):
@@ -219,9 +223,10 @@ def _real_1d(a, who, name):
         m = np.ma.getmaskarray(a)
         a = np.ma.getdata(a)
     v = np.asarray(a)
-    if v.dtype.kind not in "biuf":
+    if v.dtype.kind not in "iuf":
         raise ArgumentError(who, name, f"<array of dtype {v.dtype}>",
-                            "an array of real force magnitudes (complex, text and objects are refused)")
+                            "an array of real force magnitudes (complex, booleans, text and "
+                            "objects are refused)")
     if v.ndim > 1 and sum(d > 1 for d in v.shape) > 1:
         raise ArgumentError(who, name, f"<array of shape {v.shape}>",
                             "a 1-D array of force magnitudes (one component: for (fn, ft) rows "
@@ -256,8 +261,8 @@ def _as_forces(data, which="fn"):
 def check_limits(threshold, upper, who):
     """The window's limits ``(t, u)``: ``threshold`` finite and ``>= 0`` (``None``: 0),
     ``upper > threshold`` (``None``: inf); else :class:`~maxforce.errors.FitError`."""
-    t = 0.0 if threshold is None else float(threshold)
-    u = math.inf if upper is None else float(upper)
+    t = 0.0 if threshold is None else _scalar(threshold, who, "threshold", "bad_threshold")
+    u = math.inf if upper is None else _scalar(upper, who, "upper", "bad_upper")
     if not (math.isfinite(t) and t >= 0):
         raise FitError(f"{who}: threshold must be finite and >= 0; got {threshold!r}",
                        reason="bad_threshold", threshold=threshold)
@@ -265,6 +270,18 @@ def check_limits(threshold, upper, who):
         raise FitError(f"{who}: upper ({upper!r}) must exceed the threshold ({t!r})",
                        reason="bad_upper", upper=upper, threshold=t)
     return t, u
+
+
+def _scalar(v, who, name, reason):
+    """``float(v)`` of one real number (not a bool, string or array); else FitError."""
+    if isinstance(v, (bool, np.bool_, str, bytes)) or np.ndim(v) != 0:
+        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
+                       **{name: v})
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
+                       **{name: v}) from None
 
 
 def check_count(n, t, u, who, minimum):
@@ -391,11 +408,11 @@ class Family:
         x, n_masked = forces_of(data, self.which, self.name)
         t, u, xw, n_ex = check_window(x, threshold, upper, f"{self.name}", minimum=3)
         n_ex += n_masked
-        if unit is None:
-            unit = float(xw.mean())
-            if not unit > 0:
-                raise FitError(f"{self.name}: every force in the window is 0; no scale",
-                               reason="constant", n=int(xw.size))
+        mean = float(xw.mean())
+        if unit is None and not mean > 0:
+            raise FitError(f"{self.name}: every force in the window is 0; no scale",
+                           reason="constant", n=int(xw.size))
+        unit = check_unit(unit, self.name, mean)
         win = Window(x=xw, threshold=t, upper=u, unit=float(unit), n_excluded=n_ex)
         self._prepare(win)
         return win

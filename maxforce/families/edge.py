@@ -57,7 +57,7 @@ from ..joint import coulomb_joint
 from ..marginal import maxent_marginal
 from . import base as _fam
 from .base import FitResult, Nesting, information_criteria, register
-from .joint import JointFamily
+from .joint import JointFamily, repairs_note
 from .logjoint import KAPPA_ADVICE, LogJoint, LogJointFamily
 from .maxent import MaxentClosed, MaxentFamily
 
@@ -228,7 +228,10 @@ class EdgeMixtureFit(FitResult):
     ``theta`` in :class:`EdgeMixtureFamily`'s ``param_names`` (``names``); ``w_stderr`` the
     binomial standard error (the one entry of ``cov``/``stderr`` that is not ``nan``: the
     components' errors are on their fits); ``joint`` and ``edge`` the component fits
-    (``edge`` None without edge contacts)."""
+    (``edge`` None without edge contacts); ``repairs`` the contacts beyond the Coulomb limit
+    put on the edge (``"clipped"``: they are among the ``n_edge``) or left out
+    (``"dropped"``), counted as by every joint family
+    (:func:`~maxforce.families.joint.coulomb_repairs`)."""
 
     theta: np.ndarray = None
     names: tuple = ()
@@ -237,6 +240,7 @@ class EdgeMixtureFit(FitResult):
     w_stderr: float = math.nan
     joint: object = None
     edge: object = None
+    repairs: dict | None = None
 
     @property
     def values(self):
@@ -364,9 +368,10 @@ class EdgeMixtureFamily(_fam.Family):
                               n_excluded=win.n_excluded, threshold=win.threshold or None,
                               converged=bool(getattr(fj, "converged", True)),
                               message=f"w = n_edge/n = {ne}/{n}; the interior and the edge law "
-                                      "fitted apart (their errors on .joint and .edge)",
+                                      "fitted apart (their errors on .joint and .edge)"
+                                      + repairs_note(c["repairs"]),
                               stats=win, theta=theta, names=self.param_names, n_edge=ne, w=w,
-                              w_stderr=se, joint=fj, edge=fe)
+                              w_stderr=se, joint=fj, edge=fe, repairs=dict(c["repairs"]))
 
     def theta_of(self, fit, win):
         return np.asarray(fit.theta, dtype=float)

@@ -20,15 +20,55 @@ from ..contacts import COULOMB_FIT_TOL, Contacts
 from ..errors import ArgumentError, FitError
 from ..joint import coulomb_joint
 from ..jointfit import JointStats, fit_joint, joint_loglike
+from .._checks import check_choice, check_real, check_unit
 from .base import Family, Window, check_count, check_limits, joint_normalized, register
 
-__all__ = ["JointFamily", "NORMALIZABILITY_ADVICE"]
+__all__ = ["JointFamily", "NORMALIZABILITY_ADVICE", "coulomb_repairs", "repairs_note"]
 
 #: What to do when a posterior piles against the normalizability face.
 NORMALIZABILITY_ADVICE = (
     "the density is exponential (not Gaussian) along some direction of the wedge: the "
     "quadratic constraints are not identified there; report the MLE on the face "
     "(fit_joint(boundary=...)) rather than the posterior's interior mean")
+
+
+# --------------------------------------------------------------------------- violations
+def coulomb_repairs(fn, ft, mu, tol, on_violation, who):
+    """The one rule of every joint family for contacts beyond the Coulomb limit: those with
+    ``ft > mu fn (1 + tol)`` raise :class:`~maxforce.errors.FitError`
+    (``on_violation="raise"``), go onto the edge (``"clip"``) or are left out (``"drop"``);
+    those within ``tol`` of it (rounding) go onto the edge. Returns ``(fn, ft, repairs)``,
+    ``repairs = {"clipped", "dropped", "edge_rounded"}`` the counts (as
+    :func:`~maxforce.fit_joint`'s ``repairs``), which every joint family's fit reports."""
+    excess = ft - mu * fn
+    over = excess > tol * mu * fn
+    repairs = {"clipped": 0, "dropped": 0, "edge_rounded": int(((excess > 0) & ~over).sum())}
+    if over.any():
+        worst = float(np.max(excess[over] / (mu * fn[over])))
+        if on_violation == "raise":
+            raise FitError(f"{who}: {int(over.sum())} contact(s) exceed the Coulomb limit "
+                           f"ft <= mu fn by more than the tolerance {tol:g} (relative; worst "
+                           f"{worst:.3g}); check mu = {mu:g}, or pass on_violation='clip' (onto "
+                           "the edge, counted) or 'drop' (left out, counted)",
+                           reason="coulomb_violation", count=int(over.sum()), worst=worst)
+        if on_violation == "drop":
+            repairs["dropped"] = int(over.sum())
+            fn, ft = fn[~over], ft[~over]
+        else:
+            repairs["clipped"] = int(over.sum())
+    return fn, np.minimum(ft, mu * fn), repairs
+
+
+def repairs_note(repairs):
+    """The words a fit's message adds for its Coulomb repairs (empty when there were none)."""
+    if not repairs or not (repairs.get("clipped") or repairs.get("dropped")):
+        return ""
+    parts = []
+    if repairs.get("clipped"):
+        parts.append(f"{repairs['clipped']} contact(s) beyond the Coulomb limit put on the edge")
+    if repairs.get("dropped"):
+        parts.append(f"{repairs['dropped']} contact(s) beyond the Coulomb limit left out")
+    return "; " + ", ".join(parts) + " (repairs)"
 
 
 # --------------------------------------------------------------------------- family
@@ -57,9 +97,12 @@ class JointFamily(Family):
                  "lc_s": stats.norm(0.3, 0.15)}
 
     def __init__(self, mu=None, *, on_violation="raise", tol=COULOMB_FIT_TOL):
+        who = type(self).__name__
+        if mu is not None:
+            mu = check_real(mu, who, "mu", lo=0.0, lo_open=True, hi=math.inf, hi_open=True)
         self.mu = mu
-        self.on_violation = on_violation
-        self.tol = tol
+        self.on_violation = check_choice(on_violation, who, "on_violation", ("raise", "clip", "drop"))
+        self.tol = check_real(tol, who, "tol", lo=0.0, hi=1.0, hi_open=True)
 
     @property
     def reported_names(self):
@@ -87,7 +130,7 @@ class JointFamily(Family):
                 mask = np.ma.getmaskarray(data)
                 data = np.ma.getdata(data)
             raw = np.asarray(data)
-            if raw.dtype.kind not in "biuf":
+            if raw.dtype.kind not in "iuf":
                 raise ArgumentError("joint", "data", f"<array of dtype {raw.dtype}>",
                                     "an (n, 2) array of real (fn, ft) or Contacts")
             arr = raw.astype(float)
@@ -108,26 +151,35 @@ class JointFamily(Family):
                            reason="bad_upper", upper=upper)
         fn, ft, mu, n_masked = self._pairs(data)
         n0 = fn.size + n_masked
-        check_limits(threshold, None, "joint")
+        check_limits(threshold, None, self.name)
+        if not (math.isfinite(mu) and mu > 0):
+            raise FitError(f"{self.name}: mu must be finite and > 0; got {mu!r}", reason="mu", mu=mu)
+        bad = ~(np.isfinite(fn) & np.isfinite(ft))
+        if bad.any():
+            idx = np.flatnonzero(bad)
+            raise FitError(f"{self.name}: {idx.size} contact(s) with a NaN or infinite fn or ft "
+                           f"(first at index {idx[0]}); drop them first (an infinite ft is not a "
+                           "contact on the Coulomb edge)", reason="nonfinite", count=int(idx.size))
+        if (ft < 0).any():
+            idx = np.flatnonzero(ft < 0)
+            raise FitError(f"{self.name}: ft is a magnitude but {idx.size} value(s) are negative "
+                           f"(first at index {idx[0]})", reason="negative", count=int(idx.size))
         if threshold is not None:
             keep = fn >= threshold
             fn, ft = fn[keep], ft[keep]
-        check_count(fn.shape[0], threshold, math.inf, "joint", 3)
-        over = ft > mu * fn * (1 + self.tol)
-        if over.any() and self.on_violation != "clip":
-            raise FitError(f"joint: {int(over.sum())} contact(s) exceed the Coulomb limit; "
-                           "pass JointFamily(mu, on_violation='clip')",
-                           reason="coulomb_violation", count=int(over.sum()))
-        ft = np.minimum(ft, mu * fn)
+        check_count(fn.shape[0], threshold, math.inf, self.name, 3)
         if (fn <= 0).any():
-            raise FitError("joint: contacts with fn <= 0 in the data; drop them or set a "
+            raise FitError(f"{self.name}: contacts with fn <= 0 in the data; drop them or set a "
                            "threshold", reason="negative", count=int((fn <= 0).sum()))
-        if unit is None:
-            unit = (float(fn.mean()), float(ft.mean()))
-        un, ut = (float(v) for v in np.broadcast_to(np.asarray(unit, dtype=float), (2,)))
+        fn, ft, repairs = coulomb_repairs(fn, ft, mu, self.tol, self.on_violation, self.name)
+        if not (ft > 0).any():
+            raise FitError(f"{self.name}: every tangential force is zero (frictionless data?)",
+                           reason="constant", n=int(fn.size))
+        un, ut = check_unit(unit, self.name, (float(fn.mean()), float(ft.mean())))
         x = np.column_stack([fn, ft])
         win = Window(x=x, threshold=0.0 if threshold is None else float(threshold),
                      upper=math.inf, unit=(un, ut), n_excluded=int(n0 - fn.size))
+        win.cache["repairs"] = repairs
         xn, xt = fn / un, ft / ut
         T = np.column_stack([xn, xn * xn, xt, xt * xt, xn * xt])
         s = mu * un / ut
@@ -198,16 +250,27 @@ class JointFamily(Family):
         return np.column_stack([x[:, 0] * un, x[:, 1] * ut])
 
     def fit(self, data, threshold=None, upper=None, *, unit=None, boundary="allow"):
-        """:func:`~maxforce.fit_joint` (moment matching; boundary maxima flagged)."""
+        """:func:`~maxforce.fit_joint` (moment matching; boundary maxima flagged). The
+        contacts beyond the Coulomb limit are handled by the family's ``on_violation`` and
+        counted in the result's ``repairs`` (:func:`coulomb_repairs`, the rule of every joint
+        family)."""
+        check_choice(boundary, self.name, "boundary", ("warn", "allow", "raise"))
+        if not isinstance(data, Window):
+            check_limits(threshold, None if upper is None else math.inf, self.name)
+        if not isinstance(data, Window) and (unit is not None or upper is not None):
+            data = self.window(data, threshold, upper, unit)     # the unit checked, not used
         if isinstance(data, Window):
             fn, ft = data.x.T
             f = fit_joint(fn, ft, data.cache["mu"], threshold=data.threshold or None,
                           boundary=boundary, on_violation="clip")
-            return dataclasses.replace(f, n_excluded=data.n_excluded)
+            rep = dict(data.cache["repairs"])
+            return dataclasses.replace(f, n_excluded=data.n_excluded, repairs=rep,
+                                       message=f.message + repairs_note(rep))
         fn, ft, mu, n_masked = self._pairs(data)
         f = fit_joint(fn, ft, mu, threshold=threshold, boundary=boundary,
-                      on_violation="clip" if self.on_violation == "clip" else "raise")
-        return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
+                      on_violation=self.on_violation, tol=self.tol)
+        return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked,
+                                   message=f.message + repairs_note(f.repairs))
 
     def theta_of(self, fit, win):
         lam = np.asarray(fit.natural, dtype=float)

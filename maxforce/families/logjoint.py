@@ -22,6 +22,7 @@ Distributions in Frictional Granular Media* (the source text carries no arXiv id
 """
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 
@@ -36,7 +37,7 @@ from .. import _checks
 from ..errors import ArgumentError, ConvergenceError, FitError, NotNormalizable
 from . import base as _fam
 from .base import Nesting, register
-from .joint import JointFamily
+from .joint import JointFamily, repairs_note
 
 __all__ = ["LogJoint", "log_joint", "LogJointFamily", "LogJointGap", "normalizable_margin",
            "KAPPA_ADVICE"]
@@ -253,7 +254,9 @@ class LogJointFamily(JointFamily):
         fit (``kappa = 0``) and at ``kappa = +-0.5`` from it."""
         win = data if isinstance(data, _fam.Window) else self.window(data, threshold, upper,
                                                                      unit)
-        return _fam.Family.fit(self, win)
+        f = _fam.Family.fit(self, win)
+        rep = dict(win.cache["repairs"])
+        return dataclasses.replace(f, repairs=rep, message=f.message + repairs_note(rep))
 
     def _starts(self, win):
         J = JointFamily(win.cache["mu"], on_violation="clip")

@@ -22,8 +22,8 @@ from scipy import optimize, stats
 from ..errors import FitError
 from ..fitting import MarginalStats, fit_marginal, marginal_loglike
 from ..marginal import maxent_marginal
-from .base import (Family, FormFit, Nesting, Window, _as_forces, forces_of, force_natural,
-                   information_criteria, normalized_multipliers, register, window_natural)
+from .base import (Family, FormFit, Nesting, Window, _as_forces, check_limits, forces_of,
+                   information_criteria, normalized_multipliers, register)
 
 __all__ = ["MaxentFamily", "MaxentClosed", "maxent_face"]
 
@@ -64,18 +64,23 @@ class MaxentFamily(Family):
                                                 upper=L)
         win.cache["g"] = gg
 
+    # (every map below in ratios of units, never a square of one: forces at 1e200 or 1e-200
+    # gave unit**2 = inf or 0, a ZeroDivisionError in force_natural)
     def _logpdf_full(self, x, theta, unit):
         theta = np.asarray(theta, dtype=float)
-        return maxent_marginal.logpdf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+        return maxent_marginal.logpdf(x / unit, theta[..., 0], theta[..., 1]) - math.log(unit)
 
     def _logsf_full(self, x, theta, unit):
         theta = np.asarray(theta, dtype=float)
-        return maxent_marginal.logsf(x, theta[..., 0] / unit, theta[..., 1] / unit**2)
+        return maxent_marginal.logsf(x / unit, theta[..., 0], theta[..., 1])
 
     def _ab(self, theta, win):
+        """``(a, b)`` of ``g = (F - t)/gu`` (the window statistics' unit ``gu``) from the
+        multipliers of ``F/unit``: :func:`~.base.window_natural` in the ratio ``gu/unit``."""
         theta = np.asarray(theta, dtype=float)
-        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
-        return window_natural(A, B, win.cache["stats"].unit, win.threshold)
+        r = win.cache["stats"].unit / win.unit
+        la, lb = theta[..., 0], theta[..., 1]
+        return (la + 2.0 * lb * (win.threshold / win.unit)) * r, lb * r * r
 
     def loglike(self, theta, win):
         a, b = self._ab(theta, win)
@@ -92,10 +97,10 @@ class MaxentFamily(Family):
 
     def reported(self, theta, win):
         theta = np.asarray(theta, dtype=float)
-        A, B = theta[..., 0] / win.unit, theta[..., 1] / win.unit**2
-        mean = np.asarray(maxent_marginal.mean(A, B), dtype=float)
-        la, lb = normalized_multipliers(A, B, mean)
-        return {"la": la, "lb": lb, "scale": mean}
+        la_s, lb_s = theta[..., 0], theta[..., 1]
+        m = np.asarray(maxent_marginal.mean(la_s, lb_s), dtype=float)   # mean of F/unit
+        la, lb = normalized_multipliers(la_s, lb_s, m)
+        return {"la": la, "lb": lb, "scale": m * win.unit}
 
     def dist(self, theta, win):
         r = self.reported(theta, win)
@@ -103,13 +108,13 @@ class MaxentFamily(Family):
 
     def rvs(self, theta, size, rng, win):
         theta = np.asarray(theta, dtype=float)
-        A, B = theta[0] / win.unit, theta[1] / win.unit**2
-        # above t the law of F - t is maxent(A + 2 B t, B) (force units): exact, no rejection
-        d = maxent_marginal(A + 2.0 * B * win.threshold, B)
+        la, lb, u = float(theta[0]), float(theta[1]), win.unit
+        # above t the law of (F - t)/unit is maxent(la + 2 lb t/unit, lb): exact, no rejection
+        d = maxent_marginal(la + 2.0 * lb * (win.threshold / u), lb)
         if not math.isfinite(win.upper):
-            return win.threshold + np.asarray(d.rvs(size, random_state=rng))
-        su = float(d.sf(win.upper - win.threshold))
-        return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
+            return win.threshold + u * np.asarray(d.rvs(size, random_state=rng))
+        su = float(d.sf((win.upper - win.threshold) / u))
+        return win.threshold + u * np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
@@ -126,14 +131,21 @@ class MaxentFamily(Family):
             f = fit_marginal(data.cache.get("raw", data.x), threshold=data.threshold or None,
                              upper=data.upper if math.isfinite(data.upper) else None)
             return dataclasses.replace(f, n_excluded=data.n_excluded)
+        check_limits(threshold, upper, self.name)
+        if unit is not None:
+            self.window(data, threshold, upper, unit)   # the unit checked (the fit does not use it)
         x, n_masked = forces_of(data, self.which, self.name)
         f = fit_marginal(x, threshold=threshold, upper=upper)
         return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
 
     def theta_of(self, fit, win):
+        """``(la_s, lb_s)`` of ``F/unit`` from the fit's natural ``(a, b)`` of
+        ``g = (F - t)/su``: :func:`~.base.force_natural` times the unit, in the ratio
+        ``unit/su`` (no square of a unit)."""
         a, b = fit.natural
-        A, B = force_natural(a, b, fit.stats.unit, fit.stats.threshold)
-        return np.array([A * win.unit, B * win.unit**2])
+        r = win.unit / fit.stats.unit
+        t = fit.stats.threshold / fit.stats.unit
+        return np.array([(a - 2.0 * b * t) * r, b * r * r])
 
     def _starts(self, win):
         return [np.array([0.0, 0.5])]

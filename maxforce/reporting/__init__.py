@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import _figures as figs
+from ..errors import ArgumentError, MaxforceError
 from ._files import ReportDir, ReportError, prepare_dir
 from ._page import Page
 from ._paper import paper_section, reproduction_figure
@@ -147,6 +148,10 @@ def report(results, path, *, title=None, allow_symlink=False) -> Path:
     The figures are drawn in the report's own matplotlib style (``_figures.STYLE``) inside a
     ``rc_context``: the caller's ``matplotlib.rcParams`` are not changed.
     """
+    from .._checks import check_bool
+    if title is not None and not isinstance(title, str):
+        raise ArgumentError("report", "title", title, "None or a string")
+    check_bool(allow_symlink, "report", "allow_symlink")
     items = _flatten(results)            # what cannot be shown is refused before anything is made
     with figs.style(), ReportDir(path, allow_symlink=allow_symlink) as out:
         return _write(items, out, title)
