@@ -41,7 +41,7 @@ from .families.base import PriorError, Window, _observed_cov
 
 __all__ = ["sample", "loo", "calibrate", "SBCResult", "ConvergenceWarning", "FaceWarning",
            "PriorError", "plot_sbc", "SBC_PRIORS", "FACE_TOL", "FACE_PILE", "face_fractions", "reff",
-           "SampleAttrs"]
+           "SampleAttrs", "PREDICTIVE_DRAWS", "PREDICTIVE_MAX"]
 
 
 #: A draw is "at" a face of the domain when the family's dimensionless distance to it
@@ -181,17 +181,29 @@ def _priors(fam, prior, win):
     return out, pri
 
 
-def _log_prob(fam, win, logps):
+def _log_prob(fam, win, logps, pri=None):
+    """The log-posterior of all walkers at once, ``theta (m, k) -> (m,)`` (emcee's
+    ``vectorize=True``): the parameters' log-priors summed by their closed forms
+    (:func:`maxforce._vecprior.joint_log_prior`; ``pri`` the frozen priors by name) and the
+    family's :meth:`~maxforce.families.Family.vectorized_loglike` on the rows inside the
+    priors' support; ``-inf`` elsewhere and where the likelihood is ``nan``."""
+    from ._vecprior import joint_log_prior
+    priors = [None] * len(logps) if pri is None else [pri[n] for n in fam.param_names]
+    log_prior = joint_log_prior(priors, logps)
+    loglike = fam.vectorized_loglike(win)
+    ninf = -np.inf
+
     def f(theta):
-        theta = np.atleast_2d(theta)
-        lp = np.zeros(theta.shape[0])
-        for i, g in enumerate(logps):
-            lp = lp + np.asarray(g(theta[:, i]), dtype=float)
-        ok = np.isfinite(lp)
-        out = np.full(theta.shape[0], -np.inf)
+        theta = np.atleast_2d(np.asarray(theta, dtype=float))
+        lp = log_prior(theta)
+        ok = lp > ninf
+        if ok.all():
+            ll = np.asarray(loglike(theta), dtype=float)
+            return np.where(np.isnan(ll), ninf, ll + lp)
+        out = np.full(theta.shape[0], ninf)
         if ok.any():
-            ll = np.asarray(fam.loglike(theta[ok], win), dtype=float)
-            out[ok] = np.where(np.isnan(ll), -np.inf, ll + lp[ok])
+            ll = np.asarray(loglike(theta[ok]), dtype=float)
+            out[ok] = np.where(np.isnan(ll), ninf, ll + lp[ok])
         return out
     return f
 
@@ -213,6 +225,21 @@ def _ball(theta0, sd, nw, rng, logp, name):
     raise ConvergenceError(f"sample({name!r}): could not start the walkers inside the domain "
                         f"and the prior's support around the MLE {theta0.tolist()} (is the MLE "
                         "outside the prior's support?)", what="walker start", mle=theta0.tolist())
+
+
+#: Draws per chain of the posterior predictive (evenly spaced over the kept draws).
+PREDICTIVE_DRAWS = 200
+#: The most numbers the posterior predictive holds (8 bytes each: 160 MB): above
+#: ``chains x PREDICTIVE_DRAWS x n`` the draws are thinned to fit, and with more than this
+#: many observations per chain it is not drawn (``attrs["predictive_off"]`` says so).
+PREDICTIVE_MAX = 2e7
+
+
+def _predictive_draws(kept, n, chains):
+    """Draws per chain of the posterior predictive: ``PREDICTIVE_DRAWS`` (at most the
+    ``kept`` draws), fewer where ``chains x draws x n`` numbers would exceed
+    ``PREDICTIVE_MAX``, 0 where one draw per chain would."""
+    return int(min(kept, PREDICTIVE_DRAWS, PREDICTIVE_MAX // max(1, n * chains)))
 
 
 def _tau(chain):
@@ -290,8 +317,13 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         Store the pointwise log-likelihood (``draws x n`` numbers; ``"auto"``: when that is
         at most 5e7, else a warning says how to get it).
     predictive : bool
-        Store ``posterior_predictive``: for up to 200 draws per chain, a data set of the
-        observed size drawn on the window.
+        Store ``posterior_predictive``: for :data:`PREDICTIVE_DRAWS` (200) evenly spaced
+        draws per chain, a data set of the observed size drawn on the window
+        (:meth:`~maxforce.families.Family.rvs_many`, all draws at once). Bounded: at most
+        :data:`PREDICTIVE_MAX` (2e7) numbers, fewer draws where ``chains x 200 x n`` would
+        exceed it (e.g. 10 per chain at 2e6 forces), none above 2e7 observations per chain
+        (``attrs["predictive_off"]`` says so); ``attrs["predictive_draws"]`` lists the draws
+        used.
     draws : int, optional
         Keep at most this many draws per chain (walkers x steps), thinning further than
         ``tau / 2``; tau and the ESS still come from the whole chain. The knob for the size of
@@ -319,7 +351,7 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     if draws is not None and (isinstance(draws, bool) or not isinstance(draws, (int, np.integer))
                               or draws < 1):
         raise ArgumentError("sample", "draws", draws, "None or a whole number >= 1")
-    logp = _log_prob(fam, win, logps)
+    logp = _log_prob(fam, win, logps, pri)
     theta0 = np.asarray(fam.theta_of(fam.fit(win), win) if mle is None else mle, dtype=float)
     k = theta0.size
     if theta0.shape != (fam.k,):
@@ -420,12 +452,16 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         pw = np.concatenate([fam.pointwise(flat[i:i + block], win) for i in range(0, M, block)])
         groups["log_likelihood"] = {"obs": pw.reshape(chains, D * nw, n)}
     pred_attrs = {}
+    npd = _predictive_draws(D * nw, n * (obs.shape[1] if obs.ndim == 2 else 1), chains)
+    if predictive and npd == 0:
+        predictive = False
+        pred_attrs["predictive_off"] = (
+            f"{chains} chain(s) x {n} observations exceed PREDICTIVE_MAX = "
+            f"{PREDICTIVE_MAX:g} numbers for even one draw: no posterior_predictive")
     if predictive:
-        npd = min(D * nw, 200)
         idx = np.unique(np.linspace(0, D * nw - 1, npd).astype(int))
         rng = rngs[-1]
-        pp = np.stack([np.stack([fam.rvs(theta[c, j], n, rng, win) for j in idx])
-                       for c in range(chains)])
+        pp = np.stack([fam.rvs_many(theta[c, idx], n, rng, win) for c in range(chains)])
         groups["posterior_predictive"] = {"obs": pp}
         pred_attrs["predictive_draws"] = idx.tolist()
         coords_pp = {"draw": idx}

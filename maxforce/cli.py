@@ -18,15 +18,27 @@ import sys
 
 __all__ = ["main", "demo", "scene_demo", "fit_files", "guess_source", "UsageError"]
 
+from ._demosize import DEMO_RUNS, DEMO_RUNS_QUICK
 from .errors import MaxforceError
-from .grouping import POOL_RTOL
-from .workflows import (DEMO_RUNS, DEMO_RUNS_QUICK, PAPER_NORMAL, PAPER_TANGENTIAL, UsageError,
-                        _pool_stage, _table_notes, _unit_mean_multipliers, check_number, demo,
-                        fit_files, guess_source, scene_demo)
 
-# the names tests, benchmarks and users imported from here before the workflows moved out
-_COMPAT = (POOL_RTOL, PAPER_NORMAL, PAPER_TANGENTIAL, _pool_stage, _table_notes,
-           _unit_mean_multipliers)
+# The work and the names tests, benchmarks and users imported from here before the workflows
+# moved out are in maxforce.workflows, imported when a command runs (or one of these names
+# is asked for): ``maxforce --help`` imports neither scipy.stats nor arviz nor matplotlib.
+_FROM_WORKFLOWS = ("PAPER_NORMAL", "PAPER_TANGENTIAL", "UsageError", "_pool_stage", "_table_notes",
+                   "_unit_mean_multipliers", "check_number", "demo", "fit_files", "guess_source",
+                   "scene_demo")
+
+
+def __getattr__(name):
+    """The names of :mod:`maxforce.workflows` (and ``POOL_RTOL`` of
+    :mod:`maxforce.grouping`) this module re-exports, imported on first use (PEP 562)."""
+    if name in _FROM_WORKFLOWS:
+        from . import workflows
+        return getattr(workflows, name)
+    if name == "POOL_RTOL":
+        from .grouping import POOL_RTOL
+        return POOL_RTOL
+    raise AttributeError(f"module 'maxforce.cli' has no attribute {name!r}")
 
 #: the text ``maxforce --help`` prints above the commands (plain text, no markup)
 DESCRIPTION = """\
@@ -44,6 +56,7 @@ Bad input gets one line naming the problem and exit status 2; --debug shows the 
 
 
 def _option(text):
+    from .workflows import UsageError
     if "=" not in text:
         raise UsageError(f"--option {text!r}: expected KEY=VALUE (e.g. fn=5)", option="--option",
                          value=text)
@@ -56,6 +69,7 @@ def _option(text):
 
 
 def _check_fit_args(a):
+    from .workflows import UsageError, check_number
     check_number("--mu", a.mu)
     check_number("--threshold", a.threshold)
     check_number("--threshold-frac", a.threshold_frac, 0.0, 1.0)
@@ -78,6 +92,7 @@ def _sources(_args):
 
 
 def _demo(a):
+    from .workflows import UsageError, demo, scene_demo
     if a.n is not None and (a.n < 3 or not a.synthetic):
         if not a.synthetic:
             raise UsageError("-n is the sample size of --synthetic; use it with --synthetic",
@@ -103,6 +118,7 @@ def _demo(a):
 
 
 def _fit(a):
+    from .workflows import fit_files
     _check_fit_args(a)
     opts = dict(_option(o) for o in a.option or ())
     if a.input_script:

@@ -24,6 +24,7 @@ numbers are the paper's.
 from __future__ import annotations
 
 import functools
+import importlib
 import math
 import dataclasses
 from dataclasses import dataclass, field
@@ -267,6 +268,10 @@ def fit_marginal(forces, *, threshold=None, upper=None, rtol=1e-13, maxiter=100,
     # fit is the same in any force unit; the result is mapped back to force units at the end
     _check_options(threshold, upper, rtol, maxiter)
     if method != "mle" or histogram:
+        if _METHODS["dispatch"] is None:
+            # the histogram method registers itself when maxforce.histfit is imported
+            # (import maxforce is lazy: a direct import of this module has not loaded it)
+            importlib.import_module("maxforce.histfit")
         if _METHODS["dispatch"] is None:
             raise ArgumentError("fit_marginal", "method", method, "'mle' (no other method is registered)")
         return _METHODS["dispatch"](method, forces, threshold=threshold, upper=upper, options=histogram)

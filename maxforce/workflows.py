@@ -32,13 +32,9 @@ __all__ = ["demo", "scene_demo", "fit_files", "guess_source", "collect_files", "
 PAPER_NORMAL = _SIMULATION_TABLE[83.5]["normal"]
 PAPER_TANGENTIAL = _SIMULATION_TABLE[83.5]["tangential"]
 
-# Packings in the demo's ensemble. Measured (benchmarks/bench_fit.py demo-size, docs/report.md):
-# the pooled fit's standard error of la_n at the highest pressure is 0.22 for one packing,
-# 0.095 for 4 and 0.045 for 16 (1/sqrt(packings)), and one packing's la_n (-0.88) is 14 of
-# 16-packing errors from the ensemble's (-0.23): noise-dominated. 64 packings give 0.024
-# (measured; the full demo's time and --quick's are in docs/report.md).
-DEMO_RUNS = 64
-DEMO_RUNS_QUICK = 4
+# Packings in the demo's ensemble (maxforce/_demosize.py: the command line's --help reads
+# them without importing this module's dependencies).
+from ._demosize import DEMO_RUNS, DEMO_RUNS_QUICK  # noqa: E402
 
 #: A joint fit that puts more than this fraction of the contacts onto the Coulomb edge
 #: (``ft > mu fn`` beyond the tolerance) is warned about: mu or the force units are likely wrong.

@@ -79,6 +79,41 @@ class _ScaleForm(Family):
         shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
         return self.gen(*(float(v) for v in shapes), scale=float(s))
 
+    #: the distribution's ``_rvs`` broadcasts over arrays of shapes (Blair's draws one
+    #: parameter set at a time): :meth:`rvs_many` draws every row in one call
+    vector_rvs = False
+
+    def rvs_many(self, theta, size, rng, win):
+        """:meth:`~maxforce.families.Family.rvs` at every row of ``theta (m, k)``: where
+        the window holds at least 5 % of a row's mass and the distribution draws arrays of
+        shapes (``vector_rvs``), one draw of every such row's whole density (``gen.rvs``
+        with the rows' shapes and scales, ``size / mass + 16`` per row, the largest mass
+        deficit setting it) keeping the first ``size`` inside the window, as :meth:`rvs`
+        does by rejection; the other rows (and any short of ``size``) by :meth:`rvs`."""
+        theta = np.asarray(theta, dtype=float)
+        m, size = theta.shape[0], int(size)
+        if not self.vector_rvs or m < 2:
+            return super().rvs_many(theta, size, rng, win)
+        t, u = win.threshold, win.upper
+        lm = np.asarray(self.log_mass(theta, t, u, win.unit), dtype=float)
+        rej = np.flatnonzero(lm > math.log(0.05))
+        out = np.empty((m, size))
+        done = np.zeros(m, dtype=bool)
+        if rej.size:
+            shapes, s = self._split(theta[rej], win.unit)
+            per = int(size / math.exp(float(lm[rej].min()))) + 16
+            x = np.asarray(self.gen.rvs(*(v[:, None] for v in shapes), scale=s[:, None],
+                                        size=(rej.size, per), random_state=rng), dtype=float)
+            inside = (x >= t) & (x < u)
+            full = inside.sum(axis=1) >= size
+            order = np.argsort(~inside, axis=1, kind="stable")[:, :size]
+            kept = np.take_along_axis(x, order, axis=1)
+            out[rej[full]] = kept[full]
+            done[rej[full]] = True
+        for j in np.flatnonzero(~done):
+            out[j] = self.rvs(theta[j], size, rng, win)
+        return out
+
     def _scale_prior(self, win):
         return _lognorm(win.unit, 1.0)
 

@@ -439,6 +439,15 @@ class Family:
         ll = self.pointwise(theta, win).sum(axis=-1)
         return np.where(np.isnan(ll), -np.inf, ll)
 
+    def vectorized_loglike(self, win):
+        """The total log-likelihood of all walkers at once: a function ``theta (m, k) ->
+        (m,)`` with the window's statistics bound, ``-inf`` outside the domain (the
+        sampler's log-density, emcee's ``vectorize=True``: :func:`maxforce.bayes.sample`).
+        The generic one is :meth:`loglike`; a family whose likelihood is a closed form of
+        its sufficient statistics overrides it with a tighter one giving the same numbers
+        (tested against :meth:`loglike` in tests/test_bayes_speed.py)."""
+        return lambda theta: self.loglike(theta, win)
+
     def _safe(self, win):
         return np.asarray(self._starts(win)[0], dtype=float)
 
@@ -458,6 +467,17 @@ class Family:
             return np.concatenate(out)
         st, su = float(d.sf(t)), float(d.sf(u)) if math.isfinite(u) else 0.0
         return np.asarray(d.isf(st - rng.uniform(size=size) * (st - su)))
+
+    def rvs_many(self, theta, size, rng, win):
+        """``size`` draws on the window at each row of ``theta (m, k)``: an ``(m, size)``
+        array (the posterior predictive of :func:`maxforce.bayes.sample`). The generic one
+        is :meth:`rvs` row by row; families override it with one vectorized draw where the
+        per-row cost (a frozen scipy distribution each) dominates."""
+        theta = np.asarray(theta, dtype=float)
+        out = np.empty((theta.shape[0], int(size)) + np.shape(win.x)[1:])
+        for j in range(theta.shape[0]):
+            out[j] = self.rvs(theta[j], size, rng, win)
+        return out
 
     # -- fitting -----------------------------------------------------------------------
     def _to_z(self, theta):

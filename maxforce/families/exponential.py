@@ -32,6 +32,7 @@ class ExponentialFamily(_ScaleForm):
     gen = stats.expon
     bounds = ((0.0, math.inf),)
     scale_family = True
+    vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "the exponential exp(-F/scale)/scale"
 
     def _logpdf_full(self, x, theta, unit):
@@ -51,6 +52,23 @@ class ExponentialFamily(_ScaleForm):
         ll = -win.cache["sum"] / s - win.n * np.log(s) - win.n * self.log_mass(
             s[..., None], win.threshold, win.upper, win.unit)
         return np.where(ok, ll, -np.inf)
+
+    def vectorized_loglike(self, win):
+        """:meth:`loglike` of all walkers at once on a window without an upper limit:
+        ``-sum F / s - n log s + n t / s`` with the window's constants bound (the same
+        numbers; the generic path with an upper limit)."""
+        if math.isfinite(win.upper):
+            return super().vectorized_loglike(win)
+        S, n, t = win.cache["sum"], win.n, win.threshold
+
+        def ll(theta):
+            s = np.asarray(theta, dtype=float)[:, 0]
+            ok = (s > 0.0) & (s < math.inf)
+            s = np.where(ok, s, 1.0)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                v = -S / s - n * np.log(s) - n * (-t / s if t > 0 else 0.0)
+            return np.where(ok, v, -np.inf)
+        return ll
 
     def _starts(self, win):
         return [np.array([win.unit - win.threshold if win.threshold < win.unit else win.unit])]

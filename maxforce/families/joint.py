@@ -19,10 +19,25 @@ from .._jointdomain import normalizable_margin
 from ..contacts import COULOMB_FIT_TOL, Contacts
 from ..errors import ArgumentError, FitError
 from ..joint import coulomb_joint
-from ..jointfit import JointStats, fit_joint, joint_loglike
+# the module, not its names: maxforce.jointfit imports families.base, so that whichever of
+# the two is imported first (``import maxforce`` is lazy) the other finds it
+from .. import jointfit as _jointfit
+
 from .base import Family, Window, check_count, check_limits, joint_normalized, register
 
 __all__ = ["JointFamily", "NORMALIZABILITY_ADVICE"]
+
+def JointStats(**kw):  # noqa: N802  (the names of maxforce.jointfit, looked up at call)
+    return _jointfit.JointStats(**kw)
+
+
+def fit_joint(*args, **kw):
+    return _jointfit.fit_joint(*args, **kw)
+
+
+def joint_loglike(*args, **kw):
+    return _jointfit.joint_loglike(*args, **kw)
+
 
 #: What to do when a posterior piles against the normalizability face.
 NORMALIZABILITY_ADVICE = (

@@ -16,16 +16,32 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numba
 import numpy as np
 from scipy import optimize, stats
 
 from ..errors import FitError
-from ..fitting import MarginalStats, fit_marginal, marginal_loglike
+# the module, not its names: maxforce.fitting imports families.base, so that whichever of
+# the two is imported first (``import maxforce`` is lazy) the other finds it
+from .. import fitting as _fitting
+from .._radial import radial
 from ..marginal import maxent_marginal
 from .base import (Family, FormFit, Nesting, Window, _as_forces, forces_of, force_natural,
                    information_criteria, normalized_multipliers, register, window_natural)
 
 __all__ = ["MaxentFamily", "MaxentClosed", "maxent_face"]
+
+
+def MarginalStats(**kw):  # noqa: N802  (the names of maxforce.fitting, looked up at call)
+    return _fitting.MarginalStats(**kw)
+
+
+def fit_marginal(*args, **kw):
+    return _fitting.fit_marginal(*args, **kw)
+
+
+def marginal_loglike(a, b, stats):
+    return _fitting.marginal_loglike(a, b, stats)
 
 
 # --------------------------------------------------------------------------- family
@@ -81,6 +97,21 @@ class MaxentFamily(Family):
         a, b = self._ab(theta, win)
         return marginal_loglike(a, b, win.cache["stats"])
 
+    def vectorized_loglike(self, win):
+        """:meth:`loglike` of all walkers at once, compiled (:func:`_rows_loglike`: the
+        same arithmetic as :func:`~maxforce.marginal_loglike` on the radial kernel, one
+        call for every row instead of ~20 array operations); the generic path on a window
+        with an upper limit."""
+        st = win.cache["stats"]
+        if math.isfinite(st.upper):
+            return super().vectorized_loglike(win)
+        args = (float(win.unit), float(st.unit), float(win.threshold), float(st.n),
+                float(st.m1), float(st.m2), math.log(st.unit))
+
+        def ll(theta):
+            return _rows_loglike(np.ascontiguousarray(theta, dtype=float), *args)
+        return ll
+
     def pointwise(self, theta, win):
         a, b = self._ab(theta, win)
         st = win.cache["stats"]
@@ -110,6 +141,27 @@ class MaxentFamily(Family):
             return win.threshold + np.asarray(d.rvs(size, random_state=rng))
         su = float(d.sf(win.upper - win.threshold))
         return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
+
+    def rvs_many(self, theta, size, rng, win):
+        """:meth:`rvs` at every row of ``theta (m, 2)`` without a frozen distribution per
+        row: above ``t`` the law of ``F - t`` is ``maxent(A + 2 B t, B)``, drawn exactly
+        by the compiled samplers of :mod:`maxforce._marginal_rvs` row by row (no upper
+        limit) or by one vectorized inverse survival function over all rows (an upper
+        limit)."""
+        from .._marginal_rvs import sample as _draw
+        theta = np.asarray(theta, dtype=float)
+        A, B = theta[:, 0] / win.unit, theta[:, 1] / win.unit**2
+        a = A + 2.0 * B * win.threshold
+        size = int(size)
+        if not math.isfinite(win.upper):
+            out = np.empty((theta.shape[0], size))
+            for j in range(theta.shape[0]):
+                out[j] = _draw(float(a[j]), float(B[j]), size, rng)
+            return win.threshold + out
+        a, B = a[:, None], B[:, None]
+        su = maxent_marginal.sf(win.upper - win.threshold, a, B)
+        q = 1.0 - rng.uniform(size=(theta.shape[0], size)) * (1.0 - su)
+        return win.threshold + np.asarray(maxent_marginal.isf(q, a, B))
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
@@ -146,6 +198,32 @@ class MaxentFamily(Family):
         mean-normalized forces are O(1) (``la`` in [-0.7, 1], ``lb`` in [0.01, 0.6]); these
         are nearly flat there and allow a few times more. ``lb_s >= 0`` is the domain."""
         return {"la_s": stats.norm(0.0, 5.0), "lb_s": stats.halfnorm(scale=5.0)}
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _rows_loglike(theta, unit, gu, t, n, m1, m2, log_gu):
+    """:meth:`MaxentFamily.loglike` on a window without an upper limit, row by row of
+    ``theta (m, 2)``: ``A, B = la_s/unit, lb_s/unit^2``, the natural parameters of
+    ``G = (F - t)/gu`` (:func:`~.base.window_natural`) ``a = (A + 2 B t) gu``,
+    ``b = B gu^2``, and ``-n (a m1 + b m2 + log Z(a, b) + log gu)``
+    (:func:`~maxforce.marginal_loglike`, ``log Z`` from :func:`maxforce._radial.radial`);
+    ``-inf`` outside the domain (``b > 0``, or ``b = 0`` with ``a > 0``)."""
+    m = theta.shape[0]
+    out = np.empty(m)
+    buf = np.empty(1)
+    u2 = unit * unit
+    g2 = gu * gu
+    for i in range(m):
+        A = theta[i, 0] / unit
+        B = theta[i, 1] / u2
+        a = (A + 2.0 * B * t) * gu
+        b = B * g2
+        if b > 0.0 or (b == 0.0 and a > 0.0):
+            log_z = radial(a, b, 0, buf)
+            out[i] = -n * (a * m1 + b * m2 + log_z + log_gu)
+        else:
+            out[i] = -np.inf
+    return out
 
 
 # --------------------------------------------------------------------------- the face

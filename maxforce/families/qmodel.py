@@ -226,6 +226,7 @@ class QModelFamily(_ScaleForm):
     shape_names = ("k",)
     bounds = ((0.0, math.inf), (0.0, math.inf))
     zero_ok = False
+    vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "the q-model, a gamma law k^k x^(k-1) exp(-k x)/Gamma(k) (Eq. 3)"
     contains = {"exponential": Nesting(1, "regular", "k = 1")}
     sbc_prior = {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)}

@@ -129,6 +129,7 @@ class RadjaiRouxFamily(_ScaleForm):
     shape_names = ("alpha", "beta")
     bounds = ((-1.0, math.inf), (0.0, math.inf), (0.0, math.inf))
     zero_ok = False
+    vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "Radjai-Roux: x^alpha below the break, exp(beta (1 - x)) above (Eqs. 1-2)"
     contains = {"exponential": Nesting(2, "non-regular", "scale -> 0 at fixed beta/scale")}
 

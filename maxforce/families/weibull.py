@@ -39,6 +39,7 @@ class WeibullFamily(_ScaleForm):
     shape_names = ("k",)
     bounds = ((0.0, math.inf), (0.0, math.inf))
     zero_ok = False      # for k < 1 the density is infinite at 0
+    vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "the Weibull law (k/s) (F/s)^(k-1) exp(-(F/s)^k)"
     contains = {"exponential": Nesting(1, "regular", "k = 1")}
 

@@ -1,0 +1,167 @@
+"""Posterior sampling against emcee's own floor (issue 21 part 3; docs/bayes.md).
+
+All in one process, interleaved rounds (the machine is shared; the medians of the ratios
+are reported with their range):
+
+1. Per emcee step, with the walkers ``bayes.sample`` uses (``max(16, 4 k)``):
+   * **floor**: emcee's ``EnsembleSampler(vectorize=True)`` on a trivial Gaussian
+     log-density ``-|theta|^2 / 2`` (k dimensions): emcee's own cost per step;
+   * **new**: ``bayes.sample(form, 2000 forces, steps=S)``'s ``attrs["sampling_time"] /
+     steps`` (its log-posterior: the priors' compiled closed forms, :mod:`maxforce._vecprior`,
+     and the family's ``vectorized_loglike``);
+   * **old**: emcee with the log-posterior of 66cc693 (each prior's scipy ``_logpdf``,
+     then ``Family.loglike``), rebuilt here from the same pieces (:func:`old_log_prob`).
+   The target of issue 21: new / floor <= 2.
+2. ESS per second of the stepping, before and after: ``bayes.sample(steps="auto")`` gives
+   the chain length and tau; the old log-posterior is run by emcee for the same number of
+   steps from the same start, its tau measured the same way (ESS = steps x walkers / tau,
+   the least-mixed parameter).
+3. The posterior predictive: 200 draws x 2000 forces, ``Family.rvs`` draw by draw (the old
+   path, a frozen distribution per draw) against ``Family.rvs_many``.
+
+Data: 2000 forces from the maxent marginal at the paper's la = -0.65, lb = 0.58 (mean 1),
+threshold 0.1 (as benchmarks/bench_bayes.py). Usage: ``python benchmarks/bench_sampler.py
+[--quick]``.
+"""
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import time
+import warnings
+
+import numpy as np
+
+import emcee
+import maxforce
+from maxforce import bayes, families
+
+PAPER = maxforce.maxent_marginal(-0.65, 0.58, scale=1.0)
+FORMS = ("maxent", "exponential", "q-model", "radjai-roux", "weibull", "blair")
+
+
+def old_log_prob(fam, win, logps):
+    """The log-posterior of 66cc693's ``bayes._log_prob``: the priors one by one (the
+    scipy ``_logpdf`` of each, ``bayes._fast_logpdf``), then ``fam.loglike``."""
+    def f(theta):
+        theta = np.atleast_2d(theta)
+        lp = np.zeros(theta.shape[0])
+        for i, g in enumerate(logps):
+            lp = lp + np.asarray(g(theta[:, i]), dtype=float)
+        ok = np.isfinite(lp)
+        out = np.full(theta.shape[0], -np.inf)
+        if ok.any():
+            ll = np.asarray(fam.loglike(theta[ok], win), dtype=float)
+            out[ok] = np.where(np.isnan(ll), -np.inf, ll + lp[ok])
+        return out
+    return f
+
+
+def setup(name, x):
+    fam = families.get(name)
+    win = fam.window(x, 0.1)
+    logps, pri = bayes._priors(fam, None, win)
+    theta0 = fam.theta_of(fam.fit(win), win)
+    k = theta0.size
+    nw = max(16, 4 * k)
+    nw += nw % 2
+    rng = np.random.default_rng(0)
+    start = theta0 * (1 + 1e-3 * rng.standard_normal((nw, k)))
+    return fam, win, logps, pri, theta0, nw, start
+
+
+def per_step_emcee(logp, nw, start, steps, seed=0):
+    s = emcee.EnsembleSampler(nw, start.shape[1], logp, vectorize=True)
+    s.random_state = np.random.RandomState(seed).get_state()
+    t0 = time.perf_counter()
+    s.run_mcmc(start, steps, progress=False)
+    return (time.perf_counter() - t0) / steps, s
+
+
+def per_step_sample(fam, x, steps, nw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        idata = bayes.sample(fam, x, threshold=0.1, steps=steps, walkers=nw, seed=1,
+                             progress=False, log_likelihood=False, predictive=False)
+    return idata.attrs["sampling_time"] / idata.attrs["steps"]
+
+
+def gaussian(theta):
+    return -0.5 * np.sum(theta * theta, axis=1)
+
+
+def step_table(x, steps, rounds):
+    print(f"\n### Per step ({steps} steps, {rounds} interleaved rounds; median [min, max])\n")
+    print("| form | k | walkers | floor (ms) | new (ms) | old (ms) | new / floor | old / floor | old / new |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    out = {}
+    for name in FORMS:
+        fam, win, logps, pri, theta0, nw, start = setup(name, x)
+        k = theta0.size
+        old = old_log_prob(fam, win, logps)
+        per_step_sample(fam, x, 20, nw)   # compile / warm caches
+        rows = []
+        for r in range(rounds):
+            fl, _ = per_step_emcee(gaussian, nw, np.random.default_rng(r).standard_normal((nw, k)), steps)
+            nu = per_step_sample(fam, x, steps, nw)
+            ol, _ = per_step_emcee(old, nw, start, steps)
+            rows.append((fl, nu, ol))
+        a = np.array(rows)
+        med = np.median(a, axis=0)
+        rn, ro, rr = a[:, 1] / a[:, 0], a[:, 2] / a[:, 0], a[:, 2] / a[:, 1]
+        fmt = lambda v: f"{np.median(v):.2f} [{v.min():.2f}, {v.max():.2f}]"  # noqa: E731
+        print(f"| {name} | {k} | {nw} | {1e3 * med[0]:.2f} | {1e3 * med[1]:.2f} | "
+              f"{1e3 * med[2]:.2f} | {fmt(rn)} | {fmt(ro)} | {fmt(rr)} |")
+        out[name] = float(np.median(rn))
+    return out
+
+
+def ess_table(x, forms):
+    print("\n### ESS per second of the stepping (steps='auto'; the old log-posterior run for "
+          "the same steps)\n")
+    print("| form | steps | tau new | tau old | ESS/s new | ESS/s old | new / old |")
+    print("|---|---|---|---|---|---|---|")
+    for name in forms:
+        fam, win, logps, pri, theta0, nw, start = setup(name, x)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            idata = bayes.sample(fam, x, threshold=0.1, seed=4, walkers=nw, progress=False,
+                                 log_likelihood=False, predictive=False)
+        a = idata.attrs
+        ess_new = min(a["ess_tau"]) / a["sampling_time"]
+        steps = a["steps"]
+        t_old, s = per_step_emcee(old_log_prob(fam, win, logps), nw, start, steps, seed=4)
+        tau_old = float(np.max(emcee.autocorr.integrated_time(s.get_chain(), tol=0, quiet=True)))
+        burn = int(np.ceil(2 * tau_old))
+        ess_old = (steps - burn) * nw / tau_old / (t_old * steps)
+        print(f"| {name} | {steps} | {a['tau_max']:.1f} | {tau_old:.1f} | {ess_new:.0f} | "
+              f"{ess_old:.0f} | {ess_new / ess_old:.2f} |")
+
+
+def predictive_table(x):
+    print("\n### Posterior predictive, 200 draws x 2000 forces (s)\n")
+    print("| form | rvs draw by draw | rvs_many | ratio |")
+    print("|---|---|---|---|")
+    for name in FORMS:
+        fam, win, logps, pri, theta0, nw, start = setup(name, x)
+        th = theta0 * (1 + 1e-2 * np.random.default_rng(2).standard_normal((200, theta0.size)))
+        rng = np.random.default_rng(3)
+        t0 = time.perf_counter()
+        np.stack([fam.rvs(t, win.n, rng, win) for t in th])
+        t1 = time.perf_counter()
+        fam.rvs_many(th, win.n, rng, win)
+        t2 = time.perf_counter()
+        print(f"| {name} | {t1 - t0:.3f} | {t2 - t1:.3f} | {(t1 - t0) / (t2 - t1):.1f} |")
+
+
+if __name__ == "__main__":
+    quick = "--quick" in sys.argv
+    print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"Python {platform.python_version()}, emcee {emcee.__version__}, load average "
+          f"{os.getloadavg()[0]:.1f}")
+    x = PAPER.rvs(2000, random_state=np.random.default_rng(3))
+    step_table(x, 200 if quick else 1000, 3 if quick else 5)
+    ess_table(x, ("maxent", "exponential") if quick else FORMS)
+    predictive_table(x)
+    print(f"\nload average at the end {os.getloadavg()[0]:.1f}")
