@@ -9,13 +9,13 @@ are reported with their range):
    * **new**: ``bayes.sample(form, 2000 forces, steps=S)``'s ``attrs["sampling_time"] /
      steps`` (its log-posterior: the priors' compiled closed forms, :mod:`maxforce._vecprior`,
      and the family's ``vectorized_loglike``);
-   * **old**: emcee with the log-posterior of 66cc693 (each prior's scipy ``_logpdf``,
-     then ``Family.loglike``), rebuilt here from the same pieces (:func:`old_log_prob`).
+   * **old**: the same ``bayes.sample`` call with the log-posterior of 66cc693 (each
+     prior's scipy ``_logpdf``, then ``Family.loglike``), rebuilt here from the same pieces
+     (:func:`old_log_prob`) and put in place of ``bayes._log_prob`` for the call.
    The target of issue 21: new / floor <= 2.
-2. ESS per second of the stepping, before and after: ``bayes.sample(steps="auto")`` gives
-   the chain length and tau; the old log-posterior is run by emcee for the same number of
-   steps from the same start, its tau measured the same way (ESS = steps x walkers / tau,
-   the least-mixed parameter).
+2. ESS per second of the stepping, before and after: ``bayes.sample(steps="auto")`` with
+   the new and with the old log-posterior, same seed (``attrs["ess_tau"]``, the
+   least-mixed parameter, over ``attrs["sampling_time"]``), and the whole call's wall time.
 3. The posterior predictive: 200 draws x 2000 forces, ``Family.rvs`` draw by draw (the old
    path, a frozen distribution per draw) against ``Family.rvs_many``.
 
@@ -79,11 +79,24 @@ def per_step_emcee(logp, nw, start, steps, seed=0):
     return (time.perf_counter() - t0) / steps, s
 
 
-def per_step_sample(fam, x, steps, nw):
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        idata = bayes.sample(fam, x, threshold=0.1, steps=steps, walkers=nw, seed=1,
-                             progress=False, log_likelihood=False, predictive=False)
+def run_sample(fam, x, old=False, **kw):
+    """``(idata, wall seconds)`` of ``bayes.sample``; ``old``: with :func:`old_log_prob`."""
+    new = bayes._log_prob
+    if old:
+        bayes._log_prob = lambda fam, win, logps, pri=None: old_log_prob(fam, win, logps)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            t0 = time.perf_counter()
+            idata = bayes.sample(fam, x, threshold=0.1, progress=False, log_likelihood=False,
+                                 predictive=False, **kw)
+            return idata, time.perf_counter() - t0
+    finally:
+        bayes._log_prob = new
+
+
+def per_step_sample(fam, x, steps, nw, old=False):
+    idata, _ = run_sample(fam, x, old, steps=steps, walkers=nw, seed=1)
     return idata.attrs["sampling_time"] / idata.attrs["steps"]
 
 
@@ -99,13 +112,12 @@ def step_table(x, steps, rounds):
     for name in FORMS:
         fam, win, logps, pri, theta0, nw, start = setup(name, x)
         k = theta0.size
-        old = old_log_prob(fam, win, logps)
         per_step_sample(fam, x, 20, nw)   # compile / warm caches
         rows = []
         for r in range(rounds):
             fl, _ = per_step_emcee(gaussian, nw, np.random.default_rng(r).standard_normal((nw, k)), steps)
             nu = per_step_sample(fam, x, steps, nw)
-            ol, _ = per_step_emcee(old, nw, start, steps)
+            ol = per_step_sample(fam, x, steps, nw, old=True)
             rows.append((fl, nu, ol))
         a = np.array(rows)
         med = np.median(a, axis=0)
@@ -118,25 +130,20 @@ def step_table(x, steps, rounds):
 
 
 def ess_table(x, forms):
-    print("\n### ESS per second of the stepping (steps='auto'; the old log-posterior run for "
-          "the same steps)\n")
-    print("| form | steps | tau new | tau old | ESS/s new | ESS/s old | new / old |")
-    print("|---|---|---|---|---|---|---|")
+    print("\n### ESS per second (steps='auto', same seed; ESS from tau, the least-mixed "
+          "parameter)\n")
+    print("| form | steps new / old | tau new / old | ESS/s of the stepping new | old | new / old "
+          "| wall time of the call new (s) | old (s) |")
+    print("|---|---|---|---|---|---|---|---|")
     for name in forms:
-        fam, win, logps, pri, theta0, nw, start = setup(name, x)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            idata = bayes.sample(fam, x, threshold=0.1, seed=4, walkers=nw, progress=False,
-                                 log_likelihood=False, predictive=False)
-        a = idata.attrs
-        ess_new = min(a["ess_tau"]) / a["sampling_time"]
-        steps = a["steps"]
-        t_old, s = per_step_emcee(old_log_prob(fam, win, logps), nw, start, steps, seed=4)
-        tau_old = float(np.max(emcee.autocorr.integrated_time(s.get_chain(), tol=0, quiet=True)))
-        burn = int(np.ceil(2 * tau_old))
-        ess_old = (steps - burn) * nw / tau_old / (t_old * steps)
-        print(f"| {name} | {steps} | {a['tau_max']:.1f} | {tau_old:.1f} | {ess_new:.0f} | "
-              f"{ess_old:.0f} | {ess_new / ess_old:.2f} |")
+        fam = families.get(name)
+        a, ta = run_sample(fam, x, seed=4)
+        b, tb = run_sample(fam, x, old=True, seed=4)
+        ea = min(a.attrs["ess_tau"]) / a.attrs["sampling_time"]
+        eb = min(b.attrs["ess_tau"]) / b.attrs["sampling_time"]
+        print(f"| {name} | {a.attrs['steps']} / {b.attrs['steps']} | {a.attrs['tau_max']:.1f} / "
+              f"{b.attrs['tau_max']:.1f} | {ea:.0f} | {eb:.0f} | {ea / eb:.2f} | {ta:.2f} | "
+              f"{tb:.2f} |")
 
 
 def predictive_table(x):
@@ -145,7 +152,8 @@ def predictive_table(x):
     print("|---|---|---|---|")
     for name in FORMS:
         fam, win, logps, pri, theta0, nw, start = setup(name, x)
-        th = theta0 * (1 + 1e-2 * np.random.default_rng(2).standard_normal((200, theta0.size)))
+        th = theta0 * (1 + 1e-2 * np.random.default_rng(2).standard_normal((400, theta0.size)))
+        th = th[fam.in_domain(th)][:200]
         rng = np.random.default_rng(3)
         t0 = time.perf_counter()
         np.stack([fam.rvs(t, win.n, rng, win) for t in th])
@@ -161,7 +169,7 @@ if __name__ == "__main__":
           f"Python {platform.python_version()}, emcee {emcee.__version__}, load average "
           f"{os.getloadavg()[0]:.1f}")
     x = PAPER.rvs(2000, random_state=np.random.default_rng(3))
-    step_table(x, 200 if quick else 1000, 3 if quick else 5)
+    step_table(x, 200 if quick else 500, 3 if quick else 5)
     ess_table(x, ("maxent", "exponential") if quick else FORMS)
     predictive_table(x)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")

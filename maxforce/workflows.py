@@ -160,6 +160,43 @@ def _pool_stage(parts, target):
     return [parts[k] for k in g[0].members], len(g[0].left_out)
 
 
+class _Phases:
+    """The demo's phases timed in its own output: ``with phases("fits"):`` prints one line
+    ``phase fits: 1.2 s`` when it ends (to stdout, unless ``quiet``); :meth:`peak` the peak
+    resident memory of this process and of the largest finished child (worker) process
+    (``resource.getrusage``, the kernel's high-water mark, which includes what the
+    interpreter and its imports hold)."""
+
+    def __init__(self, quiet):
+        self.quiet = quiet
+        self.seconds = {}
+
+    @contextlib.contextmanager
+    def __call__(self, name):
+        import time
+        t0 = time.perf_counter()
+        try:
+            yield
+        finally:
+            dt = time.perf_counter() - t0
+            self.seconds[name] = self.seconds.get(name, 0.0) + dt
+            _say(self.quiet, f"phase {name}: {dt:.1f} s")
+
+    @staticmethod
+    def peak():
+        """``(MB of this process, MB of the largest child)``: peak resident set sizes."""
+        import resource
+        kb = 1024.0 if sys.platform != "darwin" else 1024.0 * 1024.0
+        return (resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / kb,
+                resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / kb)
+
+    def summary(self):
+        me, child = self.peak()
+        total = sum(self.seconds.values())
+        _say(self.quiet, f"phases: {total:.1f} s in all; peak memory {me:.0f} MB in this "
+                         f"process" + (f", {child:.0f} MB in the largest worker" if child else ""))
+
+
 def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = False,
                progress=False, runs: int = 1, executor=None, quick: bool = False):
     """Run ``runs`` packings of a scene (default :func:`maxforce.scenes.default`), pool their
@@ -176,6 +213,7 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
     """
     from .ensemble import Ensemble, simulate, simulate_ensemble
 
+    phase = _Phases(quiet)
     with _report_dir(out):
         from . import scenes
 
@@ -183,18 +221,20 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
         # a stage that ends below its target (a rearrangement at a fixed wall while unloading)
         # is flagged in run.stages["undershoot"]: counted once below instead of one warning
         # each (worker processes inherit the filter)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), phase(f"simulation ({runs} packing(s))"):
             warnings.simplefilter("ignore", NotStaticWarning)
             if runs == 1:
                 ens = Ensemble((simulate(scene, progress=progress),))
             else:
                 ens = simulate_ensemble(scene, runs, executor, progress=progress)
-        table, grouping = _scene_table(scene, ens)
+        with phase("maximum-likelihood fits"):
+            table, grouping = _scene_table(scene, ens)
         if not quiet:
             _print_scene_table(scene, ens, table, grouping)
         if out:
-            page = _scene_report(scene, ens, table, out, progress, quick, grouping)
+            page = _scene_report(scene, ens, table, out, progress, quick, grouping, phase)
             _say(quiet, f"\nwrote {page}")
+        phase.summary()
     return ens, table
 
 
@@ -278,9 +318,11 @@ def _with_notes(summary, notes):
     return replace(summary, provenance=prov)
 
 
-def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None):
+def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, phase=None):
     """The demo's report; ``quick``: posteriors at the highest and lowest pressure only, and
-    the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling."""
+    the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling; ``phase``
+    (a :class:`_Phases`) times the posteriors, the comparison and the report."""
+    phase = phase if phase is not None else _Phases(True)
     from dataclasses import replace
 
     from .mapreduce import summarize
@@ -302,17 +344,20 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None):
     rows = [r for r in table if not isinstance(r["normal"], Exception)]
     if quick and len(rows) > 2:
         rows = [rows[0], rows[-1]]
-    for r in _bar(rows, bool(progress), desc="posteriors", unit="pressure"):
-        idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
-        results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
-        results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
+    with phase(f"posteriors ({len(rows)} pressure(s))"):
+        for r in _bar(rows, bool(progress), desc="posteriors", unit="pressure"):
+            idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
+            results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
+            results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
     compare = _comparer()
     ends = [r for r in ((table[0], table[-1]) if len(table) > 1 else table[:1])]
-    for r in _bar(ends, bool(progress), desc="forms compared (LOO, bootstrap)" if not quick
-                  else "forms compared", unit="pressure"):
-        results[f"P = {r['pressure']:.3g}: forms compared"] = (
-            # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO
-            compare(r["contacts"].fn, loo=False, bootstrap=19) if quick else compare(r["contacts"].fn))
+    with phase(f"forms compared ({len(ends)} pressure(s){'' if quick else ', LOO and bootstrap'})"):
+        for r in _bar(ends, bool(progress), desc="forms compared (LOO, bootstrap)" if not quick
+                      else "forms compared", unit="pressure"):
+            results[f"P = {r['pressure']:.3g}: forms compared"] = (
+                # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO
+                compare(r["contacts"].fn, loo=False, bootstrap=19) if quick
+                else compare(r["contacts"].fn))
     for r in ends:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]
@@ -322,8 +367,9 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None):
     results["simulation"] = ens
     if progress:
         print("writing the report (figures) ...", file=sys.stderr, flush=True)
-    return report(results, out, title=f"maxforce demo: {len(ens)} packing(s) of "
-                  f"{scene.packing.n} frictional disks")
+    with phase("report"):
+        return report(results, out, title=f"maxforce demo: {len(ens)} packing(s) of "
+                      f"{scene.packing.n} frictional disks")
 
 
 def _table_notes(table):

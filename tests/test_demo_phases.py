@@ -1,0 +1,48 @@
+"""The demo times its phases in its own output, one line per phase, and states its peak
+memory (issue 21 part 4)."""
+from __future__ import annotations
+
+import re
+import time
+
+import pytest
+
+from maxforce.workflows import _Phases
+
+
+def test_phases_print_one_line_each_and_sum(capsys):
+    phase = _Phases(quiet=False)
+    with phase("a"):
+        time.sleep(0.05)
+    with phase("b"):
+        pass
+    phase.summary()
+    lines = capsys.readouterr().out.splitlines()
+    assert re.fullmatch(r"phase a: \d+\.\d s", lines[0])
+    assert re.fullmatch(r"phase b: \d+\.\d s", lines[1])
+    assert phase.seconds["a"] >= 0.05 and set(phase.seconds) == {"a", "b"}
+    m = re.fullmatch(r"phases: (\d+\.\d) s in all; peak memory (\d+) MB in this process.*", lines[2])
+    assert m and float(m.group(1)) >= 0.0
+    me, _ = _Phases.peak()
+    assert int(m.group(2)) > 10 and abs(int(m.group(2)) - me) <= 1 + 0.01 * me
+
+
+def test_quiet_phases_print_nothing(capsys):
+    phase = _Phases(quiet=True)
+    with phase("a"):
+        pass
+    phase.summary()
+    assert capsys.readouterr().out == ""
+
+
+@pytest.mark.slow   # a simulation (minutes where the DEM kernels compile on a loaded machine)
+def test_scene_demo_prints_its_phases(capsys):
+    from maxforce import scenes
+    from maxforce.workflows import scene_demo
+
+    tiny = scenes.default(packing={"n": 30}, protocol={"compress": [4.0], "decompress": [2.0]})
+    scene_demo(tiny, out=None, runs=1)
+    text = capsys.readouterr().out
+    assert re.search(r"^phase simulation \(1 packing\(s\)\): \d+\.\d s$", text, re.M)
+    assert re.search(r"^phase maximum-likelihood fits: \d+\.\d s$", text, re.M)
+    assert re.search(r"^phases: \d+\.\d s in all; peak memory \d+ MB", text, re.M)
