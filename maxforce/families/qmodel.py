@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from scipy import special as sc
 from scipy import stats
@@ -214,6 +215,54 @@ class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
 qmodel = qmodel_gen(a=0.0, name="qmodel", shapes="k")
 
 
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _log1pmx_scalar(t):
+    """:func:`_log1pmx` of one number (the same series and branch)."""
+    if abs(t) < 0.5:
+        sv = t / (2.0 + t)
+        s2 = sv * sv
+        acc = 0.0
+        for j in range(16, 0, -1):
+            acc = acc * s2 + 1.0 / (2 * j + 1)
+        return -t * t / (2.0 + t) + 2.0 * sv * s2 * acc
+    return math.log1p(t) - t
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _rows_core(theta, n, m, S1, U, sumlog):
+    """:meth:`QModelFamily.loglike` without the window's mass, row by row of
+    ``theta (rows, 2) = (k, s)``: ``n c(k) - sum log F + k sum_i L(F_i/s)`` with
+    ``c(k) = k log k - gammaln(k) - k`` (:func:`_qmodel_norm`: Stirling's series from
+    ``k = 10``, else ``lgamma``) and ``sum_i L(F_i/s) = S1 + n L(m/s) + (1 - m/s) U``;
+    ``-inf`` outside ``k, s > 0`` finite or where it is not a number."""
+    rows = theta.shape[0]
+    out = np.empty(rows)
+    for i in range(rows):
+        k = theta[i, 0]
+        s = theta[i, 1]
+        if not (k > 0.0 and k < np.inf and s > 0.0 and s < np.inf):
+            out[i] = -np.inf
+            continue
+        r = m / s
+        if abs(r - 1.0) < 0.5:
+            lr = _log1pmx_scalar(r - 1.0)
+        else:
+            lr = math.log(r) - r + 1.0
+        sum_l = S1 + n * lr + (1.0 - r) * U
+        if k >= _K_STIRLING:
+            rr = 1.0 / k
+            r2 = rr * rr
+            acc = 0.0
+            for j in range(len(_STIRLING) - 1, -1, -1):
+                acc = acc * r2 + _STIRLING[j]
+            c = 0.5 * math.log(k / (2.0 * math.pi)) - acc * rr
+        else:
+            c = k * math.log(k) - math.lgamma(k) - k
+        v = n * c - sumlog + k * sum_l
+        out[i] = v if v == v else -np.inf
+    return out
+
+
 @register("q-model", aliases=("qmodel", "q_model"))
 class QModelFamily(_ScaleForm):
     """The q-model (the paper's Eq. 3), ``k`` and ``scale`` (its mean force). Sufficient
@@ -262,6 +311,30 @@ class QModelFamily(_ScaleForm):
             ll = (n * _qmodel_norm(k)[0] - c["sumlog"] + k * sum_l
                   - n * self.log_mass(th, win.threshold, win.upper, win.unit))
         return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def vectorized_loglike(self, win):
+        """:meth:`loglike` of all walkers at once: the window's statistics bound, the
+        ``k``-dependent constant and ``sum L(F/s)`` compiled per row (:func:`_rows_core`,
+        the arithmetic of :func:`_qmodel_norm` and :func:`_log1pmx`), the window's mass
+        (regularized incomplete gamma, scipy) for all rows in one call where the window
+        has a limit."""
+        c = win.cache
+        n, t, u = win.n, win.threshold, win.upper
+        args = (float(n), float(c["m"]), float(c["S1"]), float(c["U"]), float(c["sumlog"]))
+        limited = t > 0 or math.isfinite(u)
+
+        def ll(theta):
+            theta = np.ascontiguousarray(theta, dtype=float)
+            out = _rows_core(theta, *args)
+            if limited:
+                ok = np.isfinite(out)
+                if ok.any():
+                    with np.errstate(all="ignore"):
+                        lm = self.log_mass(theta[ok], t, u, win.unit)
+                    v = out[ok] - n * lm
+                    out[ok] = np.where(np.isnan(v), -np.inf, v)
+            return out
+        return ll
 
     def _starts(self, win):
         # moments of x / m (m the mean): m^2 / var overflows for forces beyond 1e154
