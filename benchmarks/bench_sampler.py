@@ -21,7 +21,7 @@ are reported with their range):
 
 Data: 2000 forces from the maxent marginal at the paper's la = -0.65, lb = 0.58 (mean 1),
 threshold 0.1 (as benchmarks/bench_bayes.py). Usage: ``python benchmarks/bench_sampler.py
-[--quick]``.
+[--quick] [--all]`` (``--all``: the ESS table for the O(n) forms too).
 """
 from __future__ import annotations
 
@@ -170,6 +170,8 @@ if __name__ == "__main__":
           f"{os.getloadavg()[0]:.1f}")
     x = PAPER.rvs(2000, random_state=np.random.default_rng(3))
     step_table(x, 200 if quick else 500, 3 if quick else 5)
-    ess_table(x, ("maxent", "exponential") if quick else FORMS)
+    # the O(n) likelihoods (Weibull, Blair) take minutes per auto-length chain on a loaded
+    # machine: in the ESS table with --all only
+    ess_table(x, FORMS if "--all" in sys.argv else FORMS[:4])
     predictive_table(x)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")

@@ -229,9 +229,10 @@ def _ball(theta0, sd, nw, rng, logp, name):
 
 #: Draws per chain of the posterior predictive (evenly spaced over the kept draws).
 PREDICTIVE_DRAWS = 200
-#: The most numbers the posterior predictive holds (8 bytes each: 160 MB): above
-#: ``chains x PREDICTIVE_DRAWS x n`` the draws are thinned to fit, and with more than this
-#: many observations per chain it is not drawn (``attrs["predictive_off"]`` says so).
+#: The most numbers the posterior predictive holds (8 bytes each: 160 MB): where
+#: ``chains x PREDICTIVE_DRAWS x n`` would exceed it the draws are thinned to fit, and where
+#: even one draw per chain (``chains x n``) would, it is not drawn
+#: (``attrs["predictive_off"]`` says so).
 PREDICTIVE_MAX = 2e7
 
 
@@ -321,7 +322,7 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         draws per chain, a data set of the observed size drawn on the window
         (:meth:`~maxforce.families.Family.rvs_many`, all draws at once). Bounded: at most
         :data:`PREDICTIVE_MAX` (2e7) numbers, fewer draws where ``chains x 200 x n`` would
-        exceed it (e.g. 10 per chain at 2e6 forces), none above 2e7 observations per chain
+        exceed it (e.g. 10 per chain at 2e6 forces), none where ``chains x n`` exceeds it
         (``attrs["predictive_off"]`` says so); ``attrs["predictive_draws"]`` lists the draws
         used.
     draws : int, optional
