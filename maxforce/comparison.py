@@ -50,7 +50,7 @@ from scipy import stats
 
 from . import families as _fam
 from . import loo as _loo
-from .errors import MaxforceError
+from .errors import FitError, MaxforceError
 from .families.base import Nesting, information_criteria
 
 __all__ = ["compare", "Comparison", "vuong", "NESTED", "Nesting", "NullDraws", "BOOTSTRAP",
@@ -278,12 +278,13 @@ def _std_window(S):
     return (S.win.threshold / s, S.win.upper / s)
 
 
-def _refit(fam, x, t, u):
-    """The maximized log-likelihood and pointwise values of ``fam`` on ``x`` (a bootstrap
-    replicate): the family's own fit where it has one, else its generic search (Nelder–Mead
-    from every start in the unconstrained coordinates) without the BFGS polish and the
-    observed information of :meth:`Family.fit` (same optimum to 1e-6 in log L, half the
-    time)."""
+def _refit_reference(fam, x, t, u):
+    """The maximized log-likelihood and pointwise values of ``fam`` on ``x`` as the bootstrap
+    computed them before the families declared their refits (:meth:`Family.refit`): the
+    family's full fit where it has one (Nelder–Mead from every start, polished by BFGS, with
+    the observed information), else Nelder–Mead from every start without the polish. Kept
+    as the reference the fast path is tested and benchmarked against
+    (``_bootstrap(..., reference=True)``)."""
     from scipy import optimize
     if type(fam).fit is not _fam.Family.fit:
         m = _fit_one(fam, x, t, u)
@@ -303,38 +304,99 @@ def _refit(fam, x, t, u):
     return float(fam.loglike(theta, win)), np.asarray(fam.pointwise(theta, win), dtype=float)
 
 
-def _bootstrap(S, bigs, count, seed):
-    """Draw ``count`` data sets from the fitted sub-form ``S`` and refit it and ``bigs``."""
+def _refit(fam, x, t, u, start=None):
+    """The maximized log-likelihood and pointwise values of ``fam`` on ``x`` (a bootstrap
+    replicate) by the family's declared refit path (:meth:`Family.refit
+    <maxforce.families.Family.refit>`: sufficient statistics, closed forms, BFGS with
+    analytic or compiled gradients), warm-started at ``start`` (the fitted values on the
+    observed data); the value and the pointwise terms are the family's own likelihood at
+    the maximum found."""
+    win = fam.window(x, t, u)
+    theta = fam.refit(win, [] if start is None else [start])
+    ll = float(fam.loglike(theta, win))
+    if not math.isfinite(ll):
+        raise FitError(f"{fam.name}: the bootstrap refit ended at a non-finite "
+                       f"log-likelihood ({ll}) at {theta}", reason="refit", n=win.n)
+    return ll, np.asarray(fam.pointwise(theta, win), dtype=float)
+
+
+def _replicate(fams, starts, x, t, u, reference=False):
+    """One bootstrap replicate ``x``: every family of ``fams`` refitted (the sub-form first),
+    ``(log L per family, n omega^2 per pair of fams[1:], failed fits)``; ``nan`` where a fit
+    failed. A module-level function of plain arguments, so any executor can run it (a
+    process pool pickles it, dask ships it)."""
+    k = len(fams)
+    ll = np.full(k, np.nan)
+    pw = [None] * k
+    failed = 0
+    for j, (fam, st) in enumerate(zip(fams, starts)):
+        try:
+            ll[j], pw[j] = (_refit_reference(fam, x, t, u) if reference
+                            else _refit(fam, x, t, u, st))
+        except MaxforceError:
+            failed += 1
+    n = x.size if pw[0] is None else pw[0].size
+    w2 = np.full((k, k), np.nan)
+    for a in range(1, k):
+        for b in range(a + 1, k):
+            if pw[a] is not None and pw[b] is not None:
+                n = pw[a].size
+                w2[a, b] = n * float(np.var(pw[a] - pw[b]))
+    return ll, w2, failed
+
+
+#: the bootstrap's data sets drawn ahead of their refits at most this many numbers at a time
+#: (so the replicates can go to an executor together without holding ``count x n`` numbers)
+_DRAW_BLOCK = 1 << 23
+
+
+def _bootstrap(S, bigs, count, seed, executor=None, reference=False):
+    """Draw ``count`` data sets from the fitted sub-form ``S`` and refit it and ``bigs``.
+
+    The data sets are drawn here, in order, from one generator seeded by ``seed`` (the
+    draws of the serial loop this replaced, bit for bit), in blocks of at most
+    :data:`_DRAW_BLOCK` numbers; their refits (:func:`_replicate`) run here or on
+    ``executor`` (anything with ``submit(fn, *args)`` returning a future with
+    ``result()``: a :class:`concurrent.futures.Executor`, a dask ``Client``). Each
+    replicate's result depends on its data set alone, so the draws are the same whatever
+    runs them. ``reference=True``: the refits of the old path (:func:`_refit_reference`)."""
     import time
     t0 = time.perf_counter()
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0xB007]))
     win, theta = S.win, S.theta
     w = _std_window(S)
+    factor = 1.0
     if w is not None:   # a scale family: the statistics are scale-free; run the standardized
         # problem (unit scale, window in its units), the same for every data set sharing n
         # and w whatever the optimizers' paths
-        s = float(S.theta[0])
-        win = S.fam.window(S.win.x / s, w[0], w[1] if math.isfinite(w[1]) else None)
+        factor = float(S.theta[0])
+        win = S.fam.window(S.win.x / factor, w[0], w[1] if math.isfinite(w[1]) else None)
         theta = np.ones(1)
     names = [B.name for B in bigs]
+    fams = [S.fam] + [B.fam for B in bigs]
+    # warm starts: the fitted values (in the standardized units), to 6 significant digits, so
+    # that the refits of a pivotal problem do not depend on the last digits of the fits to
+    # the observed data (a null drawn for x holds bit for bit for 3.7 x)
+    starts = [np.asarray(theta, dtype=float)] + [
+        np.array([float(f"{v:.6g}") for v in B.fam.rescaled(B.theta, factor)]) for B in bigs]
+    t, u = win.threshold, (win.upper if math.isfinite(win.upper) else None)
     ll = np.full((count, len(bigs) + 1), np.nan)
-    pw = np.full((len(bigs), win.n), np.nan)
     w2 = {(a, b): np.full(count, np.nan) for i, a in enumerate(names) for b in names[i + 1:]}
     failed = 0
-    for r in range(count):
-        x = S.fam.rvs(theta, win.n, rng, win)
-        for j, M in enumerate([S] + bigs):
-            try:
-                ll[r, j], p = _refit(M.fam, x, win.threshold,
-                                     win.upper if math.isfinite(win.upper) else None)
-            except MaxforceError:
-                failed += 1
-                p = np.nan
-            if j:
-                pw[j - 1] = p
-        for i, a in enumerate(names):
-            for k, b in enumerate(names[i + 1:], i + 1):
-                w2[(a, b)][r] = win.n * float(np.var(pw[i] - pw[k]))
+    block = max(1, _DRAW_BLOCK // max(win.n, 1))
+    for r0 in range(0, count, block):
+        xs = [S.fam.rvs(theta, win.n, rng, win) for _ in range(r0, min(count, r0 + block))]
+        if executor is None:
+            res = [_replicate(fams, starts, x, t, u, reference) for x in xs]
+        else:
+            res = [f.result() for f in [executor.submit(_replicate, fams, starts, x, t, u,
+                                                        reference) for x in xs]]
+        for r, (l, w2r, fl) in enumerate(res, r0):
+            ll[r] = l
+            failed += fl
+            for i, a in enumerate(names):
+                for k, b in enumerate(names[i + 1:], i + 1):
+                    w2[(a, b)][r] = w2r[i + 1, k + 1]
     lr2 = {b: 2.0 * (ll[:, j + 1] - ll[:, 0]) for j, b in enumerate(names)}
     return NullDraws(sub=S.name, models=tuple(names), n=win.n, count=count, seed=seed,
                      window=w, lr2=lr2, omega2=w2, failed=failed,
@@ -456,7 +518,8 @@ def _fmt(v, f):
 
 # --------------------------------------------------------------------------- compare
 def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True, alpha=0.05,
-            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP, loo_observations="auto"):
+            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP, loo_observations="auto",
+            executor=None):
     """Rank force-distribution forms on the same observations and test every pair.
 
     Parameters
@@ -486,8 +549,10 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         given here; the pointwise elpd stays in ``Comparison.models[name].loo``.
     bootstrap : int or dict
         Replicates of the parametric bootstrap under a fitted sub-form (default
-        :data:`BOOTSTRAP` = 99; about 0.25 s each at n = 2000 with the five default forms,
-        all refitted), the reference law of ``2 LR`` for non-regular nestings (Blair,
+        :data:`BOOTSTRAP` = 99; every model containing the sub-form refitted on each by its
+        family's declared refit path, :meth:`Family.refit
+        <maxforce.families.Family.refit>`: docs/compare.md gives the cost), the reference
+        law of ``2 LR`` for non-regular nestings (Blair,
         Radjai–Roux inside the exponential) and of ``n omega^2`` for the variance test of
         overlapping pairs. Run only when such pairs are compared. ``0``: chi-square for every
         nesting and no decision on overlapping pairs. A previous :class:`Comparison`'s
@@ -500,6 +565,12 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         every model (memory ``draws x m``, the elpd's ``subsampling_se`` in the table);
         ``"auto"`` (default): exact up to :data:`maxforce.loo.EXACT_MAX` observations, else
         :data:`maxforce.loo.DEFAULT_OBSERVATIONS` of them (docs/compare.md, "LOO at scale").
+    executor : concurrent.futures.Executor, optional
+        Runs the bootstrap's replicates (their refits) in parallel: anything with
+        ``submit(fn, *args)`` returning a future with ``result()`` (a thread or process
+        pool, a dask ``Client``). The data sets are drawn in this process from the seeded
+        generator, in order, so the result is the same with any executor or none
+        (``None``: here, one after another).
 
     Returns
     -------
@@ -549,13 +620,13 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     for i, r in enumerate(rows):
         r["rank"] = i
     every = {**fitted, **extra}
-    null = _nulls(names, every, bootstrap, seed)
+    null = _nulls(names, every, bootstrap, seed, executor)
     pairs = _pairs(names, every, alpha, null)
     return Comparison(rows=rows, pairs=pairs, n=n, threshold=threshold, upper=upper,
                       alpha=alpha, ranked_by=ranked_by, models=fitted, null=null)
 
 
-def _nulls(names, fitted, bootstrap, seed):
+def _nulls(names, fitted, bootstrap, seed, executor=None):
     """The bootstrap draws the pairs need, by sub-form: under ``S`` for a non-regular nested
     pair ``(S, B)`` and for an overlapping pair whose common sub-form is ``S``."""
     if isinstance(bootstrap, NullDraws):
@@ -590,7 +661,8 @@ def _nulls(names, fitted, bootstrap, seed):
                                    "count instead", model=sub)
             out[sub] = _reuse(given[sub], fitted[sub], bigs)
         elif count:
-            out[sub] = _bootstrap(fitted[sub], bigs, count, 0 if seed is None else int(seed))
+            out[sub] = _bootstrap(fitted[sub], bigs, count, 0 if seed is None else int(seed),
+                                  executor)
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 from scipy import stats
 
 from ..errors import FitError
-from .base import Family, _as_forces
+from .base import Family, _as_forces, refit_quasi_newton
 from .base import Window as _fam_Window
 
 __all__ = ["ScaleForm"]
@@ -78,6 +78,20 @@ class _ScaleForm(Family):
     def dist(self, theta, win):
         shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
         return self.gen(*(float(v) for v in shapes), scale=float(s))
+
+    def refit(self, win, starts=()):
+        """The bootstrap's refit (:meth:`Family.refit <maxforce.families.Family.refit>`):
+        BFGS on the log-likelihood from the warm ``starts`` and the form's own starting
+        points, the best (:func:`~maxforce.families.base.refit_quasi_newton`)."""
+        return refit_quasi_newton(self, win, list(starts) + list(self._starts(win)))
+
+    def rescaled(self, theta, factor):
+        """The same law for the forces divided by ``factor``: the scale divided (the shapes
+        are dimensionless; an unscaled form's parameters are relative to the window's unit)."""
+        th = np.array(theta, dtype=float)
+        if self.scaled:
+            th[..., -1] = th[..., -1] / factor
+        return th
 
     def _scale_prior(self, win):
         return _lognorm(win.unit, 1.0)

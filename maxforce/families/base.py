@@ -54,7 +54,7 @@ from ..errors import ArgumentError, FitError, MaxforceError
 
 __all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "Nesting", "NESTED",
            "register", "get", "available", "information_criteria", "check_window",
-           "check_limits", "check_count",
+           "check_limits", "check_count", "refit_quasi_newton",
            "force_natural", "window_natural", "normalized_multipliers", "joint_normalized"]
 
 
@@ -537,12 +537,123 @@ class Family:
         """The parameter vector (``param_names``) of a fit's result, in the units of ``win``."""
         return np.asarray(fit.theta, dtype=float)
 
+    # -- the parametric bootstrap's refits (maxforce.comparison) -------------------------
+    def refit(self, win, starts=()):
+        """The maximum-likelihood parameters on ``win``, a parametric-bootstrap replicate
+        (:func:`maxforce.compare`), without what only a reported fit needs (the observed
+        information, the frozen law, the convergence verdict).
+
+        This is the family's declaration of its refit path, read by
+        :mod:`maxforce.comparison`: by default :meth:`fit` itself (``starts`` unused); the
+        forms search from the warm ``starts`` and their own by quasi-Newton steps on their
+        log-likelihood (:func:`refit_quasi_newton`), the maxent marginal solves its moment
+        equations, the exponential has its closed form.
+
+        Parameters
+        ----------
+        win : Window
+            The replicate's window (:meth:`window`).
+        starts : sequence of ndarray
+            Warm starts (the fitted values on the observed data, :meth:`rescaled`).
+
+        Returns
+        -------
+        ndarray
+            The parameter vector (``param_names``).
+        """
+        return np.asarray(self.theta_of(self.fit(win), win), dtype=float)
+
+    def rescaled(self, theta, factor):
+        """The parameters of the same law for the forces divided by ``factor`` (the warm
+        start of :meth:`refit` on a standardized problem): unchanged here, where the
+        parameters are relative to the window's unit; a form with a scale parameter divides
+        it."""
+        return np.asarray(theta, dtype=float)
+
+    def loglike_score(self, theta, win):
+        """``(log L, d log L / d theta)`` at one parameter vector, for
+        :func:`refit_quasi_newton`; the gradient is ``None`` where the family has no
+        analytic one (then central differences of :meth:`loglike` are taken)."""
+        return float(self.loglike(theta, win)), None
+
+    def _dtheta_dz(self, theta):
+        """``d theta / d z`` of :meth:`_from_z` (the unconstrained coordinates), per
+        parameter."""
+        out = np.empty(len(self.bounds))
+        for i, (v, (lo, hi)) in enumerate(zip(theta, self.bounds)):
+            if math.isinf(lo) and math.isinf(hi):
+                out[i] = 1.0
+            elif math.isinf(hi):
+                out[i] = v - lo
+            elif math.isinf(lo):
+                out[i] = -(hi - v)
+            else:
+                out[i] = (v - lo) * (hi - v) / (hi - lo)
+        return out
+
     def __repr__(self):
         return f"<family {self.name!r}: {', '.join(self.param_names)}>"
 
 
 #: The first Nelder–Mead simplex's step in the unconstrained coordinates of ``Family.fit``.
 _SIMPLEX_STEP = 0.1
+
+#: :func:`refit_quasi_newton`'s BFGS tolerance on the gradient of ``-log L / n`` in the
+#: unconstrained coordinates (the maxima agree with ``Family.fit``'s to ~1e-10 relative)
+REFIT_GTOL = 1e-9
+
+
+def refit_quasi_newton(fam, win, starts):
+    """The maximum of ``fam``'s log-likelihood on ``win`` by BFGS in the unconstrained
+    coordinates of the domain (:meth:`Family._from_z`), from each of ``starts``: the best.
+
+    The objective is ``-log L / n`` with its gradient from :meth:`Family.loglike_score`
+    (analytic where the family has one, chained through ``d theta / d z``; else central
+    differences of :meth:`Family.loglike` with steps ``1e-5 max(1, |z|)``). What
+    :meth:`Family.refit` of the forms runs: no Nelder–Mead, no observed information, so a
+    bootstrap replicate costs a few dozen likelihood evaluations per start, each O(1) in
+    ``n`` where the family has sufficient statistics.
+
+    Raises
+    ------
+    FitError
+        ``reason="refit"``: no start reached a finite log-likelihood.
+    """
+    n = win.n
+
+    def fg(z):
+        th = fam._from_z(z)
+        ll, g = fam.loglike_score(th, win)
+        if not math.isfinite(ll):
+            return 1e300, np.zeros_like(z)
+        if g is None or not np.all(np.isfinite(g)):
+            g = np.empty_like(z)
+            for i in range(z.size):
+                h = 1e-5 * max(1.0, abs(z[i]))
+                e = np.zeros_like(z)
+                e[i] = h
+                lp = float(fam.loglike(fam._from_z(z + e), win))
+                lm = float(fam.loglike(fam._from_z(z - e), win))
+                g[i] = (lp - lm) / (2.0 * h) if math.isfinite(lp) and math.isfinite(lm) else 0.0
+        else:
+            g = np.asarray(g, dtype=float) * fam._dtheta_dz(th)
+        return -ll / n, -g / n
+
+    best = None
+    for s in starts:
+        z0 = fam._to_z(np.asarray(s, dtype=float))
+        if not np.all(np.isfinite(z0)):
+            continue
+        with np.errstate(all="ignore"):
+            r = optimize.minimize(fg, z0, jac=True, method="BFGS",
+                                  options=dict(gtol=REFIT_GTOL, maxiter=1000))
+        if math.isfinite(r.fun) and r.fun < 1e299 and (best is None or r.fun < best.fun):
+            best = r
+    if best is None:
+        raise FitError(f"{fam.name}: no start of the bootstrap refit reached a finite "
+                       f"log-likelihood ({len(starts)} start(s), n = {n})", reason="refit",
+                       n=int(n))
+    return fam._from_z(best.x)
 
 
 def _steps(theta, in_domain):

@@ -21,6 +21,7 @@ from scipy import special as sc
 from scipy import stats
 
 from ..marginal import maxent_marginal
+from ._blairsum import blair_sum
 from ._scaleform import _ScaleForm, _lognorm
 from ._shapes import _CheckedFreeze, _check_shapes
 from .base import Nesting, register
@@ -301,6 +302,34 @@ class BlairFamily(_ScaleForm):
 
     def _starts(self, win):
         return [np.array([0.5, 1.0, 1.0]), np.array([0.9, 3.0, 1.5]), np.array([-0.3, 1.0, 1.0])]
+
+    def loglike_score(self, theta, win):
+        """``(log L, gradient)`` for the bootstrap's refits: the data sum ``sum log h(x_i)``
+        and its ``b, c`` derivatives in one compiled pass (:func:`._blairsum.blair_sum`,
+        the numerics of the reported likelihood), ``d sum x`` from the window's cached sum,
+        and the O(1) rest (``-n log Z - n log unit - n log`` of the window's mass) with its
+        gradient by central differences (steps ``1e-6`` relative; backward in ``b`` at the
+        face ``b = 1``)."""
+        theta = np.asarray(theta, dtype=float)
+        if not bool(self.in_domain(theta)):
+            return -math.inf, None
+        c = win.cache
+        if "blair_x" not in c:
+            c["blair_x"] = np.ascontiguousarray(win.x / win.unit, dtype=np.float64)
+            c["blair_sx"] = float(c["blair_x"].sum())
+        b, cc, d = (float(v) for v in theta)
+        s, gb, gc = blair_sum(c["blair_x"], b, cc)
+        n = win.n
+        h = 1e-6 * np.abs(theta)            # c, d > 0: relative steps (log Z ~ log c at b = 1)
+        h[0] = 1e-6 * max(abs(b), 1e-2)
+        rows = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
+        rest = -n * (_blair_logz(rows[:, 0], rows[:, 1], rows[:, 2]) + math.log(win.unit)
+                     + self.log_mass(rows, win.threshold, win.upper, win.unit))
+        ll = s - d * c["blair_sx"] + float(rest[0])
+        grad = (rest[1:4] - rest[4:7]) / (2.0 * h) + np.array([gb, gc, -c["blair_sx"]])
+        if b + h[0] >= 1.0:        # b + h outside the domain: the backward difference
+            grad[0] = (rest[0] - rest[4]) / h[0] + gb
+        return float(ll), grad
 
     def default_prior(self, win):
         """``b ~ Uniform(-1, 1)`` (the dip at 0 from none, ``b = 0``, to a zero, ``b = 1``,

@@ -52,6 +52,17 @@ class ExponentialFamily(_ScaleForm):
             s[..., None], win.threshold, win.upper, win.unit)
         return np.where(ok, ll, -np.inf)
 
+    def refit(self, win, starts=()):
+        """The bootstrap's refit in closed form where the window is ``[t, inf)``: the mean of
+        ``F - t`` (the exponential is memoryless, so ``sum F`` is sufficient there); else
+        the forms' quasi-Newton search."""
+        if math.isfinite(win.upper):
+            return super().refit(win, starts)
+        s = win.cache["sum"] / win.n - win.threshold
+        if not s > 0:
+            return super().refit(win, starts)
+        return np.array([s])
+
     def _starts(self, win):
         return [np.array([win.unit - win.threshold if win.threshold < win.unit else win.unit])]
 

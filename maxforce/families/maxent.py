@@ -130,6 +130,25 @@ class MaxentFamily(Family):
         f = fit_marginal(x, threshold=threshold, upper=upper)
         return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
 
+    def refit(self, win, starts=()):
+        """The bootstrap's refit on the window's sufficient statistics (O(1) in ``n``): on
+        ``[t, inf)`` the moment equation of ``<g^2>`` at ``<g> = 1``
+        (:meth:`~maxforce.marginal.maxent_marginal_gen.solve_multipliers`, what
+        :func:`~maxforce.fit_marginal` solves) without the frozen law and the observed
+        information of a reported fit; with an upper limit :meth:`fit` itself. Data wider
+        than every member (``cv_too_large``) raise :class:`~maxforce.errors.FitError` as
+        :meth:`fit` does (:class:`MaxentClosed` refits on the face)."""
+        st = win.cache["stats"]
+        if math.isfinite(win.upper):
+            return super().refit(win, starts)
+        var = st.m2 - st.m1 * st.m1
+        if not var < 1.0 or not var > 0.0:
+            return super().refit(win, starts)   # fit's own errors (cv_too_large, constant)
+        a, b = maxent_marginal.solve_multipliers(var / (st.m1 * st.m1), rtol=1e-13)
+        # (a, b) multiply g/(m1 gu): the natural parameters in force units, then theta
+        A, B = force_natural(a, b, st.unit * st.m1, win.threshold)
+        return np.array([A * win.unit, B * win.unit**2])
+
     def theta_of(self, fit, win):
         a, b = fit.natural
         A, B = force_natural(a, b, fit.stats.unit, fit.stats.threshold)
@@ -186,6 +205,16 @@ class MaxentClosed(MaxentFamily):
                            "(the exponential): the data are wider than every interior member",
                            stats=win, family=self.name, names=self.param_names, theta=th,
                            unit=win.unit, upper=win.upper if math.isfinite(win.upper) else None)
+
+    def refit(self, win, starts=()):
+        """:meth:`MaxentFamily.refit`, on the face ``lb = 0`` where the data are wider than
+        every interior member (:func:`maxent_face`)."""
+        try:
+            return super().refit(win, starts)
+        except FitError as e:
+            if getattr(e, "reason", None) not in ("cv_too_large", None):
+                raise
+            return maxent_face(self, win)
 
     def theta_of(self, fit, win):
         if isinstance(fit, FormFit):

@@ -155,6 +155,57 @@ class RadjaiRouxFamily(_ScaleForm):
                   - n * self.log_mass(th, win.threshold, win.upper, win.unit))
         return np.where(ok & ~np.isnan(ll), ll, -np.inf)
 
+    def _profile(self, s, win):
+        """The log-likelihood maximized over ``alpha, beta`` at breaks ``s`` (array) on an
+        untruncated window, in closed form: with ``A = sum_{x<s} log(x/s)`` and ``B =
+        sum_{x>=s} (1 - x/s)`` (from the sorted forces' cumulative sums), ``p = -A/n``,
+        ``q = -B/n``, the score equations ``1/(alpha+1) - 1/(alpha+1+beta) = p`` and
+        ``1/beta - 1/(alpha+1+beta) = q`` give ``alpha + 1 = 1/(sqrt(pq) + p)``, ``beta =
+        1/(q + sqrt(pq))``. Returns ``(log L, alpha, beta)``; ``nan`` where ``p`` or ``q``
+        is 0 (no force below or above the break: the supremum is not attained)."""
+        c = win.cache
+        n = win.n
+        s = np.asarray(s, dtype=float)
+        m = np.searchsorted(c["xs"], s, side="left")
+        with np.errstate(all="ignore"):
+            ls = np.log(s)
+            A = c["cumlog"][m] - m * ls
+            B = (n - m) - (c["cumx"][-1] - c["cumx"][m]) / s
+            p, q = -A / n, -B / n
+            r = np.sqrt(p * q)
+            a1 = 1.0 / (r + p)
+            be = 1.0 / (q + r)
+            ll = ((a1 - 1.0) * A + be * B
+                  + n * (np.log(a1) + np.log(be) - np.log(a1 + be) - ls))
+        bad = ~((p > 0) & (q > 0) & np.isfinite(ll))
+        return np.where(bad, np.nan, ll), a1 - 1.0, be
+
+    def refit(self, win, starts=()):
+        """The bootstrap's refit. On an untruncated window the exact maximum: the
+        likelihood profiled over ``alpha, beta`` in closed form (:meth:`_profile`) at a
+        break on every force (one vectorized pass over the sorted forces: the profile is
+        smooth between forces and kinked at them, where a gradient search stalls), then
+        Brent's bounded search between the best one's neighbours. With a threshold or an
+        upper limit the forms' quasi-Newton search (:meth:`_ScaleForm.refit`)."""
+        from scipy import optimize
+        if win.threshold > 0 or math.isfinite(win.upper):
+            return super().refit(win, starts)
+        xs = win.cache["xs"]
+        if xs.size < 3 or not xs[0] < xs[-1]:
+            return super().refit(win, starts)
+        ll, _, _ = self._profile(xs[1:], win)
+        if not np.isfinite(ll).any():
+            return super().refit(win, starts)
+        j = int(np.nanargmax(ll)) + 1
+        lo, hi = xs[j - 1], xs[min(j + 1, xs.size - 1)]
+        r = optimize.minimize_scalar(lambda v: -float(self._profile(v, win)[0]) if
+                                     np.isfinite(self._profile(v, win)[0]) else 1e300,
+                                     bounds=(lo, hi), method="bounded",
+                                     options=dict(xatol=1e-13 * hi))
+        s = float(r.x) if -r.fun > ll[j - 1] else float(xs[j])
+        _, al, be = self._profile(s, win)
+        return np.array([float(al), float(be), s])
+
     def _starts(self, win):
         u = win.unit
         return [np.array([0.5, 2.0, u]), np.array([0.0, 1.5, u]), np.array([1.5, 3.0, u])]

@@ -1,0 +1,68 @@
+r"""The data sum of Blair's log-likelihood and its gradient in one compiled pass.
+
+Blair's form (the paper's Eq. 4, :mod:`maxforce.families.blair`) has no sufficient
+statistics: its log-likelihood holds ``S(b, c) = sum_i log h(x_i)``, ``h(x) = 1 - b
+exp(-c x^2)``, a sum over the data for every parameter set. :func:`blair_sum` returns ``S``
+and ``(dS/db, dS/dc)`` in one loop (numba, cached on disk), with the numerics of
+:func:`maxforce.families.blair._log_h`: ``h = (1 - b) - b expm1(-u)``, ``u = c x^2`` (a sum
+of terms of one sign for ``0 <= b <= 1``), its log directly wherever ``h`` is a normal
+number, else in log space (``log(1 - e^{-u}) = log c + 2 log x`` where ``u`` underflows). The
+gradient is ``dS/db = -sum e^{-u}/h`` and ``dS/dc = b sum x^2 e^{-u}/h``, the ratios taken
+as ``exp(-u - log h)`` so that they do not overflow where ``h`` underflows.
+
+This is what the bootstrap's refits of :meth:`BlairFamily.refit
+<maxforce.families.BlairFamily.refit>` call: one pass with no temporaries, O(n) at a few
+nanoseconds per force, against numpy's dozen array passes of the reported likelihood.
+"""
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+__all__ = ["blair_sum"]
+
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+
+
+@_jit
+def _logaddexp(p, q):
+    m = max(p, q)
+    if m == -math.inf:
+        return -math.inf
+    return m + math.log1p(math.exp(-abs(p - q)))
+
+
+@_jit
+def _blair_sum(x, b, c):
+    s = 0.0
+    gb = 0.0
+    gc = 0.0
+    for i in range(x.size):
+        xi = x[i]
+        u = c * xi * xi
+        h = (1.0 - b) - b * math.expm1(-u)
+        lh = math.log(h) if h > 0.0 else -math.inf
+        if not lh > -700.0:                     # h not a normal number: _log_h's log form
+            if u > 1e-300:
+                lu = math.log(-math.expm1(-u))
+            else:
+                lu = math.log(c) + 2.0 * math.log(xi)
+            if b >= 0.0:
+                lo = math.log1p(-min(b, 1.0)) if b < 1.0 else -math.inf
+                lh = _logaddexp(lo, math.log(b) + lu if b > 0.0 else -math.inf)
+            else:
+                lh = math.log1p(-b * math.exp(-u))
+        s += lh
+        r = math.exp(-u - lh)                   # e^{-u} / h
+        gb -= r
+        gc += b * xi * xi * r
+    return s, gb, gc
+
+
+def blair_sum(x, b, c):
+    """``(S, dS/db, dS/dc)``, ``S = sum_i log(1 - b exp(-c x_i^2))`` over a contiguous
+    float64 array ``x`` (forces in the form's unit), at one ``(b, c)`` (``b <= 1``,
+    ``c > 0``); ``S = -inf`` where some ``h(x_i) = 0`` (``b = 1`` at ``x = 0``)."""
+    return _blair_sum(np.ascontiguousarray(x, dtype=np.float64), float(b), float(c))
