@@ -335,13 +335,11 @@ def _replicate(fams, starts, x, t, u, reference=False):
                             else _refit(fam, x, t, u, st))
         except MaxforceError:
             failed += 1
-    n = x.size if pw[0] is None else pw[0].size
     w2 = np.full((k, k), np.nan)
     for a in range(1, k):
         for b in range(a + 1, k):
             if pw[a] is not None and pw[b] is not None:
-                n = pw[a].size
-                w2[a, b] = n * float(np.var(pw[a] - pw[b]))
+                w2[a, b] = pw[a].size * float(np.var(pw[a] - pw[b]))
     return ll, w2, failed
 
 

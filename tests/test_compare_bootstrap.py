@@ -104,31 +104,43 @@ def test_refit_maxima_equal_or_exceed_the_nelder_mead_ones(kind):
                 assert _nm_polish(fam, win, theta) <= new + tol, name
 
 
-def test_bootstrap_draws_are_the_old_paths_and_p_values_agree():
-    """The fast path draws the same data sets as the old serial loop (same seed), so the
-    statistics of the forms whose old refits were exact (q-model, maxent) are equal to
-    1e-8; the p-values of every pair agree within their Monte-Carlo error (3 binomial
-    standard errors of the bootstrap p at B = 39) and the Blair and Radjai–Roux references
-    are never below the old ones (their refits never reach lower maxima)."""
-    x = _paper_data(500, 5)
+def _old_vs_new(n, B, check_p):
+    x = _paper_data(n, 5)
     names = list(FORMS)
     fitted = {m: C._fit_one(C._family(m), x, None, None) for m in names}
     S, bigs = fitted["exponential"], [fitted[m] for m in names if m != "exponential"]
-    B = 39
     new = C._bootstrap(S, bigs, B, 3)
     old = C._bootstrap(S, bigs, B, 3, reference=True)
     assert new.failed == old.failed == 0
     for m in ("q-model", "maxent"):
         np.testing.assert_allclose(new.lr2[m], old.lr2[m], rtol=1e-8, atol=1e-8)
+    # n omega^2 depends on the parameters, which a maximum fixes to the square root of the
+    # value's precision
     np.testing.assert_allclose(new.omega2[("q-model", "maxent")],
-                               old.omega2[("q-model", "maxent")], rtol=1e-6, atol=1e-10)
+                               old.omega2[("q-model", "maxent")], rtol=1e-4, atol=1e-8)
     for m in ("blair", "radjai-roux"):
         assert np.all(new.lr2[m] >= old.lr2[m] - 1e-6)
-    pn = C._pairs(names, fitted, 0.05, {"exponential": new})
-    po = C._pairs(names, fitted, 0.05, {"exponential": old})
-    for a, b in zip(pn, po):
-        p = max(b["p_value"], 1.0 / (B + 1))
-        assert abs(a["p_value"] - b["p_value"]) <= 3 * math.sqrt(p * (1 - p) / B) + 1e-12, (a, b)
+    if check_p:
+        pn = C._pairs(names, fitted, 0.05, {"exponential": new})
+        po = C._pairs(names, fitted, 0.05, {"exponential": old})
+        for a, b in zip(pn, po):
+            p = max(b["p_value"], 1.0 / (B + 1))
+            assert abs(a["p_value"] - b["p_value"]) <= 3 * math.sqrt(p * (1 - p) / B) + 1e-12, (a, b)
+
+
+def test_bootstrap_draws_are_the_old_paths():
+    """The fast path draws the same data sets as the old serial loop (same seed), so the
+    statistics of the forms whose old refits were exact (q-model, maxent) are equal (the
+    maxima to 1e-8), and the Blair and Radjai–Roux references are never below the old ones
+    (their refits never reach lower maxima). Reduced: n = 300, 9 replicates."""
+    _old_vs_new(300, 9, False)
+
+
+@pytest.mark.slow
+def test_bootstrap_p_values_agree_with_the_old_path():
+    """As above at n = 500, 39 replicates, and the p-values of every pair agree within
+    their Monte-Carlo error (3 binomial standard errors of the bootstrap p)."""
+    _old_vs_new(500, 39, True)
 
 
 # --------------------------------------------------------------------------- executors
@@ -178,3 +190,21 @@ def test_bootstrap_size_under_the_null_is_alpha():
             rej[m] += c.pair("exponential", m)["p_value"] < 0.05
     for m, k in rej.items():
         assert stats.binom.ppf(0.0005, 200, 0.05) <= k <= stats.binom.ppf(0.9995, 200, 0.05), (m, k)
+
+
+@pytest.mark.parametrize("theta", [(1.0, 1.0), (1.7, 1.02), (30.0, 0.9), (0.3, 2.0), (1e6, 1.0)])
+def test_qmodel_score_is_the_derivative_of_its_loglike(theta):
+    """The q-model's closed-form score (untruncated window) against central differences of
+    its likelihood; with a threshold it defers to differences (None)."""
+    fam = F.get("q-model")
+    x = np.random.default_rng(3).gamma(1.7, 0.6, 900)
+    win = fam.window(x)
+    th = np.array(theta)
+    ll, g = fam.loglike_score(th, win)
+    assert ll == float(fam.loglike(th, win))
+    for i in range(2):
+        e = np.zeros(2)
+        e[i] = h = 1e-6 * th[i]
+        fd = (float(fam.loglike(th + e, win)) - float(fam.loglike(th - e, win))) / (2 * h)
+        assert g[i] == pytest.approx(fd, rel=1e-6, abs=1e-6 * win.n), (i, g, fd)
+    assert fam.loglike_score(th, fam.window(x, 0.1))[1] is None

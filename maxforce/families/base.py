@@ -599,8 +599,9 @@ class Family:
 _SIMPLEX_STEP = 0.1
 
 #: :func:`refit_quasi_newton`'s BFGS tolerance on the gradient of ``-log L / n`` in the
-#: unconstrained coordinates (the maxima agree with ``Family.fit``'s to ~1e-10 relative)
-REFIT_GTOL = 1e-9
+#: unconstrained coordinates: the value's error is second order in it (~1e-12 relative; the
+#: maxima agree with ``Family.fit``'s to 1e-8 relative, tests/test_compare_bootstrap.py)
+REFIT_GTOL = 1e-6
 
 
 def refit_quasi_newton(fam, win, starts):

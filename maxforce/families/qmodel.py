@@ -262,6 +262,24 @@ class QModelFamily(_ScaleForm):
                   - n * self.log_mass(th, win.threshold, win.upper, win.unit))
         return np.where(ok & ~np.isnan(ll), ll, -np.inf)
 
+    def loglike_score(self, theta, win):
+        """``(log L, gradient)`` for the bootstrap's refits. On an untruncated window the
+        gradient of the sufficient-statistic likelihood in closed form: ``d/dk = n (log k -
+        digamma(k)) + sum L(x/s)``, ``d/ds = -k (m/s^2) (n (s/m - 1) - U)``; with a threshold
+        or an upper limit ``None`` (central differences: the window's mass is an incomplete
+        gamma function)."""
+        ll = float(self.loglike(theta, win))
+        if win.threshold > 0 or math.isfinite(win.upper) or not math.isfinite(ll):
+            return ll, None
+        k, s = float(theta[0]), float(theta[1])
+        c, n = win.cache, win.n
+        r = c["m"] / s
+        Lr = float(_log1pmx(r - 1.0)) if abs(r - 1.0) < 0.5 else math.log(r) - r + 1.0
+        sum_l = c["S1"] + n * Lr + (1.0 - r) * c["U"]
+        gk = n * (math.log(k) - float(sc.digamma(k))) + sum_l
+        gs = -k * (c["m"] / (s * s)) * (n * (1.0 / r - 1.0) - c["U"])
+        return ll, np.array([gk, gs])
+
     def _starts(self, win):
         # moments of x / m (m the mean): m^2 / var overflows for forces beyond 1e154
         m = float(win.x.mean())

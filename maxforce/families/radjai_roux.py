@@ -198,9 +198,11 @@ class RadjaiRouxFamily(_ScaleForm):
             return super().refit(win, starts)
         j = int(np.nanargmax(ll)) + 1
         lo, hi = xs[j - 1], xs[min(j + 1, xs.size - 1)]
-        r = optimize.minimize_scalar(lambda v: -float(self._profile(v, win)[0]) if
-                                     np.isfinite(self._profile(v, win)[0]) else 1e300,
-                                     bounds=(lo, hi), method="bounded",
+        def nprof(v):
+            val = float(self._profile(v, win)[0])
+            return -val if math.isfinite(val) else 1e300
+
+        r = optimize.minimize_scalar(nprof, bounds=(lo, hi), method="bounded",
                                      options=dict(xatol=1e-13 * hi))
         s = float(r.x) if -r.fun > ll[j - 1] else float(xs[j])
         _, al, be = self._profile(s, win)
