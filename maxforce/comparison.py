@@ -52,6 +52,7 @@ from . import families as _fam
 from . import loo as _loo
 from .errors import MaxforceError
 from .families.base import Nesting, information_criteria
+from .gof import GOF_REPLICATES
 
 __all__ = ["compare", "Comparison", "vuong", "NESTED", "Nesting", "NullDraws", "BOOTSTRAP",
            "DEFAULT_MODELS", "CompareError", "ParetoKWarning"]
@@ -121,6 +122,8 @@ class _Model:
     note: str = ""
     idata: object = None
     loo: object = None
+    optimum_ok: bool = True
+    uncertainty: str = "hessian"
 
 
 #: the maxent family on its closed domain (:class:`maxforce.families.MaxentClosed`)
@@ -155,15 +158,46 @@ def _same_base_measure(fams):
                            "their bands must be the same for every model", model=next(iter(tols)))
 
 
-def _fit_one(fam, data, threshold, upper):
-    win = fam.window(data, threshold, upper)
-    fit = fam.fit(win)
+def _takes_profile(fam):
+    import inspect
+    return "profile" in inspect.signature(fam.fit).parameters
+
+
+def _fit_one(fam, data, threshold, upper, *, profile=False, win=None, fit=None):
+    """One model's fit on the window; ``profile``: profile-likelihood intervals where the
+    Hessian is not available (the ranked fits; a bootstrap replicate needs none)."""
+    win = fam.window(data, threshold, upper) if win is None else win
+    if fit is None:
+        fit = fam.fit(win, profile=profile) if _takes_profile(fam) else fam.fit(win)
     theta = np.asarray(fam.theta_of(fit, win), dtype=float)
     pw = np.asarray(fam.pointwise(theta, win), dtype=float)
     ll = float(fam.loglike(theta, win))   # the family's own (e.g. banded) likelihood
     conv = bool(getattr(fit, "converged", True))
     return _Model(name=fam.name, fam=fam, win=win, fit=fit, theta=theta, pointwise=pw,
-                  loglike=ll, k=fam.k, converged=conv)
+                  loglike=ll, k=fam.k, converged=conv,
+                  optimum_ok=bool(getattr(fit, "optimum_ok", conv)),
+                  uncertainty=str(getattr(fit, "uncertainty", "hessian" if conv else "none")))
+
+
+def _certified(m):
+    """``m`` with its optimum certified where a retry can do it (:meth:`Family.refit
+    <maxforce.families.Family.refit>`: more starts and Powell's derivative-free method),
+    else as it is: ``(model, why not certified or "")``."""
+    if m.optimum_ok:
+        return m, ""
+    why = getattr(m.fit, "optimum_note", "") or "the optimizer's convergence test failed"
+    refit = getattr(m.fam, "refit", None)
+    if refit is None or not hasattr(m.fit, "theta"):
+        return m, why + " (no retry for this family)"
+    try:
+        f = refit(m.win, m.fit)
+    except MaxforceError as e:
+        return m, f"{why}; the retry failed: {e}"
+    if not f.optimum_ok:
+        return m, (f.optimum_note or why) + " (also after a retry with more starts and Powell)"
+    m2 = _fit_one(m.fam, None, None, None, win=m.win, fit=f)
+    m2.note = "optimum certified on a retry (more starts, Powell)"
+    return m2, ""
 
 
 # --------------------------------------------------------------------------- Vuong
@@ -368,7 +402,11 @@ class Comparison:
     ``rows`` (best first): ``model, rank, k, n, loglike, aic, bic, d_aic, d_bic`` and with LOO
     ``elpd_loo, se, p_loo, d_loo, dse, weight, pareto_k_max, n_bad_k, good_k, flag`` and the
     chain's ``n_tau`` (its length in autocorrelation times), ``steps``, ``loo_converged``
-    (``False``: stopped at the step cap); ``converged`` (the MLE), ``note``. ``pairs``:
+    (``False``: stopped at the step cap); ``converged`` (the MLE: optimum certified and an
+    uncertainty), ``optimum_ok``, ``uncertainty`` (``"hessian"``, ``"profile"``, ``"none"``),
+    ``ranked``, ``note``; rows of models left out of the ranking come last (``rank`` None,
+    ``excluded``: ``{model: why}``). ``gof``: ``{model: GofResult}`` of the first-ranked
+    form. ``pairs``:
     ``a, b, test`` (``"vuong"``, ``"nested"``, ``"overlapping"``), ``reference`` (the null law of the decisive statistic), ``z, lr, omega,
     omega2`` (``n omega^2``), ``omega2_p`` (the variance test of overlapping pairs), ``p_value``,
     ``winner`` (``None`` when not distinguishable at ``alpha``); nested pairs ``df`` and
@@ -385,15 +423,18 @@ class Comparison:
     ranked_by: str
     models: dict = field(default_factory=dict, repr=False)
     null: dict = field(default_factory=dict, repr=False)
+    excluded: dict = field(default_factory=dict)
+    gof: dict = field(default_factory=dict)
 
     @property
     def best(self) -> str:
-        """The first-ranked model."""
+        """The first-ranked model (its optimum certified)."""
         return self.rows[0]["model"]
 
     @property
     def ranking(self) -> list:
-        return [r["model"] for r in self.rows]
+        """The ranked models, best first (those left out, ``excluded``, are not in it)."""
+        return [r["model"] for r in self.rows if r.get("ranked", True)]
 
     def pair(self, a, b) -> dict:
         """The test of ``a`` against ``b`` (either order)."""
@@ -406,7 +447,8 @@ class Comparison:
     def to_dict(self) -> dict:
         return dict(rows=[dict(r) for r in self.rows], pairs=[dict(p) for p in self.pairs],
                     n=self.n, threshold=self.threshold, upper=self.upper, alpha=self.alpha,
-                    ranked_by=self.ranked_by)
+                    ranked_by=self.ranked_by, excluded=dict(self.excluded),
+                    gof={k: g.to_dict() for k, g in self.gof.items()})
 
     def to_dataframe(self):
         """The rows as a :class:`pandas.DataFrame` indexed by model (pandas needed)."""
@@ -420,7 +462,7 @@ class Comparison:
     _ROW_COLS = (("model", "s"), ("rank", "d"), ("k", "d"), ("loglike", ".2f"),
                  ("aic", ".2f"), ("bic", ".2f"), ("elpd_loo", ".2f"), ("se", ".2f"),
                  ("d_loo", ".2f"), ("dse", ".2f"), ("weight", ".3f"), ("pareto_k_max", ".2f"),
-                 ("flag", "s"))
+                 ("uncertainty", "s"), ("flag", "s"))
 
     def to_markdown(self) -> str:
         cols = [(c, f) for c, f in self._ROW_COLS if any(c in r for r in self.rows)]
@@ -431,6 +473,10 @@ class Comparison:
                "|" + "|".join("---" for _ in cols) + "|"]
         for r in self.rows:
             out.append("| " + " | ".join(_fmt(r.get(c), f) for c, f in cols) + " |")
+        for name, why in self.excluded.items():
+            out += ["", f"{name}: left out of the ranking, the optimum is not certified ({why})"]
+        for g in self.gof.values():
+            out += ["", f"goodness of fit of {g}"]
         out += ["", f"Vuong tests (alpha = {self.alpha:g}):", "",
                 "| A | B | test | reference | z | 2 LR | n omega^2 | omega2_p | p | winner |",
                 "|---|---|---|---|---|---|---|---|---|---|"]
@@ -456,7 +502,8 @@ def _fmt(v, f):
 
 # --------------------------------------------------------------------------- compare
 def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True, alpha=0.05,
-            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP, loo_observations="auto"):
+            seed=None, sample_kwargs=None, bootstrap=BOOTSTRAP, loo_observations="auto",
+            gof=GOF_REPLICATES):
     """Rank force-distribution forms on the same observations and test every pair.
 
     Parameters
@@ -500,6 +547,17 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         every model (memory ``draws x m``, the elpd's ``subsampling_se`` in the table);
         ``"auto"`` (default): exact up to :data:`maxforce.loo.EXACT_MAX` observations, else
         :data:`maxforce.loo.DEFAULT_OBSERVATIONS` of them (docs/compare.md, "LOO at scale").
+    gof : int
+        Replicates of the goodness-of-fit test of the first-ranked form
+        (:func:`maxforce.gof.gof`: parametric-bootstrap Anderson–Darling, refitted per
+        replicate; default :data:`GOF_REPLICATES` = 99); ``0``: none. In
+        ``Comparison.gof``.
+
+    Every model's optimum must be certified to be ranked (``FitResult.optimum_ok``,
+    docs/compare.md "What converged means"): one that is not is fitted again (more starts,
+    Powell's derivative-free method) and, if still not, left out of the ranking, of LOO and
+    of the pairs, its row kept last with ``rank = None``, ``ranked = False`` and the reason in
+    ``note`` and ``Comparison.excluded``.
 
     Returns
     -------
@@ -521,24 +579,44 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     if len(set(names)) != len(names):
         raise CompareError(f"compare: model names repeat: {names}")
     _same_base_measure(fams)
-    fitted = {f.name: _fit_one(f, data, threshold, upper) for f in fams}
+    fitted = {f.name: _fit_one(f, data, threshold, upper, profile=True) for f in fams}
     ns = {k: m.win.n for k, m in fitted.items()}
     if len(set(ns.values())) != 1:
         raise CompareError(f"compare: the models scored different observations ({ns}); "
                            "give them one window", n=ns)
     n = next(iter(ns.values()))
+    # a form whose optimum is not certified is never ranked: retried, else left out (the
+    # reason in Comparison.excluded and in its row)
+    excluded = {}
+    for name in list(fitted):
+        fitted[name], why = _certified(fitted[name])
+        if why:
+            excluded[name] = why
+    everyone = fitted
+    fitted = {k: m for k, m in everyone.items() if k not in excluded}
+    if not fitted:
+        raise CompareError("compare: no model's optimum is certified, so none can be ranked: "
+                           + "; ".join(f"{k}: {v}" for k, v in excluded.items())
+                           + ". Check the data (units, window) or compare other forms",
+                           model=next(iter(excluded)))
+    names = [k for k in names if k in fitted]
     # the common sub-forms of overlapping pairs are fitted too (not ranked)
     subs = {s for a in names for b in names if a < b for s in _common_sub(a, b)} - set(names)
     extra = {s: _fit_one(_family(s), data, threshold, upper) for s in subs}
     rows = []
-    for name, m in fitted.items():
+    for name, m in everyone.items():
         rows.append(dict(model=name, k=m.k, n=n, loglike=m.loglike,
                          **information_criteria(m.loglike, m.k, n),
-                         converged=m.converged, note=m.note))
+                         converged=m.converged, optimum_ok=m.optimum_ok,
+                         uncertainty=m.uncertainty, ranked=name in fitted,
+                         note=(f"left out of the ranking: the optimum is not certified "
+                               f"({excluded[name]})" if name in excluded else m.note)))
     for key in ("aic", "bic"):
-        lo = min(r[key] for r in rows)
+        lo = min(r[key] for r in rows if r["ranked"])
         for r in rows:
             r["d_" + key] = r[key] - lo
+    out_rows = [r for r in rows if not r["ranked"]]
+    rows = [r for r in rows if r["ranked"]]
     ranked_by = "aic"
     if loo:
         _add_loo(fitted, rows, seed, sample_kwargs or {}, loo_observations)
@@ -548,11 +626,27 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         rows.sort(key=lambda r: r["aic"])
     for i, r in enumerate(rows):
         r["rank"] = i
+    for r in out_rows:
+        r["rank"] = None
+    rows += out_rows
     every = {**fitted, **extra}
     null = _nulls(names, every, bootstrap, seed)
     pairs = _pairs(names, every, alpha, null)
+    fits = _gof_best(fitted[rows[0]["model"]], gof, seed)
     return Comparison(rows=rows, pairs=pairs, n=n, threshold=threshold, upper=upper,
-                      alpha=alpha, ranked_by=ranked_by, models=fitted, null=null)
+                      alpha=alpha, ranked_by=ranked_by, models=everyone, null=null,
+                      excluded=excluded, gof=fits)
+
+
+def _gof_best(m, replicates, seed):
+    """``{name: GofResult}`` of the first-ranked form (:func:`maxforce.gof.gof`, a
+    parametric-bootstrap Anderson–Darling test refitted per replicate) where it is a marginal
+    form and ``replicates`` is not 0; ``{}`` otherwise."""
+    if not replicates or m.fam.base_measure != "force":
+        return {}
+    from .gof import gof
+    return {m.name: gof(m.fam, m.win, replicates=int(replicates),
+                        seed=0 if seed is None else int(seed), fit=m.fit)}
 
 
 def _nulls(names, fitted, bootstrap, seed):

@@ -82,7 +82,8 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         false_w = var_rej = 0
         for _ in range(repetitions):
             x = np.asarray(dist.rvs(n, random_state=rng))
-            c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot)
+            c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot,
+                        gof=0)   # the study scores the ranking; no fit test needed
             if threshold is None:
                 boot = c.null
             rank = {r["model"]: r["rank"] for r in c.rows}

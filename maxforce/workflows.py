@@ -315,8 +315,10 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None):
     for r in _bar(ends, bool(progress), desc="forms compared (LOO, bootstrap)" if not quick
                   else "forms compared", unit="pressure"):
         results[f"P = {r['pressure']:.3g}: forms compared"] = (
-            # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO
-            compare(r["contacts"].fn, loo=False, bootstrap=19) if quick else compare(r["contacts"].fn))
+            # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO,
+            # and 19 for the winner's goodness of fit
+            compare(r["contacts"].fn, loo=False, bootstrap=19, gof=19) if quick
+            else compare(r["contacts"].fn))
     for r in ends:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]

@@ -211,7 +211,8 @@ def test_variance_test_has_its_size_where_both_forms_contain_the_truth():
     models = ["exponential", "q-model", "maxent"]
     boot, ps, winners = 99, [], 0
     for _ in range(150):
-        c = maxforce.compare(rng.exponential(2.0, 1000), models, loo=False, bootstrap=boot)
+        c = maxforce.compare(rng.exponential(2.0, 1000), models, loo=False, bootstrap=boot,
+                             gof=0)
         boot = c.null
         p = c.pair("q-model", "maxent")
         assert p["test"] == "overlapping"

@@ -76,7 +76,7 @@ def test_layout_and_figures(written):
     d, page, _ = written
     assert page == d / "index.html"
     doc = json.loads((d / "results.json").read_text())
-    assert doc["sections"] == ["data", "marginals", "bayes", "comparison", "joint"]
+    assert doc["sections"] == ["conclusions", "data", "marginals", "bayes", "comparison", "joint"]
     assert doc["figures"], "no figures written"
     for name in doc["figures"]:
         assert (d / f"{name}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -141,7 +141,7 @@ def test_simulation_section(tmp_path):
         "compress": [4.0], "decompress": [2.0]}))
     maxforce.report(run, tmp_path / "s")
     doc = json.loads((tmp_path / "s" / "results.json").read_text())
-    assert doc["sections"] == ["simulation"]
+    assert doc["sections"] == ["conclusions", "simulation"]
     P, ns = run.slip_curve()[:2]
     assert [doc["numbers"][f"simulation/0/slips/{i}/Ns"] for i in range(len(P))] == ns.tolist()
     assert doc["numbers"]["simulation/0/stage/0/pressure"] == run.stages["pressure_walls"][0]

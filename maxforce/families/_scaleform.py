@@ -79,10 +79,32 @@ class _ScaleForm(Family):
         shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
         return self.gen(*(float(v) for v in shapes), scale=float(s))
 
+    def rvs(self, theta, size, rng, win):
+        """:meth:`Family.rvs <maxforce.families.Family.rvs>` through the unfrozen methods of
+        ``gen`` (the same draws: freezing a scipy distribution costs milliseconds, which a
+        parametric bootstrap pays per replicate)."""
+        shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
+        args = tuple(float(v) for v in shapes)
+        kw = dict(scale=float(s))
+        t, u = win.threshold, win.upper
+        lm = float(self.log_mass(np.asarray(theta, float), t, u, win.unit))
+        if lm > math.log(0.05):   # rejection from the whole density
+            out, need = [], size
+            while need > 0:
+                x = np.asarray(self.gen.rvs(*args, size=int(need / math.exp(lm)) + 16,
+                                            random_state=rng, **kw))
+                x = x[(x >= t) & (x < u)][:need]
+                out.append(x)
+                need -= x.size
+            return np.concatenate(out)
+        st = float(self.gen.sf(t, *args, **kw))
+        su = float(self.gen.sf(u, *args, **kw)) if math.isfinite(u) else 0.0
+        return np.asarray(self.gen.isf(st - rng.uniform(size=size) * (st - su), *args, **kw))
+
     def _scale_prior(self, win):
         return _lognorm(win.unit, 1.0)
 
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
+    def fit(self, data, threshold=None, upper=None, *, unit=None, profile=True):
         """:meth:`Family.fit <maxforce.families.Family.fit>` in a power-of-two unit of the
         forces (:func:`_pow2_of_max`; :func:`~maxforce.fit_marginal` works in one too):
         dividing by a power of two is exact, so forces at 1e200 or 1e-300 are fitted as
@@ -95,16 +117,33 @@ class _ScaleForm(Family):
         x = win.x if win is not None else _as_forces(data, self.which)
         p = _pow2_of_max(x)
         if p == 1.0:
-            return super().fit(data, threshold, upper, unit=unit)
+            return super().fit(data, threshold, upper, unit=unit, profile=profile)
         if win is not None:
-            w = self.window(win.x / p, win.threshold / p,
-                            win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
-            f = super().fit(dataclasses.replace(w, n_excluded=win.n_excluded))
+            f = super().fit(self._scaled_window(win, p), profile=profile)
         else:
             f = super().fit(x / p, None if threshold is None else threshold / p,
                             None if upper is None else upper / p,
-                            unit=None if unit is None else unit / p)
+                            unit=None if unit is None else unit / p, profile=profile)
         return self._unscaled(f, p, threshold if win is None else f.threshold, upper)
+
+    def _scaled_window(self, win, p):
+        w = self.window(win.x / p, win.threshold / p,
+                        win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
+        return dataclasses.replace(w, n_excluded=win.n_excluded)
+
+    def refit(self, win, fit, *, rounds=1, seed=0):
+        """:meth:`Family.refit <maxforce.families.Family.refit>` in the power-of-two unit of
+        :meth:`fit`."""
+        p = _pow2_of_max(win.x)
+        if p == 1.0:
+            return super().refit(win, fit, rounds=rounds, seed=seed)
+        theta = np.array(fit.theta, dtype=float)
+        if self.scaled:
+            theta[-1] /= p
+        sw = self._scaled_window(win, p)
+        f0 = dataclasses.replace(fit, theta=theta, stats=sw, unit=sw.unit)
+        f = super().refit(sw, f0, rounds=rounds, seed=seed)
+        return self._unscaled(f, p, fit.threshold, fit.upper)
 
     def _unscaled(self, f, p, threshold, upper):
         """A fit in force units from one in units of ``p`` (a power of two)."""
@@ -118,12 +157,17 @@ class _ScaleForm(Family):
                 cov[-1, :] *= p
                 cov[:, -1] *= p
         ll = f.loglike - f.n * math.log(p)
+        intervals = f.intervals
+        if intervals and self.scaled:
+            intervals = dict(intervals)
+            lo, hi = intervals["scale"]
+            intervals["scale"] = (lo * p, hi * p)
         kw = dict(f.dist.kwds)
         kw["scale"] = kw.get("scale", 1.0) * p
         return dataclasses.replace(
             f, dist=self.gen(*f.dist.args, **kw), theta=theta, cov=cov, stderr=stderr, loglike=ll,
             aic=2 * self.k - 2 * ll, bic=self.k * math.log(f.n) - 2 * ll, unit=f.unit * p,
-            threshold=threshold, upper=upper,
+            threshold=threshold, upper=upper, intervals=intervals,
             message=f.message + f"; fitted in units of 2^{math.frexp(p)[1] - 1}")
 
 

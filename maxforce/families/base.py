@@ -52,7 +52,8 @@ from .._special import log1mexp
 from ..contacts import Contacts
 from ..errors import ArgumentError, FitError, MaxforceError
 
-__all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "Nesting", "NESTED",
+__all__ = ["FitResult", "FormFit", "UNCERTAINTY_KINDS", "OPTIMUM_LLTOL",
+           "certify_optimum", "Family", "Window", "PriorError", "Nesting", "NESTED",
            "register", "get", "available", "information_criteria", "check_window",
            "check_limits", "check_count",
            "force_natural", "window_natural", "normalized_multipliers", "joint_normalized"]
@@ -106,6 +107,16 @@ def joint_normalized(lam, s, mn, mt):
 
 
 # --------------------------------------------------------------------------- results
+#: what a fit's errors are (:attr:`FitResult.uncertainty`)
+UNCERTAINTY_KINDS = ("hessian", "profile", "none")
+#: a certified optimum: no check finds that log L can be raised by more than this (the
+#: gradient check: the Newton gain ``g' cov g / 2``; the probe check: any probe point); far
+#: below what moves a comparison (LOO standard errors are of order 1)
+OPTIMUM_LLTOL = 1e-3
+#: an unconstrained coordinate beyond this (``|z|``) is at an open end of the domain
+_Z_EDGE = 25.0
+
+
 @dataclass(frozen=True)
 class FitResult:
     """What every maximum-likelihood fit reports (:class:`~maxforce.MarginalFit`,
@@ -125,10 +136,34 @@ class FitResult:
         Observations used, and outside the window.
     threshold : float or None
     converged : bool
-        The optimizer's convergence test passed (checked, not assumed).
+        Kept for backward compatibility, with one meaning: the optimum is certified
+        (``optimum_ok``) *and* the fit carries an uncertainty (``uncertainty`` is not
+        ``"none"``). A result with ``converged`` false is not a conclusion.
     message : str
     stats : object
         What the likelihood is evaluated from (sufficient statistics or the window).
+    optimum_ok : bool
+        The maximum is certified: neither check finds that ``log L`` can be raised by more
+        than :data:`OPTIMUM_LLTOL` (1e-3): the gradient check where the likelihood is smooth
+        (the Newton gain ``g' cov g / 2`` of the score ``g``), the derivative-free probe check
+        everywhere (points a step of 1e-1 and 1e-3 away in the fit's unconstrained coordinates,
+        along each axis and along random directions: the simplex check that a kinked
+        likelihood needs, where the gradient is not defined); and not at an open end of
+        the domain (a supremum reached only in a limit is not a maximum); on a closed face
+        (the maxent marginal at ``lb = 0``) the KKT condition instead (moving into the domain
+        does not raise the likelihood). Constructors that do not say take ``converged``.
+    uncertainty : str
+        What the errors are: ``"hessian"`` (the observed information: ``cov``, ``stderr``),
+        ``"profile"`` (the Hessian is not available, e.g. a kinked likelihood such as
+        Radjai–Roux's or Blair's, or singular: ``intervals`` are profile-likelihood intervals
+        and ``stderr`` their half-widths / 1.96) or ``"none"`` (no error available: a fit on a
+        face, an uncertified optimum). Constructors that do not say get ``"hessian"`` when
+        ``converged`` and ``"none"`` otherwise.
+    intervals : dict or None
+        ``{name: (low, high)}``: 95 % intervals of the reported parameters where the fit
+        computed them (profile intervals; an end at the domain's edge is that edge).
+    optimum_note : str
+        Why the optimum is not certified (empty when it is).
     """
 
     dist: object
@@ -143,6 +178,27 @@ class FitResult:
     converged: bool
     message: str
     stats: object
+    optimum_ok: bool | None = field(default=None, kw_only=True)
+    uncertainty: str | None = field(default=None, kw_only=True)
+    intervals: dict | None = field(default=None, kw_only=True, compare=False)
+    optimum_note: str = field(default="", kw_only=True)
+
+    def __post_init__(self):
+        # the one rule for constructors that do not certify the two parts apart: the
+        # optimizer's own convergence test is the optimum's, the observed information its error
+        if self.optimum_ok is None:
+            object.__setattr__(self, "optimum_ok", bool(self.converged))
+        if self.uncertainty is None:
+            object.__setattr__(self, "uncertainty", "hessian" if self.converged else "none")
+        if self.uncertainty not in UNCERTAINTY_KINDS:
+            raise ArgumentError(type(self).__name__, "uncertainty", self.uncertainty,
+                                f"one of {', '.join(UNCERTAINTY_KINDS)}")
+
+    @property
+    def certified(self) -> bool:
+        """The optimum is certified (``optimum_ok``): the fit may be ranked and concluded
+        from; its errors are ``uncertainty``."""
+        return bool(self.optimum_ok)
 
     @property
     def values(self) -> tuple:
@@ -487,12 +543,16 @@ class Family:
                 out.append(lo + (hi - lo) / (1.0 + math.exp(-v)))
         return np.array(out)
 
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
+    def fit(self, data, threshold=None, upper=None, *, unit=None, profile=True):
         """Maximum likelihood on ``[threshold, upper)`` with observed-information errors.
 
         The optimum is found in unconstrained coordinates of the domain (Nelder–Mead,
-        polished by BFGS) from the family's starting points; ``cov`` is the inverse of the
-        numerical Hessian of the log-likelihood in ``param_names``.
+        polished by BFGS) from the family's starting points; ``cov`` is the inverse of the numerical Hessian of the
+        log-likelihood in ``param_names``. The two parts of convergence are certified apart
+        (:class:`FitResult`): the optimum by :func:`certify_optimum` (gradient where the
+        Hessian exists, probes everywhere), the uncertainty by the Hessian, or, where it is
+        not negative definite (a kinked or flat likelihood) and ``profile`` is true, by
+        profile-likelihood intervals (:meth:`profiled`).
         """
         win = data if isinstance(data, Window) else self.window(data, threshold, upper, unit)
         n = win.n
@@ -517,21 +577,162 @@ class Family:
                 r = r2
             if best is None or r.fun < best.fun:
                 best = r
-        theta = self._from_z(best.x)
+        return self._certified_fit(win, best.x, threshold, upper, profile,
+                                   "maximum likelihood (Nelder-Mead + BFGS)")
+
+    def _certified_fit(self, win, z, threshold, upper, profile, how):
+        """The :class:`FormFit` at the unconstrained point ``z``: its optimum certified, its
+        errors from the Hessian or (``profile``) profile intervals."""
+        theta = self._from_z(z)
         ll = float(self.loglike(theta, win))
-        cov, conv_h = _observed_cov(lambda th: float(self.loglike(th, win)), theta,
-                                    self.in_domain)
-        grad = _num_grad(lambda th: float(self.loglike(th, win)), theta, self.in_domain)
+        f = lambda th: float(self.loglike(th, win))   # noqa: E731
+        cov, conv_h = _observed_cov(f, theta, self.in_domain)
+        grad = _num_grad(f, theta, self.in_domain)
         gnorm = float(np.max(np.abs(grad * np.sqrt(np.abs(np.diag(cov)))))) if conv_h else math.inf
-        converged = bool(conv_h and gnorm < 1e-3)
+        gain = 0.5 * float(grad @ cov @ grad) if conv_h else None
+        ok, note = certify_optimum(self, win, z, gain=gain)
+        stderr = np.sqrt(np.clip(np.diag(cov), 0, None))
+        kind = "hessian" if conv_h and ok else "none"
+        intervals = None
+        msg = (f"{how}; score x stderr {gnorm:.1e}" if conv_h else
+               f"{how}; the Hessian is not negative definite")
+        if ok and not conv_h and profile:
+            intervals = self.profile_intervals(win, theta)
+            stderr = np.array([(hi - lo) / (2 * _Z95) if math.isfinite(hi - lo) else math.inf
+                               for lo, hi in intervals.values()])
+            kind = "profile"
+            msg += "; errors from profile-likelihood intervals"
+        if not ok:
+            msg += f"; optimum NOT certified: {note}"
         return FormFit(
-            dist=self.dist(theta, win), cov=cov, stderr=np.sqrt(np.clip(np.diag(cov), 0, None)),
-            loglike=ll, **information_criteria(ll, self.k, n), n=n,
-            n_excluded=win.n_excluded, threshold=threshold, converged=converged,
-            message=(f"maximum likelihood (Nelder-Mead + BFGS); score x stderr {gnorm:.1e}"
-                     + ("" if conv_h else "; the Hessian is not negative definite")),
-            stats=win, family=self.name, names=self.param_names, theta=theta,
-            unit=win.unit, upper=upper)
+            dist=self.dist(theta, win), cov=cov, stderr=stderr,
+            loglike=ll, **information_criteria(ll, self.k, win.n), n=win.n,
+            n_excluded=win.n_excluded, threshold=threshold, converged=bool(ok and kind != "none"),
+            message=msg, stats=win, family=self.name, names=self.param_names, theta=theta,
+            unit=win.unit, upper=upper, optimum_ok=ok, uncertainty=kind, intervals=intervals,
+            optimum_note=note)
+
+    def mle(self, win, start=None):
+        """The maximum-likelihood parameters on ``win``, as cheaply as the family can: no
+        errors, no certificate (the refits of a parametric bootstrap, :func:`maxforce.gof.gof`).
+        The generic search: Nelder–Mead in the unconstrained coordinates from ``start`` (a
+        parameter vector near the optimum, e.g. the MLE the replicate was drawn from) or else
+        from every start of the family; families with a fit on sufficient statistics
+        override it."""
+        n = win.n
+
+        def nll(z):
+            v = float(self.loglike(self._from_z(z), win))
+            return -v / n if math.isfinite(v) else 1e300
+
+        def search(s0, step):
+            z0 = self._to_z(np.asarray(s0, dtype=float))
+            simplex = z0 + np.vstack([np.zeros(z0.size), step * np.eye(z0.size)])
+            return optimize.minimize(nll, z0, method="Nelder-Mead",
+                                     options=dict(xatol=1e-6, fatol=1e-10, maxiter=4000,
+                                                  initial_simplex=simplex))
+
+        if start is not None:   # near the optimum: a small first simplex
+            return self._from_z(search(start, 0.05).x)
+        return self._from_z(min((search(s0, _SIMPLEX_STEP) for s0 in self._starts(win)),
+                                key=lambda r: r.fun).x)
+
+    def refit(self, win, fit, *, rounds=1, seed=0):
+        """Try again where ``fit``'s optimum is not certified: Nelder–Mead from the family's
+        starts and from points scattered around the best so far, then Powell's derivative-free
+        method (for likelihoods that are not smooth) from the best; the best certified fit,
+        or the best fit found when none is (``optimum_ok`` false, its ``optimum_note`` why)."""
+        n = win.n
+
+        def nll(z):
+            v = float(self.loglike(self._from_z(z), win))
+            return -v / n if math.isfinite(v) else 1e300
+
+        rng = np.random.default_rng(seed)
+        z_best = np.clip(self._to_z(np.asarray(self.theta_of(fit, win), dtype=float)),
+                         -_Z_EDGE, _Z_EDGE)
+        f_best = nll(z_best)
+        pool = [self._to_z(np.asarray(s, dtype=float)) for s in self._starts(win)]
+        for _ in range(rounds):
+            pool += [z_best + rng.normal(scale=0.5, size=z_best.size) for _ in range(2 * self.k)]
+            for z0 in pool:
+                r = optimize.minimize(nll, z0, method="Nelder-Mead",
+                                      options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000))
+                if r.fun < f_best:
+                    z_best, f_best = r.x, r.fun
+            r = optimize.minimize(nll, z_best, method="Powell",
+                                  options=dict(xtol=1e-10, ftol=1e-14, maxiter=20000))
+            if r.fun < f_best:
+                z_best, f_best = r.x, r.fun
+            out = self._certified_fit(win, z_best, fit.threshold, fit.upper, True,
+                                      "maximum likelihood (retried: more starts, Powell)")
+            if out.optimum_ok:
+                return out
+            pool = []
+        return out
+
+    def profile_intervals(self, win, theta, level=0.95):
+        """Profile-likelihood intervals ``{name: (low, high)}`` at ``level``: where
+        ``max over the other parameters of log L`` falls ``chi2_1(level)/2`` below the maximum
+        (Wilks), found by bracketing and Brent's method in the fit's unconstrained coordinate of
+        each parameter, the others re-maximized (Nelder–Mead) at every point. An end that is
+        not reached before the domain's edge is that edge (the parameter is not bounded by the
+        data on that side). For likelihoods without a Hessian (kinks) or with a flat direction."""
+        from scipy import stats as _st
+        theta = np.asarray(theta, dtype=float)
+        n = win.n
+        k = theta.size
+        z0 = self._to_z(theta)
+        ll_max = float(self.loglike(theta, win))
+        target = ll_max - 0.5 * float(_st.chi2.ppf(level, 1))
+
+        def ll_at(z):
+            v = float(self.loglike(self._from_z(z), win))
+            return v if math.isfinite(v) else -1e300
+
+        out = {}
+        for i, name in enumerate(self.param_names):
+            rest = [j for j in range(k) if j != i]
+
+            def prof(zi, i=i, rest=rest):
+                z = z0.copy()
+                z[i] = zi
+                if not rest:
+                    return ll_at(z)
+
+                def g(y):
+                    z[rest] = y
+                    return -ll_at(z) / n
+                r = optimize.minimize(g, z0[rest], method="Nelder-Mead",
+                                      options=dict(xatol=1e-7, fatol=1e-11, maxiter=2000))
+                return -r.fun * n
+
+            ends = []
+            for sign in (-1.0, 1.0):
+                step, inner, end = 0.25, z0[i], None
+                while True:
+                    zi = z0[i] + sign * step
+                    if abs(zi) > _Z_EDGE:
+                        end = math.copysign(math.inf, sign)
+                        break
+                    if prof(zi) < target:
+                        end = optimize.brentq(lambda u: prof(u) - target, inner, zi,
+                                              xtol=1e-6, rtol=1e-8)
+                        break
+                    inner, step = zi, 2.0 * step
+                ends.append(end)
+            vals = []
+            for e in ends:
+                if math.isfinite(e):
+                    zz = z0.copy()
+                    zz[i] = e
+                    vals.append(float(self._from_z(zz)[i]))
+                else:   # the domain's edge in the direction of e
+                    lo, hi = self.bounds[i]
+                    up = (e > 0) != (math.isinf(lo) and not math.isinf(hi))
+                    vals.append(float(hi if up else lo))
+            out[name] = (min(vals), max(vals))
+        return out
 
     def theta_of(self, fit, win):
         """The parameter vector (``param_names``) of a fit's result, in the units of ``win``."""
@@ -543,6 +744,50 @@ class Family:
 
 #: The first Nelder–Mead simplex's step in the unconstrained coordinates of ``Family.fit``.
 _SIMPLEX_STEP = 0.1
+#: the two-sided 95 % normal quantile (profile half-widths as standard errors)
+_Z95 = 1.959963984540054
+#: the probe steps of :func:`certify_optimum`, in the fit's unconstrained coordinates
+_PROBE_STEPS = (1e-1, 1e-3)
+
+
+def certify_optimum(fam, win, z, *, gain=None, seed=0):
+    """Certify that the unconstrained point ``z`` of ``fam``'s fit is a maximum of the
+    likelihood on ``win``: ``(ok, why_not)``.
+
+    Three checks (:class:`FitResult`, ``optimum_ok``): no coordinate at an open end of the
+    domain (``|z| > 25``: a supremum reached only in a limit, e.g. Radjai–Roux's break at
+    ``scale -> 0``); the gradient check where the Hessian exists (``gain``, the Newton gain
+    ``g' cov g / 2``, at most :data:`OPTIMUM_LLTOL`); the probe check (the simplex check a
+    kinked likelihood needs): along each axis and ``k`` random directions (seeded), at steps
+    1e-1 and 1e-3, no point higher than ``z`` by more than :data:`OPTIMUM_LLTOL` in log L.
+    """
+    z = np.asarray(z, dtype=float)
+    names = fam.param_names
+    edge = [names[i] for i in range(z.size) if abs(z[i]) > _Z_EDGE
+            and not (math.isinf(fam.bounds[i][0]) and math.isinf(fam.bounds[i][1]))]
+    if edge:
+        return False, (f"{', '.join(edge)} at the edge of the domain: the likelihood rises "
+                       "toward a limit it does not attain (no maximum inside)")
+    if gain is not None and not gain <= OPTIMUM_LLTOL:
+        return False, (f"the gradient says log L can rise by {gain:.3g} (a Newton step; more "
+                       f"than {OPTIMUM_LLTOL:g})")
+    ll0 = float(fam.loglike(fam._from_z(z), win))
+    if not math.isfinite(ll0):
+        return False, "the log-likelihood at the optimum is not finite"
+    rng = np.random.default_rng(seed)
+    dirs = np.vstack([np.eye(z.size), rng.normal(size=(z.size, z.size))])
+    dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
+    rise, at = 0.0, None
+    for h in _PROBE_STEPS:
+        for d in dirs:
+            for sgn in (-1.0, 1.0):
+                v = float(fam.loglike(fam._from_z(z + sgn * h * d), win))
+                if math.isfinite(v) and v - ll0 > rise:
+                    rise, at = v - ll0, h
+    if rise > OPTIMUM_LLTOL:
+        return False, (f"a point {at:g} away (unconstrained coordinates) is higher by "
+                       f"{rise:.3g} in log L")
+    return True, ""
 
 
 def _steps(theta, in_domain):

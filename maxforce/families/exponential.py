@@ -52,6 +52,14 @@ class ExponentialFamily(_ScaleForm):
             s[..., None], win.threshold, win.upper, win.unit)
         return np.where(ok, ll, -np.inf)
 
+    def mle(self, win, start=None):
+        """The MLE without its errors: on ``[t, inf)`` the mean of ``F - t`` (the exponential
+        forgets its past: ``F - t`` above ``t`` is the same exponential); on a bounded window
+        the generic search."""
+        if math.isfinite(win.upper):
+            return super().mle(win, start)
+        return np.array([win.cache["sum"] / win.n - win.threshold])
+
     def _starts(self, win):
         return [np.array([win.unit - win.threshold if win.threshold < win.unit else win.unit])]
 

@@ -20,9 +20,9 @@ import numpy as np
 from scipy import optimize, stats
 
 from ..errors import FitError
-from ..fitting import MarginalStats, fit_marginal, marginal_loglike
+from ..fitting import MarginalStats, _newton_window, fit_marginal, marginal_loglike
 from ..marginal import maxent_marginal
-from .base import (Family, FormFit, Nesting, Window, _as_forces, forces_of, force_natural,
+from .base import (OPTIMUM_LLTOL, Family, FormFit, Nesting, Window, _as_forces, forces_of, force_natural,
                    information_criteria, normalized_multipliers, register, window_natural)
 
 __all__ = ["MaxentFamily", "MaxentClosed", "maxent_face"]
@@ -104,12 +104,16 @@ class MaxentFamily(Family):
     def rvs(self, theta, size, rng, win):
         theta = np.asarray(theta, dtype=float)
         A, B = theta[0] / win.unit, theta[1] / win.unit**2
-        # above t the law of F - t is maxent(A + 2 B t, B) (force units): exact, no rejection
-        d = maxent_marginal(A + 2.0 * B * win.threshold, B)
+        # above t the law of F - t is maxent(A + 2 B t, B) (force units): exact, no rejection;
+        # the unfrozen methods (the same draws; freezing a distribution costs milliseconds,
+        # which a parametric bootstrap pays per replicate)
+        a = A + 2.0 * B * win.threshold
         if not math.isfinite(win.upper):
-            return win.threshold + np.asarray(d.rvs(size, random_state=rng))
-        su = float(d.sf(win.upper - win.threshold))
-        return win.threshold + np.asarray(d.isf(1.0 - rng.uniform(size=size) * (1.0 - su)))
+            return win.threshold + np.asarray(maxent_marginal.rvs(a, B, size=size,
+                                                                  random_state=rng))
+        su = float(maxent_marginal.sf(win.upper - win.threshold, a, B))
+        return win.threshold + np.asarray(maxent_marginal.isf(
+            1.0 - rng.uniform(size=size) * (1.0 - su), a, B))
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
@@ -129,6 +133,25 @@ class MaxentFamily(Family):
         x, n_masked = forces_of(data, self.which, self.name)
         f = fit_marginal(x, threshold=threshold, upper=upper)
         return dataclasses.replace(f, n_excluded=f.n_excluded + n_masked) if n_masked else f
+
+    def mle(self, win, start=None):
+        """The MLE from the window's sufficient statistics (:func:`~maxforce.fit_marginal`'s
+        moment matching, or its Newton on a bounded window), without the fit's errors and
+        distribution object; ``start`` is not needed. :class:`~maxforce.errors.FitError`
+        (``cv_too_large``) where the data are wider than every interior member."""
+        st = win.cache["stats"]
+        var_g = st.m2 / (st.m1 * st.m1) - 1.0
+        if not math.isfinite(win.upper):
+            if not var_g < 1.0:
+                raise FitError(f"{self.name}: coefficient of variation {math.sqrt(max(var_g, 0)):.4g} "
+                               ">= 1 in the window: no interior maxent marginal",
+                               reason="cv_too_large", cv=math.sqrt(max(var_g, 0.0)))
+            a, b = maxent_marginal.solve_multipliers(var_g)
+            a, b = a / st.m1, b / (st.m1 * st.m1)    # G in units of its mean, m1 ~ 1
+        else:
+            a, b, _, _ = _newton_window(st, 1e-13, 100)
+        A, B = force_natural(a, b, st.unit, win.threshold)
+        return np.array([A * win.unit, B * win.unit**2])
 
     def theta_of(self, fit, win):
         a, b = fit.natural
@@ -163,6 +186,27 @@ def maxent_face(fam, win):
     return np.array([float(r.x), 0.0])
 
 
+def face_kkt(fam, win, th, ll):
+    """The KKT check of a maximum on the face ``lb = 0`` (:class:`~.base.FitResult`,
+    ``optimum_ok``): ``la`` stationary along the face (steps of 1e-4 and 1e-6 of it either
+    way do not raise log L) and stepping into the domain (``lb`` of 1e-4 .. 1e-8 in the
+    window's units) does not raise it either, each by more than
+    :data:`~.base.OPTIMUM_LLTOL` in log L: ``(ok, why_not)``."""
+    tol = OPTIMUM_LLTOL
+    la = float(th[0])
+    for h in (1e-4, 1e-6):
+        for v in (la * (1 + h), la * (1 - h)):
+            gain = float(fam.loglike(np.array([v, 0.0]), win)) - ll
+            if gain > tol:
+                return False, f"la is not stationary on the face (log L rises by {gain:.3g})"
+    for lb in (1e-4, 1e-6, 1e-8):
+        gain = float(fam.loglike(np.array([la, lb]), win)) - ll
+        if gain > tol:
+            return False, (f"log L rises by {gain:.3g} into the domain (lb = {lb:g}): the "
+                           "maximum is not on the face")
+    return True, ""
+
+
 class MaxentClosed(MaxentFamily):
     """The maxent family with its MLE on the closed domain (the exponential face ``lb = 0``
     included), so that data wider than every interior member can be fitted and sampled. A
@@ -178,14 +222,27 @@ class MaxentClosed(MaxentFamily):
                 raise
             th = maxent_face(self, win)
             ll = float(self.loglike(th, win))
+            ok, note = face_kkt(self, win, th, ll)
             return FormFit(dist=self.dist(th, win), cov=np.full((2, 2), np.nan),
                            stderr=np.full(2, np.nan), loglike=ll,
                            **information_criteria(ll, self.k, win.n), n=win.n,
                            n_excluded=win.n_excluded, threshold=win.threshold or None,
-                           converged=True, message="maximum likelihood on the face lb = 0 "
-                           "(the exponential): the data are wider than every interior member",
+                           converged=False, message="maximum likelihood on the face lb = 0 "
+                           "(the exponential): the data are wider than every interior member"
+                           + ("" if ok else f"; optimum NOT certified: {note}"),
+                           optimum_ok=ok, uncertainty="none", optimum_note=note,
                            stats=win, family=self.name, names=self.param_names, theta=th,
                            unit=win.unit, upper=win.upper if math.isfinite(win.upper) else None)
+
+    def mle(self, win, start=None):
+        """:meth:`MaxentFamily.mle`, on the face ``lb = 0`` (:func:`maxent_face`) where the
+        data are wider than every interior member."""
+        try:
+            return super().mle(win, start)
+        except FitError as e:
+            if getattr(e, "reason", None) != "cv_too_large":
+                raise
+            return maxent_face(self, win)
 
     def theta_of(self, fit, win):
         if isinstance(fit, FormFit):

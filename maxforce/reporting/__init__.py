@@ -47,6 +47,17 @@ def section(kind, *, matches, dispatch):
     return deco
 
 
+def _never(obj):
+    return False
+
+
+# the Conclusions come first, before any figure: registered first, shown whatever the results
+from ._conclusions import conclusions_section as _conclusions_section  # noqa: E402
+
+section("conclusions", matches=_never, dispatch=-1)(_conclusions_section)
+_conclusions_section.always = True
+
+
 def _kind(obj):
     for kind, (_, matches, _) in sorted(_SECTIONS.items(), key=lambda kv: kv[1][2]):
         if matches(obj):
@@ -159,12 +170,13 @@ def _write(items, out, title):
     by = {k: [(lab, it) for kind, lab, it in items if kind == k] for k in _SECTIONS}
     ctx = {"by": by, "summ": _summaries(by["data"])}
     for kind, (render, _, _) in _SECTIONS.items():
-        if by[kind]:
+        if by[kind] or getattr(render, "always", False):
             render(page, out, by[kind], ctx)
     made = (f"maxforce {__version__}, written {_dt.datetime.now(_dt.timezone.utc):%Y-%m-%d %H:%M UTC} "
             f"on {platform.node() or 'this machine'} ({platform.machine()}, Python "
             f"{platform.python_version()})")
-    page.write(out, {"made": made, "maxforce_version": __version__})
+    page.write(out, {"made": made, "maxforce_version": __version__,
+                     "conclusions": list(getattr(page, "conclusions", []))})
     return out.path / "index.html"
 
 

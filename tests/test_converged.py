@@ -1,0 +1,126 @@
+"""What "converged" means, split in two (FitResult.optimum_ok and .uncertainty), and compare's
+rule that a form whose optimum is not certified is retried or left out of the ranking."""
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy import optimize, stats
+
+import maxforce
+import maxforce.families as F
+from maxforce.comparison import _certified, _fit_one, compare
+from maxforce.errors import ArgumentError
+from maxforce.families import base
+
+
+@pytest.fixture(scope="module")
+def edge_data():
+    # exponential data on which Radjai-Roux's likelihood rises toward its limit scale -> 0
+    return np.random.default_rng(1).exponential(1.0, 300)
+
+
+def test_smooth_fit_is_certified_with_the_hessian():
+    x = np.random.default_rng(0).gamma(2.0, 1.5, 800)
+    f = F.get("q-model").fit(x)
+    assert f.optimum_ok and f.uncertainty == "hessian" and f.converged and f.certified
+    assert f.intervals is None and f.optimum_note == ""
+
+
+def test_constructors_without_the_split_take_converged():
+    f = maxforce.fit_marginal(np.random.default_rng(0).gamma(3.0, 1.0, 500))
+    assert f.optimum_ok is True and f.uncertainty == "hessian"
+    g = dataclasses.replace(f, converged=False, optimum_ok=None, uncertainty=None)
+    assert g.optimum_ok is False and g.uncertainty == "none"
+    with pytest.raises(ArgumentError, match="uncertainty"):
+        dataclasses.replace(f, uncertainty="sandwich")
+
+
+def test_profile_intervals_where_the_hessian_fails(monkeypatch):
+    # without a Hessian (as at a kink) the errors are profile-likelihood intervals; for the
+    # exponential the profile is the likelihood: n log(1/s) - S/s, whose 1.92 drop is solved
+    # here independently
+    x = np.random.default_rng(3).exponential(2.0, 400)
+    monkeypatch.setattr(base, "_observed_cov", lambda f, th, dom: (np.full((1, 1), np.nan), False))
+    f = F.get("exponential").fit(x)
+    assert f.optimum_ok and f.uncertainty == "profile" and f.converged
+    n, S = x.size, x.sum()
+    ll = lambda s: -n * math.log(s) - S / s            # noqa: E731
+    top = ll(S / n) - 0.5 * stats.chi2.ppf(0.95, 1)
+    lo = optimize.brentq(lambda s: ll(s) - top, 0.5 * S / n, S / n, xtol=1e-12)
+    hi = optimize.brentq(lambda s: ll(s) - top, S / n, 2 * S / n, xtol=1e-12)
+    got = f.intervals["scale"]
+    assert got[0] == pytest.approx(lo, rel=1e-5) and got[1] == pytest.approx(hi, rel=1e-5)
+    assert f.stderr[0] == pytest.approx((hi - lo) / (2 * 1.959963984540054), rel=1e-5)
+    # no profile asked: no uncertainty, so not converged, though the optimum is certified
+    g = F.get("exponential").fit(x, profile=False)
+    assert g.optimum_ok and g.uncertainty == "none" and not g.converged
+
+
+def test_profile_of_an_unidentified_direction_reaches_the_edge():
+    # Blair's c is not identified when b is pinned near 0: its profile never drops by 1.92
+    fam = F.get("exponential")
+    x = np.random.default_rng(4).exponential(1.0, 200)
+    win = fam.window(x)
+    iv = fam.profile_intervals(win, np.array([x.mean()]))
+    assert 0 < iv["scale"][0] < x.mean() < iv["scale"][1] < math.inf
+
+
+def test_the_probe_check_catches_a_point_that_is_not_the_maximum():
+    x = np.random.default_rng(5).gamma(2.0, 1.0, 500)
+    fam = F.get("q-model")
+    win = fam.window(x)
+    f = fam.fit(win)
+    z = fam._to_z(f.theta)
+    assert base.certify_optimum(fam, win, z) == (True, "")
+    ok, why = base.certify_optimum(fam, win, z + np.array([0.05, 0.0]))
+    assert not ok and "higher" in why
+
+
+def test_a_supremum_at_the_domain_edge_is_not_certified(edge_data):
+    f = F.get("radjai-roux").fit(edge_data)
+    assert not f.optimum_ok and not f.converged and f.uncertainty == "none"
+    assert "edge of the domain" in f.optimum_note and "NOT certified" in f.message
+
+
+def test_face_fit_is_certified_by_kkt():
+    heavy = np.random.default_rng(6).weibull(0.6, 400)
+    f = F.MaxentClosed().fit(heavy)
+    assert f.theta[1] == 0 and f.optimum_ok and f.uncertainty == "none" and not f.converged
+    # on data narrower than the exponential the face is not the maximum: KKT says so
+    fam = F.MaxentClosed()
+    narrow = np.abs(np.random.default_rng(7).normal(size=400))
+    win = fam.window(narrow)
+    th = F.maxent.maxent_face(fam, win)
+    ok, why = F.maxent.face_kkt(fam, win, th, float(fam.loglike(th, win)))
+    assert not ok and "into the domain" in why
+
+
+def test_retry_certifies_a_fit_stopped_short():
+    x = np.random.default_rng(8).gamma(2.0, 1.0, 500)
+    fam = F.get("q-model")
+    good = _fit_one(fam, x, None, None)
+    win = good.win
+    off = fam._certified_fit(win, fam._to_z(good.theta) + np.array([0.2, -0.1]), None, None,
+                             True, "a stopped search")
+    assert not off.optimum_ok
+    m = _fit_one(fam, None, None, None, win=win, fit=off)
+    m2, why = _certified(m)
+    assert why == "" and m2.optimum_ok and m2.loglike == pytest.approx(good.loglike, abs=1e-6)
+    assert "retry" in m2.note
+
+
+def test_compare_leaves_an_uncertified_form_out_of_the_ranking(edge_data):
+    c = compare(edge_data, ["exponential", "q-model", "radjai-roux"], loo=False, bootstrap=0,
+                gof=0)
+    assert "radjai-roux" in c.excluded and "edge of the domain" in c.excluded["radjai-roux"]
+    assert c.ranking == ["exponential", "q-model"] and c.best != "radjai-roux"
+    last = c.rows[-1]
+    assert last["model"] == "radjai-roux" and last["rank"] is None and not last["ranked"]
+    assert "left out of the ranking" in last["note"]
+    assert all({p["a"], p["b"]} <= {"exponential", "q-model"} for p in c.pairs)
+    md = c.to_markdown()
+    assert "radjai-roux: left out of the ranking" in md
+    assert c.to_dict()["excluded"] == c.excluded
