@@ -221,8 +221,9 @@ def _of_comparison(comp, label):
     unc = rows[0].get("uncertainty")
     if unc == "profile":
         out.append(Conclusion(f"{pre}the errors of {_name(best)} are profile-likelihood "
-                              "intervals: its likelihood has no Hessian at the optimum "
-                              "(kinked or flat there).", "uncertainty", label or ""))
+                              "intervals: the observed information does not apply at its "
+                              "optimum (a kink, a flat direction, or a face of its domain).",
+                              "uncertainty", label or ""))
     elif unc == "none":
         out.append(Conclusion(f"{pre}{_name(best)} carries no error estimate (its maximum is on "
                               "a face of its domain, where the observed information does not "
@@ -336,7 +337,8 @@ def _of_fit(fit, label):
     if not fit.optimum_ok:
         return [_not_certified(fit, label, f"{name} fit")]
     kind = {"hessian": "errors from the observed information",
-            "profile": "errors from profile-likelihood intervals (no Hessian at the optimum)",
+            "profile": "errors from profile-likelihood intervals (the observed information "
+                       "does not apply at the optimum)",
             "none": "no error estimate"}[fit.uncertainty]
     return [Conclusion(f"{_pre(label)}the {name} fit is certified (n = {fit.n}, log L = "
                        f"{_g(fit.loglike, 7)}); {kind}.", "fit", label or "",

@@ -85,10 +85,25 @@ def test_a_supremum_at_the_domain_edge_is_not_certified(edge_data):
     assert "edge of the domain" in f.optimum_note and "NOT certified" in f.message
 
 
-def test_face_fit_is_certified_by_kkt():
+def test_face_fit_is_certified_by_kkt_with_profile_intervals():
     heavy = np.random.default_rng(6).weibull(0.6, 400)
-    f = F.MaxentClosed().fit(heavy)
-    assert f.theta[1] == 0 and f.optimum_ok and f.uncertainty == "none" and not f.converged
+    fam = F.MaxentClosed()
+    win = fam.window(heavy)
+    f = fam.fit(win)
+    assert f.theta[1] == 0 and f.optimum_ok and f.uncertainty == "profile" and f.converged
+    # against a brute-force profile on a grid (la_s two-sided, Wilks 1.92; lb_s one-sided on
+    # its boundary, chi-bar-square 1.35)
+    (la_lo, la_hi), (lb_lo, lb_hi) = f.intervals["la_s"], f.intervals["lb_s"]
+    la = np.linspace(la_lo - 0.05, la_hi + 0.05, 401)
+    lb = np.concatenate([[0.0], np.geomspace(1e-7, 0.05, 500)])
+    grid = np.stack(np.meshgrid(la, lb, indexing="ij"), axis=-1)
+    L = np.asarray(fam.loglike(grid.reshape(-1, 2), win)).reshape(la.size, lb.size)
+    inside = la[L.max(axis=1) >= f.loglike - 0.5 * stats.chi2.ppf(0.95, 1)]
+    assert inside.min() == pytest.approx(la_lo, abs=1e-3) and inside.max() == pytest.approx(la_hi, abs=1e-3)
+    top = lb[L.max(axis=0) >= f.loglike - 0.5 * stats.chi2.ppf(0.90, 1)].max()
+    assert lb_lo == 0 and top == pytest.approx(lb_hi, rel=0.03)
+    g = fam.fit(win, profile=False)
+    assert g.optimum_ok and g.uncertainty == "none" and not g.converged
     # on data narrower than the exponential the face is not the maximum: KKT says so
     fam = F.MaxentClosed()
     narrow = np.abs(np.random.default_rng(7).normal(size=400))

@@ -122,8 +122,10 @@ class MaxentFamily(Family):
         win.cache["raw"] = _as_forces(data, self.which)
         return win
 
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
-        """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window)."""
+    def fit(self, data, threshold=None, upper=None, *, unit=None, profile=True):
+        """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window);
+        ``profile`` is for :class:`MaxentClosed`'s face (an interior fit's errors are the
+        observed information)."""
         if isinstance(data, Window):
             # the raw forces, so that the power-of-two unit (from the largest force) is
             # fit_marginal's own and the fit is bit-equal to it
@@ -207,13 +209,59 @@ def face_kkt(fam, win, th, ll):
     return True, ""
 
 
+def face_profile(fam, win, th, ll, level=0.95):
+    """Profile-likelihood intervals ``{"la_s": (lo, hi), "lb_s": (0, hi)}`` of a maximum on the
+    face ``lb = 0`` (:class:`~.base.FitResult`, ``uncertainty = "profile"``): the likelihood is
+    concave in ``(la_s, lb_s)`` (an exponential family in its natural parameters), so each
+    profile is concave and its crossings are found by bracketing and Brent's method. ``la_s``:
+    where ``max over lb_s >= 0`` falls ``chi2_1(level)/2`` below the maximum (Wilks).
+    ``lb_s``: one-sided, the maximum on the boundary of its domain, so the crossing of
+    ``chi2_1(2 level - 1)/2`` (the chi-bar-square ``chi2_0/2 + chi2_1/2`` of Self and Liang
+    1987: 1.35 at 95 %)."""
+    la0 = float(th[0])
+
+    def ll_at(la, lb):
+        v = float(fam.loglike(np.array([la, lb]), win))
+        return v if math.isfinite(v) else -1e300
+
+    def prof_la(la):      # max over lb >= 0 (the face included)
+        r = optimize.minimize_scalar(lambda lb: -ll_at(la, lb), bounds=(0.0, 50.0),
+                                     method="bounded", options=dict(xatol=1e-10))
+        return max(-r.fun, ll_at(la, 0.0))
+
+    def prof_lb(lb):      # max over la
+        r = optimize.minimize_scalar(lambda la: -ll_at(la, lb), bracket=(0.5 * la0, la0),
+                                     tol=1e-10)
+        return -r.fun
+
+    def crossing(f, x0, step, target):
+        inner, x = x0, x0 + step
+        for _ in range(60):
+            if f(x) < target:
+                return optimize.brentq(lambda v: f(v) - target, inner, x, xtol=1e-10,
+                                       rtol=1e-10)
+            inner, step = x, 2.0 * step
+            x = x0 + step
+        return math.copysign(math.inf, step)
+
+    drop = 0.5 * float(stats.chi2.ppf(level, 1))
+    d1 = 0.5 * float(stats.chi2.ppf(2 * level - 1, 1))
+    h = 0.05 * abs(la0) + 1e-3
+    return {"la_s": (crossing(prof_la, la0, -h, ll - drop), crossing(prof_la, la0, h, ll - drop)),
+            "lb_s": (0.0, crossing(prof_lb, 0.0, 1e-3, ll - d1))}
+
+
 class MaxentClosed(MaxentFamily):
     """The maxent family with its MLE on the closed domain (the exponential face ``lb = 0``
     included), so that data wider than every interior member can be fitted and sampled. A
     fit on the face is a :class:`~.base.FormFit` (``message`` says so; no observed
-    information there: ``cov`` is ``nan``)."""
+    information there: ``cov`` is ``nan``), its optimum certified by :func:`face_kkt`, its
+    errors the profile intervals of :func:`face_profile` (``stderr`` of ``la_s`` their
+    half-width / 1.96, of ``lb_s`` ``nan``: one-sided)."""
 
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
+    def fit(self, data, threshold=None, upper=None, *, unit=None, profile=True):
+        """The interior fit, or the face's (``profile``: its profile intervals, else no
+        errors: ``uncertainty = "none"``)."""
         win = data if isinstance(data, Window) else self.window(data, threshold, upper, unit)
         try:
             return super().fit(win)
@@ -223,14 +271,20 @@ class MaxentClosed(MaxentFamily):
             th = maxent_face(self, win)
             ll = float(self.loglike(th, win))
             ok, note = face_kkt(self, win, th, ll)
+            iv = face_profile(self, win, th, ll) if ok and profile else None
+            se = (np.array([(iv["la_s"][1] - iv["la_s"][0]) / (2 * 1.959963984540054), math.nan])
+                  if iv else np.full(2, np.nan))
             return FormFit(dist=self.dist(th, win), cov=np.full((2, 2), np.nan),
-                           stderr=np.full(2, np.nan), loglike=ll,
+                           stderr=se, loglike=ll,
                            **information_criteria(ll, self.k, win.n), n=win.n,
                            n_excluded=win.n_excluded, threshold=win.threshold or None,
-                           converged=False, message="maximum likelihood on the face lb = 0 "
-                           "(the exponential): the data are wider than every interior member"
-                           + ("" if ok else f"; optimum NOT certified: {note}"),
-                           optimum_ok=ok, uncertainty="none", optimum_note=note,
+                           converged=bool(iv), message="maximum likelihood on the face lb = 0 "
+                           "(the exponential): the data are wider than every interior member; "
+                           + ("errors from profile-likelihood intervals (lb_s one-sided)" if iv
+                              else "no errors (profile=False)" if ok
+                              else f"optimum NOT certified: {note}"),
+                           optimum_ok=ok, uncertainty="profile" if iv else "none",
+                           intervals=iv, optimum_note=note,
                            stats=win, family=self.name, names=self.param_names, theta=th,
                            unit=win.unit, upper=win.upper if math.isfinite(win.upper) else None)
 

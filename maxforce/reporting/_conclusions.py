@@ -3,6 +3,8 @@ for every result shown, before any figure; the same sentences in ``summary.md`` 
 ``conclusions`` list of ``results.json``, their numbers under ``conclusions/<i>/<name>``."""
 from __future__ import annotations
 
+from ._page import _json_value
+
 __all__ = ["conclusions_section", "ORDER"]
 
 #: the result kinds concluded from, in the order their sentences are shown
@@ -23,8 +25,8 @@ def conclusions_section(page, out, entries, ctx):
         page.para("This report holds no fit, comparison or reproduction: nothing to conclude.",
                   "conclusion")
     for i, c in enumerate(said):
-        for k, v in c.numbers.items():
+        for k, v in c.numbers.items():   # at full precision; the sentence shows them rounded
             if v is not None and not isinstance(v, str):
-                page.num(f"conclusions/{i}/{k}", v)
+                page.numbers[f"conclusions/{i}/{k}"] = _json_value(v)
         page.para(c.text, "conclusion" if c.certified else "conclusion note")
     page.conclusions = [c.text for c in said]
