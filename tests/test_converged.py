@@ -57,6 +57,10 @@ def test_profile_intervals_where_the_hessian_fails(monkeypatch):
     # no profile asked: no uncertainty, so not converged, though the optimum is certified
     g = F.get("exponential").fit(x, profile=False)
     assert g.optimum_ok and g.uncertainty == "none" and not g.converged
+    # nor for families with more parameters than profiles are run for (said in the message)
+    monkeypatch.setattr(base, "_PROFILE_MAX_K", 0)
+    h = F.get("exponential").fit(x)
+    assert h.uncertainty == "none" and not h.converged and "no profile intervals" in h.message
 
 
 def test_profile_of_an_unidentified_direction_reaches_the_edge():

@@ -552,7 +552,8 @@ class Family:
         (:class:`FitResult`): the optimum by :func:`certify_optimum` (gradient where the
         Hessian exists, probes everywhere), the uncertainty by the Hessian, or, where it is
         not negative definite (a kinked or flat likelihood) and ``profile`` is true, by
-        profile-likelihood intervals (:meth:`profiled`).
+        profile-likelihood intervals (:meth:`profile_intervals`; families of at most three
+        parameters: the forms).
         """
         win = data if isinstance(data, Window) else self.window(data, threshold, upper, unit)
         n = win.n
@@ -596,7 +597,10 @@ class Family:
         intervals = None
         msg = (f"{how}; score x stderr {gnorm:.1e}" if conv_h else
                f"{how}; the Hessian is not negative definite")
-        if ok and not conv_h and profile:
+        if ok and not conv_h and profile and self.k > _PROFILE_MAX_K:
+            msg += (f"; no profile intervals for {self.k} parameters (each point re-maximizes "
+                    f"{self.k - 1}; at most {_PROFILE_MAX_K}): no errors")
+        elif ok and not conv_h and profile:
             intervals = self.profile_intervals(win, theta)
             stderr = np.array([(hi - lo) / (2 * _Z95) if math.isfinite(hi - lo) else math.inf
                                for lo, hi in intervals.values()])
@@ -744,6 +748,9 @@ class Family:
 
 #: The first Nelder–Mead simplex's step in the unconstrained coordinates of ``Family.fit``.
 _SIMPLEX_STEP = 0.1
+#: profile intervals replace a missing Hessian for families of at most this many parameters
+#: (the forms; each profile point re-maximizes the others, so the cost grows as k^2)
+_PROFILE_MAX_K = 3
 #: the two-sided 95 % normal quantile (profile half-widths as standard errors)
 _Z95 = 1.959963984540054
 #: the probe steps of :func:`certify_optimum`, in the fit's unconstrained coordinates
