@@ -99,7 +99,7 @@ def test_refit_maxima_equal_or_exceed_the_nelder_mead_ones(kind):
             if name in ("exponential", "q-model", "maxent"):
                 assert new == pytest.approx(old, rel=1e-8), name
             win = fam.window(x)
-            theta = fam.refit(win, [])
+            theta = fam.mle(win, [])
             if name != "radjai-roux":     # kinked at the data: no simplex polish is exact
                 assert _nm_polish(fam, win, theta) <= new + tol, name
 

@@ -10,8 +10,8 @@ number, else in log space (``log(1 - e^{-u}) = log c + 2 log x`` where ``u`` und
 gradient is ``dS/db = -sum e^{-u}/h`` and ``dS/dc = b sum x^2 e^{-u}/h``, the ratios taken
 as ``exp(-u - log h)`` so that they do not overflow where ``h`` underflows.
 
-This is what the bootstrap's refits of :meth:`BlairFamily.refit
-<maxforce.families.BlairFamily.refit>` call: one pass with no temporaries, O(n) at a few
+This is what the bootstrap's refits of :meth:`BlairFamily.mle
+<maxforce.families.BlairFamily.mle>` call: one pass with no temporaries, O(n) at a few
 nanoseconds per force, against numpy's dozen array passes of the reported likelihood.
 """
 from __future__ import annotations

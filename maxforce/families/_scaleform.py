@@ -115,8 +115,8 @@ class _ScaleForm(Family):
             out[j] = self.rvs(theta[j], size, rng, win)
         return out
 
-    def refit(self, win, starts=()):
-        """The bootstrap's refit (:meth:`Family.refit <maxforce.families.Family.refit>`):
+    def mle(self, win, starts=()):
+        """The bootstrap's refit (:meth:`Family.mle <maxforce.families.Family.mle>`):
         BFGS on the log-likelihood from the warm ``starts`` and the form's own starting
         points, the best (:func:`~maxforce.families.base.refit_quasi_newton`)."""
         return refit_quasi_newton(self, win, list(starts) + list(self._starts(win)))
@@ -129,10 +129,32 @@ class _ScaleForm(Family):
             th[..., -1] = th[..., -1] / factor
         return th
 
+    def rvs(self, theta, size, rng, win):
+        """:meth:`Family.rvs <maxforce.families.Family.rvs>` through the unfrozen methods of
+        ``gen`` (the same draws: freezing a scipy distribution costs milliseconds, which a
+        parametric bootstrap pays per replicate)."""
+        shapes, s = self._split(np.asarray(theta, dtype=float), win.unit)
+        args = tuple(float(v) for v in shapes)
+        kw = dict(scale=float(s))
+        t, u = win.threshold, win.upper
+        lm = float(self.log_mass(np.asarray(theta, float), t, u, win.unit))
+        if lm > math.log(0.05):   # rejection from the whole density
+            out, need = [], size
+            while need > 0:
+                x = np.asarray(self.gen.rvs(*args, size=int(need / math.exp(lm)) + 16,
+                                            random_state=rng, **kw))
+                x = x[(x >= t) & (x < u)][:need]
+                out.append(x)
+                need -= x.size
+            return np.concatenate(out)
+        st = float(self.gen.sf(t, *args, **kw))
+        su = float(self.gen.sf(u, *args, **kw)) if math.isfinite(u) else 0.0
+        return np.asarray(self.gen.isf(st - rng.uniform(size=size) * (st - su), *args, **kw))
+
     def _scale_prior(self, win):
         return _lognorm(win.unit, 1.0)
 
-    def fit(self, data, threshold=None, upper=None, *, unit=None):
+    def fit(self, data, threshold=None, upper=None, *, unit=None, profile=True):
         """:meth:`Family.fit <maxforce.families.Family.fit>` in a power-of-two unit of the
         forces (:func:`_pow2_of_max`; :func:`~maxforce.fit_marginal` works in one too):
         dividing by a power of two is exact, so forces at 1e200 or 1e-300 are fitted as
@@ -148,18 +170,35 @@ class _ScaleForm(Family):
         x, n_masked = (win.x, 0) if win is not None else forces_of(data, self.which, self.name)
         p = _pow2_of_max(x)
         if p == 1.0:
-            return super().fit(data, threshold, upper, unit=unit)
+            return super().fit(data, threshold, upper, unit=unit, profile=profile)
         if win is not None:
-            w = self.window(win.x / p, win.threshold / p,
-                            win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
-            f = super().fit(dataclasses.replace(w, n_excluded=win.n_excluded))
+            f = super().fit(self._scaled_window(win, p), profile=profile)
         else:
             f = super().fit(x / p, None if threshold is None else threshold / p,
                             None if upper is None else upper / p,
-                            unit=None if unit is None else unit / p)
+                            unit=None if unit is None else unit / p, profile=profile)
         if n_masked:       # (the masked entries, left out by forces_of, counted as excluded)
             f = dataclasses.replace(f, n_excluded=f.n_excluded + n_masked)
         return self._unscaled(f, p, threshold if win is None else f.threshold, upper)
+
+    def _scaled_window(self, win, p):
+        w = self.window(win.x / p, win.threshold / p,
+                        win.upper / p if math.isfinite(win.upper) else None, unit=win.unit / p)
+        return dataclasses.replace(w, n_excluded=win.n_excluded)
+
+    def refit(self, win, fit, *, rounds=1, seed=0):
+        """:meth:`Family.refit <maxforce.families.Family.refit>` in the power-of-two unit of
+        :meth:`fit`."""
+        p = _pow2_of_max(win.x)
+        if p == 1.0:
+            return super().refit(win, fit, rounds=rounds, seed=seed)
+        theta = np.array(fit.theta, dtype=float)
+        if self.scaled:
+            theta[-1] /= p
+        sw = self._scaled_window(win, p)
+        f0 = dataclasses.replace(fit, theta=theta, stats=sw, unit=sw.unit)
+        f = super().refit(sw, f0, rounds=rounds, seed=seed)
+        return self._unscaled(f, p, fit.threshold, fit.upper)
 
     def _unscaled(self, f, p, threshold, upper):
         """A fit in force units from one in units of ``p`` (a power of two)."""
@@ -173,12 +212,17 @@ class _ScaleForm(Family):
                 cov[-1, :] *= p
                 cov[:, -1] *= p
         ll = f.loglike - f.n * math.log(p)
+        intervals = f.intervals
+        if intervals and self.scaled:
+            intervals = dict(intervals)
+            lo, hi = intervals["scale"]
+            intervals["scale"] = (lo * p, hi * p)
         kw = dict(f.dist.kwds)
         kw["scale"] = kw.get("scale", 1.0) * p
         return dataclasses.replace(
             f, dist=self.gen(*f.dist.args, **kw), theta=theta, cov=cov, stderr=stderr, loglike=ll,
             aic=2 * self.k - 2 * ll, bic=self.k * math.log(f.n) - 2 * ll, unit=f.unit * p,
-            threshold=threshold, upper=upper,
+            threshold=threshold, upper=upper, intervals=intervals,
             message=f.message + f"; fitted in units of 2^{math.frexp(p)[1] - 1}")
 
 

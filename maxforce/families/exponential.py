@@ -70,15 +70,15 @@ class ExponentialFamily(_ScaleForm):
             return np.where(ok, v, -np.inf)
         return ll
 
-    def refit(self, win, starts=()):
+    def mle(self, win, starts=()):
         """The bootstrap's refit in closed form where the window is ``[t, inf)``: the mean of
         ``F - t`` (the exponential is memoryless, so ``sum F`` is sufficient there); else
         the forms' quasi-Newton search."""
         if math.isfinite(win.upper):
-            return super().refit(win, starts)
+            return super().mle(win, starts)
         s = win.cache["sum"] / win.n - win.threshold
         if not s > 0:
-            return super().refit(win, starts)
+            return super().mle(win, starts)
         return np.array([s])
 
     def _starts(self, win):

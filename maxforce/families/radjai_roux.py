@@ -181,7 +181,7 @@ class RadjaiRouxFamily(_ScaleForm):
         bad = ~((p > 0) & (q > 0) & np.isfinite(ll))
         return np.where(bad, np.nan, ll), a1 - 1.0, be
 
-    def refit(self, win, starts=()):
+    def mle(self, win, starts=()):
         """The bootstrap's refit. On an untruncated window the exact maximum: the
         likelihood profiled over ``alpha, beta`` in closed form (:meth:`_profile`) at a
         break on every force (one vectorized pass over the sorted forces: the profile is
@@ -190,13 +190,13 @@ class RadjaiRouxFamily(_ScaleForm):
         upper limit the forms' quasi-Newton search (:meth:`_ScaleForm.refit`)."""
         from scipy import optimize
         if win.threshold > 0 or math.isfinite(win.upper):
-            return super().refit(win, starts)
+            return super().mle(win, starts)
         xs = win.cache["xs"]
         if xs.size < 3 or not xs[0] < xs[-1]:
-            return super().refit(win, starts)
+            return super().mle(win, starts)
         ll, _, _ = self._profile(xs[1:], win)
         if not np.isfinite(ll).any():
-            return super().refit(win, starts)
+            return super().mle(win, starts)
         j = int(np.nanargmax(ll)) + 1
         lo, hi = xs[j - 1], xs[min(j + 1, xs.size - 1)]
         def nprof(v):
