@@ -58,6 +58,8 @@ _LAZY = {
     "studies": ("maxforce.studies", None),
     "edge_mixture": ("maxforce.families.edge", "edge_mixture"),
     "log_joint": ("maxforce.families.logjoint", "log_joint"),
+    "gof": ("maxforce.gof", None),
+    "conclusions": ("maxforce.conclusions", None),
 }
 
 #: modules whose import registers something the names above rely on: loaded with the
