@@ -110,7 +110,8 @@ class MaxentFamily(Family):
         st = win.cache["stats"]
         if math.isfinite(st.upper):
             return super().vectorized_loglike(win)
-        args = (float(win.unit), float(st.unit), float(win.threshold), float(st.n),
+        # the ratios of :meth:`_ab` (no square of a unit: forces at 1e+-300 stay finite)
+        args = (float(st.unit / win.unit), float(win.threshold / win.unit), float(st.n),
                 float(st.m1), float(st.m2), math.log(st.unit))
 
         def ll(theta):
@@ -155,18 +156,21 @@ class MaxentFamily(Family):
         limit)."""
         from .._marginal_rvs import sample as _draw
         theta = np.asarray(theta, dtype=float)
-        A, B = theta[:, 0] / win.unit, theta[:, 1] / win.unit**2
-        a = A + 2.0 * B * win.threshold
+        # in units of the window's unit (as :meth:`rvs`): F = t + unit G, G above 0 drawn
+        # from maxent(la_s + 2 lb_s t/unit, lb_s) (no square of a unit)
+        u = win.unit
+        a = theta[:, 0] + 2.0 * theta[:, 1] * (win.threshold / u)
+        B = theta[:, 1]
         size = int(size)
         if not math.isfinite(win.upper):
             out = np.empty((theta.shape[0], size))
             for j in range(theta.shape[0]):
                 out[j] = _draw(float(a[j]), float(B[j]), size, rng)
-            return win.threshold + out
+            return win.threshold + u * out
         a, B = a[:, None], B[:, None]
-        su = maxent_marginal.sf(win.upper - win.threshold, a, B)
+        su = maxent_marginal.sf((win.upper - win.threshold) / u, a, B)
         q = 1.0 - rng.uniform(size=(theta.shape[0], size)) * (1.0 - su)
-        return win.threshold + np.asarray(maxent_marginal.isf(q, a, B))
+        return win.threshold + u * np.asarray(maxent_marginal.isf(q, a, B))
 
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
@@ -236,23 +240,21 @@ class MaxentFamily(Family):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
-def _rows_loglike(theta, unit, gu, t, n, m1, m2, log_gu):
+def _rows_loglike(theta, r, tu, n, m1, m2, log_gu):
     """:meth:`MaxentFamily.loglike` on a window without an upper limit, row by row of
-    ``theta (m, 2)``: ``A, B = la_s/unit, lb_s/unit^2``, the natural parameters of
-    ``G = (F - t)/gu`` (:func:`~.base.window_natural`) ``a = (A + 2 B t) gu``,
-    ``b = B gu^2``, and ``-n (a m1 + b m2 + log Z(a, b) + log gu)``
-    (:func:`~maxforce.marginal_loglike`, ``log Z`` from :func:`maxforce._radial.radial`);
-    ``-inf`` outside the domain (``b > 0``, or ``b = 0`` with ``a > 0``)."""
+    ``theta (m, 2)``: the natural parameters of ``G = (F - t)/gu`` (:meth:`MaxentFamily._ab`,
+    :func:`~.base.window_natural` in the ratios ``r = gu/unit``, ``tu = t/unit``)
+    ``a = (la_s + 2 lb_s tu) r``, ``b = lb_s r^2``, and ``-n (a m1 + b m2 + log Z(a, b) +
+    log gu)`` (:func:`~maxforce.marginal_loglike`, ``log Z`` from
+    :func:`maxforce._radial.radial`); ``-inf`` outside the domain (``b > 0``, or ``b = 0``
+    with ``a > 0``)."""
     m = theta.shape[0]
     out = np.empty(m)
     buf = np.empty(1)
-    u2 = unit * unit
-    g2 = gu * gu
+    r2 = r * r
     for i in range(m):
-        A = theta[i, 0] / unit
-        B = theta[i, 1] / u2
-        a = (A + 2.0 * B * t) * gu
-        b = B * g2
+        a = (theta[i, 0] + 2.0 * theta[i, 1] * tu) * r
+        b = theta[i, 1] * r2
         if b > 0.0 or (b == 0.0 and a > 0.0):
             log_z = radial(a, b, 0, buf)
             out[i] = -n * (a * m1 + b * m2 + log_z + log_gu)
