@@ -290,8 +290,9 @@ def _failed(e, label):
         cv = (getattr(e, "values", None) or {}).get("cv", getattr(e, "cv", None))
         return Conclusion(f"{pre}no maxent marginal fits: the coefficient of variation "
                           f"{_g(cv, 4)} is at least 1, wider than every member (the exponential "
-                          "is the widest); if the forces pool several pressures, fit each "
-                          "pressure apart.", "fit", label or "", dict(cv=cv), False)
+                          "is the widest): these forces need a heavier-tailed form (compare "
+                          "the forms), or, if they pool states at several pressures, a fit of "
+                          "each state apart.", "fit", label or "", dict(cv=cv), False)
     return Conclusion(f"{pre}not fitted ({reason}): {e}", "fit", label or "", {}, False)
 
 
@@ -309,8 +310,10 @@ def _of_marginal(fit, label):
             else "no significant Gaussian tail (lb within 2 standard errors of 0: close to the "
                  "exponential)")
     return [Conclusion(
-        f"{_pre(label)}the maxent marginal fits with la = {_g(fit.la)} ± {_g(se[0], 2)} and "
-        f"lb = {_g(fit.lb)} ± {_g(se[1], 2)} (n = {fit.n}): {tail}.", "fit", label or "",
+        f"{_pre(label)}the maxent marginal's maximum-likelihood fit is la = {_g(fit.la)} ± "
+        f"{_g(se[0], 2)}, lb = {_g(fit.lb)} ± {_g(se[1], 2)} (n = {fit.n}): {tail}; whether "
+        "the form fits at all is not tested by this fit (a comparison of the forms tests it).",
+        "fit", label or "",
         dict(la=fit.la, la_se=float(se[0]), lb=fit.lb, lb_se=float(se[1]), n=fit.n))]
 
 

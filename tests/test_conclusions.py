@@ -106,6 +106,16 @@ def dataclasses_replace_uncertified():
     return dataclasses.replace(f, optimum_ok=False, optimum_note="stalled")
 
 
+def test_a_marginal_fit_alone_does_not_claim_the_form_fits():
+    # gamma(3) data: maxent fits it with a Gaussian tail; a fit alone has no goodness-of-fit
+    # test, so the sentence gives the numbers and says the form is not tested
+    x = np.random.default_rng(4).gamma(3.0, 1.0, 2000)
+    f = maxforce.fit_marginal(x)
+    (s,) = conclusions({"fit": f}, "normal")
+    assert s.certified and f"la = {f.la:.3g}" in s.text and "not tested" in s.text
+    assert ("a Gaussian tail" in s.text) == (f.lb > 2 * f.stderr[1])
+
+
 def test_joint_families_say_what_they_mean_for_the_paper():
     c = _comp([_row("joint-edge", 0, d_loo=0.0, dse=0.0), _row("joint", 1, d_loo=40.0, dse=6.0)],
               [_pair("joint", "joint-edge", "joint-edge", 1e-6)])
