@@ -292,6 +292,11 @@ def test_every_fit_can_be_reported(tmp_path):
     maxforce.report({"q": q, "face": face}, tmp_path / "r")
     text = (tmp_path / "r" / "index.html").read_text()
     assert "Other fits" in text and "lb = 0" in text
+    # each fit's certification in the one rule: the q-model's optimum with Hessian errors, the
+    # face fit's as its FitResult says (certified on the face, errors by profile or Hessian)
+    assert q.optimum_ok and q.uncertainty == "hessian"
+    assert "optimum certified; errors from the observed information" in text
+    assert ("NOT certified" in text) == (not (q.optimum_ok and face.optimum_ok))
     shown = json.loads((tmp_path / "r" / "results.json").read_text())
     assert json.dumps(shown).count("loglike") >= 2
     nums = json.dumps(shown)

@@ -632,8 +632,24 @@ def _fit_section(page, out, entries, ctx):
         page.para(f"n = {fit.n}, log-likelihood {page.num(f'{key}/loglike', fit.loglike, 8)}, "
                   f"AIC {page.num(f'{key}/aic', fit.aic, 8)}, BIC "
                   f"{page.num(f'{key}/bic', fit.bic, 8)}; "
-                  + ("converged" if fit.converged else "NOT converged: not a result")
+                  + _certification(fit)
                   + (f"; {fit.message}" if fit.message else ""), "verdict")
+
+
+def _certification(fit) -> str:
+    """The fit's verdict in the one rule of ``FitResult`` (docs/compare.md, "What converged
+    means"): the optimum certified or not, and what its errors are."""
+    ok = getattr(fit, "optimum_ok", None)
+    ok = bool(fit.converged) if ok is None else bool(ok)
+    if not ok:
+        note = getattr(fit, "optimum_note", "")
+        return "optimum NOT certified: not a result" + (f" ({note})" if note else "")
+    unc = getattr(fit, "uncertainty", None) or ("hessian" if fit.converged else "none")
+    return {"hessian": "optimum certified; errors from the observed information (Hessian)",
+            "profile": "optimum certified; errors from profile-likelihood intervals (no Hessian "
+                       "at a kinked or bounded optimum)",
+            }.get(unc, "optimum certified; NO uncertainty (no Hessian, no profile): the values "
+                       "carry no errors")
 
 
 @section("paper", matches=_is("..paper:Reproduction"), dispatch=0)
