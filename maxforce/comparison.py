@@ -51,7 +51,7 @@ from scipy import stats
 from . import families as _fam
 from . import loo as _loo
 from .errors import ArgumentError, FitError, MaxforceError
-from .families.base import Nesting, information_criteria
+from .families.base import OPTIMUM_LLTOL, Family, Nesting, information_criteria
 from .families.joint import repairs_note
 from .gof import GOF_REPLICATES
 
@@ -206,6 +206,44 @@ def _certified(m):
         return m, (f.optimum_note or why) + " (also after a retry with more starts and Powell)"
     m2 = _fit_one(m.fam, None, None, None, win=m.win, fit=f)
     m2.note = "optimum certified on a retry (more starts, Powell)"
+    return m2, ""
+
+
+def _global(m):
+    """``m`` refitted where the family's own quasi-Newton search (:meth:`Family.mle
+    <maxforce.families.Family.mle>`, the bootstrap's refit, from the fit and the form's
+    starts) finds a log-likelihood higher than the fit's by more than ``OPTIMUM_LLTOL``: the
+    fit stopped at a local maximum (seen for Blair et al. and Radjai-Roux, whose
+    likelihoods are kinked or multimodal). The refit (:meth:`Family.refit`) starts from the
+    higher point; where that refit is not certified the first fit stays, its row saying what
+    the search found. ``(model, "")``. Families without a search of their own (``mle`` is
+    :meth:`Family.fit` itself) are left as they are."""
+    import dataclasses
+
+    if type(m.fam).mle is Family.mle or not dataclasses.is_dataclass(m.fit) \
+            or not hasattr(m.fit, "theta"):
+        return m, ""
+    try:
+        theta = np.asarray(m.fam.mle(m.win, [m.theta]), dtype=float)
+        ll = float(m.fam.loglike(theta, m.win))
+    except (MaxforceError, ValueError, FloatingPointError):
+        return m, ""
+    if not ll > m.loglike + OPTIMUM_LLTOL:
+        return m, ""
+    gain = ll - m.loglike
+    said = (f"a quasi-Newton search found log L higher by {gain:.3g} than this fit's, where no "
+            "certified fit could be made (e.g. at the edge of the domain): this maximum may be "
+            "local, its likelihood ratios against other forms too small")
+    try:
+        f = m.fam.refit(m.win, dataclasses.replace(m.fit, theta=theta))
+    except MaxforceError:
+        m.note = "; ".join(x for x in (m.note, said) if x)
+        return m, ""
+    m2 = _fit_one(m.fam, None, None, None, win=m.win, fit=f)
+    if not (f.optimum_ok and m2.loglike >= ll - OPTIMUM_LLTOL):
+        m.note = "; ".join(x for x in (m.note, said) if x)
+        return m, ""
+    m2.note = f"refitted at a higher maximum (log L + {m2.loglike - m.loglike:.3g}) than the first fit's"
     return m2, ""
 
 
@@ -675,6 +713,8 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     excluded = {}
     for name in list(fitted):
         fitted[name], why = _certified(fitted[name])
+        if not why:   # certified, but perhaps a local maximum: the family's own search checks
+            fitted[name], why = _global(fitted[name])
         if why:
             excluded[name] = why
     everyone = fitted

@@ -143,3 +143,21 @@ def test_compare_leaves_an_uncertified_form_out_of_the_ranking(edge_data):
     md = c.to_markdown()
     assert "radjai-roux: left out of the ranking" in md
     assert c.to_dict()["excluded"] == c.excluded
+
+
+def test_compare_refits_a_local_maximum_at_the_higher_one():
+    # gamma(2) data, n = 300: Radjai-Roux's first fit (Nelder-Mead, certified by its probes)
+    # stops 0.019 below the maximum its own quasi-Newton search finds; compare refits there
+    from maxforce import comparison as C
+    x = np.random.default_rng(5).gamma(2.0, 1.0, 300)
+    m = C._fit_one(C._family("radjai-roux"), x, None, None, profile=True)
+    m2, why = C._global(m)
+    assert why == "" and m2.optimum_ok
+    assert m2.loglike > m.loglike + 1e-3 and "refitted at a higher maximum" in m2.note
+    # the refitted maximum is a maximum: no start of the family's search beats it
+    fam = m2.fam
+    best = max(float(fam.loglike(fam.mle(m2.win, [s]), m2.win)) for s in fam._starts(m2.win))
+    assert best <= m2.loglike + 1e-6
+    # and a fit already at its maximum is left as it is
+    q = C._fit_one(C._family("q-model"), x, None, None, profile=True)
+    assert C._global(q)[0] is q
