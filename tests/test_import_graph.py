@@ -84,7 +84,11 @@ def test_the_finder_finds_a_loop():
 def test_the_base_imports_no_family_and_families_no_consumer():
     g = import_graph()
     fams = {m for m in g if m.startswith("maxforce.families")}
-    assert not {t for t in g["maxforce.families.base"] if t.startswith("maxforce.families")}
+    # the base may use private leaf helpers (e.g. ._optimize: they import no family module)
+    leaf = {m for m in fams if m.rsplit(".", 1)[-1].startswith("_")
+            and not {t for t in g[m] if t.startswith("maxforce.families")}}
+    assert not {t for t in g["maxforce.families.base"] if t.startswith("maxforce.families")} - leaf
+    assert "maxforce.families._optimize" in leaf and "maxforce.families.maxent" not in leaf
     consumers = {"maxforce.bayes", "maxforce.comparison", "maxforce.studies",
                  "maxforce.reporting", "maxforce.mapreduce", "maxforce.cli"}
     for m in fams:
