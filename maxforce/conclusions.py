@@ -23,7 +23,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-__all__ = ["conclusions", "Conclusion", "TIE_SE", "JOINT_MEANING"]
+__all__ = ["conclusions", "Conclusion", "TIE_SE", "JOINT_MEANING", "pressure_trend"]
 
 #: the LOO difference within this many of its standard errors: the data cannot tell
 TIE_SE = 2.0
@@ -59,8 +59,8 @@ class Conclusion:
 
     ``text`` the sentence (numbers in it rounded as shown); ``kind`` what it concludes
     (``"ranking"``, ``"tie"``, ``"gof"``, ``"excluded"``, ``"uncertainty"``, ``"loo"``,
-    ``"joint"``, ``"fit"``, ``"claim"``); ``subject`` the result's label; ``numbers`` the
-    numbers it states at full precision; ``certified`` false where the sentence reports a
+    ``"joint"``, ``"fit"``, ``"claim"``, ``"trend"``); ``subject`` the result's label;
+    ``numbers`` the numbers it states at full precision; ``certified`` false where the sentence reports a
     result that is not certified (not a conclusion)."""
 
     text: str
@@ -93,18 +93,20 @@ def _pre(label):
     return f"{label}: " if label else ""
 
 
-def conclusions(result, label=None) -> list:
+def conclusions(result, label=None, *, tested=False) -> list:
     """Plain sentences with their numbers from one result (module docstring): a
     :class:`~maxforce.comparison.Comparison`, a :class:`~maxforce.MarginalFit`, a
     :class:`~maxforce.JointFit`, any other :class:`~maxforce.families.FitResult`, a failed
     fit (an exception, or ``{"fit": exception}``), a :class:`maxforce.paper.Reproduction`,
-    or a list of them; ``label`` names the result in each sentence. Other objects give
+    or a list of them; ``label`` names the result in each sentence; ``tested``: a
+    comparison of the forms on the same forces is reported beside a marginal fit (its
+    sentence points there instead of saying the form is not tested). Other objects give
     none. Returns a list of :class:`Conclusion`."""
     from .families.base import FitResult
     if isinstance(result, (list, tuple)):
-        return [c for r in result for c in conclusions(r, label)]
+        return [c for r in result for c in conclusions(r, label, tested=tested)]
     if isinstance(result, dict) and "fit" in result:
-        return conclusions(result["fit"], result.get("label") or label)
+        return conclusions(result["fit"], result.get("label") or label, tested=tested)
     if isinstance(result, dict):
         return [c for k, v in result.items()
                 for c in conclusions(v, str(k) if label is None else f"{label} / {k}")]
@@ -119,7 +121,7 @@ def conclusions(result, label=None) -> list:
                 and hasattr(result, "mean_ft"):
             return _of_joint_fit(result, label)
         if hasattr(result, "la") and hasattr(result, "self_consistency"):
-            return _of_marginal(result, label)
+            return _of_marginal(result, label, tested)
         return _of_fit(result, label)
     return []
 
@@ -302,7 +304,14 @@ def _not_certified(fit, label, what):
                       "fit", label or "", {}, False)
 
 
-def _of_marginal(fit, label):
+#: what a marginal fit alone says of whether its form fits (and, ``tested``, where a
+#: comparison of the forms at the same pressure says it)
+_UNTESTED = ("whether the form fits at all is not tested by this fit (a comparison of the "
+             "forms tests it)")
+_TESTED = "whether the form fits at all: the comparison of the forms on these forces, above"
+
+
+def _of_marginal(fit, label, tested=False):
     if not fit.optimum_ok:
         return [_not_certified(fit, label, "maxent marginal fit")]
     se = fit.stderr
@@ -311,10 +320,47 @@ def _of_marginal(fit, label):
                  "exponential)")
     return [Conclusion(
         f"{_pre(label)}the maxent marginal's maximum-likelihood fit is la = {_g(fit.la)} ± "
-        f"{_g(se[0], 2)}, lb = {_g(fit.lb)} ± {_g(se[1], 2)} (n = {fit.n}): {tail}; whether "
-        "the form fits at all is not tested by this fit (a comparison of the forms tests it).",
+        f"{_g(se[0], 2)}, lb = {_g(fit.lb)} ± {_g(se[1], 2)} (n = {fit.n}): {tail}; "
+        f"{_TESTED if tested else _UNTESTED}.",
         "fit", label or "",
         dict(la=fit.la, la_se=float(se[0]), lb=fit.lb, lb_se=float(se[1]), n=fit.n))]
+
+
+def pressure_trend(fits, component="normal"):
+    """One sentence on how the maxent marginal changes with the pressure: ``fits`` is a list
+    of ``(pressure, MarginalFit)`` of one ``component`` at three or more pressures. Only
+    certified fits at finite pressures count. It states ``lb`` (the Gaussian tail's weight,
+    dimensionless: ``x = F/<F>``) at the highest and the lowest pressure, their difference
+    in standard errors (``z = (lb_hi - lb_lo) / sqrt(se_hi^2 + se_lo^2)``, the two pools
+    independent), and in how many steps between neighbouring pressures ``lb`` moves the
+    same way. ``|z| <= 2``: ``lb`` does not change beyond its errors. Returns a list of
+    :class:`Conclusion` (empty with fewer than three usable fits)."""
+    use = sorted(((float(p), f) for p, f in fits
+                  if p is not None and math.isfinite(float(p))
+                  and getattr(f, "optimum_ok", False) and hasattr(f, "lb")),
+                 key=lambda t: -t[0])
+    if len(use) < 3:
+        return []
+    (p_hi, hi), (p_lo, lo) = use[0], use[-1]
+    se_hi, se_lo = float(hi.stderr[1]), float(lo.stderr[1])
+    d = float(hi.lb - lo.lb)
+    z = d / math.hypot(se_hi, se_lo) if (se_hi > 0 or se_lo > 0) else math.inf
+    steps = [b.lb - a.lb for (_, a), (_, b) in zip(use, use[1:])]
+    same = sum(1 for v in steps if v * -d > 0)
+    nums = dict(lb_high=float(hi.lb), lb_high_se=se_hi, p_high=p_hi, lb_low=float(lo.lb),
+                lb_low_se=se_lo, p_low=p_lo, z=z, pressures=len(use), steps_same_way=same)
+    head = (f"{component} forces at {len(use)} pressures, P = {_g(p_hi)} down to {_g(p_lo)}: "
+            f"lb is {_g(hi.lb)} ± {_g(se_hi, 2)} at the highest and {_g(lo.lb)} ± "
+            f"{_g(se_lo, 2)} at the lowest")
+    if not abs(z) > TIE_SE:
+        return [Conclusion(f"{head}, within {TIE_SE:g} standard errors of each other "
+                           f"({_g(z, 2)}): the shape of the distribution does not change with "
+                           "the pressure beyond its errors.", "trend", component, nums)]
+    way = ("weakens as the pressure drops, towards the exponential (lb = 0)" if d > 0 else
+           "grows as the pressure drops")
+    return [Conclusion(f"{head} ({_g(abs(z), 2)} standard errors apart; lb moves that way in "
+                       f"{same} of {len(steps)} steps down in pressure): the Gaussian tail "
+                       f"{way}.", "trend", component, nums)]
 
 
 def _of_joint_fit(fit, label):

@@ -210,7 +210,9 @@ def group_snapshots(snapshots, *, by: str = "auto", rtol: float = POOL_RTOL) -> 
             ks = tuple(sorted(rest[i] for i in cl))
             p = float(np.mean([_pressure(snaps[k]) for k in ks]))
             groups.append(SnapshotGroup(f"P = {_fmt(p)}", ks, pressure=p))
-    groups = _unique_labels(sorted(groups, key=lambda g: min(g.members)))
+    # the protocol's order: a stage's place is its first snapshot, kept or left out (a
+    # stage whose first packing undershot would otherwise move to the end)
+    groups = _unique_labels(sorted(groups, key=lambda g: min(g.members + g.left_out)))
     return Grouping(tuple(groups), "target" if not rest else "pressure", rtol, empty)
 
 

@@ -318,6 +318,57 @@ def _with_notes(summary, notes):
     return replace(summary, provenance=prov)
 
 
+def _ends(table):
+    """The rows at the highest and the lowest pooled pressure (in that order; one row when
+    the table has one, or when no row has a pressure): the demo's comparison of forms and its
+    quick posteriors. Chosen by pressure, not by place: a table in the protocol's order can
+    end on a reloading stage."""
+    import math
+
+    known = [r for r in table if math.isfinite(r["pressure"])]
+    if len(table) < 2 or len(known) < 2:
+        return list(table[:1])
+    hi = max(known, key=lambda r: r["pressure"])
+    lo = min(known, key=lambda r: r["pressure"])
+    return [hi] if hi is lo else [hi, lo]
+
+
+#: the contacts on the Coulomb edge the edge mixture needs to be fitted (its own minimum)
+_EDGE_MIN = 3
+
+
+def _compare_joints(lab, c, results, compare, threshold=None, notes=None):
+    """The joint families on the contacts ``c`` with ``fn > 0`` (their ``mu``): the paper's
+    joint against its ``<log xn>`` extension (nested: the likelihood-ratio test, no LOO),
+    and the edge mixture where at least :data:`_EDGE_MIN` contacts sit on the Coulomb edge
+    (then every family scores the edge contacts by their band, the one base measure). Into
+    ``results`` as ``"<lab>: joint families compared"`` (``lab`` None: without the prefix;
+    ``"... not compared"`` with the error); why the edge mixture is left out goes to
+    ``notes``."""
+    import numpy as np
+
+    from ._edgeband import EDGE_TOL, edge_contacts
+
+    pos = np.asarray(c.fn) > 0
+    if int(pos.sum()) < 10 or c.mu is None:
+        return
+    c = c.select(pos)
+    on_edge = int(edge_contacts(c.fn, c.ft, c.mu, EDGE_TOL).sum())
+    models = (("joint-banded", "joint-log", "joint-edge") if on_edge >= _EDGE_MIN
+              else ("joint", "joint-log"))
+    pre = f"{lab}: " if lab else ""
+    try:
+        results[f"{pre}joint families compared"] = compare(c, models=models,
+                                                           threshold=threshold, loo=False, gof=0)
+    except MaxforceError as e:
+        results[f"{pre}joint families not compared"] = {"fit": e, "component": "joint"}
+        return
+    if on_edge < _EDGE_MIN and notes is not None:
+        notes.append(f"{pre}the edge mixture (the paper's joint plus an atom on the Coulomb "
+                     f"edge) is not compared: {on_edge} of {c.fn.size} contacts sit on the edge "
+                     f"(ft >= mu fn (1 - {EDGE_TOL:g})); it needs at least {_EDGE_MIN}")
+
+
 def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, phase=None):
     """The demo's report; ``quick``: posteriors at the highest and lowest pressure only, and
     the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling; ``phase``
@@ -343,14 +394,14 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, 
     # the normal forces' posteriors
     rows = [r for r in table if not isinstance(r["normal"], Exception)]
     if quick and len(rows) > 2:
-        rows = [rows[0], rows[-1]]
+        rows = _ends(rows)
     with phase(f"posteriors ({len(rows)} pressure(s))"):
         for r in _bar(rows, bool(progress), desc="posteriors", unit="pressure"):
             idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
             results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
             results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
     compare = _comparer()
-    ends = [r for r in ((table[0], table[-1]) if len(table) > 1 else table[:1])]
+    ends = _ends(table)
     with phase(f"forms compared ({len(ends)} pressure(s){'' if quick else ', LOO and bootstrap'})"):
         for r in _bar(ends, bool(progress), desc="forms compared (LOO, bootstrap)" if not quick
                       else "forms compared", unit="pressure"):
@@ -365,6 +416,16 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, 
             pos = c.fn > 0
             results[f"P = {r['pressure']:.3g} joint"] = {"fit": r["joint"], "fn": c.fn[pos],
                                                         "ft": c.ft[pos]}
+    if not quick:
+        with phase(f"joint families compared ({len(ends)} pressure(s))"):
+            notes = []
+            for r in ends:
+                if not isinstance(r["joint"], Exception):
+                    _compare_joints(f"P = {r['pressure']:.3g}", r["contacts"], results,
+                                    compare, notes=notes)
+            key = f"P = {table[0]['pressure']:.3g} contacts"
+            if notes and key in results:
+                results[key] = _with_notes(results[key], notes)
     results["simulation"] = ens
     if progress:
         print("writing the report (figures) ...", file=sys.stderr, flush=True)
@@ -654,9 +715,18 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
         comparer = _comparer()
         for g, arr in _bar(todo, progress, desc="forms compared", unit="group"):
             try:
-                results[f"{g.label}: forms compared" if len(pools) > 1 else "comparison"] = comparer(arr[0])
+                results[f"{g.label}: forms compared" if len(pools) > 1 else "comparison"] = \
+                    comparer(arr[0], threshold=threshold)
             except MaxforceError as e:
                 skipped.append(f"--compare: {g.label} not compared ({getattr(e, 'reason', '')}: {e})")
+        if joint and mu_used is not None:
+            from .contacts import Contacts
+            for g, arr, fs in _bar(pools, progress, desc="joint families compared",
+                                   unit="group"):
+                if arr is not None and not isinstance(fs["normal"], Exception):
+                    _compare_joints(g.label if len(pools) > 1 else None,
+                                    Contacts(fn=arr[0], ft=arr[1], mu=mu_used), results,
+                                    comparer, threshold=threshold, notes=skipped)
     notes += skipped
     said += skipped
     for n in skipped:

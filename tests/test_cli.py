@@ -259,7 +259,11 @@ def test_fit_wires_bayes_and_compare(tmp_path, monkeypatch):
             return "| form | aic |"
 
     monkeypatch.setitem(sys.modules, "maxforce.bayes", types.SimpleNamespace(sample=sample))
-    monkeypatch.setattr(maxforce, "compare", lambda forces: Table(), raising=False)
+    def compare(forces, threshold=None):
+        calls.append(("compare", len(forces), threshold))
+        return Table()
+
+    monkeypatch.setattr(maxforce, "compare", compare, raising=False)
     x = maxforce.maxent_marginal(-0.5, 0.8).rvs((600, 2), random_state=3)
     f = tmp_path / "forces.csv"
     np.savetxt(f, x, delimiter=",", header="fn,ft", comments="")
@@ -267,7 +271,8 @@ def test_fit_wires_bayes_and_compare(tmp_path, monkeypatch):
     assert main(["fit", str(f), "--source", "table", "--option", 'fn="fn"', "--option",
                  'ft="ft"', "--bayes", "--compare", "--threshold", "0.1", "--out", str(out),
                  "--no-progress"]) == 0
-    assert calls == [("maxent", 600, 0.1), ("maxent", 600, None)]
+    # the comparison scores the window the marginal fit scores (the threshold given)
+    assert calls == [("maxent", 600, 0.1), ("maxent", 600, None), ("compare", 600, 0.1)]
     doc = _doc(out)
     assert {"bayes", "comparison"} <= set(doc["sections"])
     assert doc["numbers"]["comparison/0/1/aic"] == 9.5 and "trace-0" in doc["figures"]

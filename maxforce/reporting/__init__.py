@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ArgumentError, MaxforceError
+from ..grouping import POOL_RTOL
 from . import _figures as figs
 from ._comparison import comparison_section, is_table, model_names
 from ._files import ReportDir, ReportError, prepare_dir
@@ -561,6 +562,16 @@ def _joint_section(page, out, entries, data):
                     "coulomb gap")
 
 
+def _pool_of(page, target):
+    """The text of the pool whose pressure lies within :data:`POOL_RTOL` of a stage's
+    ``target`` (the nearest; :meth:`Page.pressure`'s text), or ``"not pooled"``."""
+    near = [p for p in page.pressures if abs(p["value"] / target - 1.0) <= POOL_RTOL] \
+        if target > 0 else []
+    if not near:
+        return "not pooled"
+    return min(near, key=lambda p: abs(p["value"] / target - 1.0))["shown"]
+
+
 @section("simulation", matches=_is("..ensemble:Run", "..ensemble:Ensemble"), dispatch=4)
 def _simulation_render(page, out, entries, ctx):
     _simulation_section(page, out, entries)
@@ -584,19 +595,24 @@ def _simulation_section(page, out, entries):
         cols = {c: np.mean([np.asarray(r.stages[c], float) for r in runs], axis=0)
                 for c in ("target", "pressure_walls", "phi", "residual")}
         rows = []
+        pooled = bool(page.pressures)
         for i in range(len(st["target"])):
             rows.append([str(st["phase"][i]),
                          page.num(f"{key}/stage/{i}/target", float(cols["target"][i])),
                          page.num(f"{key}/stage/{i}/pressure", float(cols["pressure_walls"][i])),
                          page.num(f"{key}/stage/{i}/phi", float(cols["phi"][i])),
-                         page.num(f"{key}/stage/{i}/residual", float(cols["residual"][i]), 2)])
+                         page.num(f"{key}/stage/{i}/residual", float(cols["residual"][i]), 2)]
+                        + ([_pool_of(page, float(cols["target"][i]))] if pooled else []))
         page.table(["phase", "target P", "measured P at the walls (mean over packings)",
-                    "phi (mean)", "residual (mean)"], rows)
-        if page.pressures:
+                    "phi (mean)", "residual (mean)"]
+                   + (["its pool's P (the other sections)"] if pooled else []), rows)
+        if pooled:
             page.para("The stage pressures here are the walls' at the end of each stage, "
-                      "averaged over every packing; a pool's pressure in the other sections "
-                      "(its label, the Data table) is the mean measured pressure of the "
-                      "snapshots pooled in it, and is written the same everywhere.", "note")
+                      "averaged over every packing; a pool's pressure (the last column, its "
+                      "label, the Data table) is the mean measured pressure of the snapshots "
+                      "pooled in it, without those left out for ending more than "
+                      f"{POOL_RTOL:.0%} from the target, and is written the same everywhere.",
+                      "note")
         slips = None
         if "slips" in scene.measure:
             try:

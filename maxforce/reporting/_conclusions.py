@@ -17,10 +17,12 @@ def conclusions_section(page, out, entries, ctx):
     from ..conclusions import conclusions
 
     page.section("conclusions", "Conclusions")
-    said = []
+    by = ctx["by"]
+    said = _trends(by.get("marginal", ()))
+    tested = _tested(by.get("comparison", ()))
     for kind in ORDER:
-        for lab, obj in ctx["by"].get(kind, ()):
-            said += conclusions(obj, lab)
+        for lab, obj in by.get(kind, ()):
+            said += conclusions(obj, lab, tested=kind == "marginal" and tested(lab, obj))
     if not said:
         page.para("This report holds no fit, comparison or reproduction: nothing to conclude.",
                   "conclusion")
@@ -30,3 +32,36 @@ def conclusions_section(page, out, entries, ctx):
                 page.numbers[f"conclusions/{i}/{k}"] = _json_value(v)
         page.para(c.text, "conclusion" if c.certified else "conclusion note")
     page.conclusions = [c.text for c in said]
+
+
+def _trends(marginals):
+    """The sentences on how each component's maxent marginal changes with the pressure
+    (:func:`maxforce.conclusions.pressure_trend`), from the report's marginal fits that
+    carry a pressure."""
+    from ..conclusions import pressure_trend
+
+    out = []
+    for comp in ("normal", "tangential"):
+        fits = [(obj.get("pressure"), obj.get("fit")) for _, obj in marginals
+                if isinstance(obj, dict) and obj.get("component") == comp]
+        out += pressure_trend(fits, comp)
+    return out
+
+
+def _key(label, suffix):
+    return label[: -len(suffix)] if label.endswith(suffix) else None
+
+
+def _tested(comparisons):
+    """``tested(label, entry)``: whether a comparison of the forms in the report was run on
+    that normal-force fit's forces (the comparison labelled ``"<pool>: forms compared"``
+    beside the fit ``"<pool> normal"``, or the one ``"comparison"`` on as many forces)."""
+    keys = {_key(lab, ": forms compared") for lab, _ in comparisons} - {None}
+    ns = {getattr(c, "n", None) for lab, c in comparisons if lab == "comparison"}
+
+    def tested(label, entry):
+        if not isinstance(entry, dict) or entry.get("component") != "normal":
+            return False
+        k = _key(label, " normal")
+        return (k is not None and k in keys) or getattr(entry.get("fit"), "n", -1) in ns
+    return tested
