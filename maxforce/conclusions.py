@@ -138,6 +138,12 @@ def _pair(comp, a, b):
     return None
 
 
+def _p(pv):
+    """A p-value as the sentences write it: ``p = 0.0123``, or ``p < 1e-300`` where it
+    underflowed to 0 (never "p = 0")."""
+    return "p < 1e-300" if pv is not None and float(pv) == 0.0 else f"p = {_g(pv)}"
+
+
 def _separated(comp, best, second):
     """``(separated, words, p)``: Vuong's test of the pair names ``best``."""
     p = _pair(comp, best, second)
@@ -147,13 +153,13 @@ def _separated(comp, best, second):
     test = {"nested": "nested likelihood-ratio", "overlapping": "Vuong (overlapping)",
             "vuong": "Vuong"}.get(p.get("test"), "Vuong")
     if p.get("winner") == best:
-        return True, f"{test} test separates them (p = {_g(pv)})", pv
+        return True, f"{test} test separates them ({_p(pv)})", pv
     if p.get("winner") == second:
-        return False, f"but the {test} test favours {second} (p = {_g(pv)})", pv
+        return False, f"but the {test} test favours {second} ({_p(pv)})", pv
     if p.get("test") == "nested":
-        return False, (f"the {test} test does not separate them (p = {_g(pv)}: the smaller "
+        return False, (f"the {test} test does not separate them ({_p(pv)}: the smaller "
                        "form suffices)"), pv
-    return False, f"the {test} test does not separate them (p = {_g(pv)})", pv
+    return False, f"the {test} test does not separate them ({_p(pv)})", pv
 
 
 def _of_comparison(comp, label):

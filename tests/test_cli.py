@@ -488,7 +488,8 @@ def test_bayes_and_compare_skip_a_component_without_marginal(tmp_path, monkeypat
         return None     # the report is a stand-in here too: only the calls are checked
 
     monkeypatch.setitem(sys.modules, "maxforce.bayes", types.SimpleNamespace(sample=sample))
-    monkeypatch.setattr(maxforce, "compare", lambda forces: calls.append("compare"), raising=False)
+    monkeypatch.setattr(maxforce, "compare", lambda forces, threshold=None: calls.append("compare"),
+                        raising=False)
     rng = np.random.default_rng(5)
     fn = maxforce.maxent_marginal(-0.5, 0.8).rvs(400, random_state=rng)
     ft = 0.2 * fn * rng.lognormal(0, 1.2, 400)       # CV > 1: no maxent marginal

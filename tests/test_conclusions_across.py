@@ -150,3 +150,9 @@ def test_joint_families_compared_where_the_edge_mixture_can_be_fitted():
                     threshold=0.2, notes=notes)
     assert calls[-1][:3] == (("joint-banded", "joint-log", "joint-edge"), 195, 0.2)
     assert list(results) == ["joint families compared"] and notes == []
+
+
+def test_an_underflowed_p_value_is_not_written_as_zero():
+    from maxforce.conclusions import _p
+
+    assert _p(0.0) == "p < 1e-300" and _p(0.0123) == "p = 0.0123" and _p(None) == "p = n/a"
