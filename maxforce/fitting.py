@@ -35,9 +35,10 @@ import numpy as np
 from ._multipliers import Multipliers
 from ._radial import radial_moments
 from ._special import log1mexp
-from ._checks import check_positive_int, check_real, pow2_unit, unmasked_forces
+from ._checks import check_forces, check_positive_int, check_real, pow2_unit, unmasked_forces
 from .errors import ArgumentError, FitError
-from .families.base import FitResult, information_criteria, force_natural, normalized_multipliers
+from .families.base import (FitResult, check_count, check_limits, information_criteria, force_natural,
+                             normalized_multipliers)
 from .marginal import cumulants, log_sf, maxent_marginal
 
 __all__ = ["fit_marginal", "MarginalFit", "MarginalStats", "marginal_loglike", "fit_window_moments"]
@@ -160,57 +161,29 @@ class MarginalFit(FitResult):
 
 
 def _check_options(threshold, upper, rtol, maxiter):
-    """The options of :func:`fit_marginal`, before any work."""
+    """The options of :func:`fit_marginal`, before any work (the window's limits by the
+    families' one rule, :func:`~maxforce.families.base.check_limits`)."""
     check_real(rtol, "fit_marginal", "rtol", lo=0.0, hi=1.0, lo_open=True, hi_open=True)
     check_positive_int(maxiter, "fit_marginal", "maxiter")
-    for name, v in (("threshold", threshold), ("upper", upper)):
-        if v is not None and (isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0):
-            raise FitError(f"fit_marginal: {name} must be None or a real scalar; got {v!r}",
-                           reason=f"bad_{name}", **{name: v})
+    check_limits(threshold, upper, "fit_marginal")
 
 
 def _validate(forces, threshold, upper, unit=1.0):
-    """Checks that cost two reductions over the data when nothing is wrong; the forces are
-    divided by ``unit`` (a power of two: exact)."""
+    """The window's checks (:func:`~maxforce._checks.check_forces`, the limits and at least
+    3 forces inside, as every family's window), two reductions over the data when nothing
+    is wrong; the forces are divided by ``unit`` (a power of two: exact)."""
     x = np.asarray(forces, dtype=float).ravel()
     if unit != 1.0:
         x = x / unit
-    total = float(np.add.reduce(x))
-    if not math.isfinite(total):
-        bad = ~np.isfinite(x)
-        if bad.any():
-            idx = np.flatnonzero(bad)
-            raise FitError(
-                f"fit_marginal: {idx.size} force value(s) are NaN or infinite (first at index "
-                f"{idx[0]}); remove or repair them before fitting",
-                reason="nonfinite", indices=idx[:20], count=int(idx.size))
-    if x.size and float(x.min()) < 0:
-        idx = np.flatnonzero(x < 0)
-        raise FitError(
-            f"fit_marginal: {idx.size} force magnitude(s) are negative (smallest "
-            f"{x.min() * unit:g}, "
-            f"first at index {idx[0]}); magnitudes must be >= 0 — photoelastic solvers produce "
-            "some: drop them or set a threshold",
-            reason="negative", indices=idx[:20], count=int(idx.size),
-            minimum=float(x.min()) * unit)
-    t = 0.0 if threshold is None else float(threshold) / unit
-    u = math.inf if upper is None else float(upper) / unit
-    if not (math.isfinite(t) and t >= 0):
-        raise FitError(f"fit_marginal: threshold must be finite and >= 0; got {threshold!r}",
-                       reason="bad_threshold", threshold=threshold)
-    if not (u > t):
-        raise FitError(f"fit_marginal: upper ({upper!r}) must exceed the threshold "
-                       f"({threshold!r})", reason="bad_upper", upper=upper, threshold=threshold)
+    total = check_forces(x, "fit_marginal", unit)
+    t, u = check_limits(threshold, upper, "fit_marginal")
+    t, u = t / unit, u / unit
     if t > 0 or math.isfinite(u):
         g = x[(x >= t) & (x < u)] - t
         total = float(np.add.reduce(g))
     else:
         g = x
-    if g.size < 3:
-        raise FitError(
-            f"fit_marginal: {g.size} force(s) in the window [{t * unit:g}, {u * unit:g}); "
-            "need at least 3",
-            reason="too_few", n=int(g.size))
+    check_count(g.size, t * unit, u * unit, "fit_marginal", 3)
     return x, g, t, u, total
 
 

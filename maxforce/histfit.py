@@ -45,12 +45,12 @@ from typing import ClassVar
 import numpy as np
 from scipy import optimize
 
-from ._checks import check_choice, check_positive_int, check_random_state, check_real, pow2_unit, \
-    unmasked_forces
+from ._checks import check_choice, check_forces, check_positive_int, check_random_state, check_real, \
+    pow2_unit, unmasked_forces
 from ._radial import radial_moments
 from ._special import log1mexp
 from .errors import ArgumentError, FitError
-from .families.base import window_natural
+from .families.base import check_count, check_limits, window_natural
 from .fitting import MarginalFit, MarginalStats, fit_marginal, marginal_loglike, register_method_dispatch
 from .marginal import log_sf, maxent_marginal
 
@@ -279,29 +279,12 @@ def _edges(spec: _Spec, xs, tx, ux, who):
 
 
 # --------------------------------------------------------------------------- the fit
-def _window(x, t, u, who):
-    """The forces in ``[t, u)`` after the checks ``fit_marginal`` makes (NaN/inf, negative)."""
-    if x.size and not math.isfinite(float(np.add.reduce(x))):
-        idx = np.flatnonzero(~np.isfinite(x))
-        if idx.size:
-            raise FitError(f"{who}: {idx.size} force value(s) are NaN or infinite (first at index "
-                           f"{idx[0]}); remove or repair them before fitting",
-                           reason="nonfinite", indices=idx[:20], count=int(idx.size))
-    if x.size and float(x.min()) < 0:
-        idx = np.flatnonzero(x < 0)
-        raise FitError(f"{who}: {idx.size} force magnitude(s) are negative (first at index "
-                       f"{idx[0]}); magnitudes must be >= 0: drop them or set a threshold",
-                       reason="negative", indices=idx[:20], count=int(idx.size))
-    if not (math.isfinite(t) and t >= 0):
-        raise FitError(f"{who}: threshold must be finite and >= 0; got {t!r}",
-                       reason="bad_threshold", threshold=t)
-    if not u > t:
-        raise FitError(f"{who}: upper ({u!r}) must exceed the threshold ({t!r})",
-                       reason="bad_upper", upper=u, threshold=t)
+def _window(x, t, u, who, c=1.0):
+    """The forces in ``[t, u)`` (all in units of ``c``) after the checks every window makes
+    (NaN/inf, negative, at least 3 inside; the limits were checked by the caller)."""
+    check_forces(x, who, c)
     w = x[(x >= t) & (x < u)] if (t > 0 or math.isfinite(u)) else x
-    if w.size < 3:
-        raise FitError(f"{who}: {w.size} force(s) in the window; need at least 3",
-                       reason="too_few", n=int(w.size))
+    check_count(w.size, t * c, u * c, who, 3)
     return w
 
 
@@ -495,17 +478,13 @@ def fit_histogram(forces, *, width=None, bins=None, range=None, density="linear"
     spec = _check_spec(width, bins, range, density, evaluate, who)
     bootstrap = check_positive_int(bootstrap, who, "bootstrap", lo=0)
     rng = check_random_state(random_state, who) if bootstrap else None
-    for name, v in (("threshold", threshold), ("upper", upper)):
-        if v is not None and (isinstance(v, (bool, np.bool_)) or np.ndim(v) != 0):
-            raise FitError(f"{who}: {name} must be None or a real scalar; got {v!r}",
-                           reason=f"bad_{name}", **{name: v})   # as fit_marginal
+    t, u = check_limits(threshold, upper, who)          # as fit_marginal and the families
     (x,), n_masked = unmasked_forces(who, forces)
     c = pow2_unit(x)
     if c != 1.0:
         x = x / c
-    t = 0.0 if threshold is None else float(threshold) / c
-    u = math.inf if upper is None else float(upper) / c
-    w = _window(x, t, u, who)
+    t, u = t / c, u / c
+    w = _window(x, t, u, who, c)
     core = _core(w, t, u, spec, who)
     la, lb, m, Jm = _unit_mean(core.la, core.lb)
     n = int(w.size)

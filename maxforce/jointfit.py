@@ -33,14 +33,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import (check_choice, check_order, check_real, check_tolerance, pow2_unit,
+from ._checks import (check_choice, check_order, check_pairs, check_real, check_tolerance, pow2_unit,
                       unmasked_forces)
 from ._angular import log_z_many, log_z_rows_checked, raw_moments, suff_mean_cov
 from ._jointdomain import PARAM_NAMES, in_domain
 from ._jointsolve import active_face, face_text
 from .contacts import COULOMB_FIT_TOL
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
-from .families.base import FitResult, information_criteria, joint_normalized
+from .families.base import FitResult, check_limits, information_criteria, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
 from ._multipliers import Multipliers
 
@@ -182,14 +182,7 @@ def _check_options(mu, threshold, on_violation, tol, rtol, order, boundary):
     except (TypeError, ValueError):
         raise FitError(f"fit_joint: mu must be a real number > 0; got {mu!r}", reason="mu",
                        mu=mu) from None
-    if threshold is not None:
-        if isinstance(threshold, (bool, np.bool_)) or np.ndim(threshold) != 0:
-            raise FitError(f"fit_joint: threshold must be None or a real scalar >= 0; got "
-                           f"{threshold!r}", reason="bad_threshold", threshold=threshold)
-        t = float(threshold)
-        if not (math.isfinite(t) and t >= 0):
-            raise FitError(f"fit_joint: threshold must be finite and >= 0; got {threshold!r}",
-                           reason="bad_threshold", threshold=threshold)
+    check_limits(threshold, None, who)           # the families' one rule for the window
     return mu, nodes
 
 
@@ -202,16 +195,7 @@ def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
                        f"{ft.size}", reason="shape", n_fn=fn.size, n_ft=ft.size)
     if not (math.isfinite(mu) and mu > 0):
         raise FitError(f"fit_joint: mu must be finite and > 0; got {mu!r}", reason="mu", mu=mu)
-    bad = ~(np.isfinite(fn) & np.isfinite(ft))
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        raise FitError(f"fit_joint: {idx.size} non-finite force(s), first at index {idx[0]}; "
-                       "drop them first", reason="nonfinite", count=int(idx.size), index=idx[:10])
-    if (ft < 0).any():
-        idx = np.flatnonzero(ft < 0)
-        raise FitError(f"fit_joint: ft is a magnitude but {idx.size} value(s) are negative "
-                       f"(min {ft.min() * c:.6g} at index {idx[0]})", reason="negative",
-                       count=int(idx.size), index=idx[:10])
+    check_pairs(fn, ft, "fit_joint", c)
     n_excl = 0
     if threshold is not None:
         keep = fn >= threshold

@@ -8,9 +8,9 @@ import math
 import numpy as np
 from scipy import stats
 
-from .._checks import check_real
+from .._checks import check_forces, check_real
 from ..errors import FitError
-from .base import Family, forces_of, refit_quasi_newton
+from .base import Family, check_limits, forces_of, refit_quasi_newton
 from .base import Window as _fam_Window
 
 __all__ = ["ScaleForm"]
@@ -174,6 +174,9 @@ class _ScaleForm(Family):
         if win is not None:
             f = super().fit(self._scaled_window(win, p), profile=profile)
         else:
+            # the window's checks before the scaling, so that they quote force units
+            check_limits(threshold, upper, self.name)
+            check_forces(x, self.name)
             f = super().fit(x / p, None if threshold is None else threshold / p,
                             None if upper is None else upper / p,
                             unit=None if unit is None else unit / p, profile=profile)

@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import optimize
 
-from .._checks import check_unit
+from .._checks import check_forces, check_unit
 from .._special import log1mexp
 from ..contacts import Contacts
 from ..errors import ArgumentError, FitError, MaxforceError
@@ -347,21 +347,12 @@ def check_count(n, t, u, who, minimum):
 
 def check_window(x, threshold, upper, who, *, minimum=0):
     """The one validator of a window ``[threshold, upper)`` over forces ``x``: the limits
-    (:func:`check_limits`), the forces (finite, ``>= 0``) and, with ``minimum``, the count
-    inside (:func:`check_count`). Returns ``(t, u, x inside, n outside)``; raises
+    (:func:`check_limits`), the forces (finite, ``>= 0``: :func:`~maxforce._checks.check_forces`)
+    and, with ``minimum``, the count inside (:func:`check_count`). Returns ``(t, u, x inside, n outside)``; raises
     :class:`~maxforce.errors.FitError` (``reason`` ``bad_threshold``, ``bad_upper``,
     ``nonfinite``, ``negative``, ``too_few``)."""
     t, u = check_limits(threshold, upper, who)
-    bad = ~np.isfinite(x)
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        raise FitError(f"{who}: {idx.size} force value(s) are NaN or infinite (first at index "
-                       f"{idx[0]}); remove them first", reason="nonfinite", count=int(idx.size))
-    if (x < 0).any():
-        idx = np.flatnonzero(x < 0)
-        raise FitError(f"{who}: {idx.size} force magnitude(s) are negative (first at index "
-                       f"{idx[0]}); drop them or set a threshold", reason="negative",
-                       count=int(idx.size))
+    check_forces(x, who)
     keep = (x >= t) & (x < u)
     xw = x[keep]
     check_count(xw.shape[0], t, u, who, minimum)

@@ -22,7 +22,7 @@ from ..joint import coulomb_joint
 # the module, not its names: maxforce.jointfit imports families.base, so that whichever of
 # the two is imported first (``import maxforce`` is lazy) the other finds it
 from .. import jointfit as _jointfit
-from .._checks import check_choice, check_real, check_unit
+from .._checks import check_choice, check_pairs, check_real, check_unit
 
 from .base import Family, Window, check_count, check_limits, joint_normalized, register
 
@@ -169,16 +169,7 @@ class JointFamily(Family):
         check_limits(threshold, None, self.name)
         if not (math.isfinite(mu) and mu > 0):
             raise FitError(f"{self.name}: mu must be finite and > 0; got {mu!r}", reason="mu", mu=mu)
-        bad = ~(np.isfinite(fn) & np.isfinite(ft))
-        if bad.any():
-            idx = np.flatnonzero(bad)
-            raise FitError(f"{self.name}: {idx.size} contact(s) with a NaN or infinite fn or ft "
-                           f"(first at index {idx[0]}); drop them first (an infinite ft is not a "
-                           "contact on the Coulomb edge)", reason="nonfinite", count=int(idx.size))
-        if (ft < 0).any():
-            idx = np.flatnonzero(ft < 0)
-            raise FitError(f"{self.name}: ft is a magnitude but {idx.size} value(s) are negative "
-                           f"(first at index {idx[0]})", reason="negative", count=int(idx.size))
+        check_pairs(fn, ft, self.name)
         if threshold is not None:
             keep = fn >= threshold
             fn, ft = fn[keep], ft[keep]
