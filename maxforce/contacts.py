@@ -48,6 +48,7 @@ from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
+from ._plain import plain
 from .errors import ArgumentError, DataError, MaxforceError, SourceError
 
 __all__ = ["Contacts", "Provenance", "concatenate", "COULOMB_RTOL", "COULOMB_FIT_TOL",
@@ -167,17 +168,9 @@ class Provenance:
 
 
 def _jsonable(x):
-    if isinstance(x, Mapping):
-        return {str(k): _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, (np.integer,)):
-        return int(x)
-    if isinstance(x, (np.floating,)):
-        return float(x)
-    if isinstance(x, (str, int, float, bool)) or x is None:
-        return x
-    return str(x)
+    """The provenance's options as JSON (the one plain conversion, :func:`maxforce._plain.plain`:
+    floats kept as they are, any other object by its text)."""
+    return plain(x, nonfinite="keep", other=str)
 
 
 @dataclass(frozen=True, eq=False)

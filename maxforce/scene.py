@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Mapping
 
+from ._plain import plain
 from .errors import ArgumentError, SceneError
 
 __all__ = ["Scene", "Packing", "Box", "Physics", "Protocol", "Accuracy",
@@ -793,8 +794,9 @@ class Scene:
 
 
 def _plain(sec) -> dict:
-    return {f.name: (list(v) if isinstance(v := getattr(sec, f.name), tuple) else v)
-            for f in dataclasses.fields(sec)}
+    """A section as a dict of plain values (the one plain conversion, tuples as lists,
+    non-finite floats kept: TOML and the scene's hash write them)."""
+    return plain(sec, nonfinite="keep")
 
 
 def _toml_value(v) -> str:

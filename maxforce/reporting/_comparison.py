@@ -78,9 +78,7 @@ def _plain_value(v):
     its text)."""
     from .._plain import plain
 
-    if v is None or isinstance(v, (bool, np.bool_, int, float, str, np.integer, np.floating)):
-        return plain(v)
-    if isinstance(v, dict):
+    if v is None or isinstance(v, (bool, np.bool_, int, float, str, np.integer, np.floating, dict)):
         return plain(v)
     kind = getattr(v, "kind", None)
     return str(kind) if kind is not None else str(v)

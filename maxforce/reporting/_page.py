@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .._plain import plain
+
 # no script may run on the page, whatever a file name or a note contains; images only from
 # beside the page (or data: URLs), styles only the one inline sheet shipped here
 CSP = ("default-src 'none'; script-src 'none'; object-src 'none'; img-src 'self' file: data:; "
@@ -125,14 +127,10 @@ def _label_pressure(label, value):
 
 
 def _json_value(v):
-    if isinstance(v, (bool, np.bool_)):
-        return bool(v)
-    if isinstance(v, (int, np.integer)):
-        return int(v)
-    if isinstance(v, (float, np.floating)):
-        v = float(v)
-        return v if math.isfinite(v) else str(v)
-    return v
+    """A number of ``results.json``: the one plain conversion (:func:`maxforce._plain.plain`),
+    a NaN or infinite value by its name (``"nan"``, ``"inf"``: ``null`` would not tell them
+    apart)."""
+    return plain(v, nonfinite="text")
 
 
 class Page:
