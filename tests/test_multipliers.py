@@ -4,6 +4,7 @@ read-only name -> value mapping on distributions and fits alike; the marginal's 
 from __future__ import annotations
 
 import pickle
+import warnings
 from collections.abc import Mapping
 
 import numpy as np
@@ -100,3 +101,30 @@ def test_order_means_angular_nodes_everywhere(name):
         with pytest.raises(mf.errors.ArgumentError, match="angular quadrature nodes") as e:
             call(bad)
         assert (e.value.name, e.value.value) == ("order", bad)
+
+
+def test_log_joint_multipliers_are_a_mapping_and_lam_is_deprecated():
+    """One word for the multipliers' values: the <log xn> law has ``.multipliers`` (kappa,
+    the <log xn> constraint's, first; then the joint's, as ``coulomb_joint``'s), its old
+    ``lam`` array warns and gives the same numbers; the edge mixture's ``params`` read them."""
+    from maxforce.families.edge import EdgeMixture
+    from maxforce.families.logjoint import LogJoint
+
+    vals = (0.8, 0.6, 0.5, 0.4, 0.3)
+    d = LogJoint(0.4, *vals, 0.5)
+    assert list(d.multipliers) == ["kappa", "ln", "lnn", "lt", "ltt", "lc"]
+    assert d.multipliers == {"kappa": 0.4, **dict(zip(["ln", "lnn", "lt", "ltt", "lc"], vals))}
+    assert type(d.multipliers) is type(coulomb_joint(*vals, 0.5).multipliers)
+    with pytest.warns(DeprecationWarning, match=r"LogJoint\.multipliers"):
+        lam = d.lam
+    np.testing.assert_array_equal(lam, vals)
+    lam[0] = 99.0                                   # a copy: the law is unchanged
+    assert d.multipliers["ln"] == 0.8
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", DeprecationWarning)   # no internal use of .lam
+        E = EdgeMixture(0.2, *vals, 0.5, 1.0, 0.3, kappa=0.4, tau=0.1)
+        assert E.params == (0.2, *vals, 0.5, 1.0, 0.3)
+        d.logpdf(np.array([1.0]), np.array([0.2]))
+        d.moments()
+        d.coulomb_gap().pdf_at_zero()
+        d.rvs(5, random_state=1)

@@ -155,8 +155,8 @@ class EdgeMixture:
 
     @property
     def params(self):
-        lam = (self.joint.params[:5] if hasattr(self.joint, "params")
-               else tuple(float(v) for v in self.joint.lam))
+        m = self.joint.multipliers
+        lam = tuple(m[k] for k in ("ln", "lnn", "lt", "ltt", "lc"))
         return (self.w, *lam, self.slope, self.a, self.b)
 
     def logpdf(self, xn, xt, *, tol=EDGE_TOL):

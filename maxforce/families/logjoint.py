@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import warnings
 
 import numpy as np
 from scipy import stats
@@ -32,7 +33,8 @@ from scipy.special import logsumexp
 
 from .._edgeband import EDGE_TOL, band_window
 from .._fracradial import log_frac_radial, log_wedge, ray_coefficients
-from .._jointdomain import normalizable_margin
+from .._jointdomain import PARAM_NAMES, normalizable_margin
+from .._multipliers import Multipliers
 from .. import _checks
 from ..errors import ArgumentError, ConvergenceError, FitError, NotNormalizable
 from . import base as _fam
@@ -85,19 +87,37 @@ class LogJoint:
             raise FitError(f"log-joint: the threshold tau must be finite and >= 0; got {tau!r}",
                            reason="bad_threshold", threshold=tau)
         self.kappa = float(kappa)
-        self.lam = np.array([ln, lnn, lt, ltt, lc], dtype=float)
+        self._lam = np.array([ln, lnn, lt, ltt, lc], dtype=float)
         self.slope = float(slope)
         self.tau = float(tau)
         self.rtol = rtol
-        self.logZ = log_wedge(self.lam, self.slope, 1.0 - self.kappa, 0, rtol, self.tau)
+        self.logZ = log_wedge(self._lam, self.slope, 1.0 - self.kappa, 0, rtol, self.tau)
         if not math.isfinite(self.logZ):
             raise NotNormalizable(f"log-joint: ({kappa}, {ln}, {lnn}, {lt}, {ltt}, {lc}) with "
                                   f"slope {slope} is not normalizable on the wedge")
 
+    @property
+    def multipliers(self):
+        """``kappa, ln, lnn, lt, ltt, lc``: the multipliers of the six constraints
+        (``<log xn>`` first, then the joint's, as :attr:`CoulombJoint.multipliers
+        <maxforce.joint.CoulombJoint.multipliers>`), a read-only mapping name -> value."""
+        return Multipliers(("kappa",) + PARAM_NAMES[:5], (self.kappa, *self._lam),
+                           who="LogJoint.multipliers")
+
+    @property
+    def lam(self):
+        """Deprecated: ``ln, lnn, lt, ltt, lc`` as an array; use :attr:`multipliers` (one
+        word for the multipliers' values; ``lam`` goes in the next release)."""
+        warnings.warn("LogJoint.lam is deprecated and goes in the next release: use "
+                      "LogJoint.multipliers (a name -> value mapping; kappa first), e.g. "
+                      "[d.multipliers[k] for k in ('ln', 'lnn', 'lt', 'ltt', 'lc')]",
+                      DeprecationWarning, stacklevel=2)
+        return self._lam.copy()
+
     def logpdf(self, xn, xt):
         xn = np.asarray(xn, dtype=float)
         xt = np.asarray(xt, dtype=float)
-        ln, lnn, lt, ltt, lc = self.lam
+        ln, lnn, lt, ltt, lc = self._lam
         with np.errstate(divide="ignore", invalid="ignore"):
             v = (-self.kappa * np.log(xn) - ln * xn - lnn * xn * xn - lt * xt - ltt * xt * xt
                  - lc * xn * xt - self.logZ)
@@ -106,7 +126,7 @@ class LogJoint:
 
     def _log_ray(self, nu, u):
         """``log I_nu(A(u), B(u); tau)`` on rays ``u``."""
-        return log_frac_radial(nu, *ray_coefficients(self.lam, u), self.tau)
+        return log_frac_radial(nu, *ray_coefficients(self._lam, u), self.tau)
 
     @functools.cached_property
     def u_table(self):
@@ -121,7 +141,7 @@ class LogJoint:
         size = _checks.check_positive_int(size, "log_joint.rvs", "size", lo=0)
         rng = _checks.check_random_state(random_state, "log_joint.rvs")
         u = _draw_u(self, size, rng)
-        xn = _draw_radial(1.0 - self.kappa, *ray_coefficients(self.lam, u), rng, self.tau)
+        xn = _draw_radial(1.0 - self.kappa, *ray_coefficients(self._lam, u), rng, self.tau)
         return np.column_stack([xn, u * xn])
 
     def coulomb_gap(self):
@@ -130,7 +150,7 @@ class LogJoint:
 
     def moment(self, i, j):
         """``<xn^i xt^j>`` (``i + j - kappa > -2``)."""
-        return math.exp(log_wedge(self.lam, self.slope, 1.0 - self.kappa + i + j, j, self.rtol,
+        return math.exp(log_wedge(self._lam, self.slope, 1.0 - self.kappa + i + j, j, self.rtol,
                                   self.tau) - self.logZ)
 
     def mean_log_xn(self, h=1e-3):
@@ -141,8 +161,8 @@ class LogJoint:
         nu = 1.0 - self.kappa
 
         def d(step):
-            lo = log_wedge(self.lam, self.slope, nu - step, 0, self.rtol, self.tau)
-            hi = log_wedge(self.lam, self.slope, nu + step, 0, self.rtol, self.tau)
+            lo = log_wedge(self._lam, self.slope, nu - step, 0, self.rtol, self.tau)
+            hi = log_wedge(self._lam, self.slope, nu + step, 0, self.rtol, self.tau)
             return (hi - lo) / (2.0 * step)
         return (4.0 * d(h) - d(2.0 * h)) / 3.0
 
@@ -393,7 +413,7 @@ class LogJointGap(stats.rv_continuous):
         """``p_Y(0)``: ``inf`` for ``kappa >= 1`` without a threshold."""
         from scipy import integrate
         d = self._d
-        A, B = ray_coefficients(d.lam, d.slope)
+        A, B = ray_coefficients(d._lam, d.slope)
         if d.tau == 0:
             if d.kappa >= 1:
                 return math.inf
