@@ -64,10 +64,10 @@ def _row(label, fn, ft, mu, tol, loo):
         names = list(m.fam.param_names)
         kap = f"{m.theta[names.index('kappa')]:.3f}" if "kappa" in names else "0"
         w = f"{m.theta[0]:.3f}" if names[0] == "w" else "0"
-        if r["model"] == "joint":
+        if r["model"] == "joint-banded":          # the paper's joint, banded
             v = "-"
         else:
-            p = c.pair("joint", r["model"])
+            p = c.pair("joint-banded", r["model"])
             stat = f"2LR = {-2 * p['lr']:.1f}" if p["test"] == "nested" else f"z = {-p['z']:.1f}"
             v = f"{p['test']}, {stat}, p = {p['p_value']:.2g}, {p['winner'] or '-'}"
             if r["model"] == "joint-log-edge":

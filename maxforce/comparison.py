@@ -544,12 +544,25 @@ class Comparison:
         return [r["model"] for r in self.rows if r.get("ranked", True)]
 
     def pair(self, a, b) -> dict:
-        """The test of ``a`` against ``b`` (either order)."""
+        """The test of ``a`` against ``b`` (either order; a model's former name, its
+        family's ``former_names``, is accepted for one release with a DeprecationWarning)."""
+        a, b = self._current_name(a), self._current_name(b)
         for p in self.pairs:
             if {p["a"], p["b"]} == {a, b}:
                 return p
         raise CompareError(f"no pair ({a!r}, {b!r}) in this comparison; models: "
                            f"{', '.join(self.ranking)}", model=f"{a}, {b}")
+
+    def _current_name(self, name):
+        """``name``, or the model that was called ``name`` before this release."""
+        if any(r["model"] == name for r in self.rows):
+            return name
+        for now, m in self.models.items():
+            if name in getattr(getattr(m, "fam", None), "former_names", ()):
+                warnings.warn(f"the model {name!r} is called {now!r} now; the old name goes in "
+                              "the next release", DeprecationWarning, stacklevel=3)
+                return now
+        return name
 
     def to_dict(self) -> dict:
         return dict(rows=[dict(r) for r in self.rows], pairs=[dict(p) for p in self.pairs],

@@ -166,3 +166,16 @@ def test_joint_window_has_the_marginal_checks():
         fam.window(X, threshold=3.5)
     assert e.value.reason == "too_few" and e.value.values["n"] == 2
     assert fam.window(X, threshold=3.0).n == 3
+
+
+def test_every_family_is_registered_under_its_own_name():
+    """One name per family (issue 19, part 3): the registry key is the instance's ``name``
+    (the banded joint's was ``"joint"``, the paper's joint's key), so a comparison row, the
+    sampler's attrs and ``families.get`` agree; every nesting declaration names registered
+    families, and the banded joint is ``joint-log`` at ``kappa = 0`` as the paper's joint is."""
+    fams = F.registered()
+    assert {k: f.name for k, f in fams.items()} == {k: k for k in fams}
+    assert all(F.get(k).name == k for k in fams)
+    assert {a for pair in F.NESTED for a in pair} <= set(fams)
+    assert F.NESTED[("joint-banded", "joint-log")] == F.NESTED[("joint", "joint-log")]
+    assert F.get("joint_banded").name == "joint-banded"

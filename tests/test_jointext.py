@@ -153,7 +153,9 @@ def test_banded_joint_scores_edge_contacts_by_their_band():
 def test_compare_prefers_the_mixture_on_mixture_data_and_not_on_joint_data():
     X, d = _contacts(CASES[0], 3000, 5)
     c = maxforce.compare(X, [BandedJointFamily(0.1), EdgeMixtureFamily(0.1)], loo=False)
-    assert c.best == "joint-edge" and c.pair("joint", "joint-edge")["winner"] == "joint-edge"
+    assert c.best == "joint-edge" and c.pair("joint-banded", "joint-edge")["winner"] == "joint-edge"
+    with pytest.warns(DeprecationWarning, match="'joint' is called 'joint-banded'"):
+        assert c.pair("joint", "joint-edge") is c.pair("joint-banded", "joint-edge")   # the old name
     # data from the paper's joint have no contact on the edge: the mixture is not identified
     Y = d.joint.rvs(2000, random_state=np.random.default_rng(6))
     with pytest.raises(FitError, match="on the Coulomb edge") as e:

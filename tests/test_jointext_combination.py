@@ -196,7 +196,7 @@ def test_the_joint_extensions_by_name():
     kinds = [families.get(k) for k in names]
     assert [type(f) for f in kinds] == [LogJointFamily, EdgeMixtureFamily, EdgeMixtureFamily,
                                         BandedJointFamily]
-    assert [f.name for f in kinds] == ["joint-log", "joint-edge", "joint-log-edge", "joint"]
+    assert [f.name for f in kinds] == list(names)      # the registry name is the family's name
     assert families.get("JOINT_LOG_EDGE").interior == "joint-log"
     with pytest.raises(maxforce.errors.MaxforceError, match="joint-log-edge"):
         families.get("joint-logg")
@@ -204,13 +204,13 @@ def test_the_joint_extensions_by_name():
     c, _ = _mixture_contacts(800, 16)
     cmp = maxforce.compare(c, ["joint-banded", "joint-edge", "joint-log-edge"], threshold=0.3,
                            loo=False)
-    assert {r["model"] for r in cmp.rows} == {"joint", "joint-edge", "joint-log-edge"}
+    assert {r["model"] for r in cmp.rows} == {"joint-banded", "joint-edge", "joint-log-edge"}
     assert cmp.n == int((c.fn >= 0.3).sum()) < len(c)
     ll = {r["model"]: r["loglike"] for r in cmp.rows}
     E, B = EdgeMixtureFamily(), BandedJointFamily()
     assert ll["joint-edge"] == pytest.approx(E.fit(c, threshold=0.3).loglike, rel=1e-12)
     wb = B.window(c, threshold=0.3)
-    assert ll["joint"] == pytest.approx(float(B.loglike(B.theta_of(B.fit(wb), wb), wb)),
+    assert ll["joint-banded"] == pytest.approx(float(B.loglike(B.theta_of(B.fit(wb), wb), wb)),
                                         rel=1e-12)
     assert ll["joint-log-edge"] >= ll["joint-edge"] - 1e-6       # it nests the edge mixture
     assert cmp.best in ("joint-edge", "joint-log-edge")

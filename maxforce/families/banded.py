@@ -8,7 +8,7 @@ comparable with the edge mixture's; otherwise the paper's joint
 from __future__ import annotations
 
 from .._edgeband import EDGE_TOL, band_window
-from .base import register
+from .base import Nesting, register
 from .joint import JointFamily
 
 __all__ = ["BandedJointFamily"]
@@ -22,9 +22,16 @@ class BandedJointFamily(JointFamily):
     that an edge contact (``ft >= mu fn (1 - tol)``) is scored by the probability density of
     ``fn`` times the probability of its ``ft`` band: ``log p_2(fn, mu fn) + log(tol mu fn)``
     (the band's width), so that its likelihood is comparable with the mixture's. Registered
-    as ``"joint-banded"`` (its name in a comparison is ``"joint"``)."""
+    as ``"joint-banded"``, its name everywhere (a comparison's rows, the sampler's attrs);
+    until this release its ``name`` was ``"joint"``, the paper's joint's registry name, which
+    :meth:`Comparison.pair <maxforce.comparison.Comparison.pair>` still accepts for it for
+    one release with a ``DeprecationWarning`` (``former_names``). ``kappa = 0`` of the
+    ``<log xn>`` family scored by the same band (``joint-log``, its default ``tol``)."""
 
-    name = "joint"
+    name = "joint-banded"
+    #: names this family had before (accepted for it, with a DeprecationWarning, one release)
+    former_names = ("joint",)
+    nested_in = {"joint-log": Nesting(1, "regular", "kappa = 0")}
     description = "the joint scored on the edge mixture's base measure (edge contacts by band)"
     base_measure = "wedge+edge"
     sbc_prior = None
