@@ -15,7 +15,7 @@ from .errors import ArgumentError, FitError
 __all__ = ["check_tolerance", "check_positive_int", "check_choice", "check_real",
            "check_random_state", "check_order", "MAX_NODES", "MaskAware", "apply_masked", "unmasked_forces",
            "pow2_unit", "pow2_scales", "check_bool", "check_seed", "check_unit", "check_mapping", "UNIT_RANGE",
-           "check_forces", "check_pairs"]
+           "check_forces"]
 
 #: the largest angular rule (``order``) a joint accepts
 MAX_NODES = 1 << 16
@@ -229,29 +229,6 @@ def check_forces(x, who, unit=1.0):
                        "solvers produce some): drop them or set a threshold",
                        reason="negative", indices=idx[:20], count=int(idx.size), minimum=low)
     return total
-
-
-def check_pairs(fn, ft, who, unit=1.0):
-    """Contacts ``(fn, ft)`` (1-D float arrays of one length) with finite ``fn`` and ``ft``
-    and ``ft >= 0`` (in units of ``unit``: the messages quote force units): the one check of
-    the rows every joint window makes
-    (:class:`~maxforce.families.JointFamily`'s and :func:`~maxforce.fit_joint`'s). Raises
-    :class:`~maxforce.errors.FitError`: ``reason="nonfinite"`` or ``"negative"`` with
-    ``count``, the first 20 ``indices`` (``minimum`` for a negative ``ft``). (``fn <= 0`` is
-    checked after the threshold, by the caller.)"""
-    bad = ~(np.isfinite(fn) & np.isfinite(ft))
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        raise FitError(f"{who}: {idx.size} contact(s) with a NaN or infinite fn or ft (first at "
-                       f"index {idx[0]}); drop them first (an infinite ft is not a contact on "
-                       "the Coulomb edge)", reason="nonfinite", count=int(idx.size),
-                       indices=idx[:20])
-    if ft.size and float(ft.min()) < 0:
-        idx = np.flatnonzero(ft < 0)
-        low = float(ft.min()) * unit
-        raise FitError(f"{who}: ft is a magnitude but {idx.size} value(s) are negative (min "
-                       f"{low:.6g}, first at index {idx[0]})", reason="negative",
-                       count=int(idx.size), indices=idx[:20], minimum=low)
 
 
 #: forces whose largest magnitude lies in this range are fitted as given (their squares and

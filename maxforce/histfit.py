@@ -50,7 +50,7 @@ from ._checks import check_choice, check_forces, check_positive_int, check_rando
 from ._radial import radial_moments
 from ._special import log1mexp
 from .errors import ArgumentError, FitError
-from .families.base import check_count, check_limits, window_natural
+from .families.base import check_count, check_limits, information_criteria, window_natural
 from .fitting import MarginalFit, MarginalStats, fit_marginal, marginal_loglike, register_method_dispatch
 from .marginal import log_sf, maxent_marginal
 
@@ -534,7 +534,7 @@ def fit_histogram(forces, *, width=None, bins=None, range=None, density="linear"
     k = 2
     return HistogramFit(
         dist=maxent_marginal(la, lb, scale=scale), la=float(la), lb=float(lb), scale=float(scale),
-        cov=cov, stderr=stderr, loglike=ll, aic=2 * k - 2 * ll, bic=k * math.log(n) - 2 * ll, n=n,
+        cov=cov, stderr=stderr, loglike=ll, **information_criteria(ll, k, n), n=n,
         n_excluded=int(x.size - n) + n_masked, threshold=threshold, upper=upper,
         converged=core.success, message=core.message, stats=stats, natural=(float(a), float(b)),
         la_fit=core.la, lb_fit=core.lb, cov_fit=core.cov, cov_fit_sandwich=core.cov_sandwich,

@@ -33,10 +33,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ._checks import (check_choice, check_order, check_pairs, check_real, check_tolerance, pow2_unit,
+from ._checks import (check_choice, check_order, check_real, check_tolerance, pow2_unit,
                       unmasked_forces)
 from ._angular import log_z_many, log_z_rows_checked, raw_moments, suff_mean_cov
 from ._jointdomain import PARAM_NAMES, in_domain
+from ._jointrows import check_pairs, wedge_rows
 from ._jointsolve import active_face, face_text
 from .contacts import COULOMB_FIT_TOL
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
@@ -201,35 +202,8 @@ def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
         keep = fn >= threshold
         n_excl = int((~keep).sum())
         fn, ft = fn[keep], ft[keep]
-    if (fn <= 0).any():
-        idx = np.flatnonzero(fn <= 0)
-        raise FitError(f"fit_joint: {idx.size} contact(s) with fn <= 0 (min {fn.min() * c:.6g}); the "
-                       "wedge needs fn > 0 (drop tensile/zero contacts, or pass a threshold)",
-                       reason="negative", count=int(idx.size), index=idx[:10])
-    excess = ft - mu * fn
-    over = excess > tol * mu * fn
-    repairs = {"clipped": 0, "dropped": 0, "edge_rounded": int(((excess > 0) & ~over).sum())}
-    if over.any():
-        idx = np.flatnonzero(over)
-        worst = float(np.max(excess[over] / (mu * fn[over])))
-        if on_violation == "raise":
-            raise FitError(
-                f"fit_joint: {idx.size} contact(s) exceed the Coulomb limit ft <= mu fn by more "
-                f"than the tolerance {tol:g} (relative; worst {worst:.3g}, first at index "
-                f"{idx[0]}). Check mu={mu:g}, or pass on_violation='clip' or 'drop'.",
-                reason="coulomb_violation", count=int(idx.size), index=idx[:10], worst=worst)
-        if on_violation == "clip":
-            repairs["clipped"] = int(idx.size)
-        elif on_violation == "drop":
-            repairs["dropped"] = int(idx.size)
-            fn, ft = fn[~over], ft[~over]
-    ft = np.minimum(ft, mu * fn)
-    if fn.size < _MIN_N:
-        raise FitError(f"fit_joint: {fn.size} contacts left; need at least {_MIN_N}",
-                       reason="too_few", n=int(fn.size))
-    if not (ft > 0).any():
-        raise FitError("fit_joint: every tangential force is zero (frictionless data?)",
-                       reason="constant", n=int(fn.size))
+    fn, ft, repairs = wedge_rows(fn, ft, mu, tol, on_violation, "fit_joint", minimum=_MIN_N,
+                                 unit=c)
     return fn, ft, n_excl, repairs
 
 

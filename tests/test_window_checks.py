@@ -16,7 +16,8 @@ from maxforce.histfit import fit_histogram
 
 X = maxforce.maxent_marginal(-0.65, 0.58).rvs(300, random_state=np.random.default_rng(5))
 MU = 0.5
-ROWS = np.column_stack([X + 0.05, 0.3 * MU * (X + 0.05)])
+ROWS = np.column_stack([X + 0.05, MU * (X + 0.05) * np.random.default_rng(6).uniform(0, 0.9, X.size)])
+ROWS[-30:, 1] = MU * ROWS[-30:, 0]          # 30 on the Coulomb edge (the edge mixture needs some)
 
 MARGINAL = {
     "fit_marginal": lambda x, **kw: maxforce.fit_marginal(x, **kw),
@@ -115,3 +116,57 @@ def test_a_scaled_form_fit_checks_its_window_before_scaling(name):
     a raw TypeError (divided before any check)."""
     e = _raised(lambda: families.get(name).fit(X * 1e200, threshold="x"))
     assert e.reason == "bad_threshold"
+
+
+def test_the_fits_share_one_coulomb_tolerance():
+    """One Coulomb tolerance of the fits (issue 19, part 2): ``contacts.COULOMB_FIT_TOL`` is
+    the default ``tol`` of fit_joint, every joint family and the map-reduce's JointSums (no
+    literal beside ``COULOMB_RTOL``, the counting threshold); a contact over the limit by
+    less is put on the edge, by more refused."""
+    import inspect
+
+    from maxforce.contacts import COULOMB_FIT_TOL, COULOMB_RTOL
+    from maxforce.mapreduce import JointSums
+
+    assert COULOMB_FIT_TOL < COULOMB_RTOL
+    for f in (maxforce.fit_joint, JointSums.of, families.JointFamily.__init__):
+        assert inspect.signature(f).parameters["tol"].default is COULOMB_FIT_TOL
+    assert families.JointFamily(mu=MU).tol == COULOMB_FIT_TOL
+    r = ROWS.copy()
+    r[0, 1] = MU * r[0, 0] * (1 + 0.5 * COULOMB_FIT_TOL)
+    assert maxforce.fit_joint(r[:, 0], r[:, 1], MU).repairs["edge_rounded"] == 1
+    assert families.JointFamily(mu=MU).window(r).cache["repairs"]["edge_rounded"] == 1
+    r[0, 1] = MU * r[0, 0] * (1 + 4 * COULOMB_FIT_TOL)
+    for call in (lambda: maxforce.fit_joint(r[:, 0], r[:, 1], MU),
+                 lambda: families.JointFamily(mu=MU).window(r)):
+        assert _raised(call).reason == "coulomb_violation"
+
+
+@pytest.mark.parametrize("how", sorted(JOINT))
+def test_the_wedge_rules_are_one_for_every_joint_window(how):
+    """After the threshold: fn > 0 (the count, indices and the smallest fn in force units),
+    then the Coulomb rule, then some ft > 0 (``_jointrows.wedge_rows``, once for fit_joint
+    and the families: the family's fn <= 0 error had no indices, its frictionless check and
+    fit_joint's were written twice)."""
+    for scale in (1.0, 1e200):
+        r = ROWS * scale
+        bad = r.copy()
+        bad[[2, 4], 0] = [0.0, -0.5 * scale]
+        e = _raised(lambda: JOINT[how](bad))
+        assert e.reason == "negative" and e.values["count"] == 2 and "fn <= 0" in str(e)
+        np.testing.assert_array_equal(e.values["indices"], [2, 4])
+        assert e.values["minimum_fn"] == -0.5 * scale
+        assert JOINT[how](bad, threshold=0.01 * scale) is not None    # the threshold cuts them
+    flat = ROWS.copy()
+    flat[:, 1] = 0.0
+    if how != "joint-edge":            # (the mixture refuses first: no contact on the edge)
+        assert _raised(lambda: JOINT[how](flat)).reason == "constant"
+
+
+def test_a_family_window_left_too_small_by_dropped_contacts_is_refused():
+    """``on_violation="drop"`` can leave fewer contacts than a window needs: refused, as
+    fit_joint refuses it, not fitted on two contacts."""
+    r = ROWS[:4].copy()
+    r[:2, 1] = 3 * MU * r[:2, 0]
+    e = _raised(lambda: families.JointFamily(mu=MU, on_violation="drop").window(r))
+    assert e.reason == "too_few" and e.values["n"] == 2

@@ -10,7 +10,7 @@ from scipy import stats
 
 from .._checks import check_forces, check_real
 from ..errors import FitError
-from .base import Family, check_limits, forces_of, refit_quasi_newton
+from .base import Family, check_limits, forces_of, information_criteria, refit_quasi_newton
 from .base import Window as _fam_Window
 
 __all__ = ["ScaleForm"]
@@ -224,7 +224,7 @@ class _ScaleForm(Family):
         kw["scale"] = kw.get("scale", 1.0) * p
         return dataclasses.replace(
             f, dist=self.gen(*f.dist.args, **kw), theta=theta, cov=cov, stderr=stderr, loglike=ll,
-            aic=2 * self.k - 2 * ll, bic=self.k * math.log(f.n) - 2 * ll, unit=f.unit * p,
+            **information_criteria(ll, self.k, f.n), unit=f.unit * p,
             threshold=threshold, upper=upper, intervals=intervals,
             message=f.message + f"; fitted in units of 2^{math.frexp(p)[1] - 1}")
 

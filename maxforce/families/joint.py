@@ -22,7 +22,9 @@ from ..joint import coulomb_joint
 # the module, not its names: maxforce.jointfit imports families.base, so that whichever of
 # the two is imported first (``import maxforce`` is lazy) the other finds it
 from .. import jointfit as _jointfit
-from .._checks import check_choice, check_pairs, check_real, check_unit
+from .._checks import check_choice, check_real, check_unit
+# the rows' checks and the Coulomb rule of every joint window, fit_joint's too (a leaf)
+from .._jointrows import check_pairs, coulomb_repairs, wedge_rows
 
 from .base import Family, Window, check_count, check_limits, joint_normalized, register
 
@@ -48,32 +50,6 @@ NORMALIZABILITY_ADVICE = (
 
 
 # --------------------------------------------------------------------------- violations
-def coulomb_repairs(fn, ft, mu, tol, on_violation, who):
-    """The one rule of every joint family for contacts beyond the Coulomb limit: those with
-    ``ft > mu fn (1 + tol)`` raise :class:`~maxforce.errors.FitError`
-    (``on_violation="raise"``), go onto the edge (``"clip"``) or are left out (``"drop"``);
-    those within ``tol`` of it (rounding) go onto the edge. Returns ``(fn, ft, repairs)``,
-    ``repairs = {"clipped", "dropped", "edge_rounded"}`` the counts (as
-    :func:`~maxforce.fit_joint`'s ``repairs``), which every joint family's fit reports."""
-    excess = ft - mu * fn
-    over = excess > tol * mu * fn
-    repairs = {"clipped": 0, "dropped": 0, "edge_rounded": int(((excess > 0) & ~over).sum())}
-    if over.any():
-        worst = float(np.max(excess[over] / (mu * fn[over])))
-        if on_violation == "raise":
-            raise FitError(f"{who}: {int(over.sum())} contact(s) exceed the Coulomb limit "
-                           f"ft <= mu fn by more than the tolerance {tol:g} (relative; worst "
-                           f"{worst:.3g}); check mu = {mu:g}, or pass on_violation='clip' (onto "
-                           "the edge, counted) or 'drop' (left out, counted)",
-                           reason="coulomb_violation", count=int(over.sum()), worst=worst)
-        if on_violation == "drop":
-            repairs["dropped"] = int(over.sum())
-            fn, ft = fn[~over], ft[~over]
-        else:
-            repairs["clipped"] = int(over.sum())
-    return fn, np.minimum(ft, mu * fn), repairs
-
-
 def repairs_note(repairs):
     """The words a fit's message adds for its Coulomb repairs (empty when there were none)."""
     if not repairs or not (repairs.get("clipped") or repairs.get("dropped")):
@@ -174,13 +150,8 @@ class JointFamily(Family):
             keep = fn >= threshold
             fn, ft = fn[keep], ft[keep]
         check_count(fn.shape[0], threshold, math.inf, self.name, 3)
-        if (fn <= 0).any():
-            raise FitError(f"{self.name}: contacts with fn <= 0 in the data; drop them or set a "
-                           "threshold", reason="negative", count=int((fn <= 0).sum()))
-        fn, ft, repairs = coulomb_repairs(fn, ft, mu, self.tol, self.on_violation, self.name)
-        if not (ft > 0).any():
-            raise FitError(f"{self.name}: every tangential force is zero (frictionless data?)",
-                           reason="constant", n=int(fn.size))
+        fn, ft, repairs = wedge_rows(fn, ft, mu, self.tol, self.on_violation, self.name,
+                                     minimum=3)
         un, ut = check_unit(unit, self.name, (float(fn.mean()), float(ft.mean())))
         x = np.column_stack([fn, ft])
         win = Window(x=x, threshold=0.0 if threshold is None else float(threshold),
