@@ -10,11 +10,12 @@ import numbers
 
 import numpy as np
 
-from .errors import ArgumentError
+from .errors import ArgumentError, FitError
 
 __all__ = ["check_tolerance", "check_positive_int", "check_choice", "check_real",
            "check_random_state", "check_order", "MAX_NODES", "MaskAware", "apply_masked", "unmasked_forces",
-           "pow2_unit", "pow2_scales", "check_bool", "check_seed", "check_unit", "check_mapping", "UNIT_RANGE"]
+           "pow2_unit", "pow2_scales", "check_bool", "check_seed", "check_unit", "check_mapping", "UNIT_RANGE",
+           "check_forces"]
 
 #: the largest angular rule (``order``) a joint accepts
 MAX_NODES = 1 << 16
@@ -199,6 +200,35 @@ def unmasked_forces(who, *arrays):
         return out, 0          # shapes differ: the caller reports it
     keep = ~mask
     return [v[keep] for v in out], int(mask.sum())
+
+
+def check_forces(x, who, unit=1.0):
+    """Force magnitudes ``x`` (a 1-D float array) all finite and ``>= 0``: the one check of
+    the data every marginal window makes (the families' :func:`~maxforce.families.base.check_window`,
+    :func:`~maxforce.fit_marginal`, :func:`~maxforce.histfit.fit_histogram`). Two reductions
+    over the data when nothing is wrong; ``x`` may be in units of ``unit`` (the messages and
+    ``minimum`` quote force units). Raises :class:`~maxforce.errors.FitError`:
+    ``reason="nonfinite"`` (``count``, the first 20 ``indices``) or ``"negative"`` (``count``,
+    ``indices``, the smallest value ``minimum``). Returns ``sum(x)`` (the reduction made)."""
+    if not x.size:
+        return 0.0
+    with np.errstate(invalid="ignore", over="ignore"):
+        total = float(np.add.reduce(x))
+    if not math.isfinite(total):
+        idx = np.flatnonzero(~np.isfinite(x))
+        if idx.size:                       # else a sum that overflowed: every value finite
+            raise FitError(f"{who}: {idx.size} force value(s) are NaN or infinite (first at "
+                           f"index {idx[0]}); remove or repair them before fitting",
+                           reason="nonfinite", indices=idx[:20], count=int(idx.size))
+    low = float(x.min())
+    if low < 0:
+        low *= unit
+        idx = np.flatnonzero(x < 0)
+        raise FitError(f"{who}: {idx.size} force magnitude(s) are negative (smallest {low:g}, "
+                       f"first at index {idx[0]}); magnitudes must be >= 0 (photoelastic "
+                       "solvers produce some): drop them or set a threshold",
+                       reason="negative", indices=idx[:20], count=int(idx.size), minimum=low)
+    return total
 
 
 #: forces whose largest magnitude lies in this range are fitted as given (their squares and

@@ -37,10 +37,11 @@ from ._checks import (check_choice, check_order, check_real, check_tolerance, po
                       unmasked_forces)
 from ._angular import log_z_many, log_z_rows_checked, raw_moments, suff_mean_cov
 from ._jointdomain import PARAM_NAMES, in_domain
+from ._jointrows import check_pairs, wedge_rows
 from ._jointsolve import active_face, face_text
 from .contacts import COULOMB_FIT_TOL
 from .errors import BoundaryFitWarning, FitError, NoMaxentSolution
-from .families.base import FitResult, information_criteria, joint_normalized
+from .families.base import FitResult, check_limits, information_criteria, joint_normalized
 from .joint import CoulombJoint, solve_multipliers
 from ._multipliers import Multipliers
 
@@ -182,14 +183,7 @@ def _check_options(mu, threshold, on_violation, tol, rtol, order, boundary):
     except (TypeError, ValueError):
         raise FitError(f"fit_joint: mu must be a real number > 0; got {mu!r}", reason="mu",
                        mu=mu) from None
-    if threshold is not None:
-        if isinstance(threshold, (bool, np.bool_)) or np.ndim(threshold) != 0:
-            raise FitError(f"fit_joint: threshold must be None or a real scalar >= 0; got "
-                           f"{threshold!r}", reason="bad_threshold", threshold=threshold)
-        t = float(threshold)
-        if not (math.isfinite(t) and t >= 0):
-            raise FitError(f"fit_joint: threshold must be finite and >= 0; got {threshold!r}",
-                           reason="bad_threshold", threshold=threshold)
+    check_limits(threshold, None, who)           # the families' one rule for the window
     return mu, nodes
 
 
@@ -202,50 +196,14 @@ def _validate(fn, ft, mu, threshold, on_violation, tol, c=1.0):
                        f"{ft.size}", reason="shape", n_fn=fn.size, n_ft=ft.size)
     if not (math.isfinite(mu) and mu > 0):
         raise FitError(f"fit_joint: mu must be finite and > 0; got {mu!r}", reason="mu", mu=mu)
-    bad = ~(np.isfinite(fn) & np.isfinite(ft))
-    if bad.any():
-        idx = np.flatnonzero(bad)
-        raise FitError(f"fit_joint: {idx.size} non-finite force(s), first at index {idx[0]}; "
-                       "drop them first", reason="nonfinite", count=int(idx.size), index=idx[:10])
-    if (ft < 0).any():
-        idx = np.flatnonzero(ft < 0)
-        raise FitError(f"fit_joint: ft is a magnitude but {idx.size} value(s) are negative "
-                       f"(min {ft.min() * c:.6g} at index {idx[0]})", reason="negative",
-                       count=int(idx.size), index=idx[:10])
+    check_pairs(fn, ft, "fit_joint", c)
     n_excl = 0
     if threshold is not None:
         keep = fn >= threshold
         n_excl = int((~keep).sum())
         fn, ft = fn[keep], ft[keep]
-    if (fn <= 0).any():
-        idx = np.flatnonzero(fn <= 0)
-        raise FitError(f"fit_joint: {idx.size} contact(s) with fn <= 0 (min {fn.min() * c:.6g}); the "
-                       "wedge needs fn > 0 (drop tensile/zero contacts, or pass a threshold)",
-                       reason="negative", count=int(idx.size), index=idx[:10])
-    excess = ft - mu * fn
-    over = excess > tol * mu * fn
-    repairs = {"clipped": 0, "dropped": 0, "edge_rounded": int(((excess > 0) & ~over).sum())}
-    if over.any():
-        idx = np.flatnonzero(over)
-        worst = float(np.max(excess[over] / (mu * fn[over])))
-        if on_violation == "raise":
-            raise FitError(
-                f"fit_joint: {idx.size} contact(s) exceed the Coulomb limit ft <= mu fn by more "
-                f"than the tolerance {tol:g} (relative; worst {worst:.3g}, first at index "
-                f"{idx[0]}). Check mu={mu:g}, or pass on_violation='clip' or 'drop'.",
-                reason="coulomb_violation", count=int(idx.size), index=idx[:10], worst=worst)
-        if on_violation == "clip":
-            repairs["clipped"] = int(idx.size)
-        elif on_violation == "drop":
-            repairs["dropped"] = int(idx.size)
-            fn, ft = fn[~over], ft[~over]
-    ft = np.minimum(ft, mu * fn)
-    if fn.size < _MIN_N:
-        raise FitError(f"fit_joint: {fn.size} contacts left; need at least {_MIN_N}",
-                       reason="too_few", n=int(fn.size))
-    if not (ft > 0).any():
-        raise FitError("fit_joint: every tangential force is zero (frictionless data?)",
-                       reason="constant", n=int(fn.size))
+    fn, ft, repairs = wedge_rows(fn, ft, mu, tol, on_violation, "fit_joint", minimum=_MIN_N,
+                                 unit=c)
     return fn, ft, n_excl, repairs
 
 
