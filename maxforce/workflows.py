@@ -340,8 +340,8 @@ _EDGE_MIN = 3
 def _compare_joints(lab, c, results, compare, threshold=None, notes=None):
     """The joint families on the contacts ``c`` with ``fn > 0`` (their ``mu``): the paper's
     joint against its ``<log xn>`` extension (nested: the likelihood-ratio test, no LOO),
-    and the edge mixture where at least :data:`_EDGE_MIN` contacts sit on the Coulomb edge
-    (then every family scores the edge contacts by their band, the one base measure). Into
+    and the edge mixture where at least :data:`_EDGE_MIN` contacts sit on the Coulomb edge;
+    every family scores the edge contacts by their band (the one base measure). Into
     ``results`` as ``"<lab>: joint families compared"`` (``lab`` None: without the prefix;
     ``"... not compared"`` with the error); why the edge mixture is left out goes to
     ``notes``."""
@@ -354,8 +354,10 @@ def _compare_joints(lab, c, results, compare, threshold=None, notes=None):
         return
     c = c.select(pos)
     on_edge = int(edge_contacts(c.fn, c.ft, c.mu, EDGE_TOL).sum())
-    models = (("joint-banded", "joint-log", "joint-edge") if on_edge >= _EDGE_MIN
-              else ("joint", "joint-log"))
+    # every family scores an edge contact by its band (the one base measure: the paper's
+    # joint as "joint-banded", as "joint-log" does by default), so that a contact on the
+    # edge counts alike in the nested test; with none on it the band is empty
+    models = ("joint-banded", "joint-log") + (("joint-edge",) if on_edge >= _EDGE_MIN else ())
     pre = f"{lab}: " if lab else ""
     try:
         results[f"{pre}joint families compared"] = compare(c, models=models,

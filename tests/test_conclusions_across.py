@@ -124,8 +124,9 @@ def test_simulation_table_names_each_stages_pool():
 
 def test_joint_families_compared_where_the_edge_mixture_can_be_fitted():
     """The demo's and `fit --joint --compare`'s joint comparison: the paper's joint and its
-    <log xn> extension always; the edge mixture only with >= 3 contacts on the Coulomb edge
-    (then all on the banded base measure), else a note with the count."""
+    <log xn> extension always, both scoring edge contacts by their band (one base measure);
+    the edge mixture only with >= 3 contacts on the Coulomb edge, else a note with the
+    count."""
     from maxforce.workflows import _EDGE_MIN, _compare_joints
 
     calls = []
@@ -141,7 +142,7 @@ def test_joint_families_compared_where_the_edge_mixture_can_be_fitted():
     results, notes = {}, []
     _compare_joints("P = 1", maxforce.Contacts(fn=fn, ft=ft, mu=0.3), results, compare,
                     notes=notes)
-    assert calls[-1] == (("joint", "joint-log"), 195, None, False, 0)
+    assert calls[-1] == (("joint-banded", "joint-log"), 195, None, False, 0)
     assert results == {"P = 1: joint families compared": "comparison"}
     assert len(notes) == 1 and "0 of 195 contacts sit on the edge" in notes[0]
     ft[10:10 + _EDGE_MIN] = 0.3 * fn[10:10 + _EDGE_MIN]      # on the edge
