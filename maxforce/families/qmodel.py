@@ -351,7 +351,8 @@ class QModelFamily(_ScaleForm):
         Lr = float(_log1pmx(r - 1.0)) if abs(r - 1.0) < 0.5 else math.log(r) - r + 1.0
         sum_l = c["S1"] + n * Lr + (1.0 - r) * c["U"]
         gk = n * (math.log(k) - float(sc.digamma(k))) + sum_l
-        gs = -k * (c["m"] / (s * s)) * (n * (1.0 / r - 1.0) - c["U"])
+        # m / s^2 as (m / s) / s: s * s underflows to 0 for forces below ~1e-154
+        gs = -k * (r / s) * (n * (1.0 / r - 1.0) - c["U"])
         return ll, np.array([gk, gs])
 
     def _starts(self, win):
