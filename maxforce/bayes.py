@@ -473,6 +473,11 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
     groups = {}
     n = win.n
     obs = win.x
+    # a window of statistics (maxforce.mapreduce under --scheduler): the likelihood is the
+    # statistics'; what needs observations (the pointwise log-likelihood, the predictive, the
+    # observed data) is on its x, a uniform random subsample of the n observations
+    sub = {} if win.complete else {"subsample": int(obs.shape[0])}
+    n = n if win.complete else int(obs.shape[0])
     dims = {"obs": ["obs_id"] + (["component"] if obs.ndim == 2 else [])}
     coords = {"obs_id": np.arange(n)}
     if obs.ndim == 2:
@@ -495,6 +500,10 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         pred_attrs["predictive_off"] = (
             f"{chains} chain(s) x {n} observations exceed PREDICTIVE_MAX = "
             f"{PREDICTIVE_MAX:g} numbers for even one draw: no posterior_predictive")
+    if predictive and n == 0:
+        predictive = False
+        pred_attrs["predictive_off"] = ("a window of statistics without a subsample: no "
+                                        "posterior_predictive")
     if predictive:
         idx = np.unique(np.linspace(0, D * nw - 1, npd).astype(int))
         rng = rngs[-1]
@@ -514,7 +523,8 @@ def sample(model, data, *, threshold=None, prior=None, walkers=None, steps="auto
         sampling_time=float(sum(r[2] for r in runs)),
         acceptance_fraction=float(np.mean([r[0].acceptance_fraction for r in runs])),
         threshold=float(win.threshold), upper=float(win.upper),
-        unit=list(np.atleast_1d(win.unit).astype(float)), n=n, n_excluded=win.n_excluded,
+        unit=list(np.atleast_1d(win.unit).astype(float)), n=win.n, n_excluded=win.n_excluded,
+        **sub,
         mle=theta0.tolist(), **pred_attrs, **face_attrs,
         **{f"coulomb_{k}": v for k, v in win.cache.get("repairs", {}).items()})
     idata = az.from_dict(posterior=post, sample_stats={"lp": lp, "acceptance_fraction": acc},

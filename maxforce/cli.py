@@ -77,10 +77,6 @@ def _check_fit_args(a):
     if a.scheduler_timeout == 0:
         raise UsageError("--scheduler-timeout 0: give the seconds to wait for the scheduler (> 0)",
                          option="--scheduler-timeout", value=0)
-    if a.scheduler and (a.bayes or a.compare):
-        raise UsageError("--scheduler brings back only sufficient statistics: --bayes and "
-                         "--compare need the contacts and are not available with --scheduler "
-                         "in this version", option="--scheduler")
 
 
 # ------------------------------------------------------------------------------ commands
@@ -180,7 +176,9 @@ def _parser():
     h.add_argument("--pool", action="store_true",
                    help="pool every snapshot raw into one fit, whatever their pressures")
     f.add_argument("--scheduler", metavar="ADDRESS",
-                   help="dask.distributed scheduler: read and reduce the files on its workers")
+                   help="dask.distributed scheduler: read and reduce the files on its workers "
+                        "(with --bayes/--compare also the forms' statistics and a subsample of "
+                        "the contacts)")
     f.add_argument("--scheduler-timeout", type=float, default=10.0, metavar="SECONDS",
                    help="seconds to wait for the scheduler to answer (default 10)")
     f.add_argument("--out", default="maxforce-fit", metavar="DIR", help="report directory (default ./maxforce-fit)")

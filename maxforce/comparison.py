@@ -51,7 +51,7 @@ from scipy import stats
 from . import families as _fam
 from . import loo as _loo
 from .errors import ArgumentError, FitError, MaxforceError
-from .families.base import OPTIMUM_LLTOL, Family, Nesting, information_criteria
+from .families.base import OPTIMUM_LLTOL, Family, Nesting, Window, information_criteria
 from .families.joint import repairs_note
 from .gof import GOF_REPLICATES
 
@@ -248,7 +248,8 @@ def _global(m):
 
 
 # --------------------------------------------------------------------------- Vuong
-def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None, point="regular", null=None):
+def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None, point="regular", null=None,
+          total=None):
     """Vuong's likelihood-ratio test of two models from their pointwise log-likelihoods.
 
     Parameters
@@ -268,6 +269,11 @@ def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None, point="regular", null=No
         ``"non-regular"`` nesting; not nested, of ``n omega^2`` under the models' common
         sub-form — the variance test of ``omega^2 = 0``. The p-value is
         ``(1 + #{draws >= observed}) / (1 + #draws)``.
+    total : (float, int), optional
+        ``(lr, n)``: the log-likelihood ratio and the number of observations of the whole
+        sample, where ``l_a, l_b`` are a uniform random subsample of its pointwise terms (a
+        comparison on statistics, :mod:`maxforce.mapreduce`): ``omega`` is then the
+        subsample's estimate.
 
     Returns
     -------
@@ -283,6 +289,8 @@ def vuong(l_a, l_b, *, k_a=None, k_b=None, nested=None, point="regular", null=No
     n = d.size
     lr = float(d.sum())
     omega = float(np.std(d))
+    if total is not None:
+        lr, n = float(total[0]), int(total[1])
     z = lr / (math.sqrt(n) * omega) if omega > 0 else 0.0
     out = dict(lr=lr, omega=omega, omega2=n * omega ** 2, z=z)
     if nested is None:
@@ -449,7 +457,11 @@ def _bootstrap(S, bigs, count, seed, executor=None, reference=False):
         # problem (unit scale, window in its units), the same for every data set sharing n
         # and w whatever the optimizers' paths
         factor = float(S.theta[0])
-        win = S.fam.window(S.win.x / factor, w[0], w[1] if math.isfinite(w[1]) else None)
+        if S.win.complete:
+            win = S.fam.window(S.win.x / factor, w[0], w[1] if math.isfinite(w[1]) else None)
+        else:    # a window of statistics: the replicates need only its limits and n
+            win = Window(x=np.empty(0), threshold=w[0], upper=w[1], unit=S.win.unit / factor,
+                         n_excluded=S.win.n_excluded, count=S.win.n)
         theta = np.ones(1)
     names = [B.name for B in bigs]
     fams = [S.fam] + [B.fam for B in bigs]
@@ -702,7 +714,21 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     if len(set(names)) != len(names):
         raise CompareError(f"compare: model names repeat: {names}")
     _same_base_measure(fams)
-    fitted = {f.name: _fit_one(f, data, threshold, upper, profile=True) for f in fams}
+    wins = _stats_windows(data, names)
+    if wins is not None:
+        w0 = next(iter(wins.values()))
+        threshold = w0.threshold or None
+        upper = w0.upper if math.isfinite(w0.upper) else None
+
+    def fit_of(f, **kw):
+        if wins is None:
+            return _fit_one(f, data, threshold, upper, **kw)
+        if f.name not in wins:
+            raise CompareError(f"compare: no window of statistics for {f.name!r} (given: "
+                               f"{sorted(wins)})", model=f.name)
+        return _fit_one(f, None, None, None, win=wins[f.name], **kw)
+
+    fitted = {f.name: fit_of(f, profile=True) for f in fams}
     ns = {k: m.win.n for k, m in fitted.items()}
     if len(set(ns.values())) != 1:
         raise CompareError(f"compare: the models scored different observations ({ns}); "
@@ -727,7 +753,7 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     names = [k for k in names if k in fitted]
     # the common sub-forms of overlapping pairs are fitted too (not ranked)
     subs = {s for a in names for b in names if a < b for s in _common_sub(a, b)} - set(names)
-    extra = {s: _fit_one(_family(s), data, threshold, upper) for s in subs}
+    extra = {s: fit_of(_family(s)) for s in subs}
     rows = []
     for name, m in everyone.items():
         rows.append(dict(model=name, k=m.k, n=n, loglike=m.loglike,
@@ -766,12 +792,37 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
 def _gof_best(m, replicates, seed):
     """``{name: GofResult}`` of the first-ranked form (:func:`maxforce.gof.gof`, a
     parametric-bootstrap Anderson–Darling test refitted per replicate) where it is a marginal
-    form and ``replicates`` is not 0; ``{}`` otherwise."""
+    form and ``replicates`` is not 0; ``{}`` otherwise. On a window of statistics the test
+    runs on its subsample (the form refitted there; ``GofResult.n`` its size)."""
     if not replicates or m.fam.base_measure != "force":
         return {}
     from .gof import gof
+    if not m.win.complete:
+        if m.win.x.shape[0] < 3:
+            return {}
+        return {m.name: gof(m.fam, m.win.x, m.win.threshold or None,
+                            m.win.upper if math.isfinite(m.win.upper) else None,
+                            replicates=int(replicates), seed=0 if seed is None else int(seed))}
     return {m.name: gof(m.fam, m.win, replicates=int(replicates),
                         seed=0 if seed is None else int(seed), fit=m.fit)}
+
+
+def _stats_windows(data, names):
+    """``data`` as ``{family name: Window}`` when it is a dict of windows (of statistics:
+    :meth:`Family.window_from_stats <maxforce.families.Family.window_from_stats>`), else
+    ``None``; the windows must share one window ``[t, u)``, ``n`` and subsample."""
+    if not isinstance(data, dict):
+        return None
+    bad = [k for k, v in data.items() if not isinstance(v, _fam.Window)]
+    if bad or not data:
+        raise CompareArgumentError("compare", "data", f"<dict with {sorted(data)}>",
+                                   "an array of forces, Contacts, or a dict {family name: "
+                                   "Window} (Family.window_from_stats)")
+    lim = {(w.threshold, w.upper, w.n, w.x.shape[0]) for w in data.values()}
+    if len(lim) > 1:
+        raise CompareError(f"compare: the windows of statistics differ in their window, n or "
+                           f"subsample ({sorted(lim)}); build them from one reduction", n=len(lim))
+    return {_fam.get(k).name: v for k, v in data.items()}
 
 
 #: the most bootstrap replicates :func:`compare` runs (each refits every model)
@@ -866,6 +917,14 @@ def _nulls(names, fitted, bootstrap, seed, executor=None):
     return out
 
 
+def _total(A, B):
+    """``(lr, n)`` of the whole sample where the models' windows are of statistics (their
+    pointwise terms a subsample), else ``None``."""
+    if A.win.complete:
+        return None
+    return A.loglike - B.loglike, A.win.n
+
+
 def _pairs(names, fitted, alpha, null):
     out = []
     for i, a in enumerate(names):
@@ -878,12 +937,12 @@ def _pairs(names, fitted, alpha, null):
                 nz = _nest(sub, big)
                 draws = null[sub].lr2[big] if nz.point == "non-regular" and sub in null else None
                 r = vuong(A.pointwise, B.pointwise, k_a=A.k, k_b=B.k, nested=nest,
-                          point=nz.point, null=draws)
+                          point=nz.point, null=draws, total=_total(A, B))
                 r["point"] = nz.point
                 if r["p_value"] < alpha:
                     winner = big
             else:
-                r = vuong(A.pointwise, B.pointwise)
+                r = vuong(A.pointwise, B.pointwise, total=_total(A, B))
                 common = _common_sub(a, b)
                 if common:
                     # Vuong's two-step for overlapping models: both contain S, where they may
@@ -913,6 +972,32 @@ def _posterior_theta(m):
     return th.reshape(-1, th.shape[-1])
 
 
+def _loo_on_stats(m, reff):
+    """PSIS-LOO of a model on a window of statistics: the difference estimator
+    (:func:`maxforce.loo.loo`) on the window's subsample (its ``m`` observations, a uniform
+    random sample of the ``n``), with the control variate ``log p(x_i | posterior mean)``
+    whose total over all ``n`` is the statistics' log-likelihood at that point; the ``n - m``
+    observations outside the subsample enter through that total alone (the values given for
+    them are the subsample's, shifted to it), so ``elpd_loo`` and its subsampling error are
+    the estimator's and ``se`` (and the weights) rest on the subsample's spread."""
+    draws = _posterior_theta(m)
+    sub, n = int(m.win.x.shape[0]), int(m.win.n)
+    if sub < 2:
+        raise CompareError(f"compare: LOO on statistics needs a subsample of the contacts; "
+                           f"{m.name!r}'s window has {sub}", model=m.name)
+    point = draws.mean(axis=0)
+    a_s = np.asarray(m.fam.pointwise(point, m.win), dtype=float).ravel()
+    t_pi = float(m.fam.loglike(point, m.win))
+    approx = np.empty(n)
+    approx[:sub] = a_s
+    if n > sub:
+        rest = np.resize(a_s, n - sub)
+        approx[sub:] = rest + (t_pi - a_s.sum() - rest.sum()) / (n - sub)
+    return _loo.loo(lambda t, idx: m.fam.pointwise(t, m.win.subset(idx)), draws, n,
+                    observations=np.arange(sub, dtype=np.int64) if sub < n else None,
+                    reff=reff, approximation=approx)
+
+
 def _add_loo(fitted, rows, seed, kw, observations="auto"):
     import arviz as az
     from . import bayes
@@ -929,6 +1014,8 @@ def _add_loo(fitted, rows, seed, kw, observations="auto"):
     # 16 kB per contact whatever the chain's length
     kw.setdefault("draws", 2000)
     n = next(iter(fitted.values())).win.n
+    if not next(iter(fitted.values())).win.complete:
+        observations = "stats"        # the windows' subsample (_loo_on_stats)
     if isinstance(observations, str) and observations == "auto":
         observations = None if n <= _loo.EXACT_MAX else min(_loo.DEFAULT_OBSERVATIONS, n)
     subsampled = observations is not None
@@ -959,7 +1046,9 @@ def _add_loo(fitted, rows, seed, kw, observations="auto"):
                 "(or more steps) to run longer", tau=c.tau, steps=c.steps, needed=c.needed), stacklevel=3)
         with warnings.catch_warnings():   # arviz's high-k warning: ours below names the model
             warnings.filterwarnings("ignore", message="Estimated shape parameter of Pareto")
-            if subsampled:
+            if not m.win.complete:
+                m.loo = _loo_on_stats(m, reff=bayes.reff(m.idata))
+            elif subsampled:
                 m.loo = _loo.loo(lambda t, idx, m=m: m.fam.pointwise(t, m.win.subset(idx)),
                                  _posterior_theta(m), n, reff=bayes.reff(m.idata),
                                  observations=observations if first is None else first,

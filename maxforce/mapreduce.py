@@ -25,133 +25,13 @@ import numpy as np
 
 from .contacts import COULOMB_FIT_TOL, beyond_coulomb
 from .errors import ArgumentError, DataError, FitError, quote
+# the maxent marginal's additive statistics and the histogram grid are the families' own
+# (:mod:`maxforce.families._sums`: one statistics type per family, used by its window too)
+from .families._sums import PER_OCTAVE, ForceHistogram, MarginalSums  # noqa: F401
 
-__all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "summarize",
-           "summarize_file", "map_reduce", "merge_all", "fit_marginal_sums", "fit_joint_sums", "connect", "CONNECT_TIMEOUT"]
-
-PER_OCTAVE = 32
-
-
-@dataclass(frozen=True, eq=False)
-class ForceHistogram:
-    """Counts of positive magnitudes in logarithmic bins fixed in advance, plus the zeros.
-
-    Bin ``k`` covers ``[2**(k/per_octave), 2**((k+1)/per_octave))``; ``counts[i]`` is bin
-    ``offset + i``. The bins do not depend on the data, so histograms of different files
-    merge by integer addition (``a + b``), in any order, exactly.
-    """
-
-    offset: int = 0
-    counts: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
-    zeros: int = 0
-    per_octave: int = PER_OCTAVE
-
-    @classmethod
-    def of(cls, values, *, per_octave: int = PER_OCTAVE) -> "ForceHistogram":
-        """The histogram of ``values`` (finite, ``>= 0``)."""
-        x = np.asarray(values, dtype=float).ravel()
-        pos = x[x > 0]
-        zeros = int(x.size - pos.size)
-        if not pos.size:
-            return cls(0, np.zeros(0, np.int64), zeros, per_octave)
-        k = np.floor(np.log2(pos) * per_octave).astype(np.int64)
-        lo = int(k.min())
-        return cls(lo, np.bincount(k - lo).astype(np.int64), zeros, per_octave)
-
-    @property
-    def n(self) -> int:
-        return int(self.counts.sum()) + self.zeros
-
-    def edges(self) -> np.ndarray:
-        """Bin edges in force units (``len(counts) + 1`` of them)."""
-        k = self.offset + np.arange(self.counts.size + 1)
-        return np.exp2(k / self.per_octave)
-
-    def __add__(self, other: "ForceHistogram") -> "ForceHistogram":
-        if not isinstance(other, ForceHistogram):
-            return NotImplemented
-        if other.per_octave != self.per_octave:
-            raise DataError(f"cannot merge histograms with {self.per_octave} and "
-                                f"{other.per_octave} bins per octave", reason='mismatch', per_octave=(self.per_octave, other.per_octave))
-        if not other.counts.size:
-            return ForceHistogram(self.offset, self.counts, self.zeros + other.zeros,
-                                  self.per_octave)
-        if not self.counts.size:
-            return ForceHistogram(other.offset, other.counts, self.zeros + other.zeros,
-                                  self.per_octave)
-        lo = min(self.offset, other.offset)
-        hi = max(self.offset + self.counts.size, other.offset + other.counts.size)
-        c = np.zeros(hi - lo, np.int64)
-        c[self.offset - lo:self.offset - lo + self.counts.size] += self.counts
-        c[other.offset - lo:other.offset - lo + other.counts.size] += other.counts
-        return ForceHistogram(lo, c, self.zeros + other.zeros, self.per_octave)
-
-    def to_dict(self) -> dict:
-        return {"offset": self.offset, "per_octave": self.per_octave, "zeros": self.zeros,
-                "counts": self.counts.tolist()}
-
-
-@dataclass(frozen=True, eq=False)
-class MarginalSums:
-    """The sufficient statistics of the forces in a window ``[threshold, upper)``.
-
-    ``n`` forces in the window, ``mean`` of ``G = F - threshold`` and ``m2``, the sum of
-    squared deviations of ``G`` from ``mean`` (two-pass within a part, Chan et al.'s update
-    across parts); ``n_excluded`` forces outside the window; ``hist`` of the forces in it.
-    """
-
-    n: int = 0
-    mean: float = 0.0
-    m2: float = 0.0
-    n_excluded: int = 0
-    threshold: float = 0.0
-    upper: float = math.inf
-    hist: ForceHistogram = field(default_factory=ForceHistogram)
-
-    @classmethod
-    def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "MarginalSums":
-        """The statistics of ``forces`` (magnitudes: finite and ``>= 0``, else FitError)."""
-        x = np.asarray(forces, dtype=float).ravel()
-        t = 0.0 if threshold is None else float(threshold)
-        u = math.inf if upper is None else float(upper)
-        if not (math.isfinite(t) and t >= 0) or not u > t:
-            raise FitError(f"{what}: the window [{threshold!r}, {upper!r}) must have a finite "
-                           "threshold >= 0 below upper", reason="bad_threshold",
-                           threshold=threshold, upper=upper)
-        if not math.isfinite(float(np.add.reduce(x))):  # one reduction when all is well
-            bad = ~np.isfinite(x)
-            if bad.any():
-                raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first "
-                               f"at index {int(np.flatnonzero(bad)[0])}); repair or drop them",
-                               reason="nonfinite", count=int(bad.sum()))
-        if x.size and float(x.min()) < 0:
-            raise FitError(f"{what}: {int((x < 0).sum())} magnitude(s) are negative (smallest "
-                           f"{float(x.min()):g}); drop them first", reason="negative",
-                           count=int((x < 0).sum()), minimum=float(x.min()))
-        w = x[(x >= t) & (x < u)] if (t > 0 or math.isfinite(u)) else x
-        g = w - t if t > 0 else w
-        n = int(g.size)
-        mean = float(np.add.reduce(g)) / n if n else 0.0
-        d = g - mean
-        return cls(n, mean, float(np.dot(d, d)), int(x.size - n), t, u, ForceHistogram.of(w))
-
-    def __add__(self, other: "MarginalSums") -> "MarginalSums":
-        if not isinstance(other, MarginalSums):
-            return NotImplemented
-        if (other.threshold, other.upper) != (self.threshold, self.upper):
-            raise DataError(f"cannot merge statistics of windows [{self.threshold}, "
-                                f"{self.upper}) and [{other.threshold}, {other.upper})", reason='mismatch', windows=((self.threshold, self.upper), (other.threshold, other.upper)))
-        n = self.n + other.n
-        if other.n == 0 or self.n == 0:
-            a = self if other.n == 0 else other
-            return MarginalSums(a.n, a.mean, a.m2, self.n_excluded + other.n_excluded,
-                                self.threshold, self.upper, self.hist + other.hist)
-        delta = other.mean - self.mean
-        mean = self.mean + delta * (other.n / n)
-        m2 = self.m2 + other.m2 + delta * delta * (self.n * other.n / n)
-        return MarginalSums(n, mean, m2, self.n_excluded + other.n_excluded, self.threshold,
-                            self.upper, self.hist + other.hist)
-
+__all__ = ["ForceHistogram", "MarginalSums", "JointSums", "SnapshotSummary", "ForceSample",
+           "SAMPLE_SIZE", "summarize", "summarize_file", "map_reduce", "merge_all",
+           "merge_inference", "stats_windows", "fit_marginal_sums", "fit_joint_sums", "connect", "CONNECT_TIMEOUT"]
 
 def fit_marginal_sums(s: MarginalSums, *, rtol=1e-13, maxiter=100):
     """Fit the maxent marginal (Eq. (21)) from merged statistics: the
@@ -263,6 +143,54 @@ def fit_joint_sums(s: JointSums, *, rtol=1e-12, order=None):
 
 
 @dataclass(frozen=True, eq=False)
+class ForceSample:
+    """A uniform random subsample of at most ``size`` forces, mergeable (priority sampling):
+    each force carries a key drawn uniform on (0, 1) by a generator seeded with ``(seed,
+    part)`` (``part``: the file's and the snapshot's identity, not the worker's), and the
+    sample is the ``size`` forces of smallest key. The union of parts keeps the ``size``
+    smallest keys of both, so the merge is exact in any order and the subsample is the same
+    whether the parts were summarized serially or on a cluster: a simple random sample
+    without replacement of the ``n`` forces seen (all of them when ``n <= size``).
+
+    ``values`` and ``keys`` sorted by key; ``n`` the forces seen; ``seed``, ``size`` as given.
+    """
+
+    size: int
+    seed: int
+    n: int = 0
+    keys: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    @classmethod
+    def of(cls, values, size, *, seed=0, part=(0,)) -> "ForceSample":
+        """The sample of ``values`` (one part: a snapshot), keys from ``(seed, *part)``."""
+        v = np.asarray(values, dtype=float).ravel()
+        size = int(size)
+        if size < 1:
+            raise ArgumentError("ForceSample", "size", size, "a whole number >= 1")
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), *map(int, part)]))
+        k = rng.random(v.size)
+        keep = np.argsort(k, kind="stable")[:size]
+        return cls(size, int(seed), int(v.size), k[keep], v[keep])
+
+    def __add__(self, o: "ForceSample") -> "ForceSample":
+        if not isinstance(o, ForceSample):
+            return NotImplemented
+        if (o.size, o.seed) != (self.size, self.seed):
+            raise DataError(f"cannot merge subsamples of size/seed {self.size}/{self.seed} and "
+                            f"{o.size}/{o.seed}", reason="mismatch")
+        k = np.concatenate([self.keys, o.keys])
+        v = np.concatenate([self.values, o.values])
+        keep = np.argsort(k, kind="stable")[:self.size]
+        return ForceSample(self.size, self.seed, self.n + o.n, k[keep], v[keep])
+
+
+#: the subsample of contacts the inference layer keeps per component under ``--scheduler``
+#: (what needs observations: LOO, the Vuong variance, the GOF, the posterior predictive)
+SAMPLE_SIZE = 4000
+
+
+@dataclass(frozen=True, eq=False)
 class SnapshotSummary:
     """What the report and the fits need from one snapshot, without its contacts.
 
@@ -284,12 +212,22 @@ class SnapshotSummary:
     tangential: MarginalSums
     provenance: dict = field(default_factory=dict)
     joint: JointSums | None = None
+    #: ``{family name: its additive statistics of the normal forces in the window}``
+    #: (:attr:`maxforce.families.Family.stats_type`), for the families asked for
+    stats: dict = field(default_factory=dict)
+    #: ``{"normal", "tangential": ForceSample}`` of the forces in the windows, when asked for
+    samples: dict = field(default_factory=dict)
 
 
-def summarize(c, *, threshold=None, mu=None, joint=False) -> SnapshotSummary:
+def summarize(c, *, threshold=None, mu=None, joint=False, families=(), sample=0, seed=0,
+              part=(0,)) -> SnapshotSummary:
     """Reduce one :class:`~maxforce.Contacts` to a :class:`SnapshotSummary`: walls and
     negative normal forces are left out (counted), ``threshold`` applies to ``fn``; with
-    ``joint=True`` (and ``mu`` known) the joint's statistics too."""
+    ``joint=True`` (and ``mu`` known) the joint's statistics too. ``families``: names whose
+    additive statistics of the normal forces are kept (``stats``; a family without any is
+    skipped); ``sample`` > 0: a mergeable uniform subsample of that many normal and
+    tangential forces of the windows (:class:`ForceSample`, keys seeded by ``seed`` and
+    ``part``, the snapshot's identity)."""
     rows = len(c)
     walls = int(c.wall.sum()) if c.wall is not None else 0
     keep = c.statistics_mask()
@@ -298,22 +236,62 @@ def summarize(c, *, threshold=None, mu=None, joint=False) -> SnapshotSummary:
     mu = c.mu if mu is None else mu
     over = None if mu is None else int(np.count_nonzero(beyond_coulomb(fn, ft, mu)))
     where = c.provenance.file or c.provenance.source
+    stats, samples = {}, {}
+    if families or sample:
+        from . import families as _fams
+        t = 0.0 if threshold is None else float(threshold)
+        wn = fn[fn >= t] if t > 0 else fn
+        for name in families:
+            fam = _fams.get(name)
+            if fam.stats_type is not None:
+                stats[fam.name] = fam.stats_type.of(fn, threshold=threshold,
+                                                    what=f"{where}: normal forces")
+        if sample:
+            samples = {"normal": ForceSample.of(wn, sample, seed=seed, part=(*part, 0)),
+                       "tangential": ForceSample.of(ft, sample, seed=seed, part=(*part, 1))}
     return SnapshotSummary(
         file=c.provenance.file, step=c.step, pressure=c.pressure, mu=mu, rows=rows, walls=walls,
         negative=neg, over_coulomb=over,
         normal=MarginalSums.of(fn, threshold=threshold, what=f"{where}: normal forces"),
         tangential=MarginalSums.of(ft, what=f"{where}: tangential forces"),
         provenance=c.provenance.to_dict(),
-        joint=JointSums.of(fn, ft, mu, threshold=threshold) if (joint and mu) else None)
+        joint=JointSums.of(fn, ft, mu, threshold=threshold) if (joint and mu) else None,
+        stats=stats, samples=samples)
+
+
+def _part_of(path) -> int:
+    """A file's identity for the subsample's keys: a CRC of its path (not of the worker)."""
+    import zlib
+    return zlib.crc32(str(path).encode())
 
 
 def summarize_file(source: str, path, options=None, threshold=None, mu=None,
-                   joint=False) -> list:
-    """The map step: every snapshot of one file read through ``source``, summarized."""
+                   joint=False, families=(), sample=0, seed=0) -> list:
+    """The map step: every snapshot of one file read through ``source``, summarized (with
+    ``families``' statistics and a subsample of ``sample`` forces, :func:`summarize`)."""
     from .registry import iter_load
 
-    return [summarize(c, threshold=threshold, mu=mu, joint=joint)
-            for c in iter_load(source, str(path), **(options or {}))]
+    return [summarize(c, threshold=threshold, mu=mu, joint=joint, families=families,
+                      sample=sample, seed=seed, part=(_part_of(path), j))
+            for j, c in enumerate(iter_load(source, str(path), **(options or {})))]
+
+
+def merge_inference(summaries):
+    """The reduce step of the inference layer: ``(stats, samples)``, the families'
+    statistics (``{name: merged}``, the names every summary has) and the components'
+    subsamples (``{"normal", "tangential": ForceSample}``) merged."""
+    summaries = list(summaries)
+    if not summaries:
+        raise ArgumentError("merge_inference", "summaries", 0, "at least one summary")
+    names = set(summaries[0].stats).intersection(*(s.stats for s in summaries[1:]))
+    stats = {k: summaries[0].stats[k] for k in summaries[0].stats if k in names}
+    samples = dict(summaries[0].samples)
+    for s in summaries[1:]:
+        for k in stats:
+            stats[k] = stats[k] + s.stats[k]
+        for k in samples:
+            samples[k] = samples[k] + s.samples[k]
+    return stats, samples
 
 
 def merge_all(summaries, *, joint=False):
@@ -333,6 +311,17 @@ def merge_all(summaries, *, joint=False):
     if joint and j is None:
         raise DataError("merge_all: the joint needs mu (pass mu)", reason='missing', missing=('mu',))
     return (n, t, j) if joint else (n, t)
+
+
+def stats_windows(stats, sample=None) -> dict:
+    """``{family name: Window}`` of merged statistics (:func:`merge_inference`), each
+    :meth:`Family.window_from_stats <maxforce.families.Family.window_from_stats>` with the
+    subsample's forces (a :class:`ForceSample`, or ``None``) as its observations: what
+    :func:`maxforce.bayes.sample` and :func:`maxforce.compare` take in place of the contacts."""
+    from . import families as _fams
+
+    x = None if sample is None else sample.values
+    return {name: _fams.get(name).window_from_stats(s, sample=x) for name, s in stats.items()}
 
 
 #: seconds :func:`connect` waits for a scheduler by default (dask's own default is 30)
@@ -359,10 +348,13 @@ def connect(address: str, *, timeout: float = CONNECT_TIMEOUT):
 
 
 def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, joint=False,
-               client=None, progress=False, timeout: float = CONNECT_TIMEOUT) -> list:
+               client=None, progress=False, timeout: float = CONNECT_TIMEOUT, families=(),
+               sample=0, seed=0) -> list:
     """Summaries of every snapshot of ``spec`` (files in natural order), read serially or,
     with a ``dask.distributed`` ``client`` (a Client, or a scheduler address that
     :func:`connect` reaches within ``timeout`` seconds), one file per task on its workers.
+    ``families``, ``sample``, ``seed``: the families' statistics and the subsample of
+    :func:`summarize` (for :func:`merge_inference`).
 
     Returns the :class:`SnapshotSummary` list in file order (whatever order tasks
     finish in): ``merge_all`` of it is the same to the last bit either way.
@@ -377,11 +369,13 @@ def map_reduce(source: str, spec, *, options=None, threshold=None, mu=None, join
         if progress:
             from tqdm.auto import tqdm
             it = tqdm(paths, desc="reading", unit="file")
-        parts = [summarize_file(source, p, options, threshold, mu, joint) for p in it]
+        parts = [summarize_file(source, p, options, threshold, mu, joint, families, sample, seed)
+                 for p in it]
     else:
-        futs = client.map(summarize_file, [source] * len(paths), paths,
-                          [options] * len(paths), [threshold] * len(paths), [mu] * len(paths),
-                          [joint] * len(paths), pure=False)
+        k = len(paths)
+        futs = client.map(summarize_file, [source] * k, paths, [options] * k, [threshold] * k,
+                          [mu] * k, [joint] * k, [tuple(families)] * k, [sample] * k,
+                          [seed] * k, pure=False)
         if progress:
             from distributed import as_completed
             from tqdm.auto import tqdm

@@ -554,7 +554,8 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
     import numpy as np
 
     from .fitting import fit_marginal
-    from .mapreduce import fit_marginal_sums, map_reduce, merge_all, summarize
+    from .mapreduce import (SAMPLE_SIZE, fit_marginal_sums, map_reduce, merge_all,
+                            merge_inference, stats_windows, summarize)
     from .registry import get, iter_load, sniff_options
     from .reporting import report
 
@@ -572,16 +573,30 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
     opts = {**told, **opts}
     files = [str(p) for p in paths]
     results: dict = {}
+    compared = _scheduler_models(notes) if (scheduler is not None and compare) else ()
     if scheduler is not None:
         client = scheduler if hasattr(scheduler, "map") else _connect(scheduler, scheduler_timeout)
+        # --bayes/--compare: the families' statistics and a subsample of the contacts reduced
+        # on the cluster too (mapreduce.merge_inference); sampling and comparison run here
+        inf = dict(families=compared, sample=SAMPLE_SIZE if (bayes or compare) else 0,
+                   seed=SAMPLE_SEED)
         summ = map_reduce(src, files, options=opts, mu=mu, joint=joint, client=client,
-                          progress=progress)
+                          progress=progress, **(inf if not threshold_frac else {}))
         if threshold_frac:
             pn, _ = merge_all(summ)
             threshold = threshold_frac * pn.mean
             summ = map_reduce(src, files, options=opts, mu=mu, threshold=threshold, joint=joint,
-                              client=client, progress=progress)
+                              client=client, progress=progress, **inf)
         contacts = None
+        if bayes or compare:
+            notes.append(f"--scheduler with --{'bayes' if bayes else 'compare'}"
+                         + (" and --compare" if bayes and compare else "")
+                         + ": the likelihoods are the families' statistics reduced on the "
+                         "cluster (exact for maxent, exponential and the q-model; binned "
+                         "moments for Blair and Weibull, docs/compare.md); what needs the "
+                         f"contacts (the posterior predictive, LOO, the Vuong variance, the GOF "
+                         f"test) uses a uniform random subsample of at most {SAMPLE_SIZE} "
+                         f"contacts per component (seed {SAMPLE_SEED})")
     else:
         contacts = list(_bar(iter_load(src, files, **opts), progress, desc="reading",
                              unit="snapshot"))
@@ -639,7 +654,10 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
         sample = _sampler()
         for g, arr, key in _bar(todo, progress, desc="posteriors", unit="fit"):
             lab = f"{g.label} {key}"
-            f = arr[0] if key == "normal" else arr[1]
+            if arr is None:      # --scheduler: the merged statistics and subsample
+                f = _stats_window(summ, g, key)
+            else:
+                f = arr[0] if key == "normal" else arr[1]
             try:
                 idata = sample("maxent", f, threshold=threshold if key == "normal" else None,
                                progress=False, log_likelihood=False)
@@ -654,7 +672,12 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
         comparer = _comparer()
         for g, arr in _bar(todo, progress, desc="forms compared", unit="group"):
             try:
-                results[f"{g.label}: forms compared" if len(pools) > 1 else "comparison"] = comparer(arr[0])
+                if arr is None:      # --scheduler: windows of the merged statistics
+                    st, sa = merge_inference([summ[k] for k in g.members])
+                    res = comparer(stats_windows(st, sa.get("normal")), list(compared))
+                else:
+                    res = comparer(arr[0])
+                results[f"{g.label}: forms compared" if len(pools) > 1 else "comparison"] = res
             except MaxforceError as e:
                 skipped.append(f"--compare: {g.label} not compared ({getattr(e, 'reason', '')}: {e})")
     notes += skipped
@@ -675,6 +698,38 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
         _print_fit_table(results)
         print(f"\nreport: {page}")
     return results, page
+
+
+#: the seed of the subsample's keys under ``--scheduler`` (mapreduce.ForceSample)
+SAMPLE_SEED = 0
+
+
+def _scheduler_models(notes):
+    """The forms ``--compare`` compares under ``--scheduler``: the default ones with additive
+    statistics (the others need the contacts: said in ``notes``)."""
+    from . import families as _fams
+    from .comparison import DEFAULT_MODELS
+
+    keep = tuple(m for m in DEFAULT_MODELS if _fams.get(m).stats_type is not None)
+    left = [m for m in DEFAULT_MODELS if m not in keep]
+    if left:
+        notes.append(f"--compare with --scheduler: {', '.join(left)} left out (no additive "
+                     "statistics: the likelihood needs every contact)")
+    return keep
+
+
+def _stats_window(summ, g, key):
+    """The maxent family's window of a group's merged statistics of component ``key``, its
+    observations the merged subsample (``--scheduler --bayes``)."""
+    from . import families as _fams
+    from .mapreduce import merge_all, merge_inference
+
+    members = [summ[k] for k in g.members]
+    sums = merge_all(members)[0 if key == "normal" else 1]
+    _, sa = merge_inference(members)
+    sample = sa.get(key)
+    return _fams.get("maxent").window_from_stats(
+        sums, sample=None if sample is None else sample.values)
 
 
 def _usable(fit, label, flag, skipped):

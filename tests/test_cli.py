@@ -209,7 +209,9 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
         (["fit", nameless], "pass --source NAME"),
         (["fit", table, "--joint"], "pass --mu MU"),
         (["fit", table, "--scheduler-timeout", "-1", "--scheduler", "x"], "--scheduler-timeout"),
-        (["fit", table, "--bayes", "--scheduler", "tcp://127.0.0.1:1"], "--scheduler"),
+        # (--bayes with --scheduler runs on the cluster: an unreachable one is named)
+        (["fit", table, "--bayes", "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "1"],
+         "--scheduler"),
         (["fit", table, "--source", "table", "--option", "fn"], "KEY=VALUE"),
         (["fit", table, "--source", "nosuch"], "no force source named 'nosuch'"),
         (["demo", "--synthetic", "-n", "-5"], "-n -5"),

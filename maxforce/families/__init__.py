@@ -29,6 +29,10 @@ the maxent marginal (:mod:`maxforce.marginal` with its ``_*`` kernels, its stati
 fit in :mod:`maxforce.fitting`) and the joint (:mod:`maxforce.joint`, its kernels, and
 :mod:`maxforce.jointfit`) stay where they are, and their family modules import them.
 
+Each family declares its one additive statistics type (``stats_type``: :class:`MarginalSums`,
+:class:`QModelSums`, :class:`BinnedSums` or none), built from forces and merged by ``+``
+(:mod:`maxforce.families._sums`).
+
 Adding a family is one module here (it is found and imported by this package): a
 :class:`Family` subclass decorated with :func:`register` (see docs/families.md).
 """
@@ -42,10 +46,11 @@ from .base import (NESTED, FitResult, FormFit, Family, Nesting, PriorError, Wind
                    _as_forces, _check_window, _observed_cov, available, check_window, get,
                    force_natural, information_criteria, joint_normalized,
                    normalized_multipliers, register, registered, window_natural)
+from ._sums import BinnedSums, ForceHistogram, MarginalSums, interpolation_bound
 from .maxent import MaxentClosed, MaxentFamily
 from .joint import JointFamily
 from .exponential import ExponentialFamily
-from .qmodel import QModelFamily
+from .qmodel import QModelFamily, QModelSums
 from .radjai_roux import RadjaiRouxFamily
 from .blair import BlairFamily
 from .logjoint import LogJointFamily
@@ -57,7 +62,8 @@ __all__ = ["FitResult", "FormFit", "Family", "Window", "PriorError", "Nesting", 
            "check_window", "force_natural", "window_natural", "normalized_multipliers",
            "joint_normalized", "MaxentFamily", "MaxentClosed", "JointFamily",
            "ExponentialFamily", "QModelFamily", "RadjaiRouxFamily", "BlairFamily",
-           "LogJointFamily", "EdgeMixtureFamily", "EdgeMixtureFit", "BandedJointFamily"]
+           "LogJointFamily", "EdgeMixtureFamily", "EdgeMixtureFit", "BandedJointFamily",
+           "MarginalSums", "QModelSums", "BinnedSums", "ForceHistogram", "interpolation_bound"]
 
 # every other public module of the package is a family module: import it (it registers)
 _KNOWN = {"base", "maxent", "joint", "exponential", "qmodel", "radjai_roux", "blair",

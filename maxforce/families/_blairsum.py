@@ -36,11 +36,18 @@ def _logaddexp(p, q):
 
 @_jit
 def _blair_sum(x, b, c):
+    return _blair_wsum(x, np.ones(0), b, c)
+
+
+@_jit
+def _blair_wsum(x, w, b, c):
     s = 0.0
     gb = 0.0
     gc = 0.0
+    weighted = w.size > 0
     for i in range(x.size):
         xi = x[i]
+        wi = w[i] if weighted else 1.0
         u = c * xi * xi
         h = (1.0 - b) - b * math.expm1(-u)
         lh = math.log(h) if h > 0.0 else -math.inf
@@ -54,15 +61,19 @@ def _blair_sum(x, b, c):
                 lh = _logaddexp(lo, math.log(b) + lu if b > 0.0 else -math.inf)
             else:
                 lh = math.log1p(-b * math.exp(-u))
-        s += lh
-        r = math.exp(-u - lh)                   # e^{-u} / h
+        s += wi * lh
+        r = wi * math.exp(-u - lh)              # e^{-u} / h
         gb -= r
         gc += b * xi * xi * r
     return s, gb, gc
 
 
-def blair_sum(x, b, c):
-    """``(S, dS/db, dS/dc)``, ``S = sum_i log(1 - b exp(-c x_i^2))`` over a contiguous
+def blair_sum(x, b, c, w=None):
+    """``(S, dS/db, dS/dc)``, ``S = sum_i w_i log(1 - b exp(-c x_i^2))`` over a contiguous
     float64 array ``x`` (forces in the form's unit), at one ``(b, c)`` (``b <= 1``,
-    ``c > 0``); ``S = -inf`` where some ``h(x_i) = 0`` (``b = 1`` at ``x = 0``)."""
-    return _blair_sum(np.ascontiguousarray(x, dtype=np.float64), float(b), float(c))
+    ``c > 0``); ``S = -inf`` where some ``h(x_i) = 0`` (``b = 1`` at ``x = 0``). ``w``: the
+    weights (the binned moments' ``W`` at their nodes, :class:`~._sums.BinnedSums`), else 1."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    if w is None:
+        return _blair_sum(x, float(b), float(c))
+    return _blair_wsum(x, np.ascontiguousarray(w, dtype=np.float64), float(b), float(c))

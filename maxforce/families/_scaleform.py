@@ -68,6 +68,15 @@ class _ScaleForm(Family):
         shapes, s = self._split(theta, unit)
         return self.gen._logsf(x / s, *shapes)
 
+    def window_from_stats(self, s, *, unit=None, sample=None):
+        zeros = getattr(s, "zeros", None)
+        zeros = s.hist.zeros if zeros is None and hasattr(s, "hist") else zeros
+        if not self.zero_ok and s.threshold == 0 and zeros:
+            raise FitError(f"{self.name}: {zeros} force(s) are exactly 0, where this form's "
+                           "density is 0 or infinite; drop them or set a threshold > 0",
+                           reason="zeros", count=int(zeros))
+        return super().window_from_stats(s, unit=unit, sample=sample)
+
     def window(self, data, threshold=None, upper=None, unit=None):
         win = super().window(data, threshold, upper, unit)
         if not self.zero_ok and win.threshold == 0 and (win.x == 0).any():
@@ -119,7 +128,8 @@ class _ScaleForm(Family):
         """The bootstrap's refit (:meth:`Family.mle <maxforce.families.Family.mle>`):
         BFGS on the log-likelihood from the warm ``starts`` and the form's own starting
         points, the best (:func:`~maxforce.families.base.refit_quasi_newton`)."""
-        return refit_quasi_newton(self, win, list(starts) + list(self._starts(win)))
+        w = self.binned_view(win) or win     # binned moments where the form has them and n is large
+        return refit_quasi_newton(self, w, list(starts) + list(self._starts(w)))
 
     def rescaled(self, theta, factor):
         """The same law for the forces divided by ``factor``: the scale divided (the shapes
@@ -168,7 +178,8 @@ class _ScaleForm(Family):
             unit = check_real(unit, self.name, "unit", lo=0.0, lo_open=True, hi=math.inf,
                               hi_open=True)
         x, n_masked = (win.x, 0) if win is not None else forces_of(data, self.which, self.name)
-        p = _pow2_of_max(x)
+        # (a window of statistics is fitted in its own unit: its x is only a subsample)
+        p = _pow2_of_max(x) if win is None or win.complete else 1.0
         if p == 1.0:
             return super().fit(data, threshold, upper, unit=unit, profile=profile)
         if win is not None:
@@ -189,7 +200,7 @@ class _ScaleForm(Family):
     def refit(self, win, fit, *, rounds=1, seed=0):
         """:meth:`Family.refit <maxforce.families.Family.refit>` in the power-of-two unit of
         :meth:`fit`."""
-        p = _pow2_of_max(win.x)
+        p = _pow2_of_max(win.x) if win.complete else 1.0
         if p == 1.0:
             return super().refit(win, fit, rounds=rounds, seed=seed)
         theta = np.array(fit.theta, dtype=float)

@@ -242,7 +242,12 @@ class FormFit(FitResult):
 class Window:
     """The observations a family scores: ``x`` in ``[threshold, upper)`` (force units;
     the joint: rows ``(fn, ft)`` with ``fn >= threshold``), ``unit`` the fixed force unit,
-    ``n_excluded`` the observations outside, ``cache`` the one-pass statistics."""
+    ``n_excluded`` the observations outside, ``cache`` the one-pass statistics (the family's
+    additive statistics, :attr:`Family.stats_type`, under ``"sums"``).
+
+    ``count``: the observations the statistics summarize when ``x`` does not hold them all
+    (a window of merged statistics, :meth:`Family.window_from_stats`: ``x`` is empty or a
+    uniform subsample of them); ``None``: ``x`` is the window's data."""
 
     x: np.ndarray
     threshold: float
@@ -250,10 +255,16 @@ class Window:
     unit: object
     n_excluded: int
     cache: dict = field(default_factory=dict, compare=False)
+    count: int | None = field(default=None, kw_only=True)
 
     @property
     def n(self) -> int:
-        return int(self.x.shape[0])
+        return int(self.x.shape[0]) if self.count is None else int(self.count)
+
+    @property
+    def complete(self) -> bool:
+        """``x`` holds every observation of the window (not a window of statistics)."""
+        return self.count is None or self.count == self.x.shape[0]
 
     def subset(self, idx) -> "Window":
         """The window of observations ``idx`` only (a subsample, :mod:`maxforce.loo`): ``x``
@@ -261,7 +272,7 @@ class Window:
         ``idx``; the window's limits, unit and the other cached numbers are kept, so a
         family's ``pointwise`` on it gives those columns of ``pointwise`` on the whole."""
         idx = np.asarray(idx, dtype=np.int64)
-        n = self.n
+        n = int(self.x.shape[0])
         cache = {k: (v[idx] if isinstance(v, np.ndarray) and v.ndim and v.shape[0] == n else v)
                  for k, v in self.cache.items()}
         return Window(self.x[idx], self.threshold, self.upper, self.unit, self.n_excluded, cache)
@@ -410,6 +421,14 @@ class Family:
     face_advice: dict = {}
     #: the calibration study's prior (``{name: frozen distribution}``, ``unit = 1``) or None
     sbc_prior = None
+    #: the family's additive statistics (:mod:`maxforce.families._sums`; ``Type.of(x,
+    #: threshold=, upper=)``, merged by ``+``): what its window caches (``cache["sums"]``),
+    #: its fits and refits use and :mod:`maxforce.mapreduce` reduces; ``None`` where the
+    #: family has none (its likelihood needs the observations)
+    stats_type = None
+    #: the statistics are exact (sufficient); ``False``: binned moments whose likelihood is
+    #: accurate to :func:`~maxforce.families._sums.interpolation_bound` per observation
+    stats_exact = True
 
     # -- parameters --------------------------------------------------------------------
     @property
@@ -473,6 +492,59 @@ class Family:
     def _prepare(self, win):
         """One pass over the window: fill ``win.cache`` (sufficient statistics)."""
 
+    # -- additive statistics -----------------------------------------------------------
+    def stats_of(self, data, threshold=None, upper=None):
+        """The family's additive statistics (:attr:`stats_type`) of the forces in
+        ``[threshold, upper)`` of ``data``; they sum (``+``) across parts of a sample to those
+        of the whole. An :class:`~maxforce.errors.ArgumentError` for a family with none."""
+        if self.stats_type is None:
+            raise ArgumentError(self.name, "stats_type", None, "a family with additive statistics",
+                                message=f"{self.name}: the family has no additive statistics "
+                                        "(its likelihood needs the observations)")
+        x, _ = forces_of(data, self.which, self.name)
+        return self.stats_type.of(x, threshold=threshold, upper=upper, what=self.name)
+
+    def sums(self, win):
+        """The window's additive statistics (``win.cache["sums"]``, built on first use from
+        the window's forces)."""
+        s = win.cache.get("sums")
+        if s is None:
+            if self.stats_type is None or not win.complete:
+                raise ArgumentError(self.name, "window", "<window>", "a window with statistics",
+                                    message=f"{self.name}: this window holds no statistics of "
+                                            "the family")
+            s = self.stats_type._inside(np.asarray(win.x, dtype=float), win.threshold,
+                                        win.upper, 0)
+            win.cache["sums"] = s
+        return s
+
+    def _use_stats(self, win, s):
+        """Fill ``win.cache`` with what the likelihood reads from statistics ``s``."""
+
+    def window_from_stats(self, s, *, unit=None, sample=None):
+        """A window of merged statistics ``s`` (:attr:`stats_type`: e.g. reduced on a
+        cluster by :mod:`maxforce.mapreduce`): its likelihood, fits and refits from ``s``
+        alone (``n = s.n``); ``sample``, a uniform random subsample of the window's forces,
+        is its ``x`` (what needs observations: starting points, LOO, the GOF), else none.
+        ``unit``: as :meth:`window` (default the mean force of ``s``)."""
+        if self.stats_type is None or not isinstance(s, self.stats_type):
+            raise ArgumentError(self.name, "stats", type(s).__name__,
+                                f"{getattr(self.stats_type, '__name__', 'no statistics')} of this family")
+        check_count(s.n, s.threshold, s.upper, self.name, 3)
+        mean = float(s.force_mean)
+        if unit is None and not mean > 0:
+            raise FitError(f"{self.name}: every force in the window is 0; no scale",
+                           reason="constant", n=int(s.n))
+        unit = check_unit(unit, self.name, mean)
+        x = np.empty(0) if sample is None else np.asarray(sample, dtype=float).ravel()
+        if x.size and ((x < s.threshold) | (x >= s.upper)).any():
+            raise ArgumentError(self.name, "sample", "<array>", "forces inside the window")
+        win = Window(x=x, threshold=float(s.threshold), upper=float(s.upper), unit=float(unit),
+                     n_excluded=int(s.n_excluded), count=int(s.n))
+        win.cache["sums"] = s
+        self._use_stats(win, s)
+        return win
+
     # -- densities ---------------------------------------------------------------------
     def log_mass(self, theta, t, u, unit=1.0):
         """``log(S(t) - S(u))``: the model's probability of the window."""
@@ -505,9 +577,49 @@ class Family:
         return np.where(ok[..., None], lp, -np.inf)
 
     def loglike(self, theta, win):
-        """Total log-likelihood at rows of ``theta`` (``-inf`` outside the domain)."""
+        """Total log-likelihood at rows of ``theta`` (``-inf`` outside the domain); on a
+        window of statistics (not :attr:`Window.complete`) from them
+        (:meth:`binned_loglike`)."""
+        if not win.complete:
+            return self.binned_loglike(theta, win)
         ll = self.pointwise(theta, win).sum(axis=-1)
         return np.where(np.isnan(ll), -np.inf, ll)
+
+    def binned_loglike(self, theta, win):
+        """The log-likelihood from the window's binned moments
+        (:class:`~maxforce.families._sums.BinnedSums`, ``win.cache["sums"]``): ``sum_{b,j}
+        W[b, j] log p(x_{b,j}) - n log`` of the window's mass, O(bins) per row of ``theta``,
+        within :func:`~maxforce.families._sums.interpolation_bound` per observation of the
+        exact sum for each unit of a ``log x`` term of ``log p`` (exact for its terms
+        polynomial of degree ``<= K`` in ``x``)."""
+        s = self.sums(win)
+        theta = np.asarray(theta, dtype=float)
+        ok = self.in_domain(theta)
+        th = np.where(ok[..., None], theta, self._safe(win))
+        with np.errstate(all="ignore"):
+            def lp(x):
+                return self._logpdf_full(x, th[..., None, :], win.unit)
+            zero = lp(np.zeros(1))[..., 0] if s.hist.zeros else None
+            ll = s.logsum(lp, zero=zero) - s.n * self.log_mass(th, win.threshold, win.upper,
+                                                               win.unit)
+        return np.where(ok & ~np.isnan(ll), ll, -np.inf)
+
+    def binned_view(self, win):
+        """The window as its binned moments (a window of statistics, ``x`` empty) where the
+        family's statistics are binned (``stats_exact`` false) and that is cheaper: ``n`` at
+        least :data:`~maxforce.families._sums.BINNED_MIN_RATIO` times the nodes an
+        evaluation visits; else ``None`` (the exact O(n) sum). What the parametric
+        bootstrap's and the GOF's refits (:meth:`mle`) run on."""
+        from ._sums import BINNED_MIN_RATIO
+        if self.stats_exact or self.stats_type is None or not win.complete:
+            return None
+        if win.n < BINNED_MIN_RATIO * 64:
+            return None
+        s = self.sums(win)
+        if win.n < BINNED_MIN_RATIO * s.nodes_count:
+            return None
+        return Window(x=np.empty(0), threshold=win.threshold, upper=win.upper, unit=win.unit,
+                      n_excluded=win.n_excluded, cache={"sums": s}, count=win.n)
 
     def vectorized_loglike(self, win):
         """The total log-likelihood of all walkers at once: a function ``theta (m, k) ->

@@ -23,6 +23,7 @@ from scipy import stats
 from ..marginal import maxent_marginal
 from ._blairsum import blair_sum
 from ._scaleform import _ScaleForm, _lognorm
+from ._sums import BinnedSums
 from ._shapes import _CheckedFreeze, _check_shapes
 from .base import Nesting, register
 
@@ -285,7 +286,8 @@ class BlairFamily(_ScaleForm):
     """Blair et al. (the paper's Eq. 4) in ``x = F/unit`` (``unit`` fixed, by default the
     window's mean force: the paper's mean-normalized forces), parameters ``b, c, d``;
     ``a`` is the normalizer. No sufficient statistics: the likelihood is a sum over the
-    data (O(n) per parameter set)."""
+    data (O(n) per parameter set); the bootstrap's and the GOF's refits of a large window
+    run on its binned moments (:meth:`~maxforce.families.Family.binned_view`, O(bins))."""
 
     name = "blair"
     gen = blair
@@ -294,6 +296,9 @@ class BlairFamily(_ScaleForm):
     bounds = ((-math.inf, 1.0), (0.0, math.inf), (0.0, math.inf))
     description = "Blair et al.: (1 - b exp(-c x^2)) exp(-d x) (Eq. 4)"
     contains = {"exponential": Nesting(2, "non-regular", "b = 0 (c not identified)")}
+    #: no sufficient statistics: binned moments, the refits' likelihood in O(bins)
+    stats_type = BinnedSums
+    stats_exact = False
 
     def in_domain(self, theta):
         theta = np.asarray(theta, dtype=float)
@@ -309,16 +314,27 @@ class BlairFamily(_ScaleForm):
         the numerics of the reported likelihood), ``d sum x`` from the window's cached sum,
         and the O(1) rest (``-n log Z - n log unit - n log`` of the window's mass) with its
         gradient by central differences (steps ``1e-6`` relative; backward in ``b`` at the
-        face ``b = 1``)."""
+        face ``b = 1``). On a window of binned moments (:meth:`binned_view`) the same sums
+        over the bins' nodes weighted by ``W``: O(bins)."""
         theta = np.asarray(theta, dtype=float)
         if not bool(self.in_domain(theta)):
             return -math.inf, None
         c = win.cache
-        if "blair_x" not in c:
+        if "blair_x" not in c and win.complete:
             c["blair_x"] = np.ascontiguousarray(win.x / win.unit, dtype=np.float64)
             c["blair_sx"] = float(c["blair_x"].sum())
+            c["blair_w"] = None
+        elif "blair_x" not in c:
+            # binned moments (a window of statistics): the same sums over the bins' nodes
+            # weighted by W (O(bins)), the zeros as a node at 0; sum x exactly (linear)
+            st = self.sums(win)
+            nodes, W = st.occupied()
+            z = [0.0] if st.hist.zeros else []
+            c["blair_x"] = np.ascontiguousarray(np.r_[nodes.ravel() / win.unit, z])
+            c["blair_w"] = np.ascontiguousarray(np.r_[W.ravel(), [float(st.hist.zeros)] * len(z)])
+            c["blair_sx"] = float(st.total) / win.unit
         b, cc, d = (float(v) for v in theta)
-        s, gb, gc = blair_sum(c["blair_x"], b, cc)
+        s, gb, gc = blair_sum(c["blair_x"], b, cc, c["blair_w"])
         n = win.n
         h = 1e-6 * np.abs(theta)            # c, d > 0: relative steps (log Z ~ log c at b = 1)
         h[0] = 1e-6 * max(abs(b), 1e-2)

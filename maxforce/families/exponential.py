@@ -15,6 +15,7 @@ import numpy as np
 from scipy import stats
 
 from ._scaleform import _ScaleForm
+from ._sums import MarginalSums
 from .base import register
 
 __all__ = ["exponential", "ExponentialFamily"]
@@ -42,8 +43,16 @@ class ExponentialFamily(_ScaleForm):
     def _logsf_full(self, x, theta, unit):
         return -x / np.asarray(theta, dtype=float)[..., 0]
 
+    #: the additive statistics (``sum F = n (mean + t)`` is sufficient)
+    stats_type = MarginalSums
+
     def _prepare(self, win):
-        win.cache["sum"] = float(win.x.sum())
+        s = MarginalSums._inside(np.asarray(win.x, dtype=float), win.threshold, win.upper, 0)
+        win.cache["sums"] = s
+        self._use_stats(win, s)
+
+    def _use_stats(self, win, s):
+        win.cache["sum"] = float(s.total)
 
     def loglike(self, theta, win):
         s = np.asarray(theta, dtype=float)[..., 0]

@@ -25,6 +25,7 @@ from ..errors import FitError
 # the two is imported first (``import maxforce`` is lazy) the other finds it
 from .. import fitting as _fitting
 from .._radial import radial
+from ._sums import MarginalSums
 from ..marginal import maxent_marginal
 from .base import (OPTIMUM_LLTOL, Family, FormFit, Nesting, Window, _as_forces, check_limits,
                    forces_of, information_criteria, normalized_multipliers, register)
@@ -68,17 +69,28 @@ class MaxentFamily(Family):
         la, lb = theta[..., 0], theta[..., 1]
         return np.isfinite(la) & np.isfinite(lb) & ((lb > 0) | ((lb == 0) & (la > 0)))
 
+    #: the additive statistics: ``n``, the mean and the squared deviations of ``F - t``
+    stats_type = MarginalSums
+
     def _prepare(self, win):
-        g = win.x - win.threshold
-        gu = float(g.mean()) if g.mean() > 0 else 1.0
-        gg = g / gu
-        win.cache["stats"] = MarginalStats(n=win.n, m1=float(gg.mean()),
-                                           m2=float(np.dot(gg, gg)) / win.n, unit=gu,
+        s = MarginalSums._inside(np.asarray(win.x, dtype=float), win.threshold, win.upper, 0)
+        win.cache["sums"] = s
+        self._use_stats(win, s)
+
+    def _use_stats(self, win, s):
+        """``cache["stats"]``: the :class:`~maxforce.fitting.MarginalStats` of ``G = (F -
+        t)/gu`` in the unit ``gu`` of the statistics' mean (``m1 = 1``, ``m2 = 1 +`` the
+        variance over ``gu^2``), and of the window itself (``unit_stats``)."""
+        gu = s.mean if s.mean > 0 else 1.0
+        m1 = s.mean / gu
+        m2 = m1 * m1 + s.rel_m2 / s.n if s.n else 0.0     # (scale-free: no square of gu)
+        win.cache["stats"] = MarginalStats(n=s.n, m1=m1, m2=m2, unit=gu,
                                            threshold=win.threshold, upper=win.upper)
         L = (win.upper - win.threshold) / gu
         win.cache["unit_stats"] = MarginalStats(n=1, m1=0.0, m2=0.0, unit=1.0, threshold=0.0,
                                                 upper=L)
-        win.cache["g"] = gg
+        # the observations' G (pointwise; on a window of statistics its subsample's)
+        win.cache["g"] = (np.asarray(win.x, dtype=float) - win.threshold) / gu
 
     # (every map below in ratios of units, never a square of one: forces at 1e200 or 1e-200
     # gave unit**2 = inf or 0, a ZeroDivisionError in force_natural)
@@ -183,6 +195,15 @@ class MaxentFamily(Family):
         """:func:`~maxforce.fit_marginal` (exact moment matching or Newton on the window);
         ``profile`` is for :class:`MaxentClosed`'s face (an interior fit's errors are the
         observed information)."""
+        if isinstance(data, Window) and not data.complete:
+            # a window of merged statistics: the fit of fit_marginal_sums (the same moment
+            # equations fit_marginal solves after its pass over the data)
+            s = data.cache["sums"]
+            return _fitting.fit_window_moments(
+                s.n, s.mean, s.rel_m2 / s.n * s.mean * s.mean, s.n_excluded, s.threshold, s.upper,
+                threshold=data.threshold or None,
+                upper=data.upper if math.isfinite(data.upper) else None,
+                who=self.name, how="moment matching (exact MLE) on merged statistics")
         if isinstance(data, Window):
             # the raw forces, so that the power-of-two unit (from the largest force) is
             # fit_marginal's own and the fit is bit-equal to it
@@ -272,8 +293,7 @@ def maxent_face(fam, win):
     def nll(la):
         return -float(fam.loglike(np.array([la, 0.0]), win))
 
-    g = win.x - win.threshold
-    la0 = win.unit / max(float(g.mean()), 1e-300)
+    la0 = win.unit / max(float(fam.sums(win).mean), 1e-300)   # the mean of F - t
     r = optimize.minimize_scalar(nll, bracket=(0.5 * la0, la0), tol=1e-12)
     return np.array([float(r.x), 0.0])
 

@@ -7,7 +7,9 @@ S. Roy, *Force Distributions in Frictional Granular Media*.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
+from dataclasses import dataclass
 
 import numba
 import numpy as np
@@ -15,10 +17,11 @@ from scipy import special as sc
 from scipy import stats
 
 from ._scaleform import _ScaleForm, _lognorm
+from ._sums import _same_window, _window_of
 from ._shapes import _CheckedFreeze, _check_shapes
 from .base import Nesting, register
 
-__all__ = ["qmodel", "qmodel_gen", "QModelFamily"]
+__all__ = ["qmodel", "qmodel_gen", "QModelFamily", "QModelSums"]
 
 
 # --------------------------------------------------------------------------- q-model
@@ -263,6 +266,92 @@ def _rows_core(theta, n, m, S1, U, sumlog):
     return out
 
 
+def _L(v_minus_1):
+    """``L(v) = log v - v + 1`` of ``v = 1 + (v - 1)``, cancellation-free near ``v = 1``."""
+    t = float(v_minus_1)
+    return float(_log1pmx(t)) if abs(t) < 0.5 else math.log1p(t) - t
+
+
+@dataclass(frozen=True, eq=False)
+class QModelSums:
+    r"""The q-model's additive statistics of the forces in a window ``[threshold, upper)``,
+    about their mean ``m`` (cancellation-free for any ``k``; the raw sums ``sum log x``,
+    ``sum x`` cancel to 1 part in ``k``: the log-likelihood at ``k = 1e24`` was off by 9e8):
+    ``n``, ``mean`` ``m``, ``S1 = sum L(x/m)`` with ``L(v) = log v - v + 1``, ``U = sum (x -
+    m)/m`` (0 to rounding), ``sumlog = sum log x``, ``m2`` the sum of squared deviations in
+    units of ``m**2`` (scale-free; the starting point), ``zeros`` forces equal to 0,
+    ``n_excluded`` outside.
+
+    Then ``sum L(x/s) = S1 + n L(m/s) + (1 - m/s) U`` for any ``s``, and two parts merge
+    (Chan-style) about their merged mean ``m``: ``S1 = sum_p S1_p + n_p L(m_p/m) + (1 -
+    m_p/m) U_p``, ``U = sum_p n_p (m_p - m)/m + (m_p/m) U_p``.
+    """
+
+    n: int = 0
+    mean: float = 0.0
+    S1: float = 0.0
+    U: float = 0.0
+    sumlog: float = 0.0
+    m2: float = 0.0
+    zeros: int = 0
+    n_excluded: int = 0
+    threshold: float = 0.0
+    upper: float = math.inf
+
+    @classmethod
+    def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "QModelSums":
+        """The statistics of ``forces`` (magnitudes: finite and ``>= 0``, else FitError)."""
+        x = np.asarray(forces, dtype=float).ravel()
+        t, u, w, n_ex = _window_of(x, threshold, upper, what)
+        return cls._inside(w, t, u, n_ex)
+
+    @classmethod
+    def _inside(cls, x, t, u, n_ex):
+        n = int(x.size)
+        if not n:
+            return cls(0, 0.0, 0.0, 0.0, 0.0, 0.0, 0, n_ex, t, u)
+        m = float(x.mean())
+        with np.errstate(divide="ignore", invalid="ignore"):
+            v = x / m
+            near = np.abs(v - 1.0) < 0.5
+            L = np.where(near, _log1pmx(np.where(near, (x - m) / m, 0.0)), np.log(v) - v + 1.0)
+            sumlog = float(np.log(x).sum())
+        r = (x - m) / m if m > 0 else x
+        return cls(n, m, float(L.sum()), float(r.sum()), sumlog, float(r @ r) if m > 0 else 0.0,
+                   int((x == 0).sum()), n_ex, t, u)
+
+    @property
+    def total(self) -> float:
+        """``sum F``."""
+        return self.n * self.mean + self.mean * self.U
+
+    @property
+    def force_mean(self) -> float:
+        return self.mean
+
+    def __add__(self, o: "QModelSums") -> "QModelSums":
+        if not isinstance(o, QModelSums):
+            return NotImplemented
+        _same_window(self, o, "q-model statistics")
+        exc = self.n_excluded + o.n_excluded
+        if o.n == 0 or self.n == 0:
+            a = self if o.n == 0 else o
+            return dataclasses.replace(a, n_excluded=exc)
+        n = self.n + o.n
+        delta = o.mean - self.mean
+        m = self.mean + delta * (o.n / n)
+        S1 = U = 0.0
+        for p in (self, o):
+            r1 = (p.mean - m) / m                 # m_p/m - 1
+            S1 += p.S1 + p.n * _L(r1) - r1 * p.U
+            U += p.n * r1 + (1.0 + r1) * p.U
+        ra, rb, dr = self.mean / m, o.mean / m, delta / m      # (in units of the means)
+        m2 = self.m2 * ra * ra + o.m2 * rb * rb + dr * dr * (self.n * o.n / n)
+        return QModelSums(n, m, S1, U, self.sumlog + o.sumlog, m2, self.zeros + o.zeros, exc,
+                          self.threshold, self.upper)
+
+
+
 @register("q-model", aliases=("qmodel", "q_model"))
 class QModelFamily(_ScaleForm):
     """The q-model (the paper's Eq. 3), ``k`` and ``scale`` (its mean force). Sufficient
@@ -280,21 +369,17 @@ class QModelFamily(_ScaleForm):
     contains = {"exponential": Nesting(1, "regular", "k = 1")}
     sbc_prior = {"k": stats.lognorm(s=0.5, scale=2.0), "scale": stats.lognorm(s=0.3, scale=1.0)}
 
+    #: the additive statistics about the window's mean (:class:`QModelSums`)
+    stats_type = QModelSums
+
     def _prepare(self, win):
-        # sufficient statistics about the window's mean m, cancellation-free for any k:
-        # sum_i L(x_i/s) = S1 + n L(m/s) + (1 - m/s) U with L(v) = log v - v + 1,
-        # S1 = sum_i L(x_i/m), U = sum_i (x_i - m)/m (k L is the density's k-dependent part;
-        # the raw sums sum log x, sum x cancel to 1 part in k: the log-likelihood at
-        # k = 1e24 was off by 9e8)
-        x = win.x
-        m = float(x.mean())
-        with np.errstate(divide="ignore", invalid="ignore"):
-            v = x / m
-            near = np.abs(v - 1.0) < 0.5
-            L = np.where(near, _log1pmx(np.where(near, (x - m) / m, 0.0)), np.log(v) - v + 1.0)
-            win.cache["sumlog"] = float(np.log(x).sum())
-        win.cache.update(m=m, S1=float(L.sum()), U=float(((x - m) / m).sum()),
-                         sum=float(x.sum()))
+        s = QModelSums._inside(np.asarray(win.x, dtype=float), win.threshold, win.upper, 0)
+        win.cache["sums"] = s
+        self._use_stats(win, s)
+
+    def _use_stats(self, win, s):
+        win.cache.update(m=s.mean, S1=s.S1, U=s.U, sumlog=s.sumlog, sum=s.total,
+                         var=s.m2 / s.n if s.n else 0.0)
 
     def loglike(self, theta, win):
         theta = np.asarray(theta, dtype=float)
@@ -356,11 +441,15 @@ class QModelFamily(_ScaleForm):
 
     def _starts(self, win):
         # moments of x / m (m the mean): m^2 / var overflows for forces beyond 1e154
-        m = float(win.x.mean())
-        v = float((win.x / m).var())
+        if win.complete:
+            m = float(win.x.mean())
+            v = float((win.x / m).var())
+        else:      # a window of statistics: the same moments from them
+            m, v = win.cache["m"], win.cache["var"]
         return [np.array([max(1.0 / v, 0.05) if v > 0 else 1e6, m])]
 
     def default_prior(self, win):
         """``k ~ LogNormal(median 2, sigma 1)`` (Thornton's range k = 1 to 12 inside 95%),
         ``scale ~ LogNormal(median = unit, sigma = 1)``."""
         return {"k": _lognorm(2.0, 1.0), "scale": self._scale_prior(win)}
+

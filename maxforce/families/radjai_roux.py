@@ -132,6 +132,9 @@ class RadjaiRouxFamily(_ScaleForm):
     vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "Radjai-Roux: x^alpha below the break, exp(beta (1 - x)) above (Eqs. 1-2)"
     contains = {"exponential": Nesting(2, "non-regular", "scale -> 0 at fixed beta/scale")}
+    #: no additive statistics of fixed size: the break moves with ``scale``, so the
+    #: likelihood needs the sorted forces (the order statistics) and their cumulative sums
+    stats_type = None
 
     def _prepare(self, win):
         xs = np.sort(win.x)

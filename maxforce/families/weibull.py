@@ -11,7 +11,9 @@ Hentschel, I. Procaccia and S. Roy, *Force Distributions in Frictional Granular 
 lists; Weibull tails appear in fits of force networks of compressed emulsions and foams.
 
 No sufficient statistics of fixed size (``sum F^k`` depends on ``k``): the likelihood is the
-generic sum over the window, O(n) per parameter set.
+generic sum over the window, O(n) per parameter set; its statistics are binned moments
+(:class:`~maxforce.families._sums.BinnedSums`), on which the bootstrap's and the GOF's refits
+run in O(bins) where ``n`` is large, at the accuracy docs/compare.md states.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ import numpy as np
 from scipy import stats
 
 from ._scaleform import _ScaleForm, _lognorm
+from ._sums import BinnedSums
 from .base import Nesting, register
 
 __all__ = ["weibull", "WeibullFamily"]
@@ -42,11 +45,41 @@ class WeibullFamily(_ScaleForm):
     vector_rvs = True     # its _rvs broadcasts over arrays of shapes (rvs_many)
     description = "the Weibull law (k/s) (F/s)^(k-1) exp(-(F/s)^k)"
     contains = {"exponential": Nesting(1, "regular", "k = 1")}
+    #: binned moments (``sum F^k`` depends on ``k``): the refits' likelihood in O(bins)
+    stats_type = BinnedSums
+    stats_exact = False
 
     def _starts(self, win):
         # the exponential (k = 1) at the window's mean, and a narrower and a wider law
-        m = float(win.x.mean())
+        m = float(win.x.mean()) if win.complete else float(self.sums(win).force_mean)
         return [np.array([1.0, m]), np.array([2.0, m]), np.array([0.6, m])]
+
+    def loglike_score(self, theta, win):
+        """``(log L, gradient)`` for the refits. On a window of binned moments without a
+        threshold or an upper limit, in closed form over the bins' nodes ``x`` weighted by
+        ``W`` (O(bins)): with ``v = x/s``, ``log p = log k - log s + (k - 1) log v - v^k``,
+        ``d/dk = 1/k + log v - v^k log v``, ``d/ds = (k/s)(v^k - 1)``; else the generic one."""
+        theta = np.asarray(theta, dtype=float)
+        if win.complete or win.threshold > 0 or math.isfinite(win.upper):
+            return super().loglike_score(theta, win)
+        if not bool(self.in_domain(theta)):
+            return -math.inf, None
+        st = self.sums(win)
+        c = win.cache
+        if "weibull_nodes" not in c:
+            nodes, W = st.occupied()
+            c["weibull_nodes"], c["weibull_w"] = nodes.ravel(), W.ravel()
+        k, s = float(theta[0]), float(theta[1])
+        with np.errstate(all="ignore"):
+            lv = np.log(c["weibull_nodes"] / s)
+            vk = np.exp(k * lv)
+            w = c["weibull_w"]
+            ll = st.n * (math.log(k) - math.log(s)) + float(w @ ((k - 1.0) * lv - vk))
+            gk = st.n / k + float(w @ (lv - vk * lv))
+            gs = (k / s) * (float(w @ vk) - st.n)
+        if not math.isfinite(ll):
+            return -math.inf, None
+        return ll, np.array([gk, gs])
 
     def default_prior(self, win):
         """``k ~ LogNormal(median 1, sigma 1)`` (from a divergent density at 0, ``k < 1``,
