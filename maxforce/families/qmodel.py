@@ -436,7 +436,7 @@ class QModelFamily(_ScaleForm):
         Lr = float(_log1pmx(r - 1.0)) if abs(r - 1.0) < 0.5 else math.log(r) - r + 1.0
         sum_l = c["S1"] + n * Lr + (1.0 - r) * c["U"]
         gk = n * (math.log(k) - float(sc.digamma(k))) + sum_l
-        gs = -k * (c["m"] / (s * s)) * (n * (1.0 / r - 1.0) - c["U"])
+        gs = -k * (r / s) * (n * (1.0 / r - 1.0) - c["U"])     # (m/s^2 as r/s: s*s underflowed at 1e-180)
         return ll, np.array([gk, gs])
 
     def _starts(self, win):
