@@ -1,6 +1,8 @@
 """The recovery study table of docs/compare.md.
 
-    python benchmarks/compare_recovery.py [repetitions] [seed]     # default 100, 2026
+    python benchmarks/compare_recovery.py [repetitions] [seed] [--no-cost]   # default 100, 2026
+
+(``--no-cost``: skip the bootstrap's cost measurement before the study.)
 
 Data from each true form (n = 2000; the maxent marginal at the paper's fit
 ``lambda_n = -0.65, lambda_nn = 0.58``, every other form at its maximum-likelihood
@@ -34,16 +36,17 @@ def _cost(truths):
     return min(t[0]), t[BOOTSTRAP][0], c
 
 
-def main(reps=100, seed=2026):
+def main(reps=100, seed=2026, cost=True):
     t0 = time.perf_counter()
     truths = paper_truths()
     for k, d in truths.items():
         print(f"- {k}: shapes {tuple(round(float(v), 4) for v in d.args)}, "
               f"scale {float(d.kwds.get('scale', 1.0)):.4f}")
-    t_off, t_on, _ = _cost(truths)
-    print(f"\ncompare(x, loo=False), n = 2000, five forms: {t_off:.2f} s with bootstrap=0, "
-          f"{t_on:.1f} s with bootstrap={BOOTSTRAP} ({(t_on - t_off) / BOOTSTRAP:.2f} s per "
-          "replicate)")
+    if cost:
+        t_off, t_on, _ = _cost(truths)
+        print(f"\ncompare(x, loo=False), n = 2000, five forms: {t_off:.2f} s with bootstrap=0, "
+              f"{t_on:.1f} s with bootstrap={BOOTSTRAP} ({(t_on - t_off) / BOOTSTRAP:.2f} s per "
+              "replicate)")
     rows = recovery(truths, n=2000, repetitions=reps, seed=seed)
     print(f"\n{reps} repetitions per true form, n = 2000, seed {seed}; "
           f"{time.perf_counter() - t0:.0f} s on "
@@ -70,4 +73,5 @@ def main(reps=100, seed=2026):
 
 
 if __name__ == "__main__":
-    sys.exit(main(*(int(a) for a in sys.argv[1:3])))
+    args = [a for a in sys.argv[1:] if a != "--no-cost"]
+    sys.exit(main(*(int(a) for a in args[:2]), cost="--no-cost" not in sys.argv))
