@@ -7,6 +7,9 @@ posterior sampled to 50 autocorrelation times (``steps="auto"``), ranks of the t
 ECDF difference of the fractional ranks with 99% simultaneous bands). Usage::
 
     python benchmarks/sbc.py [simulations] [family ...]
+
+A run of other than the full 200 simulations writes its results and figures under names
+ending in ``_<simulations>`` (``sbc_results_maxent_40.json``), beside the full run's.
 """
 from __future__ import annotations
 
@@ -47,6 +50,7 @@ def main():
     print("\n| family | n | threshold | simulations | parameter | chi2 p (10 bins) | ECDF in 99% band "
           "| 90% interval coverage | steps | median tau (steps) | wall time (s) |\n|---|---|---|---|---|---|---|---|---|---|---|")
     out = {}
+    tag = "" if sims == 200 else f"_{sims}"
     for name in names:
         t0 = time.perf_counter()
         r = run(name, sims)
@@ -63,14 +67,14 @@ def main():
         axes[0].figure.suptitle(f"SBC, {name}: {sims} simulations, n = {n}, 99 draws ({machine})",
                                 fontsize=8)
         axes[0].figure.tight_layout()
-        axes[0].figure.savefig(FIG / f"sbc_{name.replace('-', '')}.png", dpi=110)
+        axes[0].figure.savefig(FIG / f"sbc_{name.replace('-', '')}{tag}.png", dpi=110)
         plt.close("all")
         out[name] = dict(names=list(r.names), chi2_p=r.chi2_p.tolist(), band_ok=r.band_ok.tolist(),
                          coverage=r.coverage.tolist(), wall_time=wall, simulations=sims,
                          flagged=r.flagged(), machine=machine, ranks=r.ranks.tolist(),
                          tau_max=r.tau_max.tolist())
         sys.stdout.flush()
-        (HERE / f"sbc_results_{name.replace('-', '')}.json").write_text(json.dumps(out[name], indent=1))
+        (HERE / f"sbc_results_{name.replace('-', '')}{tag}.json").write_text(json.dumps(out[name], indent=1))
 
 
 if __name__ == "__main__":

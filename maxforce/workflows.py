@@ -232,7 +232,8 @@ def scene_demo(scene=None, out: str | None = "maxforce-demo", quiet: bool = Fals
         if not quiet:
             _print_scene_table(scene, ens, table, grouping)
         if out:
-            page = _scene_report(scene, ens, table, out, progress, quick, grouping, phase)
+            page = _scene_report(scene, ens, table, out, progress, quick, grouping, phase,
+                                 executor=executor)
             _say(quiet, f"\nwrote {page}")
         phase.summary()
     return ens, table
@@ -318,10 +319,52 @@ def _with_notes(summary, notes):
     return replace(summary, provenance=prov)
 
 
-def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, phase=None):
+def _posterior(fn):
+    """The demo's posterior of the maxent marginal of normal forces ``fn`` (a worker's task)."""
+    return _sampler()("maxent", fn, progress=False, log_likelihood=False)
+
+
+@contextlib.contextmanager
+def _report_pool(executor):
+    """The executor of the report's posteriors and of the comparison's bootstrap replicates:
+    ``executor`` (the simulation's; a dask ``Client`` through ``get_executor()``) or, on a
+    machine with more than one core, a process pool of one worker per core, shut down at the
+    end (its workers end with this process, :func:`maxforce.ensemble._end_with_parent`);
+    ``None`` on one core. The results do not depend on it: the comparison's replicates are
+    drawn here in order (:func:`maxforce.compare`'s ``executor``), each posterior is its own
+    task."""
+    import concurrent.futures as cf
+    import os
+
+    if executor is not None:
+        if hasattr(executor, "get_executor") and not isinstance(executor, cf.Executor):
+            executor = executor.get_executor()
+        yield executor
+        return
+    cores = os.cpu_count() or 1
+    if cores < 2:
+        yield None
+        return
+    from .ensemble import _end_with_parent
+    pool = cf.ProcessPoolExecutor(max_workers=cores, initializer=_end_with_parent)
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, phase=None,
+                  executor=None):
     """The demo's report; ``quick``: posteriors at the highest and lowest pressure only, and
     the comparison of forms by AIC/BIC and Vuong tests without the LOO sampling; ``phase``
-    (a :class:`_Phases`) times the posteriors, the comparison and the report."""
+    (a :class:`_Phases`) times the posteriors, the comparison and the report; the
+    posteriors (one task per pressure) and the comparison's bootstrap replicates run on
+    :func:`_report_pool` (``executor``, else one process per core)."""
+    with _report_pool(executor) as pool:
+        return _scene_report_on(scene, ens, table, out, progress, quick, grouping, phase, pool)
+
+
+def _scene_report_on(scene, ens, table, out, progress, quick, grouping, phase, pool):
     phase = phase if phase is not None else _Phases(True)
     from dataclasses import replace
 
@@ -339,14 +382,18 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, 
             f = r["contacts"].fn if key == "normal" else r["contacts"].ft
             results[f"{lab} {key}"] = {"fit": r[key], "forces": f, "component": key,
                                        "pressure": r["pressure"]}
-    sample = _sampler()
-    # the normal forces' posteriors
+    # the normal forces' posteriors, one task per pressure on the pool
     rows = [r for r in table if not isinstance(r["normal"], Exception)]
     if quick and len(rows) > 2:
         rows = [rows[0], rows[-1]]
     with phase(f"posteriors ({len(rows)} pressure(s))"):
-        for r in _bar(rows, bool(progress), desc="posteriors", unit="pressure"):
-            idata = sample("maxent", r["contacts"].fn, progress=False, log_likelihood=False)
+        if pool is None:
+            done = (_posterior(r["contacts"].fn) for r in rows)
+        else:
+            futs = [pool.submit(_posterior, r["contacts"].fn) for r in rows]
+            done = (f.result() for f in futs)
+        for r, idata in zip(rows, _bar(done, bool(progress), desc="posteriors",
+                                       unit="pressure", total=len(rows))):
             results[f"P = {r['pressure']:.3g} normal"]["posterior"] = idata
             results[f"P = {r['pressure']:.3g} normal, posterior"] = idata
     compare = _comparer()
@@ -357,8 +404,8 @@ def _scene_report(scene, ens, table, out, progress, quick=False, grouping=None, 
             results[f"P = {r['pressure']:.3g}: forms compared"] = (
                 # quick: 19 bootstrap replicates (p-values in steps of 0.05) instead of 99, no LOO,
                 # and 19 for the winner's goodness of fit
-                compare(r["contacts"].fn, loo=False, bootstrap=19, gof=19) if quick
-                else compare(r["contacts"].fn))
+                compare(r["contacts"].fn, loo=False, bootstrap=19, gof=19, executor=pool)
+                if quick else compare(r["contacts"].fn, executor=pool))
     for r in ends:
         if not isinstance(r["joint"], Exception):
             c = r["contacts"]

@@ -46,3 +46,27 @@ def test_scene_demo_prints_its_phases(capsys):
     assert re.search(r"^phase simulation \(1 packing\(s\)\): \d+\.\d s$", text, re.M)
     assert re.search(r"^phase maximum-likelihood fits: \d+\.\d s$", text, re.M)
     assert re.search(r"^phases: \d+\.\d s in all; peak memory \d+ MB", text, re.M)
+
+
+def test_report_pool_is_the_given_executor_or_one_process_per_core(monkeypatch):
+    """The demo's posteriors and the comparison's bootstrap run on the simulation's executor,
+    else on a process pool of one worker per core that is shut down after the report, and
+    serially on one core."""
+    import concurrent.futures as cf
+    import os
+
+    from maxforce.workflows import _report_pool
+
+    with cf.ThreadPoolExecutor(1) as ex:
+        with _report_pool(ex) as p:
+            assert p is ex
+        assert ex.submit(int, "3").result() == 3     # a given executor is left running
+    monkeypatch.setattr(os, "cpu_count", lambda: 1)
+    with _report_pool(None) as p:
+        assert p is None
+    monkeypatch.setattr(os, "cpu_count", lambda: 2)
+    with _report_pool(None) as p:
+        assert isinstance(p, cf.ProcessPoolExecutor) and p._max_workers == 2
+        assert p.submit(abs, -2).result() == 2
+    with pytest.raises(RuntimeError):                # shut down at the end
+        p.submit(abs, -2)
