@@ -55,20 +55,26 @@ def main(reps=100, seed=2026, cost=True):
     print("| true form | other | test (reference) | Vuong names a winner | true ranked ahead "
           "(of those) | Vuong names the truth (of those) | true ranked first (all) | "
           "significant winners among pairs containing the truth | their variance test "
-          "rejects |")
-    print("|---|---|---|---|---|---|---|---|---|")
+          "rejects | repetitions not tested (a form left out) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     f = (lambda v: "-" if np.isnan(v) else f"{v:.0%}")
     for r in rows:
-        k = r["contained_pairs"] * r["reps"]
+        k = r["contained_tested"]
         fw = f"{r['false_winners']} of {k}" if k else "-"
         vr = f"{r['omega2_rejections']} of {k}" if k else "-"
-        won = f"{r['distinguishable']}/{r['reps']}"
-        if k:   # the nested test on data of the smaller form: its size and binomial error
-            se = math.sqrt(0.05 * 0.95 / r["reps"])
+        tested = r["reps"] - r["untested"]
+        won = f"{r['distinguishable']}/{tested}"
+        if r["contained_pairs"]:   # the nested test on data of the smaller form: its size
+            se = math.sqrt(0.05 * 0.95 / max(tested, 1))
             won += f" (size, 5 % ± {se:.1%})"
         print(f"| {r['truth']} | {r['other']} | {r['test']} ({r['reference']}) | {won} | "
               f"{f(r['true_ahead'])} | {f(r['vuong_right'])} | {r['first']:.0%} | {fw} | "
-              f"{vr} |")
+              f"{vr} | {r['untested']} |")
+    for name in truths:
+        ex = next(r["excluded"] for r in rows if r["truth"] == name)
+        if ex:
+            print(f"\non {name} data, left out of the ranking (optimum not certified): "
+                  + ", ".join(f"{m} in {k} of {reps}" for m, k in ex.items()))
     return 0
 
 

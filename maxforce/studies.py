@@ -64,7 +64,12 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         competitor and ``other``: rows with ``truth`` the sub-form carry, in
         ``false_winners``, the count of significant winners among pairs of forms that both
         contain it, and in ``omega2_rejections`` how often their variance test rejected:
-        its size); ``test`` and ``reference`` of the pair (in the last repetition).
+        its size, out of ``contained_tested`` pair-repetitions); ``test`` and ``reference`` of the pair (in the last repetition that
+        tested it); ``untested``: the repetitions where the pair was not tested because
+        :func:`compare` left one of its forms out of the ranking (an uncertified optimum,
+        ``Comparison.excluded``; e.g. Radjai–Roux on exponential data, whose supremum is the
+        limit break -> 0), and ``excluded``: ``{form: repetitions}`` left out. The counts
+        above are over the tested repetitions (``reps - untested``); ``first`` is over all.
     """
     truths = paper_truths() if truths is None else truths
     rng = np.random.default_rng(seed)
@@ -79,30 +84,43 @@ def recovery(truths=None, models=DEFAULT_MODELS, *, n=2000, repetitions=100, alp
         first = 0
         both = [(a, b) for i, a in enumerate(models) for b in models[i + 1:]
                 if (tname, a) in NESTED and (tname, b) in NESTED]
-        false_w = var_rej = 0
+        false_w = var_rej = both_tested = 0
+        untested = {o: 0 for o in others}
+        last = {}
+        excluded = {}
         for _ in range(repetitions):
             x = np.asarray(dist.rvs(n, random_state=rng))
             c = compare(x, models, threshold, loo=False, alpha=alpha, bootstrap=boot,
                         gof=0)   # the study scores the ranking; no fit test needed
-            if threshold is None:
+            if threshold is None and not c.excluded:   # a null for every form: reusable
                 boot = c.null
+            out_ = set(c.excluded)
+            for m in out_:
+                excluded[m] = excluded.get(m, 0) + 1
             rank = {r["model"]: r["rank"] for r in c.rows}
             first += c.best == tname
             for o in others:
-                p = c.pair(tname, o)
+                if tname in out_ or o in out_:
+                    untested[o] += 1
+                    continue
+                p = last[o] = c.pair(tname, o)
                 if p["winner"] is not None:
                     dist_[o] += 1
                     ahead[o] += rank[tname] < rank[o]
                     right[o] += p["winner"] == tname
-            false_w += sum(c.pair(a, b)["winner"] is not None for a, b in both)
-            var_rej += sum((c.pair(a, b).get("omega2_p") or 1.0) < alpha for a, b in both)
+            tested = [(a, b) for a, b in both if a not in out_ and b not in out_]
+            both_tested += len(tested)
+            false_w += sum(c.pair(a, b)["winner"] is not None for a, b in tested)
+            var_rej += sum((c.pair(a, b).get("omega2_p") or 1.0) < alpha for a, b in tested)
         for o in others:
             d = dist_[o]
-            p = c.pair(tname, o)
+            p = last.get(o, {"test": None, "reference": None})
             out.append(dict(truth=tname, other=o, test=p["test"], reference=p["reference"],
-                            reps=repetitions, distinguishable=d,
+                            reps=repetitions, untested=untested[o], excluded=dict(excluded),
+                            distinguishable=d,
                             true_ahead=ahead[o] / d if d else math.nan,
                             vuong_right=right[o] / d if d else math.nan,
                             first=first / repetitions, contained_pairs=len(both),
-                            false_winners=false_w, omega2_rejections=var_rej))
+                            false_winners=false_w, omega2_rejections=var_rej,
+                            contained_tested=both_tested))
     return out

@@ -258,6 +258,31 @@ def _check_recovery(rows, alpha):
             assert r["distinguishable"] <= stats.binom.ppf(0.999, r["reps"], alpha), r
 
 
+def test_recovery_counts_a_form_left_out_instead_of_failing(monkeypatch):
+    """A form compare leaves out of the ranking (an uncertified optimum; Radjai-Roux on
+    exponential data, its supremum at the limit break -> 0) is counted per repetition, and its
+    pairs are not tested there (the study used to stop with "no pair" CompareError)."""
+    from scipy import stats as st
+
+    from maxforce import comparison
+    real = comparison._certified
+
+    def certified(m):
+        m, why = real(m)
+        return (m, "left out for the test") if m.name == "radjai-roux" else (m, why)
+    monkeypatch.setattr(comparison, "_certified", certified)
+    rows = recovery({"exponential": st.expon(scale=1.0)}, ["exponential", "q-model",
+                                                           "radjai-roux"],
+                    n=300, repetitions=3, seed=1, bootstrap=19)
+    by = {r["other"]: r for r in rows}
+    assert by["radjai-roux"]["untested"] == 3 and by["radjai-roux"]["test"] is None
+    assert by["radjai-roux"]["distinguishable"] == 0
+    assert by["q-model"]["untested"] == 0 and by["q-model"]["test"] == "nested"
+    assert by["q-model"]["excluded"] == {"radjai-roux": 3}
+    # q-model and Radjai-Roux both contain the exponential: their pair was never tested
+    assert by["q-model"]["contained_pairs"] == 1 and by["q-model"]["contained_tested"] == 0
+
+
 def test_recovery_reduced():
     """The recovery study on three true forms and four candidates, 8 repetitions each (the
     full study is the slow test below and benchmarks/compare_recovery.py)."""
