@@ -1,4 +1,4 @@
-"""Model comparison at the data's scale (issue 21, "Benchmarks"; docs/compare.md, "What it costs").
+"""Model comparison at the data's scale (issue 21, "Benchmarks"; docs/compare.md, "What a comparison costs").
 
 Ratios measured in one run (the machine is shared: the load drifts, so each ratio's two
 sides are timed in the same run, and the load average is printed beside them):
@@ -14,11 +14,12 @@ sides are timed in the same run, and the load average is printed beside them):
     stage of compare (fits, certification, LOO: sampling per form and PSIS, bootstrap,
     Vuong pairs, GOF), timed by wrapping compare's own stages.
 (b) ``compare(x, models, seed=0)`` on ``--large`` forces against ``--n`` forces, each in a
-    fresh process, by default for the four forms whose likelihoods have sufficient statistics
-    (:data:`SUFFICIENT`; Blair's likelihood is a sum over the forces, O(n) per evaluation in
-    its fit, its every sampling step and bootstrap refit: ``--models all`` includes it; so
-    each process's ``ru_maxrss`` is its own), with tracemalloc on in both
-    (it sees numpy's buffers; it slows both). Target: <= 3, peak memory < 2 GB.
+    fresh process (so each process's ``ru_maxrss`` is its own), with tracemalloc on in both
+    (it sees numpy's buffers; it slows both); by default the four forms whose likelihoods
+    have sufficient statistics (:data:`SUFFICIENT`; Blair's is a sum over the forces, O(n)
+    per evaluation in its fit, in every sampling step and bootstrap refit: ``--models all``
+    includes it). ``--child N`` runs one side alone and prints its JSON. Target: <= 3, peak
+    memory < 2 GB.
 (c) the sampler and import ratios are benchmarks/bench_sampler.py's and
     benchmarks/bench_import.py's (docs/bayes.md, docs/getting-started.md): ``--others``
     runs them here too.
@@ -26,7 +27,7 @@ sides are timed in the same run, and the load average is printed beside them):
 The data: the maxent marginal at the paper's la = -0.65, lb = 0.58 (mean 1), no threshold.
 
 Usage: ``python benchmarks/bench_compare_scale.py [--n 10000] [--large 1000000]
-[--skip-large] [--others] [--profile FILE]``.
+[--skip-large] [--models all|a,b,...] [--others] [--profile FILE] [--child N]``.
 """
 from __future__ import annotations
 
