@@ -33,6 +33,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 
+from _timing import best  # noqa: E402  (benchmarks/ is on sys.path when run as a script)
 from maxforce.families import _sums, get  # noqa: E402
 from maxforce.families._sums import BinnedSums, interpolation_bound  # noqa: E402
 from maxforce.families.base import Window, refit_quasi_newton  # noqa: E402
@@ -44,15 +45,6 @@ def machine():
     load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
     return (f"{platform.machine()}, {os.cpu_count()} cores (shared), load {load:.1f} at the "
             f"start, Python {platform.python_version()}, {time.strftime('%Y-%m-%d')}")
-
-
-def _best(f, repeat=3):
-    out = math.inf
-    for _ in range(repeat):
-        t = time.perf_counter()
-        f()
-        out = min(out, time.perf_counter() - t)
-    return out
 
 
 def _view(win, s):
@@ -76,12 +68,12 @@ def cost(ns, rng):
                 w = fam.window(x)                     # a fresh window: the moments built too
                 s = BinnedSums._inside(w.x, w.threshold, w.upper, 0)
                 return refit_quasi_newton(fam, _view(w, s), start + fam._starts(w))
-            t_e = _best(lambda: refit_quasi_newton(fam, win, start + fam._starts(win)), 1 if n > 2e5 else 3)
-            t_b = _best(binned)
+            t_e = best(lambda: refit_quasi_newton(fam, win, start + fam._starts(win)), 1 if n > 2e5 else 3)
+            t_b = best(binned, 3)
             s = fam.sums(win)
             v = _view(win, s)
-            e_e = _best(lambda: fam.loglike(th0, win), 5)
-            e_b = _best(lambda: fam.loglike(th0, v), 5)
+            e_e = best(lambda: fam.loglike(th0, win), 5)
+            e_b = best(lambda: fam.loglike(th0, v), 5)
             print(f"{name:8s} {n:8d} {s.nodes_count:6d} {t_e:14.3f} {t_b:15.3f} {t_e / t_b:7.1f}"
                   f" {1e3 * e_e:14.3f} {1e3 * e_b:15.3f} {e_e / e_b:7.1f}")
 
@@ -102,7 +94,7 @@ def knob(n, rng):
             err = float(fam.loglike(th_e, v)) - exact
             th_b = refit_quasi_newton(fam, v, [th0])      # from the truth, as th_e was
             rel = float(np.max(np.abs(th_b / th_e - 1.0)))
-            t = _best(lambda: fam.loglike(th_e, v), 5)
+            t = best(lambda: fam.loglike(th_e, v), 5)
             print(f"{name:8s} {K:2d} {P:3d} {s.nodes_count:6d} {interpolation_bound(K, P):10.1e}"
                   f" {abs(err) / n:10.1e} {abs(err):12.2e} {rel:15.1e} {1e3 * t:8.3f}")
 

@@ -324,8 +324,6 @@ def _ends(table):
     the table has one, or when no row has a pressure): the demo's comparison of forms and its
     quick posteriors. Chosen by pressure, not by place: a table in the protocol's order can
     end on a reloading stage."""
-    import math
-
     known = [r for r in table if math.isfinite(r["pressure"])]
     if len(table) < 2 or len(known) < 2:
         return list(table[:1])

@@ -42,11 +42,12 @@ def test_a_falling_tail_is_said_with_its_numbers(falling):
 
 
 def test_no_change_within_errors_and_too_few_pressures(falling):
-    same = [(p, _fit(0.1, 0.3, 3000, 10 + k)) for k, p in enumerate((8.0, 4.0, 1.0))]
+    # one fit at three pressures: z = 0, within its errors by construction
+    f0 = _fit(0.1, 0.3, 3000, 10)
+    same = [(p, f0) for p in (8.0, 4.0, 1.0)]
     (s,) = pressure_trend(same, "tangential")
-    assert abs(s.numbers["z"]) <= 2 or "standard errors apart" in s.text
-    if abs(s.numbers["z"]) <= 2:
-        assert "does not change with the pressure beyond its errors" in s.text
+    assert s.numbers["z"] == 0.0 and s.text.startswith("Tangential forces at 3 pressures")
+    assert "does not change with the pressure beyond its errors" in s.text
     # a rising tail is said as rising
     rising = [(p, f) for (p, _), (_, f) in zip(falling, falling[::-1])]
     assert "grows as the pressure drops" in pressure_trend(rising)[0].text

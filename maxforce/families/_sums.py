@@ -73,6 +73,15 @@ def _window_of(x, threshold, upper, what):
     return t, u, w, int(x.size - w.size)
 
 
+def sums_of(cls, forces, threshold=None, upper=None, what="forces"):
+    """``cls``'s statistics (a class with ``_inside(w, t, u, n_excluded)``) of ``forces``
+    (magnitudes: finite and ``>= 0``, else FitError) in the window ``[threshold, upper)``:
+    the one constructor of the families' additive statistics."""
+    x = np.asarray(forces, dtype=float).ravel()
+    t, u, w, n_ex = _window_of(x, threshold, upper, what)
+    return cls._inside(w, t, u, n_ex)
+
+
 def _same_window(a, b, what):
     if (a.threshold, a.upper) != (b.threshold, b.upper):
         raise DataError(f"cannot merge {what} of windows [{a.threshold}, {a.upper}) and "
@@ -173,10 +182,8 @@ class MarginalSums:
 
     @classmethod
     def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "MarginalSums":
-        """The statistics of ``forces`` (magnitudes: finite and ``>= 0``, else FitError)."""
-        x = np.asarray(forces, dtype=float).ravel()
-        t, u, w, n_ex = _window_of(x, threshold, upper, what)
-        return cls._inside(w, t, u, n_ex)
+        """The statistics of ``forces`` in ``[threshold, upper)`` (:func:`sums_of`)."""
+        return sums_of(cls, forces, threshold, upper, what)
 
     @classmethod
     def _inside(cls, w, t, u, n_ex):

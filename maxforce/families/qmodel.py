@@ -17,7 +17,7 @@ from scipy import special as sc
 from scipy import stats
 
 from ._scaleform import _ScaleForm, _lognorm
-from ._sums import _same_window, _window_of
+from ._sums import _same_window, sums_of
 from ._shapes import _CheckedFreeze, _check_shapes
 from .base import Nesting, register
 
@@ -300,10 +300,8 @@ class QModelSums:
 
     @classmethod
     def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "QModelSums":
-        """The statistics of ``forces`` (magnitudes: finite and ``>= 0``, else FitError)."""
-        x = np.asarray(forces, dtype=float).ravel()
-        t, u, w, n_ex = _window_of(x, threshold, upper, what)
-        return cls._inside(w, t, u, n_ex)
+        """The statistics of ``forces`` in ``[threshold, upper)`` (:func:`._sums.sums_of`)."""
+        return sums_of(cls, forces, threshold, upper, what)
 
     @classmethod
     def _inside(cls, x, t, u, n_ex):
