@@ -251,7 +251,13 @@ def _tau(chain):
     import emcee
     chain = np.asarray(chain, dtype=float)
     chain = chain / _checks.pow2_scales(np.max(np.abs(chain), axis=(0, 1)))
-    return np.asarray(emcee.autocorr.integrated_time(chain, tol=0, quiet=True))
+    tau = np.asarray(emcee.autocorr.integrated_time(chain, tol=0, quiet=True), dtype=float)
+    # a walker that never moved on a parameter (every proposal rejected: likely on a short
+    # chain) has a 0/0 autocorrelation and made emcee's tau NaN (then int(NaN) in the burn-in).
+    # Its chain has not decorrelated in its whole length: tau is taken as that length (the
+    # chain is then reported short, converged = 0), never as the moving walkers' alone.
+    stuck = np.any(np.ptp(chain, axis=0) == 0, axis=0) | ~np.isfinite(tau)
+    return np.where(stuck, np.maximum(np.nan_to_num(tau, nan=0.0), float(chain.shape[0])), tau)
 
 
 def _run_one(fam, win, logp, theta0, sd, nw, steps, max_steps, n_tau, rng, progress):

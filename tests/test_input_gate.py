@@ -204,12 +204,35 @@ def test_every_joint_family_counts_its_coulomb_violations(name):
     assert e.value.reason == "nonfinite"
 
 
-def test_sample_attrs_carry_the_coulomb_count():
+@pytest.mark.parametrize("seed", [None, 10])
+def test_sample_attrs_carry_the_coulomb_count(seed):
+    """seed 10: a walker rejected every proposal of the 20 steps (its autocorrelation 0/0,
+    emcee's tau NaN, and sample raised ``int(NaN)`` in CI); now the chain is called short."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = bayes.sample(families.JointFamily(mu=0.3, on_violation="clip"), _rows_over(),
-                         steps=20, progress=False, predictive=False, log_likelihood=False)
+                         steps=20, progress=False, predictive=False, log_likelihood=False,
+                         seed=seed)
     assert d.attrs["coulomb_clipped"] == 5
+    assert np.all(np.isfinite(d.attrs["tau"]))
+
+
+def test_a_walker_that_never_moved_makes_tau_the_chain_length():
+    """emcee's estimate is NaN for a constant walker; ours is the chain's length for that
+    parameter (it never decorrelated), the other parameters' tau unchanged."""
+    import emcee
+    from maxforce.bayes import _tau
+    rng = np.random.default_rng(0)
+    chain = rng.normal(size=(200, 8, 2))
+    ref = emcee.autocorr.integrated_time(chain, tol=0, quiet=True)
+    chain[:, 3, 0] = 0.5           # its mean exactly 0.5: a 0/0 autocorrelation
+    with np.errstate(invalid="ignore", divide="ignore"):
+        assert np.isnan(emcee.autocorr.integrated_time(chain, tol=0, quiet=True)[0])
+    tau = _tau(chain)
+    assert tau[0] == 200.0
+    assert tau[1] == pytest.approx(ref[1], rel=1e-12)
+    chain[:, 3, 0] = 0.1           # a mean with rounding: emcee returns a number, not NaN
+    assert _tau(chain)[0] == 200.0
 
 
 # ------------------------------------------------------------------ generated inputs (part 7)
