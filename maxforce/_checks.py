@@ -204,7 +204,7 @@ def unmasked_forces(who, *arrays):
 
 def check_forces(x, who, unit=1.0):
     """Force magnitudes ``x`` (a 1-D float array) all finite and ``>= 0``: the one check of
-    the data every marginal window makes (the families' :func:`~maxforce.families.base.check_window`,
+    the data every marginal window makes (the families' :func:`check_window`,
     :func:`~maxforce.fit_marginal`, :func:`~maxforce.histfit.fit_histogram`). Two reductions
     over the data when nothing is wrong; ``x`` may be in units of ``unit`` (the messages and
     ``minimum`` quote force units). Raises :class:`~maxforce.errors.FitError`:
@@ -217,7 +217,7 @@ def check_forces(x, who, unit=1.0):
     if not math.isfinite(total):
         idx = np.flatnonzero(~np.isfinite(x))
         if idx.size:                       # else a sum that overflowed: every value finite
-            raise FitError(f"{who}: {idx.size} force value(s) are NaN or infinite (first at "
+            raise FitError(f"{who}: {idx.size} value(s) are NaN or infinite (first at "
                            f"index {idx[0]}); remove or repair them before fitting",
                            reason="nonfinite", indices=idx[:20], count=int(idx.size))
     low = float(x.min())
@@ -398,3 +398,55 @@ def check_callable_priors(logps, names, starts, who="sample"):
 
 __all__ += ["check_sample_args", "check_prior_shapes", "check_callable_priors", "MAX_CHAIN_BYTES",
             "MAX_WALKERS", "MAX_CHAINS"]
+
+
+# --------------------------------------------------------------- the window [threshold, upper)
+def check_limits(threshold, upper, who):
+    """The window's limits ``(t, u)``: ``threshold`` finite and ``>= 0`` (``None``: 0),
+    ``upper > threshold`` (``None``: inf); else :class:`~maxforce.errors.FitError`."""
+    t = 0.0 if threshold is None else _scalar(threshold, who, "threshold", "bad_threshold")
+    u = math.inf if upper is None else _scalar(upper, who, "upper", "bad_upper")
+    if not (math.isfinite(t) and t >= 0):
+        raise FitError(f"{who}: threshold must be finite and >= 0; got {threshold!r}",
+                       reason="bad_threshold", threshold=threshold)
+    if not u > t:
+        raise FitError(f"{who}: upper ({upper!r}) must exceed the threshold ({t!r})",
+                       reason="bad_upper", upper=upper, threshold=t)
+    return t, u
+
+
+def _scalar(v, who, name, reason):
+    """``float(v)`` of one real number (not a bool, string or array); else FitError."""
+    if isinstance(v, (bool, np.bool_, str, bytes)) or np.ndim(v) != 0:
+        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
+                       **{name: v})
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
+                       **{name: v}) from None
+
+
+def check_count(n, t, u, who, minimum):
+    """At least ``minimum`` observations in the window ``[t, u)``; else
+    :class:`~maxforce.errors.FitError` (``reason="too_few"``)."""
+    if n < minimum:
+        raise FitError(f"{who}: {n} force(s) in the window [{t or 0:g}, {u:g}); "
+                       f"need at least {minimum}", reason="too_few", n=int(n))
+
+
+def check_window(x, threshold, upper, who, *, minimum=0):
+    """The one validator of a window ``[threshold, upper)`` over forces ``x``: the limits
+    (:func:`check_limits`), the forces (finite, ``>= 0``: :func:`check_forces`)
+    and, with ``minimum``, the count inside (:func:`check_count`). Returns ``(t, u, x inside, n outside)``; raises
+    :class:`~maxforce.errors.FitError` (``reason`` ``bad_threshold``, ``bad_upper``,
+    ``nonfinite``, ``negative``, ``too_few``)."""
+    t, u = check_limits(threshold, upper, who)
+    check_forces(x, who)
+    keep = (x >= t) & (x < u)
+    xw = x[keep]
+    check_count(xw.shape[0], t, u, who, minimum)
+    return t, u, xw, int((~keep).sum())
+
+
+__all__ += ["check_limits", "check_count", "check_window"]

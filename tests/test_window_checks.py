@@ -26,6 +26,13 @@ MARGINAL = {
     "maxent": lambda x, **kw: families.get("maxent").window(x, **kw),
     "q-model": lambda x, **kw: families.get("q-model").fit(x, **kw),
 }
+#: the additive statistics (maxforce.families._sums) check their window by the same rule; an
+#: empty window is a valid (zero) part of a sum there, not an error
+STATS = {
+    "MarginalSums": lambda x, **kw: families.MarginalSums.of(x, **kw),
+    "QModelSums": lambda x, **kw: families.QModelSums.of(x, **kw),
+    "BinnedSums": lambda x, **kw: families.BinnedSums.of(x, **kw),
+}
 JOINT = {
     "fit_joint": lambda r, **kw: maxforce.fit_joint(r[:, 0], r[:, 1], MU, **kw),
     "joint": lambda r, **kw: families.JointFamily(mu=MU).window(r, **kw),
@@ -54,6 +61,26 @@ def test_every_marginal_entry_point_refuses_a_bad_window_alike(how, kw, reason):
     assert name in str(e) or reason == "too_few"
     if reason == "too_few":
         assert e.values["n"] == 0 and "need at least 3" in str(e)
+
+
+@pytest.mark.parametrize("how", sorted(STATS))
+@pytest.mark.parametrize("kw, reason", [
+    ({"threshold": "x"}, "bad_threshold"), ({"threshold": True}, "bad_threshold"),
+    ({"threshold": [0.1]}, "bad_threshold"), ({"threshold": math.nan}, "bad_threshold"),
+    ({"threshold": -1.0}, "bad_threshold"), ({"upper": "y"}, "bad_upper"),
+    ({"threshold": 2.0, "upper": 1.0}, "bad_upper"),
+])
+def test_the_statistics_refuse_a_bad_window_as_the_fits_do(how, kw, reason):
+    """A string threshold reached ``float()`` in the statistics' own window check (a raw
+    ValueError through ``MarginalSums.of``/``summarize``); ``upper <= threshold`` was
+    ``bad_threshold`` there and ``bad_upper`` in every fit."""
+    e = _raised(lambda: STATS[how](X, **kw))
+    assert e.reason == reason
+    assert ("upper" if reason == "bad_upper" else "threshold") in str(e)
+    bad = X.copy()
+    bad[[3, 7]] = np.nan
+    e = _raised(lambda: STATS[how](bad))
+    assert e.reason == "nonfinite" and e.values["count"] == 2
 
 
 @pytest.mark.parametrize("how", sorted(JOINT))

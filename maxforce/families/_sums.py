@@ -25,7 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ArgumentError, DataError, FitError
+from .._checks import check_forces, check_limits
+from ..errors import ArgumentError, DataError
 
 __all__ = ["PER_OCTAVE", "BINNED_DEGREE", "BINNED_MIN_RATIO", "ForceHistogram", "MarginalSums", "BinnedSums",
            "merge", "interpolation_bound"]
@@ -52,23 +53,12 @@ def merge(parts):
 
 
 def _window_of(x, threshold, upper, what):
-    """``(t, u, x inside, n outside)`` of finite magnitudes ``x >= 0``, else FitError."""
-    t = 0.0 if threshold is None else float(threshold)
-    u = math.inf if upper is None else float(upper)
-    if not (math.isfinite(t) and t >= 0) or not u > t:
-        raise FitError(f"{what}: the window [{threshold!r}, {upper!r}) must have a finite "
-                       "threshold >= 0 below upper", reason="bad_threshold",
-                       threshold=threshold, upper=upper)
-    if not math.isfinite(float(np.add.reduce(x))):  # one reduction when all is well
-        bad = ~np.isfinite(x)
-        if bad.any():
-            raise FitError(f"{what}: {int(bad.sum())} value(s) are NaN or infinite (first "
-                           f"at index {int(np.flatnonzero(bad)[0])}); repair or drop them",
-                           reason="nonfinite", count=int(bad.sum()))
-    if x.size and float(x.min()) < 0:
-        raise FitError(f"{what}: {int((x < 0).sum())} magnitude(s) are negative (smallest "
-                       f"{float(x.min()):g}); drop them first", reason="negative",
-                       count=int((x < 0).sum()), minimum=float(x.min()))
+    """``(t, u, x inside, n outside)`` of finite magnitudes ``x >= 0``: the one window
+    validator's checks (:func:`maxforce._checks.check_limits`, :func:`~maxforce._checks.check_forces`),
+    else FitError; the whole ``x`` itself (no copy: the statistics only read it) when the
+    window is ``[0, inf)``."""
+    t, u = check_limits(threshold, upper, what)
+    check_forces(x, what)
     w = x[(x >= t) & (x < u)] if (t > 0 or math.isfinite(u)) else x
     return t, u, w, int(x.size - w.size)
 
@@ -193,7 +183,9 @@ class MarginalSums:
         mean = float(np.add.reduce(g)) / n if n else 0.0
         d = g - mean
         r = d / mean if mean > 0 else d
-        return cls(n, mean, float(np.dot(d, d)), n_ex, t, u, ForceHistogram.of(w),
+        with np.errstate(over="ignore", under="ignore"):   # m2 of forces beyond 1e+-154: the
+            m2 = float(np.dot(d, d))                      # fits read rel_m2, which does not
+        return cls(n, mean, m2, n_ex, t, u, ForceHistogram.of(w),
                    float(np.dot(r, r)) if mean > 0 else 0.0)
 
     @property

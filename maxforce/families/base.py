@@ -48,7 +48,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy import optimize
 
-from .._checks import check_forces, check_unit
+from .._checks import check_count, check_forces, check_limits, check_unit, check_window  # noqa: F401  (re-exported)
 from .._special import log1mexp
 from ..contacts import Contacts
 from ..errors import ArgumentError, FitError, MaxforceError
@@ -320,54 +320,6 @@ def _as_forces(data, which="fn"):
     """Raw magnitudes from an array, a ``Contacts`` or a list of either (masked entries left
     out; :func:`forces_of` also counts them)."""
     return forces_of(data, which)[0]
-
-
-def check_limits(threshold, upper, who):
-    """The window's limits ``(t, u)``: ``threshold`` finite and ``>= 0`` (``None``: 0),
-    ``upper > threshold`` (``None``: inf); else :class:`~maxforce.errors.FitError`."""
-    t = 0.0 if threshold is None else _scalar(threshold, who, "threshold", "bad_threshold")
-    u = math.inf if upper is None else _scalar(upper, who, "upper", "bad_upper")
-    if not (math.isfinite(t) and t >= 0):
-        raise FitError(f"{who}: threshold must be finite and >= 0; got {threshold!r}",
-                       reason="bad_threshold", threshold=threshold)
-    if not u > t:
-        raise FitError(f"{who}: upper ({upper!r}) must exceed the threshold ({t!r})",
-                       reason="bad_upper", upper=upper, threshold=t)
-    return t, u
-
-
-def _scalar(v, who, name, reason):
-    """``float(v)`` of one real number (not a bool, string or array); else FitError."""
-    if isinstance(v, (bool, np.bool_, str, bytes)) or np.ndim(v) != 0:
-        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
-                       **{name: v})
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        raise FitError(f"{who}: {name} must be one real number; got {v!r}", reason=reason,
-                       **{name: v}) from None
-
-
-def check_count(n, t, u, who, minimum):
-    """At least ``minimum`` observations in the window ``[t, u)``; else
-    :class:`~maxforce.errors.FitError` (``reason="too_few"``)."""
-    if n < minimum:
-        raise FitError(f"{who}: {n} force(s) in the window [{t or 0:g}, {u:g}); "
-                       f"need at least {minimum}", reason="too_few", n=int(n))
-
-
-def check_window(x, threshold, upper, who, *, minimum=0):
-    """The one validator of a window ``[threshold, upper)`` over forces ``x``: the limits
-    (:func:`check_limits`), the forces (finite, ``>= 0``: :func:`~maxforce._checks.check_forces`)
-    and, with ``minimum``, the count inside (:func:`check_count`). Returns ``(t, u, x inside, n outside)``; raises
-    :class:`~maxforce.errors.FitError` (``reason`` ``bad_threshold``, ``bad_upper``,
-    ``nonfinite``, ``negative``, ``too_few``)."""
-    t, u = check_limits(threshold, upper, who)
-    check_forces(x, who)
-    keep = (x >= t) & (x < u)
-    xw = x[keep]
-    check_count(xw.shape[0], t, u, who, minimum)
-    return t, u, xw, int((~keep).sum())
 
 
 #: the old name of :func:`check_window`

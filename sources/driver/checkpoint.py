@@ -24,6 +24,7 @@ import numpy as np
 
 from maxforce.contacts import _OPTIONAL, Contacts, Provenance
 from maxforce._archive import ArchiveError, npz_members
+from maxforce._plain import plain
 from maxforce.errors import MaxforceError, quote
 
 __all__ = ["CheckpointError", "FORMAT", "VERSION", "scene_hash", "write", "read"]
@@ -62,13 +63,9 @@ def scene_hash(scene) -> str:
 
 
 def _plain(v):
-    if isinstance(v, dict):
-        return {str(k): _plain(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_plain(x) for x in v]
-    if isinstance(v, np.generic):
-        return v.item()
-    return v
+    """``v`` JSON-ready for the archive's metadata, its NaN and inf kept (``json.dumps``
+    writes them; the engine's state round-trips exactly): the core's one conversion."""
+    return plain(v, nonfinite="keep")
 
 
 def write(path, scene, done: int, engine_state: dict, out: list) -> Path:
