@@ -77,7 +77,10 @@ def _check(browser, page: Path, shot: Path):
     return text, imgs
 
 
-def test_demo_reports_in_chromium(browser, tmp_path):
+@pytest.mark.parametrize("quick", [True, pytest.param(False, marks=pytest.mark.slow)])
+def test_demo_reports_in_chromium(browser, tmp_path, quick):
+    """``quick`` in the default suite (the scene demo's comparison without LOO, no joint
+    families compared); the full demo's report is the slow run."""
     from maxforce import scenes
     from maxforce.cli import demo, scene_demo
 
@@ -86,7 +89,7 @@ def test_demo_reports_in_chromium(browser, tmp_path):
            _artifacts(tmp_path) / "demo-synthetic-report.png")
     # the scene demo's report (a small scene): data, marginals, joint and simulation sections
     tiny = scenes.default(packing={"n": 60}, protocol={"compress": [4.0], "decompress": [2.0]})
-    scene_demo(tiny, out=str(tmp_path / "scene"), quiet=True)
+    scene_demo(tiny, out=str(tmp_path / "scene"), quiet=True, quick=quick)
     doc = json.loads((tmp_path / "scene" / "results.json").read_text())
     assert {"data", "marginals", "simulation"} <= set(doc["sections"])
     _check(browser, tmp_path / "scene" / "index.html", _artifacts(tmp_path) / "demo-report.png")

@@ -43,13 +43,16 @@ def test_console_script_entry_point(tmp_path):
     assert (tmp_path / "x" / "index.html").stat().st_size > 1000
 
 
-def test_scene_demo_pools_an_ensemble_and_reports(tmp_path, capsys):
+@pytest.mark.parametrize("quick", [True, pytest.param(False, marks=pytest.mark.slow)])
+def test_scene_demo_pools_an_ensemble_and_reports(tmp_path, capsys, quick):
+    """``quick`` (the default suite's): the comparison without LOO and with 19 bootstrap
+    replicates, no joint families' comparison; the full demo's path is the slow run."""
     from maxforce import scenes
     from maxforce.cli import scene_demo
 
     tiny = scenes.default(packing={"n": 50}, protocol={"compress": [4.0], "decompress": [2.0]})
     with ThreadPoolExecutor(1) as ex:
-        ens, table = scene_demo(tiny, out=str(tmp_path / "d"), runs=2, executor=ex)
+        ens, table = scene_demo(tiny, out=str(tmp_path / "d"), runs=2, executor=ex, quick=quick)
     assert len(ens) == 2 and [round(r["target"], 1) for r in table] == [4.0, 2.0]
     for k, r in enumerate(table):
         parts = [run.snapshots[k].drop_walls() for run in ens]
@@ -65,6 +68,8 @@ def test_scene_demo_pools_an_ensemble_and_reports(tmp_path, capsys):
     assert doc["numbers"]["simulation/0/slips/1/Ns"] == ns[1]
     text = capsys.readouterr().out
     assert "N_s(P)" in text and "static states" in text and "2 packing(s)" in text
+    assert ("LOO and bootstrap" in text) is not quick
+    assert ("joint families compared" in text) is not quick
 
 
 def test_table_notes_explain_every_flag():
@@ -118,13 +123,18 @@ def test_fit_rigidlibrary_shared(shared_data, tmp_path, capsys):
     assert "report:" in capsys.readouterr().out
 
 
-def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
+@pytest.mark.parametrize("files, groups", [
+    (("pair0.txt", "pair1000.txt", "pair4000.txt"), 2),
+    pytest.param(("pair*.txt",), 8, marks=pytest.mark.slow)])
+def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path, files, groups):
+    """The reduced run reads three of the nine dumps (step 0, which has no contacts, among
+    them); the slow one all nine, as the README's example does."""
     distributed = pytest.importorskip("distributed")
     from maxforce.cli import fit_files
     from maxforce.mapreduce import fit_joint_sums, fit_marginal_sums, map_reduce, merge_all
 
     fcf = shared_dataset(shared_data, "liggghts_forcechainfinder_compression2d")
-    spec = [str(fcf / "pair*.txt")]
+    spec = [str(fcf / f) for f in files]
     opts = {"keywords": "id pos delta force"}
     res, _ = fit_files(spec, options=opts, mu=0.5, out=tmp_path / "a", progress=False, quiet=True)
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
@@ -138,7 +148,8 @@ def test_fit_liggghts_shared_serial_equals_scheduler(shared_data, tmp_path):
     # each snapshot with contacts is its own group (step 0 has none, set aside)
     live = [s for s in summ if s.rows]
     labels = [k for k in res if k.endswith(" normal")]
-    assert len(labels) == len(live) == 8 and labels == [k for k in remote if k.endswith(" normal")]
+    assert len(labels) == len(live) == groups
+    assert labels == [k for k in remote if k.endswith(" normal")]
     for lab, s in zip(labels, live):
         n_sums, _, j_sums = merge_all([s], joint=True)
         serial = fit_marginal_sums(n_sums)
