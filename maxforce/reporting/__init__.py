@@ -181,7 +181,7 @@ def _write(items, out, title):
     styles = StyleMap(["maxent"] + [m for _, t in by.get("comparison", ()) for m in model_names(t)])
     ctx = {"by": by, "summ": _summaries(by["data"]), "styles": styles}
     _pools(page, items)
-    with using(styles):
+    with using(styles), figs.saving_in_parallel(out):
         for kind, (render, _, _) in _SECTIONS.items():
             if by[kind] or getattr(render, "always", False):
                 render(page, out, by[kind], ctx)

@@ -52,7 +52,17 @@ def _plain_log_formatter():
         def __call__(self, x, pos=None):
             return plain_power(super().__call__(x, pos))
 
+    # pickled by name (a figure sent to another process to be saved: :func:`saving_in_parallel`)
+    PlainLogFormatter.__module__, PlainLogFormatter.__qualname__ = __name__, "PlainLogFormatter"
     return PlainLogFormatter
+
+
+def __getattr__(name):
+    """``PlainLogFormatter`` on first use (it subclasses matplotlib's formatter, imported
+    lazily), so that a pickled figure's formatter is found by its name."""
+    if name == "PlainLogFormatter":
+        return _plain_log_formatter()
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 #: The report's matplotlib style, applied only while a report is drawn (:func:`style`).
@@ -129,21 +139,162 @@ def unlabelled_minor_marks(fig):
             axis.set_minor_locator(NullLocator())
 
 
-def save(fig, out, name: str):
-    """Write ``name``.png and ``name``.svg into ``out`` (a ``ReportDir`` or a directory:
-    atomically, never through a link) and close the figure."""
+#: figures saved by other processes while this one draws the next (:func:`saving_in_parallel`)
+_SAVER = None
+#: ``MAXFORCE_REPORT_WORKERS``: processes that save a report's figures beside the one drawing
+#: them (default: one fewer than the cores, at most 3; 0 saves every figure in the caller)
+WORKERS_ENV = "MAXFORCE_REPORT_WORKERS"
+
+
+def _render(fig):
+    """``(png, svg)`` bytes of ``fig`` (100 dpi; the SVG without solving the layout again)."""
     import io
 
-    from ._files import write
-
-    unlabelled_minor_marks(fig)
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=100)
-    write(out, f"{name}.png", buf.getvalue())
+    png = buf.getvalue()
     fig.set_layout_engine("none")  # the layout is done: do not solve it again for the SVG
     buf = io.BytesIO()
     fig.savefig(buf, format="svg")
-    write(out, f"{name}.svg", buf.getvalue())
+    return png, buf.getvalue()
+
+
+def _render_pickled(blob, rc):
+    """In a worker: the figure pickled as ``blob`` rendered under the report's ``rc``."""
+    import pickle
+
+    plt = _plt()
+    with plt.rc_context(rc):
+        fig = pickle.loads(blob)
+        try:
+            return _render(fig)
+        finally:
+            plt.close(fig)
+
+
+class _Saver:
+    """A pool of ``workers`` processes (spawned on the first figure) that render pickled
+    figures; a figure goes to it only while a worker is free, else it is saved here, so the
+    drawing process never waits on the pool. A figure that cannot be pickled, or a pool that
+    cannot start or breaks, is saved here: the files are the same either way."""
+
+    def __init__(self, out, workers):
+        self.out, self.workers, self.pool, self.pending = out, workers, None, []
+
+    def submit(self, fig, name):
+        import pickle
+
+        self.pending = [p for p in self.pending if not self._done(p)]
+        if len(self.pending) >= self.workers:
+            return False
+        try:
+            if self.pool is None:
+                import multiprocessing as mp
+                from concurrent.futures import ProcessPoolExecutor
+
+                # forked from this process (the drawing thread, between figures): no module
+                # imported again, and a script without a __main__ guard is not run again
+                self.pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("fork"))
+            blob = pickle.dumps(fig)
+            fut = self.pool.submit(_render_pickled, blob, _rc())
+        except Exception:       # unpicklable artist, no processes here (a daemon), a broken pool
+            return False
+        self.pending.append((fut, name, blob))
+        return True
+
+    def _done(self, p):
+        fut, name, blob = p
+        if not fut.done():
+            return False
+        self._write(fut, name, blob)
+        return True
+
+    def _write(self, fut, name, blob):
+        from ._files import write
+
+        try:
+            png, svg = fut.result()
+        except Exception:       # the worker failed: draw it here from the same pickle
+            png, svg = _render_pickled(blob, _rc())
+        write(self.out, f"{name}.png", png)
+        write(self.out, f"{name}.svg", svg)
+
+    def close(self, wait=True):
+        try:
+            if wait:
+                for fut, name, blob in self.pending:
+                    self._write(fut, name, blob)
+        finally:
+            self.pending = []
+            if self.pool is not None:
+                self.pool.shutdown(wait=True, cancel_futures=True)
+                self.pool = None
+
+
+def _rc():
+    """The matplotlib settings in force that differ from matplotlib's defaults (the report's
+    :data:`STYLE` and the caller's own), for the worker to draw under (not the backend)."""
+    import matplotlib
+
+    cur, dflt = matplotlib.rcParams, matplotlib.rcParamsDefault
+    return {k: cur[k] for k in cur
+            if k not in ("backend", "backend_fallback", "interactive") and cur[k] != dflt.get(k)}
+
+
+def _workers():
+    """Worker processes for :class:`saving_in_parallel`: :data:`WORKERS_ENV`, else one fewer
+    than the cores (at most 3); none off Linux (where a process is not forked by default)."""
+    import os
+    import sys
+
+    v = os.environ.get(WORKERS_ENV)
+    if v is not None:
+        try:
+            return max(0, int(v))
+        except ValueError:
+            from ..errors import ArgumentError
+            raise ArgumentError("report", WORKERS_ENV, v, "a whole number >= 0") from None
+    if not sys.platform.startswith("linux"):
+        return 0
+    return min(3, max(0, (os.cpu_count() or 1) - 1))
+
+
+class saving_in_parallel:
+    """A context in which :func:`save` hands figures to worker processes (:class:`_Saver`,
+    :data:`WORKERS_ENV`) and writes their files as they come back; on leaving, every figure
+    is written (or, on an error, the pool is stopped)."""
+
+    def __init__(self, out):
+        self.out = out
+
+    def __enter__(self):
+        global _SAVER
+        n = _workers()
+        self.saver, self.prev = (_Saver(self.out, n) if n else None), _SAVER
+        _SAVER = self.saver
+        return self
+
+    def __exit__(self, typ, *exc):
+        global _SAVER
+        _SAVER = self.prev
+        if self.saver is not None:
+            self.saver.close(wait=typ is None)
+        return False
+
+
+def save(fig, out, name: str):
+    """Write ``name``.png and ``name``.svg into ``out`` (a ``ReportDir`` or a directory:
+    atomically, never through a link) and close the figure; inside
+    :class:`saving_in_parallel`, by a free worker process when there is one."""
+    from ._files import write
+
+    unlabelled_minor_marks(fig)
+    if _SAVER is not None and _SAVER.out is out and _SAVER.submit(fig, name):
+        _plt().close(fig)
+        return
+    png, svg = _render(fig)
+    write(out, f"{name}.png", png)
+    write(out, f"{name}.svg", svg)
     _plt().close(fig)
 
 
