@@ -92,6 +92,23 @@ def test_a_failed_worker_is_drawn_again_here(results, tmp_path, monkeypatch):
         np.testing.assert_array_equal(_pixels(p), _pixels(par / p.name), err_msg=p.name)
 
 
+def test_a_hung_worker_is_not_waited_for(results, tmp_path, monkeypatch):
+    """A worker that never answers (a lock held at the fork) costs WORKER_TIMEOUT, then the
+    caller draws the figure itself."""
+    import time
+
+    def hangs(blob, rc):
+        time.sleep(3)
+        raise RuntimeError("late")
+
+    monkeypatch.setattr(_figures, "WORKER_TIMEOUT", 0.2)
+    monkeypatch.setattr(_figures._Saver, "submit", _submit_with(hangs))
+    serial = _written(tmp_path, "serial", results, monkeypatch, 0)
+    par = _written(tmp_path, "par", results, monkeypatch, 1)
+    for p in serial.glob("*.png"):
+        np.testing.assert_array_equal(_pixels(p), _pixels(par / p.name), err_msg=p.name)
+
+
 def _submit_with(fn):
     """``_Saver.submit`` with the worker running ``fn`` (a thread pool stands in)."""
     import pickle

@@ -141,6 +141,8 @@ def unlabelled_minor_marks(fig):
 
 #: figures saved by other processes while this one draws the next (:func:`saving_in_parallel`)
 _SAVER = None
+#: seconds a worker may take over one figure (a few at most) before the caller draws it itself
+WORKER_TIMEOUT = 120.0
 #: ``MAXFORCE_REPORT_WORKERS``: processes that save a report's figures beside the one drawing
 #: them (default: one fewer than the cores, at most 3; 0 saves every figure in the caller)
 WORKERS_ENV = "MAXFORCE_REPORT_WORKERS"
@@ -180,6 +182,7 @@ class _Saver:
 
     def __init__(self, out, workers):
         self.out, self.workers, self.pool, self.pending = out, workers, None, []
+        self.stuck = False
 
     def submit(self, fig, name):
         import pickle
@@ -213,8 +216,9 @@ class _Saver:
         from ._files import write
 
         try:
-            png, svg = fut.result()
-        except Exception:       # the worker failed: draw it here from the same pickle
+            png, svg = fut.result(timeout=WORKER_TIMEOUT)
+        except Exception as e:  # the worker failed or hangs: draw it here from the same pickle
+            self.stuck |= isinstance(e, TimeoutError)
             png, svg = _render_pickled(blob, _rc())
         write(self.out, f"{name}.png", png)
         write(self.out, f"{name}.svg", svg)
@@ -227,7 +231,10 @@ class _Saver:
         finally:
             self.pending = []
             if self.pool is not None:
-                self.pool.shutdown(wait=True, cancel_futures=True)
+                if self.stuck or not wait:     # a hung worker (a lock held at the fork) ends here
+                    for proc in list(getattr(self.pool, "_processes", {}).values()):
+                        proc.kill()
+                self.pool.shutdown(wait=not (self.stuck or not wait), cancel_futures=True)
                 self.pool = None
 
 
