@@ -137,8 +137,9 @@ def test_registry_and_errors():
     assert math.isinf(F.get("maxent").window(np.arange(1.0, 6.0)).upper)
 
 
+@pytest.mark.parametrize("sets", [3, pytest.param(8, marks=pytest.mark.slow)])
 @pytest.mark.parametrize("name", ["radjai-roux", "blair", "q-model", "maxent"])
-def test_form_fits_do_not_depend_on_the_force_unit(name):
+def test_form_fits_do_not_depend_on_the_force_unit(name, sets):
     """A form's maximum likelihood is the same optimum in any force unit: the gain over the
     exponential agrees for x, 3.7 x and 0.013 x (non-power-of-two factors, where rounding
     differs). Radjai-Roux's break makes its likelihood piecewise in the scale: with scipy's
@@ -146,7 +147,7 @@ def test_form_fits_do_not_depend_on_the_force_unit(name):
     data sets stopped at another optimum after rescaling, by up to 4.6 log-likelihood units."""
     fam, expo = F.get(name), F.get("exponential")
     rng = np.random.default_rng(11)
-    for _ in range(8):
+    for _ in range(sets):
         # exponential data (where the old search failed); maxent needs CV < 1: gamma(1.5)
         x = rng.gamma(1.5, 1 / 1.5, 1500) if name == "maxent" else rng.exponential(1.0, 1500)
         gains = [fam.fit(x * c).loglike - expo.fit(x * c).loglike for c in (1.0, 3.7, 0.013)]
