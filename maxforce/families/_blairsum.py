@@ -21,7 +21,7 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["blair_sum"]
+__all__ = ["blair_sum", "blair_rows"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -40,6 +40,26 @@ def _blair_sum(x, b, c):
 
 
 @_jit
+def _log_h1(xi, b, c):
+    """``(log h(x_i), u)``, ``h = 1 - b exp(-u)``, ``u = c x_i^2``: :func:`_log_h`'s numerics
+    for one force."""
+    u = c * xi * xi
+    h = (1.0 - b) - b * math.expm1(-u)
+    lh = math.log(h) if h > 0.0 else -math.inf
+    if not lh > -700.0:                     # h not a normal number: _log_h's log form
+        if u > 1e-300:
+            lu = math.log(-math.expm1(-u))
+        else:
+            lu = math.log(c) + 2.0 * math.log(xi)
+        if b >= 0.0:
+            lo = math.log1p(-min(b, 1.0)) if b < 1.0 else -math.inf
+            lh = _logaddexp(lo, math.log(b) + lu if b > 0.0 else -math.inf)
+        else:
+            lh = math.log1p(-b * math.exp(-u))
+    return lh, u
+
+
+@_jit
 def _blair_wsum(x, w, b, c):
     s = 0.0
     gb = 0.0
@@ -48,24 +68,37 @@ def _blair_wsum(x, w, b, c):
     for i in range(x.size):
         xi = x[i]
         wi = w[i] if weighted else 1.0
-        u = c * xi * xi
-        h = (1.0 - b) - b * math.expm1(-u)
-        lh = math.log(h) if h > 0.0 else -math.inf
-        if not lh > -700.0:                     # h not a normal number: _log_h's log form
-            if u > 1e-300:
-                lu = math.log(-math.expm1(-u))
-            else:
-                lu = math.log(c) + 2.0 * math.log(xi)
-            if b >= 0.0:
-                lo = math.log1p(-min(b, 1.0)) if b < 1.0 else -math.inf
-                lh = _logaddexp(lo, math.log(b) + lu if b > 0.0 else -math.inf)
-            else:
-                lh = math.log1p(-b * math.exp(-u))
+        lh, u = _log_h1(xi, b, c)
         s += wi * lh
         r = wi * math.exp(-u - lh)              # e^{-u} / h
         gb -= r
         gc += b * xi * xi * r
     return s, gb, gc
+
+
+@_jit
+def _blair_rows(x, w, b, c, out):
+    weighted = w.size > 0
+    for r in range(b.size):
+        s = 0.0
+        br, cr = b[r], c[r]
+        for i in range(x.size):
+            lh, _ = _log_h1(x[i], br, cr)
+            s += (w[i] * lh) if weighted else lh
+        out[r] = s
+    return out
+
+
+def blair_rows(x, b, c, w=None):
+    """``S_r = sum_i w_i log(1 - b_r exp(-c_r x_i^2))`` for every row ``r`` of the parameter
+    arrays ``b, c`` (shape ``(m,)``, each row inside the domain: ``b <= 1``, ``c > 0``): the
+    value of :func:`blair_sum` for all of a sampler's walkers in one compiled call (no
+    ``(m, n)`` temporaries; O(m n), a few nanoseconds per term). ``w`` as there."""
+    x = np.ascontiguousarray(x, dtype=np.float64)
+    b = np.ascontiguousarray(b, dtype=np.float64).ravel()
+    c = np.ascontiguousarray(c, dtype=np.float64).ravel()
+    w = np.ones(0) if w is None else np.ascontiguousarray(w, dtype=np.float64)
+    return _blair_rows(x, w, b, c, np.empty(b.size))
 
 
 def blair_sum(x, b, c, w=None):

@@ -21,7 +21,8 @@ from scipy import special as sc
 from scipy import stats
 
 from ..marginal import maxent_marginal
-from ._blairsum import blair_sum
+from ._blairsum import blair_rows, blair_sum
+from ._blairz import blair_logz_rows
 from ._scaleform import _ScaleForm, _lognorm
 from ._sums import BinnedSums
 from ._shapes import _CheckedFreeze, _check_shapes
@@ -312,13 +313,34 @@ class BlairFamily(_ScaleForm):
         """``(log L, gradient)`` for the bootstrap's refits: the data sum ``sum log h(x_i)``
         and its ``b, c`` derivatives in one compiled pass (:func:`._blairsum.blair_sum`,
         the numerics of the reported likelihood), ``d sum x`` from the window's cached sum,
-        and the O(1) rest (``-n log Z - n log unit - n log`` of the window's mass) with its
-        gradient by central differences (steps ``1e-6`` relative; backward in ``b`` at the
-        face ``b = 1``). On a window of binned moments (:meth:`binned_view`) the same sums
-        over the bins' nodes weighted by ``W``: O(bins)."""
+        and the O(1) rest (``-n log Z - n log unit - n log`` of the window's mass; ``log Z``
+        compiled, :func:`._blairz.blair_logz_rows`) with its gradient by central
+        differences (steps ``1e-6`` relative; backward in ``b`` at the face ``b = 1``). On
+        a window of binned moments (:meth:`binned_view`) the same sums over the bins' nodes
+        weighted by ``W``: O(bins)."""
         theta = np.asarray(theta, dtype=float)
         if not bool(self.in_domain(theta)):
             return -math.inf, None
+        c = self._data(win)
+        b, cc, d = (float(v) for v in theta)
+        s, gb, gc = blair_sum(c["blair_x"], b, cc, c["blair_w"])
+        n = win.n
+        h = 1e-6 * np.abs(theta)            # c, d > 0: relative steps (log Z ~ log c at b = 1)
+        h[0] = 1e-6 * max(abs(b), 1e-2)
+        rows = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
+        rest = -n * (blair_logz_rows(rows[:, 0], rows[:, 1], rows[:, 2]) + math.log(win.unit)
+                     + self.log_mass(rows, win.threshold, win.upper, win.unit))
+        ll = s - d * c["blair_sx"] + float(rest[0])
+        grad = (rest[1:4] - rest[4:7]) / (2.0 * h) + np.array([gb, gc, -c["blair_sx"]])
+        if b + h[0] >= 1.0:        # b + h outside the domain: the backward difference
+            grad[0] = (rest[0] - rest[4]) / h[0] + gb
+        return float(ll), grad
+
+    def _data(self, win):
+        """``win.cache`` with the data sum's inputs: ``blair_x`` (the forces in the unit, or
+        on a window of binned moments the bins' nodes and a node at 0 for the zeros),
+        ``blair_w`` (``None``, or the nodes' weights ``W``) and ``blair_sx`` (``sum x``,
+        exact: it is linear)."""
         c = win.cache
         if "blair_x" not in c and win.complete:
             c["blair_x"] = np.ascontiguousarray(win.x / win.unit, dtype=np.float64)
@@ -333,19 +355,33 @@ class BlairFamily(_ScaleForm):
             c["blair_x"] = np.ascontiguousarray(np.r_[nodes.ravel() / win.unit, z])
             c["blair_w"] = np.ascontiguousarray(np.r_[W.ravel(), [float(st.hist.zeros)] * len(z)])
             c["blair_sx"] = float(st.total) / win.unit
-        b, cc, d = (float(v) for v in theta)
-        s, gb, gc = blair_sum(c["blair_x"], b, cc, c["blair_w"])
-        n = win.n
-        h = 1e-6 * np.abs(theta)            # c, d > 0: relative steps (log Z ~ log c at b = 1)
-        h[0] = 1e-6 * max(abs(b), 1e-2)
-        rows = np.vstack([theta, theta + np.diag(h), theta - np.diag(h)])
-        rest = -n * (_blair_logz(rows[:, 0], rows[:, 1], rows[:, 2]) + math.log(win.unit)
-                     + self.log_mass(rows, win.threshold, win.upper, win.unit))
-        ll = s - d * c["blair_sx"] + float(rest[0])
-        grad = (rest[1:4] - rest[4:7]) / (2.0 * h) + np.array([gb, gc, -c["blair_sx"]])
-        if b + h[0] >= 1.0:        # b + h outside the domain: the backward difference
-            grad[0] = (rest[0] - rest[4]) / h[0] + gb
-        return float(ll), grad
+        return c
+
+    def vectorized_loglike(self, win):
+        """:meth:`loglike` of all walkers at once (the sampler's log-density): the data sum
+        ``sum_i log h(x_i)`` of every row in one compiled call (:func:`._blairsum.blair_rows`,
+        the numerics of :func:`_log_h`, no walkers x n temporaries), ``d sum x`` from the
+        window's sum and the O(1) rest per row (``log Z`` compiled,
+        :func:`._blairz.blair_logz_rows`; ``-n log Z - n log unit - n log`` of the
+        window's mass), ``-inf`` outside the domain. The same numbers as :meth:`loglike`
+        to rounding (tests/test_bayes_speed.py), on a complete window and on one of binned
+        moments alike (there over the bins' nodes, as :meth:`binned_loglike`)."""
+        c = self._data(win)
+        x, w, sx, n = c["blair_x"], c["blair_w"], c["blair_sx"], win.n
+        t, u, unit = win.threshold, win.upper, win.unit
+        safe = self._safe(win)
+
+        def ll(theta):
+            theta = np.atleast_2d(np.asarray(theta, dtype=float))
+            ok = self.in_domain(theta)
+            th = np.where(ok[:, None], theta, safe)
+            with np.errstate(all="ignore"):
+                s = blair_rows(x, th[:, 0], th[:, 1], w)
+                v = (s - th[:, 2] * sx
+                     - n * (blair_logz_rows(th[:, 0], th[:, 1], th[:, 2]) + math.log(unit)
+                            + self.log_mass(th, t, u, unit)))
+            return np.where(ok & ~np.isnan(v), v, -np.inf)
+        return ll
 
     def default_prior(self, win):
         """``b ~ Uniform(-1, 1)`` (the dip at 0 from none, ``b = 0``, to a zero, ``b = 1``,
