@@ -98,3 +98,25 @@ def test_vectorized_loglike_on_binned_moments_is_binned_loglike():
     fin = np.isfinite(want)
     assert fin.sum() == 29
     np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12)
+
+
+@pytest.mark.parametrize("n", [10000, 40000])
+def test_sampler_on_binned_moments_is_the_exact_sum_within_the_bound(n):
+    """Where the window is large (``binned_view``), the sampler's log-likelihood is summed
+    over the binned moments: within ``2 interpolation_bound()`` per observation of the exact
+    sum at rows around the fit, and it is the binned window's likelihood."""
+    from maxforce.families._sums import interpolation_bound
+    x = maxforce.maxent_marginal(-0.65, 0.58, scale=1.0).rvs(
+        n, random_state=np.random.default_rng(1))
+    fam = families.get("blair")
+    win = fam.window(x)
+    bv = fam.binned_view(win)
+    assert bv is not None
+    th0 = fam.theta_of(fam.fit(win, profile=False), win)
+    th = th0 * (1 + 0.05 * np.random.default_rng(2).standard_normal((50, 3)))
+    th[:, 0] = np.minimum(th[:, 0], 1.0)
+    got = fam.vectorized_loglike(win)(th)
+    exact = fam.loglike(th, win)
+    assert np.isfinite(exact).all()
+    assert np.abs(got - exact).max() <= 2 * interpolation_bound() * n
+    np.testing.assert_allclose(got, fam.loglike(th, bv), rtol=1e-12)

@@ -365,8 +365,17 @@ class BlairFamily(_ScaleForm):
         :func:`._blairz.blair_logz_rows`; ``-n log Z - n log unit - n log`` of the
         window's mass), ``-inf`` outside the domain. The same numbers as :meth:`loglike`
         to rounding (tests/test_bayes_speed.py), on a complete window and on one of binned
-        moments alike (there over the bins' nodes, as :meth:`binned_loglike`)."""
-        c = self._data(win)
+        moments alike (there over the bins' nodes, as :meth:`binned_loglike`).
+
+        A complete window large enough for its binned moments (:meth:`binned_view`: ``n``
+        at least ``BINNED_MIN_RATIO`` times the nodes, the rule of the bootstrap's refits) is
+        summed over them, O(bins) per walker instead of O(n): within ``2
+        interpolation_bound()`` (:func:`~._sums.interpolation_bound`, ~1e-9) per observation
+        of the exact sum (``log h -> log c + 2 log x`` as ``x -> 0`` at ``b -> 1``; measured
+        ~6e-11 at the fits of the maxent data at 1e4 and 1e5, tests/test_blair_compiled.py),
+        far below what moves a posterior."""
+        src = (self.binned_view(win) if win.complete else None) or win
+        c = self._data(src)
         x, w, sx, n = c["blair_x"], c["blair_w"], c["blair_sx"], win.n
         t, u, unit = win.threshold, win.upper, win.unit
         safe = self._safe(win)
