@@ -229,9 +229,10 @@ def sis_loglik(loglik, draws, n, *, block=BLOCK):
 
 
 def _psis(loglik, draws, idx, reff, block):
-    """PSIS-LOO of the columns ``idx``: ``elpd_j, lppd_j, k_j`` (:func:`arviz.psislw`),
-    ``block // draws`` columns per call of ``loglik``."""
-    import arviz as az
+    """PSIS-LOO of the columns ``idx``: ``elpd_j, lppd_j, k_j`` (:func:`arviz.psislw`'s
+    numbers, vectorized over the columns: :func:`maxforce._psis.psislw`), ``block // draws``
+    columns per call of ``loglik``."""
+    from ._psis import psislw
     S = draws.shape[0]
     cols = max(1, block // S)
     elpd = np.empty(idx.size)
@@ -241,7 +242,7 @@ def _psis(loglik, draws, idx, reff, block):
     for a in range(0, idx.size, cols):
         sl = slice(a, min(a + cols, idx.size))
         llT = _call(loglik, draws, idx[sl]).T          # (columns, draws): psislw's layout
-        lw, kk = az.psislw(-llT, reff)
+        lw, kk = psislw(-llT, reff)
         lw += llT
         elpd[sl] = logsumexp(lw, axis=1)
         lppd[sl] = logsumexp(llT, axis=1) - logS

@@ -69,7 +69,8 @@ def test_exact_equals_arviz_loo_to_rounding():
         assert ours.n_samples == ref.n_samples and ours.n_data_points == ref.n_data_points
         assert ours.warning == ref.warning and ours.scale == "log"
         np.testing.assert_allclose(ours.loo_i.values, ref.loo_i.values, rtol=1e-12)
-        np.testing.assert_array_equal(ours.pareto_k.values, ref.pareto_k.values)
+        # the vectorized PSIS (maxforce._psis) sums in another order: k to rounding
+        np.testing.assert_allclose(ours.pareto_k.values, ref.pareto_k.values, rtol=1e-12, atol=1e-15)
         assert ours.subsampling_SE == 0.0 and ours.subsample_size == n
         assert ours.method == "exact"
 
@@ -293,7 +294,7 @@ def test_maxent_family_pointwise_against_bayes_loo():
                  reff=reff)
     assert ours.elpd_loo == pytest.approx(float(ref.elpd_loo), rel=1e-10)
     assert ours.p_loo == pytest.approx(float(ref.p_loo), rel=1e-8)
-    np.testing.assert_array_equal(ours.pareto_k.values, ref.pareto_k.values)
+    np.testing.assert_allclose(ours.pareto_k.values, ref.pareto_k.values, rtol=1e-12, atol=1e-14)
 
 
 # --------------------------------------------------------------------------- bad input
