@@ -75,13 +75,25 @@ def _qmodel_norm(k):
                         ks * np.log(ks) - sc.gammaln(ks) - ks), big
 
 
+def _norm_of_rows(k):
+    """:func:`_qmodel_norm`'s constant at ``k`` as scipy hands it, broadcast to the data's
+    shape: one evaluation where it is one value (a frozen law, a likelihood, the bootstrap's
+    pointwise terms: the gammaln and Stirling series need not run n times), else per
+    element. The same numbers either way."""
+    if k.size > 1:
+        k0 = k.flat[0]
+        if (k == k0).all():
+            return np.full(k.shape, float(_qmodel_norm(k0)[0]))
+    return _qmodel_norm(k)[0]
+
+
 def _qmodel_logpdf(x, k):
     """``log p(x) = k log k - gammaln(k) + (k - 1) log x - k x`` (Eq. 3) as
     ``[k log k - gammaln(k) - k] - log x + k (log x - x + 1)``, the last bracket
     ``log1pmx(x - 1)`` (:func:`_log1pmx`): exact for ``k`` up to 1e300, where the direct
     sum of terms of size ``k log k`` cancels to O(1)."""
     x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
-    c, _ = _qmodel_norm(k)
+    c = _norm_of_rows(k)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lx = np.log(x)
         # log x - x + 1: log1pmx(x - 1) near 1 (x - 1 exact there), directly elsewhere
