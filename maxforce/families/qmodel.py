@@ -48,18 +48,12 @@ def _stirling_corr(k):
 def _log1pmx(t):
     """``log(1 + t) - t`` for ``t > -1``, without the cancellation near 0: for ``|t| < 1/2``
     ``-t^2/(2 + t) + 2 sum_j s^(2j+1)/(2j+1)``, ``s = t/(2 + t)`` (``log1p(t) = 2 atanh(s)``;
-    ``s^2 < 1/25``, 16 terms), else the direct difference."""
+    ``s^2 < 1/25``, 16 terms), else the direct difference. Element by element in one
+    compiled pass (:func:`_log1pmx_scalar`; numpy's 16-step Horner over whole arrays was
+    20 % of compare's bootstrap at 1e6 forces), the shape of ``t`` kept."""
     t = np.asarray(t, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        sm = np.abs(t) < 0.5
-        ts = np.where(sm, t, 0.0)
-        sv = ts / (2.0 + ts)
-        s2 = sv * sv
-        acc = np.zeros_like(ts)
-        for j in range(16, 0, -1):
-            acc = acc * s2 + 1.0 / (2 * j + 1)
-        series = -ts * ts / (2.0 + ts) + 2.0 * sv * s2 * acc
-        return np.where(sm, series, np.log1p(t) - t)
+    flat = np.ascontiguousarray(t).ravel()
+    return _log1pmx_flat(flat, np.empty(flat.size)).reshape(t.shape)
 
 
 def _qmodel_norm(k):
@@ -230,6 +224,10 @@ class qmodel_gen(_CheckedFreeze, stats.rv_continuous):
 qmodel = qmodel_gen(a=0.0, name="qmodel", shapes="k")
 
 
+#: ``1/(2j + 1)``, the series' coefficients (the same doubles as computed in the loop)
+_INV_ODD = 1.0 / (2.0 * np.arange(17) + 1.0)
+
+
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _log1pmx_scalar(t):
     """:func:`_log1pmx` of one number (the same series and branch)."""
@@ -238,9 +236,16 @@ def _log1pmx_scalar(t):
         s2 = sv * sv
         acc = 0.0
         for j in range(16, 0, -1):
-            acc = acc * s2 + 1.0 / (2 * j + 1)
+            acc = acc * s2 + _INV_ODD[j]
         return -t * t / (2.0 + t) + 2.0 * sv * s2 * acc
     return math.log1p(t) - t
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _log1pmx_flat(t, out):
+    for i in range(t.size):
+        out[i] = _log1pmx_scalar(t[i])
+    return out
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
