@@ -14,11 +14,11 @@ sides are timed in the same run, and the load average is printed beside them):
     stage of compare (fits, certification, LOO: sampling per form and PSIS, bootstrap,
     Vuong pairs, GOF), timed by wrapping compare's own stages.
 (b) ``compare(x, models, seed=0)`` on ``--large`` forces against ``--n`` forces, each in a
-    fresh process (so each process's ``ru_maxrss`` is its own), with tracemalloc on in both
-    (it sees numpy's buffers; it slows both); by default the four forms whose likelihoods
-    have sufficient statistics (:data:`SUFFICIENT`; Blair's is a sum over the forces, O(n)
-    per evaluation in its fit, in every sampling step and bootstrap refit: ``--models all``
-    includes it). ``--child N`` runs one side alone and prints its JSON. Target: <= 3, peak
+    fresh process (each its own peak resident memory, :func:`rss_mb`), with tracemalloc on
+    in both (it sees numpy's buffers; it slows both); by default the four forms whose
+    likelihoods have sufficient statistics (:data:`SUFFICIENT`; Blair's has none: its
+    sampling and bootstrap refits run on its binned moments, but its reported fit is
+    Nelder-Mead on the exact sum, O(n) per evaluation: ``--models all`` includes it). ``--child N`` runs one side alone and prints its JSON. Target: <= 3, peak
     memory < 2 GB.
 (c) the sampler and import ratios are benchmarks/bench_sampler.py's and
     benchmarks/bench_import.py's (docs/bayes.md, docs/getting-started.md): ``--others``
@@ -57,6 +57,17 @@ def forces(n, seed=1):
 
 
 def rss_mb():
+    """This process's peak resident memory (MB): Linux's ``VmHWM`` (reset by ``exec``: a
+    child's own), else ``ru_maxrss`` (which a child started by ``subprocess`` inherits from
+    its parent's peak at the fork: run from ``--large``, the children reported the parent's
+    1.4 GB)."""
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1]) / 1024.0
+    except OSError:
+        pass
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
@@ -226,7 +237,7 @@ def main(argv=None):
               f"fresh processes, tracemalloc on: n = {a.n}: "
               f"{small['seconds']:.1f} s, n = {a.large}: {large['seconds']:.1f} s; ratio "
               f"{large['seconds'] / small['seconds']:.2f} (target <= 3); peak traced "
-              f"{small['traced_peak_mb']:.0f} / {large['traced_peak_mb']:.0f} MB, ru_maxrss "
+              f"{small['traced_peak_mb']:.0f} / {large['traced_peak_mb']:.0f} MB, peak resident "
               f"{small['rss_peak_mb']:.0f} / {large['rss_peak_mb']:.0f} MB (target < 2048); "
               f"load {small['load']} / {large['load']}")
         print("\n| stage | n = %d (s) | n = %d (s) |\n|---|---|---|" % (a.n, a.large))
