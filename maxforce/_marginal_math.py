@@ -101,7 +101,7 @@ class _Regimes:
 
     __slots__ = ("a", "b", "alpha", "eps_side", "log_z")
 
-    def __init__(self, a, b):
+    def __init__(self, a, b, shape=None):
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
         self.a, self.b = np.broadcast_arrays(a, b)
@@ -109,6 +109,9 @@ class _Regimes:
         self.eps_side = self.alpha >= ALPHA_SWITCH
         self.log_z, _ = radial_moments(self.a, self.b, 0)
         self.log_z = np.asarray(self.log_z)
+        if shape is not None:   # one (a, b) for many x: computed once, broadcast (read-only)
+            for k in self.__slots__:
+                setattr(self, k, np.broadcast_to(getattr(self, k), shape))
 
 
 def _log1p_2eps_rho1(eps):
@@ -125,10 +128,14 @@ def log_sf(x, a, b):
 
 
 def _log_sf(x, a, b):
-    x, a, b = np.broadcast_arrays(np.asarray(x, float), np.asarray(a, float), np.asarray(b, float))
+    a0, b0 = np.asarray(a, float), np.asarray(b, float)
+    x, a, b = np.broadcast_arrays(np.asarray(x, float), a0, b0)
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
-    reg = _Regimes(a, b)
+    # one member for many forces (a fit's cdf on its data; scipy broadcasts the shapes to
+    # the forces before they reach here): its regime and normalizer once, not per force
+    reg = (_Regimes(a[:1], b[:1], x.shape) if _one_member(a0, a) and _one_member(b0, b)
+           else _Regimes(a, b))
     out = np.empty_like(x)
     with np.errstate(over="ignore", invalid="ignore"):
         quad = a * x + b * x * x
@@ -163,6 +170,13 @@ def _log_sf(x, a, b):
         out[small] = log1mexp(_logcdf_series(x[small], a[small], b[small], reg.log_z[small]))
     out[x <= 0] = 0.0
     return out.reshape(shape)
+
+
+def _one_member(given, flat):
+    """Whether the parameter array ``flat`` (``given`` broadcast and raveled) holds one value."""
+    if given.size <= 1:
+        return flat.size > 0
+    return flat.size > 0 and bool(flat.min() == flat[0] == flat.max())
 
 
 def _small_x(x, a, b):
