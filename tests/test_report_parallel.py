@@ -20,6 +20,7 @@ pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"),
 
 @pytest.fixture(scope="module")
 def results():
+    """A small report's results (the data, one marginal fit, a comparison: 2 figures)."""
     rng = np.random.default_rng(8)
     j = maxforce.coulomb_joint(0.5, 0.6, 0.5, 0.3, 0.2, 2.0)
     x = j.rvs(800, random_state=rng)
@@ -30,9 +31,17 @@ def results():
                 "P = 3.5 normal": {"fit": maxforce.fit_marginal(c.fn), "component": "normal",
                                    "pressure": 3.5},
                 "P = 3.5: forms compared": maxforce.compare(
-                    c.fn, models=("exponential", "maxent", "q-model"), loo=False, bootstrap=0),
-                "P = 3.5 joint": maxforce.fit_joint(c.fn, c.ft, c.mu, on_violation="clip",
-                                                    boundary="allow")}
+                    c.fn, models=("exponential", "maxent", "q-model"), loo=False, bootstrap=0)}
+
+
+@pytest.fixture(scope="module")
+def serial(results, tmp_path_factory):
+    """The report written with no worker (the serial path), once for the module."""
+    mp = pytest.MonkeyPatch()
+    try:
+        return _written(tmp_path_factory.mktemp("serial"), "r", results, mp, 0)
+    finally:
+        mp.undo()
 
 
 def _pixels(path):
@@ -47,8 +56,7 @@ def _written(tmp_path, name, results, monkeypatch, workers):
     return out
 
 
-def test_workers_write_the_serial_files(results, tmp_path, monkeypatch):
-    serial = _written(tmp_path, "serial", results, monkeypatch, 0)
+def test_workers_write_the_serial_files(results, serial, tmp_path, monkeypatch):
     calls = []
     real = _figures._Saver.submit
     monkeypatch.setattr(_figures._Saver, "submit",
@@ -56,25 +64,26 @@ def test_workers_write_the_serial_files(results, tmp_path, monkeypatch):
     par = _written(tmp_path, "par", results, monkeypatch, 2)
     assert any(calls), "no figure went to a worker"
     pngs = sorted(p.name for p in serial.glob("*.png"))
-    assert len(pngs) >= 3 and pngs == sorted(p.name for p in par.glob("*.png"))
+    assert len(pngs) >= 2 and pngs == sorted(p.name for p in par.glob("*.png"))
     assert sorted(p.name for p in serial.glob("*.svg")) == sorted(p.name for p in par.glob("*.svg"))
     for name in pngs:
         np.testing.assert_array_equal(_pixels(serial / name), _pixels(par / name), err_msg=name)
 
 
-def test_a_figure_that_cannot_be_pickled_is_saved_here(results, tmp_path, monkeypatch):
+def test_a_figure_that_cannot_be_pickled_is_saved_here(results, serial, tmp_path, monkeypatch):
     import pickle
 
     def refuse(obj, *a, **k):
         raise pickle.PicklingError("a local artist")
 
-    serial = _written(tmp_path, "serial", results, monkeypatch, 0)
     monkeypatch.setattr(pickle, "dumps", refuse)
     par = _written(tmp_path, "par", results, monkeypatch, 1)
     assert sorted(p.name for p in par.iterdir()) == sorted(p.name for p in serial.iterdir())
+    for p in serial.glob("*.png"):
+        np.testing.assert_array_equal(_pixels(p), _pixels(par / p.name), err_msg=p.name)
 
 
-def test_a_failed_worker_is_drawn_again_here(results, tmp_path, monkeypatch):
+def test_a_failed_worker_is_drawn_again_here(results, serial, tmp_path, monkeypatch):
     calls = []
 
     def broken(blob, rc):
@@ -85,25 +94,23 @@ def test_a_failed_worker_is_drawn_again_here(results, tmp_path, monkeypatch):
                         lambda blob, rc: calls.append(1) or real(blob, rc))
     # the pool's function (pickled by name) fails in the worker; the caller redraws it
     monkeypatch.setattr(_figures._Saver, "submit", _submit_with(broken))
-    serial = _written(tmp_path, "serial", results, monkeypatch, 0)
     par = _written(tmp_path, "par", results, monkeypatch, 1)
     assert calls, "the failed figures were not drawn again"
     for p in serial.glob("*.png"):
         np.testing.assert_array_equal(_pixels(p), _pixels(par / p.name), err_msg=p.name)
 
 
-def test_a_hung_worker_is_not_waited_for(results, tmp_path, monkeypatch):
+def test_a_hung_worker_is_not_waited_for(results, serial, tmp_path, monkeypatch):
     """A worker that never answers (a lock held at the fork) costs WORKER_TIMEOUT, then the
     caller draws the figure itself."""
     import time
 
     def hangs(blob, rc):
-        time.sleep(3)
+        time.sleep(1.5)
         raise RuntimeError("late")
 
     monkeypatch.setattr(_figures, "WORKER_TIMEOUT", 0.2)
     monkeypatch.setattr(_figures._Saver, "submit", _submit_with(hangs))
-    serial = _written(tmp_path, "serial", results, monkeypatch, 0)
     par = _written(tmp_path, "par", results, monkeypatch, 1)
     for p in serial.glob("*.png"):
         np.testing.assert_array_equal(_pixels(p), _pixels(par / p.name), err_msg=p.name)

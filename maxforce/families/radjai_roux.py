@@ -197,10 +197,13 @@ class RadjaiRouxFamily(_ScaleForm):
         xs = win.cache["xs"]
         if xs.size < 3 or not xs[0] < xs[-1]:
             return super().mle(win, starts)
-        ll, _, _ = self._profile(xs[1:], win)
-        if not np.isfinite(ll).any():
+        from ._rrprofile import best_break
+        # the profile at a break on every force, its best in one compiled pass (the numbers
+        # of _profile over xs[1:] and numpy's nanargmax)
+        jb, best = best_break(xs, win.cache["cumlog"], win.cache["cumx"], win.n)
+        if jb < 0:
             return super().mle(win, starts)
-        j = int(np.nanargmax(ll)) + 1
+        j = jb + 1
         lo, hi = xs[j - 1], xs[min(j + 1, xs.size - 1)]
         def nprof(v):
             val = float(self._profile(v, win)[0])
@@ -208,7 +211,7 @@ class RadjaiRouxFamily(_ScaleForm):
 
         r = optimize.minimize_scalar(nprof, bounds=(lo, hi), method="bounded",
                                      options=dict(xatol=1e-13 * hi))
-        s = float(r.x) if -r.fun > ll[j - 1] else float(xs[j])
+        s = float(r.x) if -r.fun > best else float(xs[j])
         _, al, be = self._profile(s, win)
         return np.array([float(al), float(be), s])
 
