@@ -169,6 +169,7 @@ def _log_sf(x, a, b):
     if small.any():
         out[small] = log1mexp(_logcdf_series(x[small], a[small], b[small], reg.log_z[small]))
     out[x <= 0] = 0.0
+    out[x == math.inf] = -math.inf     # beyond every force (the eps side's terms gave inf - inf)
     return out.reshape(shape)
 
 

@@ -33,3 +33,20 @@ def test_one_member_test():
     assert not _one_member(np.array([1.0, 2.0]), np.array([1.0, 2.0]))
     assert not _one_member(np.array([1.0, np.nan]), np.array([1.0, np.nan]))
     assert not _one_member(np.ones(0), np.ones(0))
+
+
+@pytest.mark.parametrize("a, b", [(-0.65, 0.58), (2.0, 1e-6), (0.5, 0.0), (-50.0, 1.0),
+                                  (1.0, 1e-300), (-3.0, 40.0)])
+def test_the_family_sf_is_the_distributions_to_the_bit(a, b):
+    """The maxent family's ``_logsf_full`` (the goodness of fit's PIT) calls the marginal's
+    log sf directly, not through scipy's broadcasting: the same numbers as
+    ``maxent_marginal.logsf``, 0 and inf included (inf was NaN on the lb = 0 face)."""
+    from maxforce import families
+    fam = families.get("maxent")
+    x = np.concatenate([[0.0, 1e-300, np.inf],
+                        maxforce.maxent_marginal(-0.65, 0.58).rvs(500, random_state=np.random.default_rng(1))])
+    got = fam._logsf_full(x, np.array([a, b]), 1.3)
+    np.testing.assert_array_equal(got, maxforce.maxent_marginal.logsf(x / 1.3, a, b))
+    assert got[2] == -np.inf and got[0] == 0.0
+    with pytest.raises(maxforce.MaxforceError):
+        fam._logsf_full(x, np.array([a, -1.0]), 1.0)

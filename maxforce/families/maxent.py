@@ -26,7 +26,8 @@ from ..errors import FitError
 from .. import fitting as _fitting
 from .._radial import radial
 from ._sums import MarginalSums
-from ..marginal import maxent_marginal
+from .._marginal_math import log_sf
+from ..marginal import _check_params, maxent_marginal
 from .base import (OPTIMUM_LLTOL, Family, FormFit, Nesting, Window, _as_forces, check_limits,
                    forces_of, information_criteria, normalized_multipliers, register)
 
@@ -99,8 +100,14 @@ class MaxentFamily(Family):
         return maxent_marginal.logpdf(x / unit, theta[..., 0], theta[..., 1]) - math.log(unit)
 
     def _logsf_full(self, x, theta, unit):
+        """``log P(F > x)`` (the marginal's :func:`~maxforce._marginal_math.log_sf`, as
+        ``maxent_marginal.logsf`` evaluates it for forces ``x >= 0`` and valid multipliers)
+        without scipy's broadcasting of the multipliers to every force: one member's regime
+        and normalizer once (the goodness of fit's PIT on 1e6 forces per replicate)."""
         theta = np.asarray(theta, dtype=float)
-        return maxent_marginal.logsf(x / unit, theta[..., 0], theta[..., 1])
+        la, lb = theta[..., 0], theta[..., 1]
+        _check_params(la, lb)
+        return log_sf(np.asarray(x, dtype=float) / unit, la, lb)
 
     def _ab(self, theta, win):
         """``(a, b)`` of ``g = (F - t)/gu`` (the window statistics' unit ``gu``) from the
