@@ -4,7 +4,7 @@
 the demo's report phase in benchmarks/profile_demo.py). Inside a report a free worker process
 (forked, :data:`maxforce.reporting._figures.WORKERS_ENV`) saves a figure while the caller draws
 the next. This times ``report`` on one fixed set of results (two marginal fits with their
-posteriors, a comparison of four forms, a joint fit: 15 figures) with 0 workers (the serial
+posteriors, a comparison of four forms, a joint fit: 8 figures, each as PNG and SVG) with 0 workers (the serial
 path) against the default, interleaved rounds in one process, and prints the ratio serial /
 parallel (> 1: the workers help) beside the load average. The written files are the same on
 both paths (the test suite checks it: tests/test_report_parallel.py).

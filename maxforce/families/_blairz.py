@@ -20,6 +20,8 @@ import math
 import numba
 import numpy as np
 
+from ._blairsum import _logaddexp   # the one compiled log(e^p + e^q)
+
 __all__ = ["blair_logz_rows"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
@@ -55,14 +57,6 @@ def _series_s(z2):
         if not abs(term) > 1e-17 * abs(acc):
             break
     return acc
-
-
-@_jit
-def _logaddexp(p, q):
-    m = max(p, q)
-    if m == -math.inf:
-        return -math.inf
-    return m + math.log1p(math.exp(-abs(p - q)))
 
 
 @_jit

@@ -231,10 +231,11 @@ class _Saver:
         finally:
             self.pending = []
             if self.pool is not None:
-                if self.stuck or not wait:     # a hung worker (a lock held at the fork) ends here
+                hard = self.stuck or not wait  # a hung worker (a lock held at the fork) ends here
+                if hard:
                     for proc in list(getattr(self.pool, "_processes", {}).values()):
                         proc.kill()
-                self.pool.shutdown(wait=not (self.stuck or not wait), cancel_futures=True)
+                self.pool.shutdown(wait=not hard, cancel_futures=True)
                 self.pool = None
 
 
