@@ -21,7 +21,8 @@ are reported with their range):
 
 Data: 2000 forces from the maxent marginal at the paper's la = -0.65, lb = 0.58 (mean 1),
 threshold 0.1 (as benchmarks/bench_bayes.py). Usage: ``python benchmarks/bench_sampler.py
-[--quick] [--all]`` (``--all``: the ESS table for the O(n) forms too).
+[--quick] [--all] [--forms=a,b]`` (``--all``: the ESS table for the O(n) forms too;
+``--forms``: only these forms, in every table).
 """
 from __future__ import annotations
 
@@ -104,12 +105,12 @@ def gaussian(theta):
     return -0.5 * np.sum(theta * theta, axis=1)
 
 
-def step_table(x, steps, rounds):
+def step_table(x, steps, rounds, forms=FORMS):
     print(f"\n### Per step ({steps} steps, {rounds} interleaved rounds; median [min, max])\n")
     print("| form | k | walkers | floor (ms) | new (ms) | old (ms) | new / floor | old / floor | old / new |")
     print("|---|---|---|---|---|---|---|---|---|")
     out = {}
-    for name in FORMS:
+    for name in forms:
         fam, win, logps, pri, theta0, nw, start = setup(name, x)
         k = theta0.size
         per_step_sample(fam, x, 20, nw)   # compile / warm caches
@@ -146,11 +147,11 @@ def ess_table(x, forms):
               f"{tb:.2f} |")
 
 
-def predictive_table(x):
+def predictive_table(x, forms=FORMS):
     print("\n### Posterior predictive, 200 draws x 2000 forces (s)\n")
     print("| form | rvs draw by draw | rvs_many | ratio |")
     print("|---|---|---|---|")
-    for name in FORMS:
+    for name in forms:
         fam, win, logps, pri, theta0, nw, start = setup(name, x)
         th = theta0 * (1 + 1e-2 * np.random.default_rng(2).standard_normal((400, theta0.size)))
         th = th[fam.in_domain(th)][:200]
@@ -165,13 +166,15 @@ def predictive_table(x):
 
 if __name__ == "__main__":
     quick = "--quick" in sys.argv
+    only = next((a.split("=", 1)[1].split(",") for a in sys.argv if a.startswith("--forms=")),
+                None)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
           f"Python {platform.python_version()}, emcee {emcee.__version__}, load average "
           f"{os.getloadavg()[0]:.1f}")
     x = PAPER.rvs(2000, random_state=np.random.default_rng(3))
-    step_table(x, 200 if quick else 500, 3 if quick else 5)
+    step_table(x, 200 if quick else 500, 3 if quick else 5, only or FORMS)
     # the O(n) likelihoods (Weibull, Blair) take minutes per auto-length chain on a loaded
     # machine: in the ESS table with --all only
-    ess_table(x, FORMS if "--all" in sys.argv else FORMS[:4])
-    predictive_table(x)
+    ess_table(x, only or (FORMS if "--all" in sys.argv else FORMS[:4]))
+    predictive_table(x, only or FORMS)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")

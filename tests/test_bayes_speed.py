@@ -192,3 +192,41 @@ def test_default_predictive_draws_and_its_law():
     assert pp.shape == (1, bayes.PREDICTIVE_DRAWS, 800)
     means = pp.mean(axis=-1).ravel()
     assert abs(means.mean() - x.mean()) < 4 * x.std() / math.sqrt(800)
+
+
+@pytest.mark.parametrize("threshold", [None, 0.1])
+@pytest.mark.parametrize("name", ["weibull", "blair"])
+def test_vectorized_loglike_on_binned_moments_is_loglike(name, threshold):
+    """On a window of statistics (the binned moments a cluster reduces), the O(n) forms'
+    compiled log-density sums over the bins' nodes as :meth:`binned_loglike` does: the same
+    numbers to rounding, -inf outside the domain."""
+    fam = families.get(name)
+    x = PAPER.rvs(5000, random_state=np.random.default_rng(7))
+    win = fam.window_from_stats(fam.stats_of(x, threshold))
+    assert not win.complete
+    th0 = fam.theta_of(fam.fit(fam.window(x, threshold)), win)
+    th = th0 * (1 + 0.2 * np.random.default_rng(8).standard_normal((30, th0.size)))
+    th[1, -1] = -abs(th[1, -1])
+    want = fam.loglike(th, win)
+    got = fam.vectorized_loglike(win)(th)
+    np.testing.assert_array_equal(np.isneginf(got), np.isneginf(want))
+    fin = np.isfinite(want)
+    assert fin.sum() > 10      # (Blair's b near 1: perturbed rows beyond b = 1 are -inf)
+    np.testing.assert_allclose(got[fin], want[fin], rtol=1e-12)
+
+
+def test_weibull_rows_is_the_sum_by_numpy():
+    """The compiled Weibull data sum against numpy's formula term for term, weighted and not,
+    at shapes from 0.3 to 8 and scales over four decades."""
+    from maxforce.families._weibullsum import weibull_rows
+
+    rng = np.random.default_rng(9)
+    x = rng.weibull(1.7, 700) * 3.0
+    w = rng.uniform(0.5, 2.0, 700)
+    k = np.array([0.3, 1.0, 1.7, 8.0])
+    ls = np.log(np.array([0.03, 1.0, 3.0, 300.0]))
+    lv = np.log(x)[None, :] - ls[:, None]
+    want = ((k[:, None] - 1.0) * lv - np.exp(k[:, None] * lv))
+    np.testing.assert_allclose(weibull_rows(np.log(x), k, ls), want.sum(axis=1), rtol=1e-13)
+    np.testing.assert_allclose(weibull_rows(np.log(x), k, ls, w), (w * want).sum(axis=1),
+                               rtol=1e-13)

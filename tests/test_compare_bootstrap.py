@@ -14,6 +14,7 @@ from scipy import optimize, stats
 import maxforce
 from maxforce import comparison as C
 from maxforce import families as F
+from maxforce.families.base import OPTIMUM_LLTOL
 from maxforce.marginal import maxent_marginal
 
 FORMS = C.DEFAULT_MODELS
@@ -119,8 +120,11 @@ def _old_vs_new(n, B, check_p):
     # stops at its own simplex tolerance, seen 3.3e-4 relative on one of 39 replicates)
     np.testing.assert_allclose(new.omega2[("q-model", "maxent")],
                                old.omega2[("q-model", "maxent")], rtol=2e-3, atol=1e-8)
-    for m in ("blair", "radjai-roux"):
-        assert np.all(new.lr2[m] >= old.lr2[m] - 1e-6)
+    assert np.all(new.lr2["blair"] >= old.lr2["blair"] - 1e-6)
+    # Radjai-Roux's refit profiles the break at the forces; the old Nelder-Mead moves it
+    # between them, where log L can be higher by a few 1e-4 (seen 5e-4 on 3 of 39
+    # replicates at n = 500): below the certification's tolerance (lr2 is 2 log L)
+    assert np.all(new.lr2["radjai-roux"] >= old.lr2["radjai-roux"] - 2 * OPTIMUM_LLTOL)
     if check_p:
         pn = C._pairs(names, fitted, 0.05, {"exponential": new})
         po = C._pairs(names, fitted, 0.05, {"exponential": old})
@@ -180,17 +184,26 @@ def test_bootstrap_blocks_keep_the_draws(monkeypatch):
 @pytest.mark.slow
 def test_bootstrap_size_under_the_null_is_alpha():
     """Exponential data, the default forms, B = 99: the nested Blair and Radjai–Roux tests
-    reject at their level (count over 200 data sets inside the binomial 99.9 % interval)."""
+    reject at their level (count over 200 data sets inside the binomial 99.9 % interval;
+    a data set where the form's optimum is not certified, so that compare leaves it out,
+    is not a test: at most 10 of them)."""
     rng = np.random.default_rng(21)
     boot, rej = 99, {"blair": 0, "radjai-roux": 0}
+    tested, left_out = dict.fromkeys(rej, 0), dict.fromkeys(rej, 0)
     for _ in range(200):
         c = maxforce.compare(rng.exponential(1.0, 1000), ["exponential", "radjai-roux", "blair"],
                              loo=False, bootstrap=boot)
         boot = c.null
         for m in rej:
+            if m in c.excluded:     # an uncertified optimum is not ranked, so not tested
+                left_out[m] += 1
+                continue
+            tested[m] += 1
             rej[m] += c.pair("exponential", m)["p_value"] < 0.05
     for m, k in rej.items():
-        assert stats.binom.ppf(0.0005, 200, 0.05) <= k <= stats.binom.ppf(0.9995, 200, 0.05), (m, k)
+        assert left_out[m] <= 10, (m, left_out)
+        t = tested[m]
+        assert stats.binom.ppf(0.0005, t, 0.05) <= k <= stats.binom.ppf(0.9995, t, 0.05), (m, k, t)
 
 
 @pytest.mark.parametrize("theta", [(1.0, 1.0), (1.7, 1.02), (30.0, 0.9), (0.3, 2.0), (1e6, 1.0)])

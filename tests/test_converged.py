@@ -43,7 +43,8 @@ def test_profile_intervals_where_the_hessian_fails(monkeypatch):
     # exponential the profile is the likelihood: n log(1/s) - S/s, whose 1.92 drop is solved
     # here independently
     x = np.random.default_rng(3).exponential(2.0, 400)
-    monkeypatch.setattr(base, "_observed_cov", lambda f, th, dom: (np.full((1, 1), np.nan), False))
+    monkeypatch.setattr(base, "_observed_cov",
+                        lambda f, th, dom, bounds=None: (np.full((1, 1), np.nan), False))
     f = F.get("exponential").fit(x)
     assert f.optimum_ok and f.uncertainty == "profile" and f.converged
     n, S = x.size, x.sum()
@@ -161,3 +162,46 @@ def test_compare_refits_a_local_maximum_at_the_higher_one():
     # and a fit already at its maximum is left as it is
     q = C._fit_one(C._family("q-model"), x, None, None, profile=True)
     assert C._global(q)[0] is q
+
+
+def test_derivatives_near_a_bound_take_steps_by_its_distance():
+    """``f(b) = A log(1 - b) + B b`` (Blair's ``log(1 - b e^{-c x^2})`` of the small forces,
+    plus the rest linear in ``b``), maximal at ``b* = 1 - A/B = 0.9976`` (the demo's fit at
+    P = 9.99): at ``b*`` the score is 0 and ``f'' = -A/(1 - b*)^2`` exactly. Steps of ``1e-4
+    |b|`` (0.04 of ``1 - b``) give a score of ``f''' h^2 / 6 ~ -24`` where it is 0 (on the
+    demo's forces the gradient check then failed at a maximum); steps of ``1e-4`` of the
+    distance to the bound give it to 1e-2 and ``f''`` to 2e-5 (the rounding of f / h^2)."""
+    from maxforce.families._optimize import _num_grad, _observed_cov
+
+    A, bstar = 100.0, 0.9976
+    B = A / (1.0 - bstar)
+    f = lambda th: A * math.log1p(-th[0]) + B * th[0]     # noqa: E731
+    inside = lambda th: bool(th[0] < 1.0)                   # noqa: E731
+    th = np.array([bstar])
+    bounds = ((-math.inf, 1.0),)
+    g_old = _num_grad(f, th, inside)
+    assert abs(g_old[0]) > 5.0                  # what the old steps gave: the check is needed
+    g = _num_grad(f, th, inside, bounds)
+    assert abs(g[0]) < 1e-2
+    cov, ok = _observed_cov(f, th, inside, bounds)
+    assert ok
+    assert 1.0 / cov[0, 0] == pytest.approx(A / (1.0 - bstar) ** 2, rel=2e-5)   # (rounding)
+
+
+def test_blair_finds_its_maxent_limit():
+    """Maxent data with la > 0: Blair's family holds the maxent marginal as its limit
+    b -> -inf (e^{-c x^2 - d x}, la = d, lb = c), so its maximum is at least the maxent
+    fit's (less rounding): found by its searched starts (the three starts' searches stopped
+    at a local maximum tens below on the demo's forces), with (c, d) near (lb, la) in the
+    fit's unit (the mean force)."""
+    x = maxforce.maxent_marginal(0.165, 0.259).rvs(20000, random_state=np.random.default_rng(4))
+    fam = F.get("blair")
+    fb = fam.fit(x)
+    fm = F.get("maxent").fit(x)
+    assert fb.optimum_ok, fb.message
+    assert fb.loglike >= fm.loglike - 1e-3, (fb.theta, fb.loglike, fm.loglike)
+    assert fb.theta[0] < -100
+    m = float(x.mean())
+    la_unit, lb_unit = 0.165 * m, 0.259 * m * m        # the multipliers in units of the mean
+    assert fb.theta[1] == pytest.approx(lb_unit, rel=0.1)
+    assert fb.theta[2] == pytest.approx(la_unit, abs=0.05)

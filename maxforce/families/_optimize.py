@@ -125,8 +125,18 @@ def refit_quasi_newton(fam, win, starts):
     return fam._from_z(best.x)
 
 
-def _steps(theta, in_domain):
-    h = 1e-4 * np.maximum(np.abs(theta), 1e-2)
+def _steps(theta, in_domain, bounds=None):
+    """Central-difference steps: ``1e-4`` of ``max(|theta_i|, 1e-2)``, or of the distance to
+    a finite bound of ``bounds`` (``(lo, hi)`` per parameter) where that is smaller (the
+    likelihood varies on the scale of that distance there: Blair's ``log(1 - b ...)`` at
+    ``b -> 1``, where steps of ``1e-4 |b|`` made the Hessian wrong by a factor of two and the
+    gradient by 700x); then halved by fours until both sides are inside the domain."""
+    base = np.maximum(np.abs(theta), 1e-2)
+    for i, (lo, hi) in enumerate(bounds or ()):
+        dist = min(abs(theta[i] - lo), abs(hi - theta[i]))
+        if 0.0 < dist < base[i]:
+            base[i] = dist
+    h = 1e-4 * base
     for i in range(theta.size):   # keep both sides inside the domain
         for _ in range(30):
             e = np.zeros_like(theta)
@@ -137,8 +147,8 @@ def _steps(theta, in_domain):
     return h
 
 
-def _num_grad(f, theta, in_domain):
-    h = _steps(theta, in_domain)
+def _num_grad(f, theta, in_domain, bounds=None):
+    h = _steps(theta, in_domain, bounds)
     g = np.empty_like(theta)
     for i in range(theta.size):
         e = np.zeros_like(theta)
@@ -147,11 +157,12 @@ def _num_grad(f, theta, in_domain):
     return g
 
 
-def _observed_cov(f, theta, in_domain):
-    """Inverse of minus the central-difference Hessian; ``(cov, ok)``."""
+def _observed_cov(f, theta, in_domain, bounds=None):
+    """Inverse of minus the central-difference Hessian; ``(cov, ok)`` (steps by
+    :func:`_steps`)."""
     theta = np.asarray(theta, dtype=float)
     k = theta.size
-    h = _steps(theta, in_domain)
+    h = _steps(theta, in_domain, bounds)
     f0 = f(theta)
     H = np.empty((k, k))
     for i in range(k):

@@ -667,8 +667,36 @@ class Family:
                 r = r2
             if best is None or r.fun < best.fun:
                 best = r
+        # a region of the domain the starts' searches do not reach, found by a cheaper
+        # search of the family's own (:meth:`_searched_starts`): polished there only where it
+        # is already higher than the best of the starts, kept where that maximum is inside
+        # the domain (one reached only at an open end stays a note of compare's search)
+        for s in self._searched_starts(win):
+            z0 = self._to_z(np.asarray(s, dtype=float))
+            if not nll(z0) < best.fun:
+                continue
+            simplex = z0 + np.vstack([np.zeros(z0.size), _SIMPLEX_STEP * np.eye(z0.size)])
+            r = optimize.minimize(nll, z0, method="Nelder-Mead",
+                                  options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000,
+                                               initial_simplex=simplex))
+            r2 = optimize.minimize(nll, r.x, method="BFGS", options=dict(gtol=1e-10))
+            r = r2 if r2.fun <= r.fun else r
+            # a polish that ran to an open end of the domain (the likelihood rising toward a
+            # limit) is not a fit: the searched point itself then, inside the domain
+            for cand in (r, optimize.OptimizeResult(x=z0, fun=nll(z0))):
+                inside = not any(abs(v) > _Z_EDGE for v, (lo, hi) in zip(cand.x, self.bounds)
+                                 if not (math.isinf(lo) and math.isinf(hi)))
+                if inside and cand.fun < best.fun:
+                    best = cand
+                    break
         return self._certified_fit(win, best.x, threshold, upper, profile,
                                    "maximum likelihood (Nelder-Mead + BFGS)")
+
+    def _searched_starts(self, win):
+        """Points for :meth:`fit` found by a cheap search of the family's own (none by
+        default): where the likelihood has a maximum far from every one of :meth:`_starts`
+        (Blair et al.'s ``b -> -inf``)."""
+        return []
 
     def _certified_fit(self, win, z, threshold, upper, profile, how):
         """The :class:`FormFit` at the unconstrained point ``z``: its optimum certified, its
@@ -676,8 +704,8 @@ class Family:
         theta = self._from_z(z)
         ll = float(self.loglike(theta, win))
         f = lambda th: float(self.loglike(th, win))   # noqa: E731
-        cov, conv_h = _observed_cov(f, theta, self.in_domain)
-        grad = _num_grad(f, theta, self.in_domain)
+        cov, conv_h = _observed_cov(f, theta, self.in_domain, self.bounds)
+        grad = _num_grad(f, theta, self.in_domain, self.bounds)
         gnorm = float(np.max(np.abs(grad * np.sqrt(np.abs(np.diag(cov)))))) if conv_h else math.inf
         gain = 0.5 * float(grad @ cov @ grad) if conv_h else None
         ok, note = certify_optimum(self, win, z, gain=gain)

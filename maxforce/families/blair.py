@@ -309,6 +309,45 @@ class BlairFamily(_ScaleForm):
     def _starts(self, win):
         return [np.array([0.5, 1.0, 1.0]), np.array([0.9, 3.0, 1.5]), np.array([-0.3, 1.0, 1.0])]
 
+    #: the starts of :meth:`_searched_starts` and :meth:`mle`, three regions the three
+    #: starts' Nelder-Mead searches do not reach: a bump 30 times the tail (``b = -30``,
+    #: ``c = 1/pi``, the half-normal of unit mean; ``b -> -inf`` is the maxent marginal), a
+    #: narrow dip at 0 (``c = 30``: a width of 0.2 mean forces) and a broad deep one (``b =
+    #: 0.99``, ``c = 0.05``: ``((1 - b) + b c x^2) e^{-d x}`` where ``c x^2`` is small, a
+    #: peak like the high-pressure forces')
+    SEARCH_STARTS = ((-30.0, 1.0 / math.pi, 0.3), (0.5, 30.0, 1.0), (0.99, 0.05, 2.5))
+
+    def _searched_starts(self, win):
+        """Maxima in three regions of the domain that :meth:`_starts` do not reach, found by the
+        quasi-Newton refit of the bootstrap (:func:`~.base.refit_quasi_newton`, compiled
+        score, on the binned moments where ``n`` is large: ~0.1 s at 3e4 forces) from each
+        of :data:`SEARCH_STARTS`; :meth:`fit` polishes one on the exact likelihood where it
+        beats the starts. (1) ``b -> -inf``: ``(1 - b e^{-c x^2}) e^{-d x} / |b|`` tends to
+        ``e^{-c x^2 - d x}``, the maxent marginal (Eq. 8 with ``la = d > 0``, ``lb = c``)
+        with an exponential admixture of weight ~``1/|b|``: on the demo's normal forces at
+        P = 0.5 the starts stopped at ``b = 0.83``, 26 below in log L the maximum at
+        ``b ~ -1e5``, the maxent marginal's fit. (2) a narrow dip at 0 (``c`` of tens; seen
+        at ``c = 70`` on 300 forces of a bootstrap replicate). (3) a broad deep dip, ``b``
+        near 1 and ``c`` small (Blair's own draws at ``b = 0.997, c = 0.03``: the starts
+        stopped 2.4 below in log L)."""
+        from ..errors import FitError
+        from .base import refit_quasi_newton
+
+        w = (self.binned_view(win) if win.complete else None) or win
+        out = []
+        for s in self.SEARCH_STARTS:
+            try:
+                out.append(refit_quasi_newton(self, w, [np.array(s)]))
+            except FitError:
+                pass
+        return out
+
+    def mle(self, win, starts=()):
+        """:meth:`_ScaleForm.mle <maxforce.families.Family.mle>` (the bootstrap's and the
+        GOF's refit) with :data:`SEARCH_STARTS` among the starts, so that a replicate's
+        maximum in those regions is found as :meth:`fit` finds it."""
+        return super().mle(win, list(starts) + [np.array(s) for s in self.SEARCH_STARTS])
+
     def loglike_score(self, theta, win):
         """``(log L, gradient)`` for the bootstrap's refits: the data sum ``sum log h(x_i)``
         and its ``b, c`` derivatives in one compiled pass (:func:`._blairsum.blair_sum`,

@@ -24,6 +24,7 @@ from scipy import stats
 
 from ._scaleform import _ScaleForm, _lognorm
 from ._sums import BinnedSums
+from ._weibullsum import weibull_rows
 from .base import Nesting, register
 
 __all__ = ["weibull", "WeibullFamily"]
@@ -80,6 +81,34 @@ class WeibullFamily(_ScaleForm):
         if not math.isfinite(ll):
             return -math.inf, None
         return ll, np.array([gk, gs])
+
+    def vectorized_loglike(self, win):
+        """:meth:`loglike` of all walkers at once (the sampler's log-density): ``n (log k -
+        log s) + sum_i ((k - 1) log v_i - v_i^k)`` (``v = F/s``) with the data sum of every
+        row in one compiled call (:func:`._weibullsum.weibull_rows`, from the logs of the
+        forces taken once), ``- n log`` of the window's mass per row (closed form,
+        ``-(t/s)^k``), ``-inf`` outside the domain. The same numbers as :meth:`loglike` to
+        rounding (tests/test_bayes_speed.py); a window of statistics sums over its binned
+        moments' nodes (:meth:`binned_loglike`'s sum)."""
+        if win.complete:
+            lx, w = np.log(np.asarray(win.x, dtype=float)), None
+        else:
+            nodes, W = self.sums(win).occupied()
+            lx, w = np.log(nodes.ravel()), np.ascontiguousarray(W.ravel())
+        n, t, u, unit = win.n, win.threshold, win.upper, win.unit
+        safe = self._safe(win)
+
+        def ll(theta):
+            theta = np.atleast_2d(np.asarray(theta, dtype=float))
+            ok = self.in_domain(theta)
+            th = np.where(ok[:, None], theta, safe)
+            k, s = th[:, 0], th[:, 1]
+            with np.errstate(all="ignore"):
+                ls = np.log(s)
+                v = (n * (np.log(k) - ls) + weibull_rows(lx, k, ls, w)
+                     - n * self.log_mass(th, t, u, unit))
+            return np.where(ok & ~np.isnan(v), v, -np.inf)
+        return ll
 
     def default_prior(self, win):
         """``k ~ LogNormal(median 1, sigma 1)`` (from a divergent density at 0, ``k < 1``,
