@@ -162,6 +162,20 @@ def _separated(comp, best, second):
     return False, f"the {test} test does not separate them ({_p(pv)})", pv
 
 
+def _joined(words, sep, within):
+    """The Vuong test's words after the LOO gap of a tie: ``, and the ... does not separate
+    them``, ``, but the ... favours B``, or, where LOO ties and the test separates them,
+    ``, though the ... separates them``; ``; ...`` where LOO separates and the test does
+    not."""
+    if not words:
+        return ""
+    if words.startswith("but "):
+        return f", {words}"
+    if sep is True:
+        return f", though the {words}"
+    return f", and {words}" if within else f"; {words}"
+
+
 def _of_comparison(comp, label):
     out = []
     pre = _pre(label)
@@ -187,8 +201,7 @@ def _of_comparison(comp, label):
                 why = (f"{_name(best)} leads by {gap}, "
                        + (f"within {TIE_SE:g} standard errors" if within else
                           f"{_g(d / dse if dse > 0 else math.inf, 2)} standard errors")
-                       + (f", and {words}" if words and sep is False and within else
-                          f"; {words}" if words else ""))
+                       + _joined(words, sep, within))
                 others = [r["model"] for r in rows[2:]
                           if not float(r.get("d_loo", math.inf)) > TIE_SE * float(r.get("dse", 0.0))]
                 out.append(Conclusion(

@@ -66,6 +66,18 @@ def test_tie_within_two_standard_errors():
     assert s.kind == "tie"
     assert s.text.startswith("The data cannot tell q-model from weibull: q-model leads by 1.5 ± 1")
     assert "within 2 standard errors" in s.text and s.numbers["d_loo"] == 1.5
+    # LOO ties, the test separates them: said as the two disagreeing, with its article
+    assert "within 2 standard errors, though the Vuong test separates them (p = 0.001)" \
+        in s.text, s.text
+
+
+def test_tie_when_vuong_favours_the_second():
+    c = _comp([_row("q-model", 0, d_loo=0.0, dse=0.0), _row("weibull", 1, d_loo=1.5, dse=1.0)],
+              [_pair("q-model", "weibull", "weibull", 0.01)])
+    s = conclusions(c)[0]
+    assert s.kind == "tie"
+    assert "within 2 standard errors, but the Vuong test favours weibull (p = 0.01)" in s.text, \
+        s.text
 
 
 def test_tie_when_vuong_does_not_separate():

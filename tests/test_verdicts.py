@@ -19,6 +19,7 @@ from scipy import stats
 import maxforce as mf
 from maxforce import paper as pp
 from maxforce.contacts import Contacts
+from maxforce.errors import FitError
 from maxforce.paper import criteria as cr
 
 Z = 4.0  # tolerance in standard errors for sampling checks (~1e-4 false alarms)
@@ -458,3 +459,17 @@ def test_the_papers_numbers_have_one_home():
     assert pp.PAPER_PRESSURES == tuple(sorted({pp.TOP_PRESSURE, *pp.LOADING, *pp.UNLOADING}))
     ps = pp.protocol_scene(n=10).protocol
     assert tuple(ps.decompress) == pp.UNLOADING and tuple(ps.compress) == (*pp.LOADING, pp.TOP_PRESSURE)
+
+
+@pytest.mark.parametrize("fn, ft, reason", [
+    ([1.0, 2.0, np.nan, 3.0], [0.1, 0.2, 0.3, 0.4], "nonfinite"),
+    ([1.0, 2.0, 3.0, 4.0], [0.1, np.inf, 0.3, 0.4], "nonfinite"),
+    ([1.0, -2.0, 3.0, 4.0], [0.1, 0.2, 0.3, 0.4], "negative"),
+    ([1.0, 2.0, 3.0, 4.0], [0.0, 0.0, 0.0, 0.0], "zero_mean"),
+])
+def test_wedge_excess_refuses_bad_forces(fn, ft, reason):
+    """NaN, infinite or negative magnitudes, or a zero mean, are a FitError naming them
+    (the excess was NaN or a division by zero)."""
+    with pytest.raises(FitError) as e:
+        cr.wedge_excess(fn, ft)
+    assert e.value.reason == reason

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import optimize, special
 
+from .._checks import check_forces
 from .._plain import plain
 from ..errors import FitError, MaxforceError
 from ..joint import coulomb_joint
@@ -57,12 +58,18 @@ def wedge_excess(fn, ft) -> tuple[float, float]:
     Zero in expectation when ``Ft/Fn`` is independent of ``Fn`` (the wedge alone: module
     docstring); the influence function of ``<ab>/(<a><b>)`` minus that of ``<a^2>/<a>^2``.
     """
-    a = np.asarray(fn, float)
-    b = np.asarray(ft, float)
+    a = np.asarray(fn, float).ravel()
+    b = np.asarray(ft, float).ravel()
     if a.size < 3 or a.shape != b.shape:
         raise FitError(f"wedge_excess: need >= 3 (fn, ft) pairs of one length; got {a.size}, {b.size}",
                        reason="too_few", n=int(a.size))
+    check_forces(a, "wedge_excess: fn")
+    check_forces(b, "wedge_excess: ft")
     ma, mb = a.mean(), b.mean()
+    if not (ma > 0 and mb > 0):
+        raise FitError(f"wedge_excess: the mean normal and tangential forces must be > 0 (got "
+                       f"<fn> = {ma:g}, <ft> = {mb:g}): xn = fn/<fn> and xt = ft/<ft> are "
+                       "undefined", reason="zero_mean", mean_fn=float(ma), mean_ft=float(mb))
     r1 = float(np.mean(a * b) / (ma * mb))
     r2 = float(np.mean(a * a) / ma**2)
     infl = (a * b / (ma * mb) - r1 * a / ma - r1 * b / mb) - (a * a / ma**2 - 2 * r2 * a / ma)
