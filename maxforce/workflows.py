@@ -620,10 +620,29 @@ def _option_notes(opts, src_opts):
             for k, v in src_opts.items() if k not in opts]
 
 
-def _check_mu_for_joint(joint, mu_used):
-    if joint and mu_used is None:
-        raise UsageError("--joint needs the friction coefficient: the files do not give "
-                         "one; pass --mu MU", option="--mu")
+def _check_mu_for_joint(joint, mu_used, mus=(), contacts=None):
+    """``--joint`` without a friction coefficient: a UsageError saying what the files gave
+    (none, or several) and, where the contacts are here, the largest ``ft/fn`` among them
+    (the friction coefficient where some contacts slide: a hint, never used unasked)."""
+    if not joint or mu_used is not None:
+        return
+    import numpy as np
+
+    given = (f"the files give several ({', '.join(f'{m:g}' for m in sorted(mus))})"
+             if len(mus) > 1 else f"only some of the files give one ({next(iter(mus)):g})"
+             if mus else "the files do not give one")
+    hint, top = "", None
+    for c in contacts or ():
+        fn, ft = np.asarray(c.fn, dtype=float), np.abs(np.asarray(c.ft, dtype=float))
+        ok = (fn > 0) & np.isfinite(fn) & np.isfinite(ft)
+        if ok.any():
+            r = float(np.max(ft[ok] / fn[ok]))
+            top = r if top is None else max(top, r)
+    if top is not None:
+        hint = (f" (the largest ft/fn among these contacts is {top:.4g}: where some contacts "
+                "slide, that is mu)")
+    raise UsageError(f"--joint needs the friction coefficient: {given}; pass --mu MU{hint}",
+                     option="--mu", value=top)
 
 
 def _connect(address, timeout):
@@ -715,8 +734,8 @@ def _fit_files(specs, source, options, mu, threshold, threshold_frac, joint, bay
             threshold = threshold_frac * float(kept.mean()) if kept.size else 0.0
         summ = [summarize(c, threshold=threshold, mu=mu) for c in contacts]
     mus = {s.mu for s in summ}
-    mu_used = mu if mu is not None else (mus.pop() if len(mus) == 1 else None)
-    _check_mu_for_joint(joint, mu_used)
+    mu_used = mu if mu is not None else (next(iter(mus)) if len(mus) == 1 else None)
+    _check_mu_for_joint(joint, mu_used, mus - {None}, contacts)
     grouping = group_snapshots(contacts if contacts is not None else summ, by=group)
     notes.insert(0, grouping.note)
     labels = []

@@ -218,7 +218,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
         (["fit", table, "--threshold-frac", "1.5"], "--threshold-frac"),
         (["fit", table, "--out", tmp_path / "afile"], "is a file"),
         (["fit", nameless], "pass --source NAME"),
-        (["fit", table, "--joint"], "pass --mu MU"),
+        (["fit", table, "--joint"], "pass --mu MU (the largest ft/fn among these contacts is 0.15"),
         (["fit", table, "--scheduler-timeout", "-1", "--scheduler", "x"], "--scheduler-timeout"),
         # (--bayes with --scheduler runs on the cluster: an unreachable one is named)
         (["fit", table, "--bayes", "--scheduler", "tcp://127.0.0.1:1", "--scheduler-timeout", "1"],
