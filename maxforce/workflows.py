@@ -370,9 +370,20 @@ def _compare_joints(lab, c, results, compare, threshold=None, notes=None):
                      f"(ft >= mu fn (1 - {EDGE_TOL:g})); it needs at least {_EDGE_MIN}")
 
 
-def _posterior(fn):
-    """The demo's posterior of the maxent marginal of normal forces ``fn`` (a worker's task)."""
-    return _sampler()("maxent", fn, progress=False, log_likelihood=False)
+def _posterior(fn, seed=None):
+    """The demo's posterior of the maxent marginal of normal forces ``fn`` (a worker's task),
+    its chain seeded by ``seed``."""
+    return _sampler()("maxent", fn, progress=False, log_likelihood=False, seed=seed)
+
+
+def _posterior_seeds(scene_seed, count):
+    """One chain seed per pool, from the scene's seed (:class:`numpy.random.SeedSequence`
+    spawned with the pools' order), so that a scene and its seed give the same posteriors
+    whether they run in this process or on a pool of workers."""
+    import numpy as np
+
+    ss = np.random.SeedSequence([int(scene_seed), 0x70057])   # (a stream of its own)
+    return [int(c.generate_state(1)[0]) for c in ss.spawn(count)]
 
 
 @contextlib.contextmanager
@@ -437,11 +448,12 @@ def _scene_report_on(scene, ens, table, out, progress, quick, grouping, phase, p
     rows = [r for r in table if not isinstance(r["normal"], Exception)]
     if quick and len(rows) > 2:
         rows = _ends(rows)
+    seeds = _posterior_seeds(getattr(scene, "seed", 0), len(rows))
     with phase(f"posteriors ({len(rows)} pressure(s))"):
         if pool is None:
-            done = (_posterior(r["contacts"].fn) for r in rows)
+            done = (_posterior(r["contacts"].fn, sd) for r, sd in zip(rows, seeds))
         else:
-            futs = [pool.submit(_posterior, r["contacts"].fn) for r in rows]
+            futs = [pool.submit(_posterior, r["contacts"].fn, sd) for r, sd in zip(rows, seeds)]
             done = (f.result() for f in futs)
         for r, idata in zip(rows, _bar(done, bool(progress), desc="posteriors",
                                        unit="pressure", total=len(rows))):

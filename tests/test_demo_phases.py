@@ -70,3 +70,23 @@ def test_report_pool_is_the_given_executor_or_one_process_per_core(monkeypatch):
         assert p.submit(abs, -2).result() == 2
     with pytest.raises(RuntimeError):                # shut down at the end
         p.submit(abs, -2)
+
+
+def test_demo_posteriors_are_seeded_by_the_scene():
+    """The demo's posteriors are the same from run to run for a scene and its seed (they
+    were unseeded: the trace, pair and band figures changed between two runs of one scene):
+    one chain seed per pool from the scene's seed, distinct across pools and seeds, and
+    the same chain for the same seed."""
+    import numpy as np
+
+    from maxforce.marginal import maxent_marginal
+    from maxforce.workflows import _posterior, _posterior_seeds
+
+    a, b = _posterior_seeds(7, 3), _posterior_seeds(7, 3)
+    assert a == b and len(set(a)) == 3
+    assert not set(a) & set(_posterior_seeds(8, 3))
+    fn = maxent_marginal(-0.5, 0.5).rvs(300, random_state=np.random.default_rng(1))
+    one, two = _posterior(fn, a[0]), _posterior(fn, a[0])
+    np.testing.assert_array_equal(one.posterior["la_s"].values, two.posterior["la_s"].values)
+    other = _posterior(fn, a[1])
+    assert not np.array_equal(one.posterior["la_s"].values, other.posterior["la_s"].values)
