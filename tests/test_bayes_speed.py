@@ -230,3 +230,33 @@ def test_weibull_rows_is_the_sum_by_numpy():
     np.testing.assert_allclose(weibull_rows(np.log(x), k, ls), want.sum(axis=1), rtol=1e-13)
     np.testing.assert_allclose(weibull_rows(np.log(x), k, ls, w), (w * want).sum(axis=1),
                                rtol=1e-13)
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_weibull_log_moment_is_log_sum_exp(weighted):
+    """The sampler's Chebyshev interpolant of ``log sum w x^k`` against scipy's logsumexp
+    at 2001 shapes across its interval (a factor of 4), within its own measured error and
+    the target 1e-13; the interval's ends are its own, outside them the caller sums."""
+    from scipy.special import logsumexp
+
+    from maxforce.families._weibullsum import LOG_MOMENT_TOL, LogMoment
+
+    rng = np.random.default_rng(11)
+    lx = np.log(rng.weibull(1.4, 3000) * 2.0)
+    w = rng.uniform(0.5, 2.0, lx.size) if weighted else None
+    lm = LogMoment(lx, w, 0.7, 2.8)
+    assert lm.coef is not None and lm.error <= LOG_MOMENT_TOL
+    k = np.linspace(0.7, 2.8, 2001)
+    want = logsumexp(k[:, None] * lx[None, :], axis=1, b=w)
+    np.testing.assert_allclose(lm(k), want, rtol=0, atol=2 * LOG_MOMENT_TOL)
+    assert lm.inside(np.array([0.69, 0.7, 2.8, 2.81])).tolist() == [False, True, True, False]
+
+
+def test_weibull_log_moment_refuses_when_the_check_fails():
+    """A target the interpolant cannot meet leaves it empty (coef None): every walker is
+    then summed exactly, and the log-density is still loglike's."""
+    from maxforce.families._weibullsum import LogMoment
+
+    lx = np.log(np.random.default_rng(12).weibull(1.4, 500))
+    lm = LogMoment(lx, None, 0.7, 2.8, tol=1e-30)
+    assert lm.coef is None and not lm.inside(np.array([1.0])).any()

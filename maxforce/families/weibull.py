@@ -84,19 +84,32 @@ class WeibullFamily(_ScaleForm):
 
     def vectorized_loglike(self, win):
         """:meth:`loglike` of all walkers at once (the sampler's log-density): ``n (log k -
-        log s) + sum_i ((k - 1) log v_i - v_i^k)`` (``v = F/s``) with the data sum of every
-        row in one compiled call (:func:`._weibullsum.weibull_rows`, from the logs of the
-        forces taken once), ``- n log`` of the window's mass per row (closed form,
-        ``-(t/s)^k``), ``-inf`` outside the domain. The same numbers as :meth:`loglike` to
-        rounding (tests/test_bayes_speed.py); a window of statistics sums over its binned
-        moments' nodes (:meth:`binned_loglike`'s sum)."""
+        log s) + (k - 1) (sum log x - n log s) - s^-k sum x^k - n`` log of the window's mass
+        (closed form, ``-(t/s)^k``), ``-inf`` outside the domain. ``sum x^k`` depends on
+        ``k`` alone: for shapes within a factor of 2 of the window's maximum-likelihood one
+        it is the Chebyshev interpolant of its log (:class:`._weibullsum.LogMoment`, built
+        once, checked to 1e-13 in ``log sum x^k``: O(1) per walker), elsewhere (or where
+        the check fails) the exact sum in one compiled call
+        (:func:`._weibullsum.weibull_rows`, O(n) per walker). The same numbers as
+        :meth:`loglike` to ~1e-13 relative (tests/test_bayes_speed.py); a window of
+        statistics sums over its binned moments' nodes (:meth:`binned_loglike`'s sum)."""
+        from ..errors import MaxforceError
+        from ._weibullsum import LogMoment
+
         if win.complete:
             lx, w = np.log(np.asarray(win.x, dtype=float)), None
         else:
             nodes, W = self.sums(win).occupied()
             lx, w = np.log(nodes.ravel()), np.ascontiguousarray(W.ravel())
+        sw = float(lx.size if w is None else w.sum())
+        sl = float(lx.sum() if w is None else w @ lx)
         n, t, u, unit = win.n, win.threshold, win.upper, win.unit
         safe = self._safe(win)
+        try:
+            k_hat = float(self.mle(win)[0])
+            lm = LogMoment(lx, w, 0.5 * k_hat, 2.0 * k_hat) if 0 < k_hat < math.inf else None
+        except (MaxforceError, FloatingPointError, ValueError):
+            lm = None
 
         def ll(theta):
             theta = np.atleast_2d(np.asarray(theta, dtype=float))
@@ -105,8 +118,14 @@ class WeibullFamily(_ScaleForm):
             k, s = th[:, 0], th[:, 1]
             with np.errstate(all="ignore"):
                 ls = np.log(s)
-                v = (n * (np.log(k) - ls) + weibull_rows(lx, k, ls, w)
-                     - n * self.log_mass(th, t, u, unit))
+                near = lm.inside(k) if lm is not None else np.zeros(k.size, dtype=bool)
+                data = np.empty(k.size)
+                if near.any():
+                    kn, ln = k[near], ls[near]
+                    data[near] = (kn - 1.0) * (sl - sw * ln) - np.exp(lm(kn) - kn * ln)
+                if not near.all():
+                    data[~near] = weibull_rows(lx, k[~near], ls[~near], w)
+                v = n * (np.log(k) - ls) + data - n * self.log_mass(th, t, u, unit)
             return np.where(ok & ~np.isnan(v), v, -np.inf)
         return ll
 
