@@ -669,8 +669,11 @@ class Family:
                 best = r
         # a region of the domain the starts' searches do not reach, found by a cheaper
         # search of the family's own (:meth:`_searched_starts`): polished there only where it
-        # is already higher than the best of the starts, kept where that maximum is inside
-        # the domain (one reached only at an open end stays a note of compare's search)
+        # is already higher than the best of the starts, and kept only where that point is
+        # inside the domain and its optimum is certified (a likelihood that rises toward a
+        # limit there stays a note of compare's search, as an open end of the domain does)
+        how = "maximum likelihood (Nelder-Mead + BFGS)"
+        found = None
         for s in self._searched_starts(win):
             z0 = self._to_z(np.asarray(s, dtype=float))
             if not nll(z0) < best.fun:
@@ -681,16 +684,18 @@ class Family:
                                                initial_simplex=simplex))
             r2 = optimize.minimize(nll, r.x, method="BFGS", options=dict(gtol=1e-10))
             r = r2 if r2.fun <= r.fun else r
-            # a polish that ran to an open end of the domain (the likelihood rising toward a
-            # limit) is not a fit: the searched point itself then, inside the domain
             for cand in (r, optimize.OptimizeResult(x=z0, fun=nll(z0))):
                 inside = not any(abs(v) > _Z_EDGE for v, (lo, hi) in zip(cand.x, self.bounds)
                                  if not (math.isinf(lo) and math.isinf(hi)))
-                if inside and cand.fun < best.fun:
-                    best = cand
+                if not (inside and cand.fun < best.fun):
+                    continue
+                f = self._certified_fit(win, cand.x, threshold, upper, profile, how)
+                if f.optimum_ok:
+                    best, found = cand, f
                     break
-        return self._certified_fit(win, best.x, threshold, upper, profile,
-                                   "maximum likelihood (Nelder-Mead + BFGS)")
+        if found is not None:
+            return found
+        return self._certified_fit(win, best.x, threshold, upper, profile, how)
 
     def _searched_starts(self, win):
         """Points for :meth:`fit` found by a cheap search of the family's own (none by
