@@ -27,6 +27,13 @@ _Z_EDGE = 25.0
 _PROBE_STEPS = (1e-1, 1e-3)
 
 
+def _open_ends(bounds, z):
+    """Indices of the unconstrained coordinates ``z`` at an open end of the domain
+    (``|z| > 25`` for a parameter with a finite bound)."""
+    return [i for i, (v, (lo, hi)) in enumerate(zip(z, bounds))
+            if abs(v) > _Z_EDGE and not (math.isinf(lo) and math.isinf(hi))]
+
+
 def certify_optimum(fam, win, z, *, gain=None, seed=0):
     """Certify that the unconstrained point ``z`` of ``fam``'s fit is a maximum of the
     likelihood on ``win``: ``(ok, why_not)``.
@@ -40,8 +47,7 @@ def certify_optimum(fam, win, z, *, gain=None, seed=0):
     """
     z = np.asarray(z, dtype=float)
     names = fam.param_names
-    edge = [names[i] for i in range(z.size) if abs(z[i]) > _Z_EDGE
-            and not (math.isinf(fam.bounds[i][0]) and math.isinf(fam.bounds[i][1]))]
+    edge = [names[i] for i in _open_ends(fam.bounds, z)]
     if edge:
         return False, (f"{', '.join(edge)} at the edge of the domain: the likelihood rises "
                        "toward a limit it does not attain (no maximum inside)")

@@ -92,14 +92,14 @@ class LogMoment:
         from numpy.polynomial import chebyshev as cheb
         from scipy.special import logsumexp
 
-        self.lx = np.ascontiguousarray(lx, dtype=np.float64)
-        self.w = None if w is None else np.ascontiguousarray(w, dtype=np.float64)
+        lx = np.ascontiguousarray(lx, dtype=np.float64)
+        w = None if w is None else np.ascontiguousarray(w, dtype=np.float64)
         self.lo, self.hi = float(lo), float(hi)
         self.coef, self.degree, self.error = None, None, np.inf
 
         def g(k):
             k = np.atleast_1d(np.asarray(k, dtype=float))
-            return logsumexp(k[:, None] * self.lx[None, :], axis=1, b=self.w)
+            return logsumexp(k[:, None] * lx[None, :], axis=1, b=w)
 
         def k_of(t):
             return self.lo + (np.asarray(t) + 1.0) * (0.5 * (self.hi - self.lo))

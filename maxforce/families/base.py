@@ -53,7 +53,7 @@ from .._special import log1mexp
 from ..contacts import Contacts
 from ..errors import ArgumentError, FitError, MaxforceError
 # the optimizer's helpers (re-exported: their home is ._optimize)
-from ._optimize import (OPTIMUM_LLTOL, REFIT_GTOL, _Z_EDGE, _num_grad, _observed_cov,  # noqa: F401
+from ._optimize import (OPTIMUM_LLTOL, REFIT_GTOL, _Z_EDGE, _num_grad, _observed_cov, _open_ends,  # noqa: F401
                         _steps, certify_optimum, refit_quasi_newton)
 
 __all__ = ["FitResult", "FormFit", "UNCERTAINTY_KINDS", "OPTIMUM_LLTOL",
@@ -652,9 +652,7 @@ class Family:
             v = float(self.loglike(th, win))
             return -v / n if math.isfinite(v) else 1e300
 
-        best = None
-        for s in self._starts(win):
-            z0 = self._to_z(np.asarray(s, dtype=float))
+        def polish(z0):
             # the first simplex a fixed step around the start in every coordinate (scipy's
             # default is 5 % of each |z|, which makes the search depend on the data's units
             # through log(scale), so that a rescaled data set could stop at another optimum)
@@ -663,8 +661,11 @@ class Family:
                                   options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000,
                                                initial_simplex=simplex))
             r2 = optimize.minimize(nll, r.x, method="BFGS", options=dict(gtol=1e-10))
-            if r2.fun <= r.fun:
-                r = r2
+            return r2 if r2.fun <= r.fun else r
+
+        best = None
+        for s in self._starts(win):
+            r = polish(self._to_z(np.asarray(s, dtype=float)))
             if best is None or r.fun < best.fun:
                 best = r
         # a region of the domain the starts' searches do not reach, found by a cheaper
@@ -676,18 +677,11 @@ class Family:
         found = None
         for s in self._searched_starts(win):
             z0 = self._to_z(np.asarray(s, dtype=float))
-            if not nll(z0) < best.fun:
+            f0 = nll(z0)
+            if not f0 < best.fun:
                 continue
-            simplex = z0 + np.vstack([np.zeros(z0.size), _SIMPLEX_STEP * np.eye(z0.size)])
-            r = optimize.minimize(nll, z0, method="Nelder-Mead",
-                                  options=dict(xatol=1e-10, fatol=1e-14, maxiter=4000,
-                                               initial_simplex=simplex))
-            r2 = optimize.minimize(nll, r.x, method="BFGS", options=dict(gtol=1e-10))
-            r = r2 if r2.fun <= r.fun else r
-            for cand in (r, optimize.OptimizeResult(x=z0, fun=nll(z0))):
-                inside = not any(abs(v) > _Z_EDGE for v, (lo, hi) in zip(cand.x, self.bounds)
-                                 if not (math.isinf(lo) and math.isinf(hi)))
-                if not (inside and cand.fun < best.fun):
+            for cand in (polish(z0), optimize.OptimizeResult(x=z0, fun=f0)):
+                if _open_ends(self.bounds, cand.x) or not cand.fun < best.fun:
                     continue
                 f = self._certified_fit(win, cand.x, threshold, upper, profile, how)
                 if f.optimum_ok:

@@ -20,13 +20,14 @@ import numpy as np
 from scipy import special as sc
 from scipy import stats
 
+from ..errors import FitError
 from ..marginal import maxent_marginal
 from ._blairsum import blair_rows, blair_sum
 from ._blairz import blair_logz_rows
 from ._scaleform import _ScaleForm, _lognorm
 from ._sums import BinnedSums
 from ._shapes import _CheckedFreeze, _check_shapes
-from .base import Nesting, register
+from .base import Nesting, refit_quasi_newton, register
 
 __all__ = ["blair", "blair_gen", "BlairFamily"]
 
@@ -330,9 +331,6 @@ class BlairFamily(_ScaleForm):
         at ``c = 70`` on 300 forces of a bootstrap replicate). (3) a broad deep dip, ``b``
         near 1 and ``c`` small (Blair's own draws at ``b = 0.997, c = 0.03``: the starts
         stopped 2.4 below in log L)."""
-        from ..errors import FitError
-        from .base import refit_quasi_newton
-
         w = (self.binned_view(win) if win.complete else None) or win
         out = []
         for s in self.SEARCH_STARTS:
