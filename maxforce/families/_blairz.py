@@ -22,7 +22,7 @@ import numpy as np
 
 from ._blairsum import _logaddexp   # the one compiled log(e^p + e^q)
 
-__all__ = ["blair_logz_rows"]
+__all__ = ["blair_logz_rows", "blair_logsf_rows"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
@@ -97,3 +97,74 @@ def blair_logz_rows(b, c, d):
     c = np.ascontiguousarray(c, dtype=np.float64).ravel()
     d = np.ascontiguousarray(d, dtype=np.float64).ravel()
     return _logz_rows(b, c, d, np.empty(b.size))
+
+
+@_jit
+def _erfcx_any(y):
+    """``erfcx(y)``, ``y >= 0``: :func:`_erfcx` below ``_Y_SERIES``, else ``A(y) / (sqrt(pi)
+    y)`` with ``A = 1 - z2 S(z2)``, ``z2 = 1/(2 y^2)`` (blair._series_a)."""
+    if y < _Y_SERIES:
+        return _erfcx(y)
+    z2 = 0.5 / (y * y)
+    return (1.0 - z2 * _series_s(z2)) / (_SQRT_PI * y)
+
+
+@_jit
+def _g(y):
+    """blair._g: ``1/y - sqrt(pi) erfcx(y)``, its series from ``_Y_SERIES`` on."""
+    if y < _Y_SERIES:
+        return 1.0 / y - _SQRT_PI * _erfcx(y)
+    return _series_s(0.5 / (y * y)) * 0.5 / (y * y * y)
+
+
+@_jit
+def _logsf(x, b, c, d):
+    """``blair_gen._logsf`` at one point and one parameter set, term for term."""
+    ld = math.log(d)
+    lg = math.log(c) - 2.0 * ld
+    y = 0.5 * math.exp(-0.5 * lg)
+    big = y >= _Y_SERIES
+    t = d * x
+    gt = c * x / d
+    u = c * x * x
+    q = 1.0 + 2.0 * gt
+    if big:
+        z21 = 2.0 * math.exp(lg) / (q * q)
+        phi = -math.expm1(-u) / u if u > 1e-300 else 1.0
+        ss = _series_s(z21)
+        aa = 1.0 - z21 * ss
+        lq = lg + math.log(2.0 * t / q + 2.0 * ss / q ** 3 + aa * (t * phi) * t / q)
+        jt1 = aa / q
+    else:
+        sq = math.sqrt(math.exp(lg))
+        y1 = y + sq * t
+        j1 = _SQRT_PI * _erfcx_any(y1) / (2.0 * sq)
+        qd = 2.0 * gt / q + _g(y1) / (2.0 * sq) - j1 * math.expm1(-u)
+        lq = math.log(qd) if qd > 0.0 else (-math.inf if qd == 0.0 else math.nan)
+        jt1 = j1
+    if b >= 0.0:
+        lo = math.log1p(-min(b, 1.0)) if b < 1.0 else -math.inf
+        lb = math.log(b) if b > 0.0 else -math.inf
+        inner = _logaddexp(lo, lb + lq)
+    else:
+        inner = math.log1p(-b * math.exp(-u) * jt1)
+    return min(-t + inner - (_logz(b, c, d) + ld), 0.0)
+
+
+@_jit
+def _logsf_rows(x, b, c, d, out):
+    for r in range(b.size):
+        out[r] = _logsf(x, b[r], c[r], d[r])
+    return out
+
+
+def blair_logsf_rows(x, b, c, d):
+    """``log S(x)`` of Blair's form in ``x`` (one point) at every row of ``b, c, d`` (inside
+    the domain): ``blair_gen._logsf`` compiled term for term (``erfcx`` and ``g`` as
+    :func:`_erfcx` and the asymptotic series from ``y = 7`` on), for the window's mass in
+    the sampler's log-density (numpy's broadcasting of the dip's tail cost ~0.4 ms a call
+    on a sampler's 16 walkers)."""
+    b = np.ascontiguousarray(b, dtype=np.float64).ravel()
+    c = np.ascontiguousarray(c, dtype=np.float64).ravel()
+    d = np.ascontiguousarray(d, dtype=np.float64).ravel()
+    return _logsf_rows(float(x), b, c, d, np.empty(b.size))

@@ -21,9 +21,10 @@ from scipy import special as sc
 from scipy import stats
 
 from ..errors import FitError
+from .._special import log1mexp
 from ..marginal import maxent_marginal
 from ._blairsum import blair_rows, blair_sum
-from ._blairz import blair_logz_rows
+from ._blairz import blair_logsf_rows, blair_logz_rows
 from ._scaleform import _ScaleForm, _lognorm
 from ._sums import BinnedSums
 from ._shapes import _CheckedFreeze, _check_shapes
@@ -396,11 +397,14 @@ class BlairFamily(_ScaleForm):
 
     def vectorized_loglike(self, win):
         """:meth:`loglike` of all walkers at once (the sampler's log-density): the data sum
-        ``sum_i log h(x_i)`` of every row in one compiled call (:func:`._blairsum.blair_rows`,
-        the numerics of :func:`_log_h`, no walkers x n temporaries), ``d sum x`` from the
-        window's sum and the O(1) rest per row (``log Z`` compiled,
-        :func:`._blairz.blair_logz_rows`; ``-n log Z - n log unit - n log`` of the
-        window's mass), ``-inf`` outside the domain. The same numbers as :meth:`loglike`
+        ``sum_i log h(x_i)`` from its table around the MLE where the walker is inside the
+        table's box (:meth:`_sum_table`, :class:`._blairsum.SumTable`: a tensor Chebyshev
+        series checked to ``SUM_TABLE_TOL`` per observation, O(1) per walker), else in one
+        compiled call (:func:`._blairsum.blair_rows`, the numerics of :func:`_log_h`, no
+        walkers x n temporaries); ``d sum x`` from the window's sum and the O(1) rest per row
+        (``log Z`` and the window's mass compiled, :func:`._blairz.blair_logz_rows`,
+        :func:`._blairz.blair_logsf_rows`; ``-n log Z - n log unit - n log`` of the mass),
+        ``-inf`` outside the domain. The same numbers as :meth:`loglike`
         to rounding (tests/test_bayes_speed.py), on a complete window and on one of binned
         moments alike (there over the bins' nodes, as :meth:`binned_loglike`).
 
@@ -416,18 +420,71 @@ class BlairFamily(_ScaleForm):
         x, w, sx, n = c["blair_x"], c["blair_w"], c["blair_sx"], win.n
         t, u, unit = win.threshold, win.upper, win.unit
         safe = self._safe(win)
+        table = self._sum_table(src, x, w)
 
         def ll(theta):
             theta = np.atleast_2d(np.asarray(theta, dtype=float))
             ok = self.in_domain(theta)
             th = np.where(ok[:, None], theta, safe)
+            b, cc = th[:, 0], th[:, 1]
             with np.errstate(all="ignore"):
-                s = blair_rows(x, th[:, 0], th[:, 1], w)
+                near = table.inside(b, cc) if table is not None else np.zeros(b.size, dtype=bool)
+                if near.all():
+                    s = table(b, cc)
+                else:
+                    s = np.empty(b.size)
+                    if near.any():
+                        s[near] = table(b[near], cc[near])
+                    s[~near] = blair_rows(x, b[~near], cc[~near], w)
                 v = (s - th[:, 2] * sx
-                     - n * (blair_logz_rows(th[:, 0], th[:, 1], th[:, 2]) + math.log(unit)
-                            + self.log_mass(th, t, u, unit)))
+                     - n * (blair_logz_rows(b, cc, th[:, 2]) + math.log(unit)
+                            + self._log_mass_rows(th, t, u, unit)))
             return np.where(ok & ~np.isnan(v), v, -np.inf)
         return ll
+
+    def _log_mass_rows(self, th, t, u, unit):
+        """:meth:`log_mass <maxforce.families.Family.log_mass>` of the rows ``th`` (inside the
+        domain) by the compiled survival function (:func:`._blairz.blair_logsf_rows`)."""
+        b, c, d = th[:, 0], th[:, 1], th[:, 2]
+        ls_t = blair_logsf_rows(t / unit, b, c, d) if t > 0 else np.zeros(b.size)
+        if not math.isfinite(u):
+            return ls_t
+        return ls_t + log1mexp(blair_logsf_rows(u / unit, b, c, d) - ls_t)
+
+    #: :meth:`_sum_table`'s box: the MLE's ``eps = 1 - b`` and ``log c`` plus or minus this
+    #: many of their standard errors (walkers beyond it are summed exactly)
+    TABLE_SDS = 8.0
+
+    def _sum_table(self, win, x, w):
+        """The sampler's table of the data sum (:class:`._blairsum.SumTable`) on a box around
+        the window's MLE: ``eps = 1 - b`` and ``log c`` within :data:`TABLE_SDS` standard
+        errors (the observed information of :meth:`loglike_score`'s ``log L``; ``eps`` from 0
+        where the box reaches the face ``b = 1``), or where that information is not
+        negative definite ``eps`` in ``[0, 2 max(1, eps)]`` and ``c`` within a factor of 10.
+        ``None`` where the MLE fails or the table's check does (every walker then summed
+        exactly)."""
+        from ._blairsum import SumTable
+        from ._optimize import _observed_cov
+
+        try:
+            th = np.asarray(self.mle(win), dtype=float)
+            if not bool(self.in_domain(th)):
+                return None
+            cov, ok = _observed_cov(lambda v: self.loglike_score(v, win)[0], th,
+                                    lambda v: bool(self.in_domain(v)), self.bounds)
+        except (FitError, FloatingPointError, ValueError, np.linalg.LinAlgError):
+            return None
+        eps, c = 1.0 - float(th[0]), float(th[1])
+        sd = np.sqrt(np.diag(cov)) if ok else np.full(3, np.nan)
+        k = self.TABLE_SDS
+        if ok and np.all(np.isfinite(sd[:2])) and sd[0] > 0 and sd[1] > 0:
+            e_lo, e_hi = max(0.0, eps - k * sd[0]), eps + k * sd[0]
+            r = min(k * sd[1] / c, math.log(50.0))
+            c_lo, c_hi = c * math.exp(-r), c * math.exp(r)
+        else:
+            e_lo, e_hi, c_lo, c_hi = 0.0, 2.0 * max(1.0, eps), c / 10.0, c * 10.0
+        table = SumTable(x, w, e_lo, e_hi, c_lo, c_hi)
+        return table if table.coef is not None else None
 
     def default_prior(self, win):
         """``b ~ Uniform(-1, 1)`` (the dip at 0 from none, ``b = 0``, to a zero, ``b = 1``,
