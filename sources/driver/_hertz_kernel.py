@@ -13,8 +13,13 @@ agree with the numpy reference in ``tests/test_driver_hertz.py`` to the last bit
 boundary-stress trace that drives the servo is summed in contact order; the numpy engine
 this replaced took it as a BLAS dot, whose last bits differ, and the servo carries that
 into the trajectory (same physics, another realization of the relaxation). Pairs that
-do not touch contribute nothing and are skipped. Setting ``NUMBA_DISABLE_JIT=1`` runs
-the same code as Python (slowly).
+do not touch contribute nothing and are skipped: a first pass over the neighbour list
+computes every pair's separation and lists the touching pairs in contact order, a second
+evaluates the force law on those alone (the same operations on the same values, in the
+same order, as one loop that skips the others; it saves the mispredicted branch on
+"touching" in the loop that does the work). Disk indices are read as unsigned integers
+(no negative-index wraparound code). Setting ``NUMBA_DISABLE_JIT=1`` runs the same code as
+Python (slowly).
 
 Parameter vectors (built by :class:`~.hertz.HertzEngine`):
 
@@ -39,10 +44,13 @@ from __future__ import annotations
 import math
 
 import numba
+import numpy as np
 
 __all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance", "pack", "PRM_NAMES", "FLAG_NAMES"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
+#: disk indices as unsigned integers: indexing with them needs no negative-index wraparound
+_u = numba.uintp
 
 # prm / flags / sv slots: the names are the one source of the slots (``pack`` builds by name)
 PRM_NAMES = ("kn", "kt", "gamma_n", "gamma_t", "dt", "mu", "wall_mu", "slip_reset", "damp", "skin", "g_x", "g_y",
@@ -144,9 +152,9 @@ def _slide(sl, prev, tested, cap, stick):
 
 
 @_jit
-def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
-           wi, wk, wg, gu, gr, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
-           F, T, S, wall_force, wall_shear, ev, nev, room, step, acc):
+def _forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
+            wi, wk, wg, gu, gr, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
+            F, T, S, wall_force, wall_shear, ev, nev, room, step, acc, tc, tg):
     """Contact forces at the state ``x, v, w``: per-pair ``fn_p, ft_p, sl_p`` (cap events) and
     new history ``hist_out`` (may be ``hist``), the same per wall candidate (disk ``wi``, wall
     ``wk``, and ``wg``: -1 for the flat wall, else the index of a wall grain of radius ``gr``
@@ -156,6 +164,8 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
     onsets of pairs are logged as ``(step, i, j)`` rows of ``ev`` from row ``nev`` while
     ``nev < room``, and ``acc`` (3 floats) accumulates the plastic slip distance, the
     energy the cap removes from the springs, and the number of capped contact-steps.
+    ``tc`` (intp, at least the pairs) and ``tg`` (float, (pairs, 4)) are scratch: the
+    touching pairs' indices and their separation, distance and overlap.
     Returns ``(boundary-stress trace, pair onsets, wall onsets, nev)``."""
     kn, kt, gn, gt, dt = prm[KN], prm[KT], prm[GN], prm[GT], prm[DT]
     mu, wmu, reset = prm[MU], prm[WMU], prm[RESET]
@@ -173,20 +183,37 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
         for b in range(SCRATCH):
             S[a, b] = 0.0
     nslip = 0
-    for c in range(pi.shape[0]):
-        i, j = pi[c], pj[c]
+    m = pi.shape[0]
+    nt = 0
+    # pass 1: the geometry of every pair; the touching ones listed in contact order
+    for c in range(m):
+        i, j = _u(pi[c]), _u(pj[c])
         dx = x[i, 0] - x[j, 0]
         dy = x[i, 1] - x[j, 1]
         dist = math.sqrt(dx * dx + dy * dy)
         overlap = rsum[c] - dist
-        if not overlap > 0:
-            fn_p[c] = 0.0
-            ft_p[c] = 0.0
+        touch = overlap > 0
+        tc[nt] = c
+        tg[nt, 0] = dx
+        tg[nt, 1] = dy
+        tg[nt, 2] = dist
+        tg[nt, 3] = overlap
+        fn_p[c] = 0.0
+        ft_p[c] = 0.0
+        sl_p[c] = False
+        if not touch:
             hist_out[c] = 0.0
-            sl_p[c] = False
             if count:
                 slide_out[c] = 0
-            continue
+        nt += 1 if touch else 0
+    # pass 2: the force law and the sums over the touching pairs, in contact order
+    for t in range(nt):
+        c = tc[t]
+        i, j = _u(pi[c]), _u(pj[c])
+        dx = tg[t, 0]
+        dy = tg[t, 1]
+        dist = tg[t, 2]
+        overlap = tg[t, 3]
         nx = dx / dist
         ny = dy / dist
         tx, ty = -ny, nx
@@ -237,7 +264,7 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
     sy = 0.0
     nwslip = 0
     for c in range(wi.shape[0]):
-        i, k = wi[c], wk[c]
+        i, k = _u(wi[c]), wk[c]
         on_y = k < 2
         ax = 1 if on_y else 0
         sg = 1.0 if k % 2 == 0 else -1.0
@@ -355,6 +382,19 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
 
 
 @_jit
+def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
+           wi, wk, wg, gu, gr, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
+           F, T, S, wall_force, wall_shear, ev, nev, room, step, acc):
+    """Contact forces at the state ``x, v, w``; see :func:`_forces` (its buffers ``tc, tg``
+    allocated here; :func:`advance` allocates them once per call)."""
+    m = pi.shape[0]
+    return _forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl_p, slide, slide_out,
+                   wi, wk, wg, gu, gr, whist, whist_out, fn_w, ft_w, sl_w, wslide, wslide_out, walls, wall_v, prm, flags,
+                   F, T, S, wall_force, wall_shear, ev, nev, room, step, acc, np.empty(m, np.intp), np.empty((m, 4)))
+
+
+
+@_jit
 def ramp_target(sv):
     """The servo's target now: geometric from ``sv[S_P0]`` to ``sv[S_TARGET]`` over
     ``sv[S_RAMP]`` time units of the stage clock (the final target without a ramp)."""
@@ -394,12 +434,14 @@ def advance(nsteps, step0, time, x, v, w, theta, r, inv_m, inertia, pi, pj, reff
     nev = 0
     done = 0
     rebuild = False
+    tc = np.empty(m, np.intp)
+    tg = np.empty((m, 4))
     while done < nsteps:
         if count and room > ev.shape[0] and nev + m > ev.shape[0]:
             break
-        trace, a, b, nev = forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p, slide, slide,
-                                  wi, wk, wg, gu, gr, whist, whist, fn_w, ft_w, sl_w, wslide, wslide, walls, wall_v, prm, flags,
-                                  F, T, S, wall_force, wall_shear, ev, nev, room, step0 + done, acc)
+        trace, a, b, nev = _forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist, fn_p, ft_p, sl_p, slide, slide,
+                                   wi, wk, wg, gu, gr, whist, whist, fn_w, ft_w, sl_w, wslide, wslide, walls, wall_v, prm,
+                                   flags, F, T, S, wall_force, wall_shear, ev, nev, room, step0 + done, acc, tc, tg)
         nslip += a
         nwslip += b
         dmax2 = 0.0
