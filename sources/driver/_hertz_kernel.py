@@ -46,7 +46,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["contact_force", "force_law", "forces", "ramp_target", "advance", "pack", "PRM_NAMES", "FLAG_NAMES"]
+__all__ = ["contact_force", "force_law", "forces", "elastic_normal", "ramp_target", "advance", "pack", "PRM_NAMES",
+           "FLAG_NAMES"]
 
 _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 #: disk indices as unsigned integers: indexing with them needs no negative-index wraparound
@@ -393,6 +394,23 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
                    F, T, S, wall_force, wall_shear, ev, nev, room, step, acc, np.empty(m, np.intp), np.empty((m, 4)))
 
 
+
+@_jit
+def elastic_normal(x, pi, pj, rsum, reff, kn, out):
+    """``kn sqrt(delta R) delta`` of each touching pair (``delta = rsum - |x_i - x_j| > 0``), in
+    contact order, into ``out``; returns how many. :meth:`~.hertz.HertzEngine.mean_fn`'s
+    operations, elementwise as numpy did them (``|d|^2 = d_x d_x + d_y d_y``, einsum's order),
+    so that numpy's mean of ``out[:k]`` is that of the numpy formulation to the bit."""
+    k = 0
+    for c in range(pi.shape[0]):
+        i, j = _u(pi[c]), _u(pj[c])
+        dx = x[i, 0] - x[j, 0]
+        dy = x[i, 1] - x[j, 1]
+        ov = rsum[c] - math.sqrt(dx * dx + dy * dy)
+        if ov > 0:
+            out[k] = kn * math.sqrt(ov * reff[c]) * ov
+            k += 1
+    return k
 
 @_jit
 def ramp_target(sv):

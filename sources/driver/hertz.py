@@ -189,6 +189,7 @@ class HertzEngine:
         self.target = None
         self._events = np.zeros((0, 3), np.int64)
         self._scratch = np.zeros((n, _k.SCRATCH))
+        self._fn_buf = np.empty(0)
         self._build()
         self.force = np.zeros((n, 2))
         self.torque = np.zeros(n)
@@ -524,13 +525,14 @@ class HertzEngine:
         return ke
 
     def mean_fn(self) -> float:
-        pi, pj = self.pi, self.pj
-        d = self.x[pi] - self.x[pj]
-        ov = self.rsum - np.sqrt(np.einsum("ij,ij->i", d, d))
-        c = ov > 0
-        if not c.any():
+        """Mean elastic normal force ``kn sqrt(delta R) delta`` over the touching pairs now (0
+        without contacts): compiled elementwise (:func:`._hertz_kernel.elastic_normal`), numpy's mean."""
+        if self._fn_buf.size < self.pi.size:
+            self._fn_buf = np.empty(self.pi.size)
+        k = _k.elastic_normal(self.x, self.pi, self.pj, self.rsum, self.reff, float(self.kn), self._fn_buf)
+        if k == 0:
             return 0.0
-        return float(np.mean(self.kn * np.sqrt(ov[c] * self.reff[c]) * ov[c]))
+        return float(np.mean(self._fn_buf[:k]))
 
     def residual(self, fbar: float) -> float:
         """RMS net force on the disks over the mean normal force (force-balance residual,
