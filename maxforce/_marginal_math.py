@@ -132,6 +132,8 @@ def _log_sf(x, a, b):
     x, a, b = np.broadcast_arrays(np.asarray(x, float), a0, b0)
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
+    if x.size > 1 and _one_member(a0, a) and _one_member(b0, b):
+        return _log_sf_member(x, a[:1], b[:1]).reshape(shape)
     # one member for many forces (a fit's cdf on its data; scipy broadcasts the shapes to
     # the forces before they reach here): its regime and normalizer once, not per force
     reg = (_Regimes(a[:1], b[:1], x.shape) if _one_member(a0, a) and _one_member(b0, b)
@@ -171,6 +173,37 @@ def _log_sf(x, a, b):
     out[x <= 0] = 0.0
     out[x == math.inf] = -math.inf     # beyond every force (the eps side's terms gave inf - inf)
     return out.reshape(shape)
+
+
+def _log_sf_member(x, a, b):
+    """:func:`_log_sf` of one member (``a, b`` of size 1) at many ``x``: the same operations
+    element for element (the member's regime, its ``sqrt(2 b)`` and its normalizer taken
+    once on the size-1 arrays, broadcast), without the masked copies of ``x`` and of the
+    parameters broadcast to it (the goodness of fit's PIT of 1e6 forces per replicate: 3x)."""
+    reg = _Regimes(a, b)
+    out = np.empty_like(x)
+    with np.errstate(over="ignore", invalid="ignore"):
+        if reg.eps_side[0]:
+            quad = a * x + b * x * x
+            eps0 = b / a / a
+            ap = a + 2.0 * (b * x)
+            eps1 = b / ap / ap
+            out[:] = (-quad - np.log1p(2.0 * (b * x / a))
+                      - _log1p_2eps_rho1(eps1) + _log1p_2eps_rho1(eps0))
+        elif reg.alpha[0] >= 0:
+            quad = a * x + b * x * x
+            al = reg.alpha
+            out[:] = -quad + log_mills(al + x * _sqrt2b(b)) - log_mills(al)
+        else:
+            al = reg.alpha
+            z = (_zscore(x, a, b) if al[0] < _ALPHA_CENTRED else al + x * _sqrt2b(b))
+            out[:] = sc.log_ndtr(-z) - sc.log_ndtr(-al)
+    small = _small_x(x, a, b)
+    if small.any():
+        out[small] = log1mexp(_logcdf_series(x[small], a, b, reg.log_z))
+    out[x <= 0] = 0.0
+    out[x == math.inf] = -math.inf
+    return out
 
 
 def _one_member(given, flat):

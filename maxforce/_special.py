@@ -86,7 +86,14 @@ def log1mexp(x):
     """``log(1 - exp(x))`` for ``x <= 0``, accurate over the whole range (Maechler 2012)."""
     x = np.asarray(x, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore"):
-        out = np.where(x > -math.log(2.0), np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
+        if x.size < 64:
+            out = np.where(x > -math.log(2.0), np.log(-np.expm1(x)), np.log1p(-np.exp(x)))
+        else:     # each branch only where it is taken (half the transcendental passes)
+            near = x > -math.log(2.0)
+            far = ~near
+            out = np.empty(x.shape)
+            out[near] = np.log(-np.expm1(x[near]))
+            out[far] = np.log1p(-np.exp(x[far]))
     return out[()] if out.ndim == 0 else out
 
 

@@ -159,6 +159,12 @@ class MarginalSums:
     across parts); ``n_excluded`` forces outside the window; ``hist`` of the forces in it;
     ``rel_m2`` the same sum in units of ``mean**2``, scale-free (``m2`` under- or overflows
     for forces beyond ``1e+-154``; the families' likelihoods read ``rel_m2``).
+
+    The histogram is the seventh argument (``_hist``). Statistics a family builds of its own
+    window's forces (``_inside(..., defer_hist=True)``) take it on first use of :attr:`hist`
+    (the window holds the forces): a bootstrap replicate's refits read only ``n``, the mean
+    and ``m2``, and at 1e6 forces the histogram was a fifth of a replicate. A pickled copy
+    carries the histogram, never the forces.
     """
 
     n: int = 0
@@ -167,8 +173,22 @@ class MarginalSums:
     n_excluded: int = 0
     threshold: float = 0.0
     upper: float = math.inf
-    hist: ForceHistogram = field(default_factory=ForceHistogram)
+    _hist: object = field(default_factory=ForceHistogram, repr=False)
     rel_m2: float = 0.0
+
+    @property
+    def hist(self) -> ForceHistogram:
+        """The :class:`ForceHistogram` of the forces in the window (taken here on first use
+        where it was deferred)."""
+        h = self._hist
+        if not isinstance(h, ForceHistogram):
+            h = ForceHistogram.of(h)
+            object.__setattr__(self, "_hist", h)
+        return h
+
+    def __getstate__(self):
+        self.hist                       # resolve a deferred histogram: ship counts, not forces
+        return dict(self.__dict__)
 
     @classmethod
     def of(cls, forces, *, threshold=None, upper=None, what="forces") -> "MarginalSums":
@@ -176,8 +196,10 @@ class MarginalSums:
         return sums_of(cls, forces, threshold, upper, what)
 
     @classmethod
-    def _inside(cls, w, t, u, n_ex):
-        """The statistics of forces ``w`` already inside ``[t, u)``."""
+    def _inside(cls, w, t, u, n_ex, defer_hist=False):
+        """The statistics of forces ``w`` already inside ``[t, u)`` (``defer_hist``: the
+        histogram taken from ``w`` on first use, for ``w`` that nothing will modify: a
+        window's own forces)."""
         g = w - t if t > 0 else w
         n = int(g.size)
         mean = float(np.add.reduce(g)) / n if n else 0.0
@@ -185,7 +207,7 @@ class MarginalSums:
         r = d / mean if mean > 0 else d
         with np.errstate(over="ignore", under="ignore"):   # m2 of forces beyond 1e+-154: the
             m2 = float(np.dot(d, d))                      # fits read rel_m2, which does not
-        return cls(n, mean, m2, n_ex, t, u, ForceHistogram.of(w),
+        return cls(n, mean, m2, n_ex, t, u, w if defer_hist else ForceHistogram.of(w),
                    float(np.dot(r, r)) if mean > 0 else 0.0)
 
     @property

@@ -74,7 +74,8 @@ class MaxentFamily(Family):
     stats_type = MarginalSums
 
     def _prepare(self, win):
-        s = MarginalSums._inside(np.asarray(win.x, dtype=float), win.threshold, win.upper, 0)
+        s = MarginalSums._inside(np.asarray(win.x, dtype=float), win.threshold, win.upper, 0,
+                                 defer_hist=True)
         win.cache["sums"] = s
         self._use_stats(win, s)
 
