@@ -87,6 +87,12 @@ def _qmodel_logpdf(x, k):
     ``log1pmx(x - 1)`` (:func:`_log1pmx`): exact for ``k`` up to 1e300, where the direct
     sum of terms of size ``k log k`` cancels to O(1)."""
     x, k = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(k, dtype=float))
+    if k.size > 64 and np.isfinite(k.flat[0]) and (k == k.flat[0]).all():
+        # one shape (a likelihood's or the bootstrap's pointwise terms): one compiled pass
+        k0 = float(k.flat[0])
+        flat = np.ascontiguousarray(x).ravel()
+        c0 = float(_qmodel_norm(k0)[0])
+        return _logpdf_one_k(flat, k0, c0, np.empty(flat.size)).reshape(x.shape)
     c = _norm_of_rows(k)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         lx = np.log(x)
@@ -249,6 +255,26 @@ def _log1pmx_flat(t, out):
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
+def _logpdf_one_k(x, k, c, out):
+    """:func:`_qmodel_logpdf` at one shape ``k`` (its constant ``c``) for every ``x``: the
+    same branches element by element, one pass."""
+    for i in range(x.size):
+        xi = x[i]
+        if xi == 0.0:
+            out[i] = -math.inf if k > 1.0 else (0.0 if k == 1.0 else math.inf)
+        elif xi == math.inf:
+            out[i] = -math.inf
+        else:
+            lx = math.log(xi)
+            if abs(xi - 1.0) < 0.5:
+                L = _log1pmx_scalar(xi - 1.0)
+            else:
+                L = lx - xi + 1.0
+            out[i] = c - lx + k * L
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
 def _rows_core(theta, n, m, S1, U, sumlog):
     """:meth:`QModelFamily.loglike` without the window's mass, row by row of
     ``theta (rows, 2) = (k, s)``: ``n c(k) - sum log F + k sum_i L(F_i/s)`` with
@@ -329,9 +355,12 @@ class QModelSums:
         with np.errstate(divide="ignore", invalid="ignore"):
             v = x / m
             near = np.abs(v - 1.0) < 0.5
-            L = np.where(near, _log1pmx(np.where(near, (x - m) / m, 0.0)), np.log(v) - v + 1.0)
+            d = (x - m) / m
+            L = np.log(v) - v + 1.0         # log1pmx(d) near v = 1 (each branch only where taken)
+            if near.any():
+                L[near] = _log1pmx(d[near])
             sumlog = float(np.log(x).sum())
-        r = (x - m) / m if m > 0 else x
+        r = d if m > 0 else x
         return cls(n, m, float(L.sum()), float(r.sum()), sumlog, float(r @ r) if m > 0 else 0.0,
                    int((x == 0).sum()), n_ex, t, u)
 
