@@ -682,7 +682,8 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
         ``"auto"`` (default): exact up to :data:`maxforce.loo.EXACT_MAX` observations, else
         :data:`maxforce.loo.DEFAULT_OBSERVATIONS` of them (docs/compare.md, "LOO at scale").
     executor : concurrent.futures.Executor, optional
-        Runs the bootstrap's replicates (their refits) in parallel: anything with
+        Runs the bootstrap's replicates and those of the goodness of fit (their refits) in
+        parallel: anything with
         ``submit(fn, *args)`` returning a future with ``result()`` (a thread or process
         pool, a dask ``Client``). The data sets are drawn in this process from the seeded
         generator, in order, so the result is the same with any executor or none
@@ -796,13 +797,13 @@ def compare(data, models=DEFAULT_MODELS, threshold=None, *, upper=None, loo=True
     every = {**fitted, **extra}
     null = _nulls(names, every, bootstrap, seed, executor)
     pairs = _pairs(names, every, alpha, null)
-    fits = _gof_best(fitted[rows[0]["model"]], gof, seed)
+    fits = _gof_best(fitted[rows[0]["model"]], gof, seed, executor)
     return Comparison(rows=rows, pairs=pairs, n=n, threshold=threshold, upper=upper,
                       alpha=alpha, ranked_by=ranked_by, models=everyone, null=null,
                       excluded=excluded, gof=fits)
 
 
-def _gof_best(m, replicates, seed):
+def _gof_best(m, replicates, seed, executor=None):
     """``{name: GofResult}`` of the first-ranked form (:func:`maxforce.gof.gof`, a
     parametric-bootstrap Anderson–Darling test refitted per replicate) where it is a marginal
     form and ``replicates`` is not 0; ``{}`` otherwise. On a window of statistics the test
@@ -815,9 +816,10 @@ def _gof_best(m, replicates, seed):
             return {}
         return {m.name: gof(m.fam, m.win.x, m.win.threshold or None,
                             m.win.upper if math.isfinite(m.win.upper) else None,
-                            replicates=int(replicates), seed=0 if seed is None else int(seed))}
+                            replicates=int(replicates), seed=0 if seed is None else int(seed),
+                            executor=executor)}
     return {m.name: gof(m.fam, m.win, replicates=int(replicates),
-                        seed=0 if seed is None else int(seed), fit=m.fit)}
+                        seed=0 if seed is None else int(seed), fit=m.fit, executor=executor)}
 
 
 def _stats_windows(data, names):

@@ -151,8 +151,19 @@ def _theta_hat(fam, x, t, u, start):
     return np.asarray(fam.mle(win, () if start is None else [start]), dtype=float), win
 
 
+def _replicate(fam, x, t, u, theta, statistic):
+    """One replicate's statistic: ``fam`` refitted on the data set ``x`` (from ``theta``),
+    its EDF statistic; ``nan`` where the refit failed. A module-level function of plain
+    arguments, so any executor can run it."""
+    try:
+        th, w = _theta_hat(fam, x, t, u, theta)
+        return edf_statistic(*_log_pit(fam, th, w), statistic)
+    except MaxforceError:
+        return math.nan
+
+
 def gof(model, data, threshold=None, upper=None, *, statistic="ad",
-        replicates=GOF_REPLICATES, seed=0, fit=None) -> GofResult:
+        replicates=GOF_REPLICATES, seed=0, fit=None, executor=None) -> GofResult:
     """Parametric-bootstrap goodness of fit of a form fitted to ``data`` (module docstring).
 
     Parameters
@@ -172,6 +183,11 @@ def gof(model, data, threshold=None, upper=None, *, statistic="ad",
         Seed of the replicates' draws.
     fit : FitResult, optional
         The form's fit to these data (else fitted here).
+    executor : Executor, optional
+        Runs the replicates' refits (anything with ``submit(fn, *args)``: a
+        :class:`concurrent.futures.Executor`, a dask ``Client``). The data sets are drawn
+        here, in order, from the one seeded generator, so the result is the same whatever
+        runs them.
 
     Returns
     -------
@@ -201,15 +217,19 @@ def gof(model, data, threshold=None, upper=None, *, statistic="ad",
     value = edf_statistic(*_log_pit(fam, theta, win), statistic)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x60F]))
     t, u = win.threshold, (win.upper if math.isfinite(win.upper) else None)
-    draws = np.full(int(replicates), np.nan)
-    failed = 0
-    for r in range(int(replicates)):
-        x = fam.rvs(theta, win.n, rng, win)
-        try:
-            th, w = _theta_hat(fam, x, t, u, theta)
-            draws[r] = edf_statistic(*_log_pit(fam, th, w), statistic)
-        except MaxforceError:
-            failed += 1
+    from .comparison import _DRAW_BLOCK
+    count = int(replicates)
+    draws = np.full(count, np.nan)
+    block = max(1, _DRAW_BLOCK // max(win.n, 1))
+    for r0 in range(0, count, block):
+        xs = [fam.rvs(theta, win.n, rng, win) for _ in range(r0, min(count, r0 + block))]
+        if executor is None:
+            vals = [_replicate(fam, x, t, u, theta, statistic) for x in xs]
+        else:
+            vals = [f.result() for f in [executor.submit(_replicate, fam, x, t, u, theta,
+                                                         statistic) for x in xs]]
+        draws[r0:r0 + len(xs)] = vals
+    failed = int(np.count_nonzero(np.isnan(draws)))
     ok = draws[np.isfinite(draws)]
     tol = 1e-9 * (1.0 + abs(value))
     p = float((1 + np.count_nonzero(ok >= value - tol)) / (1 + ok.size))

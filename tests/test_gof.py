@@ -99,3 +99,16 @@ def test_bad_arguments():
         gof("exponential", x, replicates=5)
     with pytest.raises(ArgumentError, match="marginal form"):
         gof("joint", x)
+
+
+def test_executor_gives_the_same_null_law():
+    """The replicates' refits on an executor (a process pool) give the serial null draws bit
+    for bit: the data sets are drawn here in order; a failed refit is counted either way."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    x = np.random.default_rng(8).weibull(1.3, 400)
+    serial = gof("q-model", x, replicates=19, seed=3)
+    with ProcessPoolExecutor(2) as pool:
+        par = gof("q-model", x, replicates=19, seed=3, executor=pool)
+    np.testing.assert_array_equal(par.null, serial.null)
+    assert (par.value, par.p_value, par.failed) == (serial.value, serial.p_value, serial.failed)
