@@ -20,7 +20,7 @@ import numpy as np
 from scipy import special as sc
 from scipy import stats
 
-from ..errors import FitError
+from ..errors import FitError, MaxforceError
 from .._special import log1mexp
 from ..marginal import maxent_marginal
 from ._blairsum import blair_rows, blair_sum
@@ -472,7 +472,7 @@ class BlairFamily(_ScaleForm):
                 return None
             cov, ok = _observed_cov(lambda v: self.loglike_score(v, win)[0], th,
                                     lambda v: bool(self.in_domain(v)), self.bounds)
-        except (FitError, FloatingPointError, ValueError, np.linalg.LinAlgError):
+        except (MaxforceError, FloatingPointError, ValueError, np.linalg.LinAlgError):
             return None
         eps, c = 1.0 - float(th[0]), float(th[1])
         sd = np.sqrt(np.diag(cov)) if ok else np.full(3, np.nan)
