@@ -53,7 +53,7 @@ from . import loo as _loo
 from .errors import ArgumentError, FitError, MaxforceError
 from .families.base import OPTIMUM_LLTOL, Family, Nesting, Window, information_criteria
 from .families.joint import repairs_note
-from .gof import GOF_REPLICATES
+from .gof import _DRAW_BLOCK, GOF_REPLICATES   # _DRAW_BLOCK: the bootstrap's too
 
 __all__ = ["compare", "Comparison", "vuong", "NESTED", "Nesting", "NullDraws", "BOOTSTRAP",
            "DEFAULT_MODELS", "CompareError", "CompareArgumentError", "ParetoKWarning", "MAX_BOOTSTRAP"]
@@ -431,10 +431,6 @@ def _replicate(fams, starts, x, t, u, reference=False):
                 w2[a, b] = pw[a].size * float(np.var(pw[a] - pw[b]))
     return ll, w2, failed
 
-
-#: the bootstrap's data sets drawn ahead of their refits at most this many numbers at a time
-#: (so the replicates can go to an executor together without holding ``count x n`` numbers)
-_DRAW_BLOCK = 1 << 23
 
 
 def _bootstrap(S, bigs, count, seed, executor=None, reference=False):

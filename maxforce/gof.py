@@ -46,6 +46,10 @@ __all__ = ["gof", "GofResult", "edf_statistic", "GOF_REPLICATES", "STATISTICS"]
 
 #: the default number of bootstrap replicates (p-values resolve 1/100)
 GOF_REPLICATES = 99
+#: the parametric bootstraps' data sets (this test's and :func:`maxforce.compare`'s
+#: references') are drawn ahead of their refits at most this many numbers at a time (so
+#: the replicates can go to an executor together without holding ``count x n`` numbers)
+_DRAW_BLOCK = 1 << 23
 #: the EDF statistics :func:`gof` knows
 STATISTICS = ("ad", "ks")
 _U_LO = 1e-300
@@ -217,7 +221,6 @@ def gof(model, data, threshold=None, upper=None, *, statistic="ad",
     value = edf_statistic(*_log_pit(fam, theta, win), statistic)
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 0x60F]))
     t, u = win.threshold, (win.upper if math.isfinite(win.upper) else None)
-    from .comparison import _DRAW_BLOCK
     count = int(replicates)
     draws = np.full(count, np.nan)
     block = max(1, _DRAW_BLOCK // max(win.n, 1))
