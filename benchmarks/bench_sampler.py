@@ -18,6 +18,8 @@ are reported with their range):
    least-mixed parameter, over ``attrs["sampling_time"]``), and the whole call's wall time.
 3. The posterior predictive: 200 draws x 2000 forces, ``Family.rvs`` draw by draw (the old
    path, a frozen distribution per draw) against ``Family.rvs_many``.
+4. Where Blair is among the forms: its sampler table's kept degrees, error and build time
+   (:func:`blair_table`).
 
 Data: 2000 forces from the maxent marginal at the paper's la = -0.65, lb = 0.58 (mean 1),
 threshold 0.1 (as benchmarks/bench_bayes.py). Usage: ``python benchmarks/bench_sampler.py
@@ -147,6 +149,25 @@ def ess_table(x, forms):
               f"{tb:.2f} |")
 
 
+def blair_table(x):
+    """Blair's sampler table of its data sum (``families._blairsum.SumTable``, built by
+    ``vectorized_loglike``) on the benchmark's window: kept degrees, measured error against
+    the exact sum at its check points, and the build time (the MLE and observed information
+    included)."""
+    fam = families.get("blair")
+    win = fam.window(x, 0.1)
+    d = fam._data(win)
+    t0 = time.perf_counter()
+    tab = fam._sum_table(win, d["blair_x"], d["blair_w"])
+    dt = time.perf_counter() - t0
+    if tab is None:
+        print("\nBlair's table: not built (every walker summed exactly)")
+        return
+    print(f"\nBlair's table on {win.n} forces: degrees {tab.degree}, error {tab.error:.2g} "
+          f"(target {families._blairsum.SUM_TABLE_TOL:g} x {win.n}), box eps [{tab.eps_lo:.3g}, "
+          f"{tab.eps_hi:.3g}], c [{tab.c_lo:.3g}, {tab.c_hi:.3g}], built in {dt:.2f} s")
+
+
 def predictive_table(x, forms=FORMS):
     print("\n### Posterior predictive, 200 draws x 2000 forces (s)\n")
     print("| form | rvs draw by draw | rvs_many | ratio |")
@@ -177,4 +198,6 @@ if __name__ == "__main__":
     # machine: in the ESS table with --all only
     ess_table(x, only or (FORMS if "--all" in sys.argv else FORMS[:4]))
     predictive_table(x, only or FORMS)
+    if "blair" in (only or FORMS):
+        blair_table(x)
     print(f"\nload average at the end {os.getloadavg()[0]:.1f}")

@@ -101,7 +101,7 @@ class _Regimes:
 
     __slots__ = ("a", "b", "alpha", "eps_side", "log_z")
 
-    def __init__(self, a, b, shape=None):
+    def __init__(self, a, b):
         a = np.asarray(a, dtype=float)
         b = np.asarray(b, dtype=float)
         self.a, self.b = np.broadcast_arrays(a, b)
@@ -109,9 +109,6 @@ class _Regimes:
         self.eps_side = self.alpha >= ALPHA_SWITCH
         self.log_z, _ = radial_moments(self.a, self.b, 0)
         self.log_z = np.asarray(self.log_z)
-        if shape is not None:   # one (a, b) for many x: computed once, broadcast (read-only)
-            for k in self.__slots__:
-                setattr(self, k, np.broadcast_to(getattr(self, k), shape))
 
 
 def _log1p_2eps_rho1(eps):
@@ -132,12 +129,11 @@ def _log_sf(x, a, b):
     x, a, b = np.broadcast_arrays(np.asarray(x, float), a0, b0)
     shape = x.shape
     x, a, b = x.ravel(), a.ravel(), b.ravel()
-    if x.size > 1 and _one_member(a0, a) and _one_member(b0, b):
-        return _log_sf_member(x, a[:1], b[:1]).reshape(shape)
     # one member for many forces (a fit's cdf on its data; scipy broadcasts the shapes to
     # the forces before they reach here): its regime and normalizer once, not per force
-    reg = (_Regimes(a[:1], b[:1], x.shape) if _one_member(a0, a) and _one_member(b0, b)
-           else _Regimes(a, b))
+    if x.size > 1 and _one_member(a0, a) and _one_member(b0, b):
+        return _log_sf_member(x, a[:1], b[:1]).reshape(shape)
+    reg = _Regimes(a, b)
     out = np.empty_like(x)
     with np.errstate(over="ignore", invalid="ignore"):
         quad = a * x + b * x * x

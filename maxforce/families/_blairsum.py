@@ -123,12 +123,11 @@ SUM_TABLE_DEGREES = (64, 96)
 
 
 @_jit
-def _f_rows(x2, w, sig, c, out):
+def _f_rows(x2, x02, w, sig, c, out):
     """``F_r = sum_i w_i log(e^{sig_r} + q_i(c_r))``, ``q_i = e^{c x0^2} expm1(c (x_i^2 -
-    x0^2)) >= 0`` (``x0`` the smallest force): :class:`SumTable`'s function at its nodes and
-    check points, with ``x2`` the squared forces."""
+    x0^2)) >= 0`` (``x02 = x0^2``, the smallest squared force): :class:`SumTable`'s function
+    at its nodes and check points, with ``x2`` the squared forces."""
     weighted = w.size > 0
-    x02 = x2.min() if x2.size else 0.0
     for r in range(sig.size):
         es = math.exp(sig[r])
         cr = c[r]
@@ -235,7 +234,7 @@ class SumTable:
         shape = np.shape(t1)
         sig = np.ascontiguousarray(a1 + (np.ravel(t1) + 1.0) * (0.5 * (b1 - a1)))
         c = np.exp(a2 + (np.ravel(t2) + 1.0) * (0.5 * (b2 - a2)))
-        return _f_rows(self._x2, self._w, sig, np.ascontiguousarray(c), np.empty(sig.size)).reshape(shape)
+        return _f_rows(self._x2, self._x02, self._w, sig, np.ascontiguousarray(c), np.empty(sig.size)).reshape(shape)
 
     def inside(self, b, c):
         """Which walkers ``(b, c)`` the table covers (the caller sums the others exactly)."""

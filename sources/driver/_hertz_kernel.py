@@ -394,7 +394,6 @@ def forces(x, v, w, r, inv_m, pi, pj, reff, rsum, hist, hist_out, fn_p, ft_p, sl
                    F, T, S, wall_force, wall_shear, ev, nev, room, step, acc, np.empty(m, np.intp), np.empty((m, 4)))
 
 
-
 @_jit
 def elastic_normal(x, pi, pj, rsum, reff, kn, out):
     """``kn sqrt(delta R) delta`` of each touching pair (``delta = rsum - |x_i - x_j| > 0``), in
@@ -411,6 +410,7 @@ def elastic_normal(x, pi, pj, rsum, reff, kn, out):
             out[k] = kn * math.sqrt(ov * reff[c]) * ov
             k += 1
     return k
+
 
 @_jit
 def ramp_target(sv):
